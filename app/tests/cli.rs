@@ -1,0 +1,215 @@
+//! The command line, end to end: the real binary on real files.
+
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "a failing test panics"
+)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+fn geosketch(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_geosketch"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .unwrap()
+}
+
+fn json_of(out: &Output) -> Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("geosketch-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Runs with bad input and returns the message; the run must fail with status 1 (not a panic).
+fn failure(args: &[&str]) -> String {
+    let out = geosketch(args);
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stderr).unwrap()
+}
+
+#[test]
+fn inspect_lists_layers_with_volumes() {
+    let v = json_of(&geosketch(&["inspect", "assets/scenes/lakes.json"]));
+    let layers = v["layers"].as_array().unwrap();
+    // Three constant layers and the lake's water; the empty basin makes no layer.
+    assert_eq!(layers.len(), 4);
+    assert_eq!(layers[0]["kind"], "layer");
+    assert_eq!(layers[0]["material"], "limestone");
+    assert_eq!(layers[0]["event"], 0);
+    assert_eq!(layers[0]["step"], 0);
+    // The limestone is untouched: 50 m over 1000 x 1000 m.
+    assert!((layers[0]["volume_m3"].as_f64().unwrap() - 5.0e7).abs() < 1.0);
+    assert_eq!(layers[3]["material"], "water");
+    assert_eq!(layers[3]["event"], 4);
+    assert!(layers[3]["volume_m3"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn inspect_a_column() {
+    let v = json_of(&geosketch(&[
+        "inspect",
+        "assets/scenes/lakes.json",
+        "--column",
+        "720,470",
+    ]));
+    assert_eq!(v["x"], 720.0);
+    let intervals = v["intervals"].as_array().unwrap();
+    let materials: Vec<&str> = intervals
+        .iter()
+        .map(|i| i["material"].as_str().unwrap())
+        .collect();
+    assert_eq!(materials, ["limestone", "shale", "water"]);
+    assert_eq!(intervals[0]["bottom"], 0.0);
+    assert_eq!(intervals[0]["top"], 50.0);
+    assert_eq!(intervals[1]["bottom"], intervals[0]["top"]);
+    assert!(v.get("sea").is_none());
+
+    let v = json_of(&geosketch(&[
+        "inspect",
+        "assets/scenes/delta.json",
+        "--column",
+        "800,500",
+    ]));
+    assert_eq!(v["sea"]["top"], 95.0);
+    assert_eq!(v["sea"]["bottom"], 60.0);
+}
+
+#[test]
+fn convert_round_trips() {
+    let gsk = temp("lakes.gsk");
+    let json = temp("lakes.json");
+    assert!(
+        geosketch(&["convert", "assets/scenes/lakes.json", gsk.to_str().unwrap()])
+            .status
+            .success()
+    );
+    assert!(
+        geosketch(&["convert", gsk.to_str().unwrap(), json.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let original = std::fs::read_to_string(root().join("assets/scenes/lakes.json")).unwrap();
+    assert_eq!(std::fs::read_to_string(&json).unwrap(), original);
+    // The binary file is smaller than the text.
+    assert!(std::fs::metadata(&gsk).unwrap().len() < original.len() as u64);
+}
+
+#[test]
+fn bad_input_exits_1_with_a_message() {
+    let lakes = std::fs::read_to_string(root().join("assets/scenes/lakes.json")).unwrap();
+    let write = |name: &str, text: &str| {
+        let p = temp(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+
+    let e = failure(&["inspect", "no/such/scene.json"]);
+    assert!(
+        e.contains("no/such/scene.json") && e.contains("No such file"),
+        "{e}"
+    );
+
+    let bad = write(
+        "syntax.json",
+        "{\"geosketch\": 1,\n  \"grid\": {\"columns\": [4, 4],, }\n}",
+    );
+    let e = failure(&["inspect", &bad]);
+    assert!(
+        e.contains("syntax.json") && e.contains("line 2, column"),
+        "{e}"
+    );
+
+    let bad = write(
+        "material.json",
+        &lakes.replace("\"fill\": \"water\"", "\"fill\": \"wine\""),
+    );
+    let e = failure(&["inspect", &bad]);
+    assert!(
+        e.contains("events[4] (area)") && e.contains("unknown material \"wine\""),
+        "{e}"
+    );
+
+    let bad = write(
+        "short.json",
+        &lakes.replace(
+            "\"kind\": \"layer\",\n      \"thickness\": 50.0,\n      \"material\": \"limestone\"",
+            "\"kind\": \"river\", \"path\": [[1, 2]], \"width\": 5, \"depth\": 1",
+        ),
+    );
+    let e = failure(&["inspect", &bad]);
+    assert!(
+        e.contains("events[0] (river): path needs at least two points"),
+        "{e}"
+    );
+
+    let bad = write(
+        "huge.json",
+        &lakes.replace("40.0", "1e999").replace("50.0", "1e999"),
+    );
+    let e = failure(&["inspect", &bad]);
+    assert!(e.contains("huge.json") && e.contains("line"), "{e}");
+
+    let bad = write(
+        "grid.json",
+        &lakes.replace("[512, 512]", "[100000, 100000]"),
+    );
+    let e = failure(&["inspect", &bad]);
+    assert!(e.contains("too large for memory"), "{e}");
+
+    let e = failure(&["inspect", "assets/scenes/lakes.json", "--column", "north"]);
+    assert!(e.contains("--column expects X,Y"), "{e}");
+    let e = failure(&["inspect", "assets/scenes/lakes.json", "--column", "5000,1"]);
+    assert!(e.contains("outside the box"), "{e}");
+    let e = failure(&["inspect", "assets/scenes/lakes.json", "--colum", "5,1"]);
+    assert!(e.contains("--colum"), "{e}");
+    let e = failure(&["explode"]);
+    assert!(e.contains("explode"), "{e}");
+
+    let gsk = temp("damaged.gsk");
+    assert!(
+        geosketch(&["convert", "assets/scenes/lakes.json", gsk.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let mut bytes = std::fs::read(&gsk).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x40;
+    std::fs::write(&gsk, &bytes).unwrap();
+    let e = failure(&["inspect", gsk.to_str().unwrap()]);
+    assert!(e.contains("damaged file") && e.contains("checksum"), "{e}");
+}
+
+#[test]
+fn a_failed_convert_changes_nothing() {
+    let out = temp("kept.gsk");
+    std::fs::write(&out, b"precious").unwrap();
+    let e = failure(&["convert", "no/such.json", out.to_str().unwrap()]);
+    assert!(e.contains("no/such.json"), "{e}");
+    assert_eq!(std::fs::read(&out).unwrap(), b"precious");
+}

@@ -1,0 +1,329 @@
+//! `cargo bench -p geosketch-core`: evaluation figures, each beside the baseline it is
+//! compared with, measured in this run. Ends with one `name: value` line per figure.
+//!
+//! A plain harness: each figure is the median of repeated runs timed with `Instant`, and peak
+//! memory comes from a counting allocator. Timings are printed, never asserted.
+#![expect(unsafe_code, reason = "the counting allocator implements GlobalAlloc")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "a benchmark whose setup fails should stop loudly"
+)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::hint::black_box;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use geosketch_core::event::{
+    Area, AreaParams, EventKind, Layer, River, RiverParams, Sequence, SequenceTemplate,
+};
+use geosketch_core::stroke::{Stroke, StrokePoint};
+use geosketch_core::{Grid, Lithology, Material, MaterialId, Model, Rgb, Scene, baseline};
+
+struct Counting;
+
+static CURRENT: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: every call is forwarded to the system allocator unchanged; the counters only
+// observe sizes.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: forwarded with the caller's layout.
+        let p = unsafe { System.alloc(layout) };
+        if !p.is_null() {
+            let now = CURRENT.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
+            PEAK.fetch_max(now, Ordering::Relaxed);
+        }
+        p
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` came from `alloc` with this layout.
+        unsafe { System.dealloc(ptr, layout) };
+        CURRENT.fetch_sub(layout.size(), Ordering::Relaxed);
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        // SAFETY: forwarded unchanged.
+        let p = unsafe { System.realloc(ptr, layout, new_size) };
+        if !p.is_null() {
+            if new_size >= layout.size() {
+                let now = CURRENT.fetch_add(new_size - layout.size(), Ordering::Relaxed) + new_size
+                    - layout.size();
+                PEAK.fetch_max(now, Ordering::Relaxed);
+            } else {
+                CURRENT.fetch_sub(layout.size() - new_size, Ordering::Relaxed);
+            }
+        }
+        p
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// A small deterministic generator, so every run measures the same scenes.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+fn materials() -> Vec<Material> {
+    let m = |name: &str, color, lithology, opacity| Material {
+        name: name.into(),
+        color: Rgb(color),
+        opacity,
+        lithology,
+        group: None,
+    };
+    vec![
+        m("sand", [230, 195, 92], Lithology::Sandstone, 1.0),
+        m("shale", [110, 125, 100], Lithology::Shale, 1.0),
+        m("water", [61, 127, 217], Lithology::Water, 0.35),
+        m("gravel", [170, 140, 110], Lithology::Conglomerate, 1.0),
+    ]
+}
+
+/// A hand-drawn-looking open curve: a wandering walk of `n` points `step_m` apart.
+fn wander(rng: &mut Lcg, start: [f64; 2], heading: f64, n: usize, step_m: f64) -> Stroke {
+    let mut p = start;
+    let mut h = heading;
+    let mut points = Vec::with_capacity(n);
+    for _ in 0..n {
+        points.push(StrokePoint::with_pressure(p[0], p[1], rng.range(0.3, 0.8)));
+        h += rng.range(-0.25, 0.25);
+        p = [p[0] + step_m * h.cos(), p[1] + step_m * h.sin()];
+    }
+    Stroke::new(points)
+}
+
+/// A closed blob of `n` points around `centre`.
+fn blob(rng: &mut Lcg, centre: [f64; 2], radius: f64, n: usize) -> Stroke {
+    let (a, b) = (rng.range(0.05, 0.2), rng.range(0.0, 6.3));
+    Stroke::new(
+        (0..n)
+            .map(|k| {
+                let t = std::f64::consts::TAU * k as f64 / n as f64;
+                let r = radius * (1.0 + a * (3.0 * t + b).sin());
+                StrokePoint::new(centre[0] + r * t.cos(), centre[1] + r * t.sin())
+            })
+            .collect(),
+    )
+}
+
+/// A scene of `events` events on a `columns`² grid over a 1000 m box: constant layers,
+/// rivers, areas and sequences in rotation.
+fn scene(columns: u32, events: usize, seed: u64) -> Scene {
+    let mut rng = Lcg(seed);
+    let grid = Grid {
+        columns: [columns, columns],
+        size_m: [1000.0, 1000.0, 400.0],
+    };
+    let mut s = Scene::new(grid, materials());
+    for k in 0..events {
+        let kind = match k % 6 {
+            0 => EventKind::Layer(Layer {
+                thickness_m: rng.range(5.0, 15.0),
+                material: MaterialId((k % 2) as u32),
+            }),
+            1 | 4 => {
+                let len = rng.range(150.0, 1100.0);
+                let start = [rng.range(0.0, 1000.0), rng.range(0.0, 1000.0)];
+                let heading = rng.range(0.0, 6.3);
+                EventKind::River(River {
+                    paths: vec![wander(&mut rng, start, heading, 60, len / 60.0)],
+                    params: RiverParams {
+                        width_m: rng.range(30.0, 90.0),
+                        depth_m: rng.range(4.0, 12.0),
+                        fill: Some(MaterialId(if k % 4 == 1 { 2 } else { 3 })),
+                    },
+                })
+            }
+            2 | 5 => {
+                let deposit = k % 4 == 2;
+                let centre = [rng.range(100.0, 900.0), rng.range(100.0, 900.0)];
+                let radius = rng.range(60.0, 220.0);
+                let height = rng.range(5.0, 25.0);
+                EventKind::Area(Area {
+                    contour: blob(&mut rng, centre, radius, 40),
+                    params: AreaParams {
+                        height_m: if deposit { height } else { -height },
+                        material: deposit.then_some(MaterialId(0)),
+                        fill: (!deposit).then_some(MaterialId(2)),
+                    },
+                })
+            }
+            _ => {
+                let start = [rng.range(0.0, 200.0), rng.range(200.0, 800.0)];
+                let a = wander(&mut rng, start, 0.0, 40, 20.0);
+                let b = wander(&mut rng, [start[0], start[1] + 120.0], 0.1, 40, 20.0);
+                EventKind::Sequence(Sequence {
+                    keys: vec![a, b],
+                    steps: 2,
+                    template: SequenceTemplate::River(RiverParams {
+                        width_m: 50.0,
+                        depth_m: 6.0,
+                        fill: Some(MaterialId(0)),
+                    }),
+                    ramp: vec![Rgb([150, 100, 50]), Rgb([240, 220, 170])],
+                })
+            }
+        };
+        s.push(None, kind);
+    }
+    s
+}
+
+/// The median of `runs` timings of `f`, after one warm-up run.
+fn median(runs: usize, mut f: impl FnMut()) -> Duration {
+    f();
+    let mut times: Vec<Duration> = (0..runs)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed()
+        })
+        .collect();
+    times.sort();
+    times[times.len() / 2]
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+fn main() {
+    // `cargo bench` passes `--bench`; anything else (e.g. a filter) is ignored here.
+    println!(
+        "geosketch-core evaluation benchmark ({} threads)",
+        rayon::current_num_threads()
+    );
+
+    // Full evaluation: 512 x 512, 50 events.
+    let base = scene(512, 50, 1);
+    let full = median(15, || {
+        black_box(Model::new(base.clone()).unwrap());
+    });
+    let literal = median(3, || {
+        black_box(baseline::evaluate(&base).unwrap());
+    });
+    // The two must agree before their times mean anything.
+    let model = Model::new(base.clone()).unwrap();
+    let columns = baseline::evaluate(&base).unwrap();
+    let agree = columns.iter().enumerate().all(|(k, c)| {
+        let (i, j) = (k as u32 % 512, k as u32 / 512);
+        model.column(i, j) == c.as_slice()
+    });
+    println!(
+        "full evaluation 512x512, 50 events: {:.2} ms; thesis-literal baseline (single thread): {:.1} ms; columns identical: {agree}",
+        ms(full),
+        ms(literal)
+    );
+
+    // Incremental: move a local river a fifth of the box long.
+    let mut scene_a = base.clone();
+    let local = |dx: f64| {
+        EventKind::River(River {
+            paths: vec![Stroke::from_xy(&[
+                [400.0 + dx, 450.0],
+                [460.0 + dx, 480.0],
+                [520.0 + dx, 470.0],
+                [600.0 + dx, 500.0],
+            ])],
+            params: RiverParams {
+                width_m: 40.0,
+                depth_m: 8.0,
+                fill: Some(MaterialId(2)),
+            },
+        })
+    };
+    scene_a.insert(30, None, local(0.0));
+    let mut scene_b = scene_a.clone();
+    scene_b.events[30].kind = local(30.0);
+    let mut model = Model::new(scene_a.clone()).unwrap();
+    let mut flip = false;
+    let mut tiles = 0;
+    let incremental = median(31, || {
+        flip = !flip;
+        let next = if flip { &scene_b } else { &scene_a };
+        tiles = model.update(next.clone()).unwrap().evaluated_tiles;
+    });
+    println!(
+        "move a 200 m river by 30 m: {:.3} ms ({tiles} of {} tiles) against {:.2} ms full",
+        ms(incremental),
+        base.grid.tile_count(),
+        ms(full)
+    );
+
+    // Live preview: a river being drawn grows by one 10 m segment per update.
+    let mut drawing = base.clone();
+    let drawn = drawing.push(
+        None,
+        EventKind::River(River {
+            paths: vec![Stroke::from_xy(&[[100.0, 300.0], [110.0, 300.0]])],
+            params: RiverParams {
+                width_m: 40.0,
+                depth_m: 8.0,
+                fill: Some(MaterialId(2)),
+            },
+        }),
+    );
+    let index = drawing.index_of(drawn).unwrap_or(0);
+    let mut model = Model::new(drawing.clone()).unwrap();
+    let mut x = 110.0;
+    let mut extend_tiles = Vec::new();
+    let extend = median(60, || {
+        x += 10.0;
+        if let EventKind::River(r) = &mut drawing.events[index].kind {
+            r.paths[0]
+                .points
+                .push(StrokePoint::new(x, 300.0 + 40.0 * (x / 90.0).sin()));
+        }
+        extend_tiles.push(model.update(drawing.clone()).unwrap().evaluated_tiles);
+    });
+    extend_tiles.sort_unstable();
+    println!(
+        "extend a river being drawn by 10 m: {:.3} ms (median {} tiles)",
+        ms(extend),
+        extend_tiles[extend_tiles.len() / 2]
+    );
+
+    // Peak memory: 1024 x 1024 with 100 events.
+    let big = scene(1024, 100, 2);
+    let before = CURRENT.load(Ordering::Relaxed);
+    PEAK.store(before, Ordering::Relaxed);
+    let model = Model::new(big).unwrap();
+    let peak = PEAK.load(Ordering::Relaxed) - before;
+    println!(
+        "1024x1024, 100 events: peak heap during evaluation {:.1} MB, columns held {:.1} MB",
+        peak as f64 / 1e6,
+        model.heap_bytes() as f64 / 1e6
+    );
+    drop(model);
+
+    println!("full_eval_ms: {:.2}", ms(full));
+    println!("baseline_ms: {:.1}", ms(literal));
+    println!(
+        "baseline_ratio: {:.1}",
+        literal.as_secs_f64() / full.as_secs_f64()
+    );
+    println!("incremental_ms: {:.3}", ms(incremental));
+    println!(
+        "incremental_ratio: {:.1}",
+        full.as_secs_f64() / incremental.as_secs_f64()
+    );
+    println!("extend_ms: {:.3}", ms(extend));
+    println!("peak_mem_mb: {:.1}", peak as f64 / 1e6);
+}

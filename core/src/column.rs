@@ -1,0 +1,306 @@
+//! One column of the model: an ascending list of intervals, and the column semantics that
+//! build it event by event (DESIGN.md, "Column semantics (normative)").
+
+use crate::event::EventUid;
+
+/// Which layer an interval belongs to: the event that made it and the step of a sequence.
+/// A column may hold the same layer more than once (a reverse fault repeats the section).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct LayerId {
+    /// The event.
+    pub event: EventUid,
+    /// The step of a sequence (0 for other events).
+    pub step: u16,
+}
+
+/// Interval flag: the interval is water (deposits sink beneath it; drawn translucent).
+pub const FLAG_WATER: u16 = 1;
+
+/// One evaluated interval of a column: the layer from the top of the interval below (or the
+/// floor) up to `top`. Stored compactly in `f32`; the evaluation itself runs in `f64`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct Interval {
+    /// Height of the top of the interval above the floor, metres.
+    pub top: f32,
+    /// The uid of the event that made the layer.
+    pub event: u32,
+    /// The step of a sequence.
+    pub step: u16,
+    /// Flags such as [`FLAG_WATER`].
+    pub flags: u16,
+}
+
+impl Interval {
+    /// The layer of the interval.
+    pub fn layer(&self) -> LayerId {
+        LayerId {
+            event: EventUid(self.event),
+            step: self.step,
+        }
+    }
+
+    /// True for water.
+    pub fn is_water(&self) -> bool {
+        self.flags & FLAG_WATER != 0
+    }
+
+    /// The same interval with its bits, for exact comparisons (`top` compared by bits).
+    pub fn bits(&self) -> (u32, u32, u16, u16) {
+        (self.top.to_bits(), self.event, self.step, self.flags)
+    }
+}
+
+/// The intervals of a stored column paired with their bottoms, bottom to top.
+pub fn with_bottoms(intervals: &[Interval]) -> impl Iterator<Item = (f32, &Interval)> {
+    let mut bottom = 0.0f32;
+    intervals.iter().map(move |iv| {
+        let b = bottom;
+        bottom = iv.top;
+        (b, iv)
+    })
+}
+
+/// The layer an event step deposits or fills a column with, and whether it is water.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ColumnLayer {
+    /// The layer.
+    pub id: LayerId,
+    /// Whether its material is water.
+    pub water: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Slab {
+    top: f64,
+    layer: ColumnLayer,
+}
+
+/// A column being evaluated, in `f64`. Every interval has positive thickness.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Column {
+    slabs: Vec<Slab>,
+}
+
+impl Column {
+    /// An empty column.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Removes every interval, keeping the allocation.
+    pub fn clear(&mut self) {
+        self.slabs.clear();
+    }
+
+    /// Height of the top of the column (0 when empty).
+    pub fn top(&self) -> f64 {
+        self.slabs.last().map_or(0.0, |s| s.top)
+    }
+
+    /// Number of intervals.
+    pub fn len(&self) -> usize {
+        self.slabs.len()
+    }
+
+    /// True when the column holds nothing.
+    pub fn is_empty(&self) -> bool {
+        self.slabs.is_empty()
+    }
+
+    /// The intervals bottom to top as `(bottom, top, layer)`.
+    pub fn intervals(&self) -> impl Iterator<Item = (f64, f64, ColumnLayer)> + '_ {
+        let mut bottom = 0.0;
+        self.slabs.iter().map(move |s| {
+            let b = bottom;
+            bottom = s.top;
+            (b, s.top, s.layer)
+        })
+    }
+
+    /// Applies an event's relative value `r` (items 2-5 of the column semantics): `r > 0`
+    /// deposits `layer`; `r < 0` erodes `|r|` from the top down and then fills what was
+    /// actually removed with `layer`, if the event has a fill. Returns the thickness eroded.
+    pub fn apply(&mut self, r: f64, layer: Option<ColumnLayer>) -> f64 {
+        debug_assert!(!r.is_nan());
+        if r > 0.0 {
+            if let Some(layer) = layer {
+                self.deposit(r, layer);
+            }
+            0.0
+        } else if r < 0.0 {
+            let removed = self.erode(-r);
+            if let Some(layer) = layer
+                && removed > 0.0
+            {
+                self.deposit(removed, layer);
+            }
+            removed
+        } else {
+            0.0
+        }
+    }
+
+    /// Deposits `thickness` of `layer`. A deposit that is not water sinks beneath the water at
+    /// the top of the column: it goes below the water, which keeps its surface and shrinks by
+    /// the deposited thickness, never below zero (item 5; Paper B, lakes and islands).
+    pub fn deposit(&mut self, thickness: f64, layer: ColumnLayer) {
+        if thickness.is_nan() || thickness <= 0.0 {
+            return;
+        }
+        let mut k = self.slabs.len();
+        if !layer.water {
+            while k > 0 && self.slabs[k - 1].layer.water {
+                k -= 1;
+            }
+        }
+        let floor = if k == 0 { 0.0 } else { self.slabs[k - 1].top };
+        let top = floor + thickness;
+        if k == self.slabs.len() {
+            self.slabs.push(Slab { top, layer });
+            return;
+        }
+        self.slabs.insert(k, Slab { top, layer });
+        // The water above keeps its surface: each water interval now starts at the deposit's
+        // top at the lowest, and those the deposit displaced entirely are gone.
+        let mut kept = k + 1;
+        let mut below = top;
+        for r in k + 1..self.slabs.len() {
+            let s = self.slabs[r];
+            if s.top > below {
+                self.slabs[kept] = s;
+                kept += 1;
+                below = s.top;
+            }
+        }
+        self.slabs.truncate(kept);
+        debug_assert!(self.is_valid());
+    }
+
+    /// Erodes `depth` from the top down (item 3): the top interval thins, and when it is used
+    /// up the next one below, and so on; nothing goes below the floor. Returns the thickness
+    /// actually removed.
+    pub fn erode(&mut self, depth: f64) -> f64 {
+        if depth.is_nan() || depth <= 0.0 {
+            return 0.0;
+        }
+        let top = self.top();
+        let target = (top - depth).max(0.0);
+        while let Some(last) = self.slabs.len().checked_sub(1) {
+            let bottom = if last == 0 {
+                0.0
+            } else {
+                self.slabs[last - 1].top
+            };
+            if bottom >= target {
+                self.slabs.pop();
+            } else {
+                self.slabs[last].top = target.min(self.slabs[last].top);
+                break;
+            }
+        }
+        debug_assert!(self.is_valid());
+        top - target
+    }
+
+    /// Writes the column in storage form, bottom to top, dropping intervals whose thickness
+    /// rounds to zero in `f32`.
+    pub fn write_to(&self, out: &mut Vec<Interval>) {
+        let mut previous = 0.0f32;
+        for s in &self.slabs {
+            let top = s.top as f32;
+            if top > previous {
+                out.push(Interval {
+                    top,
+                    event: s.layer.id.event.0,
+                    step: s.layer.id.step,
+                    flags: if s.layer.water { FLAG_WATER } else { 0 },
+                });
+                previous = top;
+            }
+        }
+    }
+
+    fn is_valid(&self) -> bool {
+        let mut bottom = 0.0;
+        self.slabs.iter().all(|s| {
+            let ok = s.top > bottom && s.top.is_finite();
+            bottom = s.top;
+            ok
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layer(event: u32, water: bool) -> ColumnLayer {
+        ColumnLayer {
+            id: LayerId {
+                event: EventUid(event),
+                step: 0,
+            },
+            water,
+        }
+    }
+
+    fn tops(c: &Column) -> Vec<(f64, u32)> {
+        c.intervals().map(|(_, t, l)| (t, l.id.event.0)).collect()
+    }
+
+    #[test]
+    fn erosion_goes_top_down_and_stops_at_the_floor() {
+        let mut c = Column::new();
+        c.apply(10.0, Some(layer(0, false)));
+        c.apply(5.0, Some(layer(1, false)));
+        c.apply(5.0, Some(layer(2, false)));
+        // Erode 7: layer 2 gone, layer 1 thinned by 2.
+        assert_eq!(c.apply(-7.0, None), 7.0);
+        assert_eq!(tops(&c), vec![(10.0, 0), (13.0, 1)]);
+        // Erode 100: only 13 can go.
+        assert_eq!(c.apply(-100.0, None), 13.0);
+        assert!(c.is_empty());
+    }
+
+    #[test]
+    fn fill_takes_what_was_removed() {
+        let mut c = Column::new();
+        c.apply(4.0, Some(layer(0, false)));
+        let removed = c.apply(-10.0, Some(layer(1, true)));
+        assert_eq!(removed, 4.0);
+        assert_eq!(tops(&c), vec![(4.0, 1)]);
+    }
+
+    #[test]
+    fn deposits_sink_beneath_water() {
+        let mut c = Column::new();
+        c.apply(10.0, Some(layer(0, false)));
+        c.apply(-6.0, Some(layer(1, true))); // a lake 6 deep, surface at 10
+        c.apply(2.0, Some(layer(2, false))); // sinks: sand 4..6, water 6..10
+        assert_eq!(tops(&c), vec![(4.0, 0), (6.0, 2), (10.0, 1)]);
+        c.apply(5.0, Some(layer(3, false))); // more than the water: an island to 11
+        assert_eq!(tops(&c), vec![(4.0, 0), (6.0, 2), (11.0, 3)]);
+    }
+
+    #[test]
+    fn water_goes_on_top_of_water() {
+        let mut c = Column::new();
+        c.apply(2.0, Some(layer(0, true)));
+        c.apply(3.0, Some(layer(1, true)));
+        assert_eq!(tops(&c), vec![(2.0, 0), (5.0, 1)]);
+        c.apply(1.0, Some(layer(2, false)));
+        assert_eq!(tops(&c), vec![(1.0, 2), (2.0, 0), (5.0, 1)]);
+    }
+
+    #[test]
+    fn storage_drops_zero_thickness() {
+        let mut c = Column::new();
+        c.apply(1.0, Some(layer(0, false)));
+        c.apply(1e-12, Some(layer(1, false)));
+        let mut out = Vec::new();
+        c.write_to(&mut out);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].top, 1.0);
+    }
+}

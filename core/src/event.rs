@@ -1,0 +1,191 @@
+//! Events: the geological happenings a user sketches, oldest first.
+
+use serde::{Deserialize, Serialize};
+
+use crate::material::MaterialId;
+use crate::stroke::Stroke;
+
+/// A stable identity of an event within a scene. It survives reordering and editing, so
+/// evaluated columns can name their layers without being renumbered when events move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct EventUid(pub u32);
+
+/// One event of the scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    /// Stable identity, assigned by the scene.
+    pub uid: EventUid,
+    /// An optional name shown in the layers panel.
+    pub name: Option<String>,
+    /// What happens.
+    pub kind: EventKind,
+}
+
+/// What an event does. See the table in DESIGN.md and Paper B, section B.3.3.
+// wire: append only, do not reorder (the binary format stores the variant index).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum EventKind {
+    /// A layer of constant thickness everywhere.
+    Layer(Layer),
+    /// A river: an eroded channel along one or more centrelines, optionally filled.
+    River(River),
+    /// A closed area that deposits (positive height) or erodes (negative height).
+    Area(Area),
+    /// Key curves and interpolated steps, each step its own river or area.
+    Sequence(Sequence),
+    /// The sea level from this point in time on.
+    Sea(Sea),
+}
+
+impl EventKind {
+    /// The name of the kind in scene files: `layer`, `river`, `area`, `sequence` or `sea`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            EventKind::Layer(_) => "layer",
+            EventKind::River(_) => "river",
+            EventKind::Area(_) => "area",
+            EventKind::Sequence(_) => "sequence",
+            EventKind::Sea(_) => "sea",
+        }
+    }
+}
+
+/// A constant layer.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Layer {
+    /// Thickness deposited in every column, metres (positive).
+    pub thickness_m: f64,
+    /// What is deposited.
+    pub material: MaterialId,
+}
+
+/// The parameters of a river, shared by a river event and a sequence of rivers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RiverParams {
+    /// Full width of the channel in metres (twice Paper B's half width `r`).
+    pub width_m: f64,
+    /// Depth at the centreline, Paper B's amplitude `alpha`, in metres (non-negative). A
+    /// path point's pressure scales it there; see [`pressure_scale`].
+    pub depth_m: f64,
+    /// The layer that fills what the channel removed, if any (water or sediment).
+    pub fill: Option<MaterialId>,
+}
+
+/// A river event.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct River {
+    /// The centrelines: the first is the river's path, the others its branches. All of them
+    /// erode and fill as one event; where they overlap the deeper channel wins.
+    pub paths: Vec<Stroke>,
+    /// Width, depth and fill.
+    pub params: RiverParams,
+}
+
+/// The parameters of an area, shared by an area event and a sequence of areas.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AreaParams {
+    /// Amplitude at the innermost point, metres: positive deposits (delta, mountain),
+    /// negative erodes (lake, basin, valley).
+    pub height_m: f64,
+    /// What a deposit is made of (required when `height_m > 0`).
+    pub material: Option<MaterialId>,
+    /// What fills an eroded area (only when `height_m < 0`), e.g. a lake's water.
+    pub fill: Option<MaterialId>,
+}
+
+/// An area event.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Area {
+    /// The contour, closed implicitly (the last point joins the first).
+    pub contour: Stroke,
+    /// Height, material and fill.
+    pub params: AreaParams,
+}
+
+/// What each step of a sequence is.
+// wire: append only, do not reorder.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SequenceTemplate {
+    /// Every step is a river through the step's curve.
+    River(RiverParams),
+    /// Every step is an area inside the step's curve.
+    Area(AreaParams),
+}
+
+/// A sequence: key curves with interpolated curves between them (Paper B's river evolution
+/// and delta progradation).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sequence {
+    /// Two or more key curves, oldest first.
+    pub keys: Vec<Stroke>,
+    /// Intermediate curves between each pair of consecutive keys. The keys are steps too, so
+    /// `k` keys make `k + (k - 1) * steps` rivers or areas.
+    pub steps: u32,
+    /// The event each step makes.
+    pub template: SequenceTemplate,
+    /// Optional colours evenly spread over the steps (oldest first), e.g. for grain size.
+    /// Empty for none; each step's layer then takes its material's colour.
+    pub ramp: Vec<crate::material::Rgb>,
+}
+
+impl Sequence {
+    /// Number of steps (rivers or areas) the sequence makes.
+    pub fn step_count(&self) -> usize {
+        match self.keys.len() {
+            0 => 0,
+            k => k + (k - 1) * self.steps as usize,
+        }
+    }
+}
+
+/// A sea level event.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sea {
+    /// The sea surface height above the floor of the box, metres.
+    pub level_m: f64,
+}
+
+/// How a path point's pressure scales a river's depth there: `0.25 + 1.5 p`, so the neutral
+/// pressure 0.5 (also used for points without pressure) gives the nominal depth, a light
+/// touch a quarter of it and full pressure 1.75 times it.
+pub fn pressure_scale(pressure: Option<f64>) -> f64 {
+    match pressure {
+        Some(p) => 0.25 + 1.5 * p,
+        None => 1.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stroke::NEUTRAL_PRESSURE;
+
+    #[test]
+    fn neutral_pressure_is_nominal() {
+        assert_eq!(pressure_scale(None), 1.0);
+        assert_eq!(pressure_scale(Some(NEUTRAL_PRESSURE)), 1.0);
+        assert_eq!(pressure_scale(Some(0.0)), 0.25);
+        assert_eq!(pressure_scale(Some(1.0)), 1.75);
+    }
+
+    #[test]
+    fn sequence_step_count() {
+        let seq = Sequence {
+            keys: vec![Stroke::default(); 2],
+            steps: 5,
+            template: SequenceTemplate::River(RiverParams {
+                width_m: 1.0,
+                depth_m: 1.0,
+                fill: None,
+            }),
+            ramp: vec![],
+        };
+        assert_eq!(seq.step_count(), 7);
+        let four = Sequence {
+            keys: vec![Stroke::default(); 4],
+            steps: 3,
+            ..seq
+        };
+        assert_eq!(four.step_count(), 13);
+    }
+}

@@ -1,0 +1,186 @@
+//! Reading and writing scene files by extension, and atomic saves.
+
+use std::fs;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::error::Error;
+use crate::gsk::{scene_from_gsk, scene_to_gsk};
+use crate::json::{scene_from_json, scene_to_json};
+use crate::scene::Scene;
+
+/// The two scene file formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SceneFormat {
+    /// Scene JSON (`.json`).
+    Json,
+    /// The binary container (`.gsk`).
+    Gsk,
+}
+
+impl SceneFormat {
+    /// The format a path's extension names.
+    pub fn of_path(path: &Path) -> Result<SceneFormat, Error> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("json") => Ok(SceneFormat::Json),
+            Some("gsk") => Ok(SceneFormat::Gsk),
+            _ => Err(in_file(
+                path,
+                Error::NotAScene("scene files end in .json or .gsk".into()),
+            )),
+        }
+    }
+}
+
+fn in_file(path: &Path, error: Error) -> Error {
+    Error::InFile {
+        path: path.to_path_buf(),
+        error: Box::new(error),
+    }
+}
+
+/// Reads a scene file (`.json` or `.gsk`). Every error names the file.
+pub fn load_scene(path: &Path) -> Result<Scene, Error> {
+    let format = SceneFormat::of_path(path)?;
+    let bytes = fs::read(path).map_err(|e| in_file(path, e.into()))?;
+    let scene = match format {
+        SceneFormat::Json => {
+            let text = std::str::from_utf8(&bytes).map_err(|e| {
+                in_file(
+                    path,
+                    Error::NotAScene(format!("the file is not UTF-8 text ({e})")),
+                )
+            })?;
+            scene_from_json(text)
+        }
+        SceneFormat::Gsk => scene_from_gsk(&bytes).map(|g| g.scene),
+    };
+    scene.map_err(|e| in_file(path, e))
+}
+
+/// Writes a scene file in the format its extension names, atomically: the old file stays
+/// intact until the new one is complete on disk.
+pub fn save_scene(path: &Path, scene: &Scene) -> Result<(), Error> {
+    let bytes = match SceneFormat::of_path(path)? {
+        SceneFormat::Json => scene_to_json(scene).into_bytes(),
+        SceneFormat::Gsk => scene_to_gsk(scene).map_err(|e| in_file(path, e))?,
+    };
+    write_atomic(path, &bytes)
+}
+
+/// Writes `bytes` to `path` atomically: into a temporary file in the same folder, flushed to
+/// disk, then renamed over the target (and the folder flushed where the system allows). On
+/// any failure, a full disk included, the target is untouched and the temporary file removed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    write_atomic_with(path, |file| file.write_all(bytes))
+}
+
+fn write_atomic_with(
+    path: &Path,
+    write: impl FnOnce(&mut fs::File) -> std::io::Result<()>,
+) -> Result<(), Error> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let name = path
+        .file_name()
+        .ok_or_else(|| in_file(path, Error::NotAScene("the path names no file".into())))?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let temp = dir.join(format!(
+        ".{}.tmp-{}-{}",
+        name.to_string_lossy(),
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let result = (|| {
+        let mut file = fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&temp)?;
+        write(&mut file)?;
+        file.sync_all()?;
+        drop(file);
+        fs::rename(&temp, path)?;
+        sync_dir(&dir)
+    })();
+    if result.is_err() {
+        // Best effort: the temporary file may not exist if creating it failed.
+        let _ = fs::remove_file(&temp);
+    }
+    result.map_err(|e| in_file(path, e.into()))
+}
+
+#[cfg(unix)]
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    fs::File::open(dir)?.sync_all()
+}
+
+#[cfg(not(unix))]
+fn sync_dir(_dir: &Path) -> std::io::Result<()> {
+    // Windows cannot open a folder as a file; NTFS orders the rename after the data.
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn temp_dir(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("geosketch-file-{name}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_failed_write_leaves_the_target_alone() {
+        let dir = temp_dir("fail");
+        let target = dir.join("scene.json");
+        fs::write(&target, b"old").unwrap();
+        let err = write_atomic_with(&target, |f| {
+            f.write_all(b"half")?;
+            Err(std::io::Error::new(
+                std::io::ErrorKind::StorageFull,
+                "no space left on device",
+            ))
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("no space left"), "{err}");
+        assert!(err.to_string().contains("scene.json"), "{err}");
+        assert_eq!(fs::read(&target).unwrap(), b"old");
+        let leftovers: Vec<_> = fs::read_dir(&dir).unwrap().collect();
+        assert_eq!(leftovers.len(), 1, "the temporary file was not removed");
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn writes_replace_the_target() {
+        let dir = temp_dir("ok");
+        let target = dir.join("scene.gsk");
+        write_atomic(&target, b"one").unwrap();
+        write_atomic(&target, b"two").unwrap();
+        assert_eq!(fs::read(&target).unwrap(), b"two");
+        assert_eq!(fs::read_dir(&dir).unwrap().count(), 1);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_missing_folder_is_a_clear_error() {
+        let e = write_atomic(Path::new("/nonexistent-geosketch-dir/x.json"), b"x").unwrap_err();
+        assert!(e.to_string().contains("x.json"), "{e}");
+    }
+
+    #[test]
+    fn unknown_extensions_are_refused() {
+        let e = load_scene(Path::new("scene.txt")).unwrap_err().to_string();
+        assert!(e.contains(".json or .gsk"), "{e}");
+    }
+}

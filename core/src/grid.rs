@@ -1,0 +1,300 @@
+//! The grid of columns over the box, and its tiles: the unit of incremental work.
+
+use serde::{Deserialize, Serialize};
+
+use crate::stroke::Rect;
+
+/// Columns per tile side. A tile is `TILE_SIZE x TILE_SIZE` columns (smaller at the east and
+/// north edges when the grid is not a multiple of it).
+pub const TILE_SIZE: u32 = 32;
+
+/// The most columns a grid may have along one side.
+pub const MAX_COLUMNS: u32 = 2048;
+
+/// The model's box and its columns. The box is `[0, Lx] x [0, Ly] x [0, Lz]` metres with the
+/// origin at the south-west floor corner; column `(i, j)` stands at the centre of cell
+/// `[i dx, (i+1) dx] x [j dy, (j+1) dy]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Grid {
+    /// Columns along x (east) and y (north).
+    pub columns: [u32; 2],
+    /// Box size `[Lx, Ly, Lz]` in metres.
+    pub size_m: [f64; 3],
+}
+
+/// A tile index, row-major over the tile grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct TileId(pub u32);
+
+/// The columns of one tile: `i0..i1` along x and `j0..j1` along y.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TileColumns {
+    /// First column along x.
+    pub i0: u32,
+    /// One past the last column along x.
+    pub i1: u32,
+    /// First column along y.
+    pub j0: u32,
+    /// One past the last column along y.
+    pub j1: u32,
+}
+
+impl TileColumns {
+    /// Columns along x.
+    pub fn width(&self) -> u32 {
+        self.i1 - self.i0
+    }
+
+    /// Columns along y.
+    pub fn height(&self) -> u32 {
+        self.j1 - self.j0
+    }
+
+    /// Number of columns.
+    pub fn count(&self) -> usize {
+        (self.width() * self.height()) as usize
+    }
+}
+
+impl Grid {
+    /// Width and depth of one cell, in metres.
+    pub fn cell_size_m(&self) -> [f64; 2] {
+        [
+            self.size_m[0] / f64::from(self.columns[0]),
+            self.size_m[1] / f64::from(self.columns[1]),
+        ]
+    }
+
+    /// Area of one cell in square metres.
+    pub fn cell_area_m2(&self) -> f64 {
+        let [dx, dy] = self.cell_size_m();
+        dx * dy
+    }
+
+    /// Number of columns.
+    pub fn column_count(&self) -> usize {
+        self.columns[0] as usize * self.columns[1] as usize
+    }
+
+    /// Map position of the centre of column `(i, j)`.
+    #[inline]
+    pub fn column_center(&self, i: u32, j: u32) -> [f64; 2] {
+        let [dx, dy] = self.cell_size_m();
+        [(f64::from(i) + 0.5) * dx, (f64::from(j) + 0.5) * dy]
+    }
+
+    /// The column whose cell contains the map point, or `None` outside the box. A point on
+    /// the east or north edge belongs to the last column.
+    pub fn column_containing(&self, x: f64, y: f64) -> Option<(u32, u32)> {
+        if !(0.0..=self.size_m[0]).contains(&x) || !(0.0..=self.size_m[1]).contains(&y) {
+            return None;
+        }
+        let [dx, dy] = self.cell_size_m();
+        let i = ((x / dx) as u32).min(self.columns[0] - 1);
+        let j = ((y / dy) as u32).min(self.columns[1] - 1);
+        Some((i, j))
+    }
+
+    /// Tiles along x and y.
+    pub fn tiles(&self) -> [u32; 2] {
+        [
+            self.columns[0].div_ceil(TILE_SIZE),
+            self.columns[1].div_ceil(TILE_SIZE),
+        ]
+    }
+
+    /// Number of tiles.
+    pub fn tile_count(&self) -> usize {
+        let [tx, ty] = self.tiles();
+        tx as usize * ty as usize
+    }
+
+    /// The columns of a tile.
+    pub fn tile_columns(&self, tile: TileId) -> TileColumns {
+        let tx = self.tiles()[0];
+        let (ti, tj) = (tile.0 % tx, tile.0 / tx);
+        TileColumns {
+            i0: ti * TILE_SIZE,
+            i1: ((ti + 1) * TILE_SIZE).min(self.columns[0]),
+            j0: tj * TILE_SIZE,
+            j1: ((tj + 1) * TILE_SIZE).min(self.columns[1]),
+        }
+    }
+
+    /// The tile holding column `(i, j)` and the column's index inside the tile (row-major).
+    #[inline]
+    pub fn tile_of(&self, i: u32, j: u32) -> (TileId, usize) {
+        let tx = self.tiles()[0];
+        let tile = TileId((j / TILE_SIZE) * tx + i / TILE_SIZE);
+        let cols = self.tile_columns(tile);
+        let local = (j - cols.j0) * cols.width() + (i - cols.i0);
+        (tile, local as usize)
+    }
+
+    /// The rectangle spanned by the column centres of a tile. Anything that changes no column
+    /// centre in it leaves the tile alone.
+    pub fn tile_rect(&self, tile: TileId) -> Rect {
+        let c = self.tile_columns(tile);
+        Rect::new(
+            self.column_center(c.i0, c.j0),
+            self.column_center(c.i1 - 1, c.j1 - 1),
+        )
+    }
+
+    /// The range of column indices along `axis` whose centres lie in `[lo, hi]`, clamped to the
+    /// grid; empty (`start >= end`) when there are none.
+    fn column_range(&self, axis: usize, lo: f64, hi: f64) -> std::ops::Range<u32> {
+        let d = self.cell_size_m()[axis];
+        let n = self.columns[axis];
+        // Centre k is at (k + 0.5) d, so it lies in [lo, hi] for k in [lo/d - 0.5, hi/d - 0.5].
+        let first = (lo / d - 0.5).ceil().max(0.0);
+        let last = (hi / d - 0.5).floor();
+        if first.is_nan() || last.is_nan() || first > last || last < 0.0 || first >= f64::from(n) {
+            return 0..0;
+        }
+        (first as u32)..((last as u32).min(n - 1) + 1)
+    }
+
+    /// Every tile with at least one column centre inside `rect`.
+    pub fn tiles_touching(&self, rect: &Rect) -> TileSet {
+        let mut set = TileSet::empty(self);
+        if rect.is_empty() {
+            return set;
+        }
+        let xs = self.column_range(0, rect.min[0], rect.max[0]);
+        let ys = self.column_range(1, rect.min[1], rect.max[1]);
+        if xs.is_empty() || ys.is_empty() {
+            return set;
+        }
+        let tx = self.tiles()[0];
+        for tj in ys.start / TILE_SIZE..=(ys.end - 1) / TILE_SIZE {
+            for ti in xs.start / TILE_SIZE..=(xs.end - 1) / TILE_SIZE {
+                set.insert(TileId(tj * tx + ti));
+            }
+        }
+        set
+    }
+}
+
+/// A set of tiles of one grid, as a bit set.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TileSet {
+    words: Vec<u64>,
+    len: usize,
+}
+
+impl TileSet {
+    /// No tile of `grid`.
+    pub fn empty(grid: &Grid) -> Self {
+        let len = grid.tile_count();
+        Self {
+            words: vec![0; len.div_ceil(64)],
+            len,
+        }
+    }
+
+    /// Every tile of `grid`.
+    pub fn all(grid: &Grid) -> Self {
+        let mut set = Self::empty(grid);
+        for t in 0..set.len {
+            set.words[t / 64] |= 1 << (t % 64);
+        }
+        set
+    }
+
+    /// Adds a tile.
+    pub fn insert(&mut self, tile: TileId) {
+        let t = tile.0 as usize;
+        debug_assert!(t < self.len);
+        self.words[t / 64] |= 1 << (t % 64);
+    }
+
+    /// True when the tile is in the set.
+    #[inline]
+    pub fn contains(&self, tile: TileId) -> bool {
+        let t = tile.0 as usize;
+        t < self.len && self.words[t / 64] & (1 << (t % 64)) != 0
+    }
+
+    /// Adds every tile of `other`.
+    pub fn union_with(&mut self, other: &TileSet) {
+        debug_assert_eq!(self.len, other.len);
+        for (w, o) in self.words.iter_mut().zip(&other.words) {
+            *w |= o;
+        }
+    }
+
+    /// Number of tiles in the set.
+    pub fn count(&self) -> usize {
+        self.words.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
+    /// True when no tile is in the set.
+    pub fn is_empty(&self) -> bool {
+        self.words.iter().all(|&w| w == 0)
+    }
+
+    /// The tiles in ascending order.
+    pub fn iter(&self) -> impl Iterator<Item = TileId> + '_ {
+        (0..self.len)
+            .filter(|&t| self.words[t / 64] & (1 << (t % 64)) != 0)
+            .map(|t| TileId(t as u32))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid() -> Grid {
+        Grid {
+            columns: [70, 40],
+            size_m: [700.0, 400.0, 100.0],
+        }
+    }
+
+    #[test]
+    fn tiles_cover_the_grid_once() {
+        let g = grid();
+        assert_eq!(g.tiles(), [3, 2]);
+        let mut seen = vec![0u8; g.column_count()];
+        for t in 0..g.tile_count() as u32 {
+            let c = g.tile_columns(TileId(t));
+            for j in c.j0..c.j1 {
+                for i in c.i0..c.i1 {
+                    seen[(j * 70 + i) as usize] += 1;
+                    assert_eq!(g.tile_of(i, j).0, TileId(t));
+                }
+            }
+        }
+        assert!(seen.iter().all(|&n| n == 1));
+    }
+
+    #[test]
+    fn column_lookup() {
+        let g = grid();
+        assert_eq!(g.column_containing(0.0, 0.0), Some((0, 0)));
+        assert_eq!(g.column_containing(15.0, 25.0), Some((1, 2)));
+        assert_eq!(g.column_containing(700.0, 400.0), Some((69, 39)));
+        assert_eq!(g.column_containing(-1.0, 0.0), None);
+        assert_eq!(g.column_containing(f64::NAN, 0.0), None);
+        assert_eq!(g.column_center(0, 0), [5.0, 5.0]);
+    }
+
+    #[test]
+    fn tiles_touching_uses_column_centres() {
+        let g = grid();
+        // Column centres are at 5, 15, ...; tile 1 starts at column 32 (centre 325).
+        let r = Rect::new([320.0, 0.0], [324.0, 10.0]);
+        assert!(g.tiles_touching(&r).is_empty());
+        let r = Rect::new([320.0, 0.0], [325.0, 10.0]);
+        let s = g.tiles_touching(&r);
+        assert_eq!(s.iter().collect::<Vec<_>>(), vec![TileId(1)]);
+        let all = g.tiles_touching(&Rect::new([-1e9, -1e9], [1e9, 1e9]));
+        assert_eq!(all, TileSet::all(&g));
+        assert!(
+            g.tiles_touching(&Rect::new([800.0, 0.0], [900.0, 10.0]))
+                .is_empty()
+        );
+    }
+}

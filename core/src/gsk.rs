@@ -1,0 +1,260 @@
+//! `.gsk`, the compact binary scene file: a checked container around a postcard payload.
+//!
+//! Postcard alone carries no integrity: a third of randomly damaged postcard scenes still
+//! decode, into a different scene. So every byte of a `.gsk` file is covered by a CRC-32.
+//! Layout (integers little-endian):
+//!
+//! ```text
+//! 0   8  signature     89 'G' 'S' 'K' 0D 0A 1A 0A  (PNG-style: catches 7-bit and line-ending damage)
+//! 8   2  read version  a reader refuses a file whose read version is newer than it knows
+//! 10  2  write version a file whose write version is newer opens read-only
+//! 12  4  flags         reserved, 0
+//! 16  4  CRC-32 of bytes 0..16
+//! 20     sections until "ENDS":
+//!        tag [4]  ASCII; an upper-case first letter marks a section a reader must understand,
+//!                 a lower-case one a section it may skip
+//!        len u32  payload length
+//!        payload
+//!        crc u32  CRC-32 of tag, len and payload
+//! ```
+//!
+//! Version 1 has two sections: `SCEN` (the postcard-encoded [`Scene`]) and `ENDS` (empty; a
+//! file without it was cut short).
+
+use crate::error::Error;
+use crate::scene::Scene;
+
+/// The signature at the start of every `.gsk` file.
+pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
+
+/// The container version this build reads and writes.
+pub const FORMAT_VERSION: u16 = 1;
+
+const HEADER_LEN: usize = 20;
+const TAG_SCENE: [u8; 4] = *b"SCEN";
+const TAG_END: [u8; 4] = *b"ENDS";
+
+/// A decoded `.gsk` file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GskScene {
+    /// The scene.
+    pub scene: Scene,
+    /// True when a newer geosketch wrote the file with features this build would not keep:
+    /// it can be viewed, but saving over it would lose them.
+    pub read_only: bool,
+}
+
+/// Encodes a scene as `.gsk` bytes.
+pub fn scene_to_gsk(scene: &Scene) -> Result<Vec<u8>, Error> {
+    let payload = postcard::to_stdvec(scene)
+        .map_err(|e| Error::Damaged(format!("the scene cannot be encoded: {e}")))?;
+    let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + 24);
+    out.extend_from_slice(&SIGNATURE);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&0u32.to_le_bytes());
+    let crc = crc32fast::hash(&out);
+    out.extend_from_slice(&crc.to_le_bytes());
+    push_section(&mut out, TAG_SCENE, &payload)?;
+    push_section(&mut out, TAG_END, &[])?;
+    Ok(out)
+}
+
+fn push_section(out: &mut Vec<u8>, tag: [u8; 4], payload: &[u8]) -> Result<(), Error> {
+    let len = u32::try_from(payload.len())
+        .map_err(|_| Error::Damaged("the scene is larger than 4 GiB".into()))?;
+    let start = out.len();
+    out.extend_from_slice(&tag);
+    out.extend_from_slice(&len.to_le_bytes());
+    out.extend_from_slice(payload);
+    let crc = crc32fast::hash(&out[start..]);
+    out.extend_from_slice(&crc.to_le_bytes());
+    Ok(())
+}
+
+fn u16_at(bytes: &[u8], at: usize) -> u16 {
+    u16::from_le_bytes([bytes[at], bytes[at + 1]])
+}
+
+fn u32_at(bytes: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
+}
+
+/// Decodes `.gsk` bytes. A damaged, truncated or newer file is an error that says which; it
+/// never yields a scene that differs from the one written.
+pub fn scene_from_gsk(bytes: &[u8]) -> Result<GskScene, Error> {
+    if bytes.len() < SIGNATURE.len() || bytes[..4] != SIGNATURE[..4] {
+        return Err(Error::NotAScene(
+            "the file does not start with the .gsk signature".into(),
+        ));
+    }
+    if bytes[..8] != SIGNATURE {
+        return Err(Error::Damaged(
+            "the signature is altered (was the file transferred as text?)".into(),
+        ));
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(Error::Damaged("truncated inside the header".into()));
+    }
+    if crc32fast::hash(&bytes[..16]) != u32_at(bytes, 16) {
+        return Err(Error::Damaged("the header checksum does not match".into()));
+    }
+    let read_version = u16_at(bytes, 8);
+    let write_version = u16_at(bytes, 10);
+    if read_version > FORMAT_VERSION {
+        return Err(Error::Newer(format!(
+            "format version {read_version}; this build reads version {FORMAT_VERSION}"
+        )));
+    }
+    if u32_at(bytes, 12) != 0 {
+        return Err(Error::Newer(
+            "the file uses header flags this build does not know".into(),
+        ));
+    }
+
+    let mut at = HEADER_LEN;
+    let mut scene = None;
+    loop {
+        if bytes.len() - at < 8 {
+            return Err(Error::Damaged(format!(
+                "truncated at byte {at}: the file ends before its end marker"
+            )));
+        }
+        let tag: [u8; 4] = [bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]];
+        let len = u32_at(bytes, at + 4) as usize;
+        let name = String::from_utf8_lossy(&tag).into_owned();
+        let available = bytes.len() - at - 8;
+        if available < 4 || len > available - 4 {
+            return Err(Error::Damaged(format!(
+                "truncated: section {name:?} at byte {at} claims {len} bytes, the file holds {}",
+                available.saturating_sub(4)
+            )));
+        }
+        let end = at + 8 + len;
+        if crc32fast::hash(&bytes[at..end]) != u32_at(bytes, end) {
+            return Err(Error::Damaged(format!(
+                "section {name:?} at byte {at} fails its checksum"
+            )));
+        }
+        let payload = &bytes[at + 8..end];
+        at = end + 4;
+        match tag {
+            TAG_END => {
+                if at != bytes.len() {
+                    return Err(Error::Damaged(format!(
+                        "{} bytes follow the end marker",
+                        bytes.len() - at
+                    )));
+                }
+                break;
+            }
+            TAG_SCENE => {
+                if scene.is_some() {
+                    return Err(Error::Damaged("the file holds two scenes".into()));
+                }
+                let (decoded, rest) = postcard::take_from_bytes::<Scene>(payload)
+                    .map_err(|e| Error::Damaged(format!("the scene does not decode: {e}")))?;
+                if !rest.is_empty() {
+                    return Err(Error::Damaged(format!(
+                        "{} unexplained bytes after the scene",
+                        rest.len()
+                    )));
+                }
+                scene = Some(decoded);
+            }
+            _ if tag[0].is_ascii_lowercase() => {} // an optional section of a newer build
+            _ => {
+                return Err(Error::Newer(format!(
+                    "it holds a section {name:?} this build does not know"
+                )));
+            }
+        }
+    }
+    let scene = scene.ok_or_else(|| Error::Damaged("the file holds no scene".into()))?;
+    scene.validate()?;
+    Ok(GskScene {
+        scene,
+        read_only: write_version > FORMAT_VERSION,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::json::scene_from_json;
+
+    fn scene() -> Scene {
+        scene_from_json(
+            r##"{"geosketch": 1, "grid": {"columns": [8, 8], "size": [100, 100, 50]},
+            "materials": [{"name": "sand", "color": "#e6c35c"}],
+            "events": [{"kind": "layer", "thickness": 5, "material": "sand"},
+                       {"kind": "river", "path": [[0, 50], [100, 50, 0.8]], "width": 20, "depth": 3}]}"##,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn round_trip() {
+        let s = scene();
+        let bytes = scene_to_gsk(&s).unwrap();
+        let back = scene_from_gsk(&bytes).unwrap();
+        assert_eq!(back.scene, s);
+        assert!(!back.read_only);
+    }
+
+    #[test]
+    fn every_truncation_is_an_error() {
+        let bytes = scene_to_gsk(&scene()).unwrap();
+        for n in 0..bytes.len() {
+            assert!(scene_from_gsk(&bytes[..n]).is_err(), "prefix of {n} bytes");
+        }
+    }
+
+    #[test]
+    fn newer_versions_are_named() {
+        let mut bytes = scene_to_gsk(&scene()).unwrap();
+        bytes[8] = 2;
+        let crc = crc32fast::hash(&bytes[..16]);
+        bytes[16..20].copy_from_slice(&crc.to_le_bytes());
+        let e = scene_from_gsk(&bytes).unwrap_err().to_string();
+        assert!(
+            e.contains("newer geosketch") && e.contains("format version 2"),
+            "{e}"
+        );
+
+        // A newer writer whose files this build can still read: read-only.
+        let mut bytes = scene_to_gsk(&scene()).unwrap();
+        bytes[10] = 3;
+        let crc = crc32fast::hash(&bytes[..16]);
+        bytes[16..20].copy_from_slice(&crc.to_le_bytes());
+        assert!(scene_from_gsk(&bytes).unwrap().read_only);
+    }
+
+    #[test]
+    fn optional_sections_are_skipped_and_unknown_critical_ones_refused() {
+        let s = scene();
+        let bytes = scene_to_gsk(&s).unwrap();
+        let end = bytes.len() - 12; // the ENDS section is 12 bytes
+        let with = |tag: [u8; 4]| {
+            let mut out = bytes[..end].to_vec();
+            push_section(&mut out, tag, b"later").unwrap();
+            out.extend_from_slice(&bytes[end..]);
+            out
+        };
+        assert_eq!(scene_from_gsk(&with(*b"thmb")).unwrap().scene, s);
+        let e = scene_from_gsk(&with(*b"FALT")).unwrap_err().to_string();
+        assert!(e.contains("\"FALT\""), "{e}");
+    }
+
+    #[test]
+    fn text_and_json_are_not_scenes() {
+        let e = scene_from_gsk(b"{\"geosketch\": 1}")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a geosketch scene"), "{e}");
+        let mut bytes = scene_to_gsk(&scene()).unwrap();
+        bytes.remove(4); // CR stripped by a text transfer
+        let e = scene_from_gsk(&bytes).unwrap_err().to_string();
+        assert!(e.contains("signature"), "{e}");
+    }
+}

@@ -1,0 +1,838 @@
+//! Imprints: events turned into what each column needs, the relative value `r` of Paper B's
+//! relative layers, one imprint per step of the event.
+//!
+//! Relative values are computed a tile at a time, with the stroke segments culled to those
+//! that can matter inside the tile.
+
+use std::f64::consts::PI;
+
+use crate::column::{ColumnLayer, LayerId};
+use crate::event::{AreaParams, Event, EventKind, RiverParams, SequenceTemplate, pressure_scale};
+use crate::grid::{Grid, TileColumns, TileSet};
+use crate::material::{Material, MaterialId};
+use crate::stroke::{
+    Rect, Stroke, crossing_x, inscribed_radius, point_segment_sq, rect_segment_max_distance,
+    rect_segment_min_distance,
+};
+
+/// The rectangle that contains every point.
+const EVERYWHERE: Rect = Rect::new([f64::NEG_INFINITY; 2], [f64::INFINITY; 2]);
+
+/// The number of points key curves of a sequence are resampled to: enough to follow a
+/// hand-drawn curve (four per sketched point), within bounds that keep evaluation cheap.
+fn sequence_resolution(keys: &[Stroke]) -> usize {
+    let most = keys.iter().map(Stroke::len).max().unwrap_or(0);
+    (most * 4).clamp(64, 1024)
+}
+
+/// An event, prepared for evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Prepared {
+    pub(crate) imprints: Vec<Imprint>,
+}
+
+/// One step of an event: a relative value per column and the layer it deposits or fills.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Imprint {
+    /// The layer deposited (`r > 0`) or filled (`r < 0`), if any.
+    pub(crate) layer: Option<ColumnLayer>,
+    /// Outside this rectangle the relative value is zero.
+    pub(crate) rect: Rect,
+    /// The tiles with a column where the relative value can be non-zero.
+    pub(crate) tiles: TileSet,
+    pub(crate) shape: Shape,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Shape {
+    /// The same value everywhere.
+    Constant(f64),
+    /// A channel along segments: `h = -alpha (1 + cos(pi d / r)) / 2` for `d < r`.
+    River(RiverShape),
+    /// A closed contour: `h = alpha (1 - cos(pi d / d_max)) / 2` inside.
+    Area(AreaShape),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct RiverShape {
+    pub(crate) segments: Vec<RiverSegment>,
+    /// Half the channel width, Paper B's `r`.
+    pub(crate) half_width: f64,
+}
+
+/// A centreline segment with the channel depth at both ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct RiverSegment {
+    /// Which of the river's paths the segment belongs to; segments are stored path by path.
+    pub(crate) path: u32,
+    pub(crate) a: [f64; 2],
+    pub(crate) b: [f64; 2],
+    pub(crate) depth_a: f64,
+    pub(crate) depth_b: f64,
+}
+
+impl RiverSegment {
+    fn key(&self) -> [u64; 7] {
+        [
+            u64::from(self.path),
+            self.a[0].to_bits(),
+            self.a[1].to_bits(),
+            self.b[0].to_bits(),
+            self.b[1].to_bits(),
+            self.depth_a.to_bits(),
+            self.depth_b.to_bits(),
+        ]
+    }
+
+    fn rect(&self, margin: f64) -> Rect {
+        Rect::EMPTY
+            .including(self.a)
+            .including(self.b)
+            .grown(margin)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct AreaShape {
+    /// The contour, closed implicitly.
+    pub(crate) contour: Vec<[f64; 2]>,
+    /// Signed amplitude: positive deposits, negative erodes.
+    pub(crate) alpha: f64,
+    /// Largest distance from an inside point to the contour.
+    pub(crate) d_max: f64,
+}
+
+/// The smaller of two numbers that are not NaN. `f64::min` also handles NaN, which costs a
+/// few instructions more in the innermost loops; validated scenes hold no NaN.
+#[inline]
+fn fmin(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
+/// The larger of two numbers that are not NaN; see [`fmin`].
+#[inline]
+fn fmax(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+/// Relative slack when ruling a segment out by its bounding box: the squared gap is computed
+/// with different roundings than the squared distance, so a segment is skipped only when its
+/// box is clearly (by far more than rounding) beyond the distance that could matter. This keeps
+/// the result bit-identical to testing every segment.
+const CULL_MARGIN: f64 = 1e-9;
+
+/// Squared distance from `p` to the bounding box of the segment `a`-`b`, a lower bound of the
+/// squared distance to the segment.
+#[inline]
+fn box_gap_sq(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let gx = fmax(fmax(fmin(a[0], b[0]) - p[0], p[0] - fmax(a[0], b[0])), 0.0);
+    let gy = fmax(fmax(fmin(a[1], b[1]) - p[1], p[1] - fmax(a[1], b[1])), 0.0);
+    gx * gx + gy * gy
+}
+
+/// The relative value of a river at distance `d` from a segment where the depth is `depth`.
+#[inline]
+pub(crate) fn river_profile(depth: f64, d: f64, half_width: f64) -> f64 {
+    -depth * (1.0 + (PI * d / half_width).cos()) * 0.5
+}
+
+/// The relative value of an area at distance `d` inside its contour.
+#[inline]
+pub(crate) fn area_profile(alpha: f64, d: f64, d_max: f64) -> f64 {
+    let z = fmin(d / d_max, 1.0);
+    alpha * (1.0 - (PI * z).cos()) * 0.5
+}
+
+impl RiverShape {
+    /// Number of paths (the river and its branches).
+    pub(crate) fn path_count(&self) -> usize {
+        self.segments.last().map_or(0, |s| s.path as usize + 1)
+    }
+
+    /// The relative value at `p` from the given segments (grouped by path, in any order within
+    /// a path): for each path, the profile at the distance to its nearest segment, with the
+    /// depth interpolated at the nearest point (Paper B); where paths overlap, the deepest.
+    ///
+    /// `hints[path]` names a segment to try first (the nearest one of the previous column,
+    /// usually the nearest here too) and is updated; any segment may be named.
+    #[inline]
+    pub(crate) fn value_at(
+        &self,
+        p: [f64; 2],
+        segments: impl Iterator<Item = usize>,
+        hints: &mut [usize],
+    ) -> f64 {
+        let r2 = self.half_width * self.half_width;
+        let mut v = 0.0f64;
+        let mut nearest = Nearest::NONE;
+        for k in segments {
+            let s = &self.segments[k];
+            if s.path != nearest.path {
+                v = self.finish_path(v, &nearest, hints);
+                nearest = Nearest {
+                    path: s.path,
+                    ..Nearest::NONE
+                };
+                if let Some(&hint) = hints.get(s.path as usize)
+                    && hint < self.segments.len()
+                {
+                    self.consider(p, hint, &mut nearest);
+                }
+            }
+            // Only a segment nearer than the best so far, and nearer than the half width, can
+            // change the value; the gap to its bounding box rules most out cheaply.
+            if box_gap_sq(p, s.a, s.b) > fmin(nearest.d2, r2) * (1.0 + CULL_MARGIN) {
+                continue;
+            }
+            self.consider(p, k, &mut nearest);
+        }
+        self.finish_path(v, &nearest, hints)
+    }
+
+    #[inline]
+    fn consider(&self, p: [f64; 2], k: usize, nearest: &mut Nearest) {
+        let s = &self.segments[k];
+        let (d2, t) = point_segment_sq(p, s.a, s.b);
+        // Equal distances go to the earlier segment, so the order in which segments are
+        // considered does not change the result.
+        if d2 < nearest.d2 || (d2 == nearest.d2 && k < nearest.segment) {
+            nearest.d2 = d2;
+            nearest.segment = k;
+            nearest.t = t;
+        }
+    }
+
+    #[inline]
+    fn finish_path(&self, v: f64, nearest: &Nearest, hints: &mut [usize]) -> f64 {
+        if nearest.d2 < f64::INFINITY
+            && let Some(h) = hints.get_mut(nearest.path as usize)
+        {
+            *h = nearest.segment;
+        }
+        self.deepest(v, nearest)
+    }
+
+    /// `v`, or the profile of the nearest segment of one path where that is deeper.
+    #[inline]
+    pub(crate) fn deepest(&self, v: f64, nearest: &Nearest) -> f64 {
+        let d = nearest.d2.sqrt();
+        if d < self.half_width {
+            let s = &self.segments[nearest.segment];
+            let depth = s.depth_a + (s.depth_b - s.depth_a) * nearest.t;
+            let h = river_profile(depth, d, self.half_width);
+            if h < v {
+                return h;
+            }
+        }
+        v
+    }
+}
+
+/// The nearest segment of one path found so far.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Nearest {
+    pub(crate) path: u32,
+    pub(crate) d2: f64,
+    pub(crate) segment: usize,
+    pub(crate) t: f64,
+}
+
+impl Nearest {
+    pub(crate) const NONE: Nearest = Nearest {
+        path: u32::MAX,
+        d2: f64::INFINITY,
+        segment: 0,
+        t: 0.0,
+    };
+}
+
+impl AreaShape {
+    fn segment(&self, k: usize) -> ([f64; 2], [f64; 2]) {
+        (self.contour[k], self.contour[(k + 1) % self.contour.len()])
+    }
+
+    /// Even-odd inside test, the same arithmetic as [`Stroke::contains`].
+    pub(crate) fn contains(&self, p: [f64; 2]) -> bool {
+        let mut inside = false;
+        for k in 0..self.contour.len() {
+            let (a, b) = self.segment(k);
+            if let Some(x) = crossing_x(a, b, p[1])
+                && p[0] < x
+            {
+                inside = !inside;
+            }
+        }
+        inside
+    }
+
+    /// The relative value at an inside point `p`, from the given segments.
+    #[inline]
+    pub(crate) fn value_inside(&self, p: [f64; 2], segments: impl Iterator<Item = usize>) -> f64 {
+        let d_max2 = self.d_max * self.d_max;
+        let mut d2 = f64::INFINITY;
+        for k in segments {
+            let (a, b) = self.segment(k);
+            // Beyond d_max the profile is flat, and a segment farther than the nearest so far
+            // changes nothing.
+            if box_gap_sq(p, a, b) > fmin(d2, d_max2) * (1.0 + CULL_MARGIN) {
+                continue;
+            }
+            d2 = fmin(d2, point_segment_sq(p, a, b).0);
+        }
+        area_profile(self.alpha, d2.sqrt(), self.d_max)
+    }
+}
+
+/// Reusable buffers for computing relative values.
+#[derive(Default)]
+pub(crate) struct Scratch {
+    candidates: Vec<usize>,
+    block: Vec<usize>,
+    hints: Vec<usize>,
+    crossings: Vec<f64>,
+    inside: Vec<bool>,
+}
+
+/// A lower bound of the distance between a point of `rect` and the segment `a`-`b`: the gap
+/// between the rectangle and the segment's bounding box. Cheap, and never more than the true
+/// distance, so culling by it keeps every segment that matters.
+#[inline]
+fn gap(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> f64 {
+    let dx = fmax(
+        fmax(
+            rect.min[0] - fmax(a[0], b[0]),
+            fmin(a[0], b[0]) - rect.max[0],
+        ),
+        0.0,
+    );
+    let dy = fmax(
+        fmax(
+            rect.min[1] - fmax(a[1], b[1]),
+            fmin(a[1], b[1]) - rect.max[1],
+        ),
+        0.0,
+    );
+    (dx * dx + dy * dy).sqrt()
+}
+
+/// An upper bound of the largest distance from a point of `rect` to the segment `a`-`b`: the
+/// distance from the farthest corner to the segment's start.
+#[inline]
+fn reach(rect: &Rect, a: [f64; 2]) -> f64 {
+    let dx = fmax((a[0] - rect.min[0]).abs(), (a[0] - rect.max[0]).abs());
+    let dy = fmax((a[1] - rect.min[1]).abs(), (a[1] - rect.max[1]).abs());
+    (dx * dx + dy * dy).sqrt()
+}
+
+/// Columns per side of the blocks a tile is split into for finer segment culling.
+const BLOCK: u32 = 8;
+
+/// The blocks of a tile, with the rectangle spanned by each block's column centres.
+fn blocks(grid: &Grid, cols: TileColumns) -> impl Iterator<Item = (TileColumns, Rect)> + '_ {
+    (cols.j0..cols.j1)
+        .step_by(BLOCK as usize)
+        .flat_map(move |j0| {
+            (cols.i0..cols.i1).step_by(BLOCK as usize).map(move |i0| {
+                let b = TileColumns {
+                    i0,
+                    i1: (i0 + BLOCK).min(cols.i1),
+                    j0,
+                    j1: (j0 + BLOCK).min(cols.j1),
+                };
+                let rect = Rect::new(
+                    grid.column_center(b.i0, b.j0),
+                    grid.column_center(b.i1 - 1, b.j1 - 1),
+                );
+                (b, rect)
+            })
+        })
+}
+
+impl Imprint {
+    /// Writes the relative value of every column of the tile into `out` (row-major over the
+    /// tile) and returns false when all of them are zero.
+    pub(crate) fn relative_values(
+        &self,
+        grid: &Grid,
+        cols: TileColumns,
+        tile_rect: &Rect,
+        out: &mut [f64],
+        scratch: &mut Scratch,
+    ) -> bool {
+        debug_assert_eq!(out.len(), cols.count());
+        match &self.shape {
+            Shape::Constant(v) => {
+                out.fill(*v);
+                *v != 0.0
+            }
+            Shape::River(river) => {
+                // Segments farther than the half width from the tile (then from a block)
+                // cannot reach its columns.
+                let r = river.half_width;
+                let Scratch {
+                    candidates,
+                    block,
+                    hints,
+                    ..
+                } = scratch;
+                hints.clear();
+                hints.resize(river.path_count(), usize::MAX);
+                candidates.clear();
+                candidates.extend((0..river.segments.len()).filter(|&k| {
+                    let s = &river.segments[k];
+                    rect_segment_min_distance(tile_rect, s.a, s.b) < r
+                }));
+                out.fill(0.0);
+                if candidates.is_empty() {
+                    return false;
+                }
+                let mut any = false;
+                let width = cols.width() as usize;
+                for (b, rect) in blocks(grid, cols) {
+                    block.clear();
+                    block.extend(candidates.iter().copied().filter(|&k| {
+                        let s = &river.segments[k];
+                        gap(&rect, s.a, s.b) < r
+                    }));
+                    if block.is_empty() {
+                        continue;
+                    }
+                    // Nearest first (within each path), so that the bounding-box test rules
+                    // out most of the others.
+                    let centre = [
+                        (rect.min[0] + rect.max[0]) / 2.0,
+                        (rect.min[1] + rect.max[1]) / 2.0,
+                    ];
+                    block.sort_by(|&x, &y| {
+                        let (sx, sy) = (&river.segments[x], &river.segments[y]);
+                        sx.path.cmp(&sy.path).then(
+                            box_gap_sq(centre, sx.a, sx.b)
+                                .total_cmp(&box_gap_sq(centre, sy.a, sy.b)),
+                        )
+                    });
+                    for j in b.j0..b.j1 {
+                        for i in b.i0..b.i1 {
+                            let p = grid.column_center(i, j);
+                            let v = river.value_at(p, block.iter().copied(), hints);
+                            any |= v != 0.0;
+                            out[(j - cols.j0) as usize * width + (i - cols.i0) as usize] = v;
+                        }
+                    }
+                }
+                any
+            }
+            Shape::Area(area) => {
+                let count = area.contour.len();
+                let Scratch {
+                    candidates,
+                    block,
+                    crossings,
+                    inside,
+                    ..
+                } = scratch;
+                // The even-odd test a row at a time: the crossings of the row's line with the
+                // contour, then the parity of those east of each column.
+                inside.clear();
+                let mut any_inside = false;
+                for j in cols.j0..cols.j1 {
+                    let y = grid.column_center(cols.i0, j)[1];
+                    crossings.clear();
+                    for k in 0..count {
+                        let (a, b) = area.segment(k);
+                        if let Some(x) = crossing_x(a, b, y) {
+                            crossings.push(x);
+                        }
+                    }
+                    crossings.sort_by(f64::total_cmp);
+                    let mut west = 0; // crossings with x <= the column's x
+                    for i in cols.i0..cols.i1 {
+                        let x = grid.column_center(i, j)[0];
+                        while west < crossings.len() && crossings[west] <= x {
+                            west += 1;
+                        }
+                        let is_inside = (crossings.len() - west) % 2 == 1;
+                        any_inside |= is_inside;
+                        inside.push(is_inside);
+                    }
+                }
+                out.fill(0.0);
+                if !any_inside {
+                    return false;
+                }
+                // Distance culling: every point of a rectangle is within `bound` of some
+                // segment, so segments farther than that from the whole rectangle are never
+                // the nearest; beyond d_max the profile is flat, so they do not matter either.
+                let limit = (0..count)
+                    .map(|k| {
+                        let (a, b) = area.segment(k);
+                        rect_segment_max_distance(tile_rect, a, b)
+                    })
+                    .fold(f64::INFINITY, f64::min)
+                    .min(area.d_max);
+                candidates.clear();
+                candidates.extend((0..count).filter(|&k| {
+                    let (a, b) = area.segment(k);
+                    rect_segment_min_distance(tile_rect, a, b) <= limit
+                }));
+                let mut any = false;
+                let width = cols.width() as usize;
+                for (b, rect) in blocks(grid, cols) {
+                    let limit = candidates
+                        .iter()
+                        .map(|&k| reach(&rect, area.contour[k]))
+                        .fold(f64::INFINITY, f64::min)
+                        .min(area.d_max);
+                    block.clear();
+                    block.extend(candidates.iter().copied().filter(|&k| {
+                        let (a, b) = area.segment(k);
+                        gap(&rect, a, b) <= limit
+                    }));
+                    let centre = [
+                        (rect.min[0] + rect.max[0]) / 2.0,
+                        (rect.min[1] + rect.max[1]) / 2.0,
+                    ];
+                    block.sort_by(|&x, &y| {
+                        let (xa, xb) = area.segment(x);
+                        let (ya, yb) = area.segment(y);
+                        box_gap_sq(centre, xa, xb).total_cmp(&box_gap_sq(centre, ya, yb))
+                    });
+                    for j in b.j0..b.j1 {
+                        for i in b.i0..b.i1 {
+                            let n = (j - cols.j0) as usize * width + (i - cols.i0) as usize;
+                            if inside[n] {
+                                let p = grid.column_center(i, j);
+                                let v = area.value_inside(p, block.iter().copied());
+                                any |= v != 0.0;
+                                out[n] = v;
+                            }
+                        }
+                    }
+                }
+                any
+            }
+        }
+    }
+
+    /// The relative value at a single map point, from every segment (no culling). The
+    /// reference the tiled evaluation is held to.
+    pub(crate) fn value_at(&self, p: [f64; 2]) -> f64 {
+        match &self.shape {
+            Shape::Constant(v) => *v,
+            Shape::River(river) => {
+                let mut hints = vec![usize::MAX; river.path_count()];
+                river.value_at(p, 0..river.segments.len(), &mut hints)
+            }
+            Shape::Area(area) => {
+                if area.contains(p) {
+                    area.value_inside(p, 0..area.contour.len())
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+}
+
+impl Prepared {
+    /// Prepares an event of a validated scene on `grid`.
+    pub(crate) fn new(event: &Event, materials: &[Material], grid: &Grid) -> Prepared {
+        let layer = |step: usize, material: Option<MaterialId>| {
+            material.map(|m| ColumnLayer {
+                id: LayerId {
+                    event: event.uid,
+                    step: step as u16,
+                },
+                water: materials[m.0 as usize].is_water(),
+            })
+        };
+        let imprints = match &event.kind {
+            EventKind::Layer(l) => vec![Imprint {
+                layer: layer(0, Some(l.material)),
+                rect: EVERYWHERE,
+                tiles: TileSet::all(grid),
+                shape: Shape::Constant(l.thickness_m),
+            }],
+            EventKind::River(r) => vec![river_imprint(
+                grid,
+                &r.paths,
+                &r.params,
+                layer(0, r.params.fill),
+            )],
+            EventKind::Area(a) => area_imprint(grid, &a.contour, &a.params, |m| layer(0, m))
+                .into_iter()
+                .collect(),
+            EventKind::Sequence(s) => {
+                let closed = matches!(s.template, SequenceTemplate::Area(_));
+                sequence_curves(&s.keys, s.steps, closed)
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(step, curve)| match &s.template {
+                        SequenceTemplate::River(p) => Some(river_imprint(
+                            grid,
+                            std::slice::from_ref(curve),
+                            p,
+                            layer(step, p.fill),
+                        )),
+                        SequenceTemplate::Area(p) => {
+                            area_imprint(grid, curve, p, |m| layer(step, m))
+                        }
+                    })
+                    .collect()
+            }
+            EventKind::Sea(_) => Vec::new(),
+        };
+        Prepared { imprints }
+    }
+
+    /// Every tile whose columns the event can change.
+    pub(crate) fn influence(&self, grid: &Grid) -> TileSet {
+        let mut set = TileSet::empty(grid);
+        for imprint in &self.imprints {
+            set.union_with(&imprint.tiles);
+        }
+        set
+    }
+
+    /// The tiles whose columns can differ between the event prepared as `old` and as `new`.
+    /// The union of both influences in general; for a river whose width, fill and layers stay,
+    /// only the tiles near segments that were added or removed (the live preview of a river
+    /// being drawn touches the tiles around its newest segment only).
+    pub(crate) fn changed_tiles(grid: &Grid, old: &Prepared, new: &Prepared) -> TileSet {
+        let mut set = TileSet::empty(grid);
+        if old.imprints.len() == new.imprints.len() {
+            for (o, n) in old.imprints.iter().zip(&new.imprints) {
+                match (&o.shape, &n.shape) {
+                    _ if o == n => {}
+                    (Shape::River(ro), Shape::River(rn))
+                        if o.layer == n.layer && ro.half_width == rn.half_width =>
+                    {
+                        for s in segment_difference(&ro.segments, &rn.segments) {
+                            set.union_with(&grid.tiles_touching(&s.rect(ro.half_width)));
+                        }
+                    }
+                    _ => {
+                        set.union_with(&o.tiles);
+                        set.union_with(&n.tiles);
+                    }
+                }
+            }
+        } else {
+            set.union_with(&old.influence(grid));
+            set.union_with(&new.influence(grid));
+        }
+        set
+    }
+}
+
+/// The segments in one list and not the other, counted as multisets.
+fn segment_difference(a: &[RiverSegment], b: &[RiverSegment]) -> Vec<RiverSegment> {
+    let mut ka: Vec<_> = a.iter().map(|s| (s.key(), *s)).collect();
+    let mut kb: Vec<_> = b.iter().map(|s| (s.key(), *s)).collect();
+    ka.sort_by_key(|(k, _)| *k);
+    kb.sort_by_key(|(k, _)| *k);
+    let (mut i, mut j) = (0, 0);
+    let mut out = Vec::new();
+    while i < ka.len() || j < kb.len() {
+        match (ka.get(i), kb.get(j)) {
+            (Some(x), Some(y)) if x.0 == y.0 => {
+                i += 1;
+                j += 1;
+            }
+            (Some(x), Some(y)) if x.0 < y.0 => {
+                out.push(x.1);
+                i += 1;
+            }
+            (Some(_), Some(y)) => {
+                out.push(y.1);
+                j += 1;
+            }
+            (Some(x), None) => {
+                out.push(x.1);
+                i += 1;
+            }
+            (None, Some(y)) => {
+                out.push(y.1);
+                j += 1;
+            }
+            (None, None) => break,
+        }
+    }
+    out
+}
+
+fn river_imprint(
+    grid: &Grid,
+    paths: &[Stroke],
+    params: &RiverParams,
+    layer: Option<ColumnLayer>,
+) -> Imprint {
+    let half_width = params.width_m / 2.0;
+    let mut segments = Vec::new();
+    let mut bbox = Rect::EMPTY;
+    for (k, path) in paths.iter().enumerate() {
+        bbox = bbox.union(&path.bbox());
+        for (a, b) in path.segments(false) {
+            segments.push(RiverSegment {
+                path: k as u32,
+                a: a.pos(),
+                b: b.pos(),
+                depth_a: params.depth_m * pressure_scale(a.pressure),
+                depth_b: params.depth_m * pressure_scale(b.pressure),
+            });
+        }
+    }
+    let mut tiles = TileSet::empty(grid);
+    for s in &segments {
+        tiles.union_with(&grid.tiles_touching(&s.rect(half_width)));
+    }
+    Imprint {
+        layer,
+        rect: bbox.grown(half_width),
+        tiles,
+        shape: Shape::River(RiverShape {
+            segments,
+            half_width,
+        }),
+    }
+}
+
+fn area_imprint(
+    grid: &Grid,
+    contour: &Stroke,
+    params: &AreaParams,
+    layer: impl Fn(Option<MaterialId>) -> Option<ColumnLayer>,
+) -> Option<Imprint> {
+    let bbox = contour.bbox();
+    let extent = (bbox.max[0] - bbox.min[0]).max(bbox.max[1] - bbox.min[1]);
+    // Precision of d_max: a hundred-thousandth of the area's size.
+    let d_max = inscribed_radius(contour, extent * 1e-5);
+    if d_max.is_nan() || d_max <= 0.0 {
+        // A contour that encloses nothing (every edge walked twice) has no effect.
+        return None;
+    }
+    let material = if params.height_m > 0.0 {
+        params.material
+    } else {
+        params.fill
+    };
+    Some(Imprint {
+        layer: layer(material),
+        rect: bbox,
+        tiles: grid.tiles_touching(&bbox),
+        shape: Shape::Area(AreaShape {
+            contour: contour.points.iter().map(|p| p.pos()).collect(),
+            alpha: params.height_m,
+            d_max,
+        }),
+    })
+}
+
+/// The curves of a sequence: the keys resampled to a common number of points and aligned,
+/// with `steps` blends between each consecutive pair (Paper B, section B.3.3).
+pub(crate) fn sequence_curves(keys: &[Stroke], steps: u32, closed: bool) -> Vec<Stroke> {
+    let n = sequence_resolution(keys);
+    let mut aligned: Vec<Stroke> = Vec::with_capacity(keys.len());
+    for key in keys {
+        let mut curve = key.resample(n, closed);
+        if let Some(previous) = aligned.last() {
+            curve = align(previous, curve, closed);
+        }
+        aligned.push(curve);
+    }
+    let mut out = Vec::new();
+    for pair in aligned.windows(2) {
+        for s in 0..=steps {
+            let t = f64::from(s) / f64::from(steps + 1);
+            out.push(Stroke::blend(&pair[0], &pair[1], t));
+        }
+    }
+    out.extend(aligned.last().cloned());
+    out
+}
+
+/// Orients `curve` like `previous` so that blending them does not twist: an open curve drawn
+/// the other way is reversed; a closed one is given the same turning sense and starts at the
+/// point nearest to where `previous` starts.
+fn align(previous: &Stroke, curve: Stroke, closed: bool) -> Stroke {
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let (Some(p0), Some(p1), Some(c0), Some(c1)) = (
+        previous.points.first().map(|p| p.pos()),
+        previous.points.last().map(|p| p.pos()),
+        curve.points.first().map(|p| p.pos()),
+        curve.points.last().map(|p| p.pos()),
+    ) else {
+        return curve;
+    };
+    if closed {
+        let curve = if previous.signed_area().signum() == curve.signed_area().signum() {
+            curve
+        } else {
+            curve.reversed()
+        };
+        let start = curve
+            .points
+            .iter()
+            .enumerate()
+            .min_by(|a, b| dist(a.1.pos(), p0).total_cmp(&dist(b.1.pos(), p0)))
+            .map_or(0, |(k, _)| k);
+        curve.rotated(start)
+    } else if dist(c0, p1) + dist(c1, p0) < dist(c0, p0) + dist(c1, p1) {
+        curve.reversed()
+    } else {
+        curve
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn profiles_match_paper_b() {
+        // River: h(z) = alpha (sin(pi z - pi/2) - 1) / 2.
+        // Area: h(z) = alpha (sin(pi z - pi/2) + 1) / 2.
+        for k in 0..=20 {
+            let z = f64::from(k) / 20.0;
+            let river = 7.0 * ((PI * z - PI / 2.0).sin() - 1.0) / 2.0;
+            let area = 7.0 * ((PI * z - PI / 2.0).sin() + 1.0) / 2.0;
+            assert!((river_profile(7.0, z * 30.0, 30.0) - river).abs() < 1e-12);
+            assert!((area_profile(7.0, z * 30.0, 30.0) - area).abs() < 1e-12);
+        }
+        assert_eq!(river_profile(7.0, 0.0, 30.0), -7.0);
+        assert_eq!(area_profile(7.0, 30.0, 30.0), 7.0);
+        assert_eq!(area_profile(7.0, 0.0, 30.0), 0.0);
+    }
+
+    #[test]
+    fn sequence_makes_keys_plus_steps() {
+        let a = Stroke::from_xy(&[[0.0, 0.0], [100.0, 0.0]]);
+        let b = Stroke::from_xy(&[[0.0, 60.0], [100.0, 60.0]]);
+        let curves = sequence_curves(&[a, b], 5, false);
+        assert_eq!(curves.len(), 7);
+        for (k, c) in curves.iter().enumerate() {
+            let y = c.points[0].y;
+            assert!((y - 10.0 * k as f64).abs() < 1e-9, "{k}: {y}");
+        }
+    }
+
+    #[test]
+    fn reversed_keys_do_not_twist() {
+        let a = Stroke::from_xy(&[[0.0, 0.0], [100.0, 0.0]]);
+        let b = Stroke::from_xy(&[[100.0, 10.0], [0.0, 10.0]]);
+        let curves = sequence_curves(&[a, b], 1, false);
+        let mid = &curves[1];
+        assert!((mid.points[0].x - 0.0).abs() < 1e-9);
+        assert!((mid.points[0].y - 5.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn closed_keys_blend_without_collapsing() {
+        let square = |s: f64| Stroke::from_xy(&[[0.0, 0.0], [s, 0.0], [s, s], [0.0, s]]);
+        // The second key is drawn clockwise from another corner.
+        let b = square(20.0).reversed().rotated(2);
+        let curves = sequence_curves(&[square(10.0), b], 1, true);
+        let mid = &curves[1];
+        let area = mid.signed_area().abs();
+        assert!((area - 225.0).abs() < 1.0, "{area}");
+    }
+}

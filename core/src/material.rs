@@ -1,0 +1,162 @@
+//! Materials: what a layer is made of and how it looks.
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+/// An sRGB colour, 8 bits per channel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Rgb(pub [u8; 3]);
+
+impl Rgb {
+    /// Parses `#rrggbb` (case-insensitive).
+    pub fn parse_hex(text: &str) -> Option<Rgb> {
+        let hex = text.strip_prefix('#')?;
+        if hex.len() != 6 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return None;
+        }
+        let channel = |k: usize| u8::from_str_radix(&hex[2 * k..2 * k + 2], 16).ok();
+        Some(Rgb([channel(0)?, channel(1)?, channel(2)?]))
+    }
+
+    /// The colour `t` of the way from `self` to `other`, blended per channel in sRGB.
+    pub fn lerp(self, other: Rgb, t: f64) -> Rgb {
+        let mix = |a: u8, b: u8| {
+            (f64::from(a) + (f64::from(b) - f64::from(a)) * t.clamp(0.0, 1.0)).round() as u8
+        };
+        Rgb([
+            mix(self.0[0], other.0[0]),
+            mix(self.0[1], other.0[1]),
+            mix(self.0[2], other.0[2]),
+        ])
+    }
+}
+
+impl fmt::Display for Rgb {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let [r, g, b] = self.0;
+        write!(f, "#{r:02x}{g:02x}{b:02x}")
+    }
+}
+
+/// The rock (or water) a material stands for. It decides how a material behaves: water is
+/// what deposits sink beneath, and compaction parameters follow the lithology.
+// wire: append only, do not reorder (the binary format stores the variant index).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Lithology {
+    /// Sand and sandstone.
+    Sandstone,
+    /// Mud, clay and shale.
+    Shale,
+    /// Silt and siltstone.
+    Siltstone,
+    /// Limestone.
+    Limestone,
+    /// Dolomite (dolostone).
+    Dolomite,
+    /// Chalk.
+    Chalk,
+    /// Gravel and conglomerate.
+    Conglomerate,
+    /// Coal and peat.
+    Coal,
+    /// Salt and other evaporites.
+    Salt,
+    /// Igneous and metamorphic basement.
+    Crystalline,
+    /// Water: lakes, river water. Deposits sink beneath it.
+    Water,
+    /// Anything else.
+    Other,
+}
+
+impl Lithology {
+    /// Every lithology, in the order of the binary format.
+    pub const ALL: [Lithology; 12] = [
+        Lithology::Sandstone,
+        Lithology::Shale,
+        Lithology::Siltstone,
+        Lithology::Limestone,
+        Lithology::Dolomite,
+        Lithology::Chalk,
+        Lithology::Conglomerate,
+        Lithology::Coal,
+        Lithology::Salt,
+        Lithology::Crystalline,
+        Lithology::Water,
+        Lithology::Other,
+    ];
+
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Lithology::Sandstone => "sandstone",
+            Lithology::Shale => "shale",
+            Lithology::Siltstone => "siltstone",
+            Lithology::Limestone => "limestone",
+            Lithology::Dolomite => "dolomite",
+            Lithology::Chalk => "chalk",
+            Lithology::Conglomerate => "conglomerate",
+            Lithology::Coal => "coal",
+            Lithology::Salt => "salt",
+            Lithology::Crystalline => "crystalline",
+            Lithology::Water => "water",
+            Lithology::Other => "other",
+        }
+    }
+
+    /// The lithology with this scene-file name.
+    pub fn from_name(name: &str) -> Option<Lithology> {
+        Self::ALL.into_iter().find(|l| l.name() == name)
+    }
+}
+
+/// A material of the scene. Layers refer to materials by [`MaterialId`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Material {
+    /// Unique name, used by scene files to refer to the material.
+    pub name: String,
+    /// Display colour.
+    pub color: Rgb,
+    /// Opacity in `0..=1` (water is usually translucent).
+    pub opacity: f64,
+    /// What the material is.
+    pub lithology: Lithology,
+    /// Layers whose materials share a group draw no separator line between them.
+    pub group: Option<String>,
+}
+
+impl Material {
+    /// True for water, which deposits sink beneath.
+    pub fn is_water(&self) -> bool {
+        self.lithology == Lithology::Water
+    }
+}
+
+/// Index of a material in the scene's material list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct MaterialId(pub u32);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hex_colours() {
+        assert_eq!(Rgb::parse_hex("#e6c35c"), Some(Rgb([0xe6, 0xc3, 0x5c])));
+        assert_eq!(Rgb::parse_hex("#E6C35C"), Some(Rgb([0xe6, 0xc3, 0x5c])));
+        assert_eq!(Rgb::parse_hex("e6c35c"), None);
+        assert_eq!(Rgb::parse_hex("#e6c35"), None);
+        assert_eq!(Rgb::parse_hex("#e6c35g"), None);
+        assert_eq!(Rgb::parse_hex("#é6c35c"), None);
+        assert_eq!(Rgb([0xe6, 0xc3, 0x5c]).to_string(), "#e6c35c");
+    }
+
+    #[test]
+    fn lithology_names_round_trip() {
+        for l in Lithology::ALL {
+            assert_eq!(Lithology::from_name(l.name()), Some(l));
+        }
+        assert_eq!(Lithology::from_name("granite"), None);
+    }
+}

@@ -1,0 +1,368 @@
+//! The evaluated model: every column of the grid, kept per tile, and updated incrementally
+//! when the scene changes.
+
+use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::column::{Column, Interval, LayerId, with_bottoms};
+use crate::error::Error;
+use crate::event::EventUid;
+use crate::grid::{Grid, TileId, TileSet};
+use crate::imprint::{Prepared, Scratch, Shape};
+use crate::scene::Scene;
+
+/// The evaluated columns of one tile, row-major, in compressed form.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct TileData {
+    /// `offsets[c]..offsets[c + 1]` are the intervals of column `c` of the tile.
+    offsets: Vec<u32>,
+    intervals: Vec<Interval>,
+}
+
+impl TileData {
+    fn column(&self, local: usize) -> &[Interval] {
+        &self.intervals[self.offsets[local] as usize..self.offsets[local + 1] as usize]
+    }
+
+    fn heap_bytes(&self) -> usize {
+        self.offsets.capacity() * 4 + self.intervals.capacity() * size_of::<Interval>()
+    }
+}
+
+/// What the last evaluation did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UpdateStats {
+    /// Tiles evaluated.
+    pub evaluated_tiles: usize,
+    /// Tiles of the grid.
+    pub total_tiles: usize,
+}
+
+/// A scene and its evaluated columns.
+///
+/// [`Model::new`] evaluates every tile; [`Model::update`] takes an edited scene and evaluates
+/// only the tiles the edit can change, with a result identical to a full evaluation.
+#[derive(Clone, Debug)]
+pub struct Model {
+    scene: Scene,
+    prepared: Vec<Arc<Prepared>>,
+    tiles: Vec<TileData>,
+    last: UpdateStats,
+}
+
+thread_local! {
+    /// Buffers for tile evaluation, kept per thread so that their allocations are reused
+    /// from one update to the next (the live preview evaluates a few tiles per pen sample).
+    static WORKER: std::cell::RefCell<Worker> = std::cell::RefCell::new(Worker::default());
+}
+
+/// Per-thread buffers for tile evaluation.
+#[derive(Default)]
+struct Worker {
+    columns: Vec<Column>,
+    values: Vec<f64>,
+    scratch: Scratch,
+}
+
+impl Model {
+    /// Validates and evaluates a scene.
+    pub fn new(scene: Scene) -> Result<Model, Error> {
+        scene.validate()?;
+        let prepared: Vec<_> = scene
+            .events
+            .par_iter()
+            .map(|e| Arc::new(Prepared::new(e, &scene.materials, &scene.grid)))
+            .collect();
+        let mut model = Model {
+            tiles: vec![TileData::default(); scene.grid.tile_count()],
+            last: UpdateStats {
+                evaluated_tiles: 0,
+                total_tiles: scene.grid.tile_count(),
+            },
+            scene,
+            prepared,
+        };
+        let all = TileSet::all(&model.scene.grid);
+        model.evaluate(&all);
+        Ok(model)
+    }
+
+    /// The scene the model evaluates.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid {
+        &self.scene.grid
+    }
+
+    /// What the last evaluation did.
+    pub fn last_update(&self) -> UpdateStats {
+        self.last
+    }
+
+    /// Replaces the scene by an edited one and re-evaluates only the tiles the difference can
+    /// change: the old and new influence of every event that was added, deleted or edited,
+    /// and of every event that moved in time order. On error the model is unchanged.
+    pub fn update(&mut self, scene: Scene) -> Result<UpdateStats, Error> {
+        scene.validate()?;
+        if scene.grid != self.scene.grid {
+            *self = Model::new(scene)?;
+            return Ok(self.last);
+        }
+        let grid = scene.grid;
+        // Water is the one material property the columns depend on; when it changes, the
+        // prepared events carry stale flags, so everything is evaluated anew.
+        let water_changed = self
+            .scene
+            .materials
+            .iter()
+            .zip(&scene.materials)
+            .any(|(a, b)| a.is_water() != b.is_water());
+        if water_changed {
+            *self = Model::new(scene)?;
+            return Ok(self.last);
+        }
+        let old: HashMap<EventUid, (usize, &Arc<Prepared>)> = self
+            .scene
+            .events
+            .iter()
+            .zip(&self.prepared)
+            .enumerate()
+            .map(|(i, (e, p))| (e.uid, (i, p)))
+            .collect();
+
+        let mut dirty = TileSet::empty(&grid);
+
+        let mut prepared = Vec::with_capacity(scene.events.len());
+        // Old positions of the events that survive, in their new order.
+        let mut survivors: Vec<(usize, usize)> = Vec::new();
+        for (new_index, event) in scene.events.iter().enumerate() {
+            let old_event = old
+                .get(&event.uid)
+                .map(|&(i, p)| (i, &self.scene.events[i], p));
+            let p = match old_event {
+                Some((_, e, p)) if e == event => Arc::clone(p),
+                Some((_, _, p)) => {
+                    let fresh = Arc::new(Prepared::new(event, &scene.materials, &grid));
+                    dirty.union_with(&Prepared::changed_tiles(&grid, p, &fresh));
+                    fresh
+                }
+                None => {
+                    let fresh = Arc::new(Prepared::new(event, &scene.materials, &grid));
+                    dirty.union_with(&fresh.influence(&grid));
+                    fresh
+                }
+            };
+            if let Some((old_index, _, _)) = old_event {
+                survivors.push((old_index, new_index));
+            }
+            prepared.push(p);
+        }
+        // Deleted events.
+        let new_uids: std::collections::HashSet<EventUid> =
+            scene.events.iter().map(|e| e.uid).collect();
+        for (e, p) in self.scene.events.iter().zip(&self.prepared) {
+            if !new_uids.contains(&e.uid) {
+                dirty.union_with(&p.influence(&grid));
+            }
+        }
+        // Moved events: those outside a longest run that kept its relative order. Any two
+        // events that swapped places include at least one of them.
+        let order: Vec<usize> = survivors.iter().map(|&(o, _)| o).collect();
+        let kept = longest_increasing(&order);
+        for (k, &(old_index, new_index)) in survivors.iter().enumerate() {
+            if !kept[k] {
+                dirty.union_with(&self.prepared[old_index].influence(&grid));
+                dirty.union_with(&prepared[new_index].influence(&grid));
+            }
+        }
+
+        self.scene = scene;
+        self.prepared = prepared;
+        self.evaluate(&dirty);
+        Ok(self.last)
+    }
+
+    fn evaluate(&mut self, dirty: &TileSet) {
+        let grid = self.scene.grid;
+        let prepared = &self.prepared;
+        let tiles: Vec<TileId> = dirty.iter().collect();
+        let results: Vec<(TileId, TileData)> = tiles
+            .par_iter()
+            .map(|&tile| {
+                let data = WORKER.with_borrow_mut(|w| evaluate_tile(&grid, prepared, tile, w));
+                (tile, data)
+            })
+            .collect();
+        for (tile, data) in results {
+            self.tiles[tile.0 as usize] = data;
+        }
+        self.last = UpdateStats {
+            evaluated_tiles: tiles.len(),
+            total_tiles: grid.tile_count(),
+        };
+    }
+
+    /// The intervals of column `(i, j)`, bottom to top.
+    pub fn column(&self, i: u32, j: u32) -> &[Interval] {
+        let (tile, local) = self.scene.grid.tile_of(i, j);
+        self.tiles[tile.0 as usize].column(local)
+    }
+
+    /// The column whose cell contains the map point, or `None` outside the box.
+    pub fn column_at(&self, x: f64, y: f64) -> Option<&[Interval]> {
+        let (i, j) = self.scene.grid.column_containing(x, y)?;
+        Some(self.column(i, j))
+    }
+
+    /// Height of the top surface of every column, row-major from the south-west corner.
+    pub fn surface_heights(&self) -> Vec<f32> {
+        let [nx, ny] = self.scene.grid.columns;
+        let mut out = Vec::with_capacity(nx as usize * ny as usize);
+        for j in 0..ny {
+            for i in 0..nx {
+                out.push(self.column(i, j).last().map_or(0.0, |iv| iv.top));
+            }
+        }
+        out
+    }
+
+    /// The sea over column `(i, j)` as `(bottom, top)`: from the column's top up to the sea
+    /// level of the last sea event, where the top is below it.
+    pub fn sea_over(&self, i: u32, j: u32) -> Option<(f64, f64)> {
+        let level = self.scene.sea_level_m()?;
+        let top = f64::from(self.column(i, j).last().map_or(0.0, |iv| iv.top));
+        (top < level).then_some((top, level))
+    }
+
+    /// The volume of every layer present in the model, in cubic metres.
+    pub fn layer_volumes_m3(&self) -> BTreeMap<LayerId, f64> {
+        let area = self.scene.grid.cell_area_m2();
+        let mut sums: BTreeMap<LayerId, f64> = BTreeMap::new();
+        for tile in &self.tiles {
+            for c in 0..tile.offsets.len().saturating_sub(1) {
+                for (bottom, iv) in with_bottoms(tile.column(c)) {
+                    *sums.entry(iv.layer()).or_default() += f64::from(iv.top - bottom);
+                }
+            }
+        }
+        for v in sums.values_mut() {
+            *v *= area;
+        }
+        sums
+    }
+
+    /// The true state of the model after its first `t` events.
+    pub fn at_event(&self, t: usize) -> Result<Model, Error> {
+        Model::new(self.scene.truncated(t))
+    }
+
+    /// Bytes held by the evaluated columns.
+    pub fn heap_bytes(&self) -> usize {
+        self.tiles.iter().map(TileData::heap_bytes).sum()
+    }
+
+    /// The relative value event `index` (step `step`) imprints at a map point, computed from
+    /// every stroke segment without the per-tile culling: the reference the evaluation is
+    /// tested against.
+    pub fn relative_value_at(&self, index: usize, step: usize, p: [f64; 2]) -> f64 {
+        self.prepared
+            .get(index)
+            .and_then(|e| e.imprints.get(step))
+            .map_or(0.0, |imprint| imprint.value_at(p))
+    }
+}
+
+/// Evaluates one tile, imprint by imprint in time order: the imprint's relative values over
+/// the tile (Paper B's relative layer, restricted to the tile), then applied to each column.
+fn evaluate_tile(
+    grid: &Grid,
+    prepared: &[Arc<Prepared>],
+    tile: TileId,
+    w: &mut Worker,
+) -> TileData {
+    let cols = grid.tile_columns(tile);
+    let tile_rect = grid.tile_rect(tile);
+    let n = cols.count();
+    if w.columns.len() < n {
+        w.columns.resize_with(n, Column::new);
+    }
+    w.values.resize(n, 0.0);
+    let columns = &mut w.columns[..n];
+    for c in columns.iter_mut() {
+        c.clear();
+    }
+    for event in prepared {
+        for imprint in &event.imprints {
+            if !imprint.tiles.contains(tile) {
+                continue;
+            }
+            if let Shape::Constant(v) = imprint.shape {
+                for c in columns.iter_mut() {
+                    c.apply(v, imprint.layer);
+                }
+                continue;
+            }
+            if imprint.relative_values(grid, cols, &tile_rect, &mut w.values, &mut w.scratch) {
+                for (c, &v) in columns.iter_mut().zip(&w.values) {
+                    c.apply(v, imprint.layer);
+                }
+            }
+        }
+    }
+    let mut data = TileData {
+        offsets: Vec::with_capacity(n + 1),
+        intervals: Vec::with_capacity(columns.iter().map(Column::len).sum()),
+    };
+    data.offsets.push(0);
+    for c in columns.iter() {
+        c.write_to(&mut data.intervals);
+        data.offsets.push(data.intervals.len() as u32);
+    }
+    data
+}
+
+/// Marks a longest strictly increasing subsequence of `values` (patience sorting).
+fn longest_increasing(values: &[usize]) -> Vec<bool> {
+    let mut tails: Vec<usize> = Vec::new(); // index into values of the smallest tail per length
+    let mut parent: Vec<Option<usize>> = vec![None; values.len()];
+    for (k, &v) in values.iter().enumerate() {
+        let pos = tails.partition_point(|&t| values[t] < v);
+        parent[k] = pos.checked_sub(1).map(|p| tails[p]);
+        if pos == tails.len() {
+            tails.push(k);
+        } else {
+            tails[pos] = k;
+        }
+    }
+    let mut keep = vec![false; values.len()];
+    let mut cursor = tails.last().copied();
+    while let Some(k) = cursor {
+        keep[k] = true;
+        cursor = parent[k];
+    }
+    keep
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn longest_increasing_run() {
+        let keep = longest_increasing(&[0, 3, 1, 2, 4]);
+        assert_eq!(keep, vec![true, false, true, true, true]);
+        assert_eq!(longest_increasing(&[]), Vec::<bool>::new());
+        assert_eq!(
+            longest_increasing(&[2, 1, 0])
+                .iter()
+                .filter(|&&k| k)
+                .count(),
+            1
+        );
+    }
+}

@@ -1,0 +1,557 @@
+//! The scene: grid, materials and the ordered list of events, with validation and the table
+//! of layers the events make.
+
+use serde::{Deserialize, Serialize};
+
+use crate::column::LayerId;
+use crate::error::Error;
+use crate::event::{AreaParams, Event, EventKind, EventUid, RiverParams, SequenceTemplate};
+use crate::grid::{Grid, MAX_COLUMNS};
+use crate::material::{Material, MaterialId, Rgb};
+use crate::stroke::Stroke;
+
+/// The most steps a single sequence may make.
+pub const MAX_SEQUENCE_STEPS: usize = 4096;
+
+/// A scene: everything a `.gsk` or scene JSON file holds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    /// The box and its columns.
+    pub grid: Grid,
+    /// The materials layers are made of.
+    pub materials: Vec<Material>,
+    /// The events, oldest first.
+    pub events: Vec<Event>,
+}
+
+/// What a layer is to the event that made it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LayerRole {
+    /// Material the event deposited (a constant layer, a delta, a mountain).
+    Deposit,
+    /// Material that fills what the event eroded (a river's or a lake's fill).
+    Fill,
+}
+
+/// One layer the scene makes: an event's deposit or fill, per step of a sequence.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LayerInfo {
+    /// The identity the evaluated columns use.
+    pub id: LayerId,
+    /// Index of the event in [`Scene::events`].
+    pub event: usize,
+    /// The step of a sequence (0 for other events).
+    pub step: u32,
+    /// Deposit or fill.
+    pub role: LayerRole,
+    /// The material.
+    pub material: MaterialId,
+    /// Display colour: the material's, or the sequence's ramp colour for this step.
+    pub color: Rgb,
+}
+
+impl Scene {
+    /// An empty scene on `grid`.
+    pub fn new(grid: Grid, materials: Vec<Material>) -> Self {
+        Self {
+            grid,
+            materials,
+            events: Vec::new(),
+        }
+    }
+
+    /// A uid no event of the scene has.
+    pub fn fresh_uid(&self) -> EventUid {
+        EventUid(self.events.iter().map(|e| e.uid.0 + 1).max().unwrap_or(0))
+    }
+
+    /// Appends an event as the youngest and returns its uid.
+    pub fn push(&mut self, name: Option<String>, kind: EventKind) -> EventUid {
+        let index = self.events.len();
+        self.insert(index, name, kind)
+    }
+
+    /// Inserts an event at `index` in time order (0 is the oldest) and returns its uid.
+    pub fn insert(&mut self, index: usize, name: Option<String>, kind: EventKind) -> EventUid {
+        let uid = self.fresh_uid();
+        self.events
+            .insert(index.min(self.events.len()), Event { uid, name, kind });
+        uid
+    }
+
+    /// The index of the event with `uid`.
+    pub fn index_of(&self, uid: EventUid) -> Option<usize> {
+        self.events.iter().position(|e| e.uid == uid)
+    }
+
+    /// The material with `name`.
+    pub fn material_named(&self, name: &str) -> Option<MaterialId> {
+        self.materials
+            .iter()
+            .position(|m| m.name == name)
+            .map(|i| MaterialId(i as u32))
+    }
+
+    /// The material of `id`. Panics only if the scene failed validation.
+    pub fn material(&self, id: MaterialId) -> &Material {
+        &self.materials[id.0 as usize]
+    }
+
+    /// The scene with only its first `t` events: the model's history at event `t`.
+    pub fn truncated(&self, t: usize) -> Scene {
+        Scene {
+            grid: self.grid,
+            materials: self.materials.clone(),
+            events: self.events[..t.min(self.events.len())].to_vec(),
+        }
+    }
+
+    /// The sea level after all events, if any sea event happened.
+    pub fn sea_level_m(&self) -> Option<f64> {
+        self.events.iter().rev().find_map(|e| match &e.kind {
+            EventKind::Sea(s) => Some(s.level_m),
+            _ => None,
+        })
+    }
+
+    /// Every layer the scene makes, in time order.
+    pub fn layers(&self) -> Vec<LayerInfo> {
+        let mut out = Vec::new();
+        for (index, event) in self.events.iter().enumerate() {
+            let mut add = |step: u32, role, material: MaterialId, color: Option<Rgb>| {
+                out.push(LayerInfo {
+                    id: LayerId {
+                        event: event.uid,
+                        step: step as u16,
+                    },
+                    event: index,
+                    step,
+                    role,
+                    material,
+                    color: color.unwrap_or(self.material(material).color),
+                });
+            };
+            match &event.kind {
+                EventKind::Layer(l) => add(0, LayerRole::Deposit, l.material, None),
+                EventKind::River(r) => {
+                    if let Some(fill) = r.params.fill {
+                        add(0, LayerRole::Fill, fill, None);
+                    }
+                }
+                EventKind::Area(a) => {
+                    if let Some((role, m)) = area_layer(&a.params) {
+                        add(0, role, m, None);
+                    }
+                }
+                EventKind::Sequence(s) => {
+                    let layer = match &s.template {
+                        SequenceTemplate::River(p) => p.fill.map(|m| (LayerRole::Fill, m)),
+                        SequenceTemplate::Area(p) => area_layer(p),
+                    };
+                    if let Some((role, m)) = layer {
+                        let n = s.step_count();
+                        for step in 0..n {
+                            add(step as u32, role, m, ramp_color(&s.ramp, step, n));
+                        }
+                    }
+                }
+                EventKind::Sea(_) => {}
+            }
+        }
+        out
+    }
+
+    /// Checks everything a scene must satisfy before it is evaluated; the error names the
+    /// part of the scene and what is wrong with it.
+    pub fn validate(&self) -> Result<(), Error> {
+        validate_grid(&self.grid)?;
+        for (i, m) in self.materials.iter().enumerate() {
+            let at = || format!("materials[{i}] ({:?})", m.name);
+            if m.name.trim().is_empty() {
+                return Err(invalid(format!("materials[{i}]"), "the name is empty"));
+            }
+            if self.materials[..i].iter().any(|o| o.name == m.name) {
+                return Err(invalid(at(), "another material has the same name"));
+            }
+            if !(m.opacity.is_finite() && (0.0..=1.0).contains(&m.opacity)) {
+                return Err(invalid(
+                    at(),
+                    format!("opacity must be between 0 and 1, got {}", m.opacity),
+                ));
+            }
+        }
+        for (i, e) in self.events.iter().enumerate() {
+            if self.events[..i].iter().any(|o| o.uid == e.uid) {
+                return Err(invalid(
+                    format!("events[{i}]"),
+                    "two events share an identity",
+                ));
+            }
+            self.validate_event(e)
+                .map_err(|problem| invalid(format!("events[{i}] ({})", e.kind.name()), problem))?;
+        }
+        Ok(())
+    }
+
+    fn validate_event(&self, e: &Event) -> Result<(), String> {
+        match &e.kind {
+            EventKind::Layer(l) => {
+                positive("thickness", l.thickness_m)?;
+                self.check_material("material", l.material)
+            }
+            EventKind::River(r) => {
+                if r.paths.is_empty() {
+                    return Err("a river needs a path".into());
+                }
+                for (k, path) in r.paths.iter().enumerate() {
+                    let what = if k == 0 {
+                        "path".to_string()
+                    } else {
+                        format!("branches[{}]", k - 1)
+                    };
+                    check_open_curve(&what, path)?;
+                }
+                self.check_river(&r.params)
+            }
+            EventKind::Area(a) => {
+                check_closed_curve("path", &a.contour)?;
+                self.check_area(&a.params)
+            }
+            EventKind::Sequence(s) => {
+                if s.keys.len() < 2 {
+                    return Err(format!(
+                        "a sequence needs at least two keys, got {}",
+                        s.keys.len()
+                    ));
+                }
+                if s.step_count() > MAX_SEQUENCE_STEPS {
+                    return Err(format!(
+                        "{} keys with {} steps make {} curves, more than the {MAX_SEQUENCE_STEPS} a sequence may have",
+                        s.keys.len(),
+                        s.steps,
+                        s.step_count()
+                    ));
+                }
+                for (k, key) in s.keys.iter().enumerate() {
+                    let what = format!("keys[{k}]");
+                    match &s.template {
+                        SequenceTemplate::River(_) => check_open_curve(&what, key)?,
+                        SequenceTemplate::Area(_) => check_closed_curve(&what, key)?,
+                    }
+                }
+                match &s.template {
+                    SequenceTemplate::River(p) => self.check_river(p),
+                    SequenceTemplate::Area(p) => self.check_area(p),
+                }
+            }
+            EventKind::Sea(s) => finite("level", s.level_m),
+        }
+    }
+
+    fn check_material(&self, what: &str, id: MaterialId) -> Result<(), String> {
+        if (id.0 as usize) < self.materials.len() {
+            Ok(())
+        } else {
+            Err(format!(
+                "{what} refers to material #{} which does not exist",
+                id.0
+            ))
+        }
+    }
+
+    fn check_river(&self, p: &RiverParams) -> Result<(), String> {
+        positive("width", p.width_m)?;
+        finite("depth", p.depth_m)?;
+        if p.depth_m < 0.0 {
+            return Err(format!("depth must not be negative, got {}", p.depth_m));
+        }
+        if let Some(fill) = p.fill {
+            self.check_material("fill", fill)?;
+        }
+        Ok(())
+    }
+
+    fn check_area(&self, p: &AreaParams) -> Result<(), String> {
+        finite("height", p.height_m)?;
+        if p.height_m == 0.0 {
+            return Err(
+                "height is 0: a positive height deposits, a negative one erodes".to_string(),
+            );
+        }
+        if p.height_m > 0.0 {
+            match p.material {
+                Some(m) => self.check_material("material", m)?,
+                None => {
+                    return Err("a depositing area (positive height) needs a material".to_string());
+                }
+            }
+            if p.fill.is_some() {
+                return Err(
+                    "fill is for eroding areas (negative height); a deposit takes a material"
+                        .to_string(),
+                );
+            }
+        } else {
+            if p.material.is_some() {
+                return Err(
+                    "material is for depositing areas (positive height); an eroding area takes a fill"
+                        .to_string(),
+                );
+            }
+            if let Some(fill) = p.fill {
+                self.check_material("fill", fill)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The layer an area makes, if any.
+fn area_layer(p: &AreaParams) -> Option<(LayerRole, MaterialId)> {
+    if p.height_m > 0.0 {
+        p.material.map(|m| (LayerRole::Deposit, m))
+    } else {
+        p.fill.map(|m| (LayerRole::Fill, m))
+    }
+}
+
+/// The ramp colour of `step` out of `n`, the stops spread evenly from the first to the last step.
+fn ramp_color(ramp: &[Rgb], step: usize, n: usize) -> Option<Rgb> {
+    match ramp {
+        [] => None,
+        [only] => Some(*only),
+        _ => {
+            let t = if n > 1 {
+                step as f64 / (n - 1) as f64
+            } else {
+                0.0
+            };
+            let pos = t * (ramp.len() - 1) as f64;
+            let k = (pos.floor() as usize).min(ramp.len() - 2);
+            Some(ramp[k].lerp(ramp[k + 1], pos - k as f64))
+        }
+    }
+}
+
+fn invalid(at: impl Into<String>, problem: impl Into<String>) -> Error {
+    Error::Invalid {
+        at: at.into(),
+        problem: problem.into(),
+    }
+}
+
+fn finite(what: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("{what} must be a finite number, got {v}"))
+    }
+}
+
+fn positive(what: &str, v: f64) -> Result<(), String> {
+    finite(what, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{what} must be positive, got {v}"))
+    }
+}
+
+fn check_points(what: &str, s: &Stroke) -> Result<(), String> {
+    for (k, p) in s.points.iter().enumerate() {
+        if !(p.x.is_finite() && p.y.is_finite()) {
+            return Err(format!("{what}[{k}] is not a finite point"));
+        }
+        if let Some(pr) = p.pressure
+            && !(pr.is_finite() && (0.0..=1.0).contains(&pr))
+        {
+            return Err(format!(
+                "{what}[{k}] has pressure {pr}; pressure is between 0 and 1"
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_open_curve(what: &str, s: &Stroke) -> Result<(), String> {
+    if s.len() < 2 {
+        return Err(format!("{what} needs at least two points, got {}", s.len()));
+    }
+    check_points(what, s)?;
+    if s.length_m(false) <= 0.0 {
+        return Err(format!("{what} has zero length (all its points coincide)"));
+    }
+    Ok(())
+}
+
+fn check_closed_curve(what: &str, s: &Stroke) -> Result<(), String> {
+    if s.len() < 3 {
+        return Err(format!(
+            "{what} needs at least three points to enclose an area, got {}",
+            s.len()
+        ));
+    }
+    check_points(what, s)?;
+    let p0 = s.points[0].pos();
+    let Some(p1) = s.points.iter().map(|p| p.pos()).find(|&p| p != p0) else {
+        return Err(format!("{what} encloses no area (all its points coincide)"));
+    };
+    let spans_area = s
+        .points
+        .iter()
+        .any(|p| (p1[0] - p0[0]) * (p.y - p0[1]) - (p1[1] - p0[1]) * (p.x - p0[0]) != 0.0);
+    if !spans_area {
+        return Err(format!(
+            "{what} encloses no area (its points lie on one line)"
+        ));
+    }
+    Ok(())
+}
+
+fn validate_grid(g: &Grid) -> Result<(), Error> {
+    let [nx, ny] = g.columns;
+    if nx == 0 || ny == 0 {
+        return Err(invalid(
+            "grid.columns",
+            format!("{nx} x {ny} has no columns"),
+        ));
+    }
+    if nx > MAX_COLUMNS || ny > MAX_COLUMNS {
+        return Err(invalid(
+            "grid.columns",
+            format!(
+                "{nx} x {ny} is too large for memory: at most {MAX_COLUMNS} x {MAX_COLUMNS} columns"
+            ),
+        ));
+    }
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        let v = g.size_m[k];
+        if !(v.is_finite() && v > 0.0) {
+            return Err(invalid(
+                "grid.size",
+                format!("the {axis} size must be a positive number of metres, got {v}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::event::{Area, Layer, River, Sequence};
+    use crate::material::Lithology;
+
+    pub(crate) fn sand() -> Material {
+        Material {
+            name: "sand".into(),
+            color: Rgb([230, 195, 92]),
+            opacity: 1.0,
+            lithology: Lithology::Sandstone,
+            group: None,
+        }
+    }
+
+    fn scene() -> Scene {
+        Scene::new(
+            Grid {
+                columns: [64, 64],
+                size_m: [640.0, 640.0, 100.0],
+            },
+            vec![sand()],
+        )
+    }
+
+    fn problem(s: &Scene) -> String {
+        s.validate().unwrap_err().to_string()
+    }
+
+    #[test]
+    fn uids_are_fresh_and_stable() {
+        let mut s = scene();
+        let layer = || {
+            EventKind::Layer(Layer {
+                thickness_m: 1.0,
+                material: MaterialId(0),
+            })
+        };
+        let a = s.push(None, layer());
+        let b = s.insert(0, None, layer());
+        assert_ne!(a, b);
+        assert_eq!(s.index_of(a), Some(1));
+        assert_eq!(s.index_of(b), Some(0));
+        s.validate().unwrap();
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        let mut s = scene();
+        s.push(
+            None,
+            EventKind::River(River {
+                paths: vec![Stroke::from_xy(&[[0.0, 0.0]])],
+                params: RiverParams {
+                    width_m: 10.0,
+                    depth_m: 1.0,
+                    fill: None,
+                },
+            }),
+        );
+        assert!(problem(&s).contains("events[0] (river)"), "{}", problem(&s));
+        assert!(problem(&s).contains("at least two points"));
+
+        let mut s = scene();
+        s.push(
+            None,
+            EventKind::Layer(Layer {
+                thickness_m: f64::NAN,
+                material: MaterialId(0),
+            }),
+        );
+        assert!(problem(&s).contains("finite"));
+
+        let mut s = scene();
+        s.push(
+            None,
+            EventKind::Area(Area {
+                contour: Stroke::from_xy(&[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]),
+                params: AreaParams {
+                    height_m: -1.0,
+                    material: None,
+                    fill: None,
+                },
+            }),
+        );
+        assert!(problem(&s).contains("one line"), "{}", problem(&s));
+
+        let mut s = scene();
+        s.grid.columns = [100_000, 100_000];
+        assert!(problem(&s).contains("too large"));
+    }
+
+    #[test]
+    fn sequence_layers_take_ramp_colours() {
+        let mut s = scene();
+        let key = |y: f64| Stroke::from_xy(&[[0.0, y], [640.0, y]]);
+        s.push(
+            None,
+            EventKind::Sequence(Sequence {
+                keys: vec![key(100.0), key(500.0)],
+                steps: 1,
+                template: SequenceTemplate::River(RiverParams {
+                    width_m: 50.0,
+                    depth_m: 5.0,
+                    fill: Some(MaterialId(0)),
+                }),
+                ramp: vec![Rgb([0, 0, 0]), Rgb([200, 100, 50])],
+            }),
+        );
+        s.validate().unwrap();
+        let layers = s.layers();
+        assert_eq!(layers.len(), 3);
+        assert_eq!(layers[0].color, Rgb([0, 0, 0]));
+        assert_eq!(layers[1].color, Rgb([100, 50, 25]));
+        assert_eq!(layers[2].color, Rgb([200, 100, 50]));
+        assert!(layers.iter().all(|l| l.role == LayerRole::Fill));
+    }
+}

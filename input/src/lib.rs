@@ -1,0 +1,1 @@
+//! Pen input (filled by the input issue).

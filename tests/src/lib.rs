@@ -1,0 +1,355 @@
+//! Shared helpers for the workspace-level tests: random scenes and random edits for property
+//! tests, and the paths of the example scenes.
+//!
+//! Scenes are generated in unit coordinates and scaled to a random box, so every strategy
+//! works for any grid. Points reach a little outside the box, as real strokes do.
+
+use std::path::PathBuf;
+
+use geosketch_core::event::{
+    Area, AreaParams, EventKind, Layer, River, RiverParams, Sea, Sequence, SequenceTemplate,
+};
+use geosketch_core::stroke::{Stroke, StrokePoint};
+use geosketch_core::{Grid, Lithology, Material, MaterialId, Rgb, Scene};
+use proptest::prelude::*;
+
+/// The repository's root folder.
+pub fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(PathBuf::from)
+        .unwrap_or_default()
+}
+
+/// Every example scene in `assets/scenes`, sorted by name.
+pub fn example_scenes() -> Vec<PathBuf> {
+    let mut out: Vec<PathBuf> = std::fs::read_dir(repo_root().join("assets/scenes"))
+        .map(|dir| {
+            dir.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                .collect()
+        })
+        .unwrap_or_default();
+    out.sort();
+    out
+}
+
+/// The materials of generated scenes: three sediments and water.
+pub fn materials() -> Vec<Material> {
+    let m = |name: &str, color: [u8; 3], lithology, opacity| Material {
+        name: name.into(),
+        color: Rgb(color),
+        opacity,
+        lithology,
+        group: None,
+    };
+    vec![
+        m("sand", [230, 195, 92], Lithology::Sandstone, 1.0),
+        m("shale", [110, 120, 100], Lithology::Shale, 1.0),
+        m("water", [61, 127, 217], Lithology::Water, 0.3),
+        m("gravel", [160, 140, 120], Lithology::Conglomerate, 1.0),
+    ]
+}
+
+/// A point in unit coordinates with optional pressure.
+pub type UnitPoint = (f64, f64, Option<f64>);
+
+/// An event in unit coordinates, turned into a real one by [`EventSpec::build`].
+#[derive(Clone, Debug)]
+pub enum EventSpec {
+    /// A constant layer: thickness as a fraction of the box height, material.
+    Layer(f64, u32),
+    /// A river: paths, width and depth as fractions, fill.
+    River(Vec<Vec<UnitPoint>>, f64, f64, Option<u32>),
+    /// An area: contour, height fraction (signed), material index.
+    Area(Vec<UnitPoint>, f64, u32, bool),
+    /// A sequence of rivers or areas.
+    Sequence(Vec<Vec<UnitPoint>>, u32, bool, f64, u32, bool),
+    /// Sea level as a fraction of the box height.
+    Sea(f64),
+}
+
+fn arb_point() -> impl Strategy<Value = UnitPoint> {
+    (
+        -0.1f64..1.1,
+        -0.1f64..1.1,
+        prop_oneof![Just(None), (0.0f64..=1.0).prop_map(Some)],
+    )
+}
+
+fn arb_path(min: usize, max: usize) -> impl Strategy<Value = Vec<UnitPoint>> {
+    prop::collection::vec(arb_point(), min..=max)
+}
+
+/// A random event.
+pub fn arb_event() -> impl Strategy<Value = EventSpec> {
+    prop_oneof![
+        (0.01f64..0.2, 0u32..4).prop_map(|(t, m)| EventSpec::Layer(t, m)),
+        (
+            prop::collection::vec(arb_path(2, 6), 1..=3),
+            0.01f64..0.3,
+            0.0f64..0.2,
+            prop_oneof![Just(None), (0u32..4).prop_map(Some)],
+        )
+            .prop_map(|(p, w, d, f)| EventSpec::River(p, w, d, f)),
+        (arb_path(3, 8), -0.3f64..0.3, 0u32..4, any::<bool>())
+            .prop_map(|(p, h, m, fill)| EventSpec::Area(p, h, m, fill)),
+        (
+            prop::collection::vec(arb_path(3, 6), 2..=3),
+            0u32..3,
+            any::<bool>(),
+            -0.2f64..0.2,
+            0u32..4,
+            any::<bool>(),
+        )
+            .prop_map(|(k, s, river, h, m, ramp)| EventSpec::Sequence(k, s, river, h, m, ramp)),
+        (0.0f64..1.2).prop_map(EventSpec::Sea),
+    ]
+}
+
+/// A random grid: from a single tile to several, with partial tiles at the edges.
+pub fn arb_grid() -> impl Strategy<Value = Grid> {
+    (
+        8u32..=100,
+        8u32..=100,
+        100.0f64..2000.0,
+        100.0f64..2000.0,
+        50.0f64..500.0,
+    )
+        .prop_map(|(nx, ny, lx, ly, lz)| Grid {
+            columns: [nx, ny],
+            size_m: [lx, ly, lz],
+        })
+}
+
+/// A random valid scene.
+pub fn arb_scene() -> impl Strategy<Value = Scene> {
+    (arb_grid(), prop::collection::vec(arb_event(), 0..8)).prop_map(|(grid, specs)| {
+        let mut scene = Scene::new(grid, materials());
+        for spec in specs {
+            if let Some(kind) = spec.build(&grid) {
+                scene.push(None, kind);
+            }
+        }
+        scene
+    })
+}
+
+fn stroke(grid: &Grid, points: &[UnitPoint]) -> Stroke {
+    let [lx, ly, _] = grid.size_m;
+    Stroke::new(
+        points
+            .iter()
+            .map(|&(x, y, p)| StrokePoint {
+                x: x * lx,
+                y: y * ly,
+                pressure: p,
+            })
+            .collect(),
+    )
+}
+
+fn valid_open(s: &Stroke) -> bool {
+    s.len() >= 2 && s.length_m(false) > 0.0
+}
+
+fn valid_closed(s: &Stroke) -> bool {
+    s.len() >= 3 && s.signed_area() != 0.0
+}
+
+impl EventSpec {
+    /// The event on `grid`, or `None` when the random draw made a degenerate stroke.
+    pub fn build(&self, grid: &Grid) -> Option<EventKind> {
+        let lz = grid.size_m[2];
+        let width = grid.size_m[0].min(grid.size_m[1]);
+        let area_params = |h: f64, m: u32, fill: bool| {
+            let h = if h == 0.0 { 0.01 } else { h } * lz;
+            if h > 0.0 {
+                AreaParams {
+                    height_m: h,
+                    material: Some(MaterialId(m)),
+                    fill: None,
+                }
+            } else {
+                AreaParams {
+                    height_m: h,
+                    material: None,
+                    fill: fill.then_some(MaterialId(m)),
+                }
+            }
+        };
+        Some(match self {
+            EventSpec::Layer(t, m) => EventKind::Layer(Layer {
+                thickness_m: t * lz,
+                material: MaterialId(*m),
+            }),
+            EventSpec::River(paths, w, d, fill) => {
+                let paths: Vec<Stroke> = paths.iter().map(|p| stroke(grid, p)).collect();
+                if !paths.iter().all(valid_open) {
+                    return None;
+                }
+                EventKind::River(River {
+                    paths,
+                    params: RiverParams {
+                        width_m: w * width,
+                        depth_m: d * lz,
+                        fill: fill.map(MaterialId),
+                    },
+                })
+            }
+            EventSpec::Area(path, h, m, fill) => {
+                let contour = stroke(grid, path);
+                if !valid_closed(&contour) {
+                    return None;
+                }
+                EventKind::Area(Area {
+                    contour,
+                    params: area_params(*h, *m, *fill),
+                })
+            }
+            EventSpec::Sequence(keys, steps, river, h, m, ramp) => {
+                let keys: Vec<Stroke> = keys.iter().map(|k| stroke(grid, k)).collect();
+                let template = if *river {
+                    if !keys.iter().all(valid_open) {
+                        return None;
+                    }
+                    SequenceTemplate::River(RiverParams {
+                        width_m: (0.02 + h.abs()) * width,
+                        depth_m: h.abs() * lz,
+                        fill: Some(MaterialId(*m)),
+                    })
+                } else {
+                    if !keys.iter().all(valid_closed) {
+                        return None;
+                    }
+                    SequenceTemplate::Area(area_params(*h, *m, true))
+                };
+                EventKind::Sequence(Sequence {
+                    keys,
+                    steps: *steps,
+                    template,
+                    ramp: if *ramp {
+                        vec![Rgb([120, 80, 40]), Rgb([240, 220, 160])]
+                    } else {
+                        vec![]
+                    },
+                })
+            }
+            EventSpec::Sea(level) => EventKind::Sea(Sea {
+                level_m: level * lz,
+            }),
+        })
+    }
+}
+
+/// An edit of a scene, with indices taken modulo what the scene has.
+#[derive(Clone, Debug)]
+pub enum Edit {
+    /// Insert a new event at a position.
+    Insert(usize, EventSpec),
+    /// Delete an event.
+    Delete(usize),
+    /// Replace an event by a different one (same identity).
+    Replace(usize, EventSpec),
+    /// Move an event to another place in time order.
+    Move(usize, usize),
+    /// Extend a river's path by one point (the live preview of a river being drawn).
+    Extend(usize, UnitPoint),
+    /// Move one vertex of an event's stroke.
+    Nudge(usize, usize, f64, f64),
+    /// Scale an event's main parameter.
+    Scale(usize, f64),
+    /// Turn a material into water or water into sandstone.
+    ToggleWater(usize),
+}
+
+/// A random edit.
+pub fn arb_edit() -> impl Strategy<Value = Edit> {
+    prop_oneof![
+        (any::<usize>(), arb_event()).prop_map(|(i, e)| Edit::Insert(i, e)),
+        any::<usize>().prop_map(Edit::Delete),
+        (any::<usize>(), arb_event()).prop_map(|(i, e)| Edit::Replace(i, e)),
+        (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Edit::Move(a, b)),
+        (any::<usize>(), arb_point()).prop_map(|(i, p)| Edit::Extend(i, p)),
+        (any::<usize>(), any::<usize>(), -0.1f64..0.1, -0.1f64..0.1)
+            .prop_map(|(i, v, dx, dy)| Edit::Nudge(i, v, dx, dy)),
+        (any::<usize>(), 0.5f64..2.0).prop_map(|(i, f)| Edit::Scale(i, f)),
+        any::<usize>().prop_map(Edit::ToggleWater),
+    ]
+}
+
+/// Applies an edit; edits that would make the scene invalid are skipped.
+pub fn apply_edit(scene: &mut Scene, edit: &Edit) {
+    let grid = scene.grid;
+    let n = scene.events.len();
+    let before = scene.clone();
+    match edit {
+        Edit::Insert(i, spec) => {
+            if let Some(kind) = spec.build(&grid) {
+                scene.insert(i % (n + 1), None, kind);
+            }
+        }
+        Edit::Delete(i) if n > 0 => {
+            scene.events.remove(i % n);
+        }
+        Edit::Replace(i, spec) if n > 0 => {
+            if let Some(kind) = spec.build(&grid) {
+                scene.events[i % n].kind = kind;
+            }
+        }
+        Edit::Move(a, b) if n > 0 => {
+            let e = scene.events.remove(a % n);
+            scene.events.insert(b % n, e);
+        }
+        Edit::Extend(i, p) if n > 0 => {
+            if let EventKind::River(r) = &mut scene.events[i % n].kind {
+                let [lx, ly, _] = grid.size_m;
+                r.paths[0].points.push(StrokePoint {
+                    x: p.0 * lx,
+                    y: p.1 * ly,
+                    pressure: p.2,
+                });
+            }
+        }
+        Edit::Nudge(i, v, dx, dy) if n > 0 => {
+            let [lx, ly, _] = grid.size_m;
+            let nudge = |s: &mut Stroke| {
+                let k = v % s.points.len();
+                s.points[k].x += dx * lx;
+                s.points[k].y += dy * ly;
+            };
+            match &mut scene.events[i % n].kind {
+                EventKind::River(r) => {
+                    let k = v % r.paths.len();
+                    nudge(&mut r.paths[k]);
+                }
+                EventKind::Area(a) => nudge(&mut a.contour),
+                EventKind::Sequence(s) => {
+                    let k = v % s.keys.len();
+                    nudge(&mut s.keys[k]);
+                }
+                _ => {}
+            }
+        }
+        Edit::Scale(i, f) if n > 0 => match &mut scene.events[i % n].kind {
+            EventKind::Layer(l) => l.thickness_m *= f,
+            EventKind::River(r) => r.params.depth_m *= f,
+            EventKind::Area(a) => a.params.height_m *= f,
+            EventKind::Sequence(s) => s.steps = ((f64::from(s.steps) * f) as u32).min(4),
+            EventKind::Sea(s) => s.level_m *= f,
+        },
+        Edit::ToggleWater(m) => {
+            let len = scene.materials.len();
+            let mat = &mut scene.materials[m % len];
+            mat.lithology = if mat.lithology == Lithology::Water {
+                Lithology::Sandstone
+            } else {
+                Lithology::Water
+            };
+        }
+        _ => {}
+    }
+    if scene.validate().is_err() {
+        *scene = before;
+    }
+}

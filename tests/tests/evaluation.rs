@@ -1,0 +1,136 @@
+//! Property tests of evaluation: incremental == full, bit for bit; the tiled evaluation ==
+//! the thesis-literal baseline; and the column semantics seen from a whole model.
+
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "a failing test panics"
+)]
+
+use geosketch_core::column::with_bottoms;
+use geosketch_core::{Interval, Model, Scene, baseline};
+use geosketch_tests::{apply_edit, arb_edit, arb_scene};
+use proptest::prelude::*;
+
+fn bits(columns: &[Interval]) -> Vec<(u32, u32, u16, u16)> {
+    columns.iter().map(Interval::bits).collect()
+}
+
+/// The first column where two models differ, if any.
+fn first_difference(a: &Model, b: &Model) -> Option<(u32, u32)> {
+    let [nx, ny] = a.grid().columns;
+    (0..ny)
+        .flat_map(|j| (0..nx).map(move |i| (i, j)))
+        .find(|&(i, j)| bits(a.column(i, j)) != bits(b.column(i, j)))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1000, ..ProptestConfig::default() })]
+
+    /// After every edit of a random edit sequence, the incrementally updated model holds
+    /// exactly the columns of a model evaluated from scratch.
+    #[test]
+    fn incremental_equals_full(scene in arb_scene(), edits in prop::collection::vec(arb_edit(), 1..6)) {
+        let mut model = Model::new(scene.clone()).unwrap();
+        let mut current = scene;
+        for edit in &edits {
+            apply_edit(&mut current, edit);
+            model.update(current.clone()).unwrap();
+            let full = Model::new(current.clone()).unwrap();
+            let diff = first_difference(&model, &full);
+            prop_assert!(diff.is_none(), "after {:?} column {:?} differs:\n{:?}\n{:?}",
+                edit, diff, diff.map(|(i, j)| model.column(i, j).to_vec()),
+                diff.map(|(i, j)| full.column(i, j).to_vec()));
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// The tiled, culled, parallel evaluation gives exactly what the literal method gives.
+    #[test]
+    fn tiled_evaluation_equals_baseline(scene in arb_scene()) {
+        let model = Model::new(scene.clone()).unwrap();
+        let columns = baseline::evaluate(&scene).unwrap();
+        let [nx, _] = scene.grid.columns;
+        for (k, col) in columns.iter().enumerate() {
+            let (i, j) = (k as u32 % nx, k as u32 / nx);
+            prop_assert_eq!(bits(model.column(i, j)), bits(col), "column ({}, {})", i, j);
+        }
+    }
+
+    /// Every column is a valid stack: positive thicknesses, inside the box floor, and a
+    /// volume that adds up.
+    #[test]
+    fn columns_are_valid_stacks(scene in arb_scene()) {
+        let model = Model::new(scene.clone()).unwrap();
+        let [nx, ny] = scene.grid.columns;
+        let mut total = 0.0f64;
+        for j in 0..ny {
+            for i in 0..nx {
+                for (bottom, iv) in with_bottoms(model.column(i, j)) {
+                    prop_assert!(iv.top > bottom && bottom >= 0.0 && iv.top.is_finite());
+                    total += f64::from(iv.top - bottom);
+                }
+            }
+        }
+        let volumes: f64 = model.layer_volumes_m3().values().sum();
+        let expected = total * scene.grid.cell_area_m2();
+        prop_assert!((volumes - expected).abs() <= 1e-9 * expected.max(1.0));
+    }
+
+    /// The model at event t is the model of the scene's first t events; the last t is the
+    /// model itself.
+    #[test]
+    fn state_at_event_is_the_prefix(scene in arb_scene(), t in 0usize..10) {
+        let model = Model::new(scene.clone()).unwrap();
+        let t = t.min(scene.events.len());
+        let at = model.at_event(t).unwrap();
+        let prefix = Model::new(Scene { events: scene.events[..t].to_vec(), ..scene.clone() }).unwrap();
+        prop_assert!(first_difference(&at, &prefix).is_none());
+        let all = model.at_event(scene.events.len()).unwrap();
+        prop_assert!(first_difference(&all, &model).is_none());
+    }
+}
+
+/// A local edit re-evaluates only the tiles near it.
+#[test]
+fn moving_a_local_river_touches_few_tiles() {
+    use geosketch_core::event::{EventKind, River, RiverParams};
+    use geosketch_core::stroke::Stroke;
+    let grid = geosketch_core::Grid {
+        columns: [256, 256],
+        size_m: [1000.0, 1000.0, 100.0],
+    };
+    let mut scene = Scene::new(grid, geosketch_tests::materials());
+    scene.push(
+        None,
+        EventKind::Layer(geosketch_core::event::Layer {
+            thickness_m: 30.0,
+            material: geosketch_core::MaterialId(0),
+        }),
+    );
+    let river = |x: f64| {
+        EventKind::River(River {
+            paths: vec![Stroke::from_xy(&[
+                [x, 400.0],
+                [x + 150.0, 500.0],
+                [x + 200.0, 450.0],
+            ])],
+            params: RiverParams {
+                width_m: 40.0,
+                depth_m: 5.0,
+                fill: Some(geosketch_core::MaterialId(2)),
+            },
+        })
+    };
+    scene.push(None, river(100.0));
+    let mut model = Model::new(scene.clone()).unwrap();
+    assert_eq!(model.last_update().evaluated_tiles, 64);
+    scene.events[1].kind = river(140.0);
+    let stats = model.update(scene.clone()).unwrap();
+    // Old and new influence: about 300 x 170 m, 8 x 8 columns of tiles are 125 m each.
+    assert!(stats.evaluated_tiles <= 12, "{stats:?}");
+    assert!(first_difference(&model, &Model::new(scene).unwrap()).is_none());
+}

@@ -1,0 +1,81 @@
+//! Scene files: round trips, and decoders that never panic and never return a different
+//! scene silently.
+
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "a failing test panics"
+)]
+
+use geosketch_core::gsk::{scene_from_gsk, scene_to_gsk};
+use geosketch_core::json::{scene_from_json, scene_to_json};
+use geosketch_tests::arb_scene;
+use proptest::prelude::*;
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 500, ..ProptestConfig::default() })]
+
+    #[test]
+    fn json_round_trip(scene in arb_scene()) {
+        let text = scene_to_json(&scene);
+        prop_assert_eq!(scene_from_json(&text).unwrap(), scene);
+    }
+
+    #[test]
+    fn gsk_round_trip(scene in arb_scene()) {
+        let bytes = scene_to_gsk(&scene).unwrap();
+        let back = scene_from_gsk(&bytes).unwrap();
+        prop_assert_eq!(back.scene, scene);
+        prop_assert!(!back.read_only);
+    }
+
+    /// Random bytes, with or without a valid signature, never panic and never decode.
+    #[test]
+    fn gsk_garbage_is_refused(mut bytes in prop::collection::vec(any::<u8>(), 0..400), sign in any::<bool>()) {
+        if sign && bytes.len() >= 8 {
+            bytes[..8].copy_from_slice(&geosketch_core::gsk::SIGNATURE);
+        }
+        prop_assert!(scene_from_gsk(&bytes).is_err());
+    }
+
+    /// A damaged file is either refused or, if the damage happens to leave every checksum
+    /// intact (it cannot here), decodes to exactly the original scene.
+    #[test]
+    fn gsk_damage_never_changes_the_scene(
+        scene in arb_scene(),
+        flips in prop::collection::vec((any::<prop::sample::Index>(), 1u8..=255), 1..5),
+        cut in prop::option::of(any::<prop::sample::Index>()),
+    ) {
+        let mut bytes = scene_to_gsk(&scene).unwrap();
+        for (at, xor) in &flips {
+            let k = at.index(bytes.len());
+            bytes[k] ^= xor;
+        }
+        if let Some(cut) = cut {
+            bytes.truncate(cut.index(bytes.len()));
+        }
+        match scene_from_gsk(&bytes) {
+            Err(e) => prop_assert!(!e.to_string().is_empty()),
+            Ok(decoded) => prop_assert_eq!(decoded.scene, scene),
+        }
+    }
+
+    /// Garbage text never panics the JSON reader.
+    #[test]
+    fn json_garbage_is_refused(text in "\\PC{0,200}") {
+        let _ = scene_from_json(&text);
+    }
+
+    /// Damaged scene JSON is refused or still a valid scene; never a panic.
+    #[test]
+    fn json_damage_is_handled(scene in arb_scene(), at in any::<prop::sample::Index>(), byte in any::<u8>()) {
+        let mut text = scene_to_json(&scene).into_bytes();
+        let k = at.index(text.len());
+        text[k] = byte;
+        if let Ok(text) = String::from_utf8(text)
+            && let Ok(s) = scene_from_json(&text)
+        {
+            prop_assert!(s.validate().is_ok());
+        }
+    }
+}

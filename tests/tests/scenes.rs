@@ -1,0 +1,160 @@
+//! The example scenes: each loads, evaluates, survives both file formats, and shows what its
+//! figure in the thesis shows.
+
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "a failing test panics"
+)]
+
+use geosketch_core::file::load_scene;
+use geosketch_core::gsk::{scene_from_gsk, scene_to_gsk};
+use geosketch_core::json::{scene_from_json, scene_to_json};
+use geosketch_core::scene::LayerRole;
+use geosketch_core::{Interval, Model, Scene};
+use geosketch_tests::{example_scenes, repo_root};
+
+fn load(name: &str) -> Model {
+    let path = repo_root()
+        .join("assets/scenes")
+        .join(format!("{name}.json"));
+    Model::new(load_scene(&path).unwrap()).unwrap()
+}
+
+fn column(model: &Model, x: f64, y: f64) -> &[Interval] {
+    model.column_at(x, y).unwrap()
+}
+
+fn material_of(model: &Model, iv: &Interval) -> String {
+    let scene = model.scene();
+    let layer = scene
+        .layers()
+        .into_iter()
+        .find(|l| l.id == iv.layer())
+        .unwrap();
+    scene.material(layer.material).name.clone()
+}
+
+fn materials_up(model: &Model, x: f64, y: f64) -> Vec<String> {
+    column(model, x, y)
+        .iter()
+        .map(|iv| material_of(model, iv))
+        .collect()
+}
+
+/// Volume of each layer the scene makes, in the scene's layer order.
+fn volumes(model: &Model) -> Vec<f64> {
+    let v = model.layer_volumes_m3();
+    model
+        .scene()
+        .layers()
+        .iter()
+        .map(|l| v.get(&l.id).copied().unwrap_or(0.0))
+        .collect()
+}
+
+#[test]
+fn every_example_loads_evaluates_and_round_trips() {
+    let paths = example_scenes();
+    assert!(paths.len() >= 5, "{paths:?}");
+    for path in paths {
+        let scene: Scene = load_scene(&path).unwrap();
+        let model = Model::new(scene.clone()).unwrap();
+        assert!(
+            model.layer_volumes_m3().values().all(|&v| v > 0.0),
+            "{}",
+            path.display()
+        );
+        assert_eq!(scene_from_json(&scene_to_json(&scene)).unwrap(), scene);
+        assert_eq!(
+            scene_from_gsk(&scene_to_gsk(&scene).unwrap())
+                .unwrap()
+                .scene,
+            scene
+        );
+    }
+}
+
+#[test]
+fn lakes_figure_b9() {
+    let m = load("lakes");
+    // Away from the lakes: the three constant layers in order.
+    assert_eq!(
+        materials_up(&m, 950.0, 950.0),
+        ["limestone", "shale", "sandstone"]
+    );
+    // The filled lake: cut through the sandstone into the shale, water up to the old surface.
+    let lake = column(&m, 720.0, 470.0);
+    assert_eq!(
+        materials_up(&m, 720.0, 470.0),
+        ["limestone", "shale", "water"]
+    );
+    assert!((lake.last().unwrap().top - 110.0).abs() < 1e-3);
+    // The empty basin: no water, and its floor well below the surface.
+    let basin = column(&m, 300.0, 520.0);
+    assert!(!basin.iter().any(Interval::is_water));
+    assert!(basin.last().unwrap().top < 60.0, "{basin:?}");
+}
+
+#[test]
+fn river_evolution_figure_b3() {
+    let m = load("river-evolution");
+    let layers = m.scene().layers();
+    let fills: Vec<_> = layers
+        .iter()
+        .filter(|l| l.role == LayerRole::Fill)
+        .collect();
+    assert_eq!(fills.len(), 7, "a start, an end and five steps");
+    // Every step left some channel sand behind, and the ramp runs from dark to light.
+    let v = volumes(&m);
+    assert!(v[3..].iter().all(|&v| v > 0.0), "{v:?}");
+    let light = |c: geosketch_core::Rgb| c.0.iter().map(|&x| u32::from(x)).sum::<u32>();
+    assert!(light(fills[0].color) < light(fills[6].color));
+}
+
+#[test]
+fn mountains_figure_b10() {
+    let m = load("mountains");
+    let peak = column(&m, 420.0, 560.0).last().unwrap().top;
+    assert!(peak > 200.0, "{peak}");
+    assert_eq!(materials_up(&m, 420.0, 560.0).last().unwrap(), "granite");
+    assert_eq!(column(&m, 990.0, 990.0).last().unwrap().top, 100.0);
+}
+
+#[test]
+fn delta_figure_4_8() {
+    let m = load("delta");
+    let deltas: Vec<_> = m
+        .scene()
+        .layers()
+        .into_iter()
+        .filter(|l| m.scene().material(l.material).name == "delta sand")
+        .collect();
+    assert_eq!(
+        deltas.len(),
+        13,
+        "four sketches and three steps between each pair"
+    );
+    // Near the mouth the delta plain stands above the sea; its front lies below it.
+    let (i, j) = m.grid().column_containing(100.0, 500.0).unwrap();
+    assert!(m.sea_over(i, j).is_none());
+    let (i, j) = m.grid().column_containing(500.0, 500.0).unwrap();
+    assert!(m.sea_over(i, j).is_some());
+    // Coarse near the mouth, fine far out: the first step is darker than the last.
+    let light = |c: geosketch_core::Rgb| c.0.iter().map(|&x| u32::from(x)).sum::<u32>();
+    assert!(light(deltas[0].color) < light(deltas[12].color));
+}
+
+#[test]
+fn composite_figure_b1() {
+    let m = load("composite");
+    let v = volumes(&m);
+    assert!(v.len() >= 20, "{} layers", v.len());
+    assert!(v.iter().all(|&v| v > 0.0));
+    // Mountain, lake, river, delta and sea.
+    assert_eq!(materials_up(&m, 800.0, 800.0).last().unwrap(), "granite");
+    assert_eq!(materials_up(&m, 220.0, 780.0).last().unwrap(), "water");
+    assert!(materials_up(&m, 520.0, 300.0).contains(&"delta sand".to_string()));
+    let (i, j) = m.grid().column_containing(200.0, 150.0).unwrap();
+    assert!(m.sea_over(i, j).is_some());
+}
