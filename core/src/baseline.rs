@@ -76,8 +76,8 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
                 }
                 Shape::Area(area) => {
                     visited.fill(false);
-                    let contour = &area.contour;
-                    for v in contour {
+                    let contour: Vec<[f64; 2]> = area.edges.iter().map(|e| e.0).collect();
+                    for v in &contour {
                         // Half side: the farthest contour point from this vertex.
                         let half = contour
                             .iter()
@@ -89,8 +89,7 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
                             }
                             if area.contains(p) {
                                 let mut d2 = f64::INFINITY;
-                                for k in 0..contour.len() {
-                                    let (a, b) = (contour[k], contour[(k + 1) % contour.len()]);
+                                for &(a, b) in &area.edges {
                                     d2 = d2.min(point_segment_sq(p, a, b).0);
                                 }
                                 relative[cell] = area_profile(area.alpha, d2.sqrt(), area.d_max);

@@ -144,10 +144,28 @@ impl Column {
     /// Deposits `thickness` of `layer`. A deposit that is not water sinks beneath the water at
     /// the top of the column: it goes below the water, which keeps its surface and shrinks by
     /// the deposited thickness, never below zero (item 5; Paper B, lakes and islands).
+    #[inline]
     pub fn deposit(&mut self, thickness: f64, layer: ColumnLayer) {
         if thickness.is_nan() || thickness <= 0.0 {
             return;
         }
+        // The common case: nothing to sink beneath.
+        match self.slabs.last() {
+            None => self.slabs.push(Slab {
+                top: thickness,
+                layer,
+            }),
+            Some(last) if layer.water || !last.layer.water => {
+                let top = last.top + thickness;
+                self.slabs.push(Slab { top, layer });
+            }
+            Some(_) => self.sink(thickness, layer),
+        }
+    }
+
+    /// Deposits beneath the water at the top of the column.
+    #[cold]
+    fn sink(&mut self, thickness: f64, layer: ColumnLayer) {
         let mut k = self.slabs.len();
         if !layer.water {
             while k > 0 && self.slabs[k - 1].layer.water {

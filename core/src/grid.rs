@@ -22,6 +22,24 @@ pub struct Grid {
     pub size_m: [f64; 3],
 }
 
+/// Computes column centres; the same values as [`Grid::column_center`].
+#[derive(Clone, Copy, Debug)]
+pub struct Centers {
+    dx: f64,
+    dy: f64,
+}
+
+impl Centers {
+    /// Map position of the centre of column `(i, j)`.
+    #[inline]
+    pub fn at(&self, i: u32, j: u32) -> [f64; 2] {
+        [
+            (f64::from(i) + 0.5) * self.dx,
+            (f64::from(j) + 0.5) * self.dy,
+        ]
+    }
+}
+
 /// A tile index, row-major over the tile grid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct TileId(pub u32);
@@ -79,8 +97,13 @@ impl Grid {
     /// Map position of the centre of column `(i, j)`.
     #[inline]
     pub fn column_center(&self, i: u32, j: u32) -> [f64; 2] {
+        self.centers().at(i, j)
+    }
+
+    /// Column centres without dividing for each one, for loops over many columns.
+    pub fn centers(&self) -> Centers {
         let [dx, dy] = self.cell_size_m();
-        [(f64::from(i) + 0.5) * dx, (f64::from(j) + 0.5) * dy]
+        Centers { dx, dy }
     }
 
     /// The column whose cell contains the map point, or `None` outside the box. A point on

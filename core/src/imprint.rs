@@ -12,7 +12,6 @@ use crate::grid::{Grid, TileColumns, TileSet};
 use crate::material::{Material, MaterialId};
 use crate::stroke::{
     Rect, Stroke, crossing_x, inscribed_radius, point_segment_sq, rect_segment_max_distance,
-    rect_segment_min_distance,
 };
 
 /// The rectangle that contains every point.
@@ -67,6 +66,9 @@ pub(crate) struct RiverSegment {
     pub(crate) path: u32,
     pub(crate) a: [f64; 2],
     pub(crate) b: [f64; 2],
+    /// The segment's bounding box.
+    pub(crate) lo: [f64; 2],
+    pub(crate) hi: [f64; 2],
     pub(crate) depth_a: f64,
     pub(crate) depth_b: f64,
 }
@@ -94,8 +96,8 @@ impl RiverSegment {
 
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct AreaShape {
-    /// The contour, closed implicitly.
-    pub(crate) contour: Vec<[f64; 2]>,
+    /// The edges of the contour, from each point to the next and from the last to the first.
+    pub(crate) edges: Vec<([f64; 2], [f64; 2])>,
     /// Signed amplitude: positive deposits, negative erodes.
     pub(crate) alpha: f64,
     /// Largest distance from an inside point to the contour.
@@ -121,13 +123,22 @@ fn fmax(a: f64, b: f64) -> f64 {
 /// the result bit-identical to testing every segment.
 const CULL_MARGIN: f64 = 1e-9;
 
-/// Squared distance from `p` to the bounding box of the segment `a`-`b`, a lower bound of the
-/// squared distance to the segment.
+/// Squared distance from `p` to the box from `lo` to `hi` (a segment's bounding box), a lower
+/// bound of the squared distance to the segment.
 #[inline]
-fn box_gap_sq(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let gx = fmax(fmax(fmin(a[0], b[0]) - p[0], p[0] - fmax(a[0], b[0])), 0.0);
-    let gy = fmax(fmax(fmin(a[1], b[1]) - p[1], p[1] - fmax(a[1], b[1])), 0.0);
+fn box_gap_sq(p: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> f64 {
+    let gx = fmax(fmax(lo[0] - p[0], p[0] - hi[0]), 0.0);
+    let gy = fmax(fmax(lo[1] - p[1], p[1] - hi[1]), 0.0);
     gx * gx + gy * gy
+}
+
+/// The bounding box of the segment `a`-`b` as `(lo, hi)`.
+#[inline]
+fn segment_box(a: [f64; 2], b: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+    (
+        [fmin(a[0], b[0]), fmin(a[1], b[1])],
+        [fmax(a[0], b[0]), fmax(a[1], b[1])],
+    )
 }
 
 /// The relative value of a river at distance `d` from a segment where the depth is `depth`.
@@ -149,8 +160,8 @@ impl RiverShape {
         self.segments.last().map_or(0, |s| s.path as usize + 1)
     }
 
-    /// The relative value at `p` from the given segments (grouped by path, in any order within
-    /// a path): for each path, the profile at the distance to its nearest segment, with the
+    /// The relative value at `p` from the given segments, each with a lower bound of its
+    /// squared distance from `p` (grouped by path, in any order within a path): for each path, the profile at the distance to its nearest segment, with the
     /// depth interpolated at the nearest point (Paper B); where paths overlap, the deepest.
     ///
     /// `hints[path]` names a segment to try first (the nearest one of the previous column,
@@ -159,13 +170,13 @@ impl RiverShape {
     pub(crate) fn value_at(
         &self,
         p: [f64; 2],
-        segments: impl Iterator<Item = usize>,
+        segments: impl Iterator<Item = (usize, f64)>,
         hints: &mut [usize],
     ) -> f64 {
         let r2 = self.half_width * self.half_width;
         let mut v = 0.0f64;
         let mut nearest = Nearest::NONE;
-        for k in segments {
+        for (k, bound) in segments {
             let s = &self.segments[k];
             if s.path != nearest.path {
                 v = self.finish_path(v, &nearest, hints);
@@ -180,8 +191,10 @@ impl RiverShape {
                 }
             }
             // Only a segment nearer than the best so far, and nearer than the half width, can
-            // change the value; the gap to its bounding box rules most out cheaply.
-            if box_gap_sq(p, s.a, s.b) > fmin(nearest.d2, r2) * (1.0 + CULL_MARGIN) {
+            // change the value; a known lower bound of its squared distance, then the gap to
+            // its bounding box, rule most out cheaply.
+            let cutoff = fmin(nearest.d2, r2) * (1.0 + CULL_MARGIN);
+            if bound > cutoff || box_gap_sq(p, s.lo, s.hi) > cutoff {
                 continue;
             }
             self.consider(p, k, &mut nearest);
@@ -247,14 +260,15 @@ impl Nearest {
 }
 
 impl AreaShape {
-    fn segment(&self, k: usize) -> ([f64; 2], [f64; 2]) {
-        (self.contour[k], self.contour[(k + 1) % self.contour.len()])
+    #[inline]
+    pub(crate) fn segment(&self, k: usize) -> ([f64; 2], [f64; 2]) {
+        self.edges[k]
     }
 
     /// Even-odd inside test, the same arithmetic as [`Stroke::contains`].
     pub(crate) fn contains(&self, p: [f64; 2]) -> bool {
         let mut inside = false;
-        for k in 0..self.contour.len() {
+        for k in 0..self.edges.len() {
             let (a, b) = self.segment(k);
             if let Some(x) = crossing_x(a, b, p[1])
                 && p[0] < x
@@ -265,16 +279,26 @@ impl AreaShape {
         inside
     }
 
-    /// The relative value at an inside point `p`, from the given segments.
+    /// The relative value at an inside point `p`, from the given segments, each with a lower
+    /// bound of its squared distance from `p`, in ascending order of the bound.
     #[inline]
-    pub(crate) fn value_inside(&self, p: [f64; 2], segments: impl Iterator<Item = usize>) -> f64 {
+    pub(crate) fn value_inside(
+        &self,
+        p: [f64; 2],
+        segments: impl Iterator<Item = (usize, f64)>,
+    ) -> f64 {
         let d_max2 = self.d_max * self.d_max;
         let mut d2 = f64::INFINITY;
-        for k in segments {
-            let (a, b) = self.segment(k);
+        for (k, bound) in segments {
             // Beyond d_max the profile is flat, and a segment farther than the nearest so far
-            // changes nothing.
-            if box_gap_sq(p, a, b) > fmin(d2, d_max2) * (1.0 + CULL_MARGIN) {
+            // changes nothing; the bounds ascend, so neither do the rest.
+            let cutoff = fmin(d2, d_max2) * (1.0 + CULL_MARGIN);
+            if bound > cutoff {
+                break;
+            }
+            let (a, b) = self.segment(k);
+            let (lo, hi) = segment_box(a, b);
+            if box_gap_sq(p, lo, hi) > cutoff {
                 continue;
             }
             d2 = fmin(d2, point_segment_sq(p, a, b).0);
@@ -287,17 +311,19 @@ impl AreaShape {
 #[derive(Default)]
 pub(crate) struct Scratch {
     candidates: Vec<usize>,
-    block: Vec<usize>,
+    /// A block's segments with a lower bound of their squared distance to the block.
+    block: Vec<(usize, f64)>,
     hints: Vec<usize>,
+    reaches: Vec<f64>,
     crossings: Vec<f64>,
     inside: Vec<bool>,
 }
 
-/// A lower bound of the distance between a point of `rect` and the segment `a`-`b`: the gap
-/// between the rectangle and the segment's bounding box. Cheap, and never more than the true
-/// distance, so culling by it keeps every segment that matters.
+/// A lower bound of the squared distance between a point of `rect` and the segment `a`-`b`:
+/// the gap between the rectangle and the segment's bounding box, squared. Cheap, and never
+/// more than the true value, so culling by it keeps every segment that matters.
 #[inline]
-fn gap(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> f64 {
+fn gap_sq(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> f64 {
     let dx = fmax(
         fmax(
             rect.min[0] - fmax(a[0], b[0]),
@@ -312,7 +338,7 @@ fn gap(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> f64 {
         ),
         0.0,
     );
-    (dx * dx + dy * dy).sqrt()
+    dx * dx + dy * dy
 }
 
 /// An upper bound of the largest distance from a point of `rect` to the segment `a`-`b`: the
@@ -360,6 +386,7 @@ impl Imprint {
         scratch: &mut Scratch,
     ) -> bool {
         debug_assert_eq!(out.len(), cols.count());
+        let centers = grid.centers();
         match &self.shape {
             Shape::Constant(v) => {
                 out.fill(*v);
@@ -373,6 +400,7 @@ impl Imprint {
                     candidates,
                     block,
                     hints,
+                    reaches,
                     ..
                 } = scratch;
                 hints.clear();
@@ -380,7 +408,7 @@ impl Imprint {
                 candidates.clear();
                 candidates.extend((0..river.segments.len()).filter(|&k| {
                     let s = &river.segments[k];
-                    rect_segment_min_distance(tile_rect, s.a, s.b) < r
+                    gap_sq(tile_rect, s.a, s.b) < r * r * (1.0 + CULL_MARGIN)
                 }));
                 out.fill(0.0);
                 if candidates.is_empty() {
@@ -390,29 +418,39 @@ impl Imprint {
                 let width = cols.width() as usize;
                 for (b, rect) in blocks(grid, cols) {
                     block.clear();
-                    block.extend(candidates.iter().copied().filter(|&k| {
+                    for &k in candidates.iter() {
                         let s = &river.segments[k];
-                        gap(&rect, s.a, s.b) < r
-                    }));
+                        let g2 = gap_sq(&rect, s.a, s.b);
+                        if g2 < r * r * (1.0 + CULL_MARGIN) {
+                            block.push((k, g2));
+                        }
+                    }
                     if block.is_empty() {
                         continue;
                     }
-                    // Nearest first (within each path), so that the bounding-box test rules
-                    // out most of the others.
-                    let centre = [
-                        (rect.min[0] + rect.max[0]) / 2.0,
-                        (rect.min[1] + rect.max[1]) / 2.0,
-                    ];
-                    block.sort_by(|&x, &y| {
-                        let (sx, sy) = (&river.segments[x], &river.segments[y]);
-                        sx.path.cmp(&sy.path).then(
-                            box_gap_sq(centre, sx.a, sx.b)
-                                .total_cmp(&box_gap_sq(centre, sy.a, sy.b)),
-                        )
+                    // Per path, every column of the block is within `reach` of some segment, so
+                    // a segment farther than that from the whole block is never the nearest.
+                    reaches.clear();
+                    reaches.resize(river.path_count(), f64::INFINITY);
+                    for &(k, _) in block.iter() {
+                        let s = &river.segments[k];
+                        let m = rect_segment_max_distance(&rect, s.a, s.b);
+                        let best = &mut reaches[s.path as usize];
+                        *best = fmin(*best, m);
+                    }
+                    block.retain(|&(k, g2)| {
+                        let reach = reaches[river.segments[k].path as usize];
+                        g2 <= reach * reach * (1.0 + CULL_MARGIN)
+                    });
+                    // Nearest first within each path, so that the best distance shrinks fast
+                    // and the bounds rule out the rest.
+                    block.sort_by(|x, y| {
+                        let (px, py) = (river.segments[x.0].path, river.segments[y.0].path);
+                        px.cmp(&py).then(x.1.total_cmp(&y.1))
                     });
                     for j in b.j0..b.j1 {
                         for i in b.i0..b.i1 {
-                            let p = grid.column_center(i, j);
+                            let p = centers.at(i, j);
                             let v = river.value_at(p, block.iter().copied(), hints);
                             any |= v != 0.0;
                             out[(j - cols.j0) as usize * width + (i - cols.i0) as usize] = v;
@@ -422,7 +460,7 @@ impl Imprint {
                 any
             }
             Shape::Area(area) => {
-                let count = area.contour.len();
+                let count = area.edges.len();
                 let Scratch {
                     candidates,
                     block,
@@ -435,7 +473,7 @@ impl Imprint {
                 inside.clear();
                 let mut any_inside = false;
                 for j in cols.j0..cols.j1 {
-                    let y = grid.column_center(cols.i0, j)[1];
+                    let y = centers.at(cols.i0, j)[1];
                     crossings.clear();
                     for k in 0..count {
                         let (a, b) = area.segment(k);
@@ -446,7 +484,7 @@ impl Imprint {
                     crossings.sort_by(f64::total_cmp);
                     let mut west = 0; // crossings with x <= the column's x
                     for i in cols.i0..cols.i1 {
-                        let x = grid.column_center(i, j)[0];
+                        let x = centers.at(i, j)[0];
                         while west < crossings.len() && crossings[west] <= x {
                             west += 1;
                         }
@@ -472,35 +510,30 @@ impl Imprint {
                 candidates.clear();
                 candidates.extend((0..count).filter(|&k| {
                     let (a, b) = area.segment(k);
-                    rect_segment_min_distance(tile_rect, a, b) <= limit
+                    gap_sq(tile_rect, a, b) <= limit * limit * (1.0 + CULL_MARGIN)
                 }));
                 let mut any = false;
                 let width = cols.width() as usize;
                 for (b, rect) in blocks(grid, cols) {
                     let limit = candidates
                         .iter()
-                        .map(|&k| reach(&rect, area.contour[k]))
+                        .map(|&k| reach(&rect, area.edges[k].0))
                         .fold(f64::INFINITY, f64::min)
                         .min(area.d_max);
                     block.clear();
-                    block.extend(candidates.iter().copied().filter(|&k| {
+                    for &k in candidates.iter() {
                         let (a, b) = area.segment(k);
-                        gap(&rect, a, b) <= limit
-                    }));
-                    let centre = [
-                        (rect.min[0] + rect.max[0]) / 2.0,
-                        (rect.min[1] + rect.max[1]) / 2.0,
-                    ];
-                    block.sort_by(|&x, &y| {
-                        let (xa, xb) = area.segment(x);
-                        let (ya, yb) = area.segment(y);
-                        box_gap_sq(centre, xa, xb).total_cmp(&box_gap_sq(centre, ya, yb))
-                    });
+                        let g2 = gap_sq(&rect, a, b);
+                        if g2 <= limit * limit * (1.0 + CULL_MARGIN) {
+                            block.push((k, g2));
+                        }
+                    }
+                    block.sort_by(|x, y| x.1.total_cmp(&y.1));
                     for j in b.j0..b.j1 {
                         for i in b.i0..b.i1 {
                             let n = (j - cols.j0) as usize * width + (i - cols.i0) as usize;
                             if inside[n] {
-                                let p = grid.column_center(i, j);
+                                let p = centers.at(i, j);
                                 let v = area.value_inside(p, block.iter().copied());
                                 any |= v != 0.0;
                                 out[n] = v;
@@ -520,11 +553,11 @@ impl Imprint {
             Shape::Constant(v) => *v,
             Shape::River(river) => {
                 let mut hints = vec![usize::MAX; river.path_count()];
-                river.value_at(p, 0..river.segments.len(), &mut hints)
+                river.value_at(p, (0..river.segments.len()).map(|k| (k, 0.0)), &mut hints)
             }
             Shape::Area(area) => {
                 if area.contains(p) {
-                    area.value_inside(p, 0..area.contour.len())
+                    area.value_inside(p, (0..area.edges.len()).map(|k| (k, 0.0)))
                 } else {
                     0.0
                 }
@@ -676,6 +709,8 @@ fn river_imprint(
                 path: k as u32,
                 a: a.pos(),
                 b: b.pos(),
+                lo: [a.x.min(b.x), a.y.min(b.y)],
+                hi: [a.x.max(b.x), a.y.max(b.y)],
                 depth_a: params.depth_m * pressure_scale(a.pressure),
                 depth_b: params.depth_m * pressure_scale(b.pressure),
             });
@@ -720,7 +755,10 @@ fn area_imprint(
         rect: bbox,
         tiles: grid.tiles_touching(&bbox),
         shape: Shape::Area(AreaShape {
-            contour: contour.points.iter().map(|p| p.pos()).collect(),
+            edges: contour
+                .segments(true)
+                .map(|(a, b)| (a.pos(), b.pos()))
+                .collect(),
             alpha: params.height_m,
             d_max,
         }),

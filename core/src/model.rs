@@ -309,7 +309,9 @@ fn evaluate_tile(
             }
             if imprint.relative_values(grid, cols, &tile_rect, &mut w.values, &mut w.scratch) {
                 for (c, &v) in columns.iter_mut().zip(&w.values) {
-                    c.apply(v, imprint.layer);
+                    if v != 0.0 {
+                        c.apply(v, imprint.layer);
+                    }
                 }
             }
         }
