@@ -34,6 +34,10 @@ pub enum Error {
     /// A file that is not a geosketch scene at all.
     #[error("not a geosketch scene: {0}")]
     NotAScene(String),
+    /// The GPU engine could not do its work (no suitable device, a limit too small, a lost
+    /// device); the CPU engine can do the same work.
+    #[error("GPU engine: {0}")]
+    Gpu(String),
     /// Reading or writing failed.
     #[error(transparent)]
     Io(#[from] std::io::Error),

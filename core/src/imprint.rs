@@ -405,11 +405,7 @@ impl Imprint {
                 } = scratch;
                 hints.clear();
                 hints.resize(river.path_count(), usize::MAX);
-                candidates.clear();
-                candidates.extend((0..river.segments.len()).filter(|&k| {
-                    let s = &river.segments[k];
-                    gap_sq(tile_rect, s.a, s.b) < r * r * (1.0 + CULL_MARGIN)
-                }));
+                self.tile_candidates(tile_rect, candidates);
                 out.fill(0.0);
                 if candidates.is_empty() {
                     return false;
@@ -500,18 +496,7 @@ impl Imprint {
                 // Distance culling: every point of a rectangle is within `bound` of some
                 // segment, so segments farther than that from the whole rectangle are never
                 // the nearest; beyond d_max the profile is flat, so they do not matter either.
-                let limit = (0..count)
-                    .map(|k| {
-                        let (a, b) = area.segment(k);
-                        rect_segment_max_distance(tile_rect, a, b)
-                    })
-                    .fold(f64::INFINITY, f64::min)
-                    .min(area.d_max);
-                candidates.clear();
-                candidates.extend((0..count).filter(|&k| {
-                    let (a, b) = area.segment(k);
-                    gap_sq(tile_rect, a, b) <= limit * limit * (1.0 + CULL_MARGIN)
-                }));
+                self.tile_candidates(tile_rect, candidates);
                 let mut any = false;
                 let width = cols.width() as usize;
                 for (b, rect) in blocks(grid, cols) {
@@ -542,6 +527,40 @@ impl Imprint {
                     }
                 }
                 any
+            }
+        }
+    }
+
+    /// The segments (of a river) or edges (of an area) that can matter for the columns inside
+    /// `tile_rect`, in ascending order: for a river those nearer than the half width; for an
+    /// area those that can be the nearest edge of some point within d_max.
+    pub(crate) fn tile_candidates(&self, tile_rect: &Rect, out: &mut Vec<usize>) {
+        out.clear();
+        match &self.shape {
+            Shape::Constant(_) => {}
+            Shape::River(river) => {
+                let r = river.half_width;
+                out.extend((0..river.segments.len()).filter(|&k| {
+                    let s = &river.segments[k];
+                    gap_sq(tile_rect, s.a, s.b) < r * r * (1.0 + CULL_MARGIN)
+                }));
+            }
+            Shape::Area(area) => {
+                // Every point of the tile is within `limit` of some edge, so edges farther
+                // than that from the whole tile are never the nearest; beyond d_max the
+                // profile is flat, so they do not matter either.
+                let count = area.edges.len();
+                let limit = (0..count)
+                    .map(|k| {
+                        let (a, b) = area.segment(k);
+                        rect_segment_max_distance(tile_rect, a, b)
+                    })
+                    .fold(f64::INFINITY, f64::min)
+                    .min(area.d_max);
+                out.extend((0..count).filter(|&k| {
+                    let (a, b) = area.segment(k);
+                    gap_sq(tile_rect, a, b) <= limit * limit * (1.0 + CULL_MARGIN)
+                }));
             }
         }
     }

@@ -38,6 +38,8 @@ pub mod column;
 mod error;
 pub mod event;
 pub mod file;
+#[cfg(feature = "gpu")]
+pub mod gpu;
 pub mod grid;
 pub mod gsk;
 mod imprint;

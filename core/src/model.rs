@@ -40,92 +40,56 @@ pub struct UpdateStats {
     pub total_tiles: usize,
 }
 
-/// A scene and its evaluated columns.
-///
-/// [`Model::new`] evaluates every tile; [`Model::update`] takes an edited scene and evaluates
-/// only the tiles the edit can change, with a result identical to a full evaluation.
+/// A validated scene with its events prepared for evaluation, and the knowledge of which
+/// tiles an edit can change. Shared by the CPU [`Model`] and the GPU engine.
 #[derive(Clone, Debug)]
-pub struct Model {
-    scene: Scene,
-    prepared: Vec<Arc<Prepared>>,
-    tiles: Vec<TileData>,
-    last: UpdateStats,
+pub(crate) struct Plan {
+    pub(crate) scene: Scene,
+    pub(crate) prepared: Vec<Arc<Prepared>>,
 }
 
-thread_local! {
-    /// Buffers for tile evaluation, kept per thread so that their allocations are reused
-    /// from one update to the next (the live preview evaluates a few tiles per pen sample).
-    static WORKER: std::cell::RefCell<Worker> = std::cell::RefCell::new(Worker::default());
+/// What a new scene changes.
+pub(crate) struct Change {
+    /// Tiles to evaluate again.
+    pub(crate) dirty: TileSet,
+    /// The grid changed: every tile is new.
+    pub(crate) regrid: bool,
 }
 
-/// Per-thread buffers for tile evaluation.
-#[derive(Default)]
-struct Worker {
-    columns: Vec<Column>,
-    values: Vec<f64>,
-    scratch: Scratch,
-}
-
-impl Model {
-    /// Validates and evaluates a scene.
-    pub fn new(scene: Scene) -> Result<Model, Error> {
+impl Plan {
+    /// Validates and prepares a scene.
+    pub(crate) fn new(scene: Scene) -> Result<Plan, Error> {
         scene.validate()?;
-        let prepared: Vec<_> = scene
+        let prepared = scene
             .events
             .par_iter()
             .map(|e| Arc::new(Prepared::new(e, &scene.materials, &scene.grid)))
             .collect();
-        let mut model = Model {
-            tiles: vec![TileData::default(); scene.grid.tile_count()],
-            last: UpdateStats {
-                evaluated_tiles: 0,
-                total_tiles: scene.grid.tile_count(),
-            },
-            scene,
-            prepared,
-        };
-        let all = TileSet::all(&model.scene.grid);
-        model.evaluate(&all);
-        Ok(model)
+        Ok(Plan { scene, prepared })
     }
 
-    /// The scene the model evaluates.
-    pub fn scene(&self) -> &Scene {
-        &self.scene
-    }
-
-    /// The grid.
-    pub fn grid(&self) -> &Grid {
-        &self.scene.grid
-    }
-
-    /// What the last evaluation did.
-    pub fn last_update(&self) -> UpdateStats {
-        self.last
-    }
-
-    /// Replaces the scene by an edited one and re-evaluates only the tiles the difference can
-    /// change: the old and new influence of every event that was added, deleted or edited,
-    /// and of every event that moved in time order. On error the model is unchanged.
-    pub fn update(&mut self, scene: Scene) -> Result<UpdateStats, Error> {
+    /// Takes an edited scene and returns the tiles the difference can change: the old and new
+    /// influence of every event that was added, deleted or edited, and of every event that
+    /// moved in time order. On error the plan is unchanged.
+    pub(crate) fn update(&mut self, scene: Scene) -> Result<Change, Error> {
         scene.validate()?;
-        if scene.grid != self.scene.grid {
-            *self = Model::new(scene)?;
-            return Ok(self.last);
-        }
-        let grid = scene.grid;
         // Water is the one material property the columns depend on; when it changes, the
-        // prepared events carry stale flags, so everything is evaluated anew.
+        // prepared events carry stale flags, so everything is prepared and evaluated anew.
         let water_changed = self
             .scene
             .materials
             .iter()
             .zip(&scene.materials)
             .any(|(a, b)| a.is_water() != b.is_water());
-        if water_changed {
-            *self = Model::new(scene)?;
-            return Ok(self.last);
+        if scene.grid != self.scene.grid || water_changed {
+            let regrid = scene.grid != self.scene.grid;
+            *self = Plan::new(scene)?;
+            return Ok(Change {
+                dirty: TileSet::all(&self.scene.grid),
+                regrid,
+            });
         }
+        let grid = scene.grid;
         let old: HashMap<EventUid, (usize, &Arc<Prepared>)> = self
             .scene
             .events
@@ -136,7 +100,6 @@ impl Model {
             .collect();
 
         let mut dirty = TileSet::empty(&grid);
-
         let mut prepared = Vec::with_capacity(scene.events.len());
         // Old positions of the events that survive, in their new order.
         let mut survivors: Vec<(usize, usize)> = Vec::new();
@@ -180,16 +143,88 @@ impl Model {
                 dirty.union_with(&prepared[new_index].influence(&grid));
             }
         }
-
         self.scene = scene;
         self.prepared = prepared;
-        self.evaluate(&dirty);
+        Ok(Change {
+            dirty,
+            regrid: false,
+        })
+    }
+}
+
+/// A scene and its evaluated columns.
+///
+/// [`Model::new`] evaluates every tile; [`Model::update`] takes an edited scene and evaluates
+/// only the tiles the edit can change, with a result identical to a full evaluation.
+#[derive(Clone, Debug)]
+pub struct Model {
+    plan: Plan,
+    tiles: Vec<TileData>,
+    last: UpdateStats,
+}
+
+thread_local! {
+    /// Buffers for tile evaluation, kept per thread so that their allocations are reused
+    /// from one update to the next (the live preview evaluates a few tiles per pen sample).
+    static WORKER: std::cell::RefCell<Worker> = std::cell::RefCell::new(Worker::default());
+}
+
+/// Per-thread buffers for tile evaluation.
+#[derive(Default)]
+struct Worker {
+    columns: Vec<Column>,
+    values: Vec<f64>,
+    scratch: Scratch,
+}
+
+impl Model {
+    /// Validates and evaluates a scene.
+    pub fn new(scene: Scene) -> Result<Model, Error> {
+        let plan = Plan::new(scene)?;
+        let count = plan.scene.grid.tile_count();
+        let mut model = Model {
+            plan,
+            tiles: vec![TileData::default(); count],
+            last: UpdateStats {
+                evaluated_tiles: 0,
+                total_tiles: count,
+            },
+        };
+        let all = TileSet::all(&model.plan.scene.grid);
+        model.evaluate(&all);
+        Ok(model)
+    }
+
+    /// The scene the model evaluates.
+    pub fn scene(&self) -> &Scene {
+        &self.plan.scene
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid {
+        &self.plan.scene.grid
+    }
+
+    /// What the last evaluation did.
+    pub fn last_update(&self) -> UpdateStats {
+        self.last
+    }
+
+    /// Replaces the scene by an edited one and re-evaluates only the tiles the difference can
+    /// change: the old and new influence of every event that was added, deleted or edited,
+    /// and of every event that moved in time order. On error the model is unchanged.
+    pub fn update(&mut self, scene: Scene) -> Result<UpdateStats, Error> {
+        let change = self.plan.update(scene)?;
+        if change.regrid {
+            self.tiles = vec![TileData::default(); self.plan.scene.grid.tile_count()];
+        }
+        self.evaluate(&change.dirty);
         Ok(self.last)
     }
 
     fn evaluate(&mut self, dirty: &TileSet) {
-        let grid = self.scene.grid;
-        let prepared = &self.prepared;
+        let grid = self.plan.scene.grid;
+        let prepared = &self.plan.prepared;
         let tiles: Vec<TileId> = dirty.iter().collect();
         let results: Vec<(TileId, TileData)> = tiles
             .par_iter()
@@ -209,19 +244,19 @@ impl Model {
 
     /// The intervals of column `(i, j)`, bottom to top.
     pub fn column(&self, i: u32, j: u32) -> &[Interval] {
-        let (tile, local) = self.scene.grid.tile_of(i, j);
+        let (tile, local) = self.plan.scene.grid.tile_of(i, j);
         self.tiles[tile.0 as usize].column(local)
     }
 
     /// The column whose cell contains the map point, or `None` outside the box.
     pub fn column_at(&self, x: f64, y: f64) -> Option<&[Interval]> {
-        let (i, j) = self.scene.grid.column_containing(x, y)?;
+        let (i, j) = self.plan.scene.grid.column_containing(x, y)?;
         Some(self.column(i, j))
     }
 
     /// Height of the top surface of every column, row-major from the south-west corner.
     pub fn surface_heights(&self) -> Vec<f32> {
-        let [nx, ny] = self.scene.grid.columns;
+        let [nx, ny] = self.plan.scene.grid.columns;
         let mut out = Vec::with_capacity(nx as usize * ny as usize);
         for j in 0..ny {
             for i in 0..nx {
@@ -234,14 +269,14 @@ impl Model {
     /// The sea over column `(i, j)` as `(bottom, top)`: from the column's top up to the sea
     /// level of the last sea event, where the top is below it.
     pub fn sea_over(&self, i: u32, j: u32) -> Option<(f64, f64)> {
-        let level = self.scene.sea_level_m()?;
+        let level = self.plan.scene.sea_level_m()?;
         let top = f64::from(self.column(i, j).last().map_or(0.0, |iv| iv.top));
         (top < level).then_some((top, level))
     }
 
     /// The volume of every layer present in the model, in cubic metres.
     pub fn layer_volumes_m3(&self) -> BTreeMap<LayerId, f64> {
-        let area = self.scene.grid.cell_area_m2();
+        let area = self.plan.scene.grid.cell_area_m2();
         let mut sums: BTreeMap<LayerId, f64> = BTreeMap::new();
         for tile in &self.tiles {
             for c in 0..tile.offsets.len().saturating_sub(1) {
@@ -258,7 +293,7 @@ impl Model {
 
     /// The true state of the model after its first `t` events.
     pub fn at_event(&self, t: usize) -> Result<Model, Error> {
-        Model::new(self.scene.truncated(t))
+        Model::new(self.plan.scene.truncated(t))
     }
 
     /// Bytes held by the evaluated columns.
@@ -270,7 +305,8 @@ impl Model {
     /// every stroke segment without the per-tile culling: the reference the evaluation is
     /// tested against.
     pub fn relative_value_at(&self, index: usize, step: usize, p: [f64; 2]) -> f64 {
-        self.prepared
+        self.plan
+            .prepared
             .get(index)
             .and_then(|e| e.imprints.get(step))
             .map_or(0.0, |imprint| imprint.value_at(p))

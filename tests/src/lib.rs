@@ -353,3 +353,70 @@ pub fn apply_edit(scene: &mut Scene, edit: &Edit) {
         *scene = before;
     }
 }
+
+/// The GPU for tests: the adapter wgpu picks (Mesa's llvmpipe where there is no GPU). Without
+/// any adapter the tests fail and say how to install one.
+pub fn gpu() -> &'static geosketch_platform::Gpu {
+    static GPU: std::sync::OnceLock<geosketch_platform::Gpu> = std::sync::OnceLock::new();
+    GPU.get_or_init(|| {
+        geosketch_platform::Gpu::headless()
+            .unwrap_or_else(|e| panic!("GPU tests need an adapter: {e}"))
+    })
+}
+
+/// Compares a CPU column with a GPU column within `tol` metres: the same top, and at every
+/// height more than `tol` from a boundary, the same layer. Intervals thinner than `tol` are
+/// ignored on both sides (they may exist on one side only, from rounding).
+pub fn columns_match(
+    cpu: &[geosketch_core::Interval],
+    gpu: &[geosketch_core::gpu::layout::GpuInterval],
+    tol: f32,
+) -> Result<(), String> {
+    use geosketch_core::gpu::layout::layer_key;
+    let normalise = |list: Vec<(f32, u32)>| {
+        let mut out: Vec<(f32, f32, u32)> = Vec::new();
+        let mut bottom = 0.0f32;
+        for (top, key) in list {
+            if top - bottom >= tol {
+                match out.last_mut() {
+                    Some(last) if last.2 == key && (bottom - last.1).abs() < tol => last.1 = top,
+                    _ => out.push((bottom, top, key)),
+                }
+            }
+            bottom = top;
+        }
+        out
+    };
+    let a = normalise(
+        cpu.iter()
+            .map(|iv| (iv.top, layer_key(iv.layer(), iv.is_water()).unwrap_or(0)))
+            .collect(),
+    );
+    let b = normalise(gpu.iter().map(|iv| (iv.top, iv.key)).collect());
+    let top = |l: &[(f32, f32, u32)]| l.last().map_or(0.0, |x| x.1);
+    let ta = cpu.last().map_or(0.0, |iv| iv.top);
+    let tb = gpu.last().map_or(0.0, |iv| iv.top);
+    if (ta - tb).abs() > tol {
+        return Err(format!(
+            "tops differ: cpu {ta} gpu {tb}\ncpu {a:?}\ngpu {b:?}"
+        ));
+    }
+    let layer_at =
+        |l: &[(f32, f32, u32)], z: f32| l.iter().find(|x| x.0 <= z && z < x.1).map(|x| x.2);
+    for (x, y, name) in [(&a, &b, "cpu"), (&b, &a, "gpu")] {
+        for iv in x.iter() {
+            if iv.1 - iv.0 > 2.0 * tol {
+                let z = (iv.0 + iv.1) / 2.0;
+                if layer_at(y, z) != Some(iv.2) {
+                    return Err(format!(
+                        "at z = {z} the {name} column has layer {:#x}, the other {:?} (top {})\ncpu {a:?}\ngpu {b:?}",
+                        iv.2,
+                        layer_at(y, z),
+                        top(y)
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}

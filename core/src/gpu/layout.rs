@@ -1,0 +1,214 @@
+//! Every struct the GPU sees, `#[repr(C)]` and padded to WGSL's layout (a test compares the
+//! sizes with the shaders'), and the one place `f64` model values become `f32`.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::column::LayerId;
+use crate::event::EventUid;
+use crate::grid::{Grid, TILE_SIZE};
+
+/// Bit 31 of a layer key: the layer is water.
+pub const WATER_BIT: u32 = 0x8000_0000;
+/// A key that names no layer.
+pub const NO_LAYER: u32 = 0xffff_ffff;
+/// Steps a sequence may have in a key (see [`crate::scene::MAX_SEQUENCE_STEPS`]).
+const STEPS_PER_UID: u32 = 4096;
+/// The largest event uid a key can hold.
+pub const MAX_KEY_UID: u32 = (WATER_BIT / STEPS_PER_UID) - 1;
+
+/// The key of a layer on the GPU: `uid * 4096 + step`, bit 31 for water. `None` when the uid
+/// is too large to pack.
+pub fn layer_key(id: LayerId, water: bool) -> Option<u32> {
+    (id.event.0 <= MAX_KEY_UID).then(|| {
+        (id.event.0 * STEPS_PER_UID + u32::from(id.step)) | if water { WATER_BIT } else { 0 }
+    })
+}
+
+/// The layer and water flag of a key.
+pub fn key_layer(key: u32) -> (LayerId, bool) {
+    let k = key & !WATER_BIT;
+    (
+        LayerId {
+            event: EventUid(k / STEPS_PER_UID),
+            step: (k % STEPS_PER_UID) as u16,
+        },
+        key & WATER_BIT != 0,
+    )
+}
+
+/// The tile-major index of column `(i, j)`: columns of a tile are contiguous, tiles in
+/// row-major order (the same arithmetic as `column_slot` in `common.wgsl`).
+pub fn column_slot(grid: &Grid, i: u32, j: u32) -> u32 {
+    let [nx, ny] = grid.columns;
+    let (ti, tj) = (i / TILE_SIZE, j / TILE_SIZE);
+    let h = TILE_SIZE.min(ny - tj * TILE_SIZE);
+    let w = TILE_SIZE.min(nx - ti * TILE_SIZE);
+    tj * TILE_SIZE * nx + ti * TILE_SIZE * h + (j - tj * TILE_SIZE) * w + (i - ti * TILE_SIZE)
+}
+
+/// Uniform of `evaluate.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct EvalParams {
+    /// Columns along x and y.
+    pub columns: [u32; 2],
+    /// Tiles along x.
+    pub tiles_x: u32,
+    /// Padding.
+    pub _pad: u32,
+    /// Cell size in metres.
+    pub cell: [f32; 2],
+    /// Padding.
+    pub _pad2: [f32; 2],
+}
+
+/// One imprint of `evaluate.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuImprint {
+    /// 0 constant, 1 river, 2 area.
+    pub kind: u32,
+    /// Layer key or [`NO_LAYER`].
+    pub key: u32,
+    /// Constant thickness, or an area's signed amplitude.
+    pub value: f32,
+    /// A river's half width, or an area's d_max.
+    pub radius: f32,
+    /// First segment or edge.
+    pub first: u32,
+    /// Number of segments or edges.
+    pub count: u32,
+    /// Padding.
+    pub _pad: [u32; 2],
+}
+
+/// A river centreline segment.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuSegment {
+    /// Start.
+    pub a: [f32; 2],
+    /// End.
+    pub b: [f32; 2],
+    /// Depth at the start and at the end.
+    pub depth: [f32; 2],
+    /// Which path of the river.
+    pub path: u32,
+    /// Padding.
+    pub _pad: u32,
+}
+
+/// One dispatched tile.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct TileJob {
+    /// The tile.
+    pub tile: u32,
+    /// Its first job.
+    pub first_job: u32,
+    /// Number of jobs.
+    pub job_count: u32,
+    /// Interval slots per column of the tile.
+    pub capacity: u32,
+}
+
+/// One imprint reaching a tile, with the segments or edges culled for it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct Job {
+    /// The imprint.
+    pub imprint: u32,
+    /// First candidate.
+    pub first: u32,
+    /// Number of candidates.
+    pub count: u32,
+    /// Padding.
+    pub _pad: u32,
+}
+
+/// A stored interval.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct GpuInterval {
+    /// Top of the interval, metres above the floor.
+    pub top: f32,
+    /// Layer key.
+    pub key: u32,
+}
+
+/// Converts a model coordinate or height to the GPU's `f32` (the one place this happens).
+#[inline]
+pub fn to_gpu(v: f64) -> f32 {
+    v as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_round_trip() {
+        let id = LayerId {
+            event: EventUid(12345),
+            step: 4095,
+        };
+        for water in [false, true] {
+            let key = layer_key(id, water).unwrap();
+            assert_ne!(key, NO_LAYER);
+            assert_eq!(key_layer(key), (id, water));
+        }
+        assert!(
+            layer_key(
+                LayerId {
+                    event: EventUid(MAX_KEY_UID + 1),
+                    step: 0
+                },
+                false
+            )
+            .is_none()
+        );
+    }
+
+    #[test]
+    fn column_slots_are_a_tile_major_permutation() {
+        let grid = Grid {
+            columns: [70, 45],
+            size_m: [1.0, 1.0, 1.0],
+        };
+        let mut seen = vec![false; grid.column_count()];
+        for j in 0..45 {
+            for i in 0..70 {
+                let s = column_slot(&grid, i, j) as usize;
+                assert!(!seen[s]);
+                seen[s] = true;
+                // Columns of one tile are contiguous from the tile's first slot.
+                let (tile, local) = grid.tile_of(i, j);
+                let c = grid.tile_columns(tile);
+                assert_eq!(s, column_slot(&grid, c.i0, c.j0) as usize + local);
+            }
+        }
+    }
+
+    /// The sizes of the structs the shaders declare, read from the WGSL itself.
+    #[test]
+    fn sizes_match_the_shaders() {
+        let module = naga::front::wgsl::parse_str(geosketch_shaders::EVALUATE).unwrap();
+        let size = |name: &str| {
+            module
+                .types
+                .iter()
+                .find(|(_, t)| t.name.as_deref() == Some(name))
+                .map(|(_, t)| match t.inner {
+                    naga::TypeInner::Struct { span, .. } => span as usize,
+                    _ => panic!("{name} is not a struct"),
+                })
+                .unwrap_or_else(|| panic!("{name} is not in evaluate.wgsl"))
+        };
+        assert_eq!(size("EvalParams"), size_of::<EvalParams>());
+        assert_eq!(size("GpuImprint"), size_of::<GpuImprint>());
+        assert_eq!(size("GpuSegment"), size_of::<GpuSegment>());
+        assert_eq!(size("TileJob"), size_of::<TileJob>());
+        assert_eq!(size("Job"), size_of::<Job>());
+        assert_eq!(size("Interval"), size_of::<GpuInterval>());
+    }
+}
