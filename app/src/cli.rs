@@ -43,10 +43,54 @@ enum Command {
         /// The file to write; written atomically, an existing file is replaced.
         output: PathBuf,
     },
+    /// Render a scene to a PNG image, with any GPU adapter (the software one included).
+    Render(RenderArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct RenderArgs {
+    /// The scene file (.json or .gsk).
+    scene: PathBuf,
+    /// The PNG file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Image size in pixels.
+    #[arg(long, value_name = "WxH", default_value = "1200x800")]
+    size: String,
+    /// Camera preset: oblique, map, south or east.
+    #[arg(long, value_name = "VIEW")]
+    view: Option<String>,
+    /// Camera looking at the box centre from AZIMUTH (compass degrees), ELEVATION (degrees
+    /// above the horizon) and DISTANCE (metres).
+    #[arg(long, value_name = "AZIMUTH_DEG,ELEVATION_DEG,DISTANCE")]
+    camera: Option<String>,
+    /// Vertical cutting plane: x=X removes the block east of X, y=Y the block south of Y;
+    /// both together remove the south-east corner. May be given twice.
+    #[arg(long = "cut", value_name = "x=X|y=Y")]
+    cuts: Vec<String>,
+    /// Exploded view: the gap between consecutive layers, metres.
+    #[arg(long, value_name = "GAP_M")]
+    exploded: Option<f64>,
+    /// Staircase view: each layer cut back further than the one below.
+    #[arg(long)]
+    staircase: bool,
+    /// Time slider: show the model at event T (the first T events).
+    #[arg(long, value_name = "T")]
+    time: Option<usize>,
+    /// final: the final geometry of the layers of the first T events; state: the true
+    /// model after the first T events.
+    #[arg(long, value_name = "MODE", default_value = "final")]
+    time_mode: String,
+    /// Rays per pixel along each axis (1 to 4); 2 gives 4 samples per pixel.
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    supersample: u32,
+    /// Evaluation engine: auto (the GPU engine, else the CPU), gpu or cpu.
+    #[arg(long, value_name = "ENGINE", default_value = "auto")]
+    engine: String,
 }
 
 /// Runs the command line on `args` (the program name first).
-pub(crate) fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
+pub fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
     let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
@@ -68,6 +112,7 @@ pub(crate) fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
         }
         Some(Command::Inspect { scene, column }) => inspect(&scene, column.as_deref()),
         Some(Command::Convert { input, output }) => convert(&input, &output),
+        Some(Command::Render(args)) => render(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -163,6 +208,162 @@ fn column_json(model: &Model, x: f64, y: f64) -> anyhow::Result<Value> {
         value["sea"] = json!({ "bottom": bottom, "top": top });
     }
     Ok(value)
+}
+
+fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
+    let parsed = text
+        .split_once(['x', 'X'])
+        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)));
+    match parsed {
+        Some((w, h)) if (1..=16384).contains(&w) && (1..=16384).contains(&h) => Ok((w, h)),
+        _ => bail!(
+            "--size expects WxH in pixels, each 1 to 16384, e.g. --size 1200x800; got {text:?}"
+        ),
+    }
+}
+
+fn render(args: &RenderArgs) -> anyhow::Result<()> {
+    use crate::engine::{Engine, EngineChoice};
+    use crate::render::camera::{Camera, Preset, Projection};
+    use crate::render::{RenderSettings, Renderer, Traversal};
+
+    // Everything about the arguments is checked before any work is done.
+    let (width, height) = parse_size(&args.size)?;
+    let engine_choice = EngineChoice::from_name(&args.engine)
+        .with_context(|| format!("--engine expects auto, gpu or cpu; got {:?}", args.engine))?;
+    if args.view.is_some() && args.camera.is_some() {
+        bail!("use either --view or --camera, not both");
+    }
+    let preset = match &args.view {
+        None => Preset::Oblique,
+        Some(v) => Preset::from_name(v)
+            .with_context(|| format!("--view expects oblique, map, south or east; got {v:?}"))?,
+    };
+    let camera_angles = args
+        .camera
+        .as_deref()
+        .map(|text| {
+            let numbers: Option<Vec<f64>> = text
+                .split(',')
+                .map(|p| p.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+                .collect();
+            match numbers.as_deref() {
+                Some([az, el, dist]) if (-90.0..=90.0).contains(el) && *dist > 0.0 => Ok((*az, *el, *dist)),
+                _ => bail!(
+                    "--camera expects AZIMUTH_DEG,ELEVATION_DEG,DISTANCE with elevation between -90 and 90 and a positive distance, e.g. --camera 135,30,2500; got {text:?}"
+                ),
+            }
+        })
+        .transpose()?;
+    let state_mode = match args.time_mode.as_str() {
+        "final" => false,
+        "state" => true,
+        other => bail!("--time-mode expects final or state; got {other:?}"),
+    };
+    if let Some(gap) = args.exploded
+        && !(gap.is_finite() && gap >= 0.0)
+    {
+        bail!("--exploded expects a gap of zero or more metres; got {gap}");
+    }
+    if !(1..=4).contains(&args.supersample) {
+        bail!("--supersample expects 1 to 4; got {}", args.supersample);
+    }
+    if args
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+        != Some("png")
+    {
+        bail!("--out must name a .png file; got {}", args.out.display());
+    }
+
+    let scene = load_scene(&args.scene)?;
+    let [lx, ly, lz] = scene.grid.size_m;
+    let (mut cut_x, mut cut_y) = (None, None);
+    for cut in &args.cuts {
+        let (axis, value) = cut
+            .split_once('=')
+            .and_then(|(a, v)| Some((a.trim(), v.trim().parse::<f64>().ok()?)))
+            .with_context(|| {
+                format!("--cut expects x=X or y=Y in metres, e.g. --cut x=600; got {cut:?}")
+            })?;
+        let (slot, extent) = match axis {
+            "x" => (&mut cut_x, lx),
+            "y" => (&mut cut_y, ly),
+            _ => bail!("--cut expects x=X or y=Y in metres, e.g. --cut x=600; got {cut:?}"),
+        };
+        if !(value > 0.0 && value < extent) {
+            bail!(
+                "--cut {axis}={value} is outside the box, which spans 0..{extent} m along {axis}"
+            );
+        }
+        if slot.replace(value).is_some() {
+            bail!("--cut {axis}= is given twice");
+        }
+    }
+    if let Some(t) = args.time
+        && t > scene.events.len()
+    {
+        bail!(
+            "--time {t} is past the last event: the scene has {} events",
+            scene.events.len()
+        );
+    }
+
+    let aspect = f64::from(width) / f64::from(height);
+    let camera = match camera_angles {
+        Some((azimuth_deg, elevation_deg, distance_m)) => Camera {
+            azimuth_deg,
+            elevation_deg,
+            distance_m,
+            target: [lx / 2.0, ly / 2.0, lz * 0.4],
+            projection: Projection::Perspective {
+                fov_y_deg: crate::render::camera::FOV_Y_DEG,
+            },
+        },
+        None => Camera::preset(preset, scene.grid.size_m, aspect),
+    };
+    let mut settings = RenderSettings::new(width, height, camera);
+    if camera_angles.is_none() {
+        settings.frame = Some(preset);
+    }
+    settings.supersample = args.supersample;
+    settings.cut_x = cut_x;
+    settings.cut_y = cut_y;
+    settings.style.exploded_gap_m = args.exploded.unwrap_or(0.0);
+    settings.style.staircase = args.staircase;
+    // The time slider: the true state evaluates the first T events; the final geometry hides
+    // the layers of later events.
+    let shown = match (args.time, state_mode) {
+        (Some(t), true) => scene.truncated(t),
+        (Some(t), false) => {
+            settings.style.visible_events = Some(t);
+            scene
+        }
+        (None, _) => scene,
+    };
+
+    let started = std::time::Instant::now();
+    let gpu = geosketch_platform::Gpu::headless()?;
+    let engine = Engine::new(&gpu, shown, engine_choice)?;
+    let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
+    let frame = renderer.render(
+        engine.scene(),
+        engine.columns(),
+        &settings,
+        Traversal::MaxMip,
+    )?;
+    frame.save_png(&args.out)?;
+    eprintln!(
+        "wrote {} ({width} x {height}) on {}, {} engine, in {:.2} s",
+        args.out.display(),
+        gpu.describe(),
+        engine.name(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 fn convert(input: &Path, output: &Path) -> anyhow::Result<()> {

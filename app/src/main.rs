@@ -1,9 +1,5 @@
-//! geosketch: sketch subsurface geology in 3D. This binary is the app and its command line.
+//! geosketch: sketch subsurface geology in 3D.
 
-mod cli;
-
-use std::process::ExitCode;
-
-fn main() -> ExitCode {
-    cli::run(std::env::args_os())
+fn main() -> std::process::ExitCode {
+    geosketch::cli::run(std::env::args_os())
 }

@@ -63,8 +63,8 @@ fn inspect_lists_layers_with_volumes() {
     assert_eq!(layers[0]["material"], "limestone");
     assert_eq!(layers[0]["event"], 0);
     assert_eq!(layers[0]["step"], 0);
-    // The limestone is untouched: 50 m over 1000 x 1000 m.
-    assert!((layers[0]["volume_m3"].as_f64().unwrap() - 5.0e7).abs() < 1.0);
+    // The limestone is untouched: 80 m over 1000 x 1000 m.
+    assert!((layers[0]["volume_m3"].as_f64().unwrap() - 8.0e7).abs() < 1.0);
     assert_eq!(layers[3]["material"], "water");
     assert_eq!(layers[3]["event"], 4);
     assert!(layers[3]["volume_m3"].as_f64().unwrap() > 0.0);
@@ -76,7 +76,7 @@ fn inspect_a_column() {
         "inspect",
         "assets/scenes/lakes.json",
         "--column",
-        "720,470",
+        "720,460",
     ]));
     assert_eq!(v["x"], 720.0);
     let intervals = v["intervals"].as_array().unwrap();
@@ -86,7 +86,7 @@ fn inspect_a_column() {
         .collect();
     assert_eq!(materials, ["limestone", "shale", "water"]);
     assert_eq!(intervals[0]["bottom"], 0.0);
-    assert_eq!(intervals[0]["top"], 50.0);
+    assert_eq!(intervals[0]["top"], 80.0);
     assert_eq!(intervals[1]["bottom"], intervals[0]["top"]);
     assert!(v.get("sea").is_none());
 
@@ -96,8 +96,8 @@ fn inspect_a_column() {
         "--column",
         "800,500",
     ]));
-    assert_eq!(v["sea"]["top"], 95.0);
-    assert_eq!(v["sea"]["bottom"], 60.0);
+    assert_eq!(v["sea"]["top"], 150.0);
+    assert_eq!(v["sea"]["bottom"], 100.0);
 }
 
 #[test]
@@ -158,7 +158,7 @@ fn bad_input_exits_1_with_a_message() {
     let bad = write(
         "short.json",
         &lakes.replace(
-            "\"kind\": \"layer\",\n      \"thickness\": 50.0,\n      \"material\": \"limestone\"",
+            "\"kind\": \"layer\",\n      \"thickness\": 80.0,\n      \"material\": \"limestone\"",
             "\"kind\": \"river\", \"path\": [[1, 2]], \"width\": 5, \"depth\": 1",
         ),
     );

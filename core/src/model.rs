@@ -161,6 +161,7 @@ pub struct Model {
     plan: Plan,
     tiles: Vec<TileData>,
     last: UpdateStats,
+    last_dirty: TileSet,
 }
 
 thread_local! {
@@ -183,6 +184,7 @@ impl Model {
         let plan = Plan::new(scene)?;
         let count = plan.scene.grid.tile_count();
         let mut model = Model {
+            last_dirty: TileSet::all(&plan.scene.grid),
             plan,
             tiles: vec![TileData::default(); count],
             last: UpdateStats {
@@ -208,6 +210,11 @@ impl Model {
     /// What the last evaluation did.
     pub fn last_update(&self) -> UpdateStats {
         self.last
+    }
+
+    /// The tiles the last evaluation evaluated.
+    pub fn last_dirty(&self) -> &TileSet {
+        &self.last_dirty
     }
 
     /// Replaces the scene by an edited one and re-evaluates only the tiles the difference can
@@ -236,6 +243,7 @@ impl Model {
         for (tile, data) in results {
             self.tiles[tile.0 as usize] = data;
         }
+        self.last_dirty = dirty.clone();
         self.last = UpdateStats {
             evaluated_tiles: tiles.len(),
             total_tiles: grid.tile_count(),

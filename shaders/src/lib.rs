@@ -4,6 +4,9 @@
 //! and the model's formulas in `f32`) prepended. One module per pipeline:
 //!
 //! - [`EVALUATE`]: the GPU engine, evaluating the columns of dirty tiles.
+//! - [`BOUNDS`]: the max-mip pyramid the ray caster skips empty space with.
+//! - [`RAYCAST`]: the renderer (entry `raycast`) and its fixed-step baseline (entry `march`).
+//! - [`RESOLVE`]: supersampled linear colour to 8-bit sRGB.
 //!
 //! Each module documents its bind groups at its top. The tests parse and validate every module
 //! with naga.
@@ -14,8 +17,30 @@ pub const COMMON: &str = include_str!("common.wgsl");
 /// The GPU engine: relative values and the column semantics for the dirty tiles.
 pub const EVALUATE: &str = concat!(include_str!("common.wgsl"), include_str!("evaluate.wgsl"));
 
+/// The max-mip pyramid: per-column bounds, level 0 over quads, and the levels above.
+pub const BOUNDS: &str = concat!(
+    include_str!("common.wgsl"),
+    include_str!("scene.wgsl"),
+    include_str!("bounds.wgsl")
+);
+
+/// The ray caster and its fixed-step baseline.
+pub const RAYCAST: &str = concat!(
+    include_str!("common.wgsl"),
+    include_str!("scene.wgsl"),
+    include_str!("raycast.wgsl")
+);
+
+/// The resolve pass: anti-aliasing and sRGB encoding.
+pub const RESOLVE: &str = include_str!("resolve.wgsl");
+
 /// Every module with its name, for validation.
-pub const ALL: &[(&str, &str)] = &[("evaluate", EVALUATE)];
+pub const ALL: &[(&str, &str)] = &[
+    ("evaluate", EVALUATE),
+    ("bounds", BOUNDS),
+    ("raycast", RAYCAST),
+    ("resolve", RESOLVE),
+];
 
 #[cfg(test)]
 mod tests {

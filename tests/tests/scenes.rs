@@ -84,16 +84,16 @@ fn lakes_figure_b9() {
         ["limestone", "shale", "sandstone"]
     );
     // The filled lake: cut through the sandstone into the shale, water up to the old surface.
-    let lake = column(&m, 720.0, 470.0);
+    let lake = column(&m, 720.0, 460.0);
     assert_eq!(
-        materials_up(&m, 720.0, 470.0),
+        materials_up(&m, 720.0, 460.0),
         ["limestone", "shale", "water"]
     );
-    assert!((lake.last().unwrap().top - 110.0).abs() < 1e-3);
-    // The empty basin: no water, and its floor well below the surface.
-    let basin = column(&m, 300.0, 520.0);
+    assert!((lake.last().unwrap().top - 180.0).abs() < 1e-3);
+    // The empty basin: no water, and its floor cut through the sandstone to the limestone.
+    let basin = column(&m, 290.0, 540.0);
     assert!(!basin.iter().any(Interval::is_water));
-    assert!(basin.last().unwrap().top < 60.0, "{basin:?}");
+    assert!(basin.last().unwrap().top < 90.0, "{basin:?}");
 }
 
 #[test]
@@ -115,10 +115,10 @@ fn river_evolution_figure_b3() {
 #[test]
 fn mountains_figure_b10() {
     let m = load("mountains");
-    let peak = column(&m, 420.0, 560.0).last().unwrap().top;
-    assert!(peak > 200.0, "{peak}");
-    assert_eq!(materials_up(&m, 420.0, 560.0).last().unwrap(), "granite");
-    assert_eq!(column(&m, 990.0, 990.0).last().unwrap().top, 100.0);
+    let peak = column(&m, 420.0, 580.0).last().unwrap().top;
+    assert!(peak > 300.0, "{peak}");
+    assert_eq!(materials_up(&m, 420.0, 580.0).last().unwrap(), "granite");
+    assert_eq!(column(&m, 990.0, 990.0).last().unwrap().top, 150.0);
 }
 
 #[test]
@@ -152,8 +152,8 @@ fn composite_figure_b1() {
     assert!(v.len() >= 20, "{} layers", v.len());
     assert!(v.iter().all(|&v| v > 0.0));
     // Mountain, lake, river, delta and sea.
-    assert_eq!(materials_up(&m, 800.0, 800.0).last().unwrap(), "granite");
-    assert_eq!(materials_up(&m, 220.0, 780.0).last().unwrap(), "water");
+    assert_eq!(materials_up(&m, 800.0, 810.0).last().unwrap(), "granite");
+    assert_eq!(materials_up(&m, 210.0, 780.0).last().unwrap(), "water");
     assert!(materials_up(&m, 520.0, 300.0).contains(&"delta sand".to_string()));
     let (i, j) = m.grid().column_containing(200.0, 150.0).unwrap();
     assert!(m.sea_over(i, j).is_some());

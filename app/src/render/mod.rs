@@ -1,0 +1,860 @@
+//! The illustrative renderer: ray casting through the evaluated columns on the GPU (Paper B
+//! section B.3.2, Paper C section C.4.3), headless or for a window.
+//!
+//! A [`Renderer`] holds the pipelines. [`Renderer::prepare`] turns a scene, its evaluated
+//! [`GpuColumns`] and the [`RenderSettings`] into a [`View`] (layer styles, the max-mip
+//! pyramid, render targets); [`Renderer::draw`] ray casts it; [`Renderer::read`] brings the
+//! image back. [`Renderer::render`] does all three.
+
+pub mod camera;
+pub mod style;
+
+use anyhow::{Context as _, bail};
+use geosketch_core::gpu::GpuColumns;
+use geosketch_core::gpu::layout::{BoundsPass, ViewUniform};
+use geosketch_core::{Rgb, Scene};
+use wgpu::util::DeviceExt as _;
+
+use self::camera::{Camera, Preset};
+use self::style::{StyleOptions, linear, styles};
+
+/// The background behind the block (sRGB).
+pub const BACKGROUND: Rgb = Rgb([0xee, 0xf0, 0xf3]);
+
+/// Width of separator lines, in output pixels.
+pub const LINE_WIDTH_PX: f64 = 1.3;
+
+/// Towards the light: from the south-south-west and above, so that the faces an oblique view
+/// from the south-east shows are lit differently and the block reads as a solid.
+pub const LIGHT: [f64; 3] = [-0.249_988, -0.599_970, 0.759_962];
+/// Light every surface gets.
+pub const AMBIENT: f64 = 0.42;
+/// Light a surface facing the light gets on top of the ambient.
+pub const DIFFUSE: f64 = 0.62;
+/// Brightness of separator lines relative to the surface they are drawn on.
+pub const LINE_BRIGHTNESS: f64 = 0.18;
+
+/// The sRGB colour the renderer gives an opaque surface of `color` facing `normal`, away
+/// from separator lines (for tests and tools that check images).
+pub fn shaded(color: Rgb, normal: [f64; 3]) -> [u8; 3] {
+    let n = glam::DVec3::from(normal).normalize();
+    let k = AMBIENT + DIFFUSE * n.dot(glam::DVec3::from(LIGHT)).max(0.0);
+    linear(color).map(|c| {
+        let l = (f64::from(c) * k).clamp(0.0, 1.0);
+        let s = if l <= 0.003_130_8 {
+            l * 12.92
+        } else {
+            1.055 * l.powf(1.0 / 2.4) - 0.055
+        };
+        (s * 255.0).round() as u8
+    })
+}
+
+/// The most traversal steps a ray may take (a safety net; rays need a few dozen).
+const MAX_STEPS: u32 = 4096;
+
+/// What to draw and how.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Output width in pixels.
+    pub width: u32,
+    /// Output height in pixels.
+    pub height: u32,
+    /// Rays per pixel along each axis (2 gives 4 samples per pixel), averaged in linear light.
+    pub supersample: u32,
+    /// The camera.
+    pub camera: Camera,
+    /// A vertical cut at this x: the block east of it is removed (south-east of it when
+    /// `cut_y` is set too).
+    pub cut_x: Option<f64>,
+    /// A vertical cut at this y: the block south of it is removed.
+    pub cut_y: Option<f64>,
+    /// Time slider, exploded and staircase views.
+    pub style: StyleOptions,
+    /// When set, the camera is replaced by this preset, framing what the model contains
+    /// (up to its highest point, not the box's nominal height).
+    pub frame: Option<Preset>,
+    /// Background colour.
+    pub background: Rgb,
+}
+
+impl RenderSettings {
+    /// Settings for an image of `width` x `height` with the given camera and nothing else.
+    pub fn new(width: u32, height: u32, camera: Camera) -> Self {
+        Self {
+            width,
+            height,
+            supersample: 2,
+            camera,
+            cut_x: None,
+            cut_y: None,
+            style: StyleOptions::default(),
+            frame: None,
+            background: BACKGROUND,
+        }
+    }
+}
+
+/// How rays find their way to the block.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Traversal {
+    /// The max-mip pyramid (the renderer's method).
+    MaxMip,
+    /// Fixed steps of half a cell (the baseline the benchmark compares with).
+    FixedStep,
+}
+
+/// Steps per ray of a drawn frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RayStats {
+    /// Rays cast.
+    pub rays: u64,
+    /// Mean traversal steps (pyramid cells or fixed steps) per ray.
+    pub mean_steps: f64,
+    /// The most steps any ray took.
+    pub max_steps: u32,
+}
+
+/// A rendered image, sRGB RGBA 8-bit, rows from the top.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// The pixels.
+    pub rgba: Vec<u8>,
+    /// Traversal statistics.
+    pub stats: RayStats,
+}
+
+impl Frame {
+    /// The pixel at `(x, y)` (from the top left).
+    pub fn pixel(&self, x: u32, y: u32) -> [u8; 4] {
+        let k = ((y * self.width + x) * 4) as usize;
+        [
+            self.rgba[k],
+            self.rgba[k + 1],
+            self.rgba[k + 2],
+            self.rgba[k + 3],
+        ]
+    }
+
+    /// Writes the image as PNG (atomically).
+    pub fn save_png(&self, path: &std::path::Path) -> anyhow::Result<()> {
+        let mut bytes = Vec::new();
+        image::write_buffer_with_format(
+            &mut std::io::Cursor::new(&mut bytes),
+            &self.rgba,
+            self.width,
+            self.height,
+            image::ExtendedColorType::Rgba8,
+            image::ImageFormat::Png,
+        )
+        .context("encoding the PNG")?;
+        geosketch_core::file::write_atomic(path, &bytes)?;
+        Ok(())
+    }
+}
+
+/// The pipelines of the renderer.
+#[derive(Debug)]
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    bounds_layout: wgpu::BindGroupLayout,
+    pass_layout: wgpu::BindGroupLayout,
+    ray_layout: wgpu::BindGroupLayout,
+    resolve_layout: wgpu::BindGroupLayout,
+    column_bounds: wgpu::ComputePipeline,
+    quad_max: wgpu::ComputePipeline,
+    mip_down: wgpu::ComputePipeline,
+    raycast: wgpu::ComputePipeline,
+    march: wgpu::ComputePipeline,
+    resolve: wgpu::ComputePipeline,
+}
+
+/// A scene prepared for drawing with particular settings.
+#[derive(Debug)]
+pub struct View {
+    uniform: ViewUniform,
+    levels: Vec<[u32; 4]>,
+    bounds_group: wgpu::BindGroup,
+    ray_group: wgpu::BindGroup,
+    resolve_group: wgpu::BindGroup,
+    output: wgpu::Texture,
+    stats: wgpu::Buffer,
+    settings: RenderSettings,
+    sea_level_m: Option<f64>,
+}
+
+impl View {
+    /// The settings the view was prepared with.
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+
+    /// The sea level shown, if any.
+    pub fn sea_level_m(&self) -> Option<f64> {
+        self.sea_level_m
+    }
+
+    /// Where a world point appears in the image, in pixels from the top left (`None` behind
+    /// the camera or outside the image).
+    pub fn project(&self, world: [f64; 3]) -> Option<[f64; 2]> {
+        let (w, h) = (
+            f64::from(self.settings.width),
+            f64::from(self.settings.height),
+        );
+        let to_clip =
+            glam::DMat4::from_cols_array_2d(&self.uniform.clip_to_world.map(|c| c.map(f64::from)))
+                .inverse();
+        let clip = to_clip * glam::DVec4::new(world[0], world[1], world[2], 1.0);
+        if clip.w <= 0.0 {
+            return None;
+        }
+        let ndc = clip.truncate() / clip.w;
+        let p = [(ndc.x + 1.0) / 2.0 * w, (1.0 - ndc.y) / 2.0 * h];
+        (p[0] >= 0.0 && p[0] < w && p[1] >= 0.0 && p[1] < h && (0.0..=1.0).contains(&ndc.z))
+            .then_some(p)
+    }
+}
+
+fn buffer_entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn storage(read_only: bool) -> wgpu::BufferBindingType {
+    wgpu::BufferBindingType::Storage { read_only }
+}
+
+/// The pyramid levels above quads of `columns`: `[offset, width, height, 0]`, down to 1 x 1.
+fn pyramid(columns: [u32; 2]) -> Vec<[u32; 4]> {
+    let (mut w, mut h) = (columns[0] + 1, columns[1] + 1);
+    let mut offset = 0;
+    let mut levels = vec![[offset, w, h, 0]];
+    while w > 1 || h > 1 {
+        offset += w * h;
+        w = w.div_ceil(2);
+        h = h.div_ceil(2);
+        levels.push([offset, w, h, 0]);
+    }
+    levels
+}
+
+impl Renderer {
+    /// Creates the pipelines, inside a validation error scope: a device that cannot run them
+    /// is an error here.
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> anyhow::Result<Renderer> {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let uniform = wgpu::BufferBindingType::Uniform;
+        let scene_entries = |bound_read_only: bool| {
+            vec![
+                buffer_entry(0, uniform),
+                buffer_entry(1, storage(true)),
+                buffer_entry(2, storage(true)),
+                buffer_entry(3, storage(true)),
+                buffer_entry(4, storage(true)),
+                buffer_entry(5, storage(true)),
+                buffer_entry(6, storage(bound_read_only)),
+                buffer_entry(7, storage(bound_read_only)),
+            ]
+        };
+        let bounds_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("bounds"),
+            entries: &scene_entries(false),
+        });
+        let pass_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("bounds pass"),
+            entries: &[buffer_entry(0, uniform)],
+        });
+        let mut ray_entries = scene_entries(true);
+        ray_entries.push(wgpu::BindGroupLayoutEntry {
+            binding: 8,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::StorageTexture {
+                access: wgpu::StorageTextureAccess::WriteOnly,
+                format: wgpu::TextureFormat::Rgba16Float,
+                view_dimension: wgpu::TextureViewDimension::D2,
+            },
+            count: None,
+        });
+        ray_entries.push(buffer_entry(9, storage(false)));
+        let ray_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("raycast"),
+            entries: &ray_entries,
+        });
+        let resolve_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("resolve"),
+            entries: &[
+                buffer_entry(0, uniform),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::StorageTexture {
+                        access: wgpu::StorageTextureAccess::WriteOnly,
+                        format: wgpu::TextureFormat::Rgba8Unorm,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                    },
+                    count: None,
+                },
+            ],
+        });
+        let module = |label: &str, source: &'static str| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            })
+        };
+        let bounds_module = module("bounds.wgsl", geosketch_shaders::BOUNDS);
+        let ray_module = module("raycast.wgsl", geosketch_shaders::RAYCAST);
+        let resolve_module = module("resolve.wgsl", geosketch_shaders::RESOLVE);
+        let pipeline = |label: &str,
+                        layouts: &[Option<&wgpu::BindGroupLayout>],
+                        m: &wgpu::ShaderModule,
+                        entry: &str| {
+            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some(label),
+                bind_group_layouts: layouts,
+                immediate_size: 0,
+            });
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(label),
+                layout: Some(&layout),
+                module: m,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let bounds_layouts = [Some(&bounds_layout), Some(&pass_layout)];
+        let renderer = Renderer {
+            column_bounds: pipeline(
+                "column bounds",
+                &bounds_layouts,
+                &bounds_module,
+                "column_bounds",
+            ),
+            quad_max: pipeline("quad max", &bounds_layouts, &bounds_module, "quad_max"),
+            mip_down: pipeline("mip down", &bounds_layouts, &bounds_module, "mip_down"),
+            raycast: pipeline("raycast", &[Some(&ray_layout)], &ray_module, "raycast"),
+            march: pipeline("march", &[Some(&ray_layout)], &ray_module, "march"),
+            resolve: pipeline(
+                "resolve",
+                &[Some(&resolve_layout)],
+                &resolve_module,
+                "resolve",
+            ),
+            device: device.clone(),
+            queue: queue.clone(),
+            bounds_layout,
+            pass_layout,
+            ray_layout,
+            resolve_layout,
+        };
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            bail!("the render pipelines are invalid on this device: {e}");
+        }
+        Ok(renderer)
+    }
+
+    /// Prepares `scene` (evaluated into `columns`) for drawing with `settings`, building the
+    /// whole max-mip pyramid.
+    pub fn prepare(
+        &self,
+        scene: &Scene,
+        columns: &GpuColumns,
+        settings: &RenderSettings,
+    ) -> anyhow::Result<View> {
+        if settings.width == 0 || settings.height == 0 {
+            bail!("the image size must not be 0");
+        }
+        let limit = self.device.limits().max_texture_dimension_2d;
+        let factor = settings.supersample.clamp(1, 4);
+        let (w, h) = (settings.width * factor, settings.height * factor);
+        if w > limit || h > limit {
+            bail!(
+                "{} x {} with {factor}x supersampling exceeds this GPU's largest image ({limit} pixels a side)",
+                settings.width,
+                settings.height
+            );
+        }
+        if columns.grid() != &scene.grid {
+            bail!("the columns were evaluated for another grid");
+        }
+        let device = &self.device;
+        let grid = scene.grid;
+        let table = styles(scene, &settings.style);
+        let levels = pyramid(grid.columns);
+        let mut mips = [[0u32; 4]; 16];
+        for (k, l) in levels.iter().enumerate() {
+            mips[k] = *l;
+        }
+        let aspect = f64::from(settings.width) / f64::from(settings.height);
+        let [lx, ly, lz] = grid.size_m;
+        let radius = 0.5 * (lx * lx + ly * ly + (lz * 3.0).powi(2)).sqrt();
+        let clip_to_world = settings
+            .camera
+            .clip_to_world(aspect, radius.max(settings.camera.distance_m * 0.5));
+        let [dx, dy] = grid.cell_size_m();
+        let bg = linear(settings.background);
+        let light = glam::DVec3::from(LIGHT).normalize();
+        let footprint = settings.camera.pixel_footprint(h);
+        let uniform = ViewUniform {
+            clip_to_world: clip_to_world.as_mat4().to_cols_array_2d(),
+            box_size: [lx as f32, ly as f32, lz as f32, 0.0],
+            columns: grid.columns,
+            layer_count: table.styles.len() as u32,
+            mip_levels: levels.len() as u32,
+            cell: [dx as f32, dy as f32, (1.0 / dx) as f32, (1.0 / dy) as f32],
+            cut: [
+                settings.cut_x.unwrap_or(0.0) as f32,
+                settings.cut_y.unwrap_or(0.0) as f32,
+                f32::from(u8::from(settings.cut_x.is_some())),
+                f32::from(u8::from(settings.cut_y.is_some())),
+            ],
+            sea: [
+                table.sea_level_m.unwrap_or(0.0) as f32,
+                f32::from(u8::from(table.sea_level_m.is_some())),
+                0.0,
+                0.0,
+            ],
+            image: [w as f32, h as f32, 1.0 / w as f32, 1.0 / h as f32],
+            background: [bg[0], bg[1], bg[2], 1.0],
+            light: [light.x as f32, light.y as f32, light.z as f32, 0.0],
+            shading: [AMBIENT as f32, DIFFUSE as f32, LINE_BRIGHTNESS as f32, 0.0],
+            pixel: [
+                footprint as f32,
+                f32::from(u8::from(settings.camera.is_orthographic())),
+                (LINE_WIDTH_PX * f64::from(factor)) as f32,
+                MAX_STEPS as f32,
+            ],
+            mips,
+        };
+        let init = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            })
+        };
+        let view_buffer = init(
+            "view",
+            bytemuck::bytes_of(&uniform),
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        );
+        let uid_buffer = init(
+            "uid first",
+            bytemuck::cast_slice(&table.uid_first),
+            wgpu::BufferUsages::STORAGE,
+        );
+        let style_buffer = init(
+            "styles",
+            bytemuck::cast_slice(&table.styles),
+            wgpu::BufferUsages::STORAGE,
+        );
+        let bound = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("column bounds"),
+            size: (grid.column_count() * 4) as u64,
+            usage: wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
+        let last = levels[levels.len() - 1];
+        let mip_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("max mips"),
+            size: (u64::from(last[0]) + 1) * 4,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let scene_buffers = [
+            &view_buffer,
+            columns.starts(),
+            columns.counts(),
+            columns.intervals(),
+            &uid_buffer,
+            &style_buffer,
+            &bound,
+            &mip_buffer,
+        ];
+        let entries: Vec<wgpu::BindGroupEntry<'_>> = scene_buffers
+            .iter()
+            .enumerate()
+            .map(|(k, b)| wgpu::BindGroupEntry {
+                binding: k as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        let bounds_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("bounds"),
+            layout: &self.bounds_layout,
+            entries: &entries,
+        });
+        let hdr = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("linear colour"),
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba16Float,
+            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let output = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("image"),
+            size: wgpu::Extent3d {
+                width: settings.width,
+                height: settings.height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::STORAGE_BINDING
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let stats = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("ray stats"),
+            size: 16,
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let hdr_view = hdr.create_view(&Default::default());
+        let mut ray_entries = entries.clone();
+        ray_entries.push(wgpu::BindGroupEntry {
+            binding: 8,
+            resource: wgpu::BindingResource::TextureView(&hdr_view),
+        });
+        ray_entries.push(wgpu::BindGroupEntry {
+            binding: 9,
+            resource: stats.as_entire_binding(),
+        });
+        let ray_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("raycast"),
+            layout: &self.ray_layout,
+            entries: &ray_entries,
+        });
+        let resolve_uniform = init(
+            "resolve",
+            bytemuck::cast_slice(&[factor, 0u32, 0, 0]),
+            wgpu::BufferUsages::UNIFORM,
+        );
+        let output_view = output.create_view(&Default::default());
+        let resolve_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("resolve"),
+            layout: &self.resolve_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: resolve_uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&hdr_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&output_view),
+                },
+            ],
+        });
+        let top_offset = u64::from(last[0]) * 4;
+        let mut view = View {
+            uniform,
+            levels,
+            bounds_group,
+            ray_group,
+            resolve_group,
+            output,
+            stats,
+            settings: settings.clone(),
+            sea_level_m: table.sea_level_m,
+        };
+        self.rebuild_bounds(&view, [0, 0, grid.columns[0], grid.columns[1]]);
+        if let Some(preset) = settings.frame {
+            // Frame what the model contains: its highest point is the pyramid's top cell.
+            let top = self.read_f32(&mip_buffer, top_offset)?;
+            let height = f64::from(top).clamp(lz * 0.05, lz.max(f64::from(top)));
+            let camera = Camera::preset(preset, [lx, ly, height], aspect);
+            let clip_to_world = camera.clip_to_world(aspect, radius.max(camera.distance_m * 0.5));
+            view.uniform.clip_to_world = clip_to_world.as_mat4().to_cols_array_2d();
+            view.uniform.pixel[0] = camera.pixel_footprint(h) as f32;
+            view.uniform.pixel[1] = f32::from(u8::from(camera.is_orthographic()));
+            view.settings.camera = camera;
+            self.queue
+                .write_buffer(&view_buffer, 0, bytemuck::bytes_of(&view.uniform));
+        }
+        Ok(view)
+    }
+
+    /// Reads one `f32` from a buffer.
+    fn read_f32(&self, buffer: &wgpu::Buffer, offset: u64) -> anyhow::Result<f32> {
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("read-back"),
+            size: 4,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        encoder.copy_buffer_to_buffer(buffer, offset, &staging, 0, 4);
+        self.queue.submit([encoder.finish()]);
+        staging.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+        self.wait()?;
+        let data = staging
+            .slice(..)
+            .get_mapped_range()
+            .context("reading the model's height")?;
+        Ok(bytemuck::pod_read_unaligned(&data[..4]))
+    }
+
+    /// Rebuilds the max-mip pyramid over a rectangle of columns `[x0, y0, x1, y1)` (after an
+    /// edit, the dirty tiles' rectangle), and the levels above it.
+    pub fn rebuild_bounds(&self, view: &View, region: [u32; 4]) {
+        let [nx, ny] = view.uniform.columns;
+        let [x0, y0, x1, y1] = [
+            region[0].min(nx),
+            region[1].min(ny),
+            region[2].min(nx),
+            region[3].min(ny),
+        ];
+        if x0 >= x1 || y0 >= y1 {
+            return;
+        }
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("bounds"),
+            });
+        // Quad qi touches columns qi - 1 and qi, so columns x0..x1 reach quads x0..x1 + 1.
+        let mut passes: Vec<(u32, [u32; 4], &wgpu::ComputePipeline)> = vec![
+            (0, [x0, y0, x1, y1], &self.column_bounds),
+            (0, [x0, y0, x1 + 1, y1 + 1], &self.quad_max),
+        ];
+        let (mut a0, mut b0, mut a1, mut b1) = (x0, y0, x1 + 1, y1 + 1);
+        for level in 1..view.levels.len() as u32 {
+            a0 /= 2;
+            b0 /= 2;
+            a1 = a1.div_ceil(2);
+            b1 = b1.div_ceil(2);
+            passes.push((level, [a0, b0, a1, b1], &self.mip_down));
+        }
+        let groups: Vec<wgpu::BindGroup> = passes
+            .iter()
+            .map(|(level, r, _)| {
+                let pass = BoundsPass {
+                    level: *level,
+                    _pad: [0; 3],
+                    region: *r,
+                };
+                let buffer = self
+                    .device
+                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("bounds pass"),
+                        contents: bytemuck::bytes_of(&pass),
+                        usage: wgpu::BufferUsages::UNIFORM,
+                    });
+                self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("bounds pass"),
+                    layout: &self.pass_layout,
+                    entries: &[wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: buffer.as_entire_binding(),
+                    }],
+                })
+            })
+            .collect();
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("bounds"),
+                timestamp_writes: None,
+            });
+            pass.set_bind_group(0, &view.bounds_group, &[]);
+            for ((_, r, pipeline), group) in passes.iter().zip(&groups) {
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(1, group, &[]);
+                pass.dispatch_workgroups((r[2] - r[0]).div_ceil(8), (r[3] - r[1]).div_ceil(8), 1);
+            }
+        }
+        self.queue.submit([encoder.finish()]);
+    }
+
+    /// Ray casts the view and resolves it into the output image (on the GPU; see
+    /// [`Renderer::read`]).
+    pub fn draw(&self, view: &View, traversal: Traversal) {
+        self.queue.write_buffer(&view.stats, 0, &[0u8; 16]);
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("draw"),
+            });
+        let [w, h] = [view.uniform.image[0] as u32, view.uniform.image[1] as u32];
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("raycast"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(match traversal {
+                Traversal::MaxMip => &self.raycast,
+                Traversal::FixedStep => &self.march,
+            });
+            pass.set_bind_group(0, &view.ray_group, &[]);
+            pass.dispatch_workgroups(w.div_ceil(8), h.div_ceil(8), 1);
+            pass.set_pipeline(&self.resolve);
+            pass.set_bind_group(0, &view.resolve_group, &[]);
+            pass.dispatch_workgroups(
+                view.settings.width.div_ceil(8),
+                view.settings.height.div_ceil(8),
+                1,
+            );
+        }
+        self.queue.submit([encoder.finish()]);
+    }
+
+    /// Waits for the GPU to finish what was submitted.
+    pub fn wait(&self) -> anyhow::Result<()> {
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: Some(geosketch_platform::GPU_TIMEOUT),
+            })
+            .map(|_| ())
+            .context("waiting for the GPU")
+    }
+
+    /// Reads the drawn image and its ray statistics back.
+    pub fn read(&self, view: &View) -> anyhow::Result<Frame> {
+        let (width, height) = (view.settings.width, view.settings.height);
+        let row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let pixels = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("image read-back"),
+            size: u64::from(row) * u64::from(height),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let stats = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("stats read-back"),
+            size: 16,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("read-back"),
+            });
+        encoder.copy_texture_to_buffer(
+            view.output.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &pixels,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: None,
+                },
+            },
+            view.output.size(),
+        );
+        encoder.copy_buffer_to_buffer(&view.stats, 0, &stats, 0, 16);
+        self.queue.submit([encoder.finish()]);
+        for b in [&pixels, &stats] {
+            b.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+        }
+        self.wait()?;
+        let mut rgba = Vec::with_capacity((width * height * 4) as usize);
+        {
+            let data = pixels
+                .slice(..)
+                .get_mapped_range()
+                .context("reading the image")?;
+            for y in 0..height as usize {
+                let start = y * row as usize;
+                rgba.extend_from_slice(&data[start..start + width as usize * 4]);
+            }
+        }
+        let counts: Vec<u32> = {
+            let data = stats
+                .slice(..)
+                .get_mapped_range()
+                .context("reading the statistics")?;
+            bytemuck::cast_slice(&data).to_vec()
+        };
+        let rays = u64::from(counts[2]);
+        Ok(Frame {
+            width,
+            height,
+            rgba,
+            stats: RayStats {
+                rays,
+                mean_steps: if rays > 0 {
+                    f64::from(counts[0]) / rays as f64
+                } else {
+                    0.0
+                },
+                max_steps: counts[1],
+            },
+        })
+    }
+
+    /// Prepares, draws and reads back in one go.
+    pub fn render(
+        &self,
+        scene: &Scene,
+        columns: &GpuColumns,
+        settings: &RenderSettings,
+        traversal: Traversal,
+    ) -> anyhow::Result<Frame> {
+        let view = self.prepare(scene, columns, settings)?;
+        self.draw(&view, traversal);
+        self.read(&view)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pyramid_ends_in_one_cell() {
+        let levels = pyramid([512, 512]);
+        assert_eq!(levels[0], [0, 513, 513, 0]);
+        assert_eq!(levels[1], [513 * 513, 257, 257, 0]);
+        assert_eq!(
+            *levels.last().unwrap(),
+            [levels.last().unwrap()[0], 1, 1, 0]
+        );
+        assert_eq!(levels.len(), 11);
+        let odd = pyramid([5, 1]);
+        assert_eq!(
+            odd.iter().map(|l| (l[1], l[2])).collect::<Vec<_>>(),
+            vec![(6, 2), (3, 1), (2, 1), (1, 1)]
+        );
+    }
+}

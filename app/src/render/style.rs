@@ -1,0 +1,239 @@
+//! How each layer looks in a view: colour, stacking rank, separator group, and the view's
+//! effects (hidden by the time slider, raised in the exploded view, cut back in the staircase).
+
+use std::collections::HashMap;
+
+use geosketch_core::gpu::layout::{LayerStyle, NO_LAYER, STYLE_VISIBLE, STYLE_WATER};
+use geosketch_core::{EventKind, Rgb, Scene};
+
+/// The sea's look where the scene has no water material to take it from.
+const SEA_COLOR: Rgb = Rgb([0x3d, 0x7f, 0xd9]);
+const SEA_OPACITY: f64 = 0.35;
+
+/// The fraction of the box's width the top layer keeps in the staircase view; the bottom
+/// layer keeps all of it, and the layers between step evenly.
+pub const STAIRCASE_TOP_FRACTION: f64 = 0.3;
+
+/// The view effects that change layer styles.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StyleOptions {
+    /// Show only the layers of the first `t` events, in their final geometry.
+    pub visible_events: Option<usize>,
+    /// Exploded view: the gap between consecutive layers, metres.
+    pub exploded_gap_m: f64,
+    /// Staircase view.
+    pub staircase: bool,
+}
+
+/// The style table of a scene: one [`LayerStyle`] per layer (the sea last), and per event uid
+/// the index of its first layer (layer keys are `uid * 4096 + step`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Styles {
+    /// Per event uid, the style index of its step 0, or [`NO_LAYER`].
+    pub uid_first: Vec<u32>,
+    /// The styles; the last is the sea.
+    pub styles: Vec<LayerStyle>,
+    /// The sea level shown, if any.
+    pub sea_level_m: Option<f64>,
+}
+
+/// sRGB (0-255) to linear light.
+pub fn linear(c: Rgb) -> [f32; 3] {
+    c.0.map(|v| {
+        let s = f64::from(v) / 255.0;
+        let l = if s <= 0.04045 {
+            s / 12.92
+        } else {
+            ((s + 0.055) / 1.055).powf(2.4)
+        };
+        l as f32
+    })
+}
+
+/// Builds the style table of `scene` for a view.
+pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
+    let layers = scene.layers();
+    let visible_event = |index: usize| options.visible_events.is_none_or(|t| index < t);
+    // Stacking order: the sediments in time order, then water in time order (deposits sink
+    // beneath water, so this is the order in every column).
+    let is_water = |k: usize| scene.material(layers[k].material).is_water();
+    let mut order: Vec<usize> = (0..layers.len()).filter(|&k| !is_water(k)).collect();
+    order.extend((0..layers.len()).filter(|&k| is_water(k)));
+    let mut slot = vec![0u32; layers.len()];
+    for (rank, &k) in order.iter().enumerate() {
+        slot[k] = rank as u32;
+    }
+    // Ranks among the visible layers, for the exploded and staircase offsets.
+    let visible: Vec<usize> = order
+        .iter()
+        .copied()
+        .filter(|&k| visible_event(layers[k].event))
+        .collect();
+    let mut visible_rank = vec![None; layers.len()];
+    for (rank, &k) in visible.iter().enumerate() {
+        visible_rank[k] = Some(rank);
+    }
+    let n_visible = visible.len();
+    let lx = scene.grid.size_m[0];
+    let stair_x = |rank: Option<usize>| -> f32 {
+        match (options.staircase, rank) {
+            (true, Some(r)) if n_visible > 1 => {
+                (lx * (1.0 - (1.0 - STAIRCASE_TOP_FRACTION) * r as f64 / (n_visible - 1) as f64))
+                    as f32
+            }
+            _ => f32::MAX,
+        }
+    };
+    let mut groups: HashMap<&str, u32> = HashMap::new();
+    let mut styles = Vec::with_capacity(layers.len() + 1);
+    for (k, layer) in layers.iter().enumerate() {
+        let material = scene.material(layer.material);
+        let group = match &material.group {
+            Some(g) => {
+                let next = groups.len() as u32 + 1;
+                *groups.entry(g.as_str()).or_insert(next)
+            }
+            None => 0,
+        };
+        let [r, g, b] = linear(layer.color);
+        let mut flags = 0;
+        if material.is_water() {
+            flags |= STYLE_WATER;
+        }
+        if visible_rank[k].is_some() {
+            flags |= STYLE_VISIBLE;
+        }
+        styles.push(LayerStyle {
+            color: [r, g, b, material.opacity as f32],
+            slot: slot[k],
+            group,
+            flags,
+            stair_x: stair_x(visible_rank[k]),
+            offset: (visible_rank[k].unwrap_or(0) as f64 * options.exploded_gap_m) as f32,
+            _pad: [0.0; 3],
+        });
+    }
+    // The sea, above everything.
+    let mut sea_events = scene
+        .events
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| visible_event(*i))
+        .filter_map(|(_, e)| match &e.kind {
+            EventKind::Sea(s) => Some(s.level_m),
+            _ => None,
+        });
+    let sea_level_m = sea_events.next_back();
+    let water = scene.materials.iter().find(|m| m.is_water());
+    let [r, g, b] = linear(water.map_or(SEA_COLOR, |m| m.color));
+    styles.push(LayerStyle {
+        color: [r, g, b, water.map_or(SEA_OPACITY, |m| m.opacity) as f32],
+        slot: layers.len() as u32,
+        group: 0,
+        flags: STYLE_WATER
+            | if sea_level_m.is_some() {
+                STYLE_VISIBLE
+            } else {
+                0
+            },
+        stair_x: f32::MAX,
+        offset: (n_visible as f64 * options.exploded_gap_m) as f32,
+        _pad: [0.0; 3],
+    });
+    let max_uid = scene
+        .events
+        .iter()
+        .map(|e| e.uid.0 as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut uid_first = vec![NO_LAYER; max_uid.max(1)];
+    for (k, layer) in layers.iter().enumerate() {
+        let first = &mut uid_first[layer.id.event.0 as usize];
+        if *first == NO_LAYER {
+            *first = k as u32;
+        }
+    }
+    Styles {
+        uid_first,
+        styles,
+        sea_level_m,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geosketch_core::json::scene_from_json;
+
+    fn scene() -> Scene {
+        scene_from_json(
+            r##"{"geosketch": 1, "grid": {"columns": [8, 8], "size": [100, 100, 50]},
+            "materials": [{"name": "sand", "color": "#ffffff", "group": "soil"},
+                          {"name": "mud", "color": "#000000", "group": "soil"},
+                          {"name": "water", "color": "#3d7fd9", "opacity": 0.3, "lithology": "water"}],
+            "events": [{"kind": "layer", "thickness": 5, "material": "sand"},
+                       {"kind": "river", "path": [[0, 50], [100, 50]], "width": 20, "depth": 3, "fill": "water"},
+                       {"kind": "layer", "thickness": 2, "material": "mud"},
+                       {"kind": "sea", "level": 9}]}"##,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn water_stacks_above_sediment_and_groups_share_ids() {
+        let s = styles(&scene(), &StyleOptions::default());
+        assert_eq!(s.styles.len(), 4); // sand, water, mud, sea
+        assert_eq!(s.styles[0].slot, 0);
+        assert_eq!(s.styles[2].slot, 1);
+        assert_eq!(s.styles[1].slot, 2);
+        assert_eq!(s.styles[0].group, s.styles[2].group);
+        assert_ne!(s.styles[0].group, 0);
+        assert_eq!(s.styles[1].flags & STYLE_WATER, STYLE_WATER);
+        assert_eq!(s.sea_level_m, Some(9.0));
+        assert_eq!(s.uid_first, vec![0, 1, 2, NO_LAYER]);
+        assert_eq!(linear(Rgb([255, 255, 255])), [1.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn the_time_slider_hides_later_layers_and_the_sea() {
+        let s = styles(
+            &scene(),
+            &StyleOptions {
+                visible_events: Some(2),
+                ..Default::default()
+            },
+        );
+        let visible: Vec<bool> = s
+            .styles
+            .iter()
+            .map(|st| st.flags & STYLE_VISIBLE != 0)
+            .collect();
+        assert_eq!(visible, vec![true, true, false, false]);
+        assert_eq!(s.sea_level_m, None);
+    }
+
+    #[test]
+    fn exploded_and_staircase_offsets_follow_the_stack() {
+        let s = styles(
+            &scene(),
+            &StyleOptions {
+                exploded_gap_m: 10.0,
+                staircase: true,
+                ..Default::default()
+            },
+        );
+        // Stack: sand (0), mud (1), water (2), sea above.
+        assert_eq!(
+            [
+                s.styles[0].offset,
+                s.styles[2].offset,
+                s.styles[1].offset,
+                s.styles[3].offset
+            ],
+            [0.0, 10.0, 20.0, 30.0]
+        );
+        assert_eq!(s.styles[0].stair_x, 100.0);
+        assert!(s.styles[2].stair_x < 100.0 && s.styles[1].stair_x < s.styles[2].stair_x);
+        assert!((s.styles[1].stair_x - 30.0).abs() < 1e-4);
+    }
+}

@@ -1,0 +1,402 @@
+//! Image tests of the renderer on the software adapter: each checks something that could be
+//! wrong, at pixels found by projecting known points of the model. A failing check writes the
+//! image to `target/test-images/NAME-actual.png`. The example scenes are also rendered to
+//! `target/gallery/` for people to look at.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "a failing test panics"
+)]
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use geosketch::engine::{Engine, EngineChoice};
+use geosketch::render::camera::{Camera, Preset, Projection};
+use geosketch::render::{BACKGROUND, Frame, RenderSettings, Renderer, Traversal, View, shaded};
+use geosketch_core::file::load_scene;
+use geosketch_core::json::scene_from_json;
+use geosketch_core::{Rgb, Scene};
+use geosketch_platform::Gpu;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+fn gpu() -> &'static (Gpu, Renderer) {
+    static GPU: OnceLock<(Gpu, Renderer)> = OnceLock::new();
+    GPU.get_or_init(|| {
+        let gpu = Gpu::headless().unwrap_or_else(|e| panic!("GPU tests need an adapter: {e}"));
+        let renderer = Renderer::new(&gpu.device, &gpu.queue).unwrap();
+        (gpu, renderer)
+    })
+}
+
+fn example(name: &str) -> Scene {
+    load_scene(&root().join(format!("assets/scenes/{name}.json"))).unwrap()
+}
+
+fn render(scene: &Scene, settings: &RenderSettings) -> (Frame, View) {
+    let (gpu, renderer) = gpu();
+    let engine = Engine::new(gpu, scene.clone(), EngineChoice::Auto).unwrap();
+    let view = renderer
+        .prepare(engine.scene(), engine.columns(), settings)
+        .unwrap();
+    renderer.draw(&view, Traversal::MaxMip);
+    (renderer.read(&view).unwrap(), view)
+}
+
+/// Saves the image for a person to look at when a check fails.
+fn keep(frame: &Frame, name: &str) -> String {
+    let dir = root().join("target/test-images");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}-actual.png"));
+    frame.save_png(&path).unwrap();
+    path.display().to_string()
+}
+
+fn pixel_at(frame: &Frame, view: &View, world: [f64; 3]) -> [u8; 3] {
+    let p = view
+        .project(world)
+        .unwrap_or_else(|| panic!("{world:?} is not in the image"));
+    let px = frame.pixel(p[0] as u32, p[1] as u32);
+    [px[0], px[1], px[2]]
+}
+
+fn distance(a: [u8; 3], b: [u8; 3]) -> f64 {
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| (f64::from(*x) - f64::from(*y)).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+fn luminance(c: [u8; 3]) -> f64 {
+    0.2126 * f64::from(c[0]) + 0.7152 * f64::from(c[1]) + 0.0722 * f64::from(c[2])
+}
+
+fn color(scene: &Scene, material: &str) -> Rgb {
+    scene
+        .material(scene.material_named(material).unwrap())
+        .color
+}
+
+/// An orthographic camera looking level from the south at the middle of the box.
+fn level_from_south(scene: &Scene, height_m: f64) -> Camera {
+    let [lx, ly, _] = scene.grid.size_m;
+    Camera {
+        azimuth_deg: 180.0,
+        elevation_deg: 0.0,
+        distance_m: 3.0 * (lx + ly),
+        target: [lx / 2.0, ly / 2.0, height_m / 2.0],
+        projection: Projection::Orthographic {
+            height_m: height_m * 1.3,
+        },
+    }
+}
+
+#[test]
+fn a_cut_through_the_lakes_shows_the_layers_in_order() {
+    let scene = example("lakes");
+    let mut settings = RenderSettings::new(
+        480,
+        320,
+        Camera::preset(Preset::Oblique, [1000.0, 1000.0, 180.0], 1.5),
+    );
+    settings.cut_x = Some(500.0);
+    let (frame, view) = render(&scene, &settings);
+    // On the cut face (facing east) at y = 300: limestone 0-80, shale 80-130, sandstone 130-180.
+    let east = [1.0, 0.0, 0.0];
+    let expected: Vec<(&str, f64)> =
+        vec![("limestone", 40.0), ("shale", 105.0), ("sandstone", 155.0)];
+    let palette: Vec<[u8; 3]> = expected
+        .iter()
+        .map(|(m, _)| shaded(color(&scene, m), east))
+        .collect();
+    for (k, (material, z)) in expected.iter().enumerate() {
+        let got = pixel_at(&frame, &view, [500.0, 300.0, *z]);
+        let nearest = (0..palette.len())
+            .min_by(|&a, &b| distance(got, palette[a]).total_cmp(&distance(got, palette[b])))
+            .unwrap();
+        assert_eq!(
+            nearest,
+            k,
+            "at z = {z} expected {material} {:?}, got {got:?} ({})",
+            palette[k],
+            keep(&frame, "lakes-cut")
+        );
+        assert!(
+            distance(got, palette[k]) < 12.0,
+            "{material}: {got:?} vs {:?} ({})",
+            palette[k],
+            keep(&frame, "lakes-cut")
+        );
+    }
+}
+
+#[test]
+fn separator_lines_mark_boundaries_except_inside_a_group() {
+    let scene = scene_from_json(
+        r##"{"geosketch": 1, "grid": {"columns": [96, 96], "size": [1000, 1000, 200]},
+        "materials": [{"name": "a", "color": "#d9b45e", "group": "soil"},
+                      {"name": "b", "color": "#c9a04e", "group": "soil"},
+                      {"name": "c", "color": "#9db8c8"},
+                      {"name": "d", "color": "#b0a0c0"}],
+        "events": [{"kind": "layer", "thickness": 40, "material": "a"},
+                   {"kind": "layer", "thickness": 40, "material": "b"},
+                   {"kind": "layer", "thickness": 40, "material": "c"},
+                   {"kind": "layer", "thickness": 40, "material": "d"}]}"##,
+    )
+    .unwrap();
+    let settings = RenderSettings::new(400, 300, level_from_south(&scene, 160.0));
+    let (frame, view) = render(&scene, &settings);
+    // The darkest pixel within 3 pixels above and below a boundary on the south face.
+    let darkest = |z: f64| {
+        let p = view.project([500.0, 0.0, z]).unwrap();
+        (-3..=3)
+            .map(|dy| {
+                let px = frame.pixel(p[0] as u32, (p[1] as i32 + dy) as u32);
+                luminance([px[0], px[1], px[2]])
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let face = |m: &str| luminance(shaded(color(&scene, m), [0.0, -1.0, 0.0]));
+    let image = keep(&frame, "separators");
+    // a | b share a group: no line.
+    assert!(
+        darkest(40.0) > 0.85 * face("b").min(face("a")),
+        "line inside the group ({image})"
+    );
+    // b | c and c | d: lines.
+    assert!(
+        darkest(80.0) < 0.5 * face("c").min(face("b")),
+        "no line at 80 m ({image})"
+    );
+    assert!(
+        darkest(120.0) < 0.5 * face("c").min(face("d")),
+        "no line at 120 m ({image})"
+    );
+    // And none in the middle of a layer.
+    assert!(
+        darkest(100.0) > 0.85 * face("c"),
+        "a line inside a layer ({image})"
+    );
+}
+
+#[test]
+fn water_is_translucent() {
+    let base = example("lakes");
+    let water = base.material_named("water").unwrap().0 as usize;
+    let settings = RenderSettings::new(
+        400,
+        300,
+        Camera::preset(Preset::Map, [1000.0, 1000.0, 180.0], 4.0 / 3.0),
+    );
+    let lake_surface = [720.0, 460.0, 180.0];
+    let at = |opacity: f64| {
+        let mut scene = base.clone();
+        scene.materials[water].opacity = opacity;
+        let (frame, view) = render(&scene, &settings);
+        (pixel_at(&frame, &view, lake_surface), frame)
+    };
+    let (clear, _) = at(0.0);
+    let (opaque, _) = at(1.0);
+    let (tinted, frame) = at(0.6);
+    let image = keep(&frame, "water");
+    // What lies below shows through, tinted by the water: between the two, unlike both.
+    for c in 0..3 {
+        let (lo, hi) = (clear[c].min(opaque[c]), clear[c].max(opaque[c]));
+        assert!(
+            tinted[c] >= lo.saturating_sub(2) && tinted[c] <= hi.saturating_add(2),
+            "{tinted:?} not between {clear:?} and {opaque:?} ({image})"
+        );
+    }
+    assert!(
+        distance(tinted, clear) > 20.0 && distance(tinted, opaque) > 20.0,
+        "{tinted:?} vs {clear:?} and {opaque:?} ({image})"
+    );
+    // Bluer than the lake bed alone.
+    let blue = |c: [u8; 3]| f64::from(c[2]) - f64::from(c[0]);
+    assert!(
+        blue(tinted) > blue(clear) + 20.0,
+        "{tinted:?} vs {clear:?} ({image})"
+    );
+}
+
+#[test]
+fn the_exploded_view_has_gaps_of_background() {
+    let scene = example("lakes");
+    let mut settings = RenderSettings::new(400, 300, level_from_south(&scene, 330.0));
+    settings.style.exploded_gap_m = 40.0;
+    let (frame, view) = render(&scene, &settings);
+    let image = keep(&frame, "exploded");
+    let background = [BACKGROUND.0[0], BACKGROUND.0[1], BACKGROUND.0[2]];
+    // Limestone 0-80; the shale raised by 40 starts at 120; the sandstone at 170 + 40.
+    for z in [100.0, 190.0] {
+        let got = pixel_at(&frame, &view, [500.0, 0.0, z]);
+        assert!(
+            distance(got, background) < 4.0,
+            "z = {z}: {got:?} ({image})"
+        );
+    }
+    for (m, z) in [("limestone", 40.0), ("shale", 145.0)] {
+        let got = pixel_at(&frame, &view, [500.0, 0.0, z]);
+        let want = shaded(color(&scene, m), [0.0, -1.0, 0.0]);
+        assert!(
+            distance(got, want) < 12.0,
+            "{m} at {z}: {got:?} vs {want:?} ({image})"
+        );
+    }
+}
+
+#[test]
+fn the_staircase_cuts_each_layer_at_its_own_offset() {
+    let scene = example("lakes");
+    let mut settings = RenderSettings::new(600, 200, level_from_south(&scene, 200.0));
+    settings.style.staircase = true;
+    let (frame, view) = render(&scene, &settings);
+    let image = keep(&frame, "staircase");
+    // Four layers shown (limestone, shale, sandstone, water): each keeps x <= X_r with
+    // X_r = 1000 (1 - 0.7 r / 3).
+    let x = |r: f64| 1000.0 * (1.0 - 0.7 * r / 3.0);
+    let south = [0.0, -1.0, 0.0];
+    for (m, r, z) in [("shale", 1.0, 105.0), ("sandstone", 2.0, 155.0)] {
+        let want = shaded(color(&scene, m), south);
+        let inside = pixel_at(&frame, &view, [x(r) - 60.0, 0.0, z]);
+        let outside = pixel_at(&frame, &view, [x(r) + 60.0, 0.0, z]);
+        assert!(
+            distance(inside, want) < 12.0,
+            "{m} west of its step: {inside:?} vs {want:?} ({image})"
+        );
+        assert!(
+            distance(outside, want) > 40.0,
+            "{m} east of its step: {outside:?} ({image})"
+        );
+    }
+    // The limestone is not cut at all.
+    let lime = pixel_at(&frame, &view, [880.0, 0.0, 40.0]);
+    assert!(
+        distance(lime, shaded(color(&scene, "limestone"), south)) < 12.0,
+        "{lime:?} ({image})"
+    );
+}
+
+#[test]
+fn the_state_at_an_event_shows_what_a_later_river_removed() {
+    let scene = scene_from_json(
+        r##"{"geosketch": 1, "grid": {"columns": [128, 128], "size": [1000, 1000, 200]},
+        "materials": [{"name": "sand", "color": "#d9b45e"}, {"name": "shale", "color": "#6f7d62"},
+                      {"name": "water", "color": "#3d7fd9", "opacity": 0.6, "lithology": "water"}],
+        "events": [{"kind": "layer", "thickness": 60, "material": "sand"},
+                   {"kind": "layer", "thickness": 40, "material": "shale"},
+                   {"kind": "river", "path": [[0, 500], [1000, 500]], "width": 300, "depth": 80, "fill": "water"}]}"##,
+    )
+    .unwrap();
+    let settings = RenderSettings::new(
+        300,
+        300,
+        Camera::preset(Preset::Map, [1000.0, 1000.0, 100.0], 1.0),
+    );
+    let up = [0.0, 0.0, 1.0];
+    let centre = [500.0, 500.0, 20.0];
+    // The true state before the river: shale on top.
+    let (state, view) = render(&scene.truncated(2), &settings);
+    let got = pixel_at(&state, &view, centre);
+    assert!(
+        distance(got, shaded(color(&scene, "shale"), up)) < 12.0,
+        "state: {got:?} ({})",
+        keep(&state, "time-state")
+    );
+    // The final geometry of the first two layers: the river removed the shale there.
+    let mut final_settings = settings.clone();
+    final_settings.style.visible_events = Some(2);
+    let (fin, view) = render(&scene, &final_settings);
+    let got = pixel_at(&fin, &view, centre);
+    assert!(
+        distance(got, shaded(color(&scene, "sand"), up)) < 12.0,
+        "final: {got:?} ({})",
+        keep(&fin, "time-final")
+    );
+    // And the whole scene: water over the sand.
+    let (all, view) = render(&scene, &settings);
+    let got = pixel_at(&all, &view, centre);
+    assert!(
+        distance(got, shaded(color(&scene, "sand"), up)) > 20.0,
+        "water: {got:?} ({})",
+        keep(&all, "time-all")
+    );
+}
+
+#[test]
+fn the_fixed_step_baseline_draws_the_same_picture() {
+    let scene = example("composite");
+    let settings = RenderSettings::new(
+        240,
+        160,
+        Camera::preset(Preset::Oblique, [1000.0, 1000.0, 330.0], 1.5),
+    );
+    let (gpu, renderer) = gpu();
+    let engine = Engine::new(gpu, scene, EngineChoice::Auto).unwrap();
+    let view = renderer
+        .prepare(engine.scene(), engine.columns(), &settings)
+        .unwrap();
+    renderer.draw(&view, Traversal::MaxMip);
+    let fast = renderer.read(&view).unwrap();
+    renderer.draw(&view, Traversal::FixedStep);
+    let slow = renderer.read(&view).unwrap();
+    let differing = fast
+        .rgba
+        .chunks(4)
+        .zip(slow.rgba.chunks(4))
+        .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
+        .count();
+    // Both find the exact first contact; they start the leaf test from different t, so a few
+    // grazing contacts at silhouettes round differently (seen: about 0.2 % of the pixels).
+    assert!(
+        differing * 100 < fast.rgba.len() / 4,
+        "{differing} pixels differ ({}, {})",
+        keep(&fast, "maxmip"),
+        keep(&slow, "fixed-step")
+    );
+    // The pyramid takes far fewer steps.
+    assert!(
+        fast.stats.mean_steps * 2.0 < slow.stats.mean_steps,
+        "{:?} vs {:?}",
+        fast.stats,
+        slow.stats
+    );
+}
+
+/// Renders every example scene into target/gallery, and checks that each shows the block.
+#[test]
+fn gallery_of_the_example_scenes() {
+    let dir = root().join("target/gallery");
+    std::fs::create_dir_all(&dir).unwrap();
+    let background = [BACKGROUND.0[0], BACKGROUND.0[1], BACKGROUND.0[2]];
+    for path in std::fs::read_dir(root().join("assets/scenes")).unwrap() {
+        let path = path.unwrap().path();
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        let scene = load_scene(&path).unwrap();
+        let mut settings = RenderSettings::new(
+            600,
+            400,
+            Camera::preset(Preset::Oblique, scene.grid.size_m, 1.5),
+        );
+        settings.frame = Some(Preset::Oblique);
+        let (frame, _) = render(&scene, &settings);
+        frame.save_png(&dir.join(format!("{name}.png"))).unwrap();
+        let block = frame
+            .rgba
+            .chunks(4)
+            .filter(|p| distance([p[0], p[1], p[2]], background) > 6.0)
+            .count();
+        let share = block as f64 / f64::from(frame.width * frame.height);
+        assert!(
+            share > 0.2 && share < 0.9,
+            "{name}: the block covers {share:.2} of the image"
+        );
+    }
+}

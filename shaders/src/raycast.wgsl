@@ -1,0 +1,659 @@
+// raycast.wgsl: the illustrative renderer. One ray per pixel through the layer stacks.
+//
+// The geometry: layer k of a column spans from the top of the interval below it to its own
+// top; between column centres both are interpolated bilinearly from the four neighbouring
+// columns (merged in stacking order), so boundaries are smooth surfaces, not voxel steps.
+// A layer may be raised (exploded view), cut back to x <= stair_x (staircase view), hidden
+// (time slider), or translucent (water, the sea).
+//
+// Traversal: the hierarchical max-mip walk of Tevs et al. 2008 over the quads between column
+// centres; at a leaf quad, the exact first contact with each candidate layer (quadratic in t).
+// The entry point `march` is the baseline: the same exact leaf test, found by fixed steps of
+// half a cell instead of the pyramid.
+//
+// Bind group 0: scene.wgsl's bindings 0-5, then
+//   6 storage  column_bound: array<f32>      (read) row-major nx * ny, see bounds.wgsl
+//   7 storage  mips: array<f32>              (read)
+//   8 texture  output: texture_storage_2d<rgba16float, write>  linear colour
+//   9 storage  stats: array<atomic<u32>, 4>  steps summed, most steps, rays
+
+@group(0) @binding(6) var<storage, read> column_bound: array<f32>;
+@group(0) @binding(7) var<storage, read> mips: array<f32>;
+@group(0) @binding(8) var output: texture_storage_2d<rgba16float, write>;
+@group(0) @binding(9) var<storage, read_write> stats: array<atomic<u32>, 4>;
+
+const BIG: f32 = 3.0e38;
+const KIND_START: u32 = 0u;     // the ray starts inside the layer (a box side or cut face)
+const KIND_TOP: u32 = 1u;       // through the layer's top surface
+const KIND_BOTTOM: u32 = 2u;    // through its bottom surface (looking up at a raised layer)
+const KIND_STAIR: u32 = 3u;     // through the staircase face at x = stair_x
+
+struct Ray {
+    o: vec3f,
+    d: vec3f,
+}
+
+struct Hit {
+    t: f32,
+    style: u32,
+    kind: u32,
+    found: bool,
+    top: vec4f,         // corner values of the layer's top, with its offset
+    bottom: vec4f,      // and of its bottom
+}
+
+struct Segment {
+    t0: f32,
+    t1: f32,
+    normal: vec3f,      // of the face the segment starts on
+    face: u32,          // 1 when the segment starts on a face of the block (a side or a cut)
+}
+
+fn no_hit() -> Hit {
+    return Hit(BIG, NO_LAYER, 0u, false, vec4f(0.0), vec4f(0.0));
+}
+
+fn make_ray(px: vec2f) -> Ray {
+    let ndc = vec2f(px.x * view.image.z * 2.0 - 1.0, 1.0 - px.y * view.image.w * 2.0);
+    let a = view.clip_to_world * vec4f(ndc, 0.0, 1.0);
+    let b = view.clip_to_world * vec4f(ndc, 1.0, 1.0);
+    let near = a.xyz / a.w;
+    let far = b.xyz / b.w;
+    return Ray(near, normalize(far - near));
+}
+
+// The top of the highest thing in the scene: the box height or the pyramid's single cell.
+fn scene_height() -> f32 {
+    let top = view.mips[view.mip_levels - 1u];
+    return max(view.box_size.z, mips[top.x]) * 1.0001 + 1e-3;
+}
+
+// Entry and exit of the ray through the box, and the normal of the entry face.
+fn box_segment(r: Ray) -> Segment {
+    let hi = vec3f(view.box_size.xy, scene_height());
+    let inv = 1.0 / r.d;
+    let ta = (vec3f(0.0) - r.o) * inv;
+    let tb = (hi - r.o) * inv;
+    let lo3 = min(ta, tb);
+    let hi3 = max(ta, tb);
+    let t0 = max(max(lo3.x, lo3.y), max(lo3.z, 0.0));
+    let t1 = min(hi3.x, min(hi3.y, hi3.z));
+    var n = vec3f(0.0, 0.0, 1.0);
+    if (lo3.x >= lo3.y && lo3.x >= lo3.z) {
+        n = vec3f(-sign(r.d.x), 0.0, 0.0);
+    } else if (lo3.y >= lo3.z) {
+        n = vec3f(0.0, -sign(r.d.y), 0.0);
+    } else {
+        n = vec3f(0.0, 0.0, -sign(r.d.z));
+    }
+    return Segment(t0, t1, n, 1u);
+}
+
+// The t-range of the ray inside the removed corner (x > cut x, and y < cut y when both cuts
+// are on), and the normal of the cut face the ray leaves it through.
+fn removed_range(r: Ray) -> Segment {
+    var lo = -BIG;
+    var hi = BIG;
+    var n = vec3f(0.0);
+    if (view.cut.z < 0.5 && view.cut.w < 0.5) {
+        return Segment(BIG, -BIG, n, 1u);
+    }
+    if (view.cut.z > 0.5) {
+        // x > X
+        let t = (view.cut.x - r.o.x) / r.d.x;
+        if (r.d.x > 0.0) {
+            lo = max(lo, t);
+        } else if (r.d.x < 0.0) {
+            if (t < hi) {
+                hi = t;
+                n = vec3f(1.0, 0.0, 0.0);
+            }
+        } else if (r.o.x <= view.cut.x) {
+            return Segment(BIG, -BIG, n, 1u);
+        }
+    }
+    if (view.cut.w > 0.5) {
+        // y < Y
+        let t = (view.cut.y - r.o.y) / r.d.y;
+        if (r.d.y < 0.0) {
+            lo = max(lo, t);
+        } else if (r.d.y > 0.0) {
+            if (t < hi) {
+                hi = t;
+                n = vec3f(0.0, -1.0, 0.0);
+            }
+        } else if (r.o.y >= view.cut.y) {
+            return Segment(BIG, -BIG, n, 1u);
+        }
+    }
+    return Segment(lo, hi, n, 1u);
+}
+
+// Column indices of the four corners of quad (qi, qj): 00, 10, 01, 11.
+fn quad_corners(qi: u32, qj: u32) -> vec4u {
+    let nx = view.columns.x;
+    let ny = view.columns.y;
+    let i0 = u32(clamp(i32(qi) - 1, 0, i32(nx) - 1));
+    let i1 = min(qi, nx - 1u);
+    let j0 = u32(clamp(i32(qj) - 1, 0, i32(ny) - 1));
+    let j1 = min(qj, ny - 1u);
+    return vec4u(column_index(i0, j0), column_index(i1, j0), column_index(i0, j1), column_index(i1, j1));
+}
+
+// Map position to quad space: quad qi spans s in [qi, qi + 1).
+fn quad_space(p: vec2f) -> vec2f {
+    return p * view.cell.zw + 0.5;
+}
+
+fn bilinear(h: vec4f, f: vec2f) -> f32 {
+    return mix(mix(h.x, h.y, f.x), mix(h.z, h.w, f.x), f.y);
+}
+
+// H(tau) = c.x + c.y tau + c.z tau^2 along a ray whose local quad coordinates are f0 + fd tau.
+fn along(h: vec4f, f0: vec2f, fd: vec2f) -> vec3f {
+    let a = h.x;
+    let b = h.y - h.x;
+    let c = h.z - h.x;
+    let e = h.x - h.y - h.z + h.w;
+    return vec3f(
+        a + b * f0.x + c * f0.y + e * f0.x * f0.y,
+        b * fd.x + c * fd.y + e * (f0.x * fd.y + f0.y * fd.x),
+        e * fd.x * fd.y,
+    );
+}
+
+// Roots of q.x + q.y t + q.z t^2 = 0, smallest first (BIG where there is none).
+fn roots(q: vec3f) -> vec2f {
+    let a = q.z;
+    let b = q.y;
+    let c = q.x;
+    if (abs(a) < 1e-12 * (abs(b) + abs(c) + 1e-30)) {
+        if (b == 0.0) {
+            return vec2f(BIG, BIG);
+        }
+        return vec2f(-c / b, BIG);
+    }
+    let disc = b * b - 4.0 * a * c;
+    if (disc < 0.0) {
+        return vec2f(BIG, BIG);
+    }
+    let s = sqrt(disc);
+    // Numerically stable form.
+    let qq = -0.5 * (b + select(-s, s, b >= 0.0));
+    var r0 = qq / a;
+    var r1 = BIG;
+    if (qq != 0.0) {
+        r1 = c / qq;
+    }
+    return vec2f(min(r0, r1), max(r0, r1));
+}
+
+struct Merge {
+    base: vec4u,
+    count: vec4u,
+    at: vec4u,
+    slot: vec4u,        // stacking rank of each corner's current interval (NO_LAYER when done)
+    style: vec4u,
+    prev: vec4f,        // corner values of the boundary below the current layer
+}
+
+fn merge_read(m: ptr<function, Merge>, k: u32) {
+    if ((*m).at[k] < (*m).count[k]) {
+        let s = style_of(intervals[(*m).base[k] + (*m).at[k]].key);
+        (*m).style[k] = s;
+        if (s == NO_LAYER) {
+            (*m).slot[k] = NO_LAYER - 1u;
+        } else {
+            (*m).slot[k] = styles[s].slot;
+        }
+    } else {
+        (*m).slot[k] = NO_LAYER;
+        (*m).style[k] = NO_LAYER;
+    }
+}
+
+fn merge_start(c: vec4u) -> Merge {
+    var m: Merge;
+    for (var k = 0u; k < 4u; k += 1u) {
+        m.base[k] = starts[c[k]];
+        m.count[k] = counts[c[k]];
+        m.at[k] = 0u;
+        merge_read(&m, k);
+    }
+    m.prev = vec4f(0.0);
+    return m;
+}
+
+// The next layer in stacking order present at any corner: its style (NO_LAYER when all are
+// done), with the corner values of its top in `top`; advances the merge.
+fn merge_next(m: ptr<function, Merge>, top: ptr<function, vec4f>) -> u32 {
+    let lowest = min(min((*m).slot.x, (*m).slot.y), min((*m).slot.z, (*m).slot.w));
+    if (lowest == NO_LAYER) {
+        return NO_LAYER;
+    }
+    var style = NO_LAYER;
+    var t = (*m).prev;
+    for (var k = 0u; k < 4u; k += 1u) {
+        if ((*m).slot[k] == lowest) {
+            style = (*m).style[k];
+            t[k] = intervals[(*m).base[k] + (*m).at[k]].top;
+            (*m).at[k] += 1u;
+            merge_read(m, k);
+        }
+    }
+    *top = t;
+    return style;
+}
+
+// The earliest contact of the ray with one layer in [lo, hi] (local tau), or BIG.
+fn slab_contact(
+    z0: f32, dz: f32, f0: vec2f, fd: vec2f, top: vec4f, bottom: vec4f,
+    lo: f32, hi: f32, lo_kind: u32, eps: f32, kind: ptr<function, u32>,
+) -> f32 {
+    let ct = along(top, f0, fd);
+    let cb = along(bottom, f0, fd);
+    // g(tau) = z(tau) - H(tau).
+    let gt = vec3f(z0 - ct.x, dz - ct.y, -ct.z);
+    let gb = vec3f(z0 - cb.x, dz - cb.y, -cb.z);
+    let rt = roots(gt);
+    let rb = roots(gb);
+    var cands = array<f32, 5>(lo, rt.x, rt.y, rb.x, rb.y);
+    var kinds = array<u32, 5>(lo_kind, KIND_TOP, KIND_TOP, KIND_BOTTOM, KIND_BOTTOM);
+    var best = BIG;
+    for (var k = 0u; k < 5u; k += 1u) {
+        let tau = cands[k];
+        if (tau < lo || tau > hi || tau >= best) {
+            continue;
+        }
+        let z = z0 + dz * tau;
+        let zt = ct.x + (ct.y + ct.z * tau) * tau;
+        let zb = cb.x + (cb.y + cb.z * tau) * tau;
+        if (z <= zt + eps && z >= zb - eps && zt - zb > eps * 0.01) {
+            best = tau;
+            *kind = kinds[k];
+        }
+    }
+    return best;
+}
+
+// The first contact of the ray with a visible layer inside quad (qi, qj) for t in [ta, tb].
+fn leaf(r: Ray, qi: u32, qj: u32, ta: f32, tb: f32, seg: Segment, skip_water: bool) -> Hit {
+    var hit = no_hit();
+    let p0 = r.o + r.d * ta;
+    let len = tb - ta;
+    let f0 = quad_space(p0.xy) - vec2f(f32(qi), f32(qj));
+    let fd = r.d.xy * view.cell.zw;
+    let z_lo = min(p0.z, p0.z + r.d.z * len);
+    let z_hi = max(p0.z, p0.z + r.d.z * len);
+    let eps = 1e-5 * view.box_size.z;
+    var start_kind = KIND_TOP;
+    if (seg.face == 1u && abs(ta - seg.t0) <= 1e-6 * max(1.0, abs(seg.t0))) {
+        start_kind = KIND_START;
+    }
+    var m = merge_start(quad_corners(qi, qj));
+    var top = vec4f(0.0);
+    loop {
+        let style = merge_next(&m, &top);
+        if (style == NO_LAYER) {
+            break;
+        }
+        let bottom = m.prev;
+        m.prev = top;
+        let st = styles[style];
+        if ((st.flags & STYLE_VISIBLE) == 0u || (skip_water && (st.flags & STYLE_WATER) != 0u)) {
+            continue;
+        }
+        if (all(top <= bottom)) {
+            continue;
+        }
+        let t4 = top + st.offset;
+        let b4 = bottom + st.offset;
+        if (z_lo > max(max(t4.x, t4.y), max(t4.z, t4.w)) + eps
+            || z_hi < min(min(b4.x, b4.y), min(b4.z, b4.w)) - eps) {
+            continue;
+        }
+        // Staircase: the layer exists where x <= stair_x.
+        var lo = 0.0;
+        var hi = len;
+        var lo_kind = start_kind;
+        if (r.d.x > 0.0) {
+            hi = min(hi, (st.stair_x - p0.x) / r.d.x);
+        } else if (r.d.x < 0.0) {
+            let tc = (st.stair_x - p0.x) / r.d.x;
+            if (tc > lo) {
+                lo = tc;
+                lo_kind = KIND_STAIR;
+            }
+        } else if (p0.x > st.stair_x) {
+            continue;
+        }
+        if (lo > hi) {
+            continue;
+        }
+        var kind = 0u;
+        let tau = slab_contact(p0.z, r.d.z, f0, fd, t4, b4, lo, hi, lo_kind, eps, &kind);
+        if (tau < BIG && ta + tau < hit.t) {
+            hit = Hit(ta + tau, style, kind, true, t4, b4);
+        }
+    }
+    // The sea: from the columns' tops up to the sea level.
+    if (view.sea.y > 0.5 && !skip_water) {
+        let sea = view.layer_count - 1u;
+        let st = styles[sea];
+        let bottom = m.prev + st.offset;
+        let top4 = max(m.prev, vec4f(view.sea.x)) + st.offset;
+        if (!all(top4 <= bottom)) {
+            var kind = 0u;
+            let tau = slab_contact(p0.z, r.d.z, f0, fd, top4, bottom, 0.0, len, start_kind, eps, &kind);
+            if (tau < BIG && ta + tau < hit.t) {
+                hit = Hit(ta + tau, sea, kind, true, top4, bottom);
+            }
+        }
+    }
+    return hit;
+}
+
+fn mip_at(level: u32, ci: u32, cj: u32) -> f32 {
+    let l = view.mips[level];
+    return mips[l.x + min(cj, l.z - 1u) * l.y + min(ci, l.y - 1u)];
+}
+
+// The t at which the ray leaves the cell [c0, c1) (quad space) in x and y, from t.
+fn cell_exit(r: Ray, t: f32, c0: vec2f, c1: vec2f) -> f32 {
+    var te = BIG;
+    let x0 = (c0 - 0.5) * view.cell.xy;
+    let x1 = (c1 - 0.5) * view.cell.xy;
+    if (r.d.x > 0.0) { te = min(te, (x1.x - r.o.x) / r.d.x); }
+    if (r.d.x < 0.0) { te = min(te, (x0.x - r.o.x) / r.d.x); }
+    if (r.d.y > 0.0) { te = min(te, (x1.y - r.o.y) / r.d.y); }
+    if (r.d.y < 0.0) { te = min(te, (x0.y - r.o.y) / r.d.y); }
+    return max(te, t);
+}
+
+fn nudge(t: f32) -> f32 {
+    return t + 1e-5 * max(1.0, abs(t));
+}
+
+// Max-mip traversal of one segment; counts steps in `steps`.
+fn trace(r: Ray, seg: Segment, skip_water: bool, steps: ptr<function, u32>) -> Hit {
+    let top_level = view.mip_levels - 1u;
+    var level = top_level;
+    var t = seg.t0;
+    let max_steps = u32(view.pixel.w);
+    loop {
+        if (t >= seg.t1 || *steps >= max_steps) {
+            break;
+        }
+        *steps += 1u;
+        let p = r.o + r.d * t;
+        let q = quad_space(p.xy);
+        let size = f32(1u << level);
+        let l = view.mips[level];
+        let ci = min(u32(max(floor(q.x / size), 0.0)), l.y - 1u);
+        let cj = min(u32(max(floor(q.y / size), 0.0)), l.z - 1u);
+        let c0 = vec2f(f32(ci), f32(cj)) * size;
+        let te = min(cell_exit(r, t, c0, c0 + size), seg.t1);
+        let h = mip_at(level, ci, cj);
+        let z0 = p.z;
+        let z1 = r.o.z + r.d.z * te;
+        var descend = min(z0, z1) <= h;
+        if (descend) {
+            if (z0 > h && r.d.z < 0.0) {
+                // Nothing below the cell's maximum is met before the ray comes down to it.
+                t = max(t, (h - r.o.z) / r.d.z);
+            }
+            if (level > 0u) {
+                level -= 1u;
+                continue;
+            }
+            let hit = leaf(r, ci, cj, t, te, seg, skip_water);
+            if (hit.found) {
+                return hit;
+            }
+        }
+        // On to the next cell; one level up when it lies in another parent (going up only
+        // when leaving the parent keeps the walk from bouncing between levels).
+        let tn = nudge(te);
+        if (level < top_level) {
+            let qn = quad_space((r.o + r.d * tn).xy);
+            let big = size * 2.0;
+            let parent = vec2f(floor(q.x / big), floor(q.y / big));
+            let parent_n = vec2f(floor(qn.x / big), floor(qn.y / big));
+            if (any(parent != parent_n)) {
+                level += 1u;
+            }
+        }
+        t = tn;
+    }
+    return no_hit();
+}
+
+fn bound_at(p: vec2f) -> f32 {
+    let q = quad_space(p);
+    let qi = u32(clamp(floor(q.x), 0.0, f32(view.columns.x)));
+    let qj = u32(clamp(floor(q.y), 0.0, f32(view.columns.y)));
+    let nx = view.columns.x;
+    let ny = view.columns.y;
+    let i0 = u32(clamp(i32(qi) - 1, 0, i32(nx) - 1));
+    let i1 = min(qi, nx - 1u);
+    let j0 = u32(clamp(i32(qj) - 1, 0, i32(ny) - 1));
+    let j1 = min(qj, ny - 1u);
+    let h = vec4f(
+        column_bound[j0 * nx + i0], column_bound[j0 * nx + i1],
+        column_bound[j1 * nx + i0], column_bound[j1 * nx + i1],
+    );
+    return bilinear(h, clamp(q - vec2f(f32(qi), f32(qj)), vec2f(0.0), vec2f(1.0)));
+}
+
+// The baseline: fixed steps of half a cell; where a step ends below the bound surface, the
+// quads it crossed get the exact leaf test.
+fn march_segment(r: Ray, seg: Segment, skip_water: bool, steps: ptr<function, u32>) -> Hit {
+    let step = 0.5 * min(view.cell.x, view.cell.y);
+    var t = seg.t0;
+    let max_steps = u32(view.pixel.w) * 64u;
+    loop {
+        if (t > seg.t1 || *steps >= max_steps) {
+            break;
+        }
+        *steps += 1u;
+        let tn = min(t + step, seg.t1);
+        let p = r.o + r.d * tn;
+        let pa = r.o + r.d * t;
+        if (min(pa.z, p.z) <= max(bound_at(pa.xy), bound_at(p.xy))) {
+            // Walk the quads between t and tn.
+            var ts = t;
+            loop {
+                if (ts >= tn) {
+                    break;
+                }
+                let q = quad_space((r.o + r.d * ts).xy);
+                let ci = min(u32(max(floor(q.x), 0.0)), view.columns.x);
+                let cj = min(u32(max(floor(q.y), 0.0)), view.columns.y);
+                let c0 = vec2f(f32(ci), f32(cj));
+                let te = min(cell_exit(r, ts, c0, c0 + 1.0), tn);
+                let hit = leaf(r, ci, cj, ts, te, seg, skip_water);
+                if (hit.found) {
+                    return hit;
+                }
+                ts = nudge(te);
+            }
+        }
+        if (tn >= seg.t1) {
+            break;
+        }
+        t = tn;
+    }
+    return no_hit();
+}
+
+// Groups of the layers directly below and above the point at local quad coordinates f of
+// quad (qi, qj) in the layer of `style` (NO_LAYER - 1 where there is none: floor or air).
+fn neighbour_groups(qi: u32, qj: u32, f: vec2f, style: u32) -> vec2u {
+    var m = merge_start(quad_corners(qi, qj));
+    var top = vec4f(0.0);
+    var below = NO_LAYER - 1u;
+    var above = NO_LAYER - 1u;
+    var seen = false;
+    loop {
+        let s = merge_next(&m, &top);
+        if (s == NO_LAYER) {
+            break;
+        }
+        let thick = bilinear(top, f) - bilinear(m.prev, f);
+        m.prev = top;
+        if (s == style) {
+            seen = true;
+            continue;
+        }
+        if (thick <= 0.0 || (styles[s].flags & STYLE_VISIBLE) == 0u || styles[s].offset != styles[style].offset) {
+            continue;
+        }
+        if (!seen) {
+            below = styles[s].group;
+        } else {
+            above = styles[s].group;
+            break;
+        }
+    }
+    return vec2u(below, above);
+}
+
+fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
+    let p = r.o + r.d * hit.t;
+    let q = quad_space(p.xy);
+    let qi = u32(clamp(floor(q.x), 0.0, f32(view.columns.x)));
+    let qj = u32(clamp(floor(q.y), 0.0, f32(view.columns.y)));
+    let f = clamp(q - vec2f(f32(qi), f32(qj)), vec2f(0.0), vec2f(1.0));
+    let st = styles[hit.style];
+    var n = seg.normal;
+    if (hit.kind == KIND_STAIR) {
+        n = vec3f(1.0, 0.0, 0.0);
+    } else if (hit.kind == KIND_TOP || hit.kind == KIND_BOTTOM) {
+        var h = hit.top;
+        if (hit.kind == KIND_BOTTOM) {
+            h = hit.bottom;
+        }
+        // Central differences of the bilinear surface.
+        let b = h.y - h.x;
+        let c = h.z - h.x;
+        let e = h.x - h.y - h.z + h.w;
+        let gx = (b + e * f.y) * view.cell.z;
+        let gy = (c + e * f.x) * view.cell.w;
+        n = normalize(vec3f(-gx, -gy, 1.0));
+        if (hit.kind == KIND_BOTTOM) {
+            n = -n;
+        }
+    }
+    let diffuse = max(dot(n, view.light.xyz), 0.0);
+    var color = st.color.rgb * (view.shading.x + view.shading.y * diffuse);
+    // Separator lines on cut faces and box sides.
+    if (hit.kind == KIND_START || hit.kind == KIND_STAIR) {
+        var footprint = view.pixel.x;
+        if (view.pixel.y < 0.5) {
+            footprint = view.pixel.x * hit.t;
+        }
+        let width = view.pixel.z * footprint;
+        let zt = bilinear(hit.top, f);
+        let zb = bilinear(hit.bottom, f);
+        let groups = neighbour_groups(qi, qj, f, hit.style);
+        let mine = st.group;
+        let line_below = p.z - zb < width && (mine == 0u || groups.x != mine);
+        let line_above = zt - p.z < width && (mine == 0u || groups.y != mine);
+        if (line_below || line_above) {
+            color = color * view.shading.z;
+        }
+    }
+    return color;
+}
+
+fn render_pixel(px: vec2f, use_march: bool, steps: ptr<function, u32>) -> vec3f {
+    let r = make_ray(px);
+    let box = box_segment(r);
+    var color = view.background.rgb;
+    if (box.t0 >= box.t1) {
+        return color;
+    }
+    let cut = removed_range(r);
+    var segs = array<Segment, 2>(box, Segment(BIG, -BIG, vec3f(0.0), 0u));
+    var nseg = 1u;
+    if (cut.t0 < cut.t1 && cut.t1 > box.t0 && cut.t0 < box.t1) {
+        segs[0] = Segment(box.t0, min(box.t1, cut.t0), box.normal, 1u);
+        if (cut.t1 > box.t0) {
+            segs[1] = Segment(max(box.t0, cut.t1), box.t1, cut.normal, 1u);
+        } else {
+            segs[1] = Segment(box.t0, box.t1, box.normal, 1u);
+        }
+        nseg = 2u;
+        if (cut.t0 <= box.t0) {
+            // The ray enters the box inside the removed corner: only the second segment.
+            segs[0] = segs[1];
+            nseg = 1u;
+        }
+    }
+    // Water in front tints what lies behind it, once.
+    var tint = vec3f(0.0);
+    var keep = 1.0;
+    var skip_water = false;
+    for (var s = 0u; s < nseg; s += 1u) {
+        var seg = segs[s];
+        loop {
+            if (seg.t0 >= seg.t1) {
+                break;
+            }
+            var hit: Hit;
+            if (use_march) {
+                hit = march_segment(r, seg, skip_water, steps);
+            } else {
+                hit = trace(r, seg, skip_water, steps);
+            }
+            if (!hit.found) {
+                break;
+            }
+            let shaded = shade(r, hit, seg);
+            let st = styles[hit.style];
+            if ((st.flags & STYLE_WATER) != 0u && !skip_water) {
+                tint = shaded * st.color.a;
+                keep = 1.0 - st.color.a;
+                skip_water = true;
+                // Continue through the water; what lies right at a face the water was met on
+                // is still on that face.
+                var face = 0u;
+                if (hit.kind == KIND_START) {
+                    face = seg.face;
+                }
+                seg = Segment(hit.t, seg.t1, seg.normal, face);
+                continue;
+            }
+            return tint + keep * shaded;
+        }
+    }
+    return tint + keep * color;
+}
+
+fn record(steps: u32) {
+    atomicAdd(&stats[0], steps);
+    atomicMax(&stats[1], steps);
+    atomicAdd(&stats[2], 1u);
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn raycast(@builtin(global_invocation_id) id: vec3u) {
+    if (f32(id.x) >= view.image.x || f32(id.y) >= view.image.y) {
+        return;
+    }
+    var steps = 0u;
+    let color = render_pixel(vec2f(id.xy) + 0.5, false, &steps);
+    record(steps);
+    textureStore(output, id.xy, vec4f(color, 1.0));
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn march(@builtin(global_invocation_id) id: vec3u) {
+    if (f32(id.x) >= view.image.x || f32(id.y) >= view.image.y) {
+        return;
+    }
+    var steps = 0u;
+    let color = render_pixel(vec2f(id.xy) + 0.5, true, &steps);
+    record(steps);
+    textureStore(output, id.xy, vec4f(color, 1.0));
+}

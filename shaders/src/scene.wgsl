@@ -1,0 +1,61 @@
+// scene.wgsl: what the renderer's pipelines share: the view, the columns and the layer styles.
+// Prepended (after common.wgsl) to bounds.wgsl and raycast.wgsl.
+
+// Per-frame (and per-view-setting) uniform.
+struct View {
+    clip_to_world: mat4x4f,
+    box_size: vec4f,            // Lx, Ly, Lz, 0
+    columns: vec2u,             // nx, ny
+    layer_count: u32,           // layers in the style table (the sea is the last one)
+    mip_levels: u32,
+    cell: vec4f,                // dx, dy, 1/dx, 1/dy
+    cut: vec4f,                 // x, y, has_x, has_y
+    sea: vec4f,                 // level, visible (0/1), 0, 0
+    image: vec4f,               // width, height, 1/width, 1/height (of the target)
+    background: vec4f,          // linear rgb
+    light: vec4f,               // unit vector towards the light
+    shading: vec4f,             // ambient, diffuse, separator line brightness, 0
+    pixel: vec4f,               // footprint: angle per pixel (perspective) or size (ortho); is_ortho; line width in px; max steps
+    mips: array<vec4u, 16>,     // per level: offset, width, height, 0
+}
+
+// How a layer looks in this view.
+struct LayerStyle {
+    color: vec4f,               // linear rgb, opacity
+    slot: u32,                  // stacking rank
+    group: u32,                 // layers of one group (non-zero) draw no line between them
+    flags: u32,                 // 1 water, 2 visible
+    stair_x: f32,               // staircase: the layer exists where x <= stair_x
+    offset: f32,                // exploded view: raised by this much
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
+}
+
+const STYLE_WATER: u32 = 1u;
+const STYLE_VISIBLE: u32 = 2u;
+
+@group(0) @binding(0) var<uniform> view: View;
+@group(0) @binding(1) var<storage, read> starts: array<u32>;
+@group(0) @binding(2) var<storage, read> counts: array<u32>;
+@group(0) @binding(3) var<storage, read> intervals: array<Interval>;
+@group(0) @binding(4) var<storage, read> uid_first: array<u32>;
+@group(0) @binding(5) var<storage, read> styles: array<LayerStyle>;
+
+// The style index of a layer key, or NO_LAYER.
+fn style_of(key: u32) -> u32 {
+    let k = key & KEY_MASK;
+    let uid = k / 4096u;
+    if (uid >= arrayLength(&uid_first)) {
+        return NO_LAYER;
+    }
+    let first = uid_first[uid];
+    if (first == NO_LAYER) {
+        return NO_LAYER;
+    }
+    return first + k % 4096u;
+}
+
+fn column_index(i: u32, j: u32) -> u32 {
+    return column_slot(i, j, view.columns);
+}
