@@ -62,14 +62,18 @@ struct RenderArgs {
     view: Option<String>,
     /// Camera looking at the box centre from AZIMUTH (compass degrees), ELEVATION (degrees
     /// above the horizon) and DISTANCE (metres).
-    #[arg(long, value_name = "AZIMUTH_DEG,ELEVATION_DEG,DISTANCE")]
+    #[arg(
+        long,
+        value_name = "AZIMUTH_DEG,ELEVATION_DEG,DISTANCE",
+        allow_hyphen_values = true
+    )]
     camera: Option<String>,
     /// Vertical cutting plane: x=X removes the block east of X, y=Y the block south of Y;
     /// both together remove the south-east corner. May be given twice.
     #[arg(long = "cut", value_name = "x=X|y=Y")]
     cuts: Vec<String>,
     /// Exploded view: the gap between consecutive layers, metres.
-    #[arg(long, value_name = "GAP_M")]
+    #[arg(long, value_name = "GAP_M", allow_negative_numbers = true)]
     exploded: Option<f64>,
     /// Staircase view: each layer cut back further than the one below.
     #[arg(long)]

@@ -213,3 +213,78 @@ fn a_failed_convert_changes_nothing() {
     assert!(e.contains("no/such.json"), "{e}");
     assert_eq!(std::fs::read(&out).unwrap(), b"precious");
 }
+
+#[test]
+fn render_writes_a_png() {
+    let out = temp("lakes.png");
+    let run = geosketch(&[
+        "render",
+        "assets/scenes/lakes.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--size",
+        "160x100",
+        "--cut",
+        "x=600",
+        "--cut",
+        "y=400",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let bytes = std::fs::read(&out).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    // 160 x 100, read from the IHDR chunk.
+    assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), 160);
+    assert_eq!(u32::from_be_bytes(bytes[20..24].try_into().unwrap()), 100);
+}
+
+#[test]
+fn render_refuses_bad_arguments() {
+    let out = temp("never.png");
+    let out = out.to_str().unwrap();
+    let lakes = "assets/scenes/lakes.json";
+    for (args, message) in [
+        (vec!["--size", "big"], "--size expects WxH"),
+        (vec!["--size", "0x10"], "--size expects WxH"),
+        (
+            vec!["--view", "top"],
+            "--view expects oblique, map, south or east",
+        ),
+        (
+            vec!["--camera", "10,20"],
+            "--camera expects AZIMUTH_DEG,ELEVATION_DEG,DISTANCE",
+        ),
+        (vec!["--camera", "10,95,100"], "--camera expects"),
+        (
+            vec!["--view", "map", "--camera", "1,2,3"],
+            "either --view or --camera",
+        ),
+        (vec!["--cut", "z=4"], "--cut expects x=X or y=Y"),
+        (vec!["--cut", "x=5000"], "outside the box"),
+        (vec!["--cut", "x=100", "--cut", "x=200"], "given twice"),
+        (vec!["--exploded", "-3"], "--exploded expects"),
+        (vec!["--time", "99"], "past the last event"),
+        (
+            vec!["--time-mode", "later"],
+            "--time-mode expects final or state",
+        ),
+        (
+            vec!["--engine", "fpga"],
+            "--engine expects auto, gpu or cpu",
+        ),
+        (vec!["--supersample", "9"], "--supersample expects 1 to 4"),
+    ] {
+        let mut full = vec!["render", lakes, "--out", out];
+        full.extend(args.iter().copied());
+        let e = failure(&full);
+        assert!(e.contains(message), "{args:?}: {e}");
+    }
+    let e = failure(&["render", lakes, "--out", "picture.jpg"]);
+    assert!(e.contains(".png"), "{e}");
+    let e = failure(&["render", lakes]);
+    assert!(e.contains("--out"), "{e}");
+    assert!(!std::path::Path::new(out).exists());
+}

@@ -400,3 +400,12 @@ fn gallery_of_the_example_scenes() {
         );
     }
 }
+
+/// Every pipeline of the engine and the renderer is created on this adapter inside a
+/// validation error scope (creation returns the error the scope caught).
+#[test]
+fn every_pipeline_is_valid_on_this_adapter() {
+    let (gpu, _) = gpu();
+    Renderer::new(&gpu.device, &gpu.queue).unwrap();
+    geosketch_core::gpu::GpuEngine::new(&gpu.device, &gpu.queue, example("lakes")).unwrap();
+}
