@@ -45,6 +45,17 @@ enum Command {
     },
     /// Render a scene to a PNG image, with any GPU adapter (the software one included).
     Render(RenderArgs),
+    /// Replay a pen recording through the sketching tools and write the resulting scene.
+    Replay {
+        /// The recording (JSON lines).
+        recording: PathBuf,
+        /// The scene to sketch on (default: an empty 1 km box).
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        /// The scene file to write (.json or .gsk).
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 #[derive(clap::Args, Debug)]
@@ -117,6 +128,11 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
         Some(Command::Inspect { scene, column }) => inspect(&scene, column.as_deref()),
         Some(Command::Convert { input, output }) => convert(&input, &output),
         Some(Command::Render(args)) => render(&args),
+        Some(Command::Replay {
+            recording,
+            scene,
+            out,
+        }) => replay(&recording, scene.as_deref(), &out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -366,6 +382,35 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         gpu.describe(),
         engine.name(),
         started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn replay(recording: &Path, base: Option<&Path>, out: &Path) -> anyhow::Result<()> {
+    geosketch_core::file::SceneFormat::of_path(out)?;
+    let text =
+        std::fs::read_to_string(recording).with_context(|| recording.display().to_string())?;
+    let recording_data = geosketch_input::Recording::parse(&text)
+        .with_context(|| recording.display().to_string())?;
+    let scene = match base {
+        Some(path) => load_scene(path)?,
+        None => crate::replay::default_scene(),
+    };
+    let (scene, log) = crate::replay::replay(&recording_data, scene)
+        .with_context(|| recording.display().to_string())?;
+    save_scene(out, &scene)?;
+    let strokes: Vec<&str> = log
+        .outcomes
+        .iter()
+        .map(|o| o.applied.as_ref().map_or("nothing", |op| op.name()))
+        .collect();
+    eprintln!(
+        "replayed {} samples: {} strokes ({}), {} navigation gestures; wrote {}",
+        recording_data.samples.len(),
+        strokes.len(),
+        strokes.join(", "),
+        log.navigation,
+        out.display()
     );
     Ok(())
 }

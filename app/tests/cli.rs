@@ -288,3 +288,75 @@ fn render_refuses_bad_arguments() {
     assert!(e.contains("--out"), "{e}");
     assert!(!std::path::Path::new(out).exists());
 }
+
+#[test]
+fn replay_turns_a_recording_into_a_scene() {
+    let out = temp("replayed.json");
+    let run = geosketch(&[
+        "replay",
+        "tests/recordings/river/river-000.jsonl",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let scene: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let events = scene["events"].as_array().unwrap();
+    assert_eq!(events.len(), 1);
+    assert_eq!(events[0]["kind"], "river");
+    assert!(events[0]["path"].as_array().unwrap().len() > 5);
+    // Onto a base scene: the events are added after the scene's own.
+    let run = geosketch(&[
+        "replay",
+        "tests/recordings/layer/layer-000.jsonl",
+        "--scene",
+        "assets/scenes/lakes.json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let scene: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(scene["events"].as_array().unwrap().len(), 6);
+    assert_eq!(scene["events"][5]["kind"], "layer");
+}
+
+#[test]
+fn replay_refuses_bad_recordings() {
+    let bad = temp("bad.jsonl");
+    std::fs::write(&bad, "{\"geosketch_recording\": 1, \"viewport\": [10, 10], \"view\": \"map\"}\n{\"t_ms\": 0, \"id\": 1}\n").unwrap();
+    let out = temp("never.json");
+    let e = failure(&[
+        "replay",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(e.contains("bad.jsonl") && e.contains("line 2"), "{e}");
+    let e = failure(&[
+        "replay",
+        "tests/recordings/river/river-000.jsonl",
+        "--out",
+        "scene.txt",
+    ]);
+    assert!(e.contains(".json or .gsk"), "{e}");
+    std::fs::write(
+        &bad,
+        "{\"geosketch_recording\": 1, \"viewport\": [10, 10], \"view\": \"sideways\"}\n",
+    )
+    .unwrap();
+    let e = failure(&[
+        "replay",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(e.contains("sideways"), "{e}");
+    assert!(!out.exists());
+}

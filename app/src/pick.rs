@@ -1,0 +1,178 @@
+//! Picking: where a point of the screen lands on the block, found on the CPU from the
+//! evaluated surface heights (the pen needs it for every sample; no GPU round trip).
+
+use geosketch_core::Model;
+use geosketch_input::{Face, Hit, Surface};
+
+use crate::render::camera::Camera;
+
+/// The block's surface as the camera sees it.
+#[derive(Clone, Debug)]
+pub struct CameraSurface {
+    camera: Camera,
+    viewport_pt: [f64; 2],
+    size_m: [f64; 3],
+    columns: [u32; 2],
+    heights: Vec<f32>,
+    clip_to_world: glam::DMat4,
+}
+
+impl CameraSurface {
+    /// Picking through `camera` in a viewport of `viewport_pt`, on `model`'s surface.
+    pub fn new(camera: Camera, viewport_pt: [f64; 2], model: &Model) -> Self {
+        let grid = *model.grid();
+        let heights = model.surface_heights();
+        let [lx, ly, lz] = grid.size_m;
+        let radius = 0.5 * (lx * lx + ly * ly + (lz * 3.0).powi(2)).sqrt();
+        let aspect = viewport_pt[0] / viewport_pt[1];
+        Self {
+            clip_to_world: camera.clip_to_world(aspect, radius.max(camera.distance_m * 0.5)),
+            camera,
+            viewport_pt,
+            size_m: grid.size_m,
+            columns: grid.columns,
+            heights,
+        }
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Height of the surface at a map point (bilinear between column centres).
+    pub fn height_at(&self, x: f64, y: f64) -> f64 {
+        let [nx, ny] = self.columns;
+        let u = (x / self.size_m[0] * f64::from(nx) - 0.5).clamp(0.0, f64::from(nx - 1));
+        let v = (y / self.size_m[1] * f64::from(ny) - 0.5).clamp(0.0, f64::from(ny - 1));
+        let (i0, j0) = (u.floor() as u32, v.floor() as u32);
+        let (i1, j1) = ((i0 + 1).min(nx - 1), (j0 + 1).min(ny - 1));
+        let (fu, fv) = (u - f64::from(i0), v - f64::from(j0));
+        let h = |i: u32, j: u32| f64::from(self.heights[(j * nx + i) as usize]);
+        let a = h(i0, j0) + (h(i1, j0) - h(i0, j0)) * fu;
+        let b = h(i0, j1) + (h(i1, j1) - h(i0, j1)) * fu;
+        a + (b - a) * fv
+    }
+
+    fn ray(&self, screen: [f64; 2]) -> (glam::DVec3, glam::DVec3) {
+        let ndc = glam::DVec2::new(
+            screen[0] / self.viewport_pt[0] * 2.0 - 1.0,
+            1.0 - screen[1] / self.viewport_pt[1] * 2.0,
+        );
+        let a = self.clip_to_world.project_point3(ndc.extend(0.0));
+        let b = self.clip_to_world.project_point3(ndc.extend(1.0));
+        (a, (b - a).normalize())
+    }
+}
+
+impl Surface for CameraSurface {
+    fn hit(&self, screen: [f64; 2]) -> Option<Hit> {
+        let (o, d) = self.ray(screen);
+        let [lx, ly, lz] = self.size_m;
+        let top = self.heights.iter().copied().fold(0.0f32, f32::max) as f64;
+        let hi = glam::DVec3::new(lx, ly, lz.max(top) + 1.0);
+        let inv = d.recip();
+        let ta = (glam::DVec3::ZERO - o) * inv;
+        let tb = (hi - o) * inv;
+        let (lo3, hi3) = (ta.min(tb), ta.max(tb));
+        let t0 = lo3.x.max(lo3.y).max(lo3.z).max(0.0);
+        let t1 = hi3.x.min(hi3.y).min(hi3.z);
+        if t0.is_nan() || t1.is_nan() || t0 >= t1 {
+            return None;
+        }
+        let p0 = o + d * t0;
+        // Entering through a side below the surface: a side face.
+        let side = if lo3.x >= lo3.y && lo3.x >= lo3.z {
+            Some(if d.x > 0.0 { Face::West } else { Face::East })
+        } else if lo3.y >= lo3.z {
+            Some(if d.y > 0.0 { Face::South } else { Face::North })
+        } else {
+            None
+        };
+        if let Some(face) = side
+            && p0.z < self.height_at(p0.x, p0.y)
+        {
+            let along = match face {
+                Face::South => p0.x,
+                Face::East => p0.y,
+                Face::North => lx - p0.x,
+                Face::West => ly - p0.y,
+                Face::Top => 0.0,
+            };
+            return Some(Hit {
+                face,
+                pos: [along, p0.z],
+            });
+        }
+        // March to the surface in half-cell steps, then refine by bisection.
+        let step = 0.5 * (lx / f64::from(self.columns[0])).min(ly / f64::from(self.columns[1]));
+        let below = |t: f64| {
+            let p = o + d * t;
+            p.z <= self.height_at(p.x, p.y)
+        };
+        let mut t = t0;
+        while t < t1 {
+            let next = (t + step).min(t1);
+            if below(next) {
+                let (mut a, mut b) = (t, next);
+                for _ in 0..30 {
+                    let m = 0.5 * (a + b);
+                    if below(m) { b = m } else { a = m }
+                }
+                let p = o + d * b;
+                return Some(Hit {
+                    face: Face::Top,
+                    pos: [p.x.clamp(0.0, lx), p.y.clamp(0.0, ly)],
+                });
+            }
+            t = next;
+        }
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::camera::Preset;
+
+    #[test]
+    fn picks_the_top_and_the_sides() {
+        let mut scene = crate::replay::default_scene();
+        scene.push(
+            None,
+            geosketch_core::EventKind::Layer(geosketch_core::event::Layer {
+                thickness_m: 100.0,
+                material: geosketch_core::MaterialId(0),
+            }),
+        );
+        let model = Model::new(scene).unwrap();
+        let camera = Camera::preset(Preset::Oblique, [1000.0, 1000.0, 100.0], 1.5);
+        let surface = CameraSurface::new(camera, [900.0, 600.0], &model);
+        let world_to_clip = surface.clip_to_world.inverse();
+        let screen_of = |p: glam::DVec3| {
+            let ndc = world_to_clip.project_point3(p);
+            [(ndc.x + 1.0) / 2.0 * 900.0, (1.0 - ndc.y) / 2.0 * 600.0]
+        };
+        // A point on the top, projected into the screen, picks the top back.
+        let hit = surface
+            .hit(screen_of(glam::DVec3::new(300.0, 600.0, 100.0)))
+            .unwrap();
+        assert_eq!(hit.face, Face::Top);
+        assert!(
+            (hit.pos[0] - 300.0).abs() < 0.5 && (hit.pos[1] - 600.0).abs() < 0.5,
+            "{hit:?}"
+        );
+        // A point on the south face picks the south face: distance along it and height.
+        let hit = surface
+            .hit(screen_of(glam::DVec3::new(400.0, 0.0, 40.0)))
+            .unwrap();
+        assert_eq!(hit.face, Face::South);
+        assert!(
+            (hit.pos[0] - 400.0).abs() < 1.0 && (hit.pos[1] - 40.0).abs() < 1.0,
+            "{hit:?}"
+        );
+        // Far off to the side there is nothing.
+        assert_eq!(surface.hit([2.0, 2.0]), None);
+    }
+}

@@ -1,0 +1,136 @@
+//! `geosketch replay`: a recording's samples through the same tools the app uses.
+
+use anyhow::{Context as _, bail};
+use geosketch_core::{Grid, Lithology, Material, Model, Rgb, Scene};
+use geosketch_input::{MapView, Recording, RouterEvent, Surface};
+
+use crate::navigate::navigate;
+use crate::pick::CameraSurface;
+use crate::render::camera::{Camera, FOV_Y_DEG, Preset, Projection};
+use crate::tools::{Outcome, Sketcher, ToolEvent};
+
+/// The scene a new sketch starts from: an empty 1 km box with common sediments and water.
+pub fn default_scene() -> Scene {
+    let m = |name: &str, color: [u8; 3], lithology: Lithology, opacity: f64| Material {
+        name: name.into(),
+        color: Rgb(color),
+        opacity,
+        lithology,
+        group: None,
+    };
+    Scene::new(
+        Grid {
+            columns: [512, 512],
+            size_m: [1000.0, 1000.0, 300.0],
+        },
+        vec![
+            m("sandstone", [0xd9, 0xb4, 0x5e], Lithology::Sandstone, 1.0),
+            m("shale", [0x6f, 0x7d, 0x62], Lithology::Shale, 1.0),
+            m("limestone", [0x9d, 0xb8, 0xc8], Lithology::Limestone, 1.0),
+            m("mudstone", [0xa3, 0x92, 0x7a], Lithology::Shale, 1.0),
+            m(
+                "conglomerate",
+                [0xb0, 0x8a, 0x60],
+                Lithology::Conglomerate,
+                1.0,
+            ),
+            m("water", [0x3d, 0x7f, 0xd9], Lithology::Water, 0.6),
+        ],
+    )
+}
+
+/// What a replay did, stroke by stroke.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReplayLog {
+    /// One entry per finished stroke.
+    pub outcomes: Vec<Outcome>,
+    /// Navigation gestures seen (orbit, pan, zoom, twist).
+    pub navigation: usize,
+    /// Undo and redo gestures seen.
+    pub history: usize,
+}
+
+/// The camera a recording's view names: a preset or `AZIMUTH_DEG,ELEVATION_DEG,DISTANCE`.
+pub fn view_camera(view: &str, scene: &Scene, viewport_pt: [f64; 2]) -> anyhow::Result<Camera> {
+    let [lx, ly, lz] = scene.grid.size_m;
+    let aspect = viewport_pt[0] / viewport_pt[1];
+    if let Some(preset) = Preset::from_name(view) {
+        return Ok(Camera::preset(preset, scene.grid.size_m, aspect));
+    }
+    let numbers: Option<Vec<f64>> = view.split(',').map(|p| p.trim().parse().ok()).collect();
+    match numbers.as_deref() {
+        Some([az, el, dist]) if (-90.0..=90.0).contains(el) && *dist > 0.0 => Ok(Camera {
+            azimuth_deg: *az,
+            elevation_deg: *el,
+            distance_m: *dist,
+            target: [lx / 2.0, ly / 2.0, lz * 0.4],
+            projection: Projection::Perspective {
+                fov_y_deg: FOV_Y_DEG,
+            },
+        }),
+        _ => bail!(
+            "the view {view:?} is not map, oblique, south, east or AZIMUTH_DEG,ELEVATION_DEG,DISTANCE"
+        ),
+    }
+}
+
+/// Replays a recording onto `scene` with the tool its header names.
+pub fn replay(recording: &Recording, mut scene: Scene) -> anyhow::Result<(Scene, ReplayLog)> {
+    let header = &recording.header;
+    let viewport = header.viewport;
+    let mut sketcher = Sketcher::new();
+    sketcher.set_tool(header.tool.unwrap_or(geosketch_input::Tool::Auto));
+    if let Some(mode) = header.mode {
+        sketcher.set_area_mode(mode);
+    }
+    let mut log = ReplayLog::default();
+    let map = (header.view == "map").then_some(MapView {
+        viewport_pt: viewport,
+        box_m: [scene.grid.size_m[0], scene.grid.size_m[1]],
+    });
+    let mut model = Model::new(scene.clone()).context("evaluating the scene")?;
+    let mut camera = match &map {
+        Some(_) => None,
+        None => Some(view_camera(&header.view, &scene, viewport)?),
+    };
+    let frame = camera.map_or(1.0, |c| c.distance_m);
+    let mut picker = camera.map(|c| CameraSurface::new(c, viewport, &model));
+    for sample in &recording.samples {
+        let surface: Option<&dyn Surface> = match (&map, &picker) {
+            (Some(m), _) => Some(m),
+            (None, Some(p)) => Some(p),
+            _ => None,
+        };
+        let before = scene.events.len();
+        let events = sketcher.handle(sample, surface, &mut scene);
+        let mut moved = false;
+        for event in events {
+            match event {
+                ToolEvent::Stroke(outcome) => log.outcomes.push(*outcome),
+                ToolEvent::Navigation(RouterEvent::Undo | RouterEvent::Redo) => log.history += 1,
+                ToolEvent::Navigation(nav) => {
+                    if let Some(c) = camera.as_mut()
+                        && navigate(c, &nav, viewport, frame)
+                    {
+                        log.navigation += 1;
+                        moved = true;
+                    } else if map.is_some() && !matches!(nav, RouterEvent::Hover { .. }) {
+                        log.navigation += 1;
+                    }
+                }
+            }
+        }
+        // Picking follows the scene and the camera.
+        if scene.events.len() != before || moved {
+            if scene.events.len() != before {
+                model
+                    .update(scene.clone())
+                    .context("evaluating the scene")?;
+            }
+            if let Some(c) = camera {
+                picker = Some(CameraSurface::new(c, viewport, &model));
+            }
+        }
+    }
+    Ok((scene, log))
+}
