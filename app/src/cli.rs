@@ -19,11 +19,44 @@ use serde_json::{Value, json};
 #[command(
     name = "geosketch",
     version,
-    about = "Sketch subsurface geology in 3D: inspect and convert scene files."
+    about = "Sketch subsurface geology in 3D. With no subcommand, opens the app's window.",
+    args_conflicts_with_subcommands = true
 )]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    #[command(flatten)]
+    window: WindowArgs,
+}
+
+/// Options of the app's window.
+#[derive(clap::Args, Debug)]
+struct WindowArgs {
+    /// A scene to open (.json or .gsk); without one the last session is resumed, or an
+    /// example scene opened.
+    scene: Option<PathBuf>,
+    /// The folder for autosave and session files (default: the platform's
+    /// application-data folder, or $GEOSKETCH_DATA_DIR).
+    #[arg(long, value_name = "DIR")]
+    data_dir: Option<PathBuf>,
+    /// Recover the sketch of a session that crashed, without asking.
+    #[arg(long)]
+    recover: bool,
+    /// Play a pen recording into the window once it is open.
+    #[arg(long, value_name = "RECORDING")]
+    play: Option<PathBuf>,
+    /// Save the scene as this file once the recording has played.
+    #[arg(long, value_name = "FILE")]
+    save_as: Option<PathBuf>,
+    /// Quit once the recording has played (and the scene is saved).
+    #[arg(long)]
+    quit: bool,
+    /// Window size in points.
+    #[arg(long, value_name = "WxH", default_value = "1400x900")]
+    window_size: String,
+    /// UI scale: 1 for a desk, 1.5 to 2.5 for a classroom's pen display.
+    #[arg(long, default_value_t = 1.0)]
+    ui_scale: f32,
 }
 
 #[derive(Subcommand, Debug)]
@@ -116,15 +149,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
         }
     };
     let result = match cli.command {
-        None => {
-            let mut out = std::io::stdout();
-            let _ = writeln!(
-                out,
-                "geosketch {}: try `geosketch inspect assets/scenes/composite.json` or `geosketch --help`.",
-                env!("CARGO_PKG_VERSION")
-            );
-            Ok(())
-        }
+        None => open_window(cli.window),
         Some(Command::Inspect { scene, column }) => inspect(&scene, column.as_deref()),
         Some(Command::Convert { input, output }) => convert(&input, &output),
         Some(Command::Render(args)) => render(&args),
@@ -153,6 +178,34 @@ fn print_json(value: &Value) -> anyhow::Result<()> {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         other => Ok(other?),
     }
+}
+
+fn open_window(args: WindowArgs) -> anyhow::Result<()> {
+    if let Some(scene) = &args.scene
+        && !scene.exists()
+    {
+        bail!(
+            "{}: no such scene file (the subcommands are inspect, convert, render and replay; see --help)",
+            scene.display()
+        );
+    }
+    let (w, h) = parse_size(&args.window_size).context("--window-size")?;
+    let size = [w, h];
+    if !(0.5..=3.0).contains(&args.ui_scale) {
+        bail!(
+            "--ui-scale must be between 0.5 and 3; got {}",
+            args.ui_scale
+        );
+    }
+    let options = crate::state::Options {
+        data_dir: args.data_dir,
+        open: args.scene,
+        recover: args.recover,
+        play: args.play,
+        save_as: args.save_as,
+        quit: args.quit,
+    };
+    crate::window::run(options, size, args.ui_scale)
 }
 
 fn inspect(path: &Path, column: Option<&str>) -> anyhow::Result<()> {

@@ -10,9 +10,15 @@
 //! - [`cli`]: the subcommands (`inspect`, `convert`, `render`, `replay`).
 
 pub mod cli;
+pub mod document;
 pub mod engine;
 pub mod navigate;
 pub mod pick;
 pub mod render;
 pub mod replay;
+pub mod session;
+pub mod state;
 pub mod tools;
+pub mod ui;
+pub mod window;
+pub mod worker;

@@ -40,6 +40,11 @@ impl CameraSurface {
         &self.camera
     }
 
+    /// The viewport, points.
+    pub fn viewport_pt(&self) -> [f64; 2] {
+        self.viewport_pt
+    }
+
     /// Height of the surface at a map point (bilinear between column centres).
     pub fn height_at(&self, x: f64, y: f64) -> f64 {
         let [nx, ny] = self.columns;

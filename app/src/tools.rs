@@ -61,6 +61,10 @@ pub struct Outcome {
     pub added: Option<EventUid>,
     /// The event it deleted, if any.
     pub deleted: Option<EventUid>,
+    /// The event it selected (a tap on its stroke), if any.
+    pub selected: Option<EventUid>,
+    /// The event whose curve it redrew in part (over-sketching the selection), if any.
+    pub edited: Option<EventUid>,
 }
 
 /// Everything the tools report to the app.
@@ -82,6 +86,11 @@ pub struct Sketcher {
     pub recognizer: RecognizerSettings,
     /// Parameters of new events.
     pub params: ToolParams,
+    /// The selected event: strokes that start and end on its curve redraw that part.
+    pub selected: Option<EventUid>,
+    /// How near a tap or an over-sketch must come to a stroke, metres (the app sets it from
+    /// the camera, to a finger's width on the screen).
+    pub pick_margin_m: f64,
     keys: Vec<(CoreStroke, bool)>,
     events: Vec<RouterEvent>,
 }
@@ -106,6 +115,8 @@ impl Sketcher {
             context: Context::default(),
             recognizer: RecognizerSettings::default(),
             params: ToolParams::default(),
+            selected: None,
+            pick_margin_m: 20.0,
             keys: Vec::new(),
             events: Vec::new(),
         }
@@ -151,8 +162,21 @@ impl Sketcher {
         for event in events.drain(..) {
             match event {
                 RouterEvent::StrokeFinished(stroke) => {
-                    let inference = infer(&stroke, &self.context, &self.recognizer);
-                    let outcome = self.apply(inference, scene);
+                    let mut inference = infer(&stroke, &self.context, &self.recognizer);
+                    let outcome = match self.oversketch(&stroke, &inference, scene) {
+                        Some(uid) => Outcome {
+                            inference,
+                            applied: None,
+                            added: None,
+                            deleted: None,
+                            selected: None,
+                            edited: Some(uid),
+                        },
+                        None => {
+                            self.prefer_selection(&stroke, &mut inference, scene);
+                            self.apply(inference, scene)
+                        }
+                    };
                     out.push(ToolEvent::Stroke(Box::new(outcome)));
                 }
                 RouterEvent::StrokeStarted { .. }
@@ -172,6 +196,8 @@ impl Sketcher {
             inference,
             added: None,
             deleted: None,
+            selected: None,
+            edited: None,
         };
         let Some(operator) = outcome.applied.clone() else {
             return outcome;
@@ -179,17 +205,20 @@ impl Sketcher {
         match self.operate(&operator, scene) {
             Applied::Added(uid) => outcome.added = Some(uid),
             Applied::Deleted(uid) => outcome.deleted = Some(uid),
+            Applied::Selected(uid) => outcome.selected = uid,
             Applied::Nothing => {}
         }
         outcome
     }
 
-    /// Applies an operator (a runner-up the user picked, say) to the scene.
-    pub fn operate(&mut self, operator: &Operator, scene: &mut Scene) -> Applied {
+    /// The event an operator makes on its own (a layer, a river, an area, the sea), with
+    /// the tool's parameters; `None` for the operators that need more (sequences, faults) or
+    /// make no event.
+    pub fn event_kind(&self, operator: &Operator, scene: &Scene) -> Option<EventKind> {
         let p = &self.params;
         let scale =
             |pressure: Option<f32>| geosketch_core::event::pressure_scale(pressure.map(f64::from));
-        let kind = match operator {
+        match operator {
             Operator::Layer { pressure } => Some(EventKind::Layer(Layer {
                 thickness_m: p.layer_thickness_m * scale(*pressure),
                 material: self.deposit_material(scene),
@@ -210,6 +239,43 @@ impl Sketcher {
                 contour: core_stroke(contour),
                 params: self.area_params(*mode, scale(*pressure), scene),
             })),
+            Operator::Sea { level_m } => Some(EventKind::Sea(Sea { level_m: *level_m })),
+            _ => None,
+        }
+    }
+
+    /// The scene as it would be if the stroke being drawn ended now (for the live preview):
+    /// only rivers and areas preview; `None` when there is nothing to show.
+    pub fn preview(&self, scene: &Scene) -> Option<Scene> {
+        let points = self.router.live_points();
+        if points.len() < 3 {
+            return None;
+        }
+        let stroke = geosketch_input::Stroke {
+            pointer: 0,
+            kind: geosketch_input::PointerKind::Pen,
+            points: points.to_vec(),
+            measured_pressure: points.iter().any(|p| p.pressure.is_some()),
+        };
+        let inference = infer(&stroke, &self.context, &self.recognizer);
+        let operator = inference.best()?;
+        if !matches!(operator, Operator::River { .. } | Operator::Area { .. }) {
+            return None;
+        }
+        let kind = self.event_kind(operator, scene)?;
+        let mut preview = scene.clone();
+        preview.push(None, kind);
+        preview.validate().is_ok().then_some(preview)
+    }
+
+    /// Applies an operator (a runner-up the user picked, say) to the scene.
+    pub fn operate(&mut self, operator: &Operator, scene: &mut Scene) -> Applied {
+        let p = &self.params;
+        let kind = match operator {
+            Operator::Layer { .. }
+            | Operator::River { .. }
+            | Operator::Area { .. }
+            | Operator::Sea { .. } => self.event_kind(operator, scene),
             Operator::SequenceKey { curve, closed } => {
                 self.keys.push((core_stroke(curve), *closed));
                 None
@@ -246,7 +312,6 @@ impl Sketcher {
                 self.context.fault_profile = None;
                 None
             }
-            Operator::Sea { level_m } => Some(EventKind::Sea(Sea { level_m: *level_m })),
             Operator::Delete { outline } => {
                 return match target(scene, outline) {
                     Some(index) => {
@@ -257,7 +322,11 @@ impl Sketcher {
                     None => Applied::Nothing,
                 };
             }
-            Operator::Select { .. } => None,
+            Operator::Select { at } => {
+                let uid = event_at(scene, *at, self.pick_margin_m).map(|i| scene.events[i].uid);
+                self.selected = uid;
+                return Applied::Selected(uid);
+            }
         };
         match kind {
             Some(kind) => {
@@ -273,6 +342,84 @@ impl Sketcher {
                 }
             }
             None => Applied::Nothing,
+        }
+    }
+
+    /// In the auto tool, a tap on an event's stroke selects the event rather than adding a
+    /// layer (the layer stays one tap away among the alternatives).
+    fn prefer_selection(
+        &self,
+        stroke: &geosketch_input::Stroke,
+        inference: &mut Inference,
+        scene: &Scene,
+    ) {
+        if self.context.tool != Tool::Auto
+            || !matches!(inference.best(), Some(Operator::Layer { .. }))
+        {
+            return;
+        }
+        let Some(at) = stroke
+            .points
+            .iter()
+            .find_map(|p| p.hit.filter(|h| h.face == geosketch_input::Face::Top))
+            .map(|h| h.pos)
+        else {
+            return;
+        };
+        if event_at(scene, at, self.pick_margin_m).is_some() {
+            inference.candidates.insert(
+                0,
+                geosketch_input::Candidate {
+                    operator: Operator::Select { at },
+                    confidence: inference.candidates[0].confidence,
+                },
+            );
+        }
+    }
+
+    /// Over-sketching: an open stroke that starts and ends on the selected event's curve
+    /// replaces the part of the curve between its ends. Returns the edited event.
+    fn oversketch(
+        &self,
+        stroke: &geosketch_input::Stroke,
+        inference: &Inference,
+        scene: &mut Scene,
+    ) -> Option<EventUid> {
+        use geosketch_input::Gesture;
+        let uid = self.selected?;
+        if !matches!(
+            inference.recognition.gesture,
+            Gesture::Open | Gesture::Straight
+        ) {
+            return None;
+        }
+        let new: Vec<StrokePoint> = geosketch_input::map_curve(stroke, false)
+            .iter()
+            .map(pressure_point)
+            .collect();
+        if new.len() < 2 {
+            return None;
+        }
+        let index = scene.events.iter().position(|e| e.uid == uid)?;
+        let margin = self.pick_margin_m;
+        let mut edited = scene.clone();
+        let done = match &mut edited.events[index].kind {
+            EventKind::River(r) => r
+                .paths
+                .iter_mut()
+                .any(|path| redraw(path, &new, false, margin)),
+            EventKind::Area(a) => redraw(&mut a.contour, &new, true, margin),
+            EventKind::Sequence(q) => {
+                let closed = matches!(q.template, SequenceTemplate::Area(_));
+                q.keys.iter_mut().any(|k| redraw(k, &new, closed, margin))
+            }
+            _ => false,
+        };
+        if done && edited.validate().is_ok() {
+            *scene = edited;
+            Some(uid)
+        } else {
+            None
         }
     }
 
@@ -305,10 +452,25 @@ impl Sketcher {
             .filter(|(_, m)| m.lithology != Lithology::Water)
             .map(|(i, _)| MaterialId(i as u32))
             .collect();
-        let last = scene.events.iter().rev().find_map(|e| match &e.kind {
-            EventKind::Layer(l) => Some(l.material),
-            EventKind::Area(a) => a.params.material,
-            _ => None,
+        // The youngest sediment of any event (a river's or a sequence's fill counts).
+        let water = |m: &MaterialId| {
+            scene
+                .materials
+                .get(m.0 as usize)
+                .is_some_and(|mat| mat.lithology == Lithology::Water)
+        };
+        let last = scene.events.iter().rev().find_map(|e| {
+            let m = match &e.kind {
+                EventKind::Layer(l) => Some(l.material),
+                EventKind::Area(a) => a.params.material.or(a.params.fill),
+                EventKind::River(r) => r.params.fill,
+                EventKind::Sequence(s) => match &s.template {
+                    SequenceTemplate::River(p) => p.fill,
+                    SequenceTemplate::Area(a) => a.material.or(a.fill),
+                },
+                EventKind::Sea(_) => None,
+            };
+            m.filter(|m| !water(m))
         });
         match (last, sediments.is_empty()) {
             (_, true) => MaterialId(0),
@@ -334,8 +496,99 @@ pub enum Applied {
     Added(EventUid),
     /// Deleted the event.
     Deleted(EventUid),
+    /// Selected the event (or cleared the selection).
+    Selected(Option<EventUid>),
     /// Changed nothing in the scene.
     Nothing,
+}
+
+/// The youngest event whose stroke passes within `margin_m` of a map point.
+pub fn event_at(scene: &Scene, at: [f64; 2], margin_m: f64) -> Option<usize> {
+    let m = margin_m.max(0.0);
+    target(scene, &[[at[0] - m, at[1] - m], [at[0] + m, at[1] + m]])
+}
+
+/// Replaces the part of `curve` between the points nearest to `new`'s ends by `new`, when
+/// both ends lie within `margin_m` of the curve; returns whether it did. On a closed curve
+/// the shorter of the two arcs between the ends is replaced.
+pub fn redraw(curve: &mut CoreStroke, new: &[StrokePoint], closed: bool, margin_m: f64) -> bool {
+    let (Some(first), Some(last)) = (new.first(), new.last()) else {
+        return false;
+    };
+    let points = &curve.points;
+    let n = points.len();
+    if n < 2 {
+        return false;
+    }
+    // Where each end of the new stroke meets the curve, as segment + fraction along it.
+    let position = |p: &StrokePoint| -> Option<f64> {
+        let near = curve.nearest(p.pos(), closed)?;
+        (near.distance_m <= margin_m).then_some(near.segment as f64 + near.t)
+    };
+    let (Some(a), Some(b)) = (position(first), position(last)) else {
+        return false;
+    };
+    if (a - b).abs() < 1e-9 {
+        return false;
+    }
+    let mut out: Vec<StrokePoint> = Vec::with_capacity(n + new.len());
+    if closed {
+        let len = n as f64;
+        let ahead = |from: f64, v: usize| (v as f64 - from).rem_euclid(len);
+        // Which arc is shorter is decided in metres along the curve.
+        let lengths: Vec<f64> = (0..n)
+            .map(|k| {
+                let (p, q) = (points[k], points[(k + 1) % n]);
+                (q.x - p.x).hypot(q.y - p.y)
+            })
+            .collect();
+        let metres_from = |from: f64, to: f64| {
+            let mut total = 0.0;
+            let mut s = from;
+            let end = from + (to - from).rem_euclid(len);
+            while s < end - 1e-12 {
+                let k = s.floor();
+                let step = (k + 1.0).min(end) - s;
+                total += lengths[(k as usize) % n] * step;
+                s += step;
+            }
+            total
+        };
+        let forward_m = metres_from(a, b);
+        let backward_m = metres_from(b, a);
+        let arc = (b - a).rem_euclid(len);
+        // The vertices strictly inside the forward arc from `from`, `span` long, in order.
+        let inside = |from: f64, span: f64| {
+            let mut v: Vec<usize> = (0..n)
+                .filter(|&v| ahead(from, v) > 1e-9 && ahead(from, v) < span - 1e-9)
+                .collect();
+            v.sort_by(|x, y| ahead(from, *x).total_cmp(&ahead(from, *y)));
+            v
+        };
+        if forward_m <= backward_m {
+            // Replace the forward arc from a to b: the stroke, then the rest from b round to a.
+            out.extend_from_slice(new);
+            out.extend(inside(b, len - arc).into_iter().map(|v| points[v]));
+        } else {
+            // Replace the arc from b forward to a: the curve from a to b, then the stroke back.
+            out.extend(inside(a, arc).into_iter().map(|v| points[v]));
+            out.extend(new.iter().rev().copied());
+        }
+    } else {
+        let (a, b, stroke): (f64, f64, Vec<StrokePoint>) = if a < b {
+            (a, b, new.to_vec())
+        } else {
+            (b, a, new.iter().rev().copied().collect())
+        };
+        out.extend((0..n).filter(|&v| (v as f64) < a - 1e-9).map(|v| points[v]));
+        out.extend(stroke);
+        out.extend((0..n).filter(|&v| (v as f64) > b + 1e-9).map(|v| points[v]));
+    }
+    if out.len() < 2 {
+        return false;
+    }
+    *curve = CoreStroke::new(out);
+    true
 }
 
 /// The event a scribble deletes: the youngest whose strokes pass through the scribble's
@@ -476,5 +729,127 @@ mod tests {
         assert!(
             matches!(&s.events[0].kind, EventKind::Sequence(q) if q.keys.len() == 2 && q.step_count() == 5)
         );
+    }
+
+    fn line(points: &[[f64; 2]]) -> CoreStroke {
+        CoreStroke::from_xy(points)
+    }
+
+    #[test]
+    fn redraw_replaces_the_part_between_the_ends() {
+        let straight: Vec<[f64; 2]> = (0..=10).map(|i| [f64::from(i) * 10.0, 0.0]).collect();
+        let bump: Vec<StrokePoint> = (0..=8)
+            .map(|i| {
+                let x = 30.0 + f64::from(i) * 5.0;
+                StrokePoint::new(x, 20.0 * (std::f64::consts::PI * f64::from(i) / 8.0).sin())
+            })
+            .collect();
+        let mut curve = line(&straight);
+        assert!(redraw(&mut curve, &bump, false, 5.0));
+        let xs: Vec<f64> = curve.points.iter().map(|p| p.x).collect();
+        assert_eq!(curve.points.first().map(|p| p.pos()), Some([0.0, 0.0]));
+        assert_eq!(curve.points.last().map(|p| p.pos()), Some([100.0, 0.0]));
+        assert!(xs.windows(2).all(|w| w[0] <= w[1]), "{xs:?}");
+        assert!(curve.points.iter().any(|p| p.y > 15.0));
+        // Drawn the other way, the curve keeps its direction.
+        let mut again = line(&straight);
+        let reversed: Vec<StrokePoint> = bump.iter().rev().copied().collect();
+        assert!(redraw(&mut again, &reversed, false, 5.0));
+        assert_eq!(again, curve);
+        // A stroke that does not start and end on the curve changes nothing.
+        let mut untouched = line(&straight);
+        let far: Vec<StrokePoint> = bump
+            .iter()
+            .map(|p| StrokePoint::new(p.x, p.y + 50.0))
+            .collect();
+        assert!(!redraw(&mut untouched, &far, false, 5.0));
+        assert_eq!(untouched, line(&straight));
+    }
+
+    #[test]
+    fn redraw_on_a_closed_curve_replaces_the_shorter_arc() {
+        // A square of 40 points, 10 a side.
+        let mut square = Vec::new();
+        for i in 0..10 {
+            square.push([f64::from(i) * 10.0, 0.0]);
+        }
+        for i in 0..10 {
+            square.push([100.0, f64::from(i) * 10.0]);
+        }
+        for i in 0..10 {
+            square.push([100.0 - f64::from(i) * 10.0, 100.0]);
+        }
+        for i in 0..10 {
+            square.push([0.0, 100.0 - f64::from(i) * 10.0]);
+        }
+        // Push the south side outwards between x = 20 and x = 80.
+        let dent: Vec<StrokePoint> = (0..=6)
+            .map(|i| {
+                StrokePoint::new(
+                    20.0 + f64::from(i) * 10.0,
+                    if i == 0 || i == 6 { 0.0 } else { -30.0 },
+                )
+            })
+            .collect();
+        let mut curve = line(&square);
+        assert!(redraw(&mut curve, &dent, true, 5.0));
+        assert!(curve.points.iter().any(|p| p.y < -20.0));
+        // The north side is kept.
+        assert!(curve.points.iter().filter(|p| p.y == 100.0).count() >= 9);
+        assert!(curve.points.len() < 40 + 7);
+    }
+
+    #[test]
+    fn a_tap_on_a_stroke_selects_and_over_sketching_redraws_it() {
+        let mut s = scene();
+        let mut k = Sketcher::new();
+        let river: Vec<[f64; 2]> = (0..80)
+            .map(|i| [100.0 + f64::from(i) * 10.0, 500.0])
+            .collect();
+        run(&mut k, &mut s, &pen(&river, 0.0));
+        assert_eq!(s.events.len(), 1);
+        // A tap on the river selects it instead of laying a layer.
+        let out = run(
+            &mut k,
+            &mut s,
+            &pen(&[[400.0, 505.0], [400.5, 505.0]], 3000.0),
+        );
+        assert_eq!(s.events.len(), 1, "{out:?}");
+        assert_eq!(k.selected, Some(s.events[0].uid));
+        // A tap away from it still lays a layer.
+        let mut t = s.clone();
+        let mut k2 = Sketcher::new();
+        run(
+            &mut k2,
+            &mut t,
+            &pen(&[[400.0, 900.0], [400.5, 900.0]], 3000.0),
+        );
+        assert!(matches!(
+            t.events.last().map(|e| &e.kind),
+            Some(EventKind::Layer(_))
+        ));
+        // Over-sketching the middle of the selected river bends it there.
+        let bend: Vec<[f64; 2]> = (0..40)
+            .map(|i| {
+                let x = 300.0 + f64::from(i) * 10.0;
+                [
+                    x,
+                    500.0 + 80.0 * (std::f64::consts::PI * f64::from(i) / 39.0).sin(),
+                ]
+            })
+            .collect();
+        let out = run(&mut k, &mut s, &pen(&bend, 6000.0));
+        assert_eq!(s.events.len(), 1, "{out:?}");
+        let EventKind::River(r) = &s.events[0].kind else {
+            panic!("{:?}", s.events[0].kind);
+        };
+        let path = &r.paths[0].points;
+        assert!(
+            path.iter().any(|p| (p.y - 500.0).abs() > 60.0),
+            "the bend is in the path"
+        );
+        let (first, last) = (path[0].pos(), path[path.len() - 1].pos());
+        assert!(first[0] < 150.0 && last[0] > 850.0, "{first:?} {last:?}");
+        assert!(matches!(&out[..], [ToolEvent::Stroke(o)] if o.edited == Some(s.events[0].uid)));
     }
 }

@@ -60,7 +60,14 @@ fn the_corpus_is_recognised() {
             .label
             .clone()
             .expect("every corpus recording is labelled");
-        let (scene, log) = replay(&recording, base.clone()).unwrap();
+        // Taps go on the empty box: a tap on a stroke selects its event (tested in the tools'
+        // tests), and the river is there only for the scribbles.
+        let start = if label == "layer" {
+            default_scene()
+        } else {
+            base.clone()
+        };
+        let (scene, log) = replay(&recording, start).unwrap();
         let applied: Vec<&str> = log
             .outcomes
             .iter()

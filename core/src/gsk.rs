@@ -46,6 +46,18 @@ pub struct GskScene {
 
 /// Encodes a scene as `.gsk` bytes.
 pub fn scene_to_gsk(scene: &Scene) -> Result<Vec<u8>, Error> {
+    scene_to_gsk_with(scene, &[])
+}
+
+/// Encodes a scene as `.gsk` bytes with extra optional sections (tags with a lower-case
+/// first letter, which readers that do not know them skip), e.g. an app's undo history.
+pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Vec<u8>, Error> {
+    if let Some((tag, _)) = extra.iter().find(|(t, _)| !t[0].is_ascii_lowercase()) {
+        return Err(Error::Damaged(format!(
+            "extra section {:?} must be optional (a lower-case first letter)",
+            String::from_utf8_lossy(tag)
+        )));
+    }
     let payload = postcard::to_stdvec(scene)
         .map_err(|e| Error::Damaged(format!("the scene cannot be encoded: {e}")))?;
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + 24);
@@ -56,6 +68,9 @@ pub fn scene_to_gsk(scene: &Scene) -> Result<Vec<u8>, Error> {
     let crc = crc32fast::hash(&out);
     out.extend_from_slice(&crc.to_le_bytes());
     push_section(&mut out, TAG_SCENE, &payload)?;
+    for (tag, bytes) in extra {
+        push_section(&mut out, *tag, bytes)?;
+    }
     push_section(&mut out, TAG_END, &[])?;
     Ok(out)
 }
@@ -83,6 +98,15 @@ fn u32_at(bytes: &[u8], at: usize) -> u32 {
 /// Decodes `.gsk` bytes. A damaged, truncated or newer file is an error that says which; it
 /// never yields a scene that differs from the one written.
 pub fn scene_from_gsk(bytes: &[u8]) -> Result<GskScene, Error> {
+    scene_from_gsk_with(bytes).map(|(scene, _)| scene)
+}
+
+/// An optional section of a `.gsk` file: its tag and payload.
+pub type Section = ([u8; 4], Vec<u8>);
+
+/// Decodes `.gsk` bytes and also returns the optional sections it holds (checked like the
+/// rest).
+pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Error> {
     if bytes.len() < SIGNATURE.len() || bytes[..4] != SIGNATURE[..4] {
         return Err(Error::NotAScene(
             "the file does not start with the .gsk signature".into(),
@@ -114,6 +138,7 @@ pub fn scene_from_gsk(bytes: &[u8]) -> Result<GskScene, Error> {
 
     let mut at = HEADER_LEN;
     let mut scene = None;
+    let mut optional: Vec<Section> = Vec::new();
     loop {
         if bytes.len() - at < 8 {
             return Err(Error::Damaged(format!(
@@ -162,7 +187,8 @@ pub fn scene_from_gsk(bytes: &[u8]) -> Result<GskScene, Error> {
                 }
                 scene = Some(decoded);
             }
-            _ if tag[0].is_ascii_lowercase() => {} // an optional section of a newer build
+            // An optional section: an app's own data, or a newer build's.
+            _ if tag[0].is_ascii_lowercase() => optional.push((tag, payload.to_vec())),
             _ => {
                 return Err(Error::Newer(format!(
                     "it holds a section {name:?} this build does not know"
@@ -172,10 +198,13 @@ pub fn scene_from_gsk(bytes: &[u8]) -> Result<GskScene, Error> {
     }
     let scene = scene.ok_or_else(|| Error::Damaged("the file holds no scene".into()))?;
     scene.validate()?;
-    Ok(GskScene {
-        scene,
-        read_only: write_version > FORMAT_VERSION,
-    })
+    Ok((
+        GskScene {
+            scene,
+            read_only: write_version > FORMAT_VERSION,
+        },
+        optional,
+    ))
 }
 
 #[cfg(test)]
@@ -242,6 +271,11 @@ mod tests {
             out
         };
         assert_eq!(scene_from_gsk(&with(*b"thmb")).unwrap().scene, s);
+        let written = scene_to_gsk_with(&s, &[(*b"hist", b"undo")]).unwrap();
+        let (back, sections) = scene_from_gsk_with(&written).unwrap();
+        assert_eq!(back.scene, s);
+        assert_eq!(sections, vec![(*b"hist", b"undo".to_vec())]);
+        assert!(scene_to_gsk_with(&s, &[(*b"HIST", b"x")]).is_err());
         let e = scene_from_gsk(&with(*b"FALT")).unwrap_err().to_string();
         assert!(e.contains("\"FALT\""), "{e}");
     }

@@ -1,7 +1,8 @@
 //! # geosketch-platform
 //!
 //! What differs between machines, and nothing about geology: finding a GPU adapter and
-//! opening a device on it, headless or for a window.
+//! opening a device on it (headless or for a window's surface), where the app keeps its files,
+//! and (with the `window` feature) what winit's pointer events tell about pens.
 //!
 //! - [`Gpu`]: an adapter with its device and queue. [`Gpu::headless`] opens one without a
 //!   window (tests, the render command); it accepts software adapters such as Mesa's llvmpipe,
@@ -14,6 +15,14 @@
 //! ```
 
 use std::time::Duration;
+
+mod dirs;
+#[cfg(feature = "window")]
+mod pointer;
+
+pub use dirs::{data_dir, process_alive};
+#[cfg(feature = "window")]
+pub use pointer::{PointerHints, platform};
 
 /// How long a wait for the GPU may take before it counts as hung. Software rasterisers are
 /// slow, so this is generous; a hung device still fails instead of blocking forever.
@@ -60,6 +69,19 @@ impl Gpu {
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let adapter = pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(
             &instance, None,
+        ))
+        .map_err(|e| PlatformError::NoAdapter(e.to_string()))?;
+        Self::open(instance, adapter)
+    }
+
+    /// Opens a device for drawing into `surface` (of a window).
+    pub fn for_surface(
+        instance: wgpu::Instance,
+        surface: &wgpu::Surface<'_>,
+    ) -> Result<Gpu, PlatformError> {
+        let adapter = pollster::block_on(wgpu::util::initialize_adapter_from_env_or_default(
+            &instance,
+            Some(surface),
         ))
         .map_err(|e| PlatformError::NoAdapter(e.to_string()))?;
         Self::open(instance, adapter)

@@ -199,6 +199,12 @@ impl View {
         self.sea_level_m
     }
 
+    /// The matrix from world coordinates to clip space of this view.
+    pub fn world_to_clip(&self) -> glam::DMat4 {
+        glam::DMat4::from_cols_array_2d(&self.uniform.clip_to_world.map(|c| c.map(f64::from)))
+            .inverse()
+    }
+
     /// Where a world point appears in the image, in pixels from the top left (`None` behind
     /// the camera or outside the image).
     pub fn project(&self, world: [f64; 3]) -> Option<[f64; 2]> {
@@ -206,10 +212,7 @@ impl View {
             f64::from(self.settings.width),
             f64::from(self.settings.height),
         );
-        let to_clip =
-            glam::DMat4::from_cols_array_2d(&self.uniform.clip_to_world.map(|c| c.map(f64::from)))
-                .inverse();
-        let clip = to_clip * glam::DVec4::new(world[0], world[1], world[2], 1.0);
+        let clip = self.world_to_clip() * glam::DVec4::new(world[0], world[1], world[2], 1.0);
         if clip.w <= 0.0 {
             return None;
         }

@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 
 use geosketch_core::gpu::layout::{LayerStyle, NO_LAYER, STYLE_VISIBLE, STYLE_WATER};
-use geosketch_core::{EventKind, Rgb, Scene};
+use geosketch_core::{EventKind, EventUid, Rgb, Scene};
 
 /// The sea's look where the scene has no water material to take it from.
 const SEA_COLOR: Rgb = Rgb([0x3d, 0x7f, 0xd9]);
@@ -15,7 +15,7 @@ const SEA_OPACITY: f64 = 0.35;
 pub const STAIRCASE_TOP_FRACTION: f64 = 0.3;
 
 /// The view effects that change layer styles.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct StyleOptions {
     /// Show only the layers of the first `t` events, in their final geometry.
     pub visible_events: Option<usize>,
@@ -23,6 +23,10 @@ pub struct StyleOptions {
     pub exploded_gap_m: f64,
     /// Staircase view.
     pub staircase: bool,
+    /// Events whose layers the user hid.
+    pub hidden_events: Vec<EventUid>,
+    /// Opacity the user gave an event's layers, instead of their material's.
+    pub opacity: Vec<(EventUid, f64)>,
 }
 
 /// The style table of a scene: one [`LayerStyle`] per layer (the sea last), and per event uid
@@ -53,7 +57,10 @@ pub fn linear(c: Rgb) -> [f32; 3] {
 /// Builds the style table of `scene` for a view.
 pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
     let layers = scene.layers();
-    let visible_event = |index: usize| options.visible_events.is_none_or(|t| index < t);
+    let visible_event = |index: usize| {
+        options.visible_events.is_none_or(|t| index < t)
+            && !options.hidden_events.contains(&scene.events[index].uid)
+    };
     // Stacking order: the sediments in time order, then water in time order (deposits sink
     // beneath water, so this is the order in every column).
     let is_water = |k: usize| scene.material(layers[k].material).is_water();
@@ -96,15 +103,22 @@ pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
             None => 0,
         };
         let [r, g, b] = linear(layer.color);
+        let uid = scene.events[layer.event].uid;
+        let opacity = options
+            .opacity
+            .iter()
+            .find(|(u, _)| *u == uid)
+            .map_or(material.opacity, |(_, o)| o.clamp(0.0, 1.0));
         let mut flags = 0;
-        if material.is_water() {
+        // Water, and anything the user made see-through, is drawn translucent.
+        if material.is_water() || opacity < 1.0 {
             flags |= STYLE_WATER;
         }
         if visible_rank[k].is_some() {
             flags |= STYLE_VISIBLE;
         }
         styles.push(LayerStyle {
-            color: [r, g, b, material.opacity as f32],
+            color: [r, g, b, opacity as f32],
             slot: slot[k],
             group,
             flags,

@@ -1,0 +1,409 @@
+//! The document: the scene being sketched, its undo history, its file, and how it is kept
+//! across a crash (the autosave holds all of it).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use geosketch_core::file::{SceneFormat, save_scene};
+use geosketch_core::gsk::{scene_from_gsk_with, scene_to_gsk_with};
+use geosketch_core::{EventUid, Scene};
+use serde::{Deserialize, Serialize};
+
+/// Undo steps kept (the oldest are dropped beyond this).
+pub const HISTORY_LIMIT: usize = 200;
+
+/// The optional `.gsk` section the autosave keeps the rest of the document in.
+const DOCUMENT_SECTION: [u8; 4] = *b"docu";
+
+/// One step of the history: the scene before (or after) a change, and what the change was.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct Step {
+    label: String,
+    scene: Scene,
+}
+
+/// How the user sees each event's layers (not part of the scene file).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LayerView {
+    /// Events whose layers are hidden.
+    pub hidden: Vec<EventUid>,
+    /// Opacity set per event, instead of its material's.
+    pub opacity: Vec<(EventUid, f64)>,
+}
+
+impl LayerView {
+    /// True when the event's layers are shown.
+    pub fn visible(&self, uid: EventUid) -> bool {
+        !self.hidden.contains(&uid)
+    }
+
+    /// Shows or hides an event's layers.
+    pub fn set_visible(&mut self, uid: EventUid, visible: bool) {
+        self.hidden.retain(|u| *u != uid);
+        if !visible {
+            self.hidden.push(uid);
+        }
+    }
+
+    /// The opacity set for an event, if any.
+    pub fn opacity(&self, uid: EventUid) -> Option<f64> {
+        self.opacity
+            .iter()
+            .find(|(u, _)| *u == uid)
+            .map(|(_, o)| *o)
+    }
+
+    /// Sets an event's opacity.
+    pub fn set_opacity(&mut self, uid: EventUid, opacity: f64) {
+        self.opacity.retain(|(u, _)| *u != uid);
+        self.opacity.push((uid, opacity.clamp(0.0, 1.0)));
+    }
+}
+
+/// What the autosave keeps beside the scene.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+struct Saved {
+    path: Option<String>,
+    unsaved: bool,
+    undo: Vec<Step>,
+    redo: Vec<Step>,
+    view: LayerView,
+}
+
+/// The scene being sketched, with its history.
+#[derive(Clone, Debug)]
+pub struct Document {
+    scene: Scene,
+    path: Option<PathBuf>,
+    undo: Vec<Step>,
+    redo: Vec<Step>,
+    unsaved: bool,
+    /// How each event's layers are shown.
+    pub view: LayerView,
+    /// Changes since the document was opened (every change counts, undo too).
+    revision: u64,
+    /// The label of the last change while it may still take merged changes.
+    merging: Option<String>,
+}
+
+impl Document {
+    /// A document for `scene`, unsaved, with no history.
+    pub fn new(scene: Scene, path: Option<PathBuf>) -> Self {
+        Self {
+            scene,
+            path,
+            undo: Vec::new(),
+            redo: Vec::new(),
+            unsaved: false,
+            view: LayerView::default(),
+            revision: 0,
+            merging: None,
+        }
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The file the document was opened from or saved to.
+    pub fn path(&self) -> Option<&Path> {
+        self.path.as_deref()
+    }
+
+    /// True when there are changes not saved to the file.
+    pub fn is_unsaved(&self) -> bool {
+        self.unsaved
+    }
+
+    /// Increases with every change (for autosave and redraw decisions).
+    pub fn revision(&self) -> u64 {
+        self.revision
+    }
+
+    /// Replaces the scene by an edited one as one undoable step. An invalid scene is refused
+    /// (and nothing changes); returns whether the scene changed.
+    pub fn change(&mut self, label: impl Into<String>, scene: Scene) -> anyhow::Result<bool> {
+        self.merging = None;
+        if scene == self.scene {
+            return Ok(false);
+        }
+        scene.validate()?;
+        let before = std::mem::replace(&mut self.scene, scene);
+        self.undo.push(Step {
+            label: label.into(),
+            scene: before,
+        });
+        if self.undo.len() > HISTORY_LIMIT {
+            self.undo.remove(0);
+        }
+        self.redo.clear();
+        self.touched();
+        Ok(true)
+    }
+
+    /// Like [`Document::change`], but a change with the same label as the previous merged
+    /// change joins its undo step (a slider dragged through many values is one step), until
+    /// [`Document::end_merge`] or any other change.
+    pub fn change_merged(
+        &mut self,
+        label: impl Into<String>,
+        scene: Scene,
+    ) -> anyhow::Result<bool> {
+        let label = label.into();
+        if self.merging.as_deref() == Some(label.as_str()) && !self.undo.is_empty() {
+            if scene == self.scene {
+                return Ok(false);
+            }
+            scene.validate()?;
+            self.scene = scene;
+            self.redo.clear();
+            self.touched();
+            return Ok(true);
+        }
+        let changed = self.change(label.clone(), scene)?;
+        if changed {
+            self.merging = Some(label);
+        }
+        Ok(changed)
+    }
+
+    /// Ends merging: the next change is a step of its own.
+    pub fn end_merge(&mut self) {
+        self.merging = None;
+    }
+
+    /// Edits the scene with `f` as one undoable step.
+    pub fn edit(
+        &mut self,
+        label: impl Into<String>,
+        f: impl FnOnce(&mut Scene),
+    ) -> anyhow::Result<bool> {
+        let mut scene = self.scene.clone();
+        f(&mut scene);
+        self.change(label, scene)
+    }
+
+    fn touched(&mut self) {
+        self.unsaved = true;
+        self.revision += 1;
+    }
+
+    /// Marks a view change (visibility, opacity) as a change to save and autosave.
+    pub fn view_changed(&mut self) {
+        self.touched();
+    }
+
+    /// What undo would undo.
+    pub fn undo_label(&self) -> Option<&str> {
+        self.undo.last().map(|s| s.label.as_str())
+    }
+
+    /// What redo would redo.
+    pub fn redo_label(&self) -> Option<&str> {
+        self.redo.last().map(|s| s.label.as_str())
+    }
+
+    /// Undoes the last change; returns false when there is none.
+    pub fn undo(&mut self) -> bool {
+        self.merging = None;
+        let Some(step) = self.undo.pop() else {
+            return false;
+        };
+        let after = std::mem::replace(&mut self.scene, step.scene);
+        self.redo.push(Step {
+            label: step.label,
+            scene: after,
+        });
+        self.touched();
+        true
+    }
+
+    /// Redoes the last undone change; returns false when there is none.
+    pub fn redo(&mut self) -> bool {
+        self.merging = None;
+        let Some(step) = self.redo.pop() else {
+            return false;
+        };
+        let before = std::mem::replace(&mut self.scene, step.scene);
+        self.undo.push(Step {
+            label: step.label,
+            scene: before,
+        });
+        self.touched();
+        true
+    }
+
+    /// Undo steps available.
+    pub fn undo_depth(&self) -> usize {
+        self.undo.len()
+    }
+
+    /// Saves the scene to `path` (format by extension), atomically, and makes it the
+    /// document's file.
+    pub fn save_as(&mut self, path: &Path) -> anyhow::Result<()> {
+        SceneFormat::of_path(path)?;
+        save_scene(path, &self.scene)?;
+        self.path = Some(path.to_path_buf());
+        self.unsaved = false;
+        self.revision += 1;
+        Ok(())
+    }
+
+    /// Saves to the document's file, if it has one.
+    pub fn save(&mut self) -> anyhow::Result<bool> {
+        match self.path.clone() {
+            Some(path) => self.save_as(&path).map(|()| true),
+            None => Ok(false),
+        }
+    }
+
+    /// Everything the document is, as `.gsk` bytes: the scene, and in an optional section the
+    /// file name, the unsaved flag, the undo and redo history and the layer view.
+    pub fn to_autosave(&self) -> anyhow::Result<Vec<u8>> {
+        let saved = Saved {
+            path: self.path.as_ref().map(|p| p.display().to_string()),
+            unsaved: self.unsaved,
+            undo: self.undo.clone(),
+            redo: self.redo.clone(),
+            view: self.view.clone(),
+        };
+        let extra = postcard::to_stdvec(&saved).context("encoding the history")?;
+        Ok(scene_to_gsk_with(
+            &self.scene,
+            &[(DOCUMENT_SECTION, &extra)],
+        )?)
+    }
+
+    /// A document from autosave bytes. A history that does not decode (a newer build's, say)
+    /// is dropped; the scene is kept.
+    pub fn from_autosave(bytes: &[u8]) -> anyhow::Result<Document> {
+        let (gsk, sections) = scene_from_gsk_with(bytes)?;
+        let saved = sections
+            .iter()
+            .find(|(tag, _)| *tag == DOCUMENT_SECTION)
+            .and_then(|(_, payload)| postcard::from_bytes::<Saved>(payload).ok())
+            .unwrap_or_default();
+        // Only histories of valid scenes are kept.
+        let valid = |steps: Vec<Step>| -> Vec<Step> {
+            steps
+                .into_iter()
+                .filter(|s| s.scene.validate().is_ok())
+                .collect()
+        };
+        Ok(Document {
+            scene: gsk.scene,
+            path: saved.path.map(PathBuf::from),
+            undo: valid(saved.undo),
+            redo: valid(saved.redo),
+            unsaved: saved.unsaved,
+            view: saved.view,
+            revision: 0,
+            merging: None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geosketch_core::MaterialId;
+    use geosketch_core::event::{EventKind, Layer};
+
+    fn layer(t: f64) -> EventKind {
+        EventKind::Layer(Layer {
+            thickness_m: t,
+            material: MaterialId(0),
+        })
+    }
+
+    #[test]
+    fn undo_and_redo_walk_the_history() {
+        let mut d = Document::new(crate::replay::default_scene(), None);
+        for k in 1..=3 {
+            d.edit(format!("layer {k}"), |s| {
+                s.push(None, layer(f64::from(k)));
+            })
+            .unwrap();
+        }
+        assert_eq!(d.scene().events.len(), 3);
+        assert!(d.undo() && d.undo());
+        assert_eq!(d.scene().events.len(), 1);
+        assert_eq!(d.redo_label(), Some("layer 2"));
+        assert!(d.redo());
+        assert_eq!(d.scene().events.len(), 2);
+        // A new change drops what could have been redone.
+        d.edit("layer 4", |s| {
+            s.push(None, layer(4.0));
+        })
+        .unwrap();
+        assert!(!d.redo());
+        assert_eq!(d.undo_depth(), 3);
+    }
+
+    #[test]
+    fn merged_changes_make_one_step() {
+        let mut d = Document::new(crate::replay::default_scene(), None);
+        d.edit("layer", |s| {
+            s.push(None, layer(1.0));
+        })
+        .unwrap();
+        for t in 2..10 {
+            let mut s = d.scene().clone();
+            if let EventKind::Layer(l) = &mut s.events[0].kind {
+                l.thickness_m = f64::from(t);
+            }
+            d.change_merged("thickness", s).unwrap();
+        }
+        d.end_merge();
+        let mut s = d.scene().clone();
+        if let EventKind::Layer(l) = &mut s.events[0].kind {
+            l.thickness_m = 20.0;
+        }
+        d.change_merged("thickness", s).unwrap();
+        assert_eq!(d.undo_depth(), 3);
+        d.undo();
+        assert!(matches!(&d.scene().events[0].kind, EventKind::Layer(l) if l.thickness_m == 9.0));
+        d.undo();
+        assert!(matches!(&d.scene().events[0].kind, EventKind::Layer(l) if l.thickness_m == 1.0));
+    }
+
+    #[test]
+    fn invalid_edits_change_nothing() {
+        let mut d = Document::new(crate::replay::default_scene(), None);
+        assert!(
+            d.edit("bad", |s| {
+                s.push(None, layer(f64::NAN));
+            })
+            .is_err()
+        );
+        assert!(d.scene().events.is_empty());
+        assert_eq!(d.undo_depth(), 0);
+        assert!(!d.is_unsaved());
+    }
+
+    #[test]
+    fn the_history_is_kept_across_restarts_and_deep() {
+        let mut d = Document::new(crate::replay::default_scene(), Some("/tmp/x.json".into()));
+        for k in 0..150 {
+            d.edit("layer", |s| {
+                s.push(None, layer(1.0 + f64::from(k)));
+            })
+            .unwrap();
+        }
+        d.undo();
+        d.view.set_visible(EventUid(3), false);
+        let bytes = d.to_autosave().unwrap();
+        let mut back = Document::from_autosave(&bytes).unwrap();
+        assert_eq!(back.scene(), d.scene());
+        assert_eq!(back.undo_depth(), 149);
+        assert_eq!(back.path(), Some(Path::new("/tmp/x.json")));
+        assert!(back.is_unsaved());
+        assert!(!back.view.visible(EventUid(3)));
+        for _ in 0..149 {
+            assert!(back.undo());
+        }
+        assert!(back.scene().events.is_empty());
+        assert!(back.redo());
+    }
+}

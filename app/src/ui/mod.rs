@@ -1,0 +1,434 @@
+//! The screens, in egui: a top bar (files, undo, redo), the tool rail on the left, the
+//! parameter strip at the bottom, the layers and view panels on the right, the 3D view in the
+//! middle, and the dialogs. Everything is a tap target of 44 points or more; nothing needs
+//! hover or a right click.
+
+pub mod panels;
+pub mod viewport;
+
+use egui::{Key, KeyboardShortcut, Modifiers, RichText, Ui};
+
+use crate::state::{AfterUnsaved, App, Dialog, FileDialog, FilePurpose};
+use panels::big_button;
+
+/// Which side panel is open.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Side {
+    /// The layers panel.
+    #[default]
+    Layers,
+    /// The view panel.
+    View,
+}
+
+/// Sets egui up for the app: fonts, a light theme, large text and spacing.
+pub fn setup(ctx: &egui::Context) {
+    ctx.set_theme(egui::Theme::Light);
+    ctx.global_style_mut(|style| {
+        style.spacing.item_spacing = egui::vec2(8.0, 6.0);
+        style.spacing.button_padding = egui::vec2(10.0, 6.0);
+        style.spacing.interact_size.y = 32.0;
+        style.spacing.slider_width = 180.0;
+        for (text_style, size) in [
+            (egui::TextStyle::Body, 15.0),
+            (egui::TextStyle::Button, 15.0),
+            (egui::TextStyle::Heading, 19.0),
+            (egui::TextStyle::Small, 12.0),
+        ] {
+            if let Some(font) = style.text_styles.get_mut(&text_style) {
+                font.size = size;
+            }
+        }
+    });
+}
+
+/// One frame of the app's screens.
+pub fn show(ui: &mut Ui, app: &mut App) {
+    let ctx = ui.ctx().clone();
+    app.now = ctx.input(|i| i.time);
+    if (ctx.zoom_factor() - app.ui_scale).abs() > 1e-3 {
+        ctx.set_zoom_factor(app.ui_scale);
+    }
+    shortcuts(&ctx, app);
+    // A slider let go ends its undo step.
+    if !ctx.input(|i| i.pointer.any_down()) && ctx.memory(|m| m.focused().is_none()) {
+        app.doc.end_merge();
+    }
+    egui::Panel::top("files").show(ui, |ui| top_bar(ui, app));
+    egui::Panel::left("tools")
+        .resizable(false)
+        .exact_size(104.0)
+        .show(ui, |ui| {
+            ui.add_space(6.0);
+            panels::tool_rail(ui, app);
+        });
+    egui::Panel::bottom("parameters").show(ui, |ui| {
+        ui.add_space(4.0);
+        panels::parameter_strip(ui, app);
+        ui.add_space(4.0);
+    });
+    egui::Panel::right("side")
+        .resizable(true)
+        .default_size(330.0)
+        .show(ui, |ui| {
+            let id = egui::Id::unique("side-panel");
+            let mut side: Side = ui.data(|d| d.get_temp(id)).unwrap_or_default();
+            ui.add_space(6.0);
+            ui.horizontal(|ui| {
+                if big_button(ui, "Layers", side == Side::Layers).clicked() {
+                    side = Side::Layers;
+                }
+                if big_button(ui, "View", side == Side::View).clicked() {
+                    side = Side::View;
+                }
+            });
+            ui.separator();
+            ui.data_mut(|d| d.insert_temp(id, side));
+            match side {
+                Side::Layers => panels::layers_panel(ui, app),
+                Side::View => {
+                    egui::ScrollArea::vertical().show(ui, |ui| panels::view_panel(ui, app));
+                }
+            }
+        });
+    egui::CentralPanel::no_frame().show(ui, |ui| {
+        let rect = ui.max_rect();
+        viewport::show(ui, app);
+        messages(ui, app, rect);
+    });
+    dialogs(&ctx, app);
+    if let Some(after) = app.update(&ctx) {
+        ctx.request_repaint_after(std::time::Duration::from_secs_f64(after.max(0.0)));
+    }
+}
+
+fn shortcuts(ctx: &egui::Context, app: &mut App) {
+    let redo = [
+        KeyboardShortcut::new(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z),
+        KeyboardShortcut::new(Modifiers::COMMAND, Key::Y),
+    ];
+    let typing = ctx.memory(|m| m.focused().is_some()) && ctx.egui_wants_keyboard_input();
+    if typing || app.dialog.is_some() {
+        return;
+    }
+    if redo
+        .iter()
+        .any(|s| ctx.input_mut(|i| i.consume_shortcut(s)))
+    {
+        app.redo();
+    } else if ctx
+        .input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Z)))
+    {
+        app.undo();
+    }
+    if ctx.input_mut(|i| {
+        i.consume_shortcut(&KeyboardShortcut::new(
+            Modifiers::COMMAND | Modifiers::SHIFT,
+            Key::S,
+        ))
+    }) {
+        app.file_dialog(FilePurpose::SaveAs);
+    } else if ctx
+        .input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::S)))
+    {
+        app.save();
+    }
+    if ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::O))) {
+        app.file_dialog(FilePurpose::Open);
+    }
+    if ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::N))) {
+        app.new_sketch(true);
+    }
+    if ctx.input_mut(|i| i.consume_key(Modifiers::NONE, Key::Escape)) {
+        app.select(None);
+        app.alternatives = None;
+    }
+}
+
+fn top_bar(ui: &mut Ui, app: &mut App) {
+    ui.add_space(4.0);
+    ui.horizontal(|ui| {
+        if big_button(ui, "New", false).clicked() {
+            app.new_sketch(true);
+        }
+        if big_button(ui, "Open", false).clicked() {
+            app.file_dialog(FilePurpose::Open);
+        }
+        if big_button(ui, "Save", false).clicked() {
+            app.save();
+        }
+        if big_button(ui, "Save as", false).clicked() {
+            app.file_dialog(FilePurpose::SaveAs);
+        }
+        if big_button(ui, "Export PNG", false).clicked() {
+            app.file_dialog(FilePurpose::Export);
+        }
+        ui.separator();
+        let undo = app.doc.undo_label().map(|l| format!("Undo {l}"));
+        let redo = app.doc.redo_label().map(|l| format!("Redo {l}"));
+        if ui
+            .add_enabled(
+                undo.is_some(),
+                egui::Button::new("Undo").min_size(egui::vec2(64.0, 44.0)),
+            )
+            .on_hover_text(undo.unwrap_or_default())
+            .clicked()
+        {
+            app.undo();
+        }
+        if ui
+            .add_enabled(
+                redo.is_some(),
+                egui::Button::new("Redo").min_size(egui::vec2(64.0, 44.0)),
+            )
+            .on_hover_text(redo.unwrap_or_default())
+            .clicked()
+        {
+            app.redo();
+        }
+        ui.separator();
+        let name = app
+            .doc
+            .path()
+            .and_then(|p| p.file_name())
+            .map_or("Untitled sketch".to_string(), |n| {
+                n.to_string_lossy().into_owned()
+            });
+        let mark = if app.doc.is_unsaved() {
+            " (not saved)"
+        } else {
+            ""
+        };
+        ui.label(RichText::new(format!("{name}{mark}")).strong());
+    });
+    ui.add_space(4.0);
+}
+
+fn messages(ui: &mut Ui, app: &mut App, rect: egui::Rect) {
+    if app.messages.is_empty() {
+        return;
+    }
+    let mut dismiss = None;
+    egui::Area::new(egui::Id::unique("messages"))
+        .fixed_pos(rect.left_top() + egui::vec2(12.0, 40.0))
+        .order(egui::Order::Foreground)
+        .show(ui.ctx(), |ui| {
+            ui.set_max_width(rect.width() * 0.6);
+            for (k, m) in app.messages.iter().enumerate().rev().take(4) {
+                egui::Frame::popup(ui.style()).show(ui, |ui| {
+                    ui.horizontal_wrapped(|ui| {
+                        let text = RichText::new(&m.text);
+                        ui.label(if m.error {
+                            text.color(egui::Color32::from_rgb(0xa0, 0x10, 0x10))
+                        } else {
+                            text
+                        });
+                        if m.error && big_button(ui, "Dismiss", false).clicked() {
+                            dismiss = Some(k);
+                        }
+                    });
+                });
+            }
+        });
+    if let Some(k) = dismiss {
+        app.messages.remove(k);
+    }
+}
+
+fn dialogs(ctx: &egui::Context, app: &mut App) {
+    let Some(dialog) = app.dialog.take() else {
+        return;
+    };
+    let modal = |id: &str, body: &mut dyn FnMut(&mut Ui)| {
+        egui::Modal::new(egui::Id::unique(id)).show(ctx, |ui| {
+            ui.set_max_width(560.0);
+            body(ui);
+        });
+    };
+    match dialog {
+        Dialog::Recover(mut left) => {
+            let mut choice = None;
+            modal("recover", &mut |ui| {
+                ui.heading("Recover your sketch?");
+                let newest = &left[0];
+                let when = newest
+                    .modified
+                    .and_then(|m| m.elapsed().ok())
+                    .map_or("recently".to_string(), |e| {
+                        format!("{} minutes ago", e.as_secs() / 60)
+                    });
+                ui.label(format!(
+                    "geosketch did not close properly. A sketch with {} events, last changed {when}, was kept.",
+                    newest.document.scene().events.len()
+                ));
+                ui.horizontal(|ui| {
+                    if big_button(ui, "Recover", false).clicked() {
+                        choice = Some(true);
+                    }
+                    if big_button(ui, "Discard it", false).clicked() {
+                        choice = Some(false);
+                    }
+                });
+            });
+            match choice {
+                Some(true) => {
+                    let newest = left.remove(0);
+                    app.recover(newest);
+                    for other in left {
+                        let _ = crate::session::remove(&other.path);
+                    }
+                }
+                Some(false) => {
+                    for other in left {
+                        if let Err(e) = crate::session::remove(&other.path) {
+                            app.error(format!("{e:#}"));
+                        }
+                    }
+                }
+                None => app.dialog = Some(Dialog::Recover(left)),
+            }
+        }
+        Dialog::Unsaved(after) => {
+            let mut choice = None;
+            modal("unsaved", &mut |ui| {
+                ui.heading("Save your changes?");
+                ui.label(match after {
+                    AfterUnsaved::Quit => "The sketch has changes that are not saved to a file.",
+                    AfterUnsaved::New => "Starting a new sketch: the current one has changes that are not saved to a file.",
+                });
+                ui.horizontal(|ui| {
+                    if big_button(ui, "Save", false).clicked() {
+                        choice = Some(0);
+                    }
+                    if big_button(ui, "Don't save", false).clicked() {
+                        choice = Some(1);
+                    }
+                    if big_button(ui, "Cancel", false).clicked() {
+                        choice = Some(2);
+                    }
+                });
+            });
+            match choice {
+                Some(0) => match app.doc.save() {
+                    Ok(true) => finish_unsaved(app, after),
+                    Ok(false) => {
+                        app.file_dialog(FilePurpose::SaveAs);
+                        if let Some(Dialog::File(d)) = &mut app.dialog {
+                            d.then = Some(after);
+                        }
+                    }
+                    Err(e) => {
+                        app.error(format!("Not saved: {e:#}"));
+                        app.dialog = Some(Dialog::Unsaved(after));
+                    }
+                },
+                Some(1) => match after {
+                    AfterUnsaved::Quit => {
+                        app.discard_on_quit = true;
+                        app.quit = true;
+                    }
+                    AfterUnsaved::New => app.new_sketch(false),
+                },
+                Some(_) => {}
+                None => app.dialog = Some(Dialog::Unsaved(after)),
+            }
+        }
+        Dialog::File(mut d) => {
+            let mut done = None;
+            let mut cancel = false;
+            modal("file", &mut |ui| {
+                file_dialog(ui, &mut d, &mut done, &mut cancel)
+            });
+            if cancel {
+                return;
+            }
+            match done {
+                Some(()) => app.file_chosen(d),
+                None => app.dialog = Some(Dialog::File(d)),
+            }
+        }
+    }
+}
+
+fn finish_unsaved(app: &mut App, after: AfterUnsaved) {
+    match after {
+        AfterUnsaved::Quit => app.quit = true,
+        AfterUnsaved::New => app.new_sketch(false),
+    }
+}
+
+fn file_dialog(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel: &mut bool) {
+    ui.heading(match d.purpose {
+        FilePurpose::Open => "Open a scene",
+        FilePurpose::SaveAs => "Save the scene as",
+        FilePurpose::Export => "Export the view as PNG",
+    });
+    ui.label(RichText::new(d.dir.display().to_string()).small());
+    let mut enter = None;
+    egui::ScrollArea::vertical()
+        .max_height(260.0)
+        .show(ui, |ui| {
+            if big_button(ui, "Up one folder", false).clicked() {
+                enter = Some("..".to_string());
+            }
+            for (name, is_dir) in &d.entries {
+                let text = if *is_dir {
+                    format!("{name}/")
+                } else {
+                    name.clone()
+                };
+                if big_button(ui, text, d.name == *name).clicked() {
+                    if *is_dir {
+                        enter = Some(name.clone());
+                    } else {
+                        d.name = name.clone();
+                    }
+                }
+            }
+        });
+    if let Some(name) = enter {
+        d.enter(&name);
+    }
+    ui.horizontal(|ui| {
+        let label = ui.label("Name");
+        ui.add(egui::TextEdit::singleline(&mut d.name).desired_width(320.0))
+            .labelled_by(label.id);
+    });
+    if d.purpose == FilePurpose::SaveAs {
+        ui.label(RichText::new("Ends in .gsk (compact) or .json (readable).").weak());
+    }
+    if d.purpose == FilePurpose::Export {
+        ui.horizontal(|ui| {
+            let w = ui.label("Width");
+            ui.add(
+                egui::DragValue::new(&mut d.size[0])
+                    .range(16..=8192)
+                    .suffix(" px"),
+            )
+            .labelled_by(w.id);
+            let h = ui.label("height");
+            ui.add(
+                egui::DragValue::new(&mut d.size[1])
+                    .range(16..=8192)
+                    .suffix(" px"),
+            )
+            .labelled_by(h.id);
+        });
+    }
+    if let Some(e) = &d.error {
+        ui.label(RichText::new(e).color(egui::Color32::from_rgb(0xa0, 0x10, 0x10)));
+    }
+    ui.horizontal(|ui| {
+        let verb = match d.purpose {
+            FilePurpose::Open => "Open",
+            FilePurpose::SaveAs => "Save",
+            FilePurpose::Export => "Export",
+        };
+        if big_button(ui, verb, false).clicked() && !d.name.trim().is_empty() {
+            *done = Some(());
+        }
+        if big_button(ui, "Cancel", false).clicked() {
+            *cancel = true;
+        }
+    });
+}

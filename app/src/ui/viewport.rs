@@ -1,0 +1,449 @@
+//! The 3D view: the rendered frame, pen, touch and mouse input turned into samples, the ink
+//! under the pen, the cut handles and the inferred-operator choices.
+
+use egui::{Color32, Pos2, Rect, Sense, Stroke, Ui, Vec2};
+use geosketch_input::{KindOverride, Phase, PointerKind, RouterEvent, Sample};
+
+use crate::state::App;
+use crate::ui::panels::big_button;
+
+/// The mouse's pointer id (touch ids are offset past it).
+const MOUSE: u64 = 0;
+
+/// Wheel zoom per point of scroll.
+const WHEEL_ZOOM_PER_PT: f64 = 0.0025;
+
+/// Ink width at full pressure, points.
+const INK_WIDTH_PT: f32 = 5.0;
+
+/// What the view remembers between frames.
+#[derive(Clone, Debug, Default)]
+struct Input {
+    /// Pointers that went down in the view (they keep drawing outside it).
+    captured: Vec<u64>,
+    /// Touches currently down anywhere (the pointer events egui makes from them are skipped).
+    touches: Vec<u64>,
+    /// The mouse button that navigates (secondary: orbit, middle: pan) and its last position.
+    mouse_nav: Option<(egui::PointerButton, Pos2)>,
+    /// A cut handle being dragged.
+    handle: Option<Handle>,
+    /// Time of the last sample, milliseconds.
+    last_t_ms: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Handle {
+    X,
+    Y,
+}
+
+fn touch_kind(app: &App, id: u64) -> PointerKind {
+    match app.kind_override {
+        KindOverride::TouchIsPen => PointerKind::Pen,
+        KindOverride::TouchIsFinger => PointerKind::Touch,
+        KindOverride::Auto => app
+            .touch_kinds
+            .get(&id)
+            .copied()
+            .unwrap_or(PointerKind::Touch),
+    }
+}
+
+/// Draws the view and feeds it its input.
+pub fn show(ui: &mut Ui, app: &mut App) {
+    let (rect, _response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
+    app.viewport_pt = [
+        f64::from(rect.width()).max(1.0),
+        f64::from(rect.height()).max(1.0),
+    ];
+    app.view_rect = Some(rect);
+    app.pixels_per_point = ui.ctx().pixels_per_point();
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 0.0, Color32::from_rgb(0xee, 0xf0, 0xf3));
+    match &app.shown {
+        Some(shown) => {
+            painter.image(
+                shown.texture.id(),
+                rect,
+                Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+                Color32::WHITE,
+            );
+        }
+        None => {
+            let text = if app.adapter.is_none() {
+                "No GPU adapter was found, so the 3D view cannot be drawn.\nInstall a Vulkan, Metal or DirectX 12 driver (Mesa's software Vulkan will do)."
+            } else {
+                "Drawing the block..."
+            };
+            painter.text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                text,
+                egui::FontId::proportional(18.0),
+                Color32::DARK_GRAY,
+            );
+        }
+    }
+    let id = ui.scope_id().with("view-input");
+    let mut input: Input = ui.data(|d| d.get_temp(id)).unwrap_or_default();
+    let handles = cut_handles(ui, app, rect, &mut input);
+    feed(ui, app, rect, &handles, &mut input);
+    ui.data_mut(|d| d.insert_temp(id, input));
+    draw_ink(&painter, app, rect);
+    alternatives(ui, app, rect);
+    selection_note(&painter, app, rect);
+}
+
+fn selection_note(painter: &egui::Painter, app: &App, rect: Rect) {
+    if app.interacting() {
+        return;
+    }
+    if let Some(uid) = app.selected()
+        && let Some(e) = app.doc.scene().events.iter().find(|e| e.uid == uid)
+    {
+        painter.text(
+            rect.left_top() + Vec2::new(12.0, 10.0),
+            egui::Align2::LEFT_TOP,
+            format!("Selected: {}", crate::ui::panels::event_title(e)),
+            egui::FontId::proportional(16.0),
+            Color32::from_rgb(0x20, 0x40, 0x80),
+        );
+    }
+}
+
+/// Where the cut handles are on the screen: on the top edge of each cutting plane.
+fn handle_positions(app: &App, rect: Rect) -> Vec<(Handle, Pos2, Vec2)> {
+    let Some(shown) = &app.shown else {
+        return Vec::new();
+    };
+    let [lx, ly, lz] = app.doc.scene().grid.size_m;
+    let top = lz * 0.5;
+    let to_screen = |p: [f64; 3]| -> Option<Pos2> {
+        let f = shown.project(p)?;
+        Some(Pos2::new(
+            rect.min.x + (f[0] as f32) * rect.width(),
+            rect.min.y + (f[1] as f32) * rect.height(),
+        ))
+    };
+    let mut out = Vec::new();
+    if let Some(x) = app.view.cut_x {
+        let y = app.view.cut_y.map_or(ly * 0.5, |y| (y + ly) * 0.5);
+        if let (Some(a), Some(b)) = (to_screen([x, y, top]), to_screen([x + lx * 0.01, y, top])) {
+            out.push((Handle::X, a, (b - a) / (lx as f32 * 0.01)));
+        }
+    }
+    if let Some(y) = app.view.cut_y {
+        let x = app.view.cut_x.map_or(lx * 0.5, |x| x * 0.5);
+        if let (Some(a), Some(b)) = (to_screen([x, y, top]), to_screen([x, y + ly * 0.01, top])) {
+            out.push((Handle::Y, a, (b - a) / (ly as f32 * 0.01)));
+        }
+    }
+    out
+}
+
+/// The cut handles: round targets the size of a fingertip, dragged along their axis.
+fn cut_handles(ui: &mut Ui, app: &mut App, rect: Rect, input: &mut Input) -> Vec<Rect> {
+    let mut rects = Vec::new();
+    let [lx, ly, _] = app.doc.scene().grid.size_m;
+    for (handle, pos, per_metre) in handle_positions(app, rect) {
+        if !rect.contains(pos) {
+            continue;
+        }
+        let r = Rect::from_center_size(pos, Vec2::splat(crate::ui::panels::TARGET_PT));
+        rects.push(r);
+        let id = ui.scope_id().with(("cut-handle", handle as u8));
+        let response = ui.interact(r, id, Sense::drag());
+        if response.drag_started() {
+            input.handle = Some(handle);
+        }
+        if response.dragged() {
+            // Metres moved: the drag projected on the axis's screen direction.
+            let d = response.drag_delta();
+            let len2 = per_metre.length_sq();
+            if len2 > 1e-9 {
+                let metres = f64::from(d.dot(per_metre) / len2);
+                match handle {
+                    Handle::X => {
+                        if let Some(x) = &mut app.view.cut_x {
+                            *x = (*x + metres).clamp(0.0, lx);
+                        }
+                    }
+                    Handle::Y => {
+                        if let Some(y) = &mut app.view.cut_y {
+                            *y = (*y + metres).clamp(0.0, ly);
+                        }
+                    }
+                }
+            }
+        }
+        if response.drag_stopped() {
+            input.handle = None;
+        }
+        let painter = ui.painter();
+        let active = response.dragged() || response.hovered();
+        painter.circle_filled(
+            pos,
+            14.0,
+            if active {
+                Color32::from_rgb(0xff, 0xa5, 0x30)
+            } else {
+                Color32::WHITE
+            },
+        );
+        painter.circle_stroke(
+            pos,
+            14.0,
+            Stroke::new(2.5, Color32::from_rgb(0x20, 0x40, 0x80)),
+        );
+        let label = match handle {
+            Handle::X => "x",
+            Handle::Y => "y",
+        };
+        painter.text(
+            pos,
+            egui::Align2::CENTER_CENTER,
+            label,
+            egui::FontId::proportional(14.0),
+            Color32::BLACK,
+        );
+    }
+    rects
+}
+
+/// Turns this frame's pointer events into samples for the tools.
+fn feed(ui: &mut Ui, app: &mut App, rect: Rect, handles: &[Rect], input: &mut Input) {
+    let (events, time_s) = ui.input(|i| (i.events.clone(), i.time));
+    let to_view = |p: Pos2| [f64::from(p.x - rect.min.x), f64::from(p.y - rect.min.y)];
+    let has_touch = events
+        .iter()
+        .any(|e| matches!(e, egui::Event::Touch { .. }));
+    // A press on a handle, or on anything drawn over the view (the alternatives, messages,
+    // dialogs), is not a stroke.
+    let layer = ui.layer_id();
+    let ctx = ui.ctx().clone();
+    let on_handle = |p: Pos2| {
+        handles.iter().any(|h| h.contains(p)) || ctx.layer_id_at(p).is_some_and(|l| l != layer)
+    };
+    let blocked = app.dialog.is_some() || input.handle.is_some();
+    let mut samples: Vec<Sample> = Vec::new();
+    let clock = |input: &mut Input| {
+        // Several events in one frame get distinct, increasing times.
+        let t = (time_s * 1000.0).max(input.last_t_ms + 1.0);
+        input.last_t_ms = t;
+        t
+    };
+    for event in &events {
+        match event {
+            egui::Event::Touch {
+                id,
+                phase,
+                pos,
+                force,
+                ..
+            } => {
+                let pointer = id.0 + 1;
+                let phase = match phase {
+                    egui::TouchPhase::Start => Phase::Down,
+                    egui::TouchPhase::Move => Phase::Move,
+                    egui::TouchPhase::End => Phase::Up,
+                    egui::TouchPhase::Cancel => Phase::Cancel,
+                };
+                match phase {
+                    Phase::Down => {
+                        input.touches.push(pointer);
+                        if !rect.contains(*pos) || on_handle(*pos) || blocked {
+                            continue;
+                        }
+                        input.captured.push(pointer);
+                    }
+                    Phase::Up | Phase::Cancel => input.touches.retain(|t| *t != pointer),
+                    _ => {}
+                }
+                if !input.captured.contains(&pointer) {
+                    continue;
+                }
+                if matches!(phase, Phase::Up | Phase::Cancel) {
+                    input.captured.retain(|t| *t != pointer);
+                }
+                let kind = touch_kind(app, id.0);
+                samples.push(Sample {
+                    pos: to_view(*pos),
+                    hit: None,
+                    pressure: force.filter(|f| f.is_finite() && *f > 0.0),
+                    tilt: None,
+                    t_ms: clock(input),
+                    pointer,
+                    kind,
+                    phase,
+                });
+            }
+            // Pointer events that egui makes from touches are not a mouse.
+            egui::Event::PointerButton { .. } | egui::Event::PointerMoved(_)
+                if has_touch || !input.touches.is_empty() => {}
+            egui::Event::PointerButton {
+                pos,
+                button,
+                pressed,
+                ..
+            } => {
+                let pos = *pos;
+                let inside = rect.contains(pos) && !blocked;
+                match (button, pressed) {
+                    (egui::PointerButton::Primary, true) if inside && !on_handle(pos) => {
+                        input.captured.push(MOUSE);
+                        samples.push(mouse(app, Phase::Down, to_view(pos), clock(input)));
+                    }
+                    (egui::PointerButton::Primary, false) if input.captured.contains(&MOUSE) => {
+                        input.captured.retain(|p| *p != MOUSE);
+                        samples.push(mouse(app, Phase::Up, to_view(pos), clock(input)));
+                    }
+                    (b @ (egui::PointerButton::Secondary | egui::PointerButton::Middle), true)
+                        if inside =>
+                    {
+                        input.mouse_nav = Some((*b, pos));
+                    }
+                    (_, false) => input.mouse_nav = None,
+                    _ => {}
+                }
+            }
+            egui::Event::PointerMoved(pos) => {
+                let pos = *pos;
+                if let Some((button, last)) = input.mouse_nav {
+                    let d = pos - last;
+                    let delta_pt = [f64::from(d.x), f64::from(d.y)];
+                    let nav = if button == egui::PointerButton::Middle {
+                        RouterEvent::Pan { delta_pt }
+                    } else {
+                        RouterEvent::Orbit { delta_pt }
+                    };
+                    app.navigate(&nav);
+                    input.mouse_nav = Some((button, pos));
+                } else if input.captured.contains(&MOUSE) {
+                    samples.push(mouse(app, Phase::Move, to_view(pos), clock(input)));
+                } else if rect.contains(pos) {
+                    samples.push(mouse(app, Phase::Hover, to_view(pos), clock(input)));
+                }
+            }
+            egui::Event::MouseWheel { delta, unit, .. } => {
+                let hover = ui.input(|i| i.pointer.hover_pos());
+                if let Some(p) = hover.filter(|p| rect.contains(*p))
+                    && !blocked
+                {
+                    let per = match unit {
+                        egui::MouseWheelUnit::Point => 1.0,
+                        egui::MouseWheelUnit::Line => 40.0,
+                        egui::MouseWheelUnit::Page => 400.0,
+                    };
+                    let factor = (f64::from(delta.y) * per * WHEEL_ZOOM_PER_PT).exp();
+                    app.navigate(&RouterEvent::Zoom {
+                        factor,
+                        center_pt: to_view(p),
+                    });
+                }
+            }
+            egui::Event::Zoom(factor)
+                if ui
+                    .input(|i| i.pointer.hover_pos())
+                    .is_some_and(|p| rect.contains(p)) =>
+            {
+                app.navigate(&RouterEvent::Zoom {
+                    factor: f64::from(*factor),
+                    center_pt: [
+                        f64::from(rect.width()) / 2.0,
+                        f64::from(rect.height()) / 2.0,
+                    ],
+                });
+            }
+            egui::Event::PointerGone if input.captured.contains(&MOUSE) => {
+                input.captured.retain(|p| *p != MOUSE);
+                let pos = ui
+                    .input(|i| i.pointer.latest_pos())
+                    .unwrap_or(rect.center());
+                samples.push(mouse(app, Phase::Cancel, to_view(pos), clock(input)));
+            }
+            _ => {}
+        }
+    }
+    for s in &samples {
+        app.pointer(s);
+    }
+}
+
+fn mouse(app: &App, phase: Phase, view: [f64; 2], t_ms: f64) -> Sample {
+    Sample {
+        pos: view,
+        hit: None,
+        pressure: None,
+        tilt: None,
+        t_ms,
+        pointer: MOUSE,
+        kind: app.mouse_kind,
+        phase,
+    }
+}
+
+/// The ink of the stroke being drawn, its width following the pressure.
+fn draw_ink(painter: &egui::Painter, app: &App, rect: Rect) {
+    let points = app.ink_points();
+    let color = Color32::from_rgb(0x1a, 0x2a, 0x6c);
+    let at = |p: &geosketch_input::StrokePoint| {
+        Pos2::new(rect.min.x + p.pos[0] as f32, rect.min.y + p.pos[1] as f32)
+    };
+    for w in points.windows(2) {
+        let pressure = w[1].pressure.unwrap_or(0.5).clamp(0.0, 1.0);
+        let width = INK_WIDTH_PT * (0.35 + 0.65 * pressure);
+        painter.line_segment([at(&w[0]), at(&w[1])], Stroke::new(width, color));
+        painter.circle_filled(at(&w[1]), width / 2.0, color);
+    }
+    if let [only] = points {
+        painter.circle_filled(at(only), INK_WIDTH_PT / 2.0, color);
+    }
+}
+
+/// The inferred operator of the last stroke, with the runners-up one tap away.
+fn alternatives(ui: &mut Ui, app: &mut App, rect: Rect) {
+    let Some(alt) = &app.alternatives else {
+        return;
+    };
+    if !app.sketcher.router().live_points().is_empty() {
+        return;
+    }
+    let names: Vec<(String, f32)> = alt
+        .candidates
+        .iter()
+        .map(|c| (c.operator.name().to_string(), c.confidence))
+        .collect();
+    let chosen = alt.chosen;
+    let mut pick = None;
+    let mut dismiss = false;
+    egui::Area::new(ui.scope_id().with("alternatives"))
+        .fixed_pos(Pos2::new(rect.center().x - 220.0, rect.max.y - 76.0))
+        .order(egui::Order::Foreground)
+        .show(ui.ctx(), |ui| {
+            egui::Frame::popup(ui.style()).show(ui, |ui| {
+                ui.horizontal(|ui| {
+                    ui.label(format!("Taken as {}. Or:", names[chosen].0));
+                    for (k, (name, confidence)) in names.iter().enumerate() {
+                        if k == chosen {
+                            continue;
+                        }
+                        if big_button(ui, name.as_str(), false)
+                            .on_hover_text(format!("confidence {:.0}%", confidence * 100.0))
+                            .clicked()
+                        {
+                            pick = Some(k);
+                        }
+                    }
+                    if big_button(ui, "OK", false).clicked() {
+                        dismiss = true;
+                    }
+                });
+            });
+        });
+    if let Some(k) = pick {
+        app.choose_alternative(k);
+    }
+    if dismiss {
+        app.alternatives = None;
+    }
+}

@@ -1,0 +1,191 @@
+//! The render worker: a thread that evaluates and ray casts the scene the UI asks for, so the
+//! UI (and the ink under the pen) never waits for the GPU. Newer requests replace older ones
+//! that have not started; each evaluation updates only the tiles the change dirtied.
+
+use std::path::PathBuf;
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+use geosketch_core::Scene;
+use geosketch_platform::Gpu;
+
+use crate::engine::{Engine, EngineChoice};
+use crate::render::{Frame, RenderSettings, Renderer, Traversal};
+
+/// What to draw.
+#[derive(Clone, Debug)]
+pub struct Job {
+    /// The scene (with a provisional event while a stroke is drawn).
+    pub scene: Scene,
+    /// How.
+    pub settings: RenderSettings,
+    /// The caller's number for this request.
+    pub id: u64,
+}
+
+/// What came back.
+#[derive(Debug)]
+pub enum Reply {
+    /// A drawn frame.
+    Frame(Box<Drawn>),
+    /// An export finished.
+    Exported {
+        /// The file.
+        path: PathBuf,
+        /// `Err` with the reason when it failed.
+        result: Result<(), String>,
+    },
+    /// The request failed.
+    Failed {
+        /// The request.
+        id: u64,
+        /// Why.
+        message: String,
+    },
+}
+
+/// A drawn frame.
+#[derive(Debug)]
+pub struct Drawn {
+    /// The request.
+    pub id: u64,
+    /// The image.
+    pub frame: Frame,
+    /// The camera used (a preset is framed on the model).
+    pub settings: RenderSettings,
+    /// World to clip space of the frame (to place handles on it).
+    pub world_to_clip: glam::DMat4,
+}
+
+/// The handle the UI keeps.
+#[derive(Debug)]
+pub struct Worker {
+    pending: Arc<Mutex<Option<Job>>>,
+    exports: Arc<Mutex<Vec<(Job, PathBuf)>>>,
+    wake: Sender<()>,
+    replies: Receiver<Reply>,
+    thread: Option<JoinHandle<()>>,
+    /// The engine in use (`gpu` or `cpu`), once known.
+    pub engine_name: Arc<Mutex<&'static str>>,
+}
+
+impl Worker {
+    /// Starts the worker on `gpu`; `notify` is called (from the worker thread) whenever a reply
+    /// is ready, to wake the UI.
+    pub fn start(gpu: Arc<Gpu>, notify: Box<dyn Fn() + Send>) -> anyhow::Result<Worker> {
+        let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
+        let pending: Arc<Mutex<Option<Job>>> = Arc::new(Mutex::new(None));
+        let exports: Arc<Mutex<Vec<(Job, PathBuf)>>> = Arc::new(Mutex::new(Vec::new()));
+        let (wake, woken) = channel::<()>();
+        let (send, replies) = channel();
+        let engine_name = Arc::new(Mutex::new("none"));
+        let (pending_w, name_w) = (Arc::clone(&pending), Arc::clone(&engine_name));
+        let exports_w = Arc::clone(&exports);
+        let thread = std::thread::Builder::new()
+            .name("geosketch render".into())
+            .spawn(move || {
+                let mut engine: Option<Engine> = None;
+                while woken.recv().is_ok() {
+                    let export = exports_w.lock().ok().and_then(|mut e| e.pop());
+                    let reply = if let Some((job, path)) = export {
+                        let result = match draw(&gpu, &renderer, &mut engine, &job) {
+                            Reply::Frame(drawn) => {
+                                let frame = &drawn.frame;
+                                frame.save_png(&path).map_err(|e| format!("{e:#}"))
+                            }
+                            Reply::Failed { message, .. } => Err(message),
+                            Reply::Exported { .. } => Err("unexpected reply".into()),
+                        };
+                        Reply::Exported { path, result }
+                    } else {
+                        let job = pending_w.lock().ok().and_then(|mut p| p.take());
+                        let Some(job) = job else { continue };
+                        draw(&gpu, &renderer, &mut engine, &job)
+                    };
+                    if let (Some(e), Ok(mut name)) = (&engine, name_w.lock()) {
+                        *name = e.name();
+                    }
+                    if send.send(reply).is_err() {
+                        break;
+                    }
+                    notify();
+                }
+            })?;
+        Ok(Worker {
+            pending,
+            exports,
+            wake,
+            replies,
+            thread: Some(thread),
+            engine_name,
+        })
+    }
+
+    /// Asks for a frame, replacing a request that has not started yet.
+    pub fn request(&self, job: Job) {
+        if let Ok(mut p) = self.pending.lock() {
+            *p = Some(job);
+        }
+        let _ = self.wake.send(());
+    }
+
+    /// Asks for an image of `job` written to `path` as PNG (done before pending frames).
+    pub fn export(&self, job: Job, path: PathBuf) {
+        if let Ok(mut e) = self.exports.lock() {
+            e.insert(0, (job, path));
+        }
+        let _ = self.wake.send(());
+    }
+
+    /// A reply, if one is ready.
+    pub fn poll(&self) -> Option<Reply> {
+        self.replies.try_recv().ok()
+    }
+
+    /// Waits for the next reply (for tests and exports).
+    pub fn wait(&self, timeout: std::time::Duration) -> Option<Reply> {
+        self.replies.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        // Closing the channel ends the thread's loop.
+        let (dead, _) = channel();
+        self.wake = dead;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn draw(gpu: &Gpu, renderer: &Renderer, engine: &mut Option<Engine>, job: &Job) -> Reply {
+    let result = (|| -> anyhow::Result<(Frame, RenderSettings, glam::DMat4)> {
+        match engine {
+            Some(e) if e.scene().grid == job.scene.grid => {
+                e.update(gpu, job.scene.clone())?;
+            }
+            _ => *engine = Some(Engine::new(gpu, job.scene.clone(), EngineChoice::Auto)?),
+        }
+        let Some(e) = engine.as_ref() else {
+            anyhow::bail!("no engine");
+        };
+        let view = renderer.prepare(e.scene(), e.columns(), &job.settings)?;
+        renderer.draw(&view, Traversal::MaxMip);
+        let frame = renderer.read(&view)?;
+        Ok((frame, view.settings().clone(), view.world_to_clip()))
+    })();
+    match result {
+        Ok((frame, settings, world_to_clip)) => Reply::Frame(Box::new(Drawn {
+            id: job.id,
+            frame,
+            settings,
+            world_to_clip,
+        })),
+        Err(e) => Reply::Failed {
+            id: job.id,
+            message: format!("{e:#}"),
+        },
+    }
+}

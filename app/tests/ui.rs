@@ -1,0 +1,326 @@
+//! The app's screens driven as a user drives them, with egui_kittest: tools picked by tapping
+//! their buttons, pen strokes injected as touch events with pressure, layers reordered and
+//! deleted, undo and redo, the inferred-operator alternatives; and snapshot images of the main
+//! screens (rendered through wgpu on whatever adapter there is, the software one in CI).
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    reason = "a failing test panics"
+)]
+
+use std::sync::{Arc, OnceLock};
+use std::time::Duration;
+
+use egui::{Event, Pos2, TouchDeviceId, TouchId, TouchPhase};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use geosketch::document::Document;
+use geosketch::state::App;
+use geosketch_core::{EventKind, Scene};
+use geosketch_input::KindOverride;
+use geosketch_platform::Gpu;
+
+const SIZE: [f32; 2] = [1280.0, 800.0];
+
+fn gpu() -> Arc<Gpu> {
+    static GPU: OnceLock<Arc<Gpu>> = OnceLock::new();
+    Arc::clone(GPU.get_or_init(|| {
+        Arc::new(Gpu::headless().unwrap_or_else(|e| {
+            panic!("UI tests draw the view on a GPU adapter (Mesa's software Vulkan will do): {e}")
+        }))
+    }))
+}
+
+fn app(scene: Scene, with_view: bool) -> App {
+    let mut app = App::new(Document::new(scene, None));
+    app.kind_override = KindOverride::TouchIsPen;
+    if with_view {
+        app.start_renderer(gpu(), Box::new(|| {}));
+    }
+    app
+}
+
+fn harness(app: App) -> Harness<'static, App> {
+    Harness::builder()
+        .with_size(SIZE)
+        .with_theme(egui::Theme::Light)
+        .with_step_dt(1.0 / 120.0)
+        .with_max_steps(64)
+        .with_context_setup(geosketch::ui::setup)
+        .wgpu()
+        .build_ui_state(|ui, app: &mut App| geosketch::ui::show(ui, app), app)
+}
+
+/// Runs frames until the view shows the latest request's frame.
+fn settle(h: &mut Harness<'static, App>) {
+    // Past the interaction window, so that the full-resolution frame is asked for.
+    h.run_steps(60);
+    for _ in 0..4 {
+        h.run_steps(2);
+        let ctx = h.ctx.clone();
+        let app = h.state_mut();
+        app.wait_for_frame(&ctx, Duration::from_secs(120));
+    }
+    h.run_steps(2);
+}
+
+/// A pen stroke through `points` (fractions of the view), one touch event per frame.
+fn pen_stroke(h: &mut Harness<'static, App>, origin: Pos2, size: egui::Vec2, points: &[[f32; 2]]) {
+    let at = |p: [f32; 2]| origin + egui::vec2(p[0] * size.x, p[1] * size.y);
+    let n = points.len();
+    for (k, p) in points.iter().enumerate() {
+        let phase = if k == 0 {
+            TouchPhase::Start
+        } else if k + 1 == n {
+            TouchPhase::End
+        } else {
+            TouchPhase::Move
+        };
+        h.event(Event::Touch {
+            device_id: TouchDeviceId(1),
+            id: TouchId(7),
+            phase,
+            pos: at(*p),
+            force: Some(0.6),
+        });
+        h.step();
+    }
+    h.run_steps(2);
+}
+
+/// Where the view is on the screen, learnt from a frame.
+fn view_origin(h: &mut Harness<'static, App>) -> (Pos2, egui::Vec2) {
+    h.run_steps(2);
+    let rect = h.state().view_rect.expect("the view was laid out");
+    (rect.min, rect.size())
+}
+
+fn wavy_line() -> Vec<[f32; 2]> {
+    (0..60)
+        .map(|k| {
+            let t = k as f32 / 59.0;
+            [0.2 + 0.6 * t, 0.5 + 0.08 * (t * 9.0).sin()]
+        })
+        .collect()
+}
+
+fn circle(cx: f32, cy: f32, r: f32) -> Vec<[f32; 2]> {
+    (0..=72)
+        .map(|k| {
+            let a = k as f32 / 72.0 * std::f32::consts::TAU;
+            [cx + r * a.cos(), cy + r * 0.8 * a.sin()]
+        })
+        .collect()
+}
+
+fn empty_scene() -> Scene {
+    geosketch::replay::default_scene()
+}
+
+#[test]
+fn a_pen_stroke_with_the_river_tool_adds_a_river_and_undo_redo_walk_it() {
+    let mut h = harness(app(empty_scene(), false));
+    h.get_by_label("River").click();
+    h.run_steps(2);
+    let (origin, size) = view_origin(&mut h);
+    pen_stroke(&mut h, origin, size, &wavy_line());
+    let scene = h.state().doc.scene().clone();
+    assert_eq!(scene.events.len(), 1, "{:?}", h.state().messages);
+    let EventKind::River(river) = &scene.events[0].kind else {
+        panic!("not a river: {:?}", scene.events[0].kind);
+    };
+    // The path lies on the block, with the pen's pressure.
+    let [lx, ly, _] = scene.grid.size_m;
+    assert!(river.paths[0].points.len() > 5);
+    for p in &river.paths[0].points {
+        assert!(
+            (0.0..=lx).contains(&p.x) && (0.0..=ly).contains(&p.y),
+            "{p:?}"
+        );
+        assert!(p.pressure.is_some_and(|q| (q - 0.6).abs() < 0.2), "{p:?}");
+    }
+    // Ctrl+Z undoes, Ctrl+Shift+Z redoes, the buttons too.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert!(h.state().doc.scene().events.is_empty());
+    h.key_press_modifiers(
+        egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+        egui::Key::Z,
+    );
+    h.run_steps(2);
+    assert_eq!(h.state().doc.scene().events.len(), 1);
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert!(h.state().doc.scene().events.is_empty());
+    h.get_by_label("Redo").click();
+    h.run_steps(2);
+    assert_eq!(h.state().doc.scene(), &scene);
+}
+
+#[test]
+fn an_alternative_replaces_the_inferred_operator_in_one_step() {
+    let mut h = harness(app(empty_scene(), false));
+    let (origin, size) = view_origin(&mut h);
+    pen_stroke(&mut h, origin, size, &circle(0.5, 0.5, 0.2));
+    let first = h.state().doc.scene().events[0].kind.clone();
+    assert!(
+        matches!(&first, EventKind::Area(a) if a.params.height_m > 0.0),
+        "{first:?}"
+    );
+    let alternatives = h
+        .state()
+        .alternatives
+        .clone()
+        .expect("alternatives are offered after a stroke");
+    let other = alternatives.candidates[1].operator.name().to_string();
+    assert_eq!(h.state().doc.undo_depth(), 1);
+    h.get_by_label(other.as_str()).click();
+    h.run_steps(2);
+    let scene = h.state().doc.scene();
+    assert_eq!(scene.events.len(), 1, "the alternative replaces the event");
+    assert_ne!(scene.events[0].kind, first);
+    assert_eq!(
+        h.state().doc.undo_depth(),
+        1,
+        "{:?}",
+        h.state().doc.undo_label()
+    );
+    assert_eq!(h.state().alternatives.as_ref().map(|a| a.chosen), Some(1));
+}
+
+#[test]
+fn a_scribble_deletes_and_two_finger_taps_undo() {
+    let mut h = harness(app(empty_scene(), false));
+    h.get_by_label("River").click();
+    let (origin, size) = view_origin(&mut h);
+    pen_stroke(&mut h, origin, size, &wavy_line());
+    assert_eq!(h.state().doc.scene().events.len(), 1);
+    h.get_by_label("Auto").click();
+    h.run_steps(2);
+    // Back and forth over the river, six times.
+    let scribble: Vec<[f32; 2]> = (0..72)
+        .map(|k| {
+            let t = k as f32 / 71.0;
+            [
+                0.5 + 0.05 * (t * 6.0 * std::f32::consts::TAU).sin(),
+                0.38 + 0.08 * t,
+            ]
+        })
+        .collect();
+    pen_stroke(&mut h, origin, size, &scribble);
+    assert!(
+        h.state().doc.scene().events.is_empty(),
+        "{:?} {:?}",
+        h.state().alternatives.as_ref().map(|a| a
+            .candidates
+            .iter()
+            .map(|c| c.operator.name())
+            .collect::<Vec<_>>()),
+        h.state().doc.undo_label()
+    );
+    // Two fingers tap: undo the deletion (after a pause: touches right after the pen are
+    // taken for the palm).
+    h.run_steps(90);
+    h.state_mut().kind_override = KindOverride::TouchIsFinger;
+    let at = origin + egui::vec2(size.x * 0.5, size.y * 0.5);
+    for (id, dx) in [(21, 0.0), (22, 60.0)] {
+        h.event(Event::Touch {
+            device_id: TouchDeviceId(1),
+            id: TouchId(id),
+            phase: TouchPhase::Start,
+            pos: at + egui::vec2(dx, 0.0),
+            force: None,
+        });
+    }
+    h.step();
+    for (id, dx) in [(21, 0.0), (22, 60.0)] {
+        h.event(Event::Touch {
+            device_id: TouchDeviceId(1),
+            id: TouchId(id),
+            phase: TouchPhase::End,
+            pos: at + egui::vec2(dx, 0.0),
+            force: None,
+        });
+    }
+    h.step();
+    h.run_steps(2);
+    assert_eq!(h.state().doc.scene().events.len(), 1);
+}
+
+#[test]
+fn layers_reorder_and_delete_from_the_panel() {
+    let scene = geosketch::state::example_scene();
+    let names: Vec<String> = scene
+        .events
+        .iter()
+        .map(|e| e.name.clone().unwrap_or_default())
+        .collect();
+    assert!(names.len() >= 3);
+    let mut h = harness(app(scene, false));
+    h.run_steps(2);
+    // Select the oldest event's row and move it one later.
+    h.get_by_label(names[0].as_str()).click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().selected(),
+        Some(h.state().doc.scene().events[0].uid),
+        "tapping a row selects its event"
+    );
+    h.get_by_label("Later").click();
+    h.run_steps(2);
+    let order: Vec<String> = h
+        .state()
+        .doc
+        .scene()
+        .events
+        .iter()
+        .map(|e| e.name.clone().unwrap_or_default())
+        .collect();
+    assert_eq!(order[0], names[1]);
+    assert_eq!(order[1], names[0]);
+    // Delete it from its row.
+    h.get_by_label("Delete").click();
+    h.run_steps(2);
+    let left: Vec<String> = h
+        .state()
+        .doc
+        .scene()
+        .events
+        .iter()
+        .map(|e| e.name.clone().unwrap_or_default())
+        .collect();
+    assert_eq!(left.len(), names.len() - 1);
+    assert!(!left.contains(&names[0]));
+    // Undo brings it back where it was (one later than at first).
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.run_steps(2);
+    assert_eq!(
+        h.state().doc.scene().events[1].name.as_deref(),
+        Some(names[0].as_str())
+    );
+}
+
+#[test]
+fn snapshots_of_the_main_screens() {
+    let mut h = harness(app(geosketch::state::example_scene(), true));
+    settle(&mut h);
+    h.snapshot("main");
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("Cut away the east").click();
+    h.run_steps(2);
+    h.get_by_label("Cut away the south").click();
+    settle(&mut h);
+    h.snapshot("view-cuts");
+    // A deposit drawn with the pen; the alternatives toast offers the runners-up.
+    h.get_by_label("Layers").click();
+    h.run_steps(2);
+    h.get_by_label("Deposit").click();
+    h.run_steps(2);
+    let (origin, size) = view_origin(&mut h);
+    let before = h.state().doc.scene().events.len();
+    pen_stroke(&mut h, origin, size, &circle(0.3, 0.5, 0.1));
+    assert_eq!(h.state().doc.scene().events.len(), before + 1);
+    settle(&mut h);
+    h.snapshot("after-stroke");
+}
