@@ -440,7 +440,8 @@ impl App {
     /// Starts the app as a user starts it: the session folder, crash recovery, the last
     /// session or the example scene, the file named on the command line.
     pub fn start(options: Options) -> App {
-        let mut messages = Vec::new();
+        // (text, is an error)
+        let mut messages: Vec<(String, bool)> = Vec::new();
         let dir = options
             .data_dir
             .clone()
@@ -448,16 +449,18 @@ impl App {
         let session = match Session::open(&dir) {
             Ok(s) => Some(s),
             Err(e) => {
-                messages.push(format!(
-                    "Autosave is off: {e:#}. Save your work with Save as."
+                messages.push((
+                    format!("Autosave is off: {e:#}. Save your work with Save as."),
+                    true,
                 ));
                 None
             }
         };
         let (crashed, problems) = session.as_ref().map(Session::crashed).unwrap_or_default();
         for p in problems {
-            messages.push(format!(
-                "A session file could not be read and was left alone: {p}"
+            messages.push((
+                format!("A session file could not be read and was left alone: {p}"),
+                true,
             ));
         }
         let mut doc = None;
@@ -465,7 +468,7 @@ impl App {
         if let Some(path) = &options.open {
             match load_scene(path) {
                 Ok(scene) => doc = Some(Document::new(scene, Some(path.clone()))),
-                Err(e) => messages.push(format!("{e}")),
+                Err(e) => messages.push((format!("{e}"), true)),
             }
         }
         if !crashed.is_empty() {
@@ -473,9 +476,9 @@ impl App {
                 let mut crashed = crashed;
                 let newest = crashed.remove(0);
                 if let Err(e) = crate::session::remove(&newest.path) {
-                    messages.push(format!("{e:#}"));
+                    messages.push((format!("{e:#}"), true));
                 }
-                messages.push("Recovered the sketch from the last session.".into());
+                messages.push(("Recovered the sketch from the last session.".into(), false));
                 doc = Some(newest.document);
                 dialog = (!crashed.is_empty()).then_some(Dialog::Recover(crashed));
             } else {
@@ -487,15 +490,22 @@ impl App {
         {
             match last {
                 Ok(left) => doc = Some(left.document),
-                Err(e) => messages.push(format!("The last session could not be resumed: {e:#}")),
+                Err(e) => messages.push((
+                    format!("The last session could not be resumed: {e:#}"),
+                    true,
+                )),
             }
         }
         let doc = doc.unwrap_or_else(|| Document::new(example_scene(), None));
         let mut app = App::new(doc);
         app.session = session;
         app.dialog = dialog;
-        for m in messages {
-            app.error(m);
+        for (text, error) in messages {
+            if error {
+                app.error(text);
+            } else {
+                app.info(text);
+            }
         }
         if let Some(path) = &options.play {
             match std::fs::read_to_string(path)

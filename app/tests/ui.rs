@@ -15,7 +15,7 @@ use egui::{Event, Pos2, TouchDeviceId, TouchId, TouchPhase};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use geosketch::document::Document;
-use geosketch::state::App;
+use geosketch::state::{App, Dialog};
 use geosketch_core::{EventKind, Scene};
 use geosketch_input::KindOverride;
 use geosketch_platform::Gpu;
@@ -300,18 +300,26 @@ fn layers_reorder_and_delete_from_the_panel() {
     );
 }
 
+/// Snapshot comparison that forgives a GPU's rounding in the 3D view (a few thousand pixels
+/// of 1 million, by a little), not a changed screen.
+fn tolerant() -> egui_kittest::SnapshotOptions {
+    egui_kittest::SnapshotOptions::new()
+        .threshold(2.0)
+        .max_failed_pixels(3000)
+}
+
 #[test]
 fn snapshots_of_the_main_screens() {
     let mut h = harness(app(geosketch::state::example_scene(), true));
     settle(&mut h);
-    h.snapshot("main");
+    h.snapshot_options("main", &tolerant());
     h.get_by_label("View").click();
     h.run_steps(2);
     h.get_by_label("Cut away the east").click();
     h.run_steps(2);
     h.get_by_label("Cut away the south").click();
     settle(&mut h);
-    h.snapshot("view-cuts");
+    h.snapshot_options("view-cuts", &tolerant());
     // A deposit drawn with the pen; the alternatives toast offers the runners-up.
     h.get_by_label("Layers").click();
     h.run_steps(2);
@@ -322,5 +330,117 @@ fn snapshots_of_the_main_screens() {
     pen_stroke(&mut h, origin, size, &circle(0.3, 0.5, 0.1));
     assert_eq!(h.state().doc.scene().events.len(), before + 1);
     settle(&mut h);
-    h.snapshot("after-stroke");
+    h.snapshot_options("after-stroke", &tolerant());
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("geosketch-ui-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Opens the file dialog with `button`, points it at `dir` and `name`, and confirms.
+fn through_dialog(
+    h: &mut Harness<'static, App>,
+    button: &str,
+    dir: &std::path::Path,
+    name: &str,
+    confirm: &str,
+) {
+    h.get_by_label(button).click();
+    h.run_steps(2);
+    match &mut h.state_mut().dialog {
+        Some(Dialog::File(d)) => {
+            d.dir = dir.to_path_buf();
+            d.name = name.to_string();
+            d.size = [320, 200];
+            d.refresh();
+        }
+        other => panic!("no file dialog: {other:?}"),
+    }
+    h.run_steps(2);
+    h.get_by_label(confirm).click();
+    h.run_steps(2);
+}
+
+#[test]
+fn save_as_open_and_export_through_the_dialogs() {
+    let dir = temp_dir("files");
+    let scene = geosketch::state::example_scene();
+    let mut h = harness(app(scene.clone(), true));
+    settle(&mut h);
+    for name in ["sketch.json", "sketch.gsk"] {
+        through_dialog(&mut h, "Save as", &dir, name, "Save file");
+        assert!(h.state().dialog.is_none(), "{:?}", h.state().dialog);
+        assert_eq!(
+            geosketch_core::file::load_scene(&dir.join(name)).unwrap(),
+            scene
+        );
+        assert!(!h.state().doc.is_unsaved());
+    }
+    // A damaged file gives a clear error in the dialog and changes nothing.
+    std::fs::write(dir.join("damaged.gsk"), b"\x89GSK\r\n\x1a\nnot really").unwrap();
+    h.state_mut()
+        .doc
+        .edit("layer", |s| {
+            s.events.remove(0);
+        })
+        .unwrap();
+    let edited = h.state().doc.scene().clone();
+    through_dialog(&mut h, "Open", &dir, "damaged.gsk", "Open file");
+    match &h.state().dialog {
+        Some(Dialog::File(d)) => assert!(
+            d.error
+                .as_deref()
+                .is_some_and(|e| e.contains("damaged.gsk")),
+            "{:?}",
+            d.error
+        ),
+        other => panic!("the dialog should stay open with the error: {other:?}"),
+    }
+    assert_eq!(h.state().doc.scene(), &edited);
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+    // Opening a good file replaces the scene.
+    through_dialog(&mut h, "Open", &dir, "sketch.json", "Open file");
+    assert_eq!(h.state().doc.scene(), &scene);
+    // Export at a chosen size.
+    through_dialog(&mut h, "Export PNG", &dir, "view.png", "Export image");
+    let png = dir.join("view.png");
+    for _ in 0..600 {
+        if png.exists() {
+            break;
+        }
+        h.run_steps(1);
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let image = image::open(&png).unwrap();
+    assert_eq!((image.width(), image.height()), (320, 200));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn closing_with_unsaved_changes_asks() {
+    let mut h = harness(app(empty_scene(), false));
+    h.run_steps(2);
+    h.state_mut().request_close();
+    assert!(h.state().quit, "nothing to save: it closes");
+    h.state_mut().quit = false;
+    h.get_by_label("Layer").click();
+    let (origin, size) = view_origin(&mut h);
+    pen_stroke(&mut h, origin, size, &[[0.5, 0.5], [0.5, 0.5]]);
+    assert_eq!(h.state().doc.scene().events.len(), 1);
+    h.state_mut().request_close();
+    h.run_steps(2);
+    assert!(!h.state().quit);
+    assert!(matches!(h.state().dialog, Some(Dialog::Unsaved(_))));
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+    assert!(!h.state().quit && h.state().dialog.is_none());
+    h.state_mut().request_close();
+    h.run_steps(2);
+    h.get_by_label("Don't save").click();
+    h.run_steps(2);
+    assert!(h.state().quit && h.state().discard_on_quit);
 }

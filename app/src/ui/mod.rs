@@ -420,9 +420,9 @@ fn file_dialog(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel: &
     }
     ui.horizontal(|ui| {
         let verb = match d.purpose {
-            FilePurpose::Open => "Open",
-            FilePurpose::SaveAs => "Save",
-            FilePurpose::Export => "Export",
+            FilePurpose::Open => "Open file",
+            FilePurpose::SaveAs => "Save file",
+            FilePurpose::Export => "Export image",
         };
         if big_button(ui, verb, false).clicked() && !d.name.trim().is_empty() {
             *done = Some(());

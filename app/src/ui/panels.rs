@@ -175,7 +175,7 @@ fn material_combo(
 /// The parameter strip: the selected event's parameters, else those of new events.
 pub fn parameter_strip(ui: &mut Ui, app: &mut App) {
     ui.horizontal_wrapped(|ui| {
-        ui.spacing_mut().slider_width = 150.0;
+        ui.spacing_mut().slider_width = 120.0;
         if let Some(uid) = app.selected()
             && let Some(event) = app
                 .doc
@@ -372,7 +372,11 @@ pub fn layers_panel(ui: &mut Ui, app: &mut App) {
                                 }
                                 None => format!("{} · {}", m.name, m.lithology.name()),
                             },
-                            None => event_kind_name(&event.kind).to_string(),
+                            None => match &event.kind {
+                                EventKind::River(_) => "river · open channel".to_string(),
+                                EventKind::Sea(s) => format!("sea level at {:.0} m", s.level_m),
+                                other => format!("{} · open", event_kind_name(other)),
+                            },
                         };
                         // The title selects when tapped and carries the row when dragged.
                         let (r, painter) =
