@@ -444,3 +444,74 @@ fn closing_with_unsaved_changes_asks() {
     h.run_steps(2);
     assert!(h.state().quit && h.state().discard_on_quit);
 }
+
+/// A mouse drag from `a` to `b`, one event per frame.
+fn mouse_drag(h: &mut Harness<'static, App>, a: Pos2, b: Pos2) {
+    let button = |pos, pressed| Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed,
+        modifiers: egui::Modifiers::NONE,
+    };
+    h.event(Event::PointerMoved(a));
+    h.event(button(a, true));
+    for k in 1..=12 {
+        h.event(Event::PointerMoved(a + (b - a) * (k as f32 / 12.0)));
+    }
+    h.event(button(b, false));
+    h.step();
+    h.run_steps(2);
+}
+
+#[test]
+fn dragging_a_row_changes_the_time_order_and_a_handle_moves_a_cut() {
+    let scene = geosketch::state::example_scene();
+    let names: Vec<String> = scene
+        .events
+        .iter()
+        .map(|e| e.name.clone().unwrap_or_default())
+        .collect();
+    let mut h = harness(app(scene, true));
+    settle(&mut h);
+    // Drag the youngest row (at the top) onto the oldest one (at the bottom).
+    let youngest = h
+        .get_by_label(names[names.len() - 1].as_str())
+        .rect()
+        .center();
+    let oldest = h.get_by_label(names[0].as_str()).rect().center();
+    mouse_drag(&mut h, youngest, oldest);
+    let order: Vec<String> = h
+        .state()
+        .doc
+        .scene()
+        .events
+        .iter()
+        .map(|e| e.name.clone().unwrap_or_default())
+        .collect();
+    assert_eq!(order[0], names[names.len() - 1], "{order:?}");
+    assert_eq!(h.state().doc.undo_label(), Some("move earlier"));
+    // Turn on the east cut and drag its handle on the block towards the west.
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("Cut away the east").click();
+    settle(&mut h);
+    let before = h.state().view.cut_x.unwrap();
+    let shown = h.state().shown.as_ref().unwrap();
+    let rect = h.state().view_rect.unwrap();
+    let [lx, ly, lz] = h.state().doc.scene().grid.size_m;
+    let at = |p: [f64; 3]| {
+        let f = shown.project(p).unwrap();
+        rect.min + egui::vec2(f[0] as f32 * rect.width(), f[1] as f32 * rect.height())
+    };
+    let handle = at([before, ly * 0.5, lz * 0.5]);
+    let west = at([before - 200.0, ly * 0.5, lz * 0.5]);
+    let _ = lx;
+    mouse_drag(&mut h, handle, west);
+    let after = h.state().view.cut_x.unwrap();
+    assert!(
+        (after - (before - 200.0)).abs() < 30.0,
+        "{before} -> {after}"
+    );
+    // The handle moves the view, not the scene: nothing to undo.
+    assert_eq!(h.state().doc.undo_label(), Some("move earlier"));
+}
