@@ -254,7 +254,36 @@ fn layers_json(model: &Model) -> Value {
             entry
         })
         .collect();
-    json!({ "layers": layers })
+    let faults: Vec<Value> = scene
+        .events
+        .iter()
+        .enumerate()
+        .filter_map(|(index, e)| match &e.kind {
+            geosketch_core::EventKind::Fault(f) => {
+                let sum = geosketch_core::fault::FaultSurface::new(f).summary();
+                let mut entry = json!({
+                    "event": index,
+                    "type": sum.kind.name(),
+                    "dip_deg": sum.dip_deg,
+                    "throw_m": sum.throw_m,
+                    "heave_m": sum.heave_m,
+                });
+                if let Some(name) = &e.name {
+                    entry["name"] = json!(name);
+                }
+                Some(entry)
+            }
+            _ => None,
+        })
+        .collect();
+    let mut out = json!({ "layers": layers });
+    if !faults.is_empty() {
+        out["faults"] = json!(faults);
+    }
+    if let Some(c) = &scene.compaction {
+        out["compaction"] = json!({"strength": c.strength, "mode": c.mode.name()});
+    }
+    out
 }
 
 fn column_json(model: &Model, x: f64, y: f64) -> anyhow::Result<Value> {

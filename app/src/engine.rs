@@ -36,7 +36,7 @@ impl EngineChoice {
 #[derive(Debug)]
 pub enum Engine {
     /// Evaluated by compute shaders.
-    Gpu(GpuEngine),
+    Gpu(Box<GpuEngine>),
     /// Evaluated on the CPU and uploaded.
     Cpu {
         /// The CPU model.
@@ -59,7 +59,7 @@ impl Engine {
     pub fn new(gpu: &Gpu, scene: Scene, choice: EngineChoice) -> anyhow::Result<Engine> {
         if choice != EngineChoice::Cpu {
             match GpuEngine::new(&gpu.device, &gpu.queue, scene.clone()) {
-                Ok(engine) => return Ok(Engine::Gpu(engine)),
+                Ok(engine) => return Ok(Engine::Gpu(Box::new(engine))),
                 Err(geosketch_core::Error::Gpu(reason)) if choice == EngineChoice::Auto => {
                     announce_fallback(&format!("the GPU engine cannot run: {reason}"));
                 }
@@ -103,10 +103,20 @@ impl Engine {
     /// whether the column buffers were made anew.
     pub fn update(&mut self, gpu: &Gpu, scene: Scene) -> anyhow::Result<(UpdateStats, bool)> {
         match self {
-            Engine::Gpu(e) => {
-                let stats = e.update(scene)?;
-                Ok((stats, e.buffers_replaced()))
-            }
+            Engine::Gpu(e) => match e.update(scene.clone()) {
+                Ok(stats) => Ok((stats, e.buffers_replaced())),
+                // What the GPU engine does not do (faults, compaction) goes to the CPU.
+                Err(geosketch_core::Error::Gpu(reason)) => {
+                    announce_fallback(&format!("the GPU engine cannot run: {reason}"));
+                    *self = Engine::new(gpu, scene, EngineChoice::Cpu)?;
+                    let stats = match self {
+                        Engine::Cpu { model, .. } => model.last_update(),
+                        Engine::Gpu(e) => e.last_update(),
+                    };
+                    Ok((stats, true))
+                }
+                Err(e) => Err(e.into()),
+            },
             Engine::Cpu { model, columns } => {
                 let old_grid = *model.grid();
                 let stats = model.update(scene)?;

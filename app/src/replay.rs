@@ -12,6 +12,7 @@ use crate::tools::{Outcome, Sketcher, ToolEvent};
 /// The scene a new sketch starts from: an empty 1 km box with common sediments and water.
 pub fn default_scene() -> Scene {
     let m = |name: &str, color: [u8; 3], lithology: Lithology, opacity: f64| Material {
+        athy: None,
         name: name.into(),
         color: Rgb(color),
         opacity,

@@ -34,6 +34,10 @@ pub struct ToolParams {
     pub material: Option<MaterialId>,
     /// What fills a river or an eroded area, if anything.
     pub fill: Option<MaterialId>,
+    /// A new fault's slip, metres: positive down the dip (normal), negative up it (reverse).
+    pub fault_slip_m: f64,
+    /// Whether a new fault's slip dies out at the ends of its trace.
+    pub fault_taper: bool,
 }
 
 impl Default for ToolParams {
@@ -46,6 +50,8 @@ impl Default for ToolParams {
             sequence_steps: 3,
             material: None,
             fill: None,
+            fault_slip_m: 40.0,
+            fault_taper: false,
         }
     }
 }
@@ -307,10 +313,22 @@ impl Sketcher {
                 self.context.fault_profile = Some((*face, profile.clone()));
                 None
             }
-            Operator::Fault { .. } => {
-                // The fault event arrives with faults; the profile is used up.
+            Operator::Fault {
+                face,
+                profile,
+                trace,
+            } => {
+                // The profile is used up either way.
                 self.context.fault_profile = None;
-                None
+                fault_event(
+                    *face,
+                    profile,
+                    trace,
+                    scene.grid.size_m,
+                    p.fault_slip_m,
+                    p.fault_taper,
+                )
+                .map(EventKind::Fault)
             }
             Operator::Delete { outline } => {
                 return match target(scene, outline) {
@@ -468,7 +486,7 @@ impl Sketcher {
                     SequenceTemplate::River(p) => p.fill,
                     SequenceTemplate::Area(a) => a.material.or(a.fill),
                 },
-                EventKind::Sea(_) => None,
+                EventKind::Sea(_) | EventKind::Fault(_) => None,
             };
             m.filter(|m| !water(m))
         });
@@ -487,6 +505,61 @@ impl Default for Sketcher {
     fn default() -> Self {
         Self::new()
     }
+}
+
+/// A map point of a side face, from `[distance along the face from its left end as seen from
+/// outside, height]` (the input crate's side-face coordinates).
+pub fn face_point(face: geosketch_input::Face, along: f64, size_m: [f64; 3]) -> [f64; 2] {
+    use geosketch_input::Face;
+    let [lx, ly, _] = size_m;
+    match face {
+        Face::South => [along, 0.0],
+        Face::East => [lx, along],
+        Face::North => [lx - along, ly],
+        Face::West => [0.0, ly - along],
+        Face::Top => [along, 0.0],
+    }
+}
+
+/// The fault a profile on a side face and a trace on top make: the profile's points become
+/// `(distance from the trace, elevation)` (sorted, at least 2 m apart), and the slip is
+/// `slip_m` down the dip (negative: up it). `None` when the sketch gives no function.
+pub fn fault_event(
+    face: geosketch_input::Face,
+    profile: &[[f64; 2]],
+    trace: &[MapPoint],
+    size_m: [f64; 3],
+    slip_m: f64,
+    taper: bool,
+) -> Option<geosketch_core::event::Fault> {
+    use geosketch_core::fault::FaultSurface;
+    let trace = core_stroke(trace);
+    let mut fault = geosketch_core::event::Fault {
+        trace,
+        profile: vec![[0.0, 0.0], [1.0, 0.0]],
+        slip_m: [0.0, 0.0],
+        taper,
+    };
+    let surface = FaultSurface::new(&fault);
+    let mut points: Vec<[f64; 2]> = profile
+        .iter()
+        .filter(|p| p[0].is_finite() && p[1].is_finite())
+        .map(|p| [surface.coordinates(face_point(face, p[0], size_m)).0, p[1]])
+        .collect();
+    points.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let mut kept: Vec<[f64; 2]> = Vec::with_capacity(points.len());
+    for p in points {
+        if kept.last().is_none_or(|k| p[0] - k[0] >= 2.0) {
+            kept.push(p);
+        }
+    }
+    if kept.len() < 2 {
+        return None;
+    }
+    fault.profile = kept;
+    let dip = FaultSurface::new(&fault).dip_direction();
+    fault.slip_m = [dip[0] * slip_m, dip[1] * slip_m];
+    Some(fault)
 }
 
 /// What applying an operator did.

@@ -409,3 +409,72 @@ fn every_pipeline_is_valid_on_this_adapter() {
     Renderer::new(&gpu.device, &gpu.queue).unwrap();
     geosketch_core::gpu::GpuEngine::new(&gpu.device, &gpu.queue, example("lakes")).unwrap();
 }
+
+#[test]
+fn a_cut_across_the_reverse_fault_shows_the_offset() {
+    use geosketch_core::EventKind;
+    use geosketch_core::fault::FaultSurface;
+    let scene = example("fault-reverse");
+    let Some(EventKind::Fault(fault)) = scene
+        .events
+        .iter()
+        .map(|e| &e.kind)
+        .find(|k| matches!(k, EventKind::Fault(_)))
+    else {
+        panic!("the example has a fault");
+    };
+    let surface = FaultSurface::new(fault);
+    let mut settings = RenderSettings::new(
+        600,
+        400,
+        Camera::preset(Preset::Oblique, scene.grid.size_m, 1.5),
+    );
+    settings.cut_x = Some(500.0);
+    let (frame, view) = render(&scene, &settings);
+    let east = [1.0, 0.0, 0.0];
+    let palette: Vec<(&str, [u8; 3])> = ["limestone", "shale", "sandstone"]
+        .iter()
+        .map(|m| (*m, shaded(color(&scene, m), east)))
+        .collect();
+    let nearest = |got: [u8; 3]| {
+        palette
+            .iter()
+            .min_by(|a, b| distance(got, a.1).total_cmp(&distance(got, b.1)))
+            .map(|p| p.0)
+            .unwrap()
+    };
+    // Layers: limestone 0-70, shale 70-120, sandstone 120-170. The fault dips south, so north
+    // of it (the foot wall, below the surface) they are in place; far south (the hanging
+    // wall, entirely above the surface) the whole section is raised by the throw there.
+    let y_foot = 850.0;
+    let y_hang = 250.0;
+    let p = [500.0, y_hang];
+    let throw =
+        surface.elevation(p) - surface.elevation([p[0] - fault.slip_m[0], p[1] - fault.slip_m[1]]);
+    assert!(throw > 40.0, "the example's throw {throw}");
+    for (z, material) in [(35.0, "limestone"), (95.0, "shale"), (145.0, "sandstone")] {
+        let foot = pixel_at(&frame, &view, [500.0, y_foot, z]);
+        assert_eq!(
+            nearest(foot),
+            material,
+            "foot wall at z {z}: {foot:?} ({})",
+            keep(&frame, "fault-cut")
+        );
+        let hang = pixel_at(&frame, &view, [500.0, y_hang, z + throw]);
+        assert_eq!(
+            nearest(hang),
+            material,
+            "hanging wall at z {}: {hang:?} ({})",
+            z + throw,
+            keep(&frame, "fault-cut")
+        );
+    }
+    // And the hanging wall's raised limestone sits where the foot wall has shale.
+    let offset = pixel_at(&frame, &view, [500.0, y_hang, 95.0]);
+    assert_eq!(
+        nearest(offset),
+        "limestone",
+        "{offset:?} ({})",
+        keep(&frame, "fault-cut")
+    );
+}

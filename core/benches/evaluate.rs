@@ -82,6 +82,7 @@ impl Lcg {
 
 fn materials() -> Vec<Material> {
     let m = |name: &str, color, lithology, opacity| Material {
+        athy: None,
         name: name.into(),
         color: Rgb(color),
         opacity,

@@ -6,6 +6,7 @@
 //! independent route to the same columns that tests hold the tiled evaluation to.
 
 use crate::column::{Column, Interval};
+use crate::compaction::CompactionMode;
 use crate::error::Error;
 use crate::grid::Grid;
 use crate::imprint::{Nearest, Prepared, Shape, area_profile};
@@ -23,8 +24,43 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
     let mut visited = vec![false; n];
     let mut nearest = vec![Nearest::NONE; n];
     let mut touched: Vec<usize> = Vec::new();
+    let compaction = scene.compaction.filter(|c| c.strength > 0.0);
+    let layers: std::collections::HashMap<_, _> = scene
+        .layers()
+        .into_iter()
+        .filter_map(|l| scene.material(l.material).compaction().map(|a| (l.id, a)))
+        .collect();
+    let athy = |id| layers.get(&id).copied();
+    let track = compaction.filter(|c| c.mode == CompactionMode::Irreversible);
     for event in &scene.events {
         let prepared = Prepared::new(event, &scene.materials, &grid);
+        if let Some(fault) = &prepared.fault {
+            // The whole grid at once: stored as the model stores stages, then displaced.
+            let stored: Vec<Vec<Interval>> = columns
+                .iter()
+                .map(|c| {
+                    let mut out = Vec::new();
+                    c.write_to(&mut out);
+                    out
+                })
+                .collect();
+            let [nx, ny] = grid.columns;
+            for j in 0..ny {
+                for i in 0..nx {
+                    let column = &mut columns[(j * nx + i) as usize];
+                    crate::fault::displace_column(
+                        &grid,
+                        &fault.surface,
+                        &fault.field,
+                        i,
+                        j,
+                        |a, b| stored[(b * nx + a) as usize].as_slice(),
+                        column,
+                    );
+                }
+            }
+            continue;
+        }
         for imprint in &prepared.imprints {
             relative.fill(0.0);
             match &imprint.shape {
@@ -99,8 +135,19 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
                 }
             }
             for (column, &r) in columns.iter_mut().zip(&relative) {
+                if r < 0.0
+                    && let Some(setting) = &track
+                {
+                    column.record_burial(&athy, setting);
+                }
                 column.apply(r, imprint.layer);
             }
+        }
+    }
+    if let Some(setting) = &compaction {
+        let mut scratch = Vec::new();
+        for c in &mut columns {
+            c.compact(&athy, setting, &mut scratch);
         }
     }
     Ok(columns

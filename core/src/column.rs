@@ -1,6 +1,7 @@
 //! One column of the model: an ascending list of intervals, and the column semantics that
 //! build it event by event (DESIGN.md, "Column semantics (normative)").
 
+use crate::compaction::{Athy, Compaction, CompactionMode};
 use crate::event::EventUid;
 
 /// Which layer an interval belongs to: the event that made it and the step of a sequence.
@@ -74,12 +75,37 @@ pub struct ColumnLayer {
 struct Slab {
     top: f64,
     layer: ColumnLayer,
+    /// The deepest the slab's top has lain below the sediment surface (compacted metres),
+    /// recorded before erosions when compaction is irreversible.
+    burial: f64,
+}
+
+impl Slab {
+    fn new(top: f64, layer: ColumnLayer) -> Slab {
+        Slab {
+            top,
+            layer,
+            burial: 0.0,
+        }
+    }
 }
 
 /// A column being evaluated, in `f64`. Every interval has positive thickness.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Column {
     slabs: Vec<Slab>,
+}
+
+/// The thickness `t0` metres of sediment (as deposited at the surface) has with its top at
+/// `depth`, with the change scaled by `strength` (never below a hundredth of `t0`).
+fn compacted(t0: f64, athy: Option<Athy>, depth: f64, strength: f64) -> f64 {
+    match athy {
+        None => t0,
+        Some(a) => {
+            let t = a.thickness(a.solid(t0), depth);
+            (t0 + strength * (t - t0)).max(0.01 * t0)
+        }
+    }
 }
 
 impl Column {
@@ -151,13 +177,10 @@ impl Column {
         }
         // The common case: nothing to sink beneath.
         match self.slabs.last() {
-            None => self.slabs.push(Slab {
-                top: thickness,
-                layer,
-            }),
+            None => self.slabs.push(Slab::new(thickness, layer)),
             Some(last) if layer.water || !last.layer.water => {
                 let top = last.top + thickness;
-                self.slabs.push(Slab { top, layer });
+                self.slabs.push(Slab::new(top, layer));
             }
             Some(_) => self.sink(thickness, layer),
         }
@@ -175,10 +198,10 @@ impl Column {
         let floor = if k == 0 { 0.0 } else { self.slabs[k - 1].top };
         let top = floor + thickness;
         if k == self.slabs.len() {
-            self.slabs.push(Slab { top, layer });
+            self.slabs.push(Slab::new(top, layer));
             return;
         }
-        self.slabs.insert(k, Slab { top, layer });
+        self.slabs.insert(k, Slab::new(top, layer));
         // The water above keeps its surface: each water interval now starts at the deposit's
         // top at the lowest, and those the deposit displaced entirely are gone.
         let mut kept = k + 1;
@@ -219,6 +242,78 @@ impl Column {
         }
         debug_assert!(self.is_valid());
         top - target
+    }
+
+    /// Puts `layer` on top up to height `top` (fault displacement): nothing when `top` is not
+    /// above the column's top; the top interval grows when it is the same layer.
+    pub(crate) fn push_top(&mut self, top: f64, layer: ColumnLayer) {
+        if top.is_nan() || top <= self.top() {
+            return;
+        }
+        match self.slabs.last_mut() {
+            Some(last) if last.layer == layer => last.top = top,
+            _ => self.slabs.push(Slab::new(top, layer)),
+        }
+    }
+
+    /// Records, for irreversible compaction, how deep each slab's top lies now below the
+    /// sediment surface, in compacted metres, if deeper than before (called before erosions
+    /// and at the end).
+    pub(crate) fn record_burial(
+        &mut self,
+        athy: &dyn Fn(LayerId) -> Option<Athy>,
+        setting: &Compaction,
+    ) {
+        let mut z = 0.0;
+        for k in (0..self.slabs.len()).rev() {
+            let bottom = if k == 0 { 0.0 } else { self.slabs[k - 1].top };
+            let s = &mut self.slabs[k];
+            if s.layer.water {
+                continue;
+            }
+            s.burial = s.burial.max(z);
+            z += compacted(s.top - bottom, athy(s.layer.id), s.burial, setting.strength);
+        }
+    }
+
+    /// Compacts the column (see [`crate::compaction`]): top down, each slab takes the
+    /// thickness its solid thickness has at its burial (the deepest recorded in the
+    /// irreversible mode, the current one in the elastic mode); the column is rebuilt from the
+    /// floor. `thickness` is scratch space.
+    pub(crate) fn compact(
+        &mut self,
+        athy: &dyn Fn(LayerId) -> Option<Athy>,
+        setting: &Compaction,
+        thickness: &mut Vec<f64>,
+    ) {
+        if setting.mode == CompactionMode::Irreversible {
+            self.record_burial(athy, setting);
+        }
+        let n = self.slabs.len();
+        thickness.clear();
+        thickness.resize(n, 0.0);
+        let mut z = 0.0;
+        for k in (0..n).rev() {
+            let bottom = if k == 0 { 0.0 } else { self.slabs[k - 1].top };
+            let s = self.slabs[k];
+            let t0 = s.top - bottom;
+            if s.layer.water {
+                thickness[k] = t0;
+                continue;
+            }
+            let depth = match setting.mode {
+                CompactionMode::Elastic => z,
+                CompactionMode::Irreversible => s.burial.max(z),
+            };
+            let t = compacted(t0, athy(s.layer.id), depth, setting.strength);
+            thickness[k] = t;
+            z += t;
+        }
+        let mut top = 0.0;
+        for (s, t) in self.slabs.iter_mut().zip(thickness.iter()) {
+            top += t;
+            s.top = top;
+        }
     }
 
     /// Writes the column in storage form, bottom to top, dropping intervals whose thickness

@@ -35,10 +35,13 @@ pub enum EventKind {
     Sequence(Sequence),
     /// The sea level from this point in time on.
     Sea(Sea),
+    /// A fault: the hanging wall slides along a sketched surface (Paper C, section C.4.2).
+    Fault(Fault),
 }
 
 impl EventKind {
-    /// The name of the kind in scene files: `layer`, `river`, `area`, `sequence` or `sea`.
+    /// The name of the kind in scene files: `layer`, `river`, `area`, `sequence`, `sea` or
+    /// `fault`.
     pub fn name(&self) -> &'static str {
         match self {
             EventKind::Layer(_) => "layer",
@@ -46,6 +49,7 @@ impl EventKind {
             EventKind::Area(_) => "area",
             EventKind::Sequence(_) => "sequence",
             EventKind::Sea(_) => "sea",
+            EventKind::Fault(_) => "fault",
         }
     }
 }
@@ -143,6 +147,25 @@ impl Sequence {
 pub struct Sea {
     /// The sea surface height above the floor of the box, metres.
     pub level_m: f64,
+}
+
+/// A fault event. Its surface is a height field: at a map point at horizontal distance `d`
+/// from the trace (perpendicular to it, positive to the right walking from the trace's first
+/// point to its last), the fault is at elevation `profile(d)`; the trace's ends and the
+/// profile's ends are extended linearly. Material above the surface is the hanging wall; it
+/// slides by `slip_m` in map view and stays on the surface (vertical simple shear).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fault {
+    /// The trace on the top face, map metres (pressures unused).
+    pub trace: Stroke,
+    /// `[distance_m, z_m]` points of the profile, distances strictly increasing; `z_m` is the
+    /// fault's elevation above the floor of the box.
+    pub profile: Vec<[f64; 2]>,
+    /// The hanging wall's horizontal displacement in map view, metres.
+    pub slip_m: [f64; 2],
+    /// Slip tapers to zero at the ends of the trace, `(1 - r^2)^2` with `r` the distance from
+    /// the trace's middle (0) to its ends (1), so the fault dies out inside the block.
+    pub taper: bool,
 }
 
 /// How a path point's pressure scales a river's depth there: `0.25 + 1.5 p`, so the neutral

@@ -18,8 +18,10 @@
 //!        crc u32  CRC-32 of tag, len and payload
 //! ```
 //!
-//! Version 1 has two sections: `SCEN` (the postcard-encoded [`Scene`]) and `ENDS` (empty; a
-//! file without it was cut short).
+//! Sections: `SCEN` (the postcard-encoded grid, materials and events), `PHYS` (compaction
+//! and per-material compaction parameters, only when the scene has any) and `ENDS` (empty; a
+//! file without it was cut short). A file with faults or a `PHYS` section has read version 2,
+//! so that version-1 readers refuse it clearly; any other file stays readable by them.
 
 use crate::error::Error;
 use crate::scene::Scene;
@@ -27,12 +29,62 @@ use crate::scene::Scene;
 /// The signature at the start of every `.gsk` file.
 pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
 
-/// The container version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 1;
+/// The newest container version this build reads and writes.
+pub const FORMAT_VERSION: u16 = 2;
 
 const HEADER_LEN: usize = 20;
 const TAG_SCENE: [u8; 4] = *b"SCEN";
 const TAG_END: [u8; 4] = *b"ENDS";
+const TAG_PHYSICS: [u8; 4] = *b"PHYS";
+
+/// A material as `SCEN` holds it (version 1's fields).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct MaterialWire {
+    name: String,
+    color: crate::material::Rgb,
+    opacity: f64,
+    lithology: crate::material::Lithology,
+    group: Option<String>,
+}
+
+/// What `SCEN` holds.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SceneWire {
+    grid: crate::grid::Grid,
+    materials: Vec<MaterialWire>,
+    events: Vec<crate::event::Event>,
+}
+
+/// What `PHYS` holds.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct PhysicsWire {
+    compaction: Option<crate::compaction::Compaction>,
+    athy: Vec<Option<[f64; 2]>>,
+}
+
+fn split(scene: &Scene) -> (SceneWire, Option<PhysicsWire>) {
+    let wire = SceneWire {
+        grid: scene.grid,
+        materials: scene
+            .materials
+            .iter()
+            .map(|m| MaterialWire {
+                name: m.name.clone(),
+                color: m.color,
+                opacity: m.opacity,
+                lithology: m.lithology,
+                group: m.group.clone(),
+            })
+            .collect(),
+        events: scene.events.clone(),
+    };
+    let physics = (scene.compaction.is_some() || scene.materials.iter().any(|m| m.athy.is_some()))
+        .then(|| PhysicsWire {
+            compaction: scene.compaction,
+            athy: scene.materials.iter().map(|m| m.athy).collect(),
+        });
+    (wire, physics)
+}
 
 /// A decoded `.gsk` file.
 #[derive(Clone, Debug, PartialEq)]
@@ -58,16 +110,29 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
             String::from_utf8_lossy(tag)
         )));
     }
-    let payload = postcard::to_stdvec(scene)
+    let (wire, physics) = split(scene);
+    let payload = postcard::to_stdvec(&wire)
         .map_err(|e| Error::Damaged(format!("the scene cannot be encoded: {e}")))?;
+    let physics = physics
+        .map(|p| postcard::to_stdvec(&p))
+        .transpose()
+        .map_err(|e| Error::Damaged(format!("the scene cannot be encoded: {e}")))?;
+    let faults = scene
+        .events
+        .iter()
+        .any(|e| matches!(e.kind, crate::event::EventKind::Fault(_)));
+    let read_version: u16 = if faults || physics.is_some() { 2 } else { 1 };
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + 24);
     out.extend_from_slice(&SIGNATURE);
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&read_version.to_le_bytes());
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
     out.extend_from_slice(&0u32.to_le_bytes());
     let crc = crc32fast::hash(&out);
     out.extend_from_slice(&crc.to_le_bytes());
     push_section(&mut out, TAG_SCENE, &payload)?;
+    if let Some(physics) = &physics {
+        push_section(&mut out, TAG_PHYSICS, physics)?;
+    }
     for (tag, bytes) in extra {
         push_section(&mut out, *tag, bytes)?;
     }
@@ -137,7 +202,8 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
     }
 
     let mut at = HEADER_LEN;
-    let mut scene = None;
+    let mut scene: Option<SceneWire> = None;
+    let mut physics: Option<PhysicsWire> = None;
     let mut optional: Vec<Section> = Vec::new();
     loop {
         if bytes.len() - at < 8 {
@@ -177,7 +243,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
                 if scene.is_some() {
                     return Err(Error::Damaged("the file holds two scenes".into()));
                 }
-                let (decoded, rest) = postcard::take_from_bytes::<Scene>(payload)
+                let (decoded, rest) = postcard::take_from_bytes::<SceneWire>(payload)
                     .map_err(|e| Error::Damaged(format!("the scene does not decode: {e}")))?;
                 if !rest.is_empty() {
                     return Err(Error::Damaged(format!(
@@ -186,6 +252,22 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
                     )));
                 }
                 scene = Some(decoded);
+            }
+            TAG_PHYSICS => {
+                if physics.is_some() {
+                    return Err(Error::Damaged("the file holds two PHYS sections".into()));
+                }
+                let (decoded, rest) =
+                    postcard::take_from_bytes::<PhysicsWire>(payload).map_err(|e| {
+                        Error::Damaged(format!("the compaction settings do not decode: {e}"))
+                    })?;
+                if !rest.is_empty() {
+                    return Err(Error::Damaged(format!(
+                        "{} unexplained bytes after the compaction settings",
+                        rest.len()
+                    )));
+                }
+                physics = Some(decoded);
             }
             // An optional section: an app's own data, or a newer build's.
             _ if tag[0].is_ascii_lowercase() => optional.push((tag, payload.to_vec())),
@@ -196,7 +278,35 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
             }
         }
     }
-    let scene = scene.ok_or_else(|| Error::Damaged("the file holds no scene".into()))?;
+    let wire = scene.ok_or_else(|| Error::Damaged("the file holds no scene".into()))?;
+    if let Some(p) = &physics
+        && p.athy.len() != wire.materials.len()
+    {
+        return Err(Error::Damaged(format!(
+            "PHYS has compaction parameters for {} materials; the scene has {}",
+            p.athy.len(),
+            wire.materials.len()
+        )));
+    }
+    let athy = physics.as_ref().map(|p| p.athy.clone());
+    let scene = Scene {
+        grid: wire.grid,
+        materials: wire
+            .materials
+            .into_iter()
+            .enumerate()
+            .map(|(k, m)| crate::material::Material {
+                name: m.name,
+                color: m.color,
+                opacity: m.opacity,
+                lithology: m.lithology,
+                group: m.group,
+                athy: athy.as_ref().and_then(|a| a[k]),
+            })
+            .collect(),
+        events: wire.events,
+        compaction: physics.and_then(|p| p.compaction),
+    };
     scene.validate()?;
     Ok((
         GskScene {
@@ -232,6 +342,34 @@ mod tests {
     }
 
     #[test]
+    fn faults_and_compaction_round_trip_and_raise_the_read_version() {
+        let plain = scene_to_gsk(&scene()).unwrap();
+        assert_eq!(
+            u16_at(&plain, 8),
+            1,
+            "files without new features stay readable by v1"
+        );
+        let mut s = scene();
+        s.compaction = Some(crate::compaction::Compaction {
+            strength: 1.5,
+            mode: crate::compaction::CompactionMode::Elastic,
+        });
+        s.materials[0].athy = Some([0.5, 0.3]);
+        s.push(
+            None,
+            crate::event::EventKind::Fault(crate::event::Fault {
+                trace: crate::stroke::Stroke::from_xy(&[[10.0, 10.0], [90.0, 80.0]]),
+                profile: vec![[-50.0, 60.0], [0.0, 40.0], [80.0, -20.0]],
+                slip_m: [3.0, -4.0],
+                taper: true,
+            }),
+        );
+        let bytes = scene_to_gsk(&s).unwrap();
+        assert_eq!(u16_at(&bytes, 8), 2);
+        assert_eq!(scene_from_gsk(&bytes).unwrap().scene, s);
+    }
+
+    #[test]
     fn every_truncation_is_an_error() {
         let bytes = scene_to_gsk(&scene()).unwrap();
         for n in 0..bytes.len() {
@@ -242,12 +380,12 @@ mod tests {
     #[test]
     fn newer_versions_are_named() {
         let mut bytes = scene_to_gsk(&scene()).unwrap();
-        bytes[8] = 2;
+        bytes[8] = 3;
         let crc = crc32fast::hash(&bytes[..16]);
         bytes[16..20].copy_from_slice(&crc.to_le_bytes());
         let e = scene_from_gsk(&bytes).unwrap_err().to_string();
         assert!(
-            e.contains("newer geosketch") && e.contains("format version 2"),
+            e.contains("newer geosketch") && e.contains("format version 3"),
             "{e}"
         );
 

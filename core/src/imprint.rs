@@ -5,9 +5,11 @@
 //! that can matter inside the tile.
 
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use crate::column::{ColumnLayer, LayerId};
 use crate::event::{AreaParams, Event, EventKind, RiverParams, SequenceTemplate, pressure_scale};
+use crate::fault::{FaultField, FaultSurface};
 use crate::grid::{Grid, TileColumns, TileSet};
 use crate::material::{Material, MaterialId};
 use crate::stroke::{
@@ -28,6 +30,15 @@ fn sequence_resolution(keys: &[Stroke]) -> usize {
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Prepared {
     pub(crate) imprints: Vec<Imprint>,
+    /// A fault event's surface and slip.
+    pub(crate) fault: Option<PreparedFault>,
+}
+
+/// A fault, prepared: its surface, and the surface and slip share at every column.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct PreparedFault {
+    pub(crate) surface: FaultSurface,
+    pub(crate) field: Arc<FaultField>,
 }
 
 /// One step of an event: a relative value per column and the layer it deposits or fills.
@@ -588,6 +599,29 @@ impl Imprint {
 impl Prepared {
     /// Prepares an event of a validated scene on `grid`.
     pub(crate) fn new(event: &Event, materials: &[Material], grid: &Grid) -> Prepared {
+        Prepared::reusing(event, materials, grid, None)
+    }
+
+    /// Prepares an event, reusing what the same event prepared before (`old`) can give: a
+    /// fault whose trace and profile did not change keeps its surface field (moving the slip
+    /// slider costs no surface evaluation).
+    pub(crate) fn reusing(
+        event: &Event,
+        materials: &[Material],
+        grid: &Grid,
+        old: Option<&Prepared>,
+    ) -> Prepared {
+        if let EventKind::Fault(f) = &event.kind {
+            let surface = FaultSurface::new(f);
+            let field = match old.and_then(|o| o.fault.as_ref()) {
+                Some(o) if o.surface.same_surface(&surface) => Arc::clone(&o.field),
+                _ => Arc::new(FaultField::new(&surface, grid)),
+            };
+            return Prepared {
+                imprints: Vec::new(),
+                fault: Some(PreparedFault { surface, field }),
+            };
+        }
         let layer = |step: usize, material: Option<MaterialId>| {
             material.map(|m| ColumnLayer {
                 id: LayerId {
@@ -631,13 +665,24 @@ impl Prepared {
                     })
                     .collect()
             }
-            EventKind::Sea(_) => Vec::new(),
+            EventKind::Sea(_) | EventKind::Fault(_) => Vec::new(),
         };
-        Prepared { imprints }
+        Prepared {
+            imprints,
+            fault: None,
+        }
     }
 
     /// Every tile whose columns the event can change.
     pub(crate) fn influence(&self, grid: &Grid) -> TileSet {
+        if let Some(f) = &self.fault {
+            // The surface spans the map; the slip moves every column that has hanging wall.
+            return if f.surface.is_inactive() {
+                TileSet::empty(grid)
+            } else {
+                TileSet::all(grid)
+            };
+        }
         let mut set = TileSet::empty(grid);
         for imprint in &self.imprints {
             set.union_with(&imprint.tiles);
@@ -651,6 +696,11 @@ impl Prepared {
     /// being drawn touches the tiles around its newest segment only).
     pub(crate) fn changed_tiles(grid: &Grid, old: &Prepared, new: &Prepared) -> TileSet {
         let mut set = TileSet::empty(grid);
+        if old.fault.is_some() || new.fault.is_some() {
+            set.union_with(&old.influence(grid));
+            set.union_with(&new.influence(grid));
+            return set;
+        }
         if old.imprints.len() == new.imprints.len() {
             for (o, n) in old.imprints.iter().zip(&new.imprints) {
                 match (&o.shape, &n.shape) {

@@ -7,9 +7,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::compaction::{Compaction, CompactionMode};
 use crate::error::Error;
 use crate::event::{
-    Area, AreaParams, Event, EventKind, EventUid, Layer, River, RiverParams, Sea, Sequence,
+    Area, AreaParams, Event, EventKind, EventUid, Fault, Layer, River, RiverParams, Sea, Sequence,
     SequenceTemplate,
 };
 use crate::grid::Grid;
@@ -25,10 +26,20 @@ pub const JSON_VERSION: u64 = 1;
 struct SceneFile {
     geosketch: u64,
     grid: GridFile,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    compaction: Option<CompactionFile>,
     #[serde(default)]
     materials: Vec<MaterialFile>,
     #[serde(default)]
     events: Vec<EventFile>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CompactionFile {
+    strength: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    mode: Option<String>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -53,6 +64,8 @@ struct MaterialFile {
     lithology: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     group: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    athy: Option<[f64; 2]>,
 }
 
 type PointsFile = Vec<Vec<f64>>;
@@ -100,6 +113,15 @@ enum EventFile {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         name: Option<String>,
         level: f64,
+    },
+    Fault {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        name: Option<String>,
+        trace: PointsFile,
+        profile: Vec<[f64; 2]>,
+        slip: [f64; 2],
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        taper: bool,
     },
 }
 
@@ -209,6 +231,7 @@ impl SceneFile {
                     opacity: m.opacity,
                     lithology,
                     group: m.group,
+                    athy: m.athy,
                 })
             })
             .collect::<Result<Vec<_>, Error>>()?;
@@ -226,6 +249,23 @@ impl SceneFile {
                 kind,
             });
         }
+        let compaction = match self.compaction {
+            None => None,
+            Some(c) => Some(Compaction {
+                strength: c.strength,
+                mode: match c.mode.as_deref() {
+                    None => CompactionMode::Irreversible,
+                    Some(name) => {
+                        CompactionMode::from_name(name).ok_or_else(|| Error::Invalid {
+                            at: "compaction".into(),
+                            problem: format!(
+                                "mode must be \"irreversible\" or \"elastic\", got {name:?}"
+                            ),
+                        })?
+                    }
+                },
+            }),
+        };
         Ok(Scene {
             grid: Grid {
                 columns: self.grid.columns,
@@ -233,6 +273,7 @@ impl SceneFile {
             },
             materials,
             events,
+            compaction,
         })
     }
 
@@ -286,6 +327,13 @@ impl SceneFile {
                         name: n,
                         level: s.level_m,
                     },
+                    EventKind::Fault(f) => EventFile::Fault {
+                        name: n,
+                        trace: points_file(&f.trace),
+                        profile: f.profile.clone(),
+                        slip: f.slip_m,
+                        taper: f.taper,
+                    },
                 }
             })
             .collect();
@@ -295,6 +343,10 @@ impl SceneFile {
                 columns: scene.grid.columns,
                 size: scene.grid.size_m,
             },
+            compaction: scene.compaction.map(|c| CompactionFile {
+                strength: c.strength,
+                mode: Some(c.mode.name().to_string()),
+            }),
             materials: scene
                 .materials
                 .iter()
@@ -304,6 +356,7 @@ impl SceneFile {
                     opacity: m.opacity,
                     lithology: Some(m.lithology.name().to_string()),
                     group: m.group.clone(),
+                    athy: m.athy,
                 })
                 .collect(),
             events,
@@ -347,6 +400,7 @@ impl EventFile {
             EventFile::Area { .. } => "area",
             EventFile::Sequence { .. } => "sequence",
             EventFile::Sea { .. } => "sea",
+            EventFile::Fault { .. } => "fault",
         }
     }
 
@@ -453,6 +507,21 @@ impl EventFile {
                 )
             }
             EventFile::Sea { name, level } => (name, EventKind::Sea(Sea { level_m: level })),
+            EventFile::Fault {
+                name,
+                trace,
+                profile,
+                slip,
+                taper,
+            } => (
+                name,
+                EventKind::Fault(Fault {
+                    trace: stroke("trace", &trace)?,
+                    profile,
+                    slip_m: slip,
+                    taper,
+                }),
+            ),
         })
     }
 }

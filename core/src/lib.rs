@@ -35,8 +35,10 @@
 
 pub mod baseline;
 pub mod column;
+pub mod compaction;
 mod error;
 pub mod event;
+pub mod fault;
 pub mod file;
 #[cfg(feature = "gpu")]
 pub mod gpu;

@@ -124,12 +124,25 @@ pub struct Material {
     pub lithology: Lithology,
     /// Layers whose materials share a group draw no separator line between them.
     pub group: Option<String>,
+    /// Athy's compaction parameters `[phi0, c per km]`, instead of the lithology's defaults
+    /// ([`crate::compaction::default_athy`]).
+    pub athy: Option<[f64; 2]>,
 }
 
 impl Material {
     /// True for water, which deposits sink beneath.
     pub fn is_water(&self) -> bool {
         self.lithology == Lithology::Water
+    }
+
+    /// How the material compacts, if it does.
+    pub fn compaction(&self) -> Option<crate::compaction::Athy> {
+        if self.is_water() {
+            return None;
+        }
+        self.athy
+            .or_else(|| crate::compaction::default_athy(self.lithology))
+            .and_then(crate::compaction::Athy::from_pair)
     }
 }
 

@@ -7,11 +7,13 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use crate::column::{Column, Interval, LayerId, with_bottoms};
+use crate::compaction::{Athy, Compaction, CompactionMode};
 use crate::error::Error;
 use crate::event::EventUid;
 use crate::grid::{Grid, TileId, TileSet};
-use crate::imprint::{Prepared, Scratch, Shape};
+use crate::imprint::{Prepared, PreparedFault, Scratch, Shape};
 use crate::scene::Scene;
+use crate::stroke::Rect;
 
 /// The evaluated columns of one tile, row-major, in compressed form.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -46,6 +48,19 @@ pub struct UpdateStats {
 pub(crate) struct Plan {
     pub(crate) scene: Scene,
     pub(crate) prepared: Vec<Arc<Prepared>>,
+    /// The compaction setting (when on) and how each layer compacts.
+    pub(crate) compaction: Option<(Compaction, HashMap<LayerId, Athy>)>,
+}
+
+/// The compaction setting when it does something, with each layer's parameters.
+fn compaction_plan(scene: &Scene) -> Option<(Compaction, HashMap<LayerId, Athy>)> {
+    let setting = scene.compaction.filter(|c| c.strength > 0.0)?;
+    let layers = scene
+        .layers()
+        .into_iter()
+        .filter_map(|l| scene.material(l.material).compaction().map(|a| (l.id, a)))
+        .collect();
+    Some((setting, layers))
 }
 
 /// What a new scene changes.
@@ -65,7 +80,12 @@ impl Plan {
             .par_iter()
             .map(|e| Arc::new(Prepared::new(e, &scene.materials, &scene.grid)))
             .collect();
-        Ok(Plan { scene, prepared })
+        let compaction = compaction_plan(&scene);
+        Ok(Plan {
+            scene,
+            prepared,
+            compaction,
+        })
     }
 
     /// Takes an edited scene and returns the tiles the difference can change: the old and new
@@ -81,7 +101,16 @@ impl Plan {
             .iter()
             .zip(&scene.materials)
             .any(|(a, b)| a.is_water() != b.is_water());
-        if scene.grid != self.scene.grid || water_changed {
+        // So is how layers compact, when compaction is on.
+        let compaction_changed = scene.compaction != self.scene.compaction
+            || (scene.compaction.is_some()
+                && self
+                    .scene
+                    .materials
+                    .iter()
+                    .zip(&scene.materials)
+                    .any(|(a, b)| a.compaction() != b.compaction()));
+        if scene.grid != self.scene.grid || water_changed || compaction_changed {
             let regrid = scene.grid != self.scene.grid;
             *self = Plan::new(scene)?;
             return Ok(Change {
@@ -110,7 +139,8 @@ impl Plan {
             let p = match old_event {
                 Some((_, e, p)) if e == event => Arc::clone(p),
                 Some((_, _, p)) => {
-                    let fresh = Arc::new(Prepared::new(event, &scene.materials, &grid));
+                    let fresh =
+                        Arc::new(Prepared::reusing(event, &scene.materials, &grid, Some(p)));
                     dirty.union_with(&Prepared::changed_tiles(&grid, p, &fresh));
                     fresh
                 }
@@ -143,6 +173,7 @@ impl Plan {
                 dirty.union_with(&prepared[new_index].influence(&grid));
             }
         }
+        self.compaction = compaction_plan(&scene);
         self.scene = scene;
         self.prepared = prepared;
         Ok(Change {
@@ -160,6 +191,9 @@ impl Plan {
 pub struct Model {
     plan: Plan,
     tiles: Vec<TileData>,
+    /// Per fault (in time order, by uid), every tile's columns just before the fault: what its
+    /// hanging wall is taken from.
+    stages: Vec<(EventUid, Vec<TileData>)>,
     last: UpdateStats,
     last_dirty: TileSet,
 }
@@ -176,6 +210,7 @@ struct Worker {
     columns: Vec<Column>,
     values: Vec<f64>,
     scratch: Scratch,
+    thickness: Vec<f64>,
 }
 
 impl Model {
@@ -187,6 +222,7 @@ impl Model {
             last_dirty: TileSet::all(&plan.scene.grid),
             plan,
             tiles: vec![TileData::default(); count],
+            stages: Vec::new(),
             last: UpdateStats {
                 evaluated_tiles: 0,
                 total_tiles: count,
@@ -224,6 +260,7 @@ impl Model {
         let change = self.plan.update(scene)?;
         if change.regrid {
             self.tiles = vec![TileData::default(); self.plan.scene.grid.tile_count()];
+            self.stages.clear();
         }
         self.evaluate(&change.dirty);
         Ok(self.last)
@@ -232,20 +269,74 @@ impl Model {
     fn evaluate(&mut self, dirty: &TileSet) {
         let grid = self.plan.scene.grid;
         let prepared = &self.plan.prepared;
-        let tiles: Vec<TileId> = dirty.iter().collect();
-        let results: Vec<(TileId, TileData)> = tiles
-            .par_iter()
-            .map(|&tile| {
-                let data = WORKER.with_borrow_mut(|w| evaluate_tile(&grid, prepared, tile, w));
-                (tile, data)
-            })
+        // Faults split the events into stages: each stage starts from the columns the fault
+        // before it displaced.
+        let faults: Vec<usize> = prepared
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.fault.is_some())
+            .map(|(k, _)| k)
             .collect();
-        for (tile, data) in results {
-            self.tiles[tile.0 as usize] = data;
+        let uids: Vec<EventUid> = faults
+            .iter()
+            .map(|&k| self.plan.scene.events[k].uid)
+            .collect();
+        let mut dirty = dirty.clone();
+        let same_faults = self.stages.len() == uids.len()
+            && self.stages.iter().zip(&uids).all(|((u, _), v)| u == v);
+        if !same_faults {
+            let count = grid.tile_count();
+            self.stages = uids
+                .iter()
+                .map(|&u| (u, vec![TileData::default(); count]))
+                .collect();
+            dirty = TileSet::all(&grid);
+        }
+        let compaction = self.plan.compaction.as_ref();
+        for stage in 0..=faults.len() {
+            let first = if stage == 0 { 0 } else { faults[stage - 1] + 1 };
+            let end = faults.get(stage).copied().unwrap_or(prepared.len());
+            let before = match stage.checked_sub(1) {
+                Some(s) => {
+                    let fault = prepared[faults[s]].fault.as_ref();
+                    if let Some(f) = fault {
+                        dirty.union_with(&reads_from(&grid, f, &dirty));
+                    }
+                    fault.map(|f| (f, self.stages[s].1.as_slice()))
+                }
+                None => None,
+            };
+            let last = stage == faults.len();
+            let events = &prepared[first..end];
+            let tiles: Vec<TileId> = dirty.iter().collect();
+            let results: Vec<(TileId, TileData)> = tiles
+                .par_iter()
+                .map(|&tile| {
+                    let data = WORKER.with_borrow_mut(|w| {
+                        let start = Start { before, tile };
+                        evaluate_tile(
+                            &grid,
+                            events,
+                            start,
+                            last.then_some(compaction).flatten(),
+                            w,
+                        )
+                    });
+                    (tile, data)
+                })
+                .collect();
+            let target = if last {
+                &mut self.tiles
+            } else {
+                &mut self.stages[stage].1
+            };
+            for (tile, data) in results {
+                target[tile.0 as usize] = data;
+            }
         }
         self.last_dirty = dirty.clone();
         self.last = UpdateStats {
-            evaluated_tiles: tiles.len(),
+            evaluated_tiles: dirty.count(),
             total_tiles: grid.tile_count(),
         };
     }
@@ -306,7 +397,12 @@ impl Model {
 
     /// Bytes held by the evaluated columns.
     pub fn heap_bytes(&self) -> usize {
-        self.tiles.iter().map(TileData::heap_bytes).sum()
+        let stages: usize = self
+            .stages
+            .iter()
+            .flat_map(|(_, s)| s.iter().map(TileData::heap_bytes))
+            .sum();
+        self.tiles.iter().map(TileData::heap_bytes).sum::<usize>() + stages
     }
 
     /// The relative value event `index` (step `step`) imprints at a map point, computed from
@@ -321,14 +417,77 @@ impl Model {
     }
 }
 
-/// Evaluates one tile, imprint by imprint in time order: the imprint's relative values over
-/// the tile (Paper B's relative layer, restricted to the tile), then applied to each column.
+/// Where a tile's evaluation starts: empty columns, or what a fault made of the columns
+/// before it.
+#[derive(Clone, Copy)]
+struct Start<'a> {
+    before: Option<(&'a PreparedFault, &'a [TileData])>,
+    tile: TileId,
+}
+
+/// The tiles a fault's output changes when its input changes in `dirty`: each dirty tile
+/// and the tiles its content slides to (anywhere between no slip and the full slip).
+fn reads_from(grid: &Grid, fault: &PreparedFault, dirty: &TileSet) -> TileSet {
+    let mut out = TileSet::empty(grid);
+    if fault.surface.is_inactive() {
+        return out;
+    }
+    let [vx, vy] = fault.surface.slip();
+    let [dx, dy] = grid.cell_size_m();
+    for tile in dirty.iter() {
+        let r = grid.tile_rect(tile);
+        let moved = Rect::new(
+            [r.min[0] + vx, r.min[1] + vy],
+            [r.max[0] + vx, r.max[1] + vy],
+        );
+        out.union_with(&grid.tiles_touching(&r.union(&moved).grown(dx.max(dy))));
+    }
+    out
+}
+
+/// The stored column `(i, j)` of a stage.
+fn stored<'a>(grid: &Grid, data: &'a [TileData], i: u32, j: u32) -> &'a [Interval] {
+    let (tile, local) = grid.tile_of(i, j);
+    data[tile.0 as usize].column(local)
+}
+
+/// Fills the tile's columns from the stage before a fault, displaced by it.
+fn displaced(
+    grid: &Grid,
+    fault: &PreparedFault,
+    pre: &[TileData],
+    tile: TileId,
+    columns: &mut [Column],
+) {
+    let cols = grid.tile_columns(tile);
+    let mut k = 0;
+    for j in cols.j0..cols.j1 {
+        for i in cols.i0..cols.i1 {
+            crate::fault::displace_column(
+                grid,
+                &fault.surface,
+                &fault.field,
+                i,
+                j,
+                |a, b| stored(grid, pre, a, b),
+                &mut columns[k],
+            );
+            k += 1;
+        }
+    }
+}
+
+/// Evaluates one tile over a run of events, imprint by imprint in time order: the imprint's
+/// relative values over the tile (Paper B's relative layer, restricted to the tile), then
+/// applied to each column; compacted at the end when asked.
 fn evaluate_tile(
     grid: &Grid,
     prepared: &[Arc<Prepared>],
-    tile: TileId,
+    start: Start<'_>,
+    compaction: Option<&(Compaction, HashMap<LayerId, Athy>)>,
     w: &mut Worker,
 ) -> TileData {
+    let tile = start.tile;
     let cols = grid.tile_columns(tile);
     let tile_rect = grid.tile_rect(tile);
     let n = cols.count();
@@ -337,8 +496,16 @@ fn evaluate_tile(
     }
     w.values.resize(n, 0.0);
     let columns = &mut w.columns[..n];
-    for c in columns.iter_mut() {
-        c.clear();
+    // Irreversible compaction records each column's burial before every erosion.
+    let track = compaction.filter(|(c, _)| c.mode == CompactionMode::Irreversible);
+    let athy = |id: LayerId| track.and_then(|(_, layers)| layers.get(&id).copied());
+    match start.before {
+        Some((fault, pre)) => displaced(grid, fault, pre, tile, columns),
+        None => {
+            for c in columns.iter_mut() {
+                c.clear();
+            }
+        }
     }
     for event in prepared {
         for imprint in &event.imprints {
@@ -354,10 +521,21 @@ fn evaluate_tile(
             if imprint.relative_values(grid, cols, &tile_rect, &mut w.values, &mut w.scratch) {
                 for (c, &v) in columns.iter_mut().zip(&w.values) {
                     if v != 0.0 {
+                        if v < 0.0
+                            && let Some((setting, _)) = track
+                        {
+                            c.record_burial(&athy, setting);
+                        }
                         c.apply(v, imprint.layer);
                     }
                 }
             }
+        }
+    }
+    if let Some((setting, layers)) = compaction {
+        let athy = |id: LayerId| layers.get(&id).copied();
+        for c in columns.iter_mut() {
+            c.compact(&athy, setting, &mut w.thickness);
         }
     }
     let mut data = TileData {

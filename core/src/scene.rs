@@ -4,8 +4,9 @@
 use serde::{Deserialize, Serialize};
 
 use crate::column::LayerId;
+use crate::compaction::Compaction;
 use crate::error::Error;
-use crate::event::{AreaParams, Event, EventKind, EventUid, RiverParams, SequenceTemplate};
+use crate::event::{AreaParams, Event, EventKind, EventUid, Fault, RiverParams, SequenceTemplate};
 use crate::grid::{Grid, MAX_COLUMNS};
 use crate::material::{Material, MaterialId, Rgb};
 use crate::stroke::Stroke;
@@ -22,6 +23,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// The events, oldest first.
     pub events: Vec<Event>,
+    /// Compaction of the sediments by burial (`None`: off).
+    pub compaction: Option<Compaction>,
 }
 
 /// What a layer is to the event that made it.
@@ -57,6 +60,7 @@ impl Scene {
             grid,
             materials,
             events: Vec::new(),
+            compaction: None,
         }
     }
 
@@ -103,6 +107,7 @@ impl Scene {
             grid: self.grid,
             materials: self.materials.clone(),
             events: self.events[..t.min(self.events.len())].to_vec(),
+            compaction: self.compaction,
         }
     }
 
@@ -155,7 +160,7 @@ impl Scene {
                         }
                     }
                 }
-                EventKind::Sea(_) => {}
+                EventKind::Sea(_) | EventKind::Fault(_) => {}
             }
         }
         out
@@ -179,6 +184,27 @@ impl Scene {
                     format!("opacity must be between 0 and 1, got {}", m.opacity),
                 ));
             }
+        }
+        for (i, m) in self.materials.iter().enumerate() {
+            if let Some([phi0, c]) = m.athy
+                && !(phi0.is_finite()
+                    && (0.0..0.95).contains(&phi0)
+                    && c.is_finite()
+                    && (0.0..=10.0).contains(&c))
+            {
+                return Err(invalid(
+                    format!("materials[{i}] ({:?})", m.name),
+                    format!("athy must be [phi0 in 0..0.95, c in 0..10 per km], got [{phi0}, {c}]"),
+                ));
+            }
+        }
+        if let Some(c) = &self.compaction
+            && !(c.strength.is_finite() && (0.0..=10.0).contains(&c.strength))
+        {
+            return Err(invalid(
+                "compaction",
+                format!("strength must be between 0 and 10, got {}", c.strength),
+            ));
         }
         for (i, e) in self.events.iter().enumerate() {
             if self.events[..i].iter().any(|o| o.uid == e.uid) {
@@ -245,7 +271,41 @@ impl Scene {
                 }
             }
             EventKind::Sea(s) => finite("level", s.level_m),
+            EventKind::Fault(f) => self.check_fault(f),
         }
+    }
+
+    fn check_fault(&self, f: &Fault) -> Result<(), String> {
+        check_open_curve("trace", &f.trace)?;
+        if f.profile.len() < 2 {
+            return Err(format!(
+                "a fault profile needs at least two points, got {}",
+                f.profile.len()
+            ));
+        }
+        for (k, p) in f.profile.iter().enumerate() {
+            if !(p[0].is_finite() && p[1].is_finite()) {
+                return Err(format!("profile[{k}] must be finite, got {p:?}"));
+            }
+            if k > 0 && p[0] <= f.profile[k - 1][0] {
+                return Err(format!(
+                    "profile distances must increase (the fault is a height field): profile[{k}] is at {} after {}",
+                    p[0],
+                    f.profile[k - 1][0]
+                ));
+            }
+        }
+        let [lx, ly, _] = self.grid.size_m;
+        for (k, v) in f.slip_m.iter().enumerate() {
+            finite(if k == 0 { "slip x" } else { "slip y" }, *v)?;
+        }
+        if f.slip_m[0].hypot(f.slip_m[1]) > lx.max(ly) {
+            return Err(format!(
+                "slip {:?} is longer than the box is wide",
+                f.slip_m
+            ));
+        }
+        Ok(())
     }
 
     fn check_material(&self, what: &str, id: MaterialId) -> Result<(), String> {
@@ -444,6 +504,7 @@ mod tests {
 
     pub(crate) fn sand() -> Material {
         Material {
+            athy: None,
             name: "sand".into(),
             color: Rgb([230, 195, 92]),
             opacity: 1.0,

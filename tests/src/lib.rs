@@ -6,8 +6,9 @@
 
 use std::path::PathBuf;
 
+use geosketch_core::compaction::{Compaction, CompactionMode};
 use geosketch_core::event::{
-    Area, AreaParams, EventKind, Layer, River, RiverParams, Sea, Sequence, SequenceTemplate,
+    Area, AreaParams, EventKind, Fault, Layer, River, RiverParams, Sea, Sequence, SequenceTemplate,
 };
 use geosketch_core::stroke::{Stroke, StrokePoint};
 use geosketch_core::{Grid, Lithology, Material, MaterialId, Rgb, Scene};
@@ -37,6 +38,7 @@ pub fn example_scenes() -> Vec<PathBuf> {
 /// The materials of generated scenes: three sediments and water.
 pub fn materials() -> Vec<Material> {
     let m = |name: &str, color: [u8; 3], lithology, opacity| Material {
+        athy: None,
         name: name.into(),
         color: Rgb(color),
         opacity,
@@ -67,6 +69,9 @@ pub enum EventSpec {
     Sequence(Vec<Vec<UnitPoint>>, u32, bool, f64, u32, bool),
     /// Sea level as a fraction of the box height.
     Sea(f64),
+    /// A fault: trace, profile `(distance, z)` as fractions of the box width and height,
+    /// slip as fractions of the box, taper.
+    Fault(Vec<UnitPoint>, Vec<(f64, f64)>, (f64, f64), bool),
 }
 
 fn arb_point() -> impl Strategy<Value = UnitPoint> {
@@ -79,6 +84,34 @@ fn arb_point() -> impl Strategy<Value = UnitPoint> {
 
 fn arb_path(min: usize, max: usize) -> impl Strategy<Value = Vec<UnitPoint>> {
     prop::collection::vec(arb_point(), min..=max)
+}
+
+/// A random fault: a trace across the box, a monotone-distance profile that may dip either
+/// way or bend (listric), a slip of up to a fifth of the box, tapered or not.
+pub fn arb_fault() -> impl Strategy<Value = EventSpec> {
+    (
+        arb_path(2, 5),
+        prop::collection::vec((0.02f64..0.4, -0.5f64..1.2), 2..=5),
+        (-0.2f64..0.2, -0.2f64..0.2),
+        any::<bool>(),
+    )
+        .prop_map(|(trace, steps, slip, taper)| {
+            // Distances from -0.5 of the box upwards in random steps.
+            let mut d = -0.5;
+            let profile = steps
+                .into_iter()
+                .map(|(step, z)| {
+                    d += step;
+                    (d, z)
+                })
+                .collect();
+            EventSpec::Fault(trace, profile, slip, taper)
+        })
+}
+
+/// A random event, faults included.
+pub fn arb_event_with_faults() -> impl Strategy<Value = EventSpec> {
+    prop_oneof![4 => arb_event(), 1 => arb_fault()]
 }
 
 /// A random event.
@@ -119,6 +152,35 @@ pub fn arb_grid() -> impl Strategy<Value = Grid> {
         .prop_map(|(nx, ny, lx, ly, lz)| Grid {
             columns: [nx, ny],
             size_m: [lx, ly, lz],
+        })
+}
+
+/// A random valid scene with faults among its events and, half the time, compaction.
+pub fn arb_scene_with_faults() -> impl Strategy<Value = Scene> {
+    (
+        arb_grid(),
+        prop::collection::vec(arb_event_with_faults(), 0..8),
+        prop_oneof![
+            Just(None),
+            (0.5f64..3.0, any::<bool>()).prop_map(|(strength, elastic)| Some(Compaction {
+                strength,
+                mode: if elastic {
+                    CompactionMode::Elastic
+                } else {
+                    CompactionMode::Irreversible
+                },
+            })),
+        ],
+    )
+        .prop_map(|(grid, specs, compaction)| {
+            let mut scene = Scene::new(grid, materials());
+            scene.compaction = compaction;
+            for spec in specs {
+                if let Some(kind) = spec.build(&grid) {
+                    scene.push(None, kind);
+                }
+            }
+            scene
         })
 }
 
@@ -238,6 +300,18 @@ impl EventSpec {
             EventSpec::Sea(level) => EventKind::Sea(Sea {
                 level_m: level * lz,
             }),
+            EventSpec::Fault(trace, profile, (sx, sy), taper) => {
+                let trace = stroke(grid, trace);
+                if !valid_open(&trace) {
+                    return None;
+                }
+                EventKind::Fault(Fault {
+                    trace,
+                    profile: profile.iter().map(|&(d, z)| [d * width, z * lz]).collect(),
+                    slip_m: [sx * grid.size_m[0], sy * grid.size_m[1]],
+                    taper: *taper,
+                })
+            }
         })
     }
 }
@@ -261,6 +335,15 @@ pub enum Edit {
     Scale(usize, f64),
     /// Turn a material into water or water into sandstone.
     ToggleWater(usize),
+}
+
+/// A random edit that may insert faults too.
+pub fn arb_edit_with_faults() -> impl Strategy<Value = Edit> {
+    prop_oneof![
+        1 => (any::<usize>(), arb_fault()).prop_map(|(i, e)| Edit::Insert(i, e)),
+        1 => (any::<usize>(), arb_fault()).prop_map(|(i, e)| Edit::Replace(i, e)),
+        6 => arb_edit(),
+    ]
 }
 
 /// A random edit.
@@ -324,6 +407,7 @@ pub fn apply_edit(scene: &mut Scene, edit: &Edit) {
                     nudge(&mut r.paths[k]);
                 }
                 EventKind::Area(a) => nudge(&mut a.contour),
+                EventKind::Fault(f) => nudge(&mut f.trace),
                 EventKind::Sequence(s) => {
                     let k = v % s.keys.len();
                     nudge(&mut s.keys[k]);
@@ -337,6 +421,9 @@ pub fn apply_edit(scene: &mut Scene, edit: &Edit) {
             EventKind::Area(a) => a.params.height_m *= f,
             EventKind::Sequence(s) => s.steps = ((f64::from(s.steps) * f) as u32).min(4),
             EventKind::Sea(s) => s.level_m *= f,
+            EventKind::Fault(fault) => {
+                fault.slip_m = [fault.slip_m[0] * f, fault.slip_m[1] * f];
+            }
         },
         Edit::ToggleWater(m) => {
             let len = scene.materials.len();

@@ -31,6 +31,21 @@ fn example_scenes_match_the_cpu() {
     let g = gpu();
     for path in example_scenes() {
         let scene = load_scene(&path).unwrap();
+        let unsupported = scene
+            .events
+            .iter()
+            .any(|e| matches!(e.kind, geosketch_core::EventKind::Fault(_)))
+            || scene.compaction.is_some();
+        if unsupported {
+            // Faults and compaction are evaluated on the CPU; the GPU engine says so.
+            match GpuEngine::new(&g.device, &g.queue, scene.clone()) {
+                Err(geosketch_core::Error::Gpu(reason)) => {
+                    assert!(reason.contains("does not evaluate"))
+                }
+                other => panic!("{}: {other:?}", path.display()),
+            }
+            continue;
+        }
         let engine = GpuEngine::new(&g.device, &g.queue, scene.clone()).unwrap();
         assert_eq!(
             engine.last_update().evaluated_tiles,

@@ -2,6 +2,7 @@
 
 use egui::{Color32, RichText, Ui, Vec2};
 use geosketch_core::event::SequenceTemplate;
+use geosketch_core::fault::{FaultKind, FaultSurface};
 use geosketch_core::{Event, EventKind, EventUid, MaterialId, Scene};
 use geosketch_input::{AreaMode, KindOverride, Tool};
 
@@ -38,7 +39,7 @@ pub fn event_material(kind: &EventKind) -> Option<MaterialId> {
             SequenceTemplate::River(p) => p.fill,
             SequenceTemplate::Area(a) => a.material.or(a.fill),
         },
-        EventKind::Sea(_) => None,
+        EventKind::Sea(_) | EventKind::Fault(_) => None,
     }
 }
 
@@ -54,6 +55,13 @@ pub fn event_kind_name(kind: &EventKind) -> &'static str {
             SequenceTemplate::Area(_) => "area sequence",
         },
         EventKind::Sea(_) => "sea level",
+        EventKind::Fault(f) => match geosketch_core::fault::FaultSurface::new(f).summary().kind {
+            FaultKind::Normal => "normal fault",
+            FaultKind::Reverse => "reverse fault",
+            FaultKind::Thrust => "thrust",
+            FaultKind::StrikeSlip => "strike-slip fault",
+            FaultKind::Inactive => "fault (no slip)",
+        },
     }
 }
 
@@ -78,13 +86,10 @@ pub fn tool_rail(ui: &mut Ui, app: &mut App) {
             ("Deposit", Tool::Area, Some(AreaMode::Deposit)),
             ("Erode", Tool::Area, Some(AreaMode::Erode)),
             ("Sequence", Tool::Sequence, None),
+            ("Fault", Tool::Fault, None),
             ("Navigate", Tool::Navigate, None),
-            ("", Tool::Auto, None),
         ];
         for (label, t, m) in entries {
-            if label.is_empty() {
-                continue;
-            }
             let selected = tool == t && m.is_none_or(|m| m == mode);
             let r = big_button(ui, RichText::new(label).size(15.0), selected)
                 .on_hover_text(tool_help(t, m));
@@ -94,6 +99,17 @@ pub fn tool_rail(ui: &mut Ui, app: &mut App) {
                     app.sketcher.set_area_mode(m);
                 }
             }
+        }
+        if tool == Tool::Fault {
+            let waiting = app.sketcher.context.fault_profile.is_some();
+            ui.label(
+                RichText::new(if waiting {
+                    "Now draw the trace on top"
+                } else {
+                    "Draw the profile on a side face"
+                })
+                .small(),
+            );
         }
         if tool == Tool::Sequence {
             ui.label(
@@ -123,7 +139,7 @@ fn tool_help(tool: Tool, mode: Option<AreaMode>) -> &'static str {
         (Tool::Area, _) => "A loop deposits a delta or mound",
         (Tool::Sequence, _) => "Draw key curves; a tap makes the sequence",
         (Tool::Navigate, _) => "Every stroke orbits the view",
-        _ => "",
+        (Tool::Fault, _) => "Draw the fault's profile on a side face, then its trace on top",
     }
 }
 
@@ -235,6 +251,18 @@ pub fn parameter_strip(ui: &mut Ui, app: &mut App) {
                 metres(ui, "River depth", &mut p.river_depth_m, 1.0..=100.0);
                 metres(ui, "Area height", &mut p.area_height_m, 1.0..=200.0);
             }
+            (Tool::Fault, _) => {
+                let reach = 0.3 * scene.grid.size_m[0].max(scene.grid.size_m[1]);
+                let name = ui.label("Slip (down the dip; negative: up)");
+                ui.add(
+                    egui::Slider::new(&mut p.fault_slip_m, -reach..=reach)
+                        .suffix(" m")
+                        .max_decimals(1)
+                        .clamping(egui::SliderClamping::Edits),
+                )
+                .labelled_by(name.id);
+                ui.checkbox(&mut p.fault_taper, "Dies out at the ends");
+            }
             _ => {
                 ui.label("Drag to orbit; two fingers pan and zoom; the wheel zooms.");
             }
@@ -325,6 +353,44 @@ fn selected_parameters(ui: &mut Ui, app: &mut App, event: &Event) {
             if metres(ui, "Sea level", &mut s.level_m, 0.0..=top).changed() {
                 label = Some("sea level");
             }
+        }
+        EventKind::Fault(f) => {
+            // One slider for the slip along its direction (down the dip when there is none):
+            // positive is the sketched sense, negative the opposite; dragging it plays the
+            // fault.
+            let length = f.slip_m[0].hypot(f.slip_m[1]);
+            let dir = if length > 1e-9 {
+                [f.slip_m[0] / length, f.slip_m[1] / length]
+            } else {
+                FaultSurface::new(f).dip_direction()
+            };
+            let reach = 0.3 * scene.grid.size_m[0].max(scene.grid.size_m[1]);
+            let mut amount = length;
+            let name = ui.label("Slip");
+            if ui
+                .add(
+                    egui::Slider::new(&mut amount, -reach..=reach)
+                        .suffix(" m")
+                        .max_decimals(1)
+                        .clamping(egui::SliderClamping::Edits),
+                )
+                .labelled_by(name.id)
+                .changed()
+            {
+                f.slip_m = [dir[0] * amount, dir[1] * amount];
+                label = Some("slip");
+            }
+            if ui.checkbox(&mut f.taper, "Dies out at the ends").changed() {
+                label = Some("taper");
+            }
+            let sum = FaultSurface::new(f).summary();
+            ui.label(format!(
+                "{}, dip {:.0} deg, throw {:+.1} m, heave {:.1} m",
+                sum.kind.name(),
+                sum.dip_deg,
+                sum.throw_m,
+                sum.heave_m
+            ));
         }
     }
     if let Some(label) = label {

@@ -26,10 +26,32 @@ pub struct GpuEngine {
     relaid: bool,
 }
 
+/// The GPU engine does not evaluate faults or compaction yet: such scenes are an error
+/// ([`Error::Gpu`]), and the caller evaluates them on the CPU.
+fn unsupported(scene: &Scene) -> Result<(), Error> {
+    let faults = scene
+        .events
+        .iter()
+        .any(|e| matches!(e.kind, crate::event::EventKind::Fault(_)));
+    let compaction = scene.compaction.is_some_and(|c| c.strength > 0.0);
+    if faults || compaction {
+        return Err(Error::Gpu(format!(
+            "the GPU engine does not evaluate {} yet",
+            match (faults, compaction) {
+                (true, true) => "faults and compaction",
+                (true, false) => "faults",
+                _ => "compaction",
+            }
+        )));
+    }
+    Ok(())
+}
+
 impl GpuEngine {
     /// Creates the pipeline (inside a validation error scope, so an unsuitable device is an
     /// error here rather than later) and evaluates every tile of `scene`.
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, scene: Scene) -> Result<Self, Error> {
+        unsupported(&scene)?;
         let plan = Plan::new(scene)?;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -124,6 +146,7 @@ impl GpuEngine {
     /// of them when the grid changed or a tile outgrew its room). On error the engine keeps
     /// its scene.
     pub fn update(&mut self, scene: Scene) -> Result<UpdateStats, Error> {
+        unsupported(&scene)?;
         let mut plan = self.plan.clone();
         let change = plan.update(scene)?;
         let needs = tile_needs(&plan);
