@@ -515,3 +515,82 @@ fn dragging_a_row_changes_the_time_order_and_a_handle_moves_a_cut() {
     // The handle moves the view, not the scene: nothing to undo.
     assert_eq!(h.state().doc.undo_label(), Some("move earlier"));
 }
+
+/// Where a world point is in the view, as fractions of its width and height.
+fn on_screen(h: &Harness<'static, App>, world: [f64; 3]) -> [f32; 2] {
+    let f = h.state().shown.as_ref().unwrap().project(world).unwrap();
+    [f[0] as f32, f[1] as f32]
+}
+
+#[test]
+fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() {
+    let mut scene = empty_scene();
+    for (t, m) in [(60.0, 0), (40.0, 1), (40.0, 2)] {
+        scene.push(
+            None,
+            EventKind::Layer(geosketch_core::event::Layer {
+                thickness_m: t,
+                material: geosketch_core::MaterialId(m),
+            }),
+        );
+    }
+    let mut h = harness(app(scene, true));
+    settle(&mut h);
+    h.get_by_label("Fault").click();
+    h.run_steps(2);
+    let (origin, size) = view_origin(&mut h);
+    // The profile on the south face: from the top (140 m) at x = 420 down to 10 m at x = 560.
+    let profile: Vec<[f32; 2]> = (0..=30)
+        .map(|k| {
+            let t = f64::from(k) / 30.0;
+            on_screen(&h, [420.0 + 140.0 * t, 0.0, 136.0 - 126.0 * t])
+        })
+        .collect();
+    pen_stroke(&mut h, origin, size, &profile);
+    assert!(
+        h.state().sketcher.context.fault_profile.is_some(),
+        "the profile waits for its trace"
+    );
+    h.run_steps(60);
+    // The trace on top, south to north through the middle.
+    let trace: Vec<[f32; 2]> = (0..=30)
+        .map(|k| on_screen(&h, [500.0, 150.0 + 700.0 * f64::from(k) / 30.0, 140.0]))
+        .collect();
+    pen_stroke(&mut h, origin, size, &trace);
+    let scene = h.state().doc.scene().clone();
+    let Some(EventKind::Fault(fault)) = scene.events.last().map(|e| &e.kind) else {
+        panic!("no fault: {:?}", scene.events.last());
+    };
+    assert!(fault.profile.len() >= 2);
+    assert!(fault.profile.windows(2).all(|w| w[1][0] > w[0][0]));
+    let summary = geosketch_core::fault::FaultSurface::new(fault).summary();
+    assert_eq!(summary.kind.name(), "normal", "{summary:?}");
+    assert!((summary.heave_m - 40.0).abs() < 1e-6);
+    // Its row selects it; the strip names it and offers the slip.
+    let uid = scene.events.last().unwrap().uid;
+    h.state_mut().select(Some(uid));
+    h.run_steps(2);
+    h.get_by_label_contains("normal, dip");
+    // Playing the slip as the slider does, through zero to up the dip: each step
+    // re-evaluates and redraws.
+    let n = fault.slip_m[0].hypot(fault.slip_m[1]);
+    let dir = [fault.slip_m[0] / n, fault.slip_m[1] / n];
+    for slip in [20.0, 0.0, -20.0, -60.0] {
+        h.state_mut().edit_event(uid, "slip", |k| {
+            if let EventKind::Fault(f) = k {
+                f.slip_m = [dir[0] * slip, dir[1] * slip];
+            }
+        });
+        settle(&mut h);
+    }
+    let scene = h.state().doc.scene();
+    let Some(EventKind::Fault(fault)) = scene.events.last().map(|e| &e.kind) else {
+        panic!();
+    };
+    let summary = geosketch_core::fault::FaultSurface::new(fault).summary();
+    // Up a 43-degree dip: a thrust, the hanging wall raised.
+    assert_eq!(summary.kind.name(), "thrust", "{summary:?}");
+    assert!(summary.throw_m > 0.0);
+    assert_eq!(h.state().doc.undo_label(), Some("slip"));
+    h.snapshot_options("fault", &tolerant());
+}

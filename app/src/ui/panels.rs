@@ -100,31 +100,6 @@ pub fn tool_rail(ui: &mut Ui, app: &mut App) {
                 }
             }
         }
-        if tool == Tool::Fault {
-            let waiting = app.sketcher.context.fault_profile.is_some();
-            ui.label(
-                RichText::new(if waiting {
-                    "Now draw the trace on top"
-                } else {
-                    "Draw the profile on a side face"
-                })
-                .small(),
-            );
-        }
-        if tool == Tool::Sequence {
-            ui.label(
-                RichText::new(format!(
-                    "{} key{} drawn; tap to finish",
-                    app.sketcher.sequence_keys(),
-                    if app.sketcher.sequence_keys() == 1 {
-                        ""
-                    } else {
-                        "s"
-                    }
-                ))
-                .small(),
-            );
-        }
     });
 }
 
@@ -212,6 +187,8 @@ pub fn parameter_strip(ui: &mut Ui, app: &mut App) {
             return;
         }
         let scene = app.doc.scene().clone();
+        let keys = app.sketcher.sequence_keys();
+        let waiting = app.sketcher.context.fault_profile.is_some();
         let p = &mut app.sketcher.params;
         match (app.sketcher.context.tool, app.sketcher.context.area_mode) {
             (Tool::Layer, _) => {
@@ -237,6 +214,13 @@ pub fn parameter_strip(ui: &mut Ui, app: &mut App) {
                 }
             }
             (Tool::Sequence, _) => {
+                ui.label(
+                    RichText::new(format!(
+                        "{keys} key curve{} drawn; tap to make the sequence.",
+                        if keys == 1 { "" } else { "s" }
+                    ))
+                    .strong(),
+                );
                 ui.add(
                     egui::Slider::new(&mut p.sequence_steps, 0..=20)
                         .text("steps between keys")
@@ -252,6 +236,14 @@ pub fn parameter_strip(ui: &mut Ui, app: &mut App) {
                 metres(ui, "Area height", &mut p.area_height_m, 1.0..=200.0);
             }
             (Tool::Fault, _) => {
+                ui.label(
+                    RichText::new(if waiting {
+                        "Now draw the fault's trace on the top."
+                    } else {
+                        "Draw the fault's profile on a side face, then its trace on the top."
+                    })
+                    .strong(),
+                );
                 let reach = 0.3 * scene.grid.size_m[0].max(scene.grid.size_m[1]);
                 let name = ui.label("Slip (down the dip; negative: up)");
                 ui.add(
@@ -441,6 +433,13 @@ pub fn layers_panel(ui: &mut Ui, app: &mut App) {
                             None => match &event.kind {
                                 EventKind::River(_) => "river · open channel".to_string(),
                                 EventKind::Sea(s) => format!("sea level at {:.0} m", s.level_m),
+                                EventKind::Fault(f) => {
+                                    let sum = FaultSurface::new(f).summary();
+                                    format!(
+                                        "dip {:.0} deg · throw {:+.0} m",
+                                        sum.dip_deg, sum.throw_m
+                                    )
+                                }
                                 other => format!("{} · open", event_kind_name(other)),
                             },
                         };
@@ -520,7 +519,7 @@ pub fn layers_panel(ui: &mut Ui, app: &mut App) {
                             }
                         });
                     }
-                    if selected {
+                    if selected && event_material(&event.kind).is_some() {
                         ui.horizontal(|ui| {
                             let material_opacity = event_material(&event.kind)
                                 .and_then(|m| scene.materials.get(m.0 as usize))
