@@ -301,6 +301,89 @@ fn main() {
         extend_tiles[extend_tiles.len() / 2]
     );
 
+    // Faults: 50 constant layers and one fault, its slip moved by 5 m per update (the slip
+    // slider), against evaluating the faulted scene from scratch. Once with the fault after
+    // all the layers, once with it in the middle of them (the layers after it are evaluated
+    // again too).
+    let cake = |n: usize, fault_at: usize, slip: f64| {
+        let mut s = Scene::new(base.grid, base.materials.clone());
+        for k in 0..n {
+            if k == fault_at {
+                s.push(None, fault(slip));
+            }
+            s.push(
+                None,
+                EventKind::Layer(Layer {
+                    thickness_m: 4.0,
+                    material: MaterialId((k % 3) as u32),
+                }),
+            );
+        }
+        if fault_at >= n {
+            s.push(None, fault(slip));
+        }
+        s
+    };
+    let mut fault_figures = Vec::new();
+    for (name, at) in [("last", 50), ("middle", 25)] {
+        let a = cake(50, at, -40.0);
+        let b = cake(50, at, -45.0);
+        let full_fault = median(9, || {
+            black_box(Model::new(a.clone()).unwrap());
+        });
+        let mut model = Model::new(a.clone()).unwrap();
+        let mut flip = false;
+        let mut tiles = 0;
+        let slip = median(21, || {
+            flip = !flip;
+            tiles = model
+                .update(if flip { b.clone() } else { a.clone() })
+                .unwrap()
+                .evaluated_tiles;
+        });
+        // The incremental result is the full one.
+        let again = Model::new(if flip { b.clone() } else { a.clone() }).unwrap();
+        let agree = (0..512).all(|j| (0..512).all(|i| model.column(i, j) == again.column(i, j)));
+        println!(
+            "move the slip of a fault {name} among 50 layers by 5 m: {:.2} ms ({tiles} of {} tiles, from the fault on) against {:.2} ms full; identical: {agree}",
+            ms(slip),
+            base.grid.tile_count(),
+            ms(full_fault)
+        );
+        fault_figures.push((name, slip, full_fault));
+    }
+    println!(
+        "faults on the GPU adapter: not measured (the GPU engine does not evaluate faults yet; the app evaluates them on the CPU)"
+    );
+
+    // Compaction: the same 50 layers evaluated with and without it.
+    let plain = cake(50, usize::MAX, 0.0);
+    let plain = Scene {
+        events: plain.events[..50].to_vec(),
+        ..plain
+    };
+    let mut compacted = plain.clone();
+    compacted.compaction = Some(geosketch_core::compaction::Compaction {
+        strength: 1.0,
+        mode: geosketch_core::compaction::CompactionMode::Irreversible,
+    });
+    let without = median(9, || {
+        black_box(Model::new(plain.clone()).unwrap());
+    });
+    let with = median(9, || {
+        black_box(Model::new(compacted.clone()).unwrap());
+    });
+    let columns = (512 * 512) as f64;
+    let per_column_ns = (with.as_secs_f64() - without.as_secs_f64()).max(0.0) / columns
+        * 1e9
+        * rayon::current_num_threads() as f64;
+    println!(
+        "compaction of 50 layers: {:.2} ms with against {:.2} ms without; {:.0} ns per column on one thread",
+        ms(with),
+        ms(without),
+        per_column_ns
+    );
+
     // Peak memory: 1024 x 1024 with 100 events.
     let big = scene(1024, 100, 2);
     let before = CURRENT.load(Ordering::Relaxed);
@@ -327,4 +410,24 @@ fn main() {
     );
     println!("extend_ms: {:.3}", ms(extend));
     println!("peak_mem_mb: {:.1}", peak as f64 / 1e6);
+    for (name, slip, full_fault) in fault_figures {
+        println!("fault_{name}_full_ms: {:.2}", ms(full_fault));
+        println!("fault_{name}_slip_update_ms: {:.2}", ms(slip));
+        println!(
+            "fault_{name}_slip_ratio: {:.1}",
+            full_fault.as_secs_f64() / slip.as_secs_f64()
+        );
+    }
+    println!("compaction_ns_per_column: {per_column_ns:.0}");
+}
+
+/// A planar normal fault dipping south at 60 degrees through the middle of the 1 km box.
+fn fault(slip_y: f64) -> EventKind {
+    let k = 60f64.to_radians().tan();
+    EventKind::Fault(geosketch_core::event::Fault {
+        trace: Stroke::from_xy(&[[0.0, 500.0], [1000.0, 520.0]]),
+        profile: vec![[-2000.0, 150.0 + 2000.0 * k], [2000.0, 150.0 - 2000.0 * k]],
+        slip_m: [0.0, slip_y],
+        taper: false,
+    })
 }

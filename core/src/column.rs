@@ -286,9 +286,8 @@ impl Column {
         setting: &Compaction,
         thickness: &mut Vec<f64>,
     ) {
-        if setting.mode == CompactionMode::Irreversible {
-            self.record_burial(athy, setting);
-        }
+        // One pass does for the irreversible mode what recording the burial first and then
+        // compacting would: each slab's depth is the deeper of its record and now.
         let n = self.slabs.len();
         thickness.clear();
         thickness.resize(n, 0.0);

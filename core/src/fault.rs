@@ -112,6 +112,14 @@ impl FaultSurface {
             && self.taper == other.taper
     }
 
+    /// The steepest slope of the profile (metres of height per metre of distance).
+    pub fn max_slope(&self) -> f64 {
+        self.profile
+            .windows(2)
+            .map(|w| ((w[1][1] - w[0][1]) / (w[1][0] - w[0][0])).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// The slip at full strength.
     pub fn slip(&self) -> [f64; 2] {
         self.slip

@@ -69,6 +69,9 @@ pub(crate) struct Change {
     pub(crate) dirty: TileSet,
     /// The grid changed: every tile is new.
     pub(crate) regrid: bool,
+    /// Faults whose slip alone changed, with their slip before: the tiles they change are
+    /// found from the columns they displace (see [`hanging_tiles`]), not from the plan.
+    pub(crate) moved_faults: Vec<(EventUid, [f64; 2])>,
 }
 
 impl Plan {
@@ -116,6 +119,7 @@ impl Plan {
             return Ok(Change {
                 dirty: TileSet::all(&self.scene.grid),
                 regrid,
+                moved_faults: Vec::new(),
             });
         }
         let grid = scene.grid;
@@ -129,6 +133,7 @@ impl Plan {
             .collect();
 
         let mut dirty = TileSet::empty(&grid);
+        let mut moved_faults = Vec::new();
         let mut prepared = Vec::with_capacity(scene.events.len());
         // Old positions of the events that survive, in their new order.
         let mut survivors: Vec<(usize, usize)> = Vec::new();
@@ -141,7 +146,16 @@ impl Plan {
                 Some((_, _, p)) => {
                     let fresh =
                         Arc::new(Prepared::reusing(event, &scene.materials, &grid, Some(p)));
-                    dirty.union_with(&Prepared::changed_tiles(&grid, p, &fresh));
+                    match (&p.fault, &fresh.fault) {
+                        // The same surface with another slip: the model finds the tiles.
+                        (Some(old), Some(new))
+                            if Arc::ptr_eq(&old.field, &new.field)
+                                && old.surface.same_surface(&new.surface) =>
+                        {
+                            moved_faults.push((event.uid, old.surface.slip()));
+                        }
+                        _ => dirty.union_with(&Prepared::changed_tiles(&grid, p, &fresh)),
+                    }
                     fresh
                 }
                 None => {
@@ -179,6 +193,7 @@ impl Plan {
         Ok(Change {
             dirty,
             regrid: false,
+            moved_faults,
         })
     }
 }
@@ -229,7 +244,7 @@ impl Model {
             },
         };
         let all = TileSet::all(&model.plan.scene.grid);
-        model.evaluate(&all);
+        model.evaluate(&all, &[]);
         Ok(model)
     }
 
@@ -262,11 +277,11 @@ impl Model {
             self.tiles = vec![TileData::default(); self.plan.scene.grid.tile_count()];
             self.stages.clear();
         }
-        self.evaluate(&change.dirty);
+        self.evaluate(&change.dirty, &change.moved_faults);
         Ok(self.last)
     }
 
-    fn evaluate(&mut self, dirty: &TileSet) {
+    fn evaluate(&mut self, dirty: &TileSet, moved_faults: &[(EventUid, [f64; 2])]) {
         let grid = self.plan.scene.grid;
         let prepared = &self.plan.prepared;
         // Faults split the events into stages: each stage starts from the columns the fault
@@ -299,10 +314,14 @@ impl Model {
             let before = match stage.checked_sub(1) {
                 Some(s) => {
                     let fault = prepared[faults[s]].fault.as_ref();
+                    let pre = self.stages[s].1.as_slice();
                     if let Some(f) = fault {
                         dirty.union_with(&reads_from(&grid, f, &dirty));
+                        if let Some((_, old)) = moved_faults.iter().find(|(u, _)| *u == uids[s]) {
+                            dirty.union_with(&hanging_tiles(&grid, f, *old, pre));
+                        }
                     }
-                    fault.map(|f| (f, self.stages[s].1.as_slice()))
+                    fault.map(|f| (f, pre))
                 }
                 None => None,
             };
@@ -441,6 +460,91 @@ fn reads_from(grid: &Grid, fault: &PreparedFault, dirty: &TileSet) -> TileSet {
             [r.max[0] + vx, r.max[1] + vy],
         );
         out.union_with(&grid.tiles_touching(&r.union(&moved).grown(dx.max(dy))));
+    }
+    out
+}
+
+/// The tiles whose columns a fault moves with its slip now or with `old_slip`: all but those
+/// where the surface lies above every column of the stage before it, over the tile and
+/// everywhere its hanging wall could come from (there it displaces nothing).
+fn hanging_tiles(
+    grid: &Grid,
+    fault: &PreparedFault,
+    old_slip: [f64; 2],
+    pre: &[TileData],
+) -> TileSet {
+    let mut out = TileSet::empty(grid);
+    let highest = pre
+        .iter()
+        .flat_map(|t| {
+            t.offsets
+                .windows(2)
+                .filter(|w| w[1] > w[0])
+                .map(|w| t.intervals[w[1] as usize - 1].top)
+        })
+        .fold(0.0f32, f32::max);
+    let [nx, ny] = grid.columns;
+    let [dx, dy] = grid.cell_size_m();
+    let span = Rect::new(grid.column_center(0, 0), grid.column_center(nx - 1, ny - 1));
+    let new = fault.surface.slip();
+    for k in 0..grid.tile_count() {
+        let tile = TileId(k as u32);
+        let r = grid.tile_rect(tile);
+        let shifted = |v: [f64; 2]| {
+            Rect::new(
+                [r.min[0] - v[0], r.min[1] - v[1]],
+                [r.max[0] - v[0], r.max[1] - v[1]],
+            )
+        };
+        let footprint = r
+            .union(&shifted(new))
+            .union(&shifted(old_slip))
+            .grown(dx.max(dy));
+        // The surface at every column centre in the footprint.
+        let range = |lo: f64, hi: f64, d: f64, n: u32| {
+            let a = ((lo / d - 0.5).ceil().max(0.0) as u32).min(n);
+            let b = (((hi / d - 0.5).floor() + 1.0).max(0.0) as u32).min(n);
+            a..b
+        };
+        let mut lowest = f64::INFINITY;
+        for j in range(footprint.min[1], footprint.max[1], dy, ny) {
+            for i in range(footprint.min[0], footprint.max[0], dx, nx) {
+                lowest = lowest.min(f64::from(fault.field.elevation[(j * nx + i) as usize]));
+            }
+        }
+        // Beyond the column centres the hanging wall's source is taken from the surface
+        // itself: sample it there, a cell apart, with the steepest slope as margin.
+        let mut margin = 0.01;
+        let outside = footprint.min[0] < span.min[0]
+            || footprint.min[1] < span.min[1]
+            || footprint.max[0] > span.max[0]
+            || footprint.max[1] > span.max[1];
+        if outside {
+            margin += fault.surface.max_slope() * dx.hypot(dy);
+            let steps = |lo: f64, hi: f64, d: f64| ((hi - lo) / d).ceil().max(1.0) as u32;
+            let (sx, sy) = (
+                steps(footprint.min[0], footprint.max[0], dx),
+                steps(footprint.min[1], footprint.max[1], dy),
+            );
+            for b in 0..=sy {
+                for a in 0..=sx {
+                    let p = [
+                        footprint.min[0]
+                            + (footprint.max[0] - footprint.min[0]) * f64::from(a) / f64::from(sx),
+                        footprint.min[1]
+                            + (footprint.max[1] - footprint.min[1]) * f64::from(b) / f64::from(sy),
+                    ];
+                    let within = (span.min[0]..=span.max[0]).contains(&p[0])
+                        && (span.min[1]..=span.max[1]).contains(&p[1]);
+                    if !within {
+                        lowest = lowest.min(fault.surface.elevation(p));
+                    }
+                }
+            }
+        }
+        if lowest <= f64::from(highest) + margin {
+            out.insert(tile);
+        }
     }
     out
 }

@@ -433,3 +433,45 @@ fn compaction_strength_exaggerates_the_change() {
     // Twice the change per layer (a little less in all: each layer then lies shallower).
     assert!(d1 > 1.0 && d2 > 1.8 * d1 && d2 < 2.0 * d1, "{d1} {d2}");
 }
+
+#[test]
+fn moving_the_slip_updates_only_where_the_fault_displaces_and_matches_a_full_evaluation() {
+    let mut scene = layer_cake(&[40.0, 30.0, 50.0]);
+    scene.grid.columns = [128, 128];
+    scene.push(
+        None,
+        EventKind::Fault(fault(60.0, 1.5, 0.0, [0.0, -30.0], false)),
+    );
+    scene.push(
+        None,
+        EventKind::Layer(Layer {
+            thickness_m: 10.0,
+            material: MaterialId(3),
+        }),
+    );
+    let mut model = Model::new(scene.clone()).unwrap();
+    for slip in [-35.0, -10.0, 0.0, 25.0, -50.0] {
+        let index = scene.events.len() - 2;
+        if let EventKind::Fault(f) = &mut scene.events[index].kind {
+            f.slip_m = [0.0, slip];
+        }
+        let stats = model.update(scene.clone()).unwrap();
+        let full = Model::new(scene.clone()).unwrap();
+        for j in 0..128 {
+            for i in 0..128 {
+                assert_eq!(
+                    model.column(i, j),
+                    full.column(i, j),
+                    "slip {slip} at ({i}, {j})"
+                );
+            }
+        }
+        // North of the trace the surface is far above the 120 m of layers: nothing moves.
+        assert!(
+            stats.evaluated_tiles < stats.total_tiles,
+            "slip {slip}: {} of {} tiles",
+            stats.evaluated_tiles,
+            stats.total_tiles
+        );
+    }
+}
