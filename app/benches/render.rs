@@ -1,5 +1,5 @@
-//! `cargo bench -p geosketch --bench render`: renderer and GPU engine figures, each beside its
-//! baseline, on one adapter in one run. Ends with one `name: value` line per figure.
+//! `cargo bench -p geosketch --bench render`: renderer and GPU engine figures (frames, a river
+//! edit, a fault's slip, compaction), each beside its baseline, on one adapter in one run. Ends with one `name: value` line per figure.
 //!
 //! A plain harness: each figure is the median of a few runs timed with `Instant` around the
 //! GPU work and a wait for it to finish. Timings are printed, never asserted.
@@ -12,9 +12,12 @@ use std::time::{Duration, Instant};
 
 use geosketch::render::camera::{Camera, Preset};
 use geosketch::render::{RayStats, RenderSettings, Renderer, Traversal};
-use geosketch_core::EventKind;
+use geosketch_core::compaction::{Compaction, CompactionMode};
+use geosketch_core::event::{Fault, Layer};
 use geosketch_core::file::load_scene;
 use geosketch_core::gpu::GpuEngine;
+use geosketch_core::stroke::Stroke;
+use geosketch_core::{EventKind, Grid, MaterialId, Scene};
 use geosketch_platform::Gpu;
 
 fn median(runs: usize, mut f: impl FnMut()) -> Duration {
@@ -107,6 +110,86 @@ fn main() {
         ms(full)
     );
 
+    // Faults on the GPU: 512 x 512 columns, 50 constant layers and a fault after them, its
+    // slip moved by 5 m per update (the slip slider) against evaluating from scratch; and the
+    // cost of compaction, the same layers evaluated with and without it.
+    let cake = |slip_y: f64, fault: bool, compaction: bool| {
+        let mut s = Scene::new(
+            Grid {
+                columns: [512, 512],
+                size_m: [1000.0, 1000.0, 400.0],
+            },
+            scene.materials.clone(),
+        );
+        let materials = s.materials.len() as u32;
+        for k in 0..50u32 {
+            s.push(
+                None,
+                EventKind::Layer(Layer {
+                    thickness_m: 4.0,
+                    material: MaterialId(k % materials.min(3)),
+                }),
+            );
+        }
+        if fault {
+            let dip = 60f64.to_radians().tan();
+            s.push(
+                None,
+                EventKind::Fault(Fault {
+                    trace: Stroke::from_xy(&[[0.0, 500.0], [1000.0, 520.0]]),
+                    profile: vec![
+                        [-2000.0, 150.0 + 2000.0 * dip],
+                        [2000.0, 150.0 - 2000.0 * dip],
+                    ],
+                    slip_m: [0.0, slip_y],
+                    taper: false,
+                }),
+            );
+        }
+        s.compaction = compaction.then_some(Compaction {
+            strength: 1.0,
+            mode: CompactionMode::Irreversible,
+        });
+        s
+    };
+    let (a, b) = (cake(-40.0, true, false), cake(-45.0, true, false));
+    let full_fault = median(5, || {
+        let e = GpuEngine::new(&gpu.device, &gpu.queue, a.clone()).unwrap();
+        e.wait().unwrap();
+    });
+    let mut engine = GpuEngine::new(&gpu.device, &gpu.queue, a.clone()).unwrap();
+    let mut flip = false;
+    let mut fault_tiles = 0;
+    let slip = median(7, || {
+        flip = !flip;
+        fault_tiles = engine
+            .update(if flip { b.clone() } else { a.clone() })
+            .unwrap()
+            .evaluated_tiles;
+        engine.wait().unwrap();
+    });
+    println!(
+        "GPU engine: move the slip of a fault after 50 layers by 5 m {:.1} ms ({fault_tiles} of {} tiles) against a full evaluation {:.1} ms",
+        ms(slip),
+        a.grid.tile_count(),
+        ms(full_fault)
+    );
+    let evaluate = |s: &Scene| {
+        median(5, || {
+            let e = GpuEngine::new(&gpu.device, &gpu.queue, s.clone()).unwrap();
+            e.wait().unwrap();
+        })
+    };
+    let without = evaluate(&cake(0.0, false, false));
+    let with = evaluate(&cake(0.0, false, true));
+    let per_column_ns =
+        (with.as_secs_f64() - without.as_secs_f64()).max(0.0) / (512.0 * 512.0) * 1e9;
+    println!(
+        "GPU engine: 50 layers with compaction {:.1} ms against {:.1} ms without ({per_column_ns:.1} ns per column)",
+        ms(with),
+        ms(without)
+    );
+
     println!("frame_ms: {:.1}", ms(fast));
     println!("baseline_frame_ms: {:.1}", ms(slow));
     println!(
@@ -123,4 +206,11 @@ fn main() {
         "gpu_update_ratio: {:.1}",
         full.as_secs_f64() / incremental.as_secs_f64()
     );
+    println!("gpu_fault_full_ms: {:.1}", ms(full_fault));
+    println!("gpu_fault_slip_update_ms: {:.1}", ms(slip));
+    println!(
+        "gpu_fault_slip_ratio: {:.1}",
+        full_fault.as_secs_f64() / slip.as_secs_f64()
+    );
+    println!("gpu_compaction_ns_per_column: {per_column_ns:.1}");
 }

@@ -105,7 +105,7 @@ impl Engine {
         match self {
             Engine::Gpu(e) => match e.update(scene.clone()) {
                 Ok(stats) => Ok((stats, e.buffers_replaced())),
-                // What the GPU engine does not do (faults, compaction) goes to the CPU.
+                // What the GPU cannot hold (a buffer beyond its limits) goes to the CPU.
                 Err(geosketch_core::Error::Gpu(reason)) => {
                     announce_fallback(&format!("the GPU engine cannot run: {reason}"));
                     *self = Engine::new(gpu, scene, EngineChoice::Cpu)?;

@@ -352,9 +352,7 @@ fn main() {
         );
         fault_figures.push((name, slip, full_fault));
     }
-    println!(
-        "faults on the GPU adapter: not measured (the GPU engine does not evaluate faults yet; the app evaluates them on the CPU)"
-    );
+    println!("faults and compaction on the GPU adapter: cargo bench -p geosketch --bench render");
 
     // Compaction: the same 50 layers evaluated with and without it.
     let plain = cake(50, usize::MAX, 0.0);

@@ -135,7 +135,7 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
                 }
             }
             for (column, &r) in columns.iter_mut().zip(&relative) {
-                if r < 0.0
+                if r <= -crate::column::MIN_EFFECT_M
                     && let Some(setting) = &track
                 {
                     column.record_burial(&athy, setting);

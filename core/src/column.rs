@@ -62,6 +62,13 @@ pub fn with_bottoms(intervals: &[Interval]) -> impl Iterator<Item = (f32, &Inter
     })
 }
 
+/// The smallest relative value that deposits or erodes (0.1 mm): the feather edges of areas
+/// and rivers, thinner than this, leave no sliver. Where the floor is bare such a sliver would
+/// matter: under a fault raising the hanging wall from below the floor, the lowest layer
+/// continues downwards. The GPU engine's `f32` agrees with the CPU's `f64` far above this,
+/// and not near zero.
+pub const MIN_EFFECT_M: f64 = 1e-4;
+
 /// The layer an event step deposits or fills a column with, and whether it is water.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ColumnLayer {
@@ -147,9 +154,12 @@ impl Column {
     /// Applies an event's relative value `r` (items 2-5 of the column semantics): `r > 0`
     /// deposits `layer`; `r < 0` erodes `|r|` from the top down and then fills what was
     /// actually removed with `layer`, if the event has a fill. Returns the thickness eroded.
+    /// A value within [`MIN_EFFECT_M`] of zero does nothing.
     pub fn apply(&mut self, r: f64, layer: Option<ColumnLayer>) -> f64 {
         debug_assert!(!r.is_nan());
-        if r > 0.0 {
+        if r.abs() < MIN_EFFECT_M {
+            0.0
+        } else if r > 0.0 {
             if let Some(layer) = layer {
                 self.deposit(r, layer);
             }

@@ -316,6 +316,33 @@ impl FaultField {
     }
 }
 
+/// Where the faulted column `(i, j)` takes its hanging wall from: the column nearest to
+/// `p - V` (with the taper's share of the slip), and the surface at `p` and at that source
+/// point itself (between column centres, or computed where it lies beyond them, so that the
+/// throw is exact).
+pub(crate) fn source(
+    grid: &Grid,
+    surface: &FaultSurface,
+    field: &FaultField,
+    i: u32,
+    j: u32,
+) -> ([u32; 2], f64, f64) {
+    let [nx, ny] = grid.columns;
+    let [dx, dy] = grid.cell_size_m();
+    let [vx, vy] = surface.slip();
+    let idx = (j * nx + i) as usize;
+    let share = f64::from(field.taper[idx]);
+    let p = grid.column_center(i, j);
+    let q = [p[0] - vx * share, p[1] - vy * share];
+    let qi = ((q[0] / dx).floor().max(0.0) as u32).min(nx - 1);
+    let qj = ((q[1] / dy).floor().max(0.0) as u32).min(ny - 1);
+    let f_p = f64::from(field.elevation[idx]);
+    let f_q = field
+        .elevation_at(grid, q)
+        .unwrap_or_else(|| surface.elevation(q));
+    ([qi, qj], f_p, f_q)
+}
+
 /// Builds the faulted column `(i, j)` from the columns before the fault (`stored`).
 pub(crate) fn displace_column<'a>(
     grid: &Grid,
@@ -326,22 +353,7 @@ pub(crate) fn displace_column<'a>(
     stored: impl Fn(u32, u32) -> &'a [Interval],
     out: &mut Column,
 ) {
-    let [nx, ny] = grid.columns;
-    let [dx, dy] = grid.cell_size_m();
-    let [vx, vy] = surface.slip();
-    let idx = (j * nx + i) as usize;
-    let share = f64::from(field.taper[idx]);
-    // The source: the column nearest to p - V.
-    let p = grid.column_center(i, j);
-    let q = [p[0] - vx * share, p[1] - vy * share];
-    let qi = ((q[0] / dx).floor().max(0.0) as u32).min(nx - 1);
-    let qj = ((q[1] / dy).floor().max(0.0) as u32).min(ny - 1);
-    let f_p = f64::from(field.elevation[idx]);
-    // The surface at q itself (between column centres, or computed where q lies beyond
-    // them), so that the throw is exact.
-    let f_q = field
-        .elevation_at(grid, q)
-        .unwrap_or_else(|| surface.elevation(q));
+    let ([qi, qj], f_p, f_q) = source(grid, surface, field, i, j);
     displace(stored(i, j), stored(qi, qj), f_p, f_q, out);
 }
 

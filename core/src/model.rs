@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::column::{Column, Interval, LayerId, with_bottoms};
+use crate::column::{Column, Interval, LayerId, MIN_EFFECT_M, with_bottoms};
 use crate::compaction::{Athy, Compaction, CompactionMode};
 use crate::error::Error;
 use crate::event::EventUid;
@@ -318,7 +318,7 @@ impl Model {
                     if let Some(f) = fault {
                         dirty.union_with(&reads_from(&grid, f, &dirty));
                         if let Some((_, old)) = moved_faults.iter().find(|(u, _)| *u == uids[s]) {
-                            dirty.union_with(&hanging_tiles(&grid, f, *old, pre));
+                            dirty.union_with(&hanging_tiles(&grid, f, *old, highest_top(pre)));
                         }
                     }
                     fault.map(|f| (f, pre))
@@ -446,7 +446,7 @@ struct Start<'a> {
 
 /// The tiles a fault's output changes when its input changes in `dirty`: each dirty tile
 /// and the tiles its content slides to (anywhere between no slip and the full slip).
-fn reads_from(grid: &Grid, fault: &PreparedFault, dirty: &TileSet) -> TileSet {
+pub(crate) fn reads_from(grid: &Grid, fault: &PreparedFault, dirty: &TileSet) -> TileSet {
     let mut out = TileSet::empty(grid);
     if fault.surface.is_inactive() {
         return out;
@@ -464,25 +464,29 @@ fn reads_from(grid: &Grid, fault: &PreparedFault, dirty: &TileSet) -> TileSet {
     out
 }
 
-/// The tiles whose columns a fault moves with its slip now or with `old_slip`: all but those
-/// where the surface lies above every column of the stage before it, over the tile and
-/// everywhere its hanging wall could come from (there it displaces nothing).
-fn hanging_tiles(
-    grid: &Grid,
-    fault: &PreparedFault,
-    old_slip: [f64; 2],
-    pre: &[TileData],
-) -> TileSet {
-    let mut out = TileSet::empty(grid);
-    let highest = pre
-        .iter()
+/// The highest column top of a stage.
+fn highest_top(pre: &[TileData]) -> f32 {
+    pre.iter()
         .flat_map(|t| {
             t.offsets
                 .windows(2)
                 .filter(|w| w[1] > w[0])
                 .map(|w| t.intervals[w[1] as usize - 1].top)
         })
-        .fold(0.0f32, f32::max);
+        .fold(0.0f32, f32::max)
+}
+
+/// The tiles whose columns a fault moves with its slip now or with `old_slip`: all but those
+/// where the surface lies above `highest` (the highest column top of the stage before it),
+/// over the tile and everywhere its hanging wall could come from (there it displaces
+/// nothing).
+pub(crate) fn hanging_tiles(
+    grid: &Grid,
+    fault: &PreparedFault,
+    old_slip: [f64; 2],
+    highest: f32,
+) -> TileSet {
+    let mut out = TileSet::empty(grid);
     let [nx, ny] = grid.columns;
     let [dx, dy] = grid.cell_size_m();
     let span = Rect::new(grid.column_center(0, 0), grid.column_center(nx - 1, ny - 1));
@@ -624,7 +628,7 @@ fn evaluate_tile(
             }
             if imprint.relative_values(grid, cols, &tile_rect, &mut w.values, &mut w.scratch) {
                 for (c, &v) in columns.iter_mut().zip(&w.values) {
-                    if v != 0.0 {
+                    if v.abs() >= MIN_EFFECT_M {
                         if v < 0.0
                             && let Some((setting, _)) = track
                         {

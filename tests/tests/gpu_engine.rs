@@ -1,5 +1,6 @@
 //! The GPU engine against the CPU reference: every column within 1e-4 of the box height, on
-//! the example scenes and on random scenes and edits; and only dirty tiles are dispatched.
+//! the example scenes and on random scenes and edits (with faults and compaction too); and
+//! only dirty tiles are dispatched.
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -9,7 +10,10 @@
 use geosketch_core::file::load_scene;
 use geosketch_core::gpu::GpuEngine;
 use geosketch_core::{Model, Scene};
-use geosketch_tests::{apply_edit, arb_edit, arb_scene, columns_match, example_scenes, gpu};
+use geosketch_tests::{
+    apply_edit, arb_edit, arb_edit_with_faults, arb_scene, arb_scene_with_faults, columns_match,
+    example_scenes, gpu,
+};
 use proptest::prelude::*;
 
 /// Compares every column of the engine with the CPU model of the same scene.
@@ -31,21 +35,6 @@ fn example_scenes_match_the_cpu() {
     let g = gpu();
     for path in example_scenes() {
         let scene = load_scene(&path).unwrap();
-        let unsupported = scene
-            .events
-            .iter()
-            .any(|e| matches!(e.kind, geosketch_core::EventKind::Fault(_)))
-            || scene.compaction.is_some();
-        if unsupported {
-            // Faults and compaction are evaluated on the CPU; the GPU engine says so.
-            match GpuEngine::new(&g.device, &g.queue, scene.clone()) {
-                Err(geosketch_core::Error::Gpu(reason)) => {
-                    assert!(reason.contains("does not evaluate"))
-                }
-                other => panic!("{}: {other:?}", path.display()),
-            }
-            continue;
-        }
         let engine = GpuEngine::new(&g.device, &g.queue, scene.clone()).unwrap();
         assert_eq!(
             engine.last_update().evaluated_tiles,
@@ -81,6 +70,37 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// Random scenes with faults and compaction, and edits that add, delete and slide faults:
+    /// the engine dispatches every tile the CPU model re-evaluated (a slip change may take a
+    /// few more, where the GPU's and the CPU's highest tops round differently) and matches
+    /// a CPU evaluation from scratch.
+    #[test]
+    fn random_faulted_scenes_and_edits_match_the_cpu(
+        scene in arb_scene_with_faults(),
+        edits in prop::collection::vec(arb_edit_with_faults(), 1..4),
+    ) {
+        let g = gpu();
+        let mut engine = GpuEngine::new(&g.device, &g.queue, scene.clone()).unwrap();
+        let mut model = Model::new(scene.clone()).unwrap();
+        prop_assert!(parity(&engine, &scene).is_ok(), "{}", parity(&engine, &scene).unwrap_err());
+        let mut current = scene;
+        for edit in &edits {
+            apply_edit(&mut current, edit);
+            model.update(current.clone()).unwrap();
+            engine.update(current.clone()).unwrap();
+            if !engine.buffers_replaced() {
+                let missed = model.last_dirty().iter().filter(|t| !engine.last_dirty().contains(*t)).count();
+                prop_assert_eq!(missed, 0, "after {:?}", edit);
+            }
+            let check = parity(&engine, &current);
+            prop_assert!(check.is_ok(), "after {:?}: {}", edit, check.unwrap_err());
+        }
+    }
+}
+
 /// An edit far from most tiles dispatches only the tiles it dirties.
 #[test]
 fn an_edit_dispatches_only_dirty_tiles() {
@@ -100,4 +120,62 @@ fn an_edit_dispatches_only_dirty_tiles() {
     assert_eq!(gpu_stats.evaluated_tiles, cpu.evaluated_tiles);
     assert!(gpu_stats.evaluated_tiles < 256 / 4, "{gpu_stats:?}");
     parity(&engine, &scene).unwrap();
+}
+
+/// Irreversible compaction on the GPU remembers the deepest burial through an erosion, as the
+/// CPU does: 100 m of shale under 1000 m of sand, most of the sand then eroded.
+#[test]
+fn burial_survives_erosion_on_the_gpu() {
+    use geosketch_core::compaction::{Compaction, CompactionMode};
+    use geosketch_core::event::{Area, AreaParams, EventKind, Layer};
+    use geosketch_core::stroke::Stroke;
+    use geosketch_core::{Grid, MaterialId};
+    let g = gpu();
+    let shale_top = |mode| {
+        let mut scene = Scene::new(
+            Grid {
+                columns: [40, 40],
+                size_m: [1000.0, 1000.0, 2000.0],
+            },
+            geosketch_tests::materials(),
+        );
+        for (thickness_m, m) in [(100.0, 1), (1000.0, 0)] {
+            scene.push(
+                None,
+                EventKind::Layer(Layer {
+                    thickness_m,
+                    material: MaterialId(m),
+                }),
+            );
+        }
+        scene.push(
+            None,
+            EventKind::Area(Area {
+                contour: Stroke::from_xy(&[
+                    [-50_000.0, -50_000.0],
+                    [50_000.0, -50_000.0],
+                    [50_000.0, 50_000.0],
+                    [-50_000.0, 50_000.0],
+                ]),
+                params: AreaParams {
+                    height_m: -700.0,
+                    material: None,
+                    fill: None,
+                },
+            }),
+        );
+        scene.compaction = Some(Compaction {
+            strength: 1.0,
+            mode,
+        });
+        let engine = GpuEngine::new(&g.device, &g.queue, scene.clone()).unwrap();
+        parity(&engine, &scene).unwrap();
+        engine.read_columns().unwrap()[20 * 40 + 20][0].top
+    };
+    let kept = shale_top(CompactionMode::Irreversible);
+    let rebounded = shale_top(CompactionMode::Elastic);
+    assert!(
+        rebounded > kept + 5.0,
+        "irreversible {kept}, elastic {rebounded}"
+    );
 }

@@ -23,12 +23,11 @@ pub struct GpuColumns {
     intervals: wgpu::Buffer,
 }
 
-/// The most intervals each tile can hold after evaluating `plan`: one per imprint with a layer
-/// that reaches the tile (an imprint adds at most one interval to a column).
-pub(crate) fn tile_needs(plan: &Plan) -> Vec<u32> {
-    let grid = plan.scene.grid;
-    let mut needs = vec![0u32; grid.tile_count()];
-    for event in &plan.prepared {
+/// Per tile, how many intervals the imprints with a layer of `events` add at most to a column
+/// (an imprint adds at most one interval to a column).
+pub(crate) fn imprint_needs(plan: &Plan, events: std::ops::Range<usize>) -> Vec<u32> {
+    let mut needs = vec![0u32; plan.scene.grid.tile_count()];
+    for event in &plan.prepared[events] {
         for imprint in event.imprints.iter().filter(|i| i.layer.is_some()) {
             for tile in imprint.tiles.iter() {
                 needs[tile.0 as usize] += 1;
@@ -172,6 +171,11 @@ impl GpuColumns {
     /// The grid.
     pub fn grid(&self) -> &Grid {
         &self.grid
+    }
+
+    /// Interval slots in the buffer.
+    pub(crate) fn slot_count(&self) -> u64 {
+        self.intervals.size() / size_of::<GpuInterval>() as u64
     }
 
     /// Interval slots per column of each tile.

@@ -1,58 +1,67 @@
 //! The GPU engine: the CPU plans (which tiles an edit dirties, which segments matter for each
 //! tile), the GPU evaluates the columns of exactly those tiles.
 
+use rayon::prelude::*;
 use wgpu::util::DeviceExt as _;
 
+use crate::compaction::CompactionMode;
 use crate::error::Error;
-use crate::gpu::columns::{GpuColumns, read_buffer, tile_needs};
+use crate::event::EventUid;
+use crate::gpu::columns::{GpuColumns, imprint_needs, read_buffer};
 use crate::gpu::layout::{
-    EvalParams, GpuImprint, GpuInterval, GpuSegment, Job, NO_LAYER, TileJob, layer_key, to_gpu,
+    EVAL_BURIAL, EVAL_COMPACT, EVAL_DISPLACED, EVAL_ELASTIC, EvalParams, GpuAthy, GpuImprint,
+    GpuInterval, GpuSegment, GpuSource, Job, NO_LAYER, TileJob, column_slot, layer_key, to_gpu,
 };
-use crate::grid::{TileId, TileSet};
-use crate::imprint::Shape;
-use crate::model::{Plan, UpdateStats};
+use crate::grid::{TILE_SIZE, TileId, TileSet};
+use crate::imprint::{PreparedFault, Shape};
+use crate::model::{Plan, UpdateStats, hanging_tiles, reads_from};
 use crate::scene::Scene;
 
 /// Evaluates a scene's columns with compute shaders, tile by tile, incrementally.
+///
+/// Faults split the events into stages, as in the CPU [`crate::Model`]: the engine keeps, per
+/// fault, every column just before it in GPU buffers of its own, and a stage starts from the
+/// columns before its fault, displaced on the GPU.
 #[derive(Debug)]
 pub struct GpuEngine {
     device: wgpu::Device,
     queue: wgpu::Queue,
     plan: Plan,
     columns: GpuColumns,
+    /// Per fault (in time order, by uid), the columns just before it.
+    stages: Vec<(EventUid, GpuColumns)>,
+    /// Per interval slot of `columns`, the deepest burial (irreversible compaction) and
+    /// scratch space for compaction; present when the scene compacts.
+    burial: Option<wgpu::Buffer>,
+    /// Bound where a stage reads nothing (before the first fault) or writes no burial.
+    empty_read: wgpu::Buffer,
+    empty_write: wgpu::Buffer,
     pipeline: wgpu::ComputePipeline,
+    highest: wgpu::ComputePipeline,
+    counts: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
     last: UpdateStats,
+    last_dirty: TileSet,
     relaid: bool,
-}
-
-/// The GPU engine does not evaluate faults or compaction yet: such scenes are an error
-/// ([`Error::Gpu`]), and the caller evaluates them on the CPU.
-fn unsupported(scene: &Scene) -> Result<(), Error> {
-    let faults = scene
-        .events
-        .iter()
-        .any(|e| matches!(e.kind, crate::event::EventKind::Fault(_)));
-    let compaction = scene.compaction.is_some_and(|c| c.strength > 0.0);
-    if faults || compaction {
-        return Err(Error::Gpu(format!(
-            "the GPU engine does not evaluate {} yet",
-            match (faults, compaction) {
-                (true, true) => "faults and compaction",
-                (true, false) => "faults",
-                _ => "compaction",
-            }
-        )));
-    }
-    Ok(())
+    /// The last evaluation made the last stage's buffers anew.
+    grew: bool,
+    /// An update failed part way: the buffers may hold a mix of two scenes, so the next
+    /// update lays them out and evaluates everything.
+    stale: bool,
 }
 
 impl GpuEngine {
-    /// Creates the pipeline (inside a validation error scope, so an unsuitable device is an
+    /// Creates the pipelines (inside a validation error scope, so an unsuitable device is an
     /// error here rather than later) and evaluates every tile of `scene`.
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, scene: Scene) -> Result<Self, Error> {
-        unsupported(&scene)?;
         let plan = Plan::new(scene)?;
+        let needed = 14;
+        let offered = device.limits().max_storage_buffers_per_shader_stage;
+        if offered < needed {
+            return Err(Error::Gpu(format!(
+                "the GPU engine binds {needed} storage buffers, the device allows {offered}"
+            )));
+        }
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("evaluate.wgsl"),
@@ -80,6 +89,8 @@ impl GpuEngine {
         }];
         entries.extend((1..=7).map(|b| storage(b, true)));
         entries.extend([storage(8, false), storage(9, false)]);
+        entries.extend((10..=14).map(|b| storage(b, true)));
+        entries.push(storage(15, false));
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("evaluate"),
             entries: &entries,
@@ -97,28 +108,125 @@ impl GpuEngine {
             compilation_options: Default::default(),
             cache: None,
         });
+        let highest = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("highest top"),
+            layout: None,
+            module: &module,
+            entry_point: Some("highest_top"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let counts = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("displaced counts"),
+            layout: None,
+            module: &module,
+            entry_point: Some("displaced_counts"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!(
                 "the evaluation pipeline is invalid: {e}"
             )));
         }
-        let columns = GpuColumns::new(device, plan.scene.grid, &tile_needs(&plan))?;
+        let empty = |label: &str, usage: wgpu::BufferUsages| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: 64,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let grid = plan.scene.grid;
         let mut engine = Self {
             device: device.clone(),
             queue: queue.clone(),
+            columns: GpuColumns::new(device, grid, &vec![0; grid.tile_count()])?,
+            stages: Vec::new(),
+            burial: None,
+            empty_read: empty("nothing to read", wgpu::BufferUsages::STORAGE),
+            empty_write: empty("nothing to write", wgpu::BufferUsages::STORAGE),
             last: UpdateStats {
                 evaluated_tiles: 0,
-                total_tiles: plan.scene.grid.tile_count(),
+                total_tiles: grid.tile_count(),
             },
+            last_dirty: TileSet::all(&grid),
             plan,
-            columns,
             pipeline,
+            highest,
+            counts,
             layout,
             relaid: true,
+            grew: false,
+            stale: false,
         };
-        let all = TileSet::all(&engine.plan.scene.grid);
-        engine.evaluate(&all)?;
+        engine.lay_out()?;
+        let all = TileSet::all(&grid);
+        engine.evaluate(&all, &[])?;
         Ok(engine)
+    }
+
+    /// Makes every buffer anew for the plan: the first stage's with room for what its
+    /// imprints may add; those after a fault with no room yet, sized when the stage is
+    /// evaluated (from what the fault displaces).
+    fn lay_out(&mut self) -> Result<(), Error> {
+        let grid = self.plan.scene.grid;
+        let uids = self.fault_uids();
+        let first = imprint_needs(&self.plan, 0..self.first_fault());
+        let none = vec![0; grid.tile_count()];
+        let mut buffers = (0..=uids.len())
+            .map(|k| GpuColumns::new(&self.device, grid, if k == 0 { &first } else { &none }))
+            .collect::<Result<Vec<_>, Error>>()?;
+        let columns = buffers
+            .pop()
+            .ok_or_else(|| Error::Gpu("no buffers".into()))?;
+        self.burial = self.burial_for(&columns);
+        self.stages = uids.into_iter().zip(buffers).collect();
+        self.columns = columns;
+        Ok(())
+    }
+
+    /// The burial buffer for `columns`, when the scene compacts.
+    fn burial_for(&self, columns: &GpuColumns) -> Option<wgpu::Buffer> {
+        self.plan.compaction.as_ref().map(|_| {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("burial"),
+                size: columns.slot_count().max(1) * 4,
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            })
+        })
+    }
+
+    /// The index of the first fault event (the event count when there is none).
+    fn first_fault(&self) -> usize {
+        self.plan
+            .prepared
+            .iter()
+            .position(|p| p.fault.is_some())
+            .unwrap_or(self.plan.prepared.len())
+    }
+
+    /// The uids of the scene's faults, in time order.
+    fn fault_uids(&self) -> Vec<EventUid> {
+        self.plan
+            .scene
+            .events
+            .iter()
+            .zip(&self.plan.prepared)
+            .filter(|(_, p)| p.fault.is_some())
+            .map(|(e, _)| e.uid)
+            .collect()
+    }
+
+    /// True when the first stage's buffers have less room than its imprints may need, or
+    /// compaction was turned on or off (the stages after a fault are sized as they are
+    /// evaluated).
+    fn outgrown(&self) -> bool {
+        let needs = imprint_needs(&self.plan, 0..self.first_fault());
+        let first = self.stages.first().map_or(&self.columns, |(_, c)| c);
+        first.outgrown(&needs, &TileSet::all(&self.plan.scene.grid))
+            || self.plan.compaction.is_some() != self.burial.is_some()
     }
 
     /// The scene the engine evaluates.
@@ -131,9 +239,15 @@ impl GpuEngine {
         &self.columns
     }
 
-    /// What the last evaluation dispatched: `evaluated_tiles` counts the tiles sent to the GPU.
+    /// What the last evaluation dispatched: `evaluated_tiles` counts the tiles sent to the GPU
+    /// (in the last stage; earlier stages evaluate a subset of them).
     pub fn last_update(&self) -> UpdateStats {
         self.last
+    }
+
+    /// The tiles the last evaluation dispatched in its last stage.
+    pub fn last_dirty(&self) -> &TileSet {
+        &self.last_dirty
     }
 
     /// True when the last update made the column buffers anew (so that bind groups holding
@@ -143,22 +257,26 @@ impl GpuEngine {
     }
 
     /// Replaces the scene by an edited one and evaluates only the dirty tiles on the GPU (all
-    /// of them when the grid changed or a tile outgrew its room). On error the engine keeps
-    /// its scene.
+    /// of them when the grid or the faults changed or a tile outgrew its room). On error the
+    /// engine keeps its scene.
     pub fn update(&mut self, scene: Scene) -> Result<UpdateStats, Error> {
-        unsupported(&scene)?;
-        let mut plan = self.plan.clone();
-        let change = plan.update(scene)?;
-        let needs = tile_needs(&plan);
-        let mut dirty = change.dirty;
-        let relayout = change.regrid || self.columns.outgrown(&needs, &dirty);
-        if relayout {
-            self.columns = GpuColumns::new(&self.device, plan.scene.grid, &needs)?;
-            dirty = TileSet::all(&plan.scene.grid);
+        let previous = self.plan.clone();
+        let change = self.plan.update(scene)?;
+        let same_faults = self.stages.iter().map(|(u, _)| *u).eq(self.fault_uids());
+        let relayout = self.stale || change.regrid || !same_faults || self.outgrown();
+        let result = if relayout {
+            self.lay_out()
+                .and_then(|()| self.evaluate(&TileSet::all(&self.plan.scene.grid), &[]))
+        } else {
+            self.evaluate(&change.dirty, &change.moved_faults)
+        };
+        if let Err(e) = result {
+            self.plan = previous;
+            self.stale = true;
+            return Err(e);
         }
-        self.plan = plan;
-        self.relaid = relayout;
-        self.evaluate(&dirty)?;
+        self.stale = false;
+        self.relaid = relayout || self.grew;
         Ok(self.last)
     }
 
@@ -178,22 +296,29 @@ impl GpuEngine {
         self.columns.read(&self.device, &self.queue)
     }
 
-    fn evaluate(&mut self, dirty: &TileSet) -> Result<(), Error> {
+    /// The device-side counts of the last evaluation, read back (for tests).
+    pub fn read_counts(&self) -> Result<Vec<u32>, Error> {
+        read_buffer(&self.device, &self.queue, self.columns.counts())
+    }
+
+    /// Evaluates `dirty` stage by stage; the tiles a fault's output depends on join the dirty
+    /// set as in [`crate::Model`], so both evaluate the same tiles.
+    fn evaluate(
+        &mut self,
+        dirty: &TileSet,
+        moved_faults: &[(EventUid, [f64; 2])],
+    ) -> Result<(), Error> {
         let grid = self.plan.scene.grid;
-        // Every imprint of the scene, in time order.
+        let device = &self.device;
+        // Every imprint of the scene, in time order, with its event's index.
         let mut imprints: Vec<GpuImprint> = Vec::new();
         let mut segments: Vec<GpuSegment> = Vec::new();
         let mut edges: Vec<[f32; 4]> = Vec::new();
         let mut sources = Vec::new();
-        for event in &self.plan.prepared {
+        for (index, event) in self.plan.prepared.iter().enumerate() {
             for imprint in &event.imprints {
                 let key = match imprint.layer {
-                    Some(l) => layer_key(l.id, l.water).ok_or_else(|| {
-                        Error::Gpu(format!(
-                            "event uid {} is too large for the GPU",
-                            l.id.event.0
-                        ))
-                    })?,
+                    Some(l) => layer_key(l.id, l.water).ok_or_else(|| too_large(l.id.event))?,
                     None => NO_LAYER,
                 };
                 let gpu = match &imprint.shape {
@@ -241,63 +366,23 @@ impl GpuEngine {
                         }
                     }
                 };
-                sources.push(imprint);
+                sources.push((index, imprint));
                 imprints.push(gpu);
             }
         }
-        // The jobs of each dirty tile, with the segments culled for it on the CPU.
-        let mut tile_jobs: Vec<TileJob> = Vec::new();
-        let mut jobs: Vec<Job> = Vec::new();
-        let mut candidates: Vec<u32> = Vec::new();
-        let mut scratch = Vec::new();
-        for tile in dirty.iter() {
-            let rect = grid.tile_rect(tile);
-            let first_job = jobs.len() as u32;
-            for (index, imprint) in sources.iter().enumerate() {
-                if !imprint.tiles.contains(tile) {
-                    continue;
-                }
-                imprint.tile_candidates(&rect, &mut scratch);
-                if !matches!(imprint.shape, Shape::Constant(_)) && scratch.is_empty() {
-                    continue;
-                }
-                jobs.push(Job {
-                    imprint: index as u32,
-                    first: candidates.len() as u32,
-                    count: scratch.len() as u32,
+        // How each layer compacts, sorted by key for the shader's binary search.
+        let mut athy: Vec<GpuAthy> = Vec::new();
+        if let Some((_, layers)) = &self.plan.compaction {
+            for (id, a) in layers {
+                athy.push(GpuAthy {
+                    key: layer_key(*id, false).ok_or_else(|| too_large(id.event))?,
+                    phi0: to_gpu(a.phi0),
+                    c: to_gpu(a.c_per_m),
                     _pad: 0,
                 });
-                candidates.extend(scratch.iter().map(|&k| k as u32));
             }
-            tile_jobs.push(TileJob {
-                tile: tile.0,
-                first_job,
-                job_count: jobs.len() as u32 - first_job,
-                capacity: self.columns.capacity(TileId(tile.0)),
-            });
+            athy.sort_by_key(|a| a.key);
         }
-        self.last = UpdateStats {
-            evaluated_tiles: tile_jobs.len(),
-            total_tiles: grid.tile_count(),
-        };
-        if tile_jobs.is_empty() {
-            return Ok(());
-        }
-
-        let [dx, dy] = grid.cell_size_m();
-        let params = EvalParams {
-            columns: grid.columns,
-            tiles_x: grid.tiles()[0],
-            _pad: 0,
-            cell: [to_gpu(dx), to_gpu(dy)],
-            _pad2: [0.0; 2],
-        };
-        let device = &self.device;
-        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("evaluate params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
         let storage = |label: &str, bytes: &[u8]| {
             // Bindings may not be empty.
             let contents: &[u8] = if bytes.is_empty() { &[0; 64] } else { bytes };
@@ -310,38 +395,191 @@ impl GpuEngine {
         let b_imprints = storage("imprints", bytemuck::cast_slice(&imprints));
         let b_segments = storage("segments", bytemuck::cast_slice(&segments));
         let b_edges = storage("edges", bytemuck::cast_slice(&edges));
-        let b_tiles = storage("tile jobs", bytemuck::cast_slice(&tile_jobs));
-        let b_jobs = storage("jobs", bytemuck::cast_slice(&jobs));
-        let b_candidates = storage("candidates", bytemuck::cast_slice(&candidates));
-        let buffers = [
-            &uniform,
-            &b_imprints,
-            &b_segments,
-            &b_edges,
-            &b_tiles,
-            &b_jobs,
-            &b_candidates,
-            self.columns.starts(),
-            self.columns.counts(),
-            self.columns.intervals(),
-        ];
-        let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
+        let b_athy = storage("athy", bytemuck::cast_slice(&athy));
+
+        let faults: Vec<usize> = self
+            .plan
+            .prepared
             .iter()
             .enumerate()
-            .map(|(k, b)| wgpu::BindGroupEntry {
-                binding: k as u32,
-                resource: b.as_entire_binding(),
-            })
+            .filter(|(_, p)| p.fault.is_some())
+            .map(|(k, _)| k)
             .collect();
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("evaluate"),
-            layout: &self.layout,
-            entries: &entries,
-        });
+        let mut dirty = dirty.clone();
+        self.grew = false;
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("evaluate"),
         });
-        {
+        for stage in 0..=faults.len() {
+            let first = if stage == 0 { 0 } else { faults[stage - 1] + 1 };
+            let end = faults
+                .get(stage)
+                .copied()
+                .unwrap_or(self.plan.prepared.len());
+            let last = stage == faults.len();
+            let fault = match stage.checked_sub(1) {
+                Some(s) => {
+                    let f = self.plan.prepared[faults[s]]
+                        .fault
+                        .as_ref()
+                        .ok_or_else(|| Error::Gpu("a fault stage lost its fault".into()))?;
+                    dirty.union_with(&reads_from(&grid, f, &dirty));
+                    let uid = self.stages[s].0;
+                    if let Some((_, old)) = moved_faults.iter().find(|(u, _)| *u == uid) {
+                        // What the stage before holds decides which tiles the slip moves:
+                        // finish the work so far and read its highest top back.
+                        self.queue.submit([encoder.finish()]);
+                        encoder = device.create_command_encoder(&Default::default());
+                        let highest = self.highest_top(&self.stages[s].1)?;
+                        dirty.union_with(&hanging_tiles(&grid, f, *old, highest));
+                    }
+                    Some(f)
+                }
+                None => None,
+            };
+            // A stage after a fault: where each column takes its hanging wall from (32 x 32
+            // per tile), and room for what the fault gives it; with too little room the
+            // stage's buffers are made anew and every tile is evaluated from here on.
+            let mut tiles: Vec<TileId> = dirty.iter().collect();
+            let mut displaced = Vec::new();
+            if let (Some(f), Some(s), false) = (fault, stage.checked_sub(1), tiles.is_empty()) {
+                self.queue.submit([encoder.finish()]);
+                encoder = device.create_command_encoder(&Default::default());
+                let pre = &self.stages[s].1;
+                let adds = imprint_needs(&self.plan, first..end);
+                let target = if last {
+                    &self.columns
+                } else {
+                    &self.stages[stage].1
+                };
+                displaced = fault_sources(f, &grid, &tiles);
+                let mut most = self.displaced_counts(pre, &tiles, &displaced)?;
+                let fits = tiles
+                    .iter()
+                    .zip(&most)
+                    .all(|(t, m)| m + adds[t.0 as usize] <= target.capacity(*t));
+                if !fits {
+                    if tiles.len() < grid.tile_count() {
+                        tiles = TileSet::all(&grid).iter().collect();
+                        displaced = fault_sources(f, &grid, &tiles);
+                        most = self.displaced_counts(pre, &tiles, &displaced)?;
+                    }
+                    let needs: Vec<u32> = most.iter().zip(&adds).map(|(m, a)| m + a).collect();
+                    let columns = GpuColumns::new(device, grid, &needs)?;
+                    if last {
+                        self.burial = self.burial_for(&columns);
+                        self.columns = columns;
+                        self.grew = true;
+                    } else {
+                        self.stages[stage].1 = columns;
+                    }
+                    dirty = TileSet::all(&grid);
+                }
+            }
+            // The jobs of each dirty tile over this stage's events, with the segments culled
+            // for it on the CPU.
+            let target = if last {
+                &self.columns
+            } else {
+                &self.stages[stage].1
+            };
+            let mut tile_jobs: Vec<TileJob> = Vec::with_capacity(tiles.len());
+            let mut jobs: Vec<Job> = Vec::new();
+            let mut candidates: Vec<u32> = Vec::new();
+            let mut scratch = Vec::new();
+            for &tile in &tiles {
+                let rect = grid.tile_rect(tile);
+                let first_job = jobs.len() as u32;
+                for (index, &(event, imprint)) in sources.iter().enumerate() {
+                    if event < first || event >= end || !imprint.tiles.contains(tile) {
+                        continue;
+                    }
+                    imprint.tile_candidates(&rect, &mut scratch);
+                    if !matches!(imprint.shape, Shape::Constant(_)) && scratch.is_empty() {
+                        continue;
+                    }
+                    jobs.push(Job {
+                        imprint: index as u32,
+                        first: candidates.len() as u32,
+                        count: scratch.len() as u32,
+                        _pad: 0,
+                    });
+                    candidates.extend(scratch.iter().map(|&k| k as u32));
+                }
+                tile_jobs.push(TileJob {
+                    tile: tile.0,
+                    first_job,
+                    job_count: jobs.len() as u32 - first_job,
+                    capacity: target.capacity(tile),
+                });
+            }
+            if tile_jobs.is_empty() {
+                continue;
+            }
+            let mut flags = if fault.is_some() { EVAL_DISPLACED } else { 0 };
+            let mut strength = 0.0;
+            if last && let Some((setting, _)) = &self.plan.compaction {
+                strength = to_gpu(setting.strength);
+                flags |= EVAL_COMPACT
+                    | match setting.mode {
+                        CompactionMode::Irreversible => EVAL_BURIAL,
+                        CompactionMode::Elastic => EVAL_ELASTIC,
+                    };
+            }
+            let [dx, dy] = grid.cell_size_m();
+            let params = EvalParams {
+                columns: grid.columns,
+                tiles_x: grid.tiles()[0],
+                flags,
+                cell: [to_gpu(dx), to_gpu(dy)],
+                strength,
+                athy_count: athy.len() as u32,
+            };
+            let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("evaluate params"),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let b_tiles = storage("tile jobs", bytemuck::cast_slice(&tile_jobs));
+            let b_jobs = storage("jobs", bytemuck::cast_slice(&jobs));
+            let b_candidates = storage("candidates", bytemuck::cast_slice(&candidates));
+            let b_sources = storage("fault sources", bytemuck::cast_slice(&displaced));
+            let pre = stage.checked_sub(1).map(|s| &self.stages[s].1);
+            let burial = match (&self.burial, last) {
+                (Some(b), true) => b,
+                _ => &self.empty_write,
+            };
+            let buffers = [
+                &uniform,
+                &b_imprints,
+                &b_segments,
+                &b_edges,
+                &b_tiles,
+                &b_jobs,
+                &b_candidates,
+                target.starts(),
+                target.counts(),
+                target.intervals(),
+                pre.map_or(&self.empty_read, |p| p.starts()),
+                pre.map_or(&self.empty_read, |p| p.counts()),
+                pre.map_or(&self.empty_read, |p| p.intervals()),
+                &b_sources,
+                &b_athy,
+                burial,
+            ];
+            let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
+                .iter()
+                .enumerate()
+                .map(|(k, b)| wgpu::BindGroupEntry {
+                    binding: k as u32,
+                    resource: b.as_entire_binding(),
+                })
+                .collect();
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("evaluate"),
+                layout: &self.layout,
+                entries: &entries,
+            });
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("evaluate"),
                 timestamp_writes: None,
@@ -352,11 +590,189 @@ impl GpuEngine {
             pass.dispatch_workgroups(16, tile_jobs.len() as u32, 1);
         }
         self.queue.submit([encoder.finish()]);
+        self.last = UpdateStats {
+            evaluated_tiles: dirty.count(),
+            total_tiles: grid.tile_count(),
+        };
+        self.last_dirty = dirty;
         Ok(())
     }
 
-    /// The device-side counts of the last evaluation, read back (for tests).
-    pub fn read_counts(&self) -> Result<Vec<u32>, Error> {
-        read_buffer(&self.device, &self.queue, self.columns.counts())
+    /// Per tile of `tiles`, the most intervals the fault gives a column (from the columns
+    /// before it, `pre`, and the columns' sources), computed on the GPU and read back.
+    fn displaced_counts(
+        &self,
+        pre: &GpuColumns,
+        tiles: &[TileId],
+        sources: &[GpuSource],
+    ) -> Result<Vec<u32>, Error> {
+        let device = &self.device;
+        let grid = pre.grid();
+        let params = EvalParams {
+            columns: grid.columns,
+            tiles_x: grid.tiles()[0],
+            flags: 0,
+            cell: [0.0; 2],
+            strength: 0.0,
+            athy_count: 0,
+        };
+        let jobs: Vec<TileJob> = tiles
+            .iter()
+            .map(|t| TileJob {
+                tile: t.0,
+                first_job: 0,
+                job_count: 0,
+                capacity: 0,
+            })
+            .collect();
+        let init = |label: &str, contents: &[u8], usage| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            })
+        };
+        let uniform = init(
+            "displaced params",
+            bytemuck::bytes_of(&params),
+            wgpu::BufferUsages::UNIFORM,
+        );
+        let b_jobs = init(
+            "displaced tiles",
+            bytemuck::cast_slice(&jobs),
+            wgpu::BufferUsages::STORAGE,
+        );
+        let b_sources = init(
+            "displaced sources",
+            bytemuck::cast_slice(sources),
+            wgpu::BufferUsages::STORAGE,
+        );
+        let result = init(
+            "displaced counts",
+            &vec![0u8; tiles.len() * 4],
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        );
+        let buffers = [
+            (0, &uniform),
+            (4, &b_jobs),
+            (10, pre.starts()),
+            (11, pre.counts()),
+            (12, pre.intervals()),
+            (13, &b_sources),
+            (17, &result),
+        ];
+        let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
+            .iter()
+            .map(|&(binding, b)| wgpu::BindGroupEntry {
+                binding,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("displaced counts"),
+            layout: &self.counts.get_bind_group_layout(0),
+            entries: &entries,
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("displaced counts"),
+        });
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.counts);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups(16, tiles.len() as u32, 1);
+        }
+        self.queue.submit([encoder.finish()]);
+        read_buffer(device, &self.queue, &result)
     }
+
+    /// The highest column top in `columns`, computed on the GPU and read back.
+    fn highest_top(&self, columns: &GpuColumns) -> Result<f32, Error> {
+        let device = &self.device;
+        let grid = columns.grid();
+        let params = EvalParams {
+            columns: grid.columns,
+            tiles_x: grid.tiles()[0],
+            flags: 0,
+            cell: [0.0; 2],
+            strength: 0.0,
+            athy_count: 0,
+        };
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("highest params"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let result = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("highest top"),
+            contents: &[0; 4],
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("highest top"),
+            layout: &self.highest.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniform.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 7,
+                    resource: columns.starts().as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 8,
+                    resource: columns.counts().as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 9,
+                    resource: columns.intervals().as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 16,
+                    resource: result.as_entire_binding(),
+                },
+            ],
+        });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("highest top"),
+        });
+        {
+            let mut pass = encoder.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.highest);
+            pass.set_bind_group(0, &bind_group, &[]);
+            pass.dispatch_workgroups(grid.column_count().div_ceil(64) as u32, 1, 1);
+        }
+        self.queue.submit([encoder.finish()]);
+        let bits: Vec<u32> = read_buffer(device, &self.queue, &result)?;
+        Ok(f32::from_bits(bits.first().copied().unwrap_or(0)))
+    }
+}
+
+/// Where each column of `tiles` takes its hanging wall from, 32 x 32 per tile in order.
+fn fault_sources(f: &PreparedFault, grid: &crate::grid::Grid, tiles: &[TileId]) -> Vec<GpuSource> {
+    let per_tile = (TILE_SIZE * TILE_SIZE) as usize;
+    let mut out = vec![<GpuSource as bytemuck::Zeroable>::zeroed(); tiles.len() * per_tile];
+    out.par_chunks_mut(per_tile)
+        .zip(tiles)
+        .for_each(|(out, &tile)| {
+            let cols = grid.tile_columns(tile);
+            for j in cols.j0..cols.j1 {
+                for i in cols.i0..cols.i1 {
+                    let ([qi, qj], f_p, f_q) =
+                        crate::fault::source(grid, &f.surface, &f.field, i, j);
+                    out[((j - cols.j0) * TILE_SIZE + (i - cols.i0)) as usize] = GpuSource {
+                        source: column_slot(grid, qi, qj),
+                        f_p: to_gpu(f_p),
+                        f_q: to_gpu(f_q),
+                        _pad: 0,
+                    };
+                }
+            }
+        });
+    out
+}
+
+fn too_large(uid: EventUid) -> Error {
+    Error::Gpu(format!("event uid {} is too large for the GPU", uid.0))
 }

@@ -54,12 +54,53 @@ pub struct EvalParams {
     pub columns: [u32; 2],
     /// Tiles along x.
     pub tiles_x: u32,
-    /// Padding.
-    pub _pad: u32,
+    /// [`EVAL_DISPLACED`], [`EVAL_BURIAL`], [`EVAL_COMPACT`], [`EVAL_ELASTIC`].
+    pub flags: u32,
     /// Cell size in metres.
     pub cell: [f32; 2],
+    /// Compaction strength (0 off, 1 physical).
+    pub strength: f32,
+    /// Entries of the Athy table.
+    pub athy_count: u32,
+}
+
+/// [`EvalParams::flags`]: the stage starts from the columns before a fault, displaced by it.
+pub const EVAL_DISPLACED: u32 = 1;
+/// [`EvalParams::flags`]: record each column's burial before erosions (irreversible
+/// compaction).
+pub const EVAL_BURIAL: u32 = 2;
+/// [`EvalParams::flags`]: compact the columns after the stage's events.
+pub const EVAL_COMPACT: u32 = 4;
+/// [`EvalParams::flags`]: compaction follows the current burial, not the deepest.
+pub const EVAL_ELASTIC: u32 = 8;
+
+/// Where a faulted column takes its hanging wall from (one per column of a dispatched tile,
+/// 32 x 32 per tile job).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuSource {
+    /// Column slot of the source in the buffers before the fault.
+    pub source: u32,
+    /// The fault surface at the column.
+    pub f_p: f32,
+    /// The fault surface at the source point.
+    pub f_q: f32,
     /// Padding.
-    pub _pad2: [f32; 2],
+    pub _pad: u32,
+}
+
+/// How a layer compacts, sorted by key.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+pub struct GpuAthy {
+    /// Layer key (without the water bit: water does not compact).
+    pub key: u32,
+    /// Surface porosity.
+    pub phi0: f32,
+    /// Athy coefficient per metre.
+    pub c: f32,
+    /// Padding.
+    pub _pad: u32,
 }
 
 /// One imprint of `evaluate.wgsl`.
@@ -281,6 +322,16 @@ mod tests {
         assert_eq!(size("TileJob"), size_of::<TileJob>());
         assert_eq!(size("Job"), size_of::<Job>());
         assert_eq!(size("Interval"), size_of::<GpuInterval>());
+        assert_eq!(size("GpuSource"), size_of::<GpuSource>());
+        assert_eq!(size("GpuAthy"), size_of::<GpuAthy>());
+        let min_effect = format!(
+            "const MIN_EFFECT_M: f32 = {:e};",
+            crate::column::MIN_EFFECT_M
+        );
+        assert!(
+            geosketch_shaders::EVALUATE.contains(&min_effect),
+            "{min_effect}"
+        );
     }
 
     #[test]
