@@ -17,7 +17,7 @@ use geosketch_core::event::{Fault, Layer};
 use geosketch_core::file::load_scene;
 use geosketch_core::gpu::GpuEngine;
 use geosketch_core::stroke::Stroke;
-use geosketch_core::{EventKind, Grid, MaterialId, Scene};
+use geosketch_core::{EventKind, Grid, Lithology, Material, MaterialId, Rgb, Scene};
 use geosketch_platform::Gpu;
 
 fn median(runs: usize, mut f: impl FnMut()) -> Duration {
@@ -119,15 +119,29 @@ fn main() {
                 columns: [512, 512],
                 size_m: [1000.0, 1000.0, 400.0],
             },
-            scene.materials.clone(),
+            // Sand, shale and gravel, as in `cargo bench -p geosketch-core`.
+            [
+                ("sand", Lithology::Sandstone),
+                ("shale", Lithology::Shale),
+                ("gravel", Lithology::Conglomerate),
+            ]
+            .into_iter()
+            .map(|(name, lithology)| Material {
+                name: name.into(),
+                color: Rgb([200, 180, 120]),
+                opacity: 1.0,
+                lithology,
+                group: None,
+                athy: None,
+            })
+            .collect(),
         );
-        let materials = s.materials.len() as u32;
-        for k in 0..50u32 {
+        for k in 0..50 {
             s.push(
                 None,
                 EventKind::Layer(Layer {
                     thickness_m: 4.0,
-                    material: MaterialId(k % materials.min(3)),
+                    material: MaterialId(k % 3),
                 }),
             );
         }

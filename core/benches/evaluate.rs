@@ -315,7 +315,8 @@ fn main() {
                 None,
                 EventKind::Layer(Layer {
                     thickness_m: 4.0,
-                    material: MaterialId((k % 3) as u32),
+                    // Sand, shale, gravel: sediments only (water would rise to the top).
+                    material: MaterialId([0, 1, 3][k % 3]),
                 }),
             );
         }
