@@ -478,3 +478,93 @@ fn a_cut_across_the_reverse_fault_shows_the_offset() {
         keep(&frame, "fault-cut")
     );
 }
+
+/// Where a river's erosion cuts through a layer, the outcrop on the top face follows the river,
+/// not a staircase along the column centres where the layer ends: a straight river crossing
+/// the grid at an angle leaves an outcrop within 0.6 of a cell of a straight line (steps along
+/// the column centres stray more than a cell; what remains is a ripple within each quad, where
+/// the thickness is interpolated from corners that clamp it at zero).
+#[test]
+fn outcrops_are_smooth_lines_not_steps_of_a_cell() {
+    let scene = scene_from_json(
+        r##"{"geosketch": 1, "grid": {"columns": [64, 64], "size": [1000, 1000, 200]},
+        "materials": [
+            {"name": "shale", "color": "#6f7d62", "lithology": "shale"},
+            {"name": "sand", "color": "#e0b040", "lithology": "sandstone"},
+            {"name": "mud", "color": "#9a8f86", "lithology": "shale"}],
+        "events": [
+            {"kind": "layer", "thickness": 50, "material": "shale"},
+            {"kind": "layer", "thickness": 20, "material": "sand"},
+            {"kind": "layer", "thickness": 50, "material": "mud"},
+            {"kind": "river", "path": [[-200, 100], [1200, 800]], "width": 500, "depth": 90}]}"##,
+    )
+    .unwrap();
+    let mut settings = RenderSettings::new(
+        800,
+        800,
+        Camera::preset(Preset::Map, scene.grid.size_m, 1.0),
+    );
+    settings.supersample = 1;
+    let (frame, view) = render(&scene, &settings);
+    // Sand against mud, told apart by chromaticity (the flank's shading changes brightness).
+    let chroma = |c: [u8; 3]| {
+        let s = (f64::from(c[0]) + f64::from(c[1]) + f64::from(c[2])).max(1.0);
+        [
+            f64::from(c[0]) / s,
+            f64::from(c[1]) / s,
+            f64::from(c[2]) / s,
+        ]
+    };
+    let target = |name: &str| {
+        let Rgb(c) = color(&scene, name);
+        chroma(c)
+    };
+    let (sand, mud) = (target("sand"), target("mud"));
+    let is_sand = |c: [u8; 3]| {
+        let k = chroma(c);
+        let d = |t: [f64; 3]| (0..3).map(|i| (k[i] - t[i]).powi(2)).sum::<f64>();
+        d(sand) < d(mud)
+    };
+    // Walking east along each row north of the river, the first sand is the outcrop of the
+    // sand's top (the river runs from south-west to north-east, its north flank above it).
+    let mut points = Vec::new();
+    for step in 0..60 {
+        let y = 650.0 + 5.0 * f64::from(step);
+        let edge = (0..1000).map(f64::from).find(|&x| {
+            let here = pixel_at(&frame, &view, [x, y, 100.0]);
+            is_sand(here)
+        });
+        if let Some(x) = edge
+            && x > 1.0
+        {
+            points.push([y, x]);
+        }
+    }
+    assert!(
+        points.len() > 20,
+        "the outcrop crosses the rows: {} ({})",
+        points.len(),
+        keep(&frame, "outcrop")
+    );
+    // Least squares x = a + b y, and the largest distance from it along x.
+    let n = points.len() as f64;
+    let (sy, sx) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p[0], b + p[1]));
+    let (my, mx) = (sy / n, sx / n);
+    let b = points
+        .iter()
+        .map(|p| (p[0] - my) * (p[1] - mx))
+        .sum::<f64>()
+        / points.iter().map(|p| (p[0] - my).powi(2)).sum::<f64>();
+    let worst = points
+        .iter()
+        .map(|p| (p[1] - (mx + b * (p[0] - my))).abs())
+        .fold(0.0, f64::max);
+    let cell = scene.grid.cell_size_m()[0];
+    assert!(
+        worst < 0.6 * cell,
+        "the outcrop strays {worst:.1} m from a straight line (a cell is {cell:.1} m; {})",
+        keep(&frame, "outcrop")
+    );
+}

@@ -245,10 +245,11 @@ fn merge_next(m: ptr<function, Merge>, top: ptr<function, vec4f>) -> u32 {
     return style;
 }
 
-// The earliest contact of the ray with one layer in [lo, hi] (local tau), or BIG.
+// The earliest contact of the ray with one layer in [lo, hi] (local tau), or BIG. Through its
+// top or bottom surface the layer counts only where it is thicker than `thinnest`.
 fn slab_contact(
     z0: f32, dz: f32, f0: vec2f, fd: vec2f, top: vec4f, bottom: vec4f,
-    lo: f32, hi: f32, lo_kind: u32, eps: f32, kind: ptr<function, u32>,
+    lo: f32, hi: f32, lo_kind: u32, eps: f32, thinnest: f32, kind: ptr<function, u32>,
 ) -> f32 {
     let ct = along(top, f0, fd);
     let cb = along(bottom, f0, fd);
@@ -268,7 +269,12 @@ fn slab_contact(
         let z = z0 + dz * tau;
         let zt = ct.x + (ct.y + ct.z * tau) * tau;
         let zb = cb.x + (cb.y + cb.z * tau) * tau;
-        if (z <= zt + eps && z >= zb - eps && zt - zb > eps * 0.01) {
+        // Faces of the block (sides, cuts, the staircase) show every layer, however thin.
+        var least = eps * 0.01;
+        if (k > 0u || lo_kind == KIND_TOP) {
+            least = max(least, thinnest);
+        }
+        if (z <= zt + eps && z >= zb - eps && zt - zb > least) {
             best = tau;
             *kind = kinds[k];
         }
@@ -330,8 +336,19 @@ fn leaf(r: Ray, qi: u32, qj: u32, ta: f32, tb: f32, seg: Segment, skip_water: bo
         if (lo > hi) {
             continue;
         }
+        // Where the layer ends inside the quad (absent at a corner), it counts only where it
+        // is thicker than 0.2 % of the box height: its outcrop follows that contour of its
+        // bilinear thickness, a smooth line, rather than the column centres where it is
+        // absent (steps of a cell). Where it is present at every corner, however thin, it is
+        // shown.
+        var thinnest = 0.0;
+        if (any(top - bottom <= vec4f(0.0))) {
+            thinnest = 200.0 * eps;
+        }
         var kind = 0u;
-        let tau = slab_contact(p0.z, r.d.z, f0, fd, t4, b4, lo, hi, lo_kind, eps, &kind);
+        let tau = slab_contact(
+            p0.z, r.d.z, f0, fd, t4, b4, lo, hi, lo_kind, eps, thinnest, &kind,
+        );
         if (tau < BIG && ta + tau < hit.t) {
             hit = Hit(ta + tau, style, kind, true, t4, b4);
         }
@@ -344,7 +361,9 @@ fn leaf(r: Ray, qi: u32, qj: u32, ta: f32, tb: f32, seg: Segment, skip_water: bo
         let top4 = max(m.prev, vec4f(view.sea.x)) + st.offset;
         if (!all(top4 <= bottom)) {
             var kind = 0u;
-            let tau = slab_contact(p0.z, r.d.z, f0, fd, top4, bottom, 0.0, len, start_kind, eps, &kind);
+            let tau = slab_contact(
+                p0.z, r.d.z, f0, fd, top4, bottom, 0.0, len, start_kind, eps, 0.0, &kind,
+            );
             if (tau < BIG && ta + tau < hit.t) {
                 hit = Hit(ta + tau, sea, kind, true, top4, bottom);
             }
