@@ -441,6 +441,45 @@ pub fn apply_edit(scene: &mut Scene, edit: &Edit) {
     }
 }
 
+/// 100 m of shale under 1000 m of sand on `grid` (at least 1100 m high), then, with `erode`,
+/// 700 m taken off by a basin far wider than the box (nearly uniform inside it); compacting
+/// in `mode` at strength 1.
+pub fn buried_then_eroded(grid: Grid, erode: bool, mode: CompactionMode) -> Scene {
+    let mut scene = Scene::new(grid, materials());
+    for (thickness_m, m) in [(100.0, 1), (1000.0, 0)] {
+        scene.push(
+            None,
+            EventKind::Layer(Layer {
+                thickness_m,
+                material: MaterialId(m),
+            }),
+        );
+    }
+    if erode {
+        scene.push(
+            None,
+            EventKind::Area(Area {
+                contour: Stroke::from_xy(&[
+                    [-50_000.0, -50_000.0],
+                    [50_000.0, -50_000.0],
+                    [50_000.0, 50_000.0],
+                    [-50_000.0, 50_000.0],
+                ]),
+                params: AreaParams {
+                    height_m: -700.0,
+                    material: None,
+                    fill: None,
+                },
+            }),
+        );
+    }
+    scene.compaction = Some(Compaction {
+        strength: 1.0,
+        mode,
+    });
+    scene
+}
+
 /// The GPU for tests: the adapter wgpu picks (Mesa's llvmpipe where there is no GPU). Without
 /// any adapter the tests fail and say how to install one.
 pub fn gpu() -> &'static geosketch_platform::Gpu {

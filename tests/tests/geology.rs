@@ -11,7 +11,7 @@
 
 use geosketch_core::column::with_bottoms;
 use geosketch_core::compaction::{Athy, Compaction, CompactionMode, default_athy};
-use geosketch_core::event::{Area, AreaParams, EventKind, Fault, Layer};
+use geosketch_core::event::{EventKind, Fault, Layer};
 use geosketch_core::fault::FaultSurface;
 use geosketch_core::stroke::Stroke;
 use geosketch_core::{Grid, Interval, Lithology, MaterialId, Model, Scene};
@@ -363,46 +363,11 @@ fn erosion_does_not_reinflate_unless_elastic() {
     // 100 m of shale under 1000 m of sand, then most of the sand eroded by a basin far wider
     // than the box (nearly uniform inside it).
     let build = |erode: bool, mode| {
-        let mut scene = Scene::new(
-            Grid {
-                columns: [8, 8],
-                size_m: [100.0, 100.0, 2000.0],
-            },
-            materials(),
-        );
-        scene.push(
-            None,
-            EventKind::Layer(Layer {
-                thickness_m: 100.0,
-                material: MaterialId(1),
-            }),
-        );
-        scene.push(
-            None,
-            EventKind::Layer(Layer {
-                thickness_m: 1000.0,
-                material: MaterialId(0),
-            }),
-        );
-        if erode {
-            scene.push(
-                None,
-                EventKind::Area(Area {
-                    contour: Stroke::from_xy(&[
-                        [-50_000.0, -50_000.0],
-                        [50_000.0, -50_000.0],
-                        [50_000.0, 50_000.0],
-                        [-50_000.0, 50_000.0],
-                    ]),
-                    params: AreaParams {
-                        height_m: -700.0,
-                        material: None,
-                        fill: None,
-                    },
-                }),
-            );
-        }
-        let model = Model::new(compacted(scene, mode, 1.0)).unwrap();
+        let grid = Grid {
+            columns: [8, 8],
+            size_m: [100.0, 100.0, 2000.0],
+        };
+        let model = Model::new(geosketch_tests::buried_then_eroded(grid, erode, mode)).unwrap();
         f64::from(model.column(4, 4)[0].top)
     };
     let buried = build(false, CompactionMode::Irreversible);

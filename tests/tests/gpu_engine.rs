@@ -11,10 +11,11 @@ use geosketch_core::file::load_scene;
 use geosketch_core::gpu::GpuEngine;
 use geosketch_core::{Model, Scene};
 use geosketch_tests::{
-    apply_edit, arb_edit, arb_edit_with_faults, arb_scene, arb_scene_with_faults, columns_match,
-    example_scenes, gpu,
+    Edit, apply_edit, arb_edit, arb_edit_with_faults, arb_scene, arb_scene_with_faults,
+    columns_match, example_scenes, gpu,
 };
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 
 /// Compares every column of the engine with the CPU model of the same scene.
 fn parity(engine: &GpuEngine, scene: &Scene) -> Result<(), String> {
@@ -44,60 +45,64 @@ fn example_scenes_match_the_cpu() {
     }
 }
 
+/// Runs `edits` on the engine and on the CPU model. After every edit the engine's columns
+/// match a CPU evaluation from scratch, and, unless it laid its buffers out anew, it
+/// dispatched the tiles the model re-evaluated: exactly those, or with `exact` false at least
+/// those (after a slip change the GPU's and the CPU's highest tops may round differently).
+fn edits_match(scene: Scene, edits: &[Edit], exact: bool) -> Result<(), TestCaseError> {
+    let g = gpu();
+    let mut engine = GpuEngine::new(&g.device, &g.queue, scene.clone()).unwrap();
+    let mut model = Model::new(scene.clone()).unwrap();
+    let check = parity(&engine, &scene);
+    prop_assert!(check.is_ok(), "{}", check.unwrap_err());
+    let mut current = scene;
+    for edit in edits {
+        apply_edit(&mut current, edit);
+        let cpu = model.update(current.clone()).unwrap();
+        let dispatched = engine.update(current.clone()).unwrap();
+        if !engine.buffers_replaced() {
+            if exact {
+                prop_assert_eq!(
+                    dispatched.evaluated_tiles,
+                    cpu.evaluated_tiles,
+                    "after {:?}",
+                    edit
+                );
+            }
+            let missed = model
+                .last_dirty()
+                .iter()
+                .filter(|t| !engine.last_dirty().contains(*t))
+                .count();
+            prop_assert_eq!(missed, 0, "after {:?}", edit);
+        }
+        let check = parity(&engine, &current);
+        prop_assert!(check.is_ok(), "after {:?}: {}", edit, check.unwrap_err());
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
 
-    /// Random scenes and edit sequences: after every edit the engine dispatched exactly the
-    /// tiles the CPU model re-evaluated (unless it had to lay its buffers out anew), and its
-    /// columns match a CPU evaluation from scratch.
+    /// Random scenes and edit sequences.
     #[test]
     fn random_scenes_and_edits_match_the_cpu(scene in arb_scene(), edits in prop::collection::vec(arb_edit(), 1..4)) {
-        let g = gpu();
-        let mut engine = GpuEngine::new(&g.device, &g.queue, scene.clone()).unwrap();
-        let mut model = Model::new(scene.clone()).unwrap();
-        prop_assert!(parity(&engine, &scene).is_ok(), "{}", parity(&engine, &scene).unwrap_err());
-        let mut current = scene;
-        for edit in &edits {
-            apply_edit(&mut current, edit);
-            let cpu = model.update(current.clone()).unwrap();
-            let dispatched = engine.update(current.clone()).unwrap();
-            if !engine.buffers_replaced() {
-                prop_assert_eq!(dispatched.evaluated_tiles, cpu.evaluated_tiles, "after {:?}", edit);
-            }
-            let check = parity(&engine, &current);
-            prop_assert!(check.is_ok(), "after {:?}: {}", edit, check.unwrap_err());
-        }
+        edits_match(scene, &edits, true)?;
     }
 }
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
-    /// Random scenes with faults and compaction, and edits that add, delete and slide faults:
-    /// the engine dispatches every tile the CPU model re-evaluated (a slip change may take a
-    /// few more, where the GPU's and the CPU's highest tops round differently) and matches
-    /// a CPU evaluation from scratch.
+    /// Random scenes with faults and compaction, and edits that add, replace and slide
+    /// faults.
     #[test]
     fn random_faulted_scenes_and_edits_match_the_cpu(
         scene in arb_scene_with_faults(),
         edits in prop::collection::vec(arb_edit_with_faults(), 1..4),
     ) {
-        let g = gpu();
-        let mut engine = GpuEngine::new(&g.device, &g.queue, scene.clone()).unwrap();
-        let mut model = Model::new(scene.clone()).unwrap();
-        prop_assert!(parity(&engine, &scene).is_ok(), "{}", parity(&engine, &scene).unwrap_err());
-        let mut current = scene;
-        for edit in &edits {
-            apply_edit(&mut current, edit);
-            model.update(current.clone()).unwrap();
-            engine.update(current.clone()).unwrap();
-            if !engine.buffers_replaced() {
-                let missed = model.last_dirty().iter().filter(|t| !engine.last_dirty().contains(*t)).count();
-                prop_assert_eq!(missed, 0, "after {:?}", edit);
-            }
-            let check = parity(&engine, &current);
-            prop_assert!(check.is_ok(), "after {:?}: {}", edit, check.unwrap_err());
-        }
+        edits_match(scene, &edits, false)?;
     }
 }
 
@@ -126,48 +131,15 @@ fn an_edit_dispatches_only_dirty_tiles() {
 /// CPU does: 100 m of shale under 1000 m of sand, most of the sand then eroded.
 #[test]
 fn burial_survives_erosion_on_the_gpu() {
-    use geosketch_core::compaction::{Compaction, CompactionMode};
-    use geosketch_core::event::{Area, AreaParams, EventKind, Layer};
-    use geosketch_core::stroke::Stroke;
-    use geosketch_core::{Grid, MaterialId};
+    use geosketch_core::Grid;
+    use geosketch_core::compaction::CompactionMode;
     let g = gpu();
     let shale_top = |mode| {
-        let mut scene = Scene::new(
-            Grid {
-                columns: [40, 40],
-                size_m: [1000.0, 1000.0, 2000.0],
-            },
-            geosketch_tests::materials(),
-        );
-        for (thickness_m, m) in [(100.0, 1), (1000.0, 0)] {
-            scene.push(
-                None,
-                EventKind::Layer(Layer {
-                    thickness_m,
-                    material: MaterialId(m),
-                }),
-            );
-        }
-        scene.push(
-            None,
-            EventKind::Area(Area {
-                contour: Stroke::from_xy(&[
-                    [-50_000.0, -50_000.0],
-                    [50_000.0, -50_000.0],
-                    [50_000.0, 50_000.0],
-                    [-50_000.0, 50_000.0],
-                ]),
-                params: AreaParams {
-                    height_m: -700.0,
-                    material: None,
-                    fill: None,
-                },
-            }),
-        );
-        scene.compaction = Some(Compaction {
-            strength: 1.0,
-            mode,
-        });
+        let grid = Grid {
+            columns: [40, 40],
+            size_m: [1000.0, 1000.0, 2000.0],
+        };
+        let scene = geosketch_tests::buried_then_eroded(grid, true, mode);
         let engine = GpuEngine::new(&g.device, &g.queue, scene.clone()).unwrap();
         parity(&engine, &scene).unwrap();
         engine.read_columns().unwrap()[20 * 40 + 20][0].top

@@ -383,19 +383,11 @@ impl GpuEngine {
             }
             athy.sort_by_key(|a| a.key);
         }
-        let storage = |label: &str, bytes: &[u8]| {
-            // Bindings may not be empty.
-            let contents: &[u8] = if bytes.is_empty() { &[0; 64] } else { bytes };
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents,
-                usage: wgpu::BufferUsages::STORAGE,
-            })
-        };
-        let b_imprints = storage("imprints", bytemuck::cast_slice(&imprints));
-        let b_segments = storage("segments", bytemuck::cast_slice(&segments));
-        let b_edges = storage("edges", bytemuck::cast_slice(&edges));
-        let b_athy = storage("athy", bytemuck::cast_slice(&athy));
+        let storage = wgpu::BufferUsages::STORAGE;
+        let b_imprints = self.buffer("imprints", bytemuck::cast_slice(&imprints), storage);
+        let b_segments = self.buffer("segments", bytemuck::cast_slice(&segments), storage);
+        let b_edges = self.buffer("edges", bytemuck::cast_slice(&edges), storage);
+        let b_athy = self.buffer("athy", bytemuck::cast_slice(&athy), storage);
 
         let faults: Vec<usize> = self
             .plan
@@ -535,15 +527,16 @@ impl GpuEngine {
                 strength,
                 athy_count: athy.len() as u32,
             };
-            let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("evaluate params"),
-                contents: bytemuck::bytes_of(&params),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-            let b_tiles = storage("tile jobs", bytemuck::cast_slice(&tile_jobs));
-            let b_jobs = storage("jobs", bytemuck::cast_slice(&jobs));
-            let b_candidates = storage("candidates", bytemuck::cast_slice(&candidates));
-            let b_sources = storage("fault sources", bytemuck::cast_slice(&displaced));
+            let uniform = self.buffer(
+                "evaluate params",
+                bytemuck::bytes_of(&params),
+                wgpu::BufferUsages::UNIFORM,
+            );
+            let b_tiles = self.buffer("tile jobs", bytemuck::cast_slice(&tile_jobs), storage);
+            let b_jobs = self.buffer("jobs", bytemuck::cast_slice(&jobs), storage);
+            let b_candidates =
+                self.buffer("candidates", bytemuck::cast_slice(&candidates), storage);
+            let b_sources = self.buffer("fault sources", bytemuck::cast_slice(&displaced), storage);
             let pre = stage.checked_sub(1).map(|s| &self.stages[s].1);
             let burial = match (&self.burial, last) {
                 (Some(b), true) => b,
@@ -606,16 +599,6 @@ impl GpuEngine {
         tiles: &[TileId],
         sources: &[GpuSource],
     ) -> Result<Vec<u32>, Error> {
-        let device = &self.device;
-        let grid = pre.grid();
-        let params = EvalParams {
-            columns: grid.columns,
-            tiles_x: grid.tiles()[0],
-            flags: 0,
-            cell: [0.0; 2],
-            strength: 0.0,
-            athy_count: 0,
-        };
         let jobs: Vec<TileJob> = tiles
             .iter()
             .map(|t| TileJob {
@@ -625,71 +608,64 @@ impl GpuEngine {
                 capacity: 0,
             })
             .collect();
-        let init = |label: &str, contents: &[u8], usage| {
-            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some(label),
-                contents,
-                usage,
-            })
-        };
-        let uniform = init(
-            "displaced params",
-            bytemuck::bytes_of(&params),
-            wgpu::BufferUsages::UNIFORM,
-        );
-        let b_jobs = init(
-            "displaced tiles",
-            bytemuck::cast_slice(&jobs),
-            wgpu::BufferUsages::STORAGE,
-        );
-        let b_sources = init(
-            "displaced sources",
-            bytemuck::cast_slice(sources),
-            wgpu::BufferUsages::STORAGE,
-        );
-        let result = init(
-            "displaced counts",
-            &vec![0u8; tiles.len() * 4],
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        );
-        let buffers = [
-            (0, &uniform),
-            (4, &b_jobs),
-            (10, pre.starts()),
-            (11, pre.counts()),
-            (12, pre.intervals()),
-            (13, &b_sources),
-            (17, &result),
-        ];
-        let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
-            .iter()
-            .map(|&(binding, b)| wgpu::BindGroupEntry {
-                binding,
-                resource: b.as_entire_binding(),
-            })
-            .collect();
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("displaced counts"),
-            layout: &self.counts.get_bind_group_layout(0),
-            entries: &entries,
-        });
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("displaced counts"),
-        });
-        {
-            let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.counts);
-            pass.set_bind_group(0, &bind_group, &[]);
-            pass.dispatch_workgroups(16, tiles.len() as u32, 1);
-        }
-        self.queue.submit([encoder.finish()]);
-        read_buffer(device, &self.queue, &result)
+        let storage = wgpu::BufferUsages::STORAGE;
+        let jobs = self.buffer("displaced tiles", bytemuck::cast_slice(&jobs), storage);
+        let sources = self.buffer("displaced sources", bytemuck::cast_slice(sources), storage);
+        self.reduce(
+            &self.counts,
+            pre.grid(),
+            &[
+                (4, &jobs),
+                (10, pre.starts()),
+                (11, pre.counts()),
+                (12, pre.intervals()),
+                (13, &sources),
+            ],
+            (17, tiles.len()),
+            [16, tiles.len() as u32],
+        )
     }
 
     /// The highest column top in `columns`, computed on the GPU and read back.
     fn highest_top(&self, columns: &GpuColumns) -> Result<f32, Error> {
-        let device = &self.device;
         let grid = columns.grid();
+        let bits = self.reduce(
+            &self.highest,
+            grid,
+            &[
+                (7, columns.starts()),
+                (8, columns.counts()),
+                (9, columns.intervals()),
+            ],
+            (16, 1),
+            [grid.column_count().div_ceil(64) as u32, 1],
+        )?;
+        Ok(f32::from_bits(bits.first().copied().unwrap_or(0)))
+    }
+
+    /// A buffer holding `bytes` (64 zero bytes when there are none: bindings may not be
+    /// empty).
+    fn buffer(&self, label: &str, bytes: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+        let contents: &[u8] = if bytes.is_empty() { &[0; 64] } else { bytes };
+        self.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            })
+    }
+
+    /// Runs one of the small passes that answer the CPU (its uniform at binding 0 says only
+    /// the grid), with `inputs` bound and `words` zeroed `u32` at binding `result`, and reads
+    /// those back.
+    fn reduce(
+        &self,
+        pipeline: &wgpu::ComputePipeline,
+        grid: &crate::grid::Grid,
+        inputs: &[(u32, &wgpu::Buffer)],
+        (result, words): (u32, usize),
+        workgroups: [u32; 2],
+    ) -> Result<Vec<u32>, Error> {
         let params = EvalParams {
             columns: grid.columns,
             tiles_x: grid.tiles()[0],
@@ -698,54 +674,41 @@ impl GpuEngine {
             strength: 0.0,
             athy_count: 0,
         };
-        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("highest params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM,
+        let uniform = self.buffer(
+            "params",
+            bytemuck::bytes_of(&params),
+            wgpu::BufferUsages::UNIFORM,
+        );
+        let out = self.buffer(
+            "read back",
+            &vec![0u8; words.max(1) * 4],
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        );
+        let entries: Vec<wgpu::BindGroupEntry<'_>> = [(0, &uniform)]
+            .into_iter()
+            .chain(inputs.iter().copied())
+            .chain([(result, &out)])
+            .map(|(binding, b)| wgpu::BindGroupEntry {
+                binding,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &entries,
         });
-        let result = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("highest top"),
-            contents: &[0; 4],
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-        });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("highest top"),
-            layout: &self.highest.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniform.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 7,
-                    resource: columns.starts().as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 8,
-                    resource: columns.counts().as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 9,
-                    resource: columns.intervals().as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 16,
-                    resource: result.as_entire_binding(),
-                },
-            ],
-        });
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("highest top"),
-        });
+        let mut encoder = self.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
-            pass.set_pipeline(&self.highest);
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(0, &bind_group, &[]);
-            pass.dispatch_workgroups(grid.column_count().div_ceil(64) as u32, 1, 1);
+            pass.dispatch_workgroups(workgroups[0], workgroups[1], 1);
         }
         self.queue.submit([encoder.finish()]);
-        let bits: Vec<u32> = read_buffer(device, &self.queue, &result)?;
-        Ok(f32::from_bits(bits.first().copied().unwrap_or(0)))
+        let mut words_read: Vec<u32> = read_buffer(&self.device, &self.queue, &out)?;
+        words_read.truncate(words);
+        Ok(words_read)
     }
 }
 
