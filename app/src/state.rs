@@ -648,24 +648,20 @@ impl App {
 
     /// Applies a changed scene as one undoable step; reports a refusal.
     pub fn change(&mut self, label: &str, scene: Scene) -> bool {
-        match self.doc.change(label, scene) {
-            Ok(changed) => {
-                if changed {
-                    self.after_change();
-                }
-                changed
-            }
-            Err(e) => {
-                self.error(format!("That change was not made: {e:#}"));
-                false
-            }
-        }
+        let result = self.doc.change(label, scene);
+        self.changed(result)
     }
 
     /// Like [`App::change`], merged with the previous change of the same label (a slider
     /// being dragged makes one undo step).
     pub fn change_merged(&mut self, label: &str, scene: Scene) -> bool {
-        match self.doc.change_merged(label, scene) {
+        let result = self.doc.change_merged(label, scene);
+        self.changed(result)
+    }
+
+    /// What the document said of a change: follow it up, or report why it was refused.
+    fn changed(&mut self, result: anyhow::Result<bool>) -> bool {
+        match result {
             Ok(changed) => {
                 if changed {
                     self.after_change();
