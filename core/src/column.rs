@@ -155,6 +155,7 @@ impl Column {
     /// deposits `layer`; `r < 0` erodes `|r|` from the top down and then fills what was
     /// actually removed with `layer`, if the event has a fill. Returns the thickness eroded.
     /// A value within [`MIN_EFFECT_M`] of zero does nothing.
+    #[inline]
     pub fn apply(&mut self, r: f64, layer: Option<ColumnLayer>) -> f64 {
         debug_assert!(!r.is_nan());
         if r.abs() < MIN_EFFECT_M {
@@ -165,16 +166,21 @@ impl Column {
             }
             0.0
         } else if r < 0.0 {
-            let removed = self.erode(-r);
-            if let Some(layer) = layer
-                && removed > 0.0
-            {
-                self.deposit(removed, layer);
-            }
-            removed
+            self.erode_and_fill(-r, layer)
         } else {
             0.0
         }
+    }
+
+    /// Erodes `depth` and fills what was removed with `layer`, if any; returns what was removed.
+    fn erode_and_fill(&mut self, depth: f64, layer: Option<ColumnLayer>) -> f64 {
+        let removed = self.erode(depth);
+        if let Some(layer) = layer
+            && removed > 0.0
+        {
+            self.deposit(removed, layer);
+        }
+        removed
     }
 
     /// Deposits `thickness` of `layer`. A deposit that is not water sinks beneath the water at

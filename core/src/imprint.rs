@@ -5,6 +5,7 @@
 //! that can matter inside the tile.
 
 use std::f64::consts::PI;
+use std::ops::Range;
 use std::sync::Arc;
 
 use crate::column::{ColumnLayer, LayerId};
@@ -77,14 +78,17 @@ pub(crate) struct RiverSegment {
     pub(crate) path: u32,
     pub(crate) a: [f64; 2],
     pub(crate) b: [f64; 2],
-    /// The segment's bounding box.
-    pub(crate) lo: [f64; 2],
-    pub(crate) hi: [f64; 2],
     pub(crate) depth_a: f64,
     pub(crate) depth_b: f64,
 }
 
 impl RiverSegment {
+    /// The channel depth at parameter `t` along the segment.
+    #[inline]
+    fn depth_at(&self, t: f64) -> f64 {
+        self.depth_a + (self.depth_b - self.depth_a) * t
+    }
+
     fn key(&self) -> [u64; 7] {
         [
             u64::from(self.path),
@@ -152,17 +156,50 @@ fn segment_box(a: [f64; 2], b: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     )
 }
 
-/// The relative value of a river at distance `d` from a segment where the depth is `depth`.
+/// `cos(pi z)` for `0 <= z <= 1`, within 4e-15 of the exact value, exactly 1 at 0 and -1 at 1.
+///
+/// The profiles are evaluated for every column an event reaches; this costs a fraction of a
+/// general `cos`, which must reduce any argument first. `cos(pi z) = -cos(pi (1 - z))` brings
+/// the argument into `[0, pi/2]`, where the Taylor series up to `x^18` is enough (the first
+/// term left out is below 3.4e-15 there).
+#[inline]
+pub(crate) fn cos_pi(z: f64) -> f64 {
+    let far = z > 0.5;
+    let x = PI * if far { 1.0 - z } else { z };
+    let x2 = x * x;
+    // 1/(2n)! with alternating signs, n = 9 down to 1.
+    const C: [f64; 9] = [
+        1.0 / 6_402_373_705_728_000.0,
+        -1.0 / 20_922_789_888_000.0,
+        1.0 / 87_178_291_200.0,
+        -1.0 / 479_001_600.0,
+        1.0 / 3_628_800.0,
+        -1.0 / 40_320.0,
+        1.0 / 720.0,
+        -1.0 / 24.0,
+        1.0 / 2.0,
+    ];
+    let mut p = C[0];
+    for c in &C[1..] {
+        p = p * x2 + c;
+    }
+    // The last coefficient is +1/2: cos x = 1 - x^2 (1/2 - x^2 (1/24 - ...)).
+    let c = 1.0 - x2 * p;
+    if far { -c } else { c }
+}
+
+/// The relative value of a river at distance `d` (below `half_width`) from a segment where
+/// the depth is `depth`.
 #[inline]
 pub(crate) fn river_profile(depth: f64, d: f64, half_width: f64) -> f64 {
-    -depth * (1.0 + (PI * d / half_width).cos()) * 0.5
+    -depth * (1.0 + cos_pi(d / half_width)) * 0.5
 }
 
 /// The relative value of an area at distance `d` inside its contour.
 #[inline]
 pub(crate) fn area_profile(alpha: f64, d: f64, d_max: f64) -> f64 {
     let z = fmin(d / d_max, 1.0);
-    alpha * (1.0 - (PI * z).cos()) * 0.5
+    alpha * (1.0 - cos_pi(z)) * 0.5
 }
 
 impl RiverShape {
@@ -171,69 +208,29 @@ impl RiverShape {
         self.segments.last().map_or(0, |s| s.path as usize + 1)
     }
 
-    /// The relative value at `p` from the given segments, each with a lower bound of its
-    /// squared distance from `p` (grouped by path, in any order within a path): for each path, the profile at the distance to its nearest segment, with the
-    /// depth interpolated at the nearest point (Paper B); where paths overlap, the deepest.
-    ///
-    /// `hints[path]` names a segment to try first (the nearest one of the previous column,
-    /// usually the nearest here too) and is updated; any segment may be named.
-    #[inline]
-    pub(crate) fn value_at(
-        &self,
-        p: [f64; 2],
-        segments: impl Iterator<Item = (usize, f64)>,
-        hints: &mut [usize],
-    ) -> f64 {
-        let r2 = self.half_width * self.half_width;
+    /// The relative value at `p` from every segment: for each path, the profile at the
+    /// distance to its nearest segment (the earliest of equally near ones), with the depth
+    /// interpolated at the nearest point (Paper B); where paths overlap, the deepest. The
+    /// reference the block evaluation is held to.
+    pub(crate) fn value_at(&self, p: [f64; 2]) -> f64 {
         let mut v = 0.0f64;
         let mut nearest = Nearest::NONE;
-        for (k, bound) in segments {
-            let s = &self.segments[k];
+        for (k, s) in self.segments.iter().enumerate() {
             if s.path != nearest.path {
-                v = self.finish_path(v, &nearest, hints);
+                v = self.deepest(v, &nearest);
                 nearest = Nearest {
                     path: s.path,
                     ..Nearest::NONE
                 };
-                if let Some(&hint) = hints.get(s.path as usize)
-                    && hint < self.segments.len()
-                {
-                    self.consider(p, hint, &mut nearest);
-                }
             }
-            // Only a segment nearer than the best so far, and nearer than the half width, can
-            // change the value; a known lower bound of its squared distance, then the gap to
-            // its bounding box, rule most out cheaply.
-            let cutoff = fmin(nearest.d2, r2) * (1.0 + CULL_MARGIN);
-            if bound > cutoff || box_gap_sq(p, s.lo, s.hi) > cutoff {
-                continue;
+            let (d2, t) = point_segment_sq(p, s.a, s.b);
+            if d2 < nearest.d2 {
+                nearest.d2 = d2;
+                nearest.segment = k;
+                nearest.t = t;
             }
-            self.consider(p, k, &mut nearest);
         }
-        self.finish_path(v, &nearest, hints)
-    }
-
-    #[inline]
-    fn consider(&self, p: [f64; 2], k: usize, nearest: &mut Nearest) {
-        let s = &self.segments[k];
-        let (d2, t) = point_segment_sq(p, s.a, s.b);
-        // Equal distances go to the earlier segment, so the order in which segments are
-        // considered does not change the result.
-        if d2 < nearest.d2 || (d2 == nearest.d2 && k < nearest.segment) {
-            nearest.d2 = d2;
-            nearest.segment = k;
-            nearest.t = t;
-        }
-    }
-
-    #[inline]
-    fn finish_path(&self, v: f64, nearest: &Nearest, hints: &mut [usize]) -> f64 {
-        if nearest.d2 < f64::INFINITY
-            && let Some(h) = hints.get_mut(nearest.path as usize)
-        {
-            *h = nearest.segment;
-        }
-        self.deepest(v, nearest)
+        self.deepest(v, &nearest)
     }
 
     /// `v`, or the profile of the nearest segment of one path where that is deeper.
@@ -241,8 +238,7 @@ impl RiverShape {
     pub(crate) fn deepest(&self, v: f64, nearest: &Nearest) -> f64 {
         let d = nearest.d2.sqrt();
         if d < self.half_width {
-            let s = &self.segments[nearest.segment];
-            let depth = s.depth_a + (s.depth_b - s.depth_a) * nearest.t;
+            let depth = self.segments[nearest.segment].depth_at(nearest.t);
             let h = river_profile(depth, d, self.half_width);
             if h < v {
                 return h;
@@ -298,6 +294,14 @@ impl AreaShape {
         p: [f64; 2],
         segments: impl Iterator<Item = (usize, f64)>,
     ) -> f64 {
+        area_profile(self.alpha, self.nearest_sq(p, segments).sqrt(), self.d_max)
+    }
+
+    /// The squared distance from `p` to the nearest of the given segments (each with a lower
+    /// bound of its squared distance from `p`, in ascending order of the bound), or a number
+    /// beyond `d_max` squared when that is all that matters.
+    #[inline]
+    fn nearest_sq(&self, p: [f64; 2], segments: impl Iterator<Item = (usize, f64)>) -> f64 {
         let d_max2 = self.d_max * self.d_max;
         let mut d2 = f64::INFINITY;
         for (k, bound) in segments {
@@ -314,20 +318,269 @@ impl AreaShape {
             }
             d2 = fmin(d2, point_segment_sq(p, a, b).0);
         }
-        area_profile(self.alpha, d2.sqrt(), self.d_max)
+        d2
     }
 }
 
-/// Reusable buffers for computing relative values.
+impl RiverShape {
+    /// The relative values of the block `b` (spanning `rect`), from the tile's candidate
+    /// segments: the same nearest segment per path as [`RiverShape::value_at`] over every
+    /// segment, found for the whole block at once.
+    fn block_values(
+        &self,
+        grid: &Grid,
+        b: TileColumns,
+        rect: &Rect,
+        candidates: &[usize],
+        s: &mut BlockScratch,
+        out: &mut [f64],
+    ) -> bool {
+        out.fill(0.0);
+        // Segments farther than the half width from the block cannot reach its columns.
+        let r = self.half_width;
+        s.block.clear();
+        for &k in candidates {
+            let seg = &self.segments[k];
+            let g2 = gap_sq(rect, seg.a, seg.b);
+            if g2 < r * r * (1.0 + CULL_MARGIN) {
+                s.block.push((k, g2));
+            }
+        }
+        if s.block.is_empty() {
+            return false;
+        }
+        // Per path, every column of the block is within `reach` of some segment, so a
+        // segment farther than that from the whole block is never the nearest.
+        s.reaches.clear();
+        s.reaches.resize(self.path_count(), f64::INFINITY);
+        for &(k, _) in &s.block {
+            let seg = &self.segments[k];
+            let m = rect_segment_max_distance(rect, seg.a, seg.b);
+            let best = &mut s.reaches[seg.path as usize];
+            *best = fmin(*best, m);
+        }
+        let reaches = &s.reaches;
+        s.block.retain(|&(k, g2)| {
+            let reach = reaches[self.segments[k].path as usize];
+            g2 <= reach * reach * (1.0 + CULL_MARGIN)
+        });
+        s.lanes.set_block(grid, b);
+        s.lanes.v.fill(0.0);
+        s.lanes.segment.fill(0);
+        // The candidates ascend, and segments are stored path by path, so the block's
+        // segments come path by path in ascending order. Keeping the first of equally near
+        // segments then picks the earliest, as `value_at` does.
+        let mut start = 0;
+        while start < s.block.len() {
+            let path = self.segments[s.block[start].0].path;
+            let end = start
+                + s.block[start..]
+                    .iter()
+                    .take_while(|(k, _)| self.segments[*k].path == path)
+                    .count();
+            s.lanes.d2.fill(f64::INFINITY);
+            for &(k, _) in &s.block[start..end] {
+                let seg = &self.segments[k];
+                s.lanes.nearer(seg.a, seg.b, k as u64);
+            }
+            // What `deepest` does, a lane at a time.
+            let lanes = &mut *s.lanes;
+            for m in 0..LANES {
+                let segment = &self.segments[lanes.segment[m] as usize];
+                lanes.depth[m] = segment.depth_at(lanes.t[m]);
+            }
+            for m in 0..LANES {
+                let d = lanes.d2[m].sqrt();
+                let h = river_profile(lanes.depth[m], d, r);
+                let h = if d < r { h } else { f64::INFINITY };
+                let v = lanes.v[m];
+                lanes.v[m] = if h < v { h } else { v };
+            }
+            start = end;
+        }
+        out.copy_from_slice(&s.lanes.v[..out.len()]);
+        out.iter().any(|&v| v != 0.0)
+    }
+}
+
+impl AreaShape {
+    /// The relative values of the block `b` (spanning `rect`) of the tile `cols`, from the
+    /// tile's candidate edges and which of its columns are inside.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the block, its tile and their buffers"
+    )]
+    fn block_values(
+        &self,
+        grid: &Grid,
+        cols: TileColumns,
+        b: TileColumns,
+        rect: &Rect,
+        candidates: &[usize],
+        inside: &[bool],
+        s: &mut BlockScratch,
+        out: &mut [f64],
+    ) -> bool {
+        out.fill(0.0);
+        let width = cols.width() as usize;
+        let tile_index = |i: u32, j: u32| (j - cols.j0) as usize * width + (i - cols.i0) as usize;
+        let any_inside =
+            (b.j0..b.j1).any(|j| inside[tile_index(b.i0, j)..tile_index(b.i1, j)].contains(&true));
+        if !any_inside {
+            return false;
+        }
+        // Distance culling: every point of the block is within `limit` of some edge, so edges
+        // farther than that from the whole block are never the nearest; beyond d_max the
+        // profile is flat, so they do not matter either.
+        let limit = candidates
+            .iter()
+            .map(|&k| reach(rect, self.edges[k].0))
+            .fold(f64::INFINITY, f64::min)
+            .min(self.d_max);
+        s.block.clear();
+        for &k in candidates {
+            let (a, e) = self.segment(k);
+            let g2 = gap_sq(rect, a, e);
+            if g2 <= limit * limit * (1.0 + CULL_MARGIN) {
+                s.block.push((k, g2));
+            }
+        }
+        s.block.sort_by(|x, y| x.1.total_cmp(&y.1));
+        // The nearest edge per inside column, then the profile a lane at a time; NaN marks
+        // the columns outside.
+        let centers = grid.centers();
+        let lanes = &mut *s.lanes;
+        lanes.d2.fill(f64::NAN);
+        let mut m = 0;
+        for j in b.j0..b.j1 {
+            for i in b.i0..b.i1 {
+                if inside[tile_index(i, j)] {
+                    lanes.d2[m] = self.nearest_sq(centers.at(i, j), s.block.iter().copied());
+                }
+                m += 1;
+            }
+        }
+        for m in 0..LANES {
+            let d2 = lanes.d2[m];
+            let v = area_profile(self.alpha, d2.sqrt(), self.d_max);
+            lanes.v[m] = if d2.is_nan() { 0.0 } else { v };
+        }
+        out.copy_from_slice(&lanes.v[..out.len()]);
+        out.iter().any(|&v| v != 0.0)
+    }
+}
+
+/// The columns of one block, at most [`BLOCK`]², and the nearest segment of one path found
+/// for each so far. Positions past the block's columns are NaN, which is never nearer.
+struct Lanes {
+    px: [f64; LANES],
+    py: [f64; LANES],
+    d2: [f64; LANES],
+    t: [f64; LANES],
+    segment: [u64; LANES],
+    /// The channel depth at the nearest point, and the value so far.
+    depth: [f64; LANES],
+    v: [f64; LANES],
+}
+
+const LANES: usize = (BLOCK * BLOCK) as usize;
+
+impl Default for Lanes {
+    fn default() -> Self {
+        Lanes {
+            px: [f64::NAN; LANES],
+            py: [f64::NAN; LANES],
+            d2: [f64::INFINITY; LANES],
+            t: [0.0; LANES],
+            segment: [0; LANES],
+            depth: [0.0; LANES],
+            v: [0.0; LANES],
+        }
+    }
+}
+
+impl Lanes {
+    /// Sets the column centres of the block `b`, row-major.
+    fn set_block(&mut self, grid: &Grid, b: TileColumns) {
+        let centers = grid.centers();
+        self.px.fill(f64::NAN);
+        self.py.fill(f64::NAN);
+        let mut m = 0;
+        for j in b.j0..b.j1 {
+            for i in b.i0..b.i1 {
+                [self.px[m], self.py[m]] = centers.at(i, j);
+                m += 1;
+            }
+        }
+    }
+
+    /// Where the segment `a`-`b` (number `k`) is nearer to a column than the nearest so far,
+    /// records its squared distance, the parameter of the nearest point and `k`. The
+    /// arithmetic of [`point_segment_sq`], written so that the compiler can run it on several
+    /// columns at once.
+    #[inline]
+    fn nearer(&mut self, a: [f64; 2], b: [f64; 2], k: u64) {
+        let abx = b[0] - a[0];
+        let aby = b[1] - a[1];
+        let len2 = abx * abx + aby * aby;
+        let inv = len2 > 0.0;
+        for m in 0..LANES {
+            let apx = self.px[m] - a[0];
+            let apy = self.py[m] - a[1];
+            let u = if inv {
+                (apx * abx + apy * aby) / len2
+            } else {
+                0.0
+            };
+            // `clamp(0.0, 1.0)` of a number that is not NaN.
+            let u = if u < 0.0 { 0.0 } else { u };
+            let u = if u > 1.0 { 1.0 } else { u };
+            let dx = apx - abx * u;
+            let dy = apy - aby * u;
+            let e2 = dx * dx + dy * dy;
+            // A select by bit mask, which the compiler vectorizes where it would not an `if`.
+            let mask = u64::from(e2 < self.d2[m]).wrapping_neg();
+            let pick = |new: u64, old: u64| (new & mask) | (old & !mask);
+            self.d2[m] = f64::from_bits(pick(e2.to_bits(), self.d2[m].to_bits()));
+            self.t[m] = f64::from_bits(pick(u.to_bits(), self.t[m].to_bits()));
+            self.segment[m] = pick(k, self.segment[m]);
+        }
+    }
+}
+
+/// What an imprint needs over one tile, worked out once before the tile's blocks are
+/// evaluated: the segments or edges that can matter there, and for an area which columns are
+/// inside. Indexes into [`TileTables`].
+#[derive(Clone, Debug)]
+pub(crate) struct TileImprint {
+    candidates: Range<usize>,
+    inside: Range<usize>,
+}
+
+/// The tile-level tables of every imprint of the tile being evaluated, one after another.
 #[derive(Default)]
-pub(crate) struct Scratch {
+pub(crate) struct TileTables {
     candidates: Vec<usize>,
-    /// A block's segments with a lower bound of their squared distance to the block.
-    block: Vec<(usize, f64)>,
-    hints: Vec<usize>,
-    reaches: Vec<f64>,
-    crossings: Vec<f64>,
+    /// Per column of the tile, row-major: inside the area's contour.
     inside: Vec<bool>,
+    crossings: Vec<f64>,
+}
+
+impl TileTables {
+    /// Forgets the previous tile's tables, keeping the allocations.
+    pub(crate) fn clear(&mut self) {
+        self.candidates.clear();
+        self.inside.clear();
+    }
+}
+
+/// Reusable buffers for the relative values of one block.
+#[derive(Default)]
+pub(crate) struct BlockScratch {
+    /// The block's segments with a lower bound of their squared distance to the block.
+    block: Vec<(usize, f64)>,
+    reaches: Vec<f64>,
+    lanes: Box<Lanes>,
 }
 
 /// A lower bound of the squared distance between a point of `rect` and the segment `a`-`b`:
@@ -361,11 +614,16 @@ fn reach(rect: &Rect, a: [f64; 2]) -> f64 {
     (dx * dx + dy * dy).sqrt()
 }
 
-/// Columns per side of the blocks a tile is split into for finer segment culling.
+/// Columns per side of the blocks a tile is evaluated in: small enough that the tops of a
+/// block's columns stay in the nearest cache while every event is applied to them, and that
+/// segments can be culled finely.
 const BLOCK: u32 = 8;
 
 /// The blocks of a tile, with the rectangle spanned by each block's column centres.
-fn blocks(grid: &Grid, cols: TileColumns) -> impl Iterator<Item = (TileColumns, Rect)> + '_ {
+pub(crate) fn blocks(
+    grid: &Grid,
+    cols: TileColumns,
+) -> impl Iterator<Item = (TileColumns, Rect)> + '_ {
     (cols.j0..cols.j1)
         .step_by(BLOCK as usize)
         .flat_map(move |j0| {
@@ -386,104 +644,39 @@ fn blocks(grid: &Grid, cols: TileColumns) -> impl Iterator<Item = (TileColumns, 
 }
 
 impl Imprint {
-    /// Writes the relative value of every column of the tile into `out` (row-major over the
-    /// tile) and returns false when all of them are zero.
-    pub(crate) fn relative_values(
+    /// Works out what the imprint needs over the tile `cols` (spanning `tile_rect`), or `None`
+    /// when its relative value is zero on every column of the tile. A constant needs nothing.
+    pub(crate) fn prepare_tile(
         &self,
         grid: &Grid,
         cols: TileColumns,
         tile_rect: &Rect,
-        out: &mut [f64],
-        scratch: &mut Scratch,
-    ) -> bool {
-        debug_assert_eq!(out.len(), cols.count());
-        let centers = grid.centers();
+        tables: &mut TileTables,
+    ) -> Option<TileImprint> {
+        let first = tables.candidates.len();
+        let inside_first = tables.inside.len();
         match &self.shape {
             Shape::Constant(v) => {
-                out.fill(*v);
-                *v != 0.0
+                if *v == 0.0 {
+                    return None;
+                }
             }
-            Shape::River(river) => {
-                // Segments farther than the half width from the tile (then from a block)
-                // cannot reach its columns.
-                let r = river.half_width;
-                let Scratch {
-                    candidates,
-                    block,
-                    hints,
-                    reaches,
-                    ..
-                } = scratch;
-                hints.clear();
-                hints.resize(river.path_count(), usize::MAX);
-                self.tile_candidates(tile_rect, candidates);
-                out.fill(0.0);
-                if candidates.is_empty() {
-                    return false;
+            Shape::River(_) => {
+                self.tile_candidates(tile_rect, &mut tables.candidates);
+                if tables.candidates.len() == first {
+                    return None;
                 }
-                let mut any = false;
-                let width = cols.width() as usize;
-                for (b, rect) in blocks(grid, cols) {
-                    block.clear();
-                    for &k in candidates.iter() {
-                        let s = &river.segments[k];
-                        let g2 = gap_sq(&rect, s.a, s.b);
-                        if g2 < r * r * (1.0 + CULL_MARGIN) {
-                            block.push((k, g2));
-                        }
-                    }
-                    if block.is_empty() {
-                        continue;
-                    }
-                    // Per path, every column of the block is within `reach` of some segment, so
-                    // a segment farther than that from the whole block is never the nearest.
-                    reaches.clear();
-                    reaches.resize(river.path_count(), f64::INFINITY);
-                    for &(k, _) in block.iter() {
-                        let s = &river.segments[k];
-                        let m = rect_segment_max_distance(&rect, s.a, s.b);
-                        let best = &mut reaches[s.path as usize];
-                        *best = fmin(*best, m);
-                    }
-                    block.retain(|&(k, g2)| {
-                        let reach = reaches[river.segments[k].path as usize];
-                        g2 <= reach * reach * (1.0 + CULL_MARGIN)
-                    });
-                    // Nearest first within each path, so that the best distance shrinks fast
-                    // and the bounds rule out the rest.
-                    block.sort_by(|x, y| {
-                        let (px, py) = (river.segments[x.0].path, river.segments[y.0].path);
-                        px.cmp(&py).then(x.1.total_cmp(&y.1))
-                    });
-                    for j in b.j0..b.j1 {
-                        for i in b.i0..b.i1 {
-                            let p = centers.at(i, j);
-                            let v = river.value_at(p, block.iter().copied(), hints);
-                            any |= v != 0.0;
-                            out[(j - cols.j0) as usize * width + (i - cols.i0) as usize] = v;
-                        }
-                    }
-                }
-                any
             }
             Shape::Area(area) => {
-                let count = area.edges.len();
-                let Scratch {
-                    candidates,
-                    block,
-                    crossings,
-                    inside,
-                    ..
-                } = scratch;
                 // The even-odd test a row at a time: the crossings of the row's line with the
                 // contour, then the parity of those east of each column.
-                inside.clear();
+                let centers = grid.centers();
                 let mut any_inside = false;
                 for j in cols.j0..cols.j1 {
                     let y = centers.at(cols.i0, j)[1];
+                    let crossings = &mut tables.crossings;
                     crossings.clear();
-                    for k in 0..count {
-                        let (a, b) = area.segment(k);
+                    for &(a, b) in &area.edges {
                         if let Some(x) = crossing_x(a, b, y) {
                             crossings.push(x);
                         }
@@ -497,56 +690,59 @@ impl Imprint {
                         }
                         let is_inside = (crossings.len() - west) % 2 == 1;
                         any_inside |= is_inside;
-                        inside.push(is_inside);
+                        tables.inside.push(is_inside);
                     }
                 }
-                out.fill(0.0);
                 if !any_inside {
-                    return false;
+                    tables.inside.truncate(inside_first);
+                    return None;
                 }
-                // Distance culling: every point of a rectangle is within `bound` of some
-                // segment, so segments farther than that from the whole rectangle are never
-                // the nearest; beyond d_max the profile is flat, so they do not matter either.
-                self.tile_candidates(tile_rect, candidates);
-                let mut any = false;
-                let width = cols.width() as usize;
-                for (b, rect) in blocks(grid, cols) {
-                    let limit = candidates
-                        .iter()
-                        .map(|&k| reach(&rect, area.edges[k].0))
-                        .fold(f64::INFINITY, f64::min)
-                        .min(area.d_max);
-                    block.clear();
-                    for &k in candidates.iter() {
-                        let (a, b) = area.segment(k);
-                        let g2 = gap_sq(&rect, a, b);
-                        if g2 <= limit * limit * (1.0 + CULL_MARGIN) {
-                            block.push((k, g2));
-                        }
-                    }
-                    block.sort_by(|x, y| x.1.total_cmp(&y.1));
-                    for j in b.j0..b.j1 {
-                        for i in b.i0..b.i1 {
-                            let n = (j - cols.j0) as usize * width + (i - cols.i0) as usize;
-                            if inside[n] {
-                                let p = centers.at(i, j);
-                                let v = area.value_inside(p, block.iter().copied());
-                                any |= v != 0.0;
-                                out[n] = v;
-                            }
-                        }
-                    }
-                }
-                any
+                self.tile_candidates(tile_rect, &mut tables.candidates);
+            }
+        }
+        Some(TileImprint {
+            candidates: first..tables.candidates.len(),
+            inside: inside_first..tables.inside.len(),
+        })
+    }
+
+    /// Writes the relative value of every column of the block `b` (spanning `rect`) of the
+    /// tile `cols` into `out` (row-major over the block) and returns false when all of them are
+    /// zero. `prepared` is what [`Imprint::prepare_tile`] gave for the tile.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the block, its tile and their buffers"
+    )]
+    pub(crate) fn block_values(
+        &self,
+        grid: &Grid,
+        cols: TileColumns,
+        b: TileColumns,
+        rect: &Rect,
+        prepared: &TileImprint,
+        tables: &TileTables,
+        scratch: &mut BlockScratch,
+        out: &mut [f64],
+    ) -> bool {
+        debug_assert_eq!(out.len(), b.count());
+        let candidates = &tables.candidates[prepared.candidates.clone()];
+        match &self.shape {
+            Shape::Constant(v) => {
+                out.fill(*v);
+                *v != 0.0
+            }
+            Shape::River(river) => river.block_values(grid, b, rect, candidates, scratch, out),
+            Shape::Area(area) => {
+                let inside = &tables.inside[prepared.inside.clone()];
+                area.block_values(grid, cols, b, rect, candidates, inside, scratch, out)
             }
         }
     }
 
     /// The segments (of a river) or edges (of an area) that can matter for the columns inside
     /// `tile_rect`, in ascending order: for a river those nearer than the half width; for an
-    /// area those that can be the nearest edge of some point within d_max.
+    /// area those that can be the nearest edge of some point within d_max. Appended to `out`.
     pub(crate) fn tile_candidates(&self, tile_rect: &Rect, out: &mut Vec<usize>) {
-        out.clear();
         match &self.shape {
             Shape::Constant(_) => {}
             Shape::River(river) => {
@@ -581,10 +777,7 @@ impl Imprint {
     pub(crate) fn value_at(&self, p: [f64; 2]) -> f64 {
         match &self.shape {
             Shape::Constant(v) => *v,
-            Shape::River(river) => {
-                let mut hints = vec![usize::MAX; river.path_count()];
-                river.value_at(p, (0..river.segments.len()).map(|k| (k, 0.0)), &mut hints)
-            }
+            Shape::River(river) => river.value_at(p),
             Shape::Area(area) => {
                 if area.contains(p) {
                     area.value_inside(p, (0..area.edges.len()).map(|k| (k, 0.0)))
@@ -778,8 +971,6 @@ fn river_imprint(
                 path: k as u32,
                 a: a.pos(),
                 b: b.pos(),
-                lo: [a.x.min(b.x), a.y.min(b.y)],
-                hi: [a.x.max(b.x), a.y.max(b.y)],
                 depth_a: params.depth_m * pressure_scale(a.pressure),
                 depth_b: params.depth_m * pressure_scale(b.pressure),
             });
@@ -893,6 +1084,56 @@ fn align(previous: &Stroke, curve: Stroke, closed: bool) -> Stroke {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lanes_measure_as_point_segment_sq() {
+        let grid = Grid {
+            columns: [40, 40],
+            size_m: [100.0, 100.0, 50.0],
+        };
+        let b = TileColumns {
+            i0: 8,
+            i1: 16,
+            j0: 3,
+            j1: 11,
+        };
+        let mut lanes = Lanes::default();
+        lanes.set_block(&grid, b);
+        // A small generator of awkward segments: long, short, degenerate, through the block.
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 120.0 - 10.0
+        };
+        for k in 0..200u64 {
+            let a = [next(), next()];
+            let e = if k % 10 == 0 { a } else { [next(), next()] };
+            lanes.d2.fill(f64::INFINITY);
+            lanes.nearer(a, e, k);
+            for m in 0..b.count() {
+                let (d2, t) = point_segment_sq([lanes.px[m], lanes.py[m]], a, e);
+                assert_eq!(lanes.d2[m].to_bits(), d2.to_bits(), "segment {k}, lane {m}");
+                assert_eq!(lanes.t[m].to_bits(), t.to_bits(), "segment {k}, lane {m}");
+                assert_eq!(lanes.segment[m], k);
+            }
+        }
+    }
+
+    #[test]
+    fn cos_pi_is_cos() {
+        let n = 200_000;
+        let mut worst = 0.0f64;
+        for k in 0..=n {
+            let z = f64::from(k) / f64::from(n);
+            worst = worst.max((cos_pi(z) - (PI * z).cos()).abs());
+        }
+        assert!(worst < 4e-15, "{worst:e}");
+        assert_eq!(cos_pi(0.0), 1.0);
+        assert_eq!(cos_pi(1.0), -1.0);
+        assert!(cos_pi(0.5).abs() < 4e-15);
+    }
 
     #[test]
     fn profiles_match_paper_b() {

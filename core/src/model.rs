@@ -11,7 +11,9 @@ use crate::compaction::{Athy, Compaction, CompactionMode};
 use crate::error::Error;
 use crate::event::EventUid;
 use crate::grid::{Grid, TileId, TileSet};
-use crate::imprint::{Prepared, PreparedFault, Scratch, Shape};
+use crate::imprint::{
+    BlockScratch, Imprint, Prepared, PreparedFault, Shape, TileImprint, TileTables, blocks,
+};
 use crate::scene::Scene;
 use crate::stroke::Rect;
 
@@ -224,7 +226,8 @@ thread_local! {
 struct Worker {
     columns: Vec<Column>,
     values: Vec<f64>,
-    scratch: Scratch,
+    tables: TileTables,
+    block: BlockScratch,
     thickness: Vec<f64>,
 }
 
@@ -615,21 +618,35 @@ fn evaluate_tile(
             }
         }
     }
-    for event in prepared {
-        for imprint in &event.imprints {
-            if !imprint.tiles.contains(tile) {
+    // What each imprint that reaches the tile needs there, once; then block by block, every
+    // imprint in time order, so that the columns being built stay in the nearest cache.
+    w.tables.clear();
+    let active: Vec<(&Imprint, TileImprint)> = prepared
+        .iter()
+        .flat_map(|event| &event.imprints)
+        .filter(|imprint| imprint.tiles.contains(tile))
+        .filter_map(|imprint| {
+            let t = imprint.prepare_tile(grid, cols, &tile_rect, &mut w.tables)?;
+            Some((imprint, t))
+        })
+        .collect();
+    let width = cols.width() as usize;
+    for (b, rect) in blocks(grid, cols) {
+        let bw = b.width() as usize;
+        let values = &mut w.values[..b.count()];
+        for (imprint, t) in &active {
+            let constant = matches!(imprint.shape, Shape::Constant(_));
+            if !imprint.block_values(grid, cols, b, &rect, t, &w.tables, &mut w.block, values) {
                 continue;
             }
-            if let Shape::Constant(v) = imprint.shape {
-                for c in columns.iter_mut() {
-                    c.apply(v, imprint.layer);
-                }
-                continue;
-            }
-            if imprint.relative_values(grid, cols, &tile_rect, &mut w.values, &mut w.scratch) {
-                for (c, &v) in columns.iter_mut().zip(&w.values) {
+            for j in b.j0..b.j1 {
+                let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
+                let row = &mut columns[first..first + bw];
+                let row_values = &values[(j - b.j0) as usize * bw..][..bw];
+                for (c, &v) in row.iter_mut().zip(row_values) {
                     if v.abs() >= MIN_EFFECT_M {
-                        if v < 0.0
+                        if !constant
+                            && v < 0.0
                             && let Some((setting, _)) = track
                         {
                             c.record_burial(&athy, setting);

@@ -156,8 +156,9 @@ pub struct Nearest {
 
 /// Squared distance from `p` to the segment `a`-`b` and the parameter `t` of the nearest point.
 ///
-/// This is the one distance function of the model: the tile evaluator, the baseline and the
-/// GPU reference all use it, so their distances agree bit for bit. Comparing squared
+/// This is the one distance function of the model: the baseline and the GPU reference use it,
+/// and the tile evaluator runs the same arithmetic on a block of columns at once (a test holds
+/// the two to the same bits), so their distances agree bit for bit. Comparing squared
 /// distances saves a square root per segment; `sqrt` of the smallest is the smallest distance.
 #[inline]
 pub fn point_segment_sq(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {

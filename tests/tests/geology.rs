@@ -141,11 +141,12 @@ proptest! {
                             prop_assert_eq!(layer_at(new, z), Some(iv.event), "hanging wall of ({}, {}) at {}", i, j, z);
                         }
                         // Thickness preserved: the same layer from just above its moved
-                        // bottom to just below its moved top (the model takes the surface
-                        // between column centres bilinearly: within decimetres where the
-                        // profile bends).
+                        // bottom to just below its moved top. The model takes the surface
+                        // between column centres bilinearly, which cuts the corner at each
+                        // vertex of the profile by up to a quarter of a cell times the change of
+                        // slope there: 20.8 m / 4 x 0.06 = 0.31 m at the strongest bend drawn.
                         if b > f_q + 0.5 && b + shift > 0.5 && iv.top - b > 1.5 {
-                            for z in [b + shift + 0.3, iv.top + shift - 0.3] {
+                            for z in [b + shift + 0.45, iv.top + shift - 0.45] {
                                 prop_assert_eq!(layer_at(new, z), Some(iv.event), "moved interval of ({}, {}) at {}", i, j, z);
                             }
                         }
@@ -306,6 +307,9 @@ proptest! {
         prop_assert_eq!(a.len(), b.len());
         let lith = |k: usize| if k.is_multiple_of(2) { Lithology::Sandstone } else { Lithology::Shale };
         let top_now = f64::from(top(b));
+        // Tops are stored in `f32`: a thickness read back from two of them is off by up to an
+        // ulp of each (1.2e-4 m a kilometre up).
+        let slack = |height: f32| 1e-4 + 2.0 * f64::from(f32::EPSILON) * f64::from(height);
         for (k, ((a0, ia), (b0, ib))) in with_bottoms(a).zip(with_bottoms(b)).enumerate() {
             let t0 = f64::from(ia.top - a0);
             let t = f64::from(ib.top - b0);
@@ -313,7 +317,7 @@ proptest! {
             let law = athy(lith(k));
             let (s0, s) = (law.solid(t0), solid_at(law, t, z));
             prop_assert!((s - s0).abs() <= 1e-3 * s0 + 1e-3, "layer {}: solid {} vs {}", k, s, s0);
-            prop_assert!(t <= t0 + 1e-4);
+            prop_assert!(t <= t0 + slack(ia.top), "layer {}: {} thicker than {}", k, t, t0);
         }
         // One more layer on top: nothing below gets thicker.
         let mut deeper = layer_cake(&cake);
@@ -321,7 +325,7 @@ proptest! {
         let deeper = Model::new(compacted(deeper, mode, 1.0)).unwrap();
         let c = deeper.column(10, 10);
         for ((b0, ib), (c0, ic)) in with_bottoms(b).zip(with_bottoms(c)) {
-            prop_assert!(ic.top - c0 <= ib.top - b0 + 1e-4);
+            prop_assert!(f64::from(ic.top - c0) <= f64::from(ib.top - b0) + slack(ic.top));
         }
     }
 }

@@ -486,6 +486,7 @@ impl GpuEngine {
                     if event < first || event >= end || !imprint.tiles.contains(tile) {
                         continue;
                     }
+                    scratch.clear();
                     imprint.tile_candidates(&rect, &mut scratch);
                     if !matches!(imprint.shape, Shape::Constant(_)) && scratch.is_empty() {
                         continue;
