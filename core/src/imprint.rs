@@ -14,7 +14,8 @@ use crate::fault::{FaultField, FaultSurface};
 use crate::grid::{Grid, TileColumns, TileSet};
 use crate::material::{Material, MaterialId};
 use crate::stroke::{
-    Rect, Stroke, crossing_x, inscribed_radius, point_segment_sq, rect_segment_max_distance,
+    Rect, SegmentFrame, Stroke, crossing_x, inscribed_radius, point_segment_sq,
+    rect_segment_max_distance,
 };
 
 /// The rectangle that contains every point.
@@ -137,24 +138,6 @@ fn fmax(a: f64, b: f64) -> f64 {
 /// box is clearly (by far more than rounding) beyond the distance that could matter. This keeps
 /// the result bit-identical to testing every segment.
 const CULL_MARGIN: f64 = 1e-9;
-
-/// Squared distance from `p` to the box from `lo` to `hi` (a segment's bounding box), a lower
-/// bound of the squared distance to the segment.
-#[inline]
-fn box_gap_sq(p: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> f64 {
-    let gx = fmax(fmax(lo[0] - p[0], p[0] - hi[0]), 0.0);
-    let gy = fmax(fmax(lo[1] - p[1], p[1] - hi[1]), 0.0);
-    gx * gx + gy * gy
-}
-
-/// The bounding box of the segment `a`-`b` as `(lo, hi)`.
-#[inline]
-fn segment_box(a: [f64; 2], b: [f64; 2]) -> ([f64; 2], [f64; 2]) {
-    (
-        [fmin(a[0], b[0]), fmin(a[1], b[1])],
-        [fmax(a[0], b[0]), fmax(a[1], b[1])],
-    )
-}
 
 /// `cos(pi z)` for `0 <= z <= 1`, within 4e-15 of the exact value, exactly 1 at 0 and -1 at 1.
 ///
@@ -286,39 +269,15 @@ impl AreaShape {
         inside
     }
 
-    /// The relative value at an inside point `p`, from the given segments, each with a lower
-    /// bound of its squared distance from `p`, in ascending order of the bound.
-    #[inline]
-    pub(crate) fn value_inside(
-        &self,
-        p: [f64; 2],
-        segments: impl Iterator<Item = (usize, f64)>,
-    ) -> f64 {
-        area_profile(self.alpha, self.nearest_sq(p, segments).sqrt(), self.d_max)
-    }
-
-    /// The squared distance from `p` to the nearest of the given segments (each with a lower
-    /// bound of its squared distance from `p`, in ascending order of the bound), or a number
-    /// beyond `d_max` squared when that is all that matters.
-    #[inline]
-    fn nearest_sq(&self, p: [f64; 2], segments: impl Iterator<Item = (usize, f64)>) -> f64 {
-        let d_max2 = self.d_max * self.d_max;
-        let mut d2 = f64::INFINITY;
-        for (k, bound) in segments {
-            // Beyond d_max the profile is flat, and a segment farther than the nearest so far
-            // changes nothing; the bounds ascend, so neither do the rest.
-            let cutoff = fmin(d2, d_max2) * (1.0 + CULL_MARGIN);
-            if bound > cutoff {
-                break;
-            }
-            let (a, b) = self.segment(k);
-            let (lo, hi) = segment_box(a, b);
-            if box_gap_sq(p, lo, hi) > cutoff {
-                continue;
-            }
-            d2 = fmin(d2, point_segment_sq(p, a, b).0);
-        }
-        d2
+    /// The relative value at an inside point `p`, from the nearest of every edge. The
+    /// reference the block evaluation is held to.
+    pub(crate) fn value_inside(&self, p: [f64; 2]) -> f64 {
+        let d2 = self
+            .edges
+            .iter()
+            .map(|&(a, b)| point_segment_sq(p, a, b).0)
+            .fold(f64::INFINITY, fmin);
+        area_profile(self.alpha, d2.sqrt(), self.d_max)
     }
 }
 
@@ -445,17 +404,20 @@ impl AreaShape {
                 s.block.push((k, g2));
             }
         }
-        s.block.sort_by(|x, y| x.1.total_cmp(&y.1));
-        // The nearest edge per inside column, then the profile a lane at a time; NaN marks
-        // the columns outside.
-        let centers = grid.centers();
+        // The nearest edge for the whole block at once, then the profile a lane at a time;
+        // NaN marks the columns outside.
         let lanes = &mut *s.lanes;
-        lanes.d2.fill(f64::NAN);
+        lanes.set_block(grid, b);
+        lanes.d2.fill(f64::INFINITY);
+        for &(k, _) in &s.block {
+            let (a, e) = self.segment(k);
+            lanes.nearer_sq(a, e);
+        }
         let mut m = 0;
         for j in b.j0..b.j1 {
             for i in b.i0..b.i1 {
-                if inside[tile_index(i, j)] {
-                    lanes.d2[m] = self.nearest_sq(centers.at(i, j), s.block.iter().copied());
+                if !inside[tile_index(i, j)] {
+                    lanes.d2[m] = f64::NAN;
                 }
                 m += 1;
             }
@@ -514,30 +476,24 @@ impl Lanes {
         }
     }
 
+    /// Where the segment `a`-`b` is nearer to a column than the nearest so far, records its
+    /// squared distance.
+    #[inline]
+    fn nearer_sq(&mut self, a: [f64; 2], b: [f64; 2]) {
+        let segment = SegmentFrame::new(a, b);
+        for m in 0..LANES {
+            let (e2, _) = segment.distance_sq([self.px[m], self.py[m]]);
+            self.d2[m] = if e2 < self.d2[m] { e2 } else { self.d2[m] };
+        }
+    }
+
     /// Where the segment `a`-`b` (number `k`) is nearer to a column than the nearest so far,
-    /// records its squared distance, the parameter of the nearest point and `k`. The
-    /// arithmetic of [`point_segment_sq`], written so that the compiler can run it on several
-    /// columns at once.
+    /// records its squared distance, the parameter of the nearest point and `k`.
     #[inline]
     fn nearer(&mut self, a: [f64; 2], b: [f64; 2], k: u64) {
-        let abx = b[0] - a[0];
-        let aby = b[1] - a[1];
-        let len2 = abx * abx + aby * aby;
-        let inv = len2 > 0.0;
+        let segment = SegmentFrame::new(a, b);
         for m in 0..LANES {
-            let apx = self.px[m] - a[0];
-            let apy = self.py[m] - a[1];
-            let u = if inv {
-                (apx * abx + apy * aby) / len2
-            } else {
-                0.0
-            };
-            // `clamp(0.0, 1.0)` of a number that is not NaN.
-            let u = if u < 0.0 { 0.0 } else { u };
-            let u = if u > 1.0 { 1.0 } else { u };
-            let dx = apx - abx * u;
-            let dy = apy - aby * u;
-            let e2 = dx * dx + dy * dy;
+            let (e2, u) = segment.distance_sq([self.px[m], self.py[m]]);
             // A select by bit mask, which the compiler vectorizes where it would not an `if`.
             let mask = u64::from(e2 < self.d2[m]).wrapping_neg();
             let pick = |new: u64, old: u64| (new & mask) | (old & !mask);
@@ -780,7 +736,7 @@ impl Imprint {
             Shape::River(river) => river.value_at(p),
             Shape::Area(area) => {
                 if area.contains(p) {
-                    area.value_inside(p, (0..area.edges.len()).map(|k| (k, 0.0)))
+                    area.value_inside(p)
                 } else {
                     0.0
                 }
@@ -1099,6 +1055,8 @@ mod tests {
         };
         let mut lanes = Lanes::default();
         lanes.set_block(&grid, b);
+        let mut distances = Lanes::default();
+        distances.set_block(&grid, b);
         // A small generator of awkward segments: long, short, degenerate, through the block.
         let mut seed = 7u64;
         let mut next = || {
@@ -1112,9 +1070,16 @@ mod tests {
             let e = if k % 10 == 0 { a } else { [next(), next()] };
             lanes.d2.fill(f64::INFINITY);
             lanes.nearer(a, e, k);
+            distances.d2.fill(f64::INFINITY);
+            distances.nearer_sq(a, e);
             for m in 0..b.count() {
                 let (d2, t) = point_segment_sq([lanes.px[m], lanes.py[m]], a, e);
                 assert_eq!(lanes.d2[m].to_bits(), d2.to_bits(), "segment {k}, lane {m}");
+                assert_eq!(
+                    distances.d2[m].to_bits(),
+                    d2.to_bits(),
+                    "segment {k}, lane {m}"
+                );
                 assert_eq!(lanes.t[m].to_bits(), t.to_bits(), "segment {k}, lane {m}");
                 assert_eq!(lanes.segment[m], k);
             }

@@ -157,24 +157,51 @@ pub struct Nearest {
 /// Squared distance from `p` to the segment `a`-`b` and the parameter `t` of the nearest point.
 ///
 /// This is the one distance function of the model: the baseline and the GPU reference use it,
-/// and the tile evaluator runs the same arithmetic on a block of columns at once (a test holds
-/// the two to the same bits), so their distances agree bit for bit. Comparing squared
-/// distances saves a square root per segment; `sqrt` of the smallest is the smallest distance.
+/// and the tile evaluator measures a block of columns against one [`SegmentFrame`] at once, so
+/// their distances agree bit for bit. Comparing squared distances saves a square root per
+/// segment; `sqrt` of the smallest is the smallest distance.
 #[inline]
 pub fn point_segment_sq(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
-    let abx = b[0] - a[0];
-    let aby = b[1] - a[1];
-    let apx = p[0] - a[0];
-    let apy = p[1] - a[1];
-    let len2 = abx * abx + aby * aby;
-    let t = if len2 > 0.0 {
-        ((apx * abx + apy * aby) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let dx = apx - abx * t;
-    let dy = apy - aby * t;
-    (dx * dx + dy * dy, t)
+    SegmentFrame::new(a, b).distance_sq(p)
+}
+
+/// A segment prepared for measuring many points against it: its start, its direction and the
+/// reciprocal of its squared length (0 for a segment that is a point).
+#[derive(Clone, Copy, Debug)]
+pub struct SegmentFrame {
+    a: [f64; 2],
+    ab: [f64; 2],
+    inv_len2: f64,
+}
+
+impl SegmentFrame {
+    /// The segment from `a` to `b`.
+    #[inline]
+    pub fn new(a: [f64; 2], b: [f64; 2]) -> Self {
+        let ab = [b[0] - a[0], b[1] - a[1]];
+        let len2 = ab[0] * ab[0] + ab[1] * ab[1];
+        SegmentFrame {
+            a,
+            ab,
+            inv_len2: if len2 > 0.0 { 1.0 / len2 } else { 0.0 },
+        }
+    }
+
+    /// Squared distance from `p` and the parameter `t` of the nearest point. Branch-free, so
+    /// that a loop over points runs on several at once.
+    #[inline(always)]
+    pub fn distance_sq(&self, p: [f64; 2]) -> (f64, f64) {
+        let [abx, aby] = self.ab;
+        let apx = p[0] - self.a[0];
+        let apy = p[1] - self.a[1];
+        let t = (apx * abx + apy * aby) * self.inv_len2;
+        // `clamp(0.0, 1.0)` of a number that is not NaN.
+        let t = if t < 0.0 { 0.0 } else { t };
+        let t = if t > 1.0 { 1.0 } else { t };
+        let dx = apx - abx * t;
+        let dy = apy - aby * t;
+        (dx * dx + dy * dy, t)
+    }
 }
 
 /// Distance from `p` to the segment `a`-`b` and the parameter `t` of the nearest point.
