@@ -15,7 +15,7 @@ use crate::grid::{Grid, TileColumns, TileSet};
 use crate::material::{Material, MaterialId};
 use crate::stroke::{
     Rect, SegmentFrame, Stroke, crossing_x, inscribed_radius, point_segment_sq,
-    rect_segment_max_distance,
+    rect_segment_max_distance, rect_segment_max_distance_sq,
 };
 
 /// The rectangle that contains every point.
@@ -282,13 +282,11 @@ impl AreaShape {
 }
 
 impl RiverShape {
-    /// The relative values of the block `b` (spanning `rect`), from the tile's candidate
-    /// segments: the same nearest segment per path as [`RiverShape::value_at`] over every
-    /// segment, found for the whole block at once.
+    /// The relative values of the block the scratch is set to (spanning `rect`), from the
+    /// tile's candidate segments: the same nearest segment per path as
+    /// [`RiverShape::value_at`] over every segment, found for the whole block at once.
     fn block_values(
         &self,
-        grid: &Grid,
-        b: TileColumns,
         rect: &Rect,
         candidates: &[usize],
         s: &mut BlockScratch,
@@ -314,16 +312,15 @@ impl RiverShape {
         s.reaches.resize(self.path_count(), f64::INFINITY);
         for &(k, _) in &s.block {
             let seg = &self.segments[k];
-            let m = rect_segment_max_distance(rect, seg.a, seg.b);
+            let m2 = rect_segment_max_distance_sq(rect, seg.a, seg.b);
             let best = &mut s.reaches[seg.path as usize];
-            *best = fmin(*best, m);
+            *best = fmin(*best, m2);
         }
         let reaches = &s.reaches;
         s.block.retain(|&(k, g2)| {
-            let reach = reaches[self.segments[k].path as usize];
-            g2 <= reach * reach * (1.0 + CULL_MARGIN)
+            let reach2 = reaches[self.segments[k].path as usize];
+            g2 <= reach2 * (1.0 + CULL_MARGIN)
         });
-        s.lanes.set_block(grid, b);
         s.lanes.v.fill(0.0);
         s.lanes.segment.fill(0);
         // The candidates ascend, and segments are stored path by path, so the block's
@@ -371,7 +368,6 @@ impl AreaShape {
     )]
     fn block_values(
         &self,
-        grid: &Grid,
         cols: TileColumns,
         b: TileColumns,
         rect: &Rect,
@@ -407,7 +403,6 @@ impl AreaShape {
         // The nearest edge for the whole block at once, then the profile a lane at a time;
         // NaN marks the columns outside.
         let lanes = &mut *s.lanes;
-        lanes.set_block(grid, b);
         lanes.d2.fill(f64::INFINITY);
         for &(k, _) in &s.block {
             let (a, e) = self.segment(k);
@@ -443,6 +438,8 @@ struct Lanes {
     /// The channel depth at the nearest point, and the value so far.
     depth: [f64; LANES],
     v: [f64; LANES],
+    /// The block whose columns these are.
+    block: Option<TileColumns>,
 }
 
 const LANES: usize = (BLOCK * BLOCK) as usize;
@@ -457,6 +454,7 @@ impl Default for Lanes {
             segment: [0; LANES],
             depth: [0.0; LANES],
             v: [0.0; LANES],
+            block: None,
         }
     }
 }
@@ -465,6 +463,7 @@ impl Lanes {
     /// Sets the column centres of the block `b`, row-major.
     fn set_block(&mut self, grid: &Grid, b: TileColumns) {
         let centers = grid.centers();
+        self.block = Some(b);
         self.px.fill(f64::NAN);
         self.py.fill(f64::NAN);
         let mut m = 0;
@@ -537,6 +536,14 @@ pub(crate) struct BlockScratch {
     block: Vec<(usize, f64)>,
     reaches: Vec<f64>,
     lanes: Box<Lanes>,
+}
+
+impl BlockScratch {
+    /// Prepares for the block `b`: every imprint's values for the block are then computed
+    /// with this scratch.
+    pub(crate) fn set_block(&mut self, grid: &Grid, b: TileColumns) {
+        self.lanes.set_block(grid, b);
+    }
 }
 
 /// A lower bound of the squared distance between a point of `rect` and the segment `a`-`b`:
@@ -664,14 +671,14 @@ impl Imprint {
 
     /// Writes the relative value of every column of the block `b` (spanning `rect`) of the
     /// tile `cols` into `out` (row-major over the block) and returns false when all of them are
-    /// zero. `prepared` is what [`Imprint::prepare_tile`] gave for the tile.
+    /// zero. `prepared` is what [`Imprint::prepare_tile`] gave for the tile; `scratch` is set
+    /// to the block ([`BlockScratch::set_block`]).
     #[allow(
         clippy::too_many_arguments,
         reason = "the block, its tile and their buffers"
     )]
     pub(crate) fn block_values(
         &self,
-        grid: &Grid,
         cols: TileColumns,
         b: TileColumns,
         rect: &Rect,
@@ -681,16 +688,21 @@ impl Imprint {
         out: &mut [f64],
     ) -> bool {
         debug_assert_eq!(out.len(), b.count());
+        debug_assert_eq!(
+            scratch.lanes.block,
+            Some(b),
+            "the scratch is set to the block"
+        );
         let candidates = &tables.candidates[prepared.candidates.clone()];
         match &self.shape {
             Shape::Constant(v) => {
                 out.fill(*v);
                 *v != 0.0
             }
-            Shape::River(river) => river.block_values(grid, b, rect, candidates, scratch, out),
+            Shape::River(river) => river.block_values(rect, candidates, scratch, out),
             Shape::Area(area) => {
                 let inside = &tables.inside[prepared.inside.clone()];
-                area.block_values(grid, cols, b, rect, candidates, inside, scratch, out)
+                area.block_values(cols, b, rect, candidates, inside, scratch, out)
             }
         }
     }

@@ -634,9 +634,10 @@ fn evaluate_tile(
     for (b, rect) in blocks(grid, cols) {
         let bw = b.width() as usize;
         let values = &mut w.values[..b.count()];
+        w.block.set_block(grid, b);
         for (imprint, t) in &active {
             let constant = matches!(imprint.shape, Shape::Constant(_));
-            if !imprint.block_values(grid, cols, b, &rect, t, &w.tables, &mut w.block, values) {
+            if !imprint.block_values(cols, b, &rect, t, &w.tables, &mut w.block, values) {
                 continue;
             }
             for j in b.j0..b.j1 {

@@ -241,9 +241,15 @@ pub fn rect_segment_min_distance(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> f64 {
 /// The largest distance from any point of `rect` to the segment `a`-`b`. Distance to a convex
 /// set is a convex function, so the maximum over the rectangle is at one of its corners.
 pub fn rect_segment_max_distance(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> f64 {
+    rect_segment_max_distance_sq(rect, a, b).sqrt()
+}
+
+/// The square of [`rect_segment_max_distance`], without its square roots.
+pub fn rect_segment_max_distance_sq(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> f64 {
+    let segment = SegmentFrame::new(a, b);
     rect.corners()
         .iter()
-        .map(|&c| point_segment(c, a, b).0)
+        .map(|&c| segment.distance_sq(c).0)
         .fold(0.0, f64::max)
 }
 
