@@ -18,7 +18,9 @@ use geosketch_core::event::{
     Area, AreaParams, EventKind, Layer, River, RiverParams, Sequence, SequenceTemplate,
 };
 use geosketch_core::stroke::{Stroke, StrokePoint};
-use geosketch_core::{Grid, Lithology, Material, MaterialId, Model, Rgb, Scene, baseline};
+use geosketch_core::{
+    Grid, Lithology, Material, MaterialId, Model, Rgb, Scene, baseline, release_spare_memory,
+};
 
 struct Counting;
 
@@ -188,10 +190,17 @@ fn scene(columns: u32, events: usize, seed: u64) -> Scene {
 }
 
 /// The median of `runs` timings of `f`, after one warm-up run.
-fn median(runs: usize, mut f: impl FnMut()) -> Duration {
+fn median(runs: usize, f: impl FnMut()) -> Duration {
+    median_after(runs, || {}, f)
+}
+
+/// The median of `runs` timings of `f`, each after an untimed `setup`, after one warm-up run.
+fn median_after(runs: usize, mut setup: impl FnMut(), mut f: impl FnMut()) -> Duration {
+    setup();
     f();
     let mut times: Vec<Duration> = (0..runs)
         .map(|_| {
+            setup();
             let t = Instant::now();
             f();
             t.elapsed()
@@ -212,9 +221,15 @@ fn main() {
         rayon::current_num_threads()
     );
 
-    // Full evaluation: 512 x 512, 50 events.
+    // Full evaluation: 512 x 512, 50 events. Models are built and dropped in turn, as when
+    // scenes are opened one after another: each fills the tile buffers the one before gave up.
+    // The cold figure gives those back to the allocator before every run, so that each fills
+    // fresh memory, as the first evaluation after starting does.
     let base = scene(512, 50, 1);
     let full = median(15, || {
+        black_box(Model::new(base.clone()).unwrap());
+    });
+    let cold = median_after(9, release_spare_memory, || {
         black_box(Model::new(base.clone()).unwrap());
     });
     let literal = median(3, || {
@@ -228,8 +243,9 @@ fn main() {
         model.column(i, j) == c.as_slice()
     });
     println!(
-        "full evaluation 512x512, 50 events: {:.2} ms; thesis-literal baseline (single thread): {:.1} ms; columns identical: {agree}",
+        "full evaluation 512x512, 50 events: {:.2} ms (into fresh memory: {:.2} ms); thesis-literal baseline (single thread): {:.1} ms; columns identical: {agree}",
         ms(full),
+        ms(cold),
         ms(literal)
     );
 
@@ -383,8 +399,10 @@ fn main() {
         per_column_ns
     );
 
-    // Peak memory: 1024 x 1024 with 100 events.
+    // Peak memory: 1024 x 1024 with 100 events, from fresh memory (spare tile buffers held
+    // before would hide what the evaluation needs).
     let big = scene(1024, 100, 2);
+    release_spare_memory();
     let before = CURRENT.load(Ordering::Relaxed);
     PEAK.store(before, Ordering::Relaxed);
     let model = Model::new(big).unwrap();
@@ -397,10 +415,12 @@ fn main() {
     drop(model);
 
     println!("full_eval_ms: {:.2}", ms(full));
+    println!("full_eval_cold_ms: {:.2}", ms(cold));
     println!("baseline_ms: {:.1}", ms(literal));
+    // Against the cold figure: the baseline allocates afresh every time too.
     println!(
         "baseline_ratio: {:.1}",
-        literal.as_secs_f64() / full.as_secs_f64()
+        literal.as_secs_f64() / cold.as_secs_f64()
     );
     println!("incremental_ms: {:.3}", ms(incremental));
     println!(

@@ -56,5 +56,5 @@ pub use error::Error;
 pub use event::{Event, EventKind, EventUid};
 pub use grid::Grid;
 pub use material::{Lithology, Material, MaterialId, Rgb};
-pub use model::{Model, UpdateStats};
+pub use model::{Model, UpdateStats, release_spare_memory};
 pub use scene::Scene;

@@ -26,13 +26,93 @@ pub(crate) struct TileData {
 }
 
 impl TileData {
+    /// Empty storage for a tile of `columns` columns and `intervals` intervals, from the spare
+    /// buffers where one is large enough.
+    fn with_capacity(columns: usize, intervals: usize) -> TileData {
+        let mut spare = SPARE.lock().unwrap_or_else(|e| e.into_inner());
+        // The smallest spare buffer that holds the intervals.
+        let fit = spare
+            .buffers
+            .iter()
+            .enumerate()
+            .filter(|(_, (o, i))| o.capacity() > columns && i.capacity() >= intervals)
+            .min_by_key(|(_, (_, i))| i.capacity())
+            .map(|(k, _)| k);
+        match fit {
+            Some(k) => {
+                let (mut offsets, mut buffer) = spare.buffers.swap_remove(k);
+                spare.bytes -= buffer_bytes(&offsets, &buffer);
+                offsets.clear();
+                buffer.clear();
+                TileData {
+                    offsets,
+                    intervals: buffer,
+                }
+            }
+            None => TileData {
+                offsets: Vec::with_capacity(columns + 1),
+                intervals: Vec::with_capacity(intervals),
+            },
+        }
+    }
+
     fn column(&self, local: usize) -> &[Interval] {
         &self.intervals[self.offsets[local] as usize..self.offsets[local + 1] as usize]
     }
 
     fn heap_bytes(&self) -> usize {
-        self.offsets.capacity() * 4 + self.intervals.capacity() * size_of::<Interval>()
+        buffer_bytes(&self.offsets, &self.intervals)
     }
+}
+
+impl Drop for TileData {
+    fn drop(&mut self) {
+        let (offsets, intervals) = (
+            std::mem::take(&mut self.offsets),
+            std::mem::take(&mut self.intervals),
+        );
+        if intervals.capacity() == 0 {
+            return;
+        }
+        let bytes = buffer_bytes(&offsets, &intervals);
+        let mut spare = SPARE.lock().unwrap_or_else(|e| e.into_inner());
+        if spare.bytes + bytes <= SPARE_LIMIT_BYTES {
+            spare.bytes += bytes;
+            spare.buffers.push((offsets, intervals));
+        }
+    }
+}
+
+fn buffer_bytes(offsets: &Vec<u32>, intervals: &Vec<Interval>) -> usize {
+    offsets.capacity() * size_of::<u32>() + intervals.capacity() * size_of::<Interval>()
+}
+
+/// The buffers of tiles that were replaced or dropped, kept for the tiles evaluated next. Tiles
+/// are replaced at every edit and whole models are built and dropped (a scene opened, the
+/// model at a moment of its history); memory the process holds is filled faster than fresh
+/// memory, which the system maps and clears page by page on first use.
+struct Spare {
+    buffers: Vec<(Vec<u32>, Vec<Interval>)>,
+    bytes: usize,
+}
+
+static SPARE: std::sync::Mutex<Spare> = std::sync::Mutex::new(Spare {
+    buffers: Vec::new(),
+    bytes: 0,
+});
+
+/// The most memory the spare buffers keep.
+const SPARE_LIMIT_BYTES: usize = 256 << 20;
+
+/// Gives the buffers of replaced and dropped tiles, which evaluation keeps for reuse (up to
+/// 256 MB), back to the allocator; the next evaluation then starts from fresh memory.
+pub fn release_spare_memory() {
+    let buffers = {
+        let mut spare = SPARE.lock().unwrap_or_else(|e| e.into_inner());
+        spare.bytes = 0;
+        std::mem::take(&mut spare.buffers)
+    };
+    drop(buffers);
 }
 
 /// What the last evaluation did.
@@ -664,10 +744,7 @@ fn evaluate_tile(
             c.compact(&athy, setting, &mut w.thickness);
         }
     }
-    let mut data = TileData {
-        offsets: Vec::with_capacity(n + 1),
-        intervals: Vec::with_capacity(columns.iter().map(Column::len).sum()),
-    };
+    let mut data = TileData::with_capacity(n, columns.iter().map(Column::len).sum());
     data.offsets.push(0);
     for c in columns.iter() {
         c.write_to(&mut data.intervals);
