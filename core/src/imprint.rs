@@ -392,21 +392,15 @@ impl AreaShape {
             .map(|&k| reach(rect, self.edges[k].0))
             .fold(f64::INFINITY, f64::min)
             .min(self.d_max);
-        s.block.clear();
-        for &k in candidates {
-            let (a, e) = self.segment(k);
-            let g2 = gap_sq(rect, a, e);
-            if g2 <= limit * limit * (1.0 + CULL_MARGIN) {
-                s.block.push((k, g2));
-            }
-        }
         // The nearest edge for the whole block at once, then the profile a lane at a time;
         // NaN marks the columns outside.
         let lanes = &mut *s.lanes;
         lanes.d2.fill(f64::INFINITY);
-        for &(k, _) in &s.block {
+        for &k in candidates {
             let (a, e) = self.segment(k);
-            lanes.nearer_sq(a, e);
+            if gap_sq(rect, a, e) <= limit * limit * (1.0 + CULL_MARGIN) {
+                lanes.nearer_sq(a, e);
+            }
         }
         let mut m = 0;
         for j in b.j0..b.j1 {
@@ -532,7 +526,7 @@ impl TileTables {
 /// Reusable buffers for the relative values of one block.
 #[derive(Default)]
 pub(crate) struct BlockScratch {
-    /// The block's segments with a lower bound of their squared distance to the block.
+    /// A river's segments near the block, with a lower bound of their squared distance to it.
     block: Vec<(usize, f64)>,
     reaches: Vec<f64>,
     lanes: Box<Lanes>,
