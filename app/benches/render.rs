@@ -8,34 +8,21 @@
     reason = "a benchmark whose setup fails should stop loudly"
 )]
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use geosketch::render::camera::{Camera, Preset};
+use geosketch::camera::{Camera, Preset};
 use geosketch::render::{RayStats, RenderSettings, Renderer, Traversal};
 use geosketch_core::compaction::{Compaction, CompactionMode};
 use geosketch_core::event::{Fault, Layer};
 use geosketch_core::file::load_scene;
 use geosketch_core::gpu::GpuEngine;
 use geosketch_core::stroke::Stroke;
-use geosketch_core::{EventKind, Grid, Lithology, Material, MaterialId, Rgb, Scene};
+use geosketch_core::{EventKind, Grid, MaterialId, Scene};
 use geosketch_platform::Gpu;
 
-fn median(runs: usize, mut f: impl FnMut()) -> Duration {
-    f();
-    let mut times: Vec<Duration> = (0..runs)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed()
-        })
-        .collect();
-    times.sort();
-    times[times.len() / 2]
-}
-
-fn ms(d: Duration) -> f64 {
-    d.as_secs_f64() * 1e3
-}
+#[path = "../../core/benches/harness/mod.rs"]
+mod harness;
+use harness::{median, ms};
 
 fn main() {
     let gpu = Gpu::headless().unwrap();
@@ -119,22 +106,8 @@ fn main() {
                 columns: [512, 512],
                 size_m: [1000.0, 1000.0, 400.0],
             },
-            // Sand, shale and gravel, as in `cargo bench -p geosketch-core`.
-            [
-                ("sand", Lithology::Sandstone),
-                ("shale", Lithology::Shale),
-                ("gravel", Lithology::Conglomerate),
-            ]
-            .into_iter()
-            .map(|(name, lithology)| Material {
-                name: name.into(),
-                color: Rgb([200, 180, 120]),
-                opacity: 1.0,
-                lithology,
-                group: None,
-                athy: None,
-            })
-            .collect(),
+            // Sandstone, shale and conglomerate, as in `cargo bench -p geosketch-core`.
+            geosketch_core::material::palette_of(&["sandstone", "shale", "conglomerate"]),
         );
         for k in 0..50 {
             s.push(

@@ -325,8 +325,8 @@ fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
 }
 
 fn render(args: &RenderArgs) -> anyhow::Result<()> {
+    use crate::camera::{Camera, Preset, Projection};
     use crate::engine::{Engine, EngineChoice};
-    use crate::render::camera::{Camera, Preset, Projection};
     use crate::render::{RenderSettings, Renderer, Traversal};
 
     // Everything about the arguments is checked before any work is done.
@@ -422,7 +422,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
             distance_m,
             target: [lx / 2.0, ly / 2.0, lz * 0.4],
             projection: Projection::Perspective {
-                fov_y_deg: crate::render::camera::FOV_Y_DEG,
+                fov_y_deg: crate::camera::FOV_Y_DEG,
             },
         },
         None => Camera::preset(preset, scene.grid.size_m, aspect),
@@ -476,7 +476,7 @@ fn replay(recording: &Path, base: Option<&Path>, out: &Path) -> anyhow::Result<(
         .with_context(|| recording.display().to_string())?;
     let scene = match base {
         Some(path) => load_scene(path)?,
-        None => crate::replay::default_scene(),
+        None => Scene::blank(),
     };
     let (scene, log) = crate::replay::replay(&recording_data, scene)
         .with_context(|| recording.display().to_string())?;

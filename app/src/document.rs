@@ -319,7 +319,7 @@ mod tests {
 
     #[test]
     fn undo_and_redo_walk_the_history() {
-        let mut d = Document::new(crate::replay::default_scene(), None);
+        let mut d = Document::new(Scene::blank(), None);
         for k in 1..=3 {
             d.edit(format!("layer {k}"), |s| {
                 s.push(None, layer(f64::from(k)));
@@ -343,7 +343,7 @@ mod tests {
 
     #[test]
     fn merged_changes_make_one_step() {
-        let mut d = Document::new(crate::replay::default_scene(), None);
+        let mut d = Document::new(Scene::blank(), None);
         d.edit("layer", |s| {
             s.push(None, layer(1.0));
         })
@@ -370,7 +370,7 @@ mod tests {
 
     #[test]
     fn invalid_edits_change_nothing() {
-        let mut d = Document::new(crate::replay::default_scene(), None);
+        let mut d = Document::new(Scene::blank(), None);
         assert!(
             d.edit("bad", |s| {
                 s.push(None, layer(f64::NAN));
@@ -384,7 +384,7 @@ mod tests {
 
     #[test]
     fn the_history_is_kept_across_restarts_and_deep() {
-        let mut d = Document::new(crate::replay::default_scene(), Some("/tmp/x.json".into()));
+        let mut d = Document::new(Scene::blank(), Some("/tmp/x.json".into()));
         for k in 0..150 {
             d.edit("layer", |s| {
                 s.push(None, layer(1.0 + f64::from(k)));

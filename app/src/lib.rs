@@ -9,6 +9,7 @@
 //! - [`replay`]: recordings through the same tools.
 //! - [`cli`]: the subcommands (`inspect`, `convert`, `render`, `replay`).
 
+pub mod camera;
 pub mod cli;
 pub mod document;
 pub mod engine;

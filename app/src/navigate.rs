@@ -2,7 +2,7 @@
 
 use geosketch_input::RouterEvent;
 
-use crate::render::camera::{Camera, Projection};
+use crate::camera::{Camera, Projection};
 
 /// Degrees of orbit per point of drag.
 pub const ORBIT_DEG_PER_PT: f64 = 0.3;
@@ -70,7 +70,7 @@ pub fn navigate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::camera::Preset;
+    use crate::camera::Preset;
 
     #[test]
     fn gestures_move_the_camera_within_limits() {

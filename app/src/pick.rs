@@ -4,7 +4,7 @@
 use geosketch_core::Model;
 use geosketch_input::{Face, Hit, Surface};
 
-use crate::render::camera::Camera;
+use crate::camera::Camera;
 
 /// The block's surface as the camera sees it.
 #[derive(Clone, Debug)]
@@ -22,11 +22,9 @@ impl CameraSurface {
     pub fn new(camera: Camera, viewport_pt: [f64; 2], model: &Model) -> Self {
         let grid = *model.grid();
         let heights = model.surface_heights();
-        let [lx, ly, lz] = grid.size_m;
-        let radius = 0.5 * (lx * lx + ly * ly + (lz * 3.0).powi(2)).sqrt();
         let aspect = viewport_pt[0] / viewport_pt[1];
         Self {
-            clip_to_world: camera.clip_to_world(aspect, radius.max(camera.distance_m * 0.5)),
+            clip_to_world: camera.box_clip_to_world(aspect, grid.size_m),
             camera,
             viewport_pt,
             size_m: grid.size_m,
@@ -97,16 +95,9 @@ impl Surface for CameraSurface {
         if let Some(face) = side
             && p0.z < self.height_at(p0.x, p0.y)
         {
-            let along = match face {
-                Face::South => p0.x,
-                Face::East => p0.y,
-                Face::North => lx - p0.x,
-                Face::West => ly - p0.y,
-                Face::Top => 0.0,
-            };
             return Some(Hit {
                 face,
-                pos: [along, p0.z],
+                pos: [face.along([p0.x, p0.y], self.size_m), p0.z],
             });
         }
         // March to the surface in half-cell steps, then refine by bisection.
@@ -139,11 +130,11 @@ impl Surface for CameraSurface {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::camera::Preset;
+    use crate::camera::Preset;
 
     #[test]
     fn picks_the_top_and_the_sides() {
-        let mut scene = crate::replay::default_scene();
+        let mut scene = geosketch_core::Scene::blank();
         scene.push(
             None,
             geosketch_core::EventKind::Layer(geosketch_core::event::Layer {

@@ -1,44 +1,13 @@
 //! `geosketch replay`: a recording's samples through the same tools the app uses.
 
 use anyhow::{Context as _, bail};
-use geosketch_core::{Grid, Lithology, Material, Model, Rgb, Scene};
+use geosketch_core::{Model, Scene};
 use geosketch_input::{MapView, Recording, RouterEvent, Surface};
 
+use crate::camera::{Camera, FOV_Y_DEG, Preset, Projection};
 use crate::navigate::navigate;
 use crate::pick::CameraSurface;
-use crate::render::camera::{Camera, FOV_Y_DEG, Preset, Projection};
 use crate::tools::{Outcome, Sketcher, ToolEvent};
-
-/// The scene a new sketch starts from: an empty 1 km box with common sediments and water.
-pub fn default_scene() -> Scene {
-    let m = |name: &str, color: [u8; 3], lithology: Lithology, opacity: f64| Material {
-        athy: None,
-        name: name.into(),
-        color: Rgb(color),
-        opacity,
-        lithology,
-        group: None,
-    };
-    Scene::new(
-        Grid {
-            columns: [512, 512],
-            size_m: [1000.0, 1000.0, 300.0],
-        },
-        vec![
-            m("sandstone", [0xd9, 0xb4, 0x5e], Lithology::Sandstone, 1.0),
-            m("shale", [0x6f, 0x7d, 0x62], Lithology::Shale, 1.0),
-            m("limestone", [0x9d, 0xb8, 0xc8], Lithology::Limestone, 1.0),
-            m("mudstone", [0xa3, 0x92, 0x7a], Lithology::Shale, 1.0),
-            m(
-                "conglomerate",
-                [0xb0, 0x8a, 0x60],
-                Lithology::Conglomerate,
-                1.0,
-            ),
-            m("water", [0x3d, 0x7f, 0xd9], Lithology::Water, 0.6),
-        ],
-    )
-}
 
 /// What a replay did, stroke by stroke.
 #[derive(Clone, Debug, Default, PartialEq)]

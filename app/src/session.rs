@@ -172,7 +172,7 @@ mod tests {
     fn a_session_left_by_a_dead_process_is_offered_and_a_clean_one_resumed() {
         let dir = temp("left");
         let mut session = Session::open(&dir).unwrap();
-        let mut doc = Document::new(crate::replay::default_scene(), None);
+        let mut doc = Document::new(geosketch_core::Scene::blank(), None);
         doc.edit("layer", |s| {
             s.push(
                 None,

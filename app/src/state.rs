@@ -10,16 +10,16 @@ use std::sync::Arc;
 use geosketch_core::file::load_scene;
 use geosketch_core::{EventKind, EventUid, Model, Scene};
 use geosketch_input::{
-    Candidate, KindOverride, Operator, PointerKind, Recording, RouterEvent, Sample, StrokePoint,
+    Candidate, KindOverride, Operator, PenPoint, PointerKind, Recording, RouterEvent, Sample,
     Surface, Tool,
 };
 use geosketch_platform::Gpu;
 
+use crate::camera::{Camera, Preset, Projection};
 use crate::document::Document;
 use crate::navigate::navigate;
 use crate::pick::CameraSurface;
 use crate::render::RenderSettings;
-use crate::render::camera::{Camera, Preset, Projection};
 use crate::session::{Left, Session};
 use crate::tools::{Outcome, Sketcher, ToolEvent};
 use crate::worker::{Job, Reply, Worker};
@@ -249,12 +249,7 @@ impl std::fmt::Debug for Shown {
 impl Shown {
     /// Where a world point is in the frame, as fractions of its width and height.
     pub fn project(&self, world: [f64; 3]) -> Option<[f64; 2]> {
-        let clip = self.world_to_clip * glam::DVec4::new(world[0], world[1], world[2], 1.0);
-        if clip.w <= 0.0 {
-            return None;
-        }
-        let ndc = clip.truncate() / clip.w;
-        Some([(ndc.x + 1.0) / 2.0, (1.0 - ndc.y) / 2.0])
+        crate::camera::frame_position(&self.world_to_clip, world).map(|(p, _)| p)
     }
 }
 
@@ -368,7 +363,7 @@ pub struct App {
     worker: Option<Worker>,
     next_id: u64,
     last_job: Option<(Scene, RenderSettings)>,
-    ink: Option<(u64, Vec<StrokePoint>)>,
+    ink: Option<(u64, Vec<PenPoint>)>,
     picking: Option<Picking>,
     session: Option<Session>,
     autosaved_at: f64,
@@ -391,8 +386,7 @@ fn camera_for(scene: &Scene, viewport_pt: [f64; 2]) -> Camera {
 
 /// The example scene (a test holds it valid; were it not, an empty box).
 pub fn example_scene() -> Scene {
-    geosketch_core::json::scene_from_json(EXAMPLE_SCENE)
-        .unwrap_or_else(|_| crate::replay::default_scene())
+    geosketch_core::json::scene_from_json(EXAMPLE_SCENE).unwrap_or_else(|_| Scene::blank())
 }
 
 impl App {
@@ -611,7 +605,7 @@ impl App {
         }
     }
 
-    fn stroke_done(&mut self, outcome: Outcome, scene: Scene, ink: Vec<StrokePoint>) {
+    fn stroke_done(&mut self, outcome: Outcome, scene: Scene, ink: Vec<PenPoint>) {
         let label = match (&outcome.applied, outcome.edited) {
             (_, Some(_)) => "redraw",
             (Some(o), None) => o.name(),
@@ -635,7 +629,7 @@ impl App {
     }
 
     /// The ink to draw: the stroke being drawn, or the last one until its result is on screen.
-    pub fn ink_points(&self) -> &[StrokePoint] {
+    pub fn ink_points(&self) -> &[PenPoint] {
         let live = self.sketcher.router().live_points();
         if !live.is_empty() {
             return live;
@@ -1130,7 +1124,7 @@ impl App {
             self.dialog = Some(Dialog::Unsaved(AfterUnsaved::New));
             return;
         }
-        self.replace_document(Document::new(crate::replay::default_scene(), None));
+        self.replace_document(Document::new(Scene::blank(), None));
     }
 
     fn replace_document(&mut self, doc: Document) {

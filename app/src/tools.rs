@@ -12,7 +12,7 @@ use geosketch_core::event::{
 use geosketch_core::stroke::{Stroke as CoreStroke, StrokePoint};
 use geosketch_core::{EventUid, Lithology, MaterialId, Scene};
 use geosketch_input::{
-    AreaMode, Context, Inference, MapPoint, Operator, RecognizerSettings, Router, RouterEvent,
+    AreaMode, Context, Inference, Operator, RecognizerSettings, Router, RouterEvent,
     RouterSettings, Sample, StrokeSettings, Surface, Tool, infer,
 };
 
@@ -101,16 +101,8 @@ pub struct Sketcher {
     events: Vec<RouterEvent>,
 }
 
-fn pressure_point(p: &MapPoint) -> StrokePoint {
-    StrokePoint {
-        x: p.x,
-        y: p.y,
-        pressure: p.pressure.map(f64::from),
-    }
-}
-
-fn core_stroke(points: &[MapPoint]) -> CoreStroke {
-    CoreStroke::new(points.iter().map(pressure_point).collect())
+fn core_stroke(points: &[StrokePoint]) -> CoreStroke {
+    CoreStroke::new(points.to_vec())
 }
 
 impl Sketcher {
@@ -257,7 +249,7 @@ impl Sketcher {
         if points.len() < 3 {
             return None;
         }
-        let stroke = geosketch_input::Stroke {
+        let stroke = geosketch_input::PenStroke {
             pointer: 0,
             kind: geosketch_input::PointerKind::Pen,
             points: points.to_vec(),
@@ -367,7 +359,7 @@ impl Sketcher {
     /// layer (the layer stays one tap away among the alternatives).
     fn prefer_selection(
         &self,
-        stroke: &geosketch_input::Stroke,
+        stroke: &geosketch_input::PenStroke,
         inference: &mut Inference,
         scene: &Scene,
     ) {
@@ -399,7 +391,7 @@ impl Sketcher {
     /// replaces the part of the curve between its ends. Returns the edited event.
     fn oversketch(
         &self,
-        stroke: &geosketch_input::Stroke,
+        stroke: &geosketch_input::PenStroke,
         inference: &Inference,
         scene: &mut Scene,
     ) -> Option<EventUid> {
@@ -411,10 +403,7 @@ impl Sketcher {
         ) {
             return None;
         }
-        let new: Vec<StrokePoint> = geosketch_input::map_curve(stroke, false)
-            .iter()
-            .map(pressure_point)
-            .collect();
+        let new: Vec<StrokePoint> = geosketch_input::map_curve(stroke, false);
         if new.len() < 2 {
             return None;
         }
@@ -477,19 +466,11 @@ impl Sketcher {
                 .get(m.0 as usize)
                 .is_some_and(|mat| mat.lithology == Lithology::Water)
         };
-        let last = scene.events.iter().rev().find_map(|e| {
-            let m = match &e.kind {
-                EventKind::Layer(l) => Some(l.material),
-                EventKind::Area(a) => a.params.material.or(a.params.fill),
-                EventKind::River(r) => r.params.fill,
-                EventKind::Sequence(s) => match &s.template {
-                    SequenceTemplate::River(p) => p.fill,
-                    SequenceTemplate::Area(a) => a.material.or(a.fill),
-                },
-                EventKind::Sea(_) | EventKind::Fault(_) => None,
-            };
-            m.filter(|m| !water(m))
-        });
+        let last = scene
+            .events
+            .iter()
+            .rev()
+            .find_map(|e| e.kind.material_shown().filter(|m| !water(m)));
         match (last, sediments.is_empty()) {
             (_, true) => MaterialId(0),
             (None, false) => sediments[0],
@@ -507,27 +488,13 @@ impl Default for Sketcher {
     }
 }
 
-/// A map point of a side face, from `[distance along the face from its left end as seen from
-/// outside, height]` (the input crate's side-face coordinates).
-pub fn face_point(face: geosketch_input::Face, along: f64, size_m: [f64; 3]) -> [f64; 2] {
-    use geosketch_input::Face;
-    let [lx, ly, _] = size_m;
-    match face {
-        Face::South => [along, 0.0],
-        Face::East => [lx, along],
-        Face::North => [lx - along, ly],
-        Face::West => [0.0, ly - along],
-        Face::Top => [along, 0.0],
-    }
-}
-
 /// The fault a profile on a side face and a trace on top make: the profile's points become
 /// `(distance from the trace, elevation)` (sorted, at least 2 m apart), and the slip is
 /// `slip_m` down the dip (negative: up it). `None` when the sketch gives no function.
 pub fn fault_event(
     face: geosketch_input::Face,
     profile: &[[f64; 2]],
-    trace: &[MapPoint],
+    trace: &[StrokePoint],
     size_m: [f64; 3],
     slip_m: f64,
     taper: bool,
@@ -544,7 +511,7 @@ pub fn fault_event(
     let mut points: Vec<[f64; 2]> = profile
         .iter()
         .filter(|p| p[0].is_finite() && p[1].is_finite())
-        .map(|p| [surface.coordinates(face_point(face, p[0], size_m)).0, p[1]])
+        .map(|p| [surface.coordinates(face.map_point(p[0], size_m)).0, p[1]])
         .collect();
     points.sort_by(|a, b| a[0].total_cmp(&b[0]));
     let mut kept: Vec<[f64; 2]> = Vec::with_capacity(points.len());
@@ -668,7 +635,7 @@ pub fn redraw(curve: &mut CoreStroke, new: &[StrokePoint], closed: bool, margin_
 /// bounding box (a river's channel counts its half width; an area also counts when the
 /// scribble lies inside it; constant layers and the sea have no stroke to hit).
 fn target(scene: &Scene, outline: &[[f64; 2]]) -> Option<usize> {
-    use geosketch_core::stroke::{Rect, rect_segment_min_distance};
+    use geosketch_core::geometry::{Rect, rect_segment_min_distance};
     let rect = outline.iter().fold(Rect::EMPTY, |r, p| r.including(*p));
     if rect.is_empty() {
         return None;
@@ -698,7 +665,7 @@ mod tests {
     use geosketch_input::{MapView, Phase, PointerKind};
 
     fn scene() -> Scene {
-        crate::replay::default_scene()
+        Scene::blank()
     }
 
     fn pen(points: &[[f64; 2]], t0: f64) -> Vec<Sample> {

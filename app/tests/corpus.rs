@@ -10,8 +10,9 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use geosketch::replay::{default_scene, replay};
+use geosketch::replay::replay;
 use geosketch_core::EventKind;
+use geosketch_core::Scene;
 use geosketch_core::event::{River, RiverParams};
 use geosketch_core::stroke::Stroke;
 use geosketch_input::Recording;
@@ -37,7 +38,7 @@ fn the_corpus_is_recognised() {
         .unwrap()
         .join("tests/recordings");
     // The base scene has a river along the middle of the map for the scribbles to delete.
-    let mut base = default_scene();
+    let mut base = Scene::blank();
     base.push(
         Some("target".into()),
         EventKind::River(River {
@@ -63,7 +64,7 @@ fn the_corpus_is_recognised() {
         // Taps go on the empty box: a tap on a stroke selects its event (tested in the tools'
         // tests), and the river is there only for the scribbles.
         let start = if label == "layer" {
-            default_scene()
+            Scene::blank()
         } else {
             base.clone()
         };

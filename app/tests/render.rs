@@ -11,8 +11,8 @@
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
+use geosketch::camera::{Camera, Preset, Projection};
 use geosketch::engine::{Engine, EngineChoice};
-use geosketch::render::camera::{Camera, Preset, Projection};
 use geosketch::render::{BACKGROUND, Frame, RenderSettings, Renderer, Traversal, View, shaded};
 use geosketch_core::file::load_scene;
 use geosketch_core::json::scene_from_json;
@@ -370,12 +370,15 @@ fn the_fixed_step_baseline_draws_the_same_picture() {
     );
 }
 
-/// Renders every example scene into target/gallery, and checks that each shows the block.
+/// Renders every example scene into target/gallery, and checks that each shows its layers
+/// where the CPU model has them: on the south face, in the middle of the thickest sediment
+/// opaque interval of columns along it, the picture has that layer's colour as lit from the
+/// south.
 #[test]
 fn gallery_of_the_example_scenes() {
     let dir = root().join("target/gallery");
     std::fs::create_dir_all(&dir).unwrap();
-    let background = [BACKGROUND.0[0], BACKGROUND.0[1], BACKGROUND.0[2]];
+    let mut checked_scenes = 0;
     for path in std::fs::read_dir(root().join("assets/scenes")).unwrap() {
         let path = path.unwrap().path();
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
@@ -386,19 +389,64 @@ fn gallery_of_the_example_scenes() {
             Camera::preset(Preset::Oblique, scene.grid.size_m, 1.5),
         );
         settings.frame = Some(Preset::Oblique);
-        let (frame, _) = render(&scene, &settings);
+        let (frame, view) = render(&scene, &settings);
         frame.save_png(&dir.join(format!("{name}.png"))).unwrap();
-        let block = frame
-            .rgba
-            .chunks(4)
-            .filter(|p| distance([p[0], p[1], p[2]], background) > 6.0)
-            .count();
-        let share = block as f64 / f64::from(frame.width * frame.height);
-        assert!(
-            share > 0.2 && share < 0.9,
-            "{name}: the block covers {share:.2} of the image"
-        );
+        let model = geosketch_core::Model::new(scene.clone()).unwrap();
+        let layers = scene.layers();
+        let sea = view.sea_level_m().unwrap_or(f64::NEG_INFINITY);
+        let [nx, _] = scene.grid.columns;
+        let mut checked = 0;
+        for i in [nx / 4, nx / 2, 3 * nx / 4] {
+            let column = model.column(i, 0);
+            let mut bottom = 0.0f64;
+            let mut thickest: Option<(f64, f64, geosketch_core::LayerId)> = None;
+            for interval in column {
+                let top = f64::from(interval.top);
+                let mid = 0.5 * (bottom + top);
+                let opaque = layers
+                    .iter()
+                    .find(|l| l.id == interval.layer())
+                    .is_some_and(|l| scene.material(l.material).opacity >= 1.0);
+                if opaque && mid > sea && thickest.is_none_or(|(t, _, _)| top - bottom > t) {
+                    thickest = Some((top - bottom, mid, interval.layer()));
+                }
+                bottom = top;
+            }
+            let Some((thickness, mid, layer)) = thickest else {
+                continue;
+            };
+            let x = scene.grid.column_center(i, 0)[0];
+            // Thick enough on the picture to hold a pixel away from the separator lines.
+            let (Some(a), Some(b)) = (
+                view.project([x, 0.0, mid - thickness / 2.0]),
+                view.project([x, 0.0, mid + thickness / 2.0]),
+            ) else {
+                continue;
+            };
+            if (a[1] - b[1]).abs() < 8.0 {
+                continue;
+            }
+            let color = layers
+                .iter()
+                .find(|l| l.id == layer)
+                .map(|l| l.color)
+                .unwrap();
+            let got = pixel_at(&frame, &view, [x, 0.0, mid]);
+            let want = shaded(color, [0.0, -1.0, 0.0]);
+            assert!(
+                distance(got, want) < 16.0,
+                "{name}: column {i} shows {got:?} at {mid:.1} m, its layer is {want:?} ({})",
+                keep(&frame, &format!("gallery-{name}"))
+            );
+            checked += 1;
+        }
+        checked_scenes += usize::from(checked > 0);
     }
+    // Most scenes have a layer thick enough to check on the south face.
+    assert!(
+        checked_scenes >= 8,
+        "only {checked_scenes} scenes were checked"
+    );
 }
 
 /// Every pipeline of the engine and the renderer is created on this adapter inside a
@@ -406,8 +454,49 @@ fn gallery_of_the_example_scenes() {
 #[test]
 fn every_pipeline_is_valid_on_this_adapter() {
     let (gpu, _) = gpu();
-    Renderer::new(&gpu.device, &gpu.queue).unwrap();
-    geosketch_core::gpu::GpuEngine::new(&gpu.device, &gpu.queue, example("lakes")).unwrap();
+    // The scope both are created in turns a pipeline the device refuses into an error.
+    let device = &gpu.device;
+    let refused = geosketch_core::gpu::validated(device, "the test pipelines", || {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("resolve.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(geosketch_shaders::RESOLVE.into()),
+        });
+        device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("no such entry"),
+            layout: None,
+            module: &module,
+            entry_point: Some("no_such_entry_point"),
+            compilation_options: Default::default(),
+            cache: None,
+        })
+    });
+    let message = refused.err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(
+        message.contains("the test pipelines are invalid"),
+        "a missing entry point got through: {message:?}"
+    );
+    // The real ones pass, and each does its work.
+    let renderer = Renderer::new(&gpu.device, &gpu.queue).unwrap();
+    let scene = example("lakes");
+    let engine =
+        geosketch_core::gpu::GpuEngine::new(&gpu.device, &gpu.queue, scene.clone()).unwrap();
+    let settings = RenderSettings::new(
+        64,
+        48,
+        Camera::preset(Preset::Oblique, scene.grid.size_m, 64.0 / 48.0),
+    );
+    let view = renderer
+        .prepare(&scene, engine.columns(), &settings)
+        .unwrap();
+    renderer.draw(&view, Traversal::MaxMip);
+    let frame = renderer.read(&view).unwrap();
+    let background = [BACKGROUND.0[0], BACKGROUND.0[1], BACKGROUND.0[2]];
+    let drawn = frame
+        .rgba
+        .chunks(4)
+        .filter(|p| distance([p[0], p[1], p[2]], background) > 6.0)
+        .count();
+    assert!(drawn > 64 * 48 / 10, "only {drawn} pixels show the block");
 }
 
 #[test]

@@ -114,7 +114,7 @@ fn circle(cx: f32, cy: f32, r: f32) -> Vec<[f32; 2]> {
 }
 
 fn empty_scene() -> Scene {
-    geosketch::replay::default_scene()
+    geosketch_core::Scene::blank()
 }
 
 #[test]

@@ -3,67 +3,26 @@
 //!
 //! A plain harness: each figure is the median of repeated runs timed with `Instant`, and peak
 //! memory comes from a counting allocator. Timings are printed, never asserted.
-#![expect(unsafe_code, reason = "the counting allocator implements GlobalAlloc")]
 #![allow(
     clippy::unwrap_used,
     reason = "a benchmark whose setup fails should stop loudly"
 )]
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
 
 use geosketch_core::event::{
     Area, AreaParams, EventKind, Layer, River, RiverParams, Sequence, SequenceTemplate,
 };
 use geosketch_core::stroke::{Stroke, StrokePoint};
 use geosketch_core::{
-    Grid, Lithology, Material, MaterialId, Model, Rgb, Scene, baseline, release_spare_memory,
+    Grid, Material, MaterialId, Model, Rgb, Scene, baseline, release_spare_memory,
 };
 
-struct Counting;
-
-static CURRENT: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: every call is forwarded to the system allocator unchanged; the counters only
-// observe sizes.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        // SAFETY: forwarded with the caller's layout.
-        let p = unsafe { System.alloc(layout) };
-        if !p.is_null() {
-            let now = CURRENT.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
-            PEAK.fetch_max(now, Ordering::Relaxed);
-        }
-        p
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `alloc` with this layout.
-        unsafe { System.dealloc(ptr, layout) };
-        CURRENT.fetch_sub(layout.size(), Ordering::Relaxed);
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        // SAFETY: forwarded unchanged.
-        let p = unsafe { System.realloc(ptr, layout, new_size) };
-        if !p.is_null() {
-            if new_size >= layout.size() {
-                let now = CURRENT.fetch_add(new_size - layout.size(), Ordering::Relaxed) + new_size
-                    - layout.size();
-                PEAK.fetch_max(now, Ordering::Relaxed);
-            } else {
-                CURRENT.fetch_sub(layout.size() - new_size, Ordering::Relaxed);
-            }
-        }
-        p
-    }
-}
+mod harness;
+use harness::{median, median_after, ms};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: harness::Counting = harness::Counting;
 
 /// A small deterministic generator, so every run measures the same scenes.
 struct Lcg(u64);
@@ -82,21 +41,9 @@ impl Lcg {
     }
 }
 
+/// Three sediments and water (index 2), from the app's palette.
 fn materials() -> Vec<Material> {
-    let m = |name: &str, color, lithology, opacity| Material {
-        athy: None,
-        name: name.into(),
-        color: Rgb(color),
-        opacity,
-        lithology,
-        group: None,
-    };
-    vec![
-        m("sand", [230, 195, 92], Lithology::Sandstone, 1.0),
-        m("shale", [110, 125, 100], Lithology::Shale, 1.0),
-        m("water", [61, 127, 217], Lithology::Water, 0.35),
-        m("gravel", [170, 140, 110], Lithology::Conglomerate, 1.0),
-    ]
+    geosketch_core::material::palette_of(&["sandstone", "shale", "water", "conglomerate"])
 }
 
 /// A hand-drawn-looking open curve: a wandering walk of `n` points `step_m` apart.
@@ -187,31 +134,6 @@ fn scene(columns: u32, events: usize, seed: u64) -> Scene {
         s.push(None, kind);
     }
     s
-}
-
-/// The median of `runs` timings of `f`, after one warm-up run.
-fn median(runs: usize, f: impl FnMut()) -> Duration {
-    median_after(runs, || {}, f)
-}
-
-/// The median of `runs` timings of `f`, each after an untimed `setup`, after one warm-up run.
-fn median_after(runs: usize, mut setup: impl FnMut(), mut f: impl FnMut()) -> Duration {
-    setup();
-    f();
-    let mut times: Vec<Duration> = (0..runs)
-        .map(|_| {
-            setup();
-            let t = Instant::now();
-            f();
-            t.elapsed()
-        })
-        .collect();
-    times.sort();
-    times[times.len() / 2]
-}
-
-fn ms(d: Duration) -> f64 {
-    d.as_secs_f64() * 1e3
 }
 
 fn main() {
@@ -403,10 +325,10 @@ fn main() {
     // before would hide what the evaluation needs).
     let big = scene(1024, 100, 2);
     release_spare_memory();
-    let before = CURRENT.load(Ordering::Relaxed);
-    PEAK.store(before, Ordering::Relaxed);
+    let before = harness::Counting::current_bytes();
+    harness::Counting::reset_peak();
     let model = Model::new(big).unwrap();
-    let peak = PEAK.load(Ordering::Relaxed) - before;
+    let peak = harness::Counting::peak_bytes() - before;
     println!(
         "1024x1024, 100 events: peak heap during evaluation {:.1} MB, columns held {:.1} MB",
         peak as f64 / 1e6,

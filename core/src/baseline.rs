@@ -8,10 +8,10 @@
 use crate::column::{Column, Interval};
 use crate::compaction::CompactionMode;
 use crate::error::Error;
+use crate::geometry::point_segment_sq;
 use crate::grid::Grid;
 use crate::imprint::{Nearest, Prepared, Shape, area_profile};
 use crate::scene::Scene;
-use crate::stroke::point_segment_sq;
 
 /// Evaluates a scene the thesis's way and returns every column, row-major from the
 /// south-west corner.

@@ -1,5 +1,5 @@
 //! One column of the model: an ascending list of intervals, and the column semantics that
-//! build it event by event (DESIGN.md, "Column semantics (normative)").
+//! build it event by event (`docs/design.md`, "Column semantics (normative)").
 
 use crate::compaction::{Athy, Compaction, CompactionMode};
 use crate::event::EventUid;

@@ -1,4 +1,4 @@
-//! Compaction (Paper C): sediment loses porosity as it is buried, by Athy's law
+//! Compaction (Paper C; `docs/design.md`, "Compaction"): sediment loses porosity as it is buried, by Athy's law
 //! `phi(z) = phi0 exp(-c z)` with `z` the depth below the sediment surface. Each interval keeps
 //! its solid (grain) thickness; its thickness follows from its burial.
 //!

@@ -2,7 +2,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::fault::{FaultKind, FaultSurface};
 use crate::material::MaterialId;
+use crate::scene::LayerRole;
 use crate::stroke::Stroke;
 
 /// A stable identity of an event within a scene. It survives reordering and editing, so
@@ -21,7 +23,7 @@ pub struct Event {
     pub kind: EventKind,
 }
 
-/// What an event does. See the table in DESIGN.md and Paper B, section B.3.3.
+/// What an event does. See the table in `docs/design.md`, "Scene and events", and Paper B, section B.3.3.
 // wire: append only, do not reorder (the binary format stores the variant index).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum EventKind {
@@ -52,6 +54,52 @@ impl EventKind {
             EventKind::Fault(_) => "fault",
         }
     }
+
+    /// What the event is, in a geologist's words: "layer", "river", "deposit" or "erosion"
+    /// (an area by the sign of its height), "river sequence", "sea level", "normal fault"...
+    pub fn description(&self) -> &'static str {
+        match self {
+            EventKind::Layer(_) => "layer",
+            EventKind::River(_) => "river",
+            EventKind::Area(a) if a.params.height_m >= 0.0 => "deposit",
+            EventKind::Area(_) => "erosion",
+            EventKind::Sequence(s) => match s.template {
+                SequenceTemplate::River(_) => "river sequence",
+                SequenceTemplate::Area(_) => "area sequence",
+            },
+            EventKind::Sea(_) => "sea level",
+            EventKind::Fault(f) => match FaultSurface::new(f).summary().kind {
+                FaultKind::Normal => "normal fault",
+                FaultKind::Reverse => "reverse fault",
+                FaultKind::Thrust => "thrust",
+                FaultKind::StrikeSlip => "strike-slip fault",
+                FaultKind::Inactive => "fault (no slip)",
+            },
+        }
+    }
+
+    /// The material the event's layer shows (in the layer list, its colour swatch, the
+    /// parameters it takes): what it deposits, or what fills what it erodes; `None` for an
+    /// event that makes no layer of its own (a river without fill, a sea, a fault). The one
+    /// copy of that rule: the layers a scene makes ([`crate::Scene::layers`]) and the
+    /// evaluation use it too.
+    pub fn material_shown(&self) -> Option<MaterialId> {
+        self.layer().map(|(_, m)| m)
+    }
+
+    /// The layer the event (each step of a sequence) makes, if any, and what it is to it.
+    pub fn layer(&self) -> Option<(LayerRole, MaterialId)> {
+        match self {
+            EventKind::Layer(l) => Some((LayerRole::Deposit, l.material)),
+            EventKind::River(r) => r.params.layer(),
+            EventKind::Area(a) => a.params.layer(),
+            EventKind::Sequence(s) => match &s.template {
+                SequenceTemplate::River(p) => p.layer(),
+                SequenceTemplate::Area(p) => p.layer(),
+            },
+            EventKind::Sea(_) | EventKind::Fault(_) => None,
+        }
+    }
 }
 
 /// A constant layer.
@@ -75,6 +123,13 @@ pub struct RiverParams {
     pub fill: Option<MaterialId>,
 }
 
+impl RiverParams {
+    /// The layer a river makes: its fill, if it has one.
+    pub fn layer(&self) -> Option<(LayerRole, MaterialId)> {
+        self.fill.map(|m| (LayerRole::Fill, m))
+    }
+}
+
 /// A river event.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct River {
@@ -95,6 +150,18 @@ pub struct AreaParams {
     pub material: Option<MaterialId>,
     /// What fills an eroded area (only when `height_m < 0`), e.g. a lake's water.
     pub fill: Option<MaterialId>,
+}
+
+impl AreaParams {
+    /// The layer an area makes: its material where it deposits (positive height), its fill
+    /// where it erodes.
+    pub fn layer(&self) -> Option<(LayerRole, MaterialId)> {
+        if self.height_m > 0.0 {
+            self.material.map(|m| (LayerRole::Deposit, m))
+        } else {
+            self.fill.map(|m| (LayerRole::Fill, m))
+        }
+    }
 }
 
 /// An area event.

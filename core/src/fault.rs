@@ -1,4 +1,4 @@
-//! Faults (Paper C, section C.4.2; DESIGN.md "Faults"): the fault surface as a height field
+//! Faults (Paper C, section C.4.2; `docs/design.md`, "Faults"): the fault surface as a height field
 //! swept from a side-face profile along a top-face trace, and the vertical simple shear that
 //! slides the hanging wall along it, evaluated backwards per destination column.
 //!

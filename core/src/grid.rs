@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::stroke::Rect;
+use crate::geometry::Rect;
 
 /// Columns per tile side. A tile is `TILE_SIZE x TILE_SIZE` columns (smaller at the east and
 /// north edges when the grid is not a multiple of it).

@@ -11,12 +11,13 @@ use std::sync::Arc;
 use crate::column::{ColumnLayer, LayerId};
 use crate::event::{AreaParams, Event, EventKind, RiverParams, SequenceTemplate, pressure_scale};
 use crate::fault::{FaultField, FaultSurface};
+use crate::geometry::{
+    Rect, SegmentFrame, crossing_x, point_segment_sq, rect_segment_max_distance,
+    rect_segment_max_distance_sq,
+};
 use crate::grid::{Grid, TileColumns, TileSet};
 use crate::material::{Material, MaterialId};
-use crate::stroke::{
-    Rect, SegmentFrame, Stroke, crossing_x, inscribed_radius, point_segment_sq,
-    rect_segment_max_distance, rect_segment_max_distance_sq,
-};
+use crate::stroke::{Stroke, inscribed_radius};
 
 /// The rectangle that contains every point.
 const EVERYWHERE: Rect = Rect::new([f64::NEG_INFINITY; 2], [f64::INFINITY; 2]);
@@ -967,13 +968,8 @@ fn area_imprint(
         // A contour that encloses nothing (every edge walked twice) has no effect.
         return None;
     }
-    let material = if params.height_m > 0.0 {
-        params.material
-    } else {
-        params.fill
-    };
     Some(Imprint {
-        layer: layer(material),
+        layer: layer(params.layer().map(|(_, m)| m)),
         rect: bbox,
         tiles: grid.tiles_touching(&bbox),
         shape: Shape::Area(AreaShape {

@@ -1,6 +1,6 @@
 //! Scene JSON, version 1: the human-readable scene file for scripting, diffs and tests.
 //!
-//! The shape is documented in the README. Map coordinates are metres from the south-west
+//! The shape is documented in `docs/formats.md`. Map coordinates are metres from the south-west
 //! floor corner of the box; materials are referred to by name; a path point is `[x, y]` or
 //! `[x, y, pressure]`. Unknown fields are errors, so a misspelt parameter is never silently
 //! dropped.

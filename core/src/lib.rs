@@ -40,6 +40,7 @@ mod error;
 pub mod event;
 pub mod fault;
 pub mod file;
+pub mod geometry;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod grid;
@@ -48,6 +49,7 @@ mod imprint;
 pub mod json;
 pub mod material;
 mod model;
+mod plan;
 pub mod scene;
 pub mod stroke;
 
@@ -58,3 +60,4 @@ pub use grid::Grid;
 pub use material::{Lithology, Material, MaterialId, Rgb};
 pub use model::{Model, UpdateStats, release_spare_memory};
 pub use scene::Scene;
+pub use stroke::NEUTRAL_PRESSURE;

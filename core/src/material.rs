@@ -130,6 +130,18 @@ pub struct Material {
 }
 
 impl Material {
+    /// A material of `lithology` without a group or Athy parameters of its own.
+    pub fn new(name: &str, color: [u8; 3], lithology: Lithology, opacity: f64) -> Material {
+        Material {
+            name: name.into(),
+            color: Rgb(color),
+            opacity,
+            lithology,
+            group: None,
+            athy: None,
+        }
+    }
+
     /// True for water, which deposits sink beneath.
     pub fn is_water(&self) -> bool {
         self.lithology == Lithology::Water
@@ -144,6 +156,34 @@ impl Material {
             .or_else(|| crate::compaction::default_athy(self.lithology))
             .and_then(crate::compaction::Athy::from_pair)
     }
+}
+
+/// The palette a new sketch starts from: common sediments and translucent water. Tests and
+/// benchmarks take their materials from it too, so there is one set of colours.
+pub fn palette() -> Vec<Material> {
+    vec![
+        Material::new("sandstone", [0xd9, 0xb4, 0x5e], Lithology::Sandstone, 1.0),
+        Material::new("shale", [0x6f, 0x7d, 0x62], Lithology::Shale, 1.0),
+        Material::new("limestone", [0x9d, 0xb8, 0xc8], Lithology::Limestone, 1.0),
+        Material::new("mudstone", [0xa3, 0x92, 0x7a], Lithology::Shale, 1.0),
+        Material::new(
+            "conglomerate",
+            [0xb0, 0x8a, 0x60],
+            Lithology::Conglomerate,
+            1.0,
+        ),
+        Material::new("water", [0x3d, 0x7f, 0xd9], Lithology::Water, 0.6),
+    ]
+}
+
+/// Materials of [`palette`] picked by name, in the order given (names not in the palette are
+/// left out).
+pub fn palette_of(names: &[&str]) -> Vec<Material> {
+    let all = palette();
+    names
+        .iter()
+        .filter_map(|n| all.iter().find(|m| m.name == *n).cloned())
+        .collect()
 }
 
 /// Index of a material in the scene's material list.

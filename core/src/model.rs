@@ -14,8 +14,8 @@ use crate::grid::{Grid, TileId, TileSet};
 use crate::imprint::{
     BlockScratch, Imprint, Prepared, PreparedFault, Shape, TileImprint, TileTables, blocks,
 };
+use crate::plan::{Plan, Stage};
 use crate::scene::Scene;
-use crate::stroke::Rect;
 
 /// The evaluated columns of one tile, row-major, in compressed form.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -124,162 +124,6 @@ pub struct UpdateStats {
     pub total_tiles: usize,
 }
 
-/// A validated scene with its events prepared for evaluation, and the knowledge of which
-/// tiles an edit can change. Shared by the CPU [`Model`] and the GPU engine.
-#[derive(Clone, Debug)]
-pub(crate) struct Plan {
-    pub(crate) scene: Scene,
-    pub(crate) prepared: Vec<Arc<Prepared>>,
-    /// The compaction setting (when on) and how each layer compacts.
-    pub(crate) compaction: Option<(Compaction, HashMap<LayerId, Athy>)>,
-}
-
-/// The compaction setting when it does something, with each layer's parameters.
-fn compaction_plan(scene: &Scene) -> Option<(Compaction, HashMap<LayerId, Athy>)> {
-    let setting = scene.compaction.filter(|c| c.strength > 0.0)?;
-    let layers = scene
-        .layers()
-        .into_iter()
-        .filter_map(|l| scene.material(l.material).compaction().map(|a| (l.id, a)))
-        .collect();
-    Some((setting, layers))
-}
-
-/// What a new scene changes.
-pub(crate) struct Change {
-    /// Tiles to evaluate again.
-    pub(crate) dirty: TileSet,
-    /// The grid changed: every tile is new.
-    pub(crate) regrid: bool,
-    /// Faults whose slip alone changed, with their slip before: the tiles they change are
-    /// found from the columns they displace (see [`hanging_tiles`]), not from the plan.
-    pub(crate) moved_faults: Vec<(EventUid, [f64; 2])>,
-}
-
-impl Plan {
-    /// Validates and prepares a scene.
-    pub(crate) fn new(scene: Scene) -> Result<Plan, Error> {
-        scene.validate()?;
-        let prepared = scene
-            .events
-            .par_iter()
-            .map(|e| Arc::new(Prepared::new(e, &scene.materials, &scene.grid)))
-            .collect();
-        let compaction = compaction_plan(&scene);
-        Ok(Plan {
-            scene,
-            prepared,
-            compaction,
-        })
-    }
-
-    /// Takes an edited scene and returns the tiles the difference can change: the old and new
-    /// influence of every event that was added, deleted or edited, and of every event that
-    /// moved in time order. On error the plan is unchanged.
-    pub(crate) fn update(&mut self, scene: Scene) -> Result<Change, Error> {
-        scene.validate()?;
-        // Water is the one material property the columns depend on; when it changes, the
-        // prepared events carry stale flags, so everything is prepared and evaluated anew.
-        let water_changed = self
-            .scene
-            .materials
-            .iter()
-            .zip(&scene.materials)
-            .any(|(a, b)| a.is_water() != b.is_water());
-        // So is how layers compact, when compaction is on.
-        let compaction_changed = scene.compaction != self.scene.compaction
-            || (scene.compaction.is_some()
-                && self
-                    .scene
-                    .materials
-                    .iter()
-                    .zip(&scene.materials)
-                    .any(|(a, b)| a.compaction() != b.compaction()));
-        if scene.grid != self.scene.grid || water_changed || compaction_changed {
-            let regrid = scene.grid != self.scene.grid;
-            *self = Plan::new(scene)?;
-            return Ok(Change {
-                dirty: TileSet::all(&self.scene.grid),
-                regrid,
-                moved_faults: Vec::new(),
-            });
-        }
-        let grid = scene.grid;
-        let old: HashMap<EventUid, (usize, &Arc<Prepared>)> = self
-            .scene
-            .events
-            .iter()
-            .zip(&self.prepared)
-            .enumerate()
-            .map(|(i, (e, p))| (e.uid, (i, p)))
-            .collect();
-
-        let mut dirty = TileSet::empty(&grid);
-        let mut moved_faults = Vec::new();
-        let mut prepared = Vec::with_capacity(scene.events.len());
-        // Old positions of the events that survive, in their new order.
-        let mut survivors: Vec<(usize, usize)> = Vec::new();
-        for (new_index, event) in scene.events.iter().enumerate() {
-            let old_event = old
-                .get(&event.uid)
-                .map(|&(i, p)| (i, &self.scene.events[i], p));
-            let p = match old_event {
-                Some((_, e, p)) if e == event => Arc::clone(p),
-                Some((_, _, p)) => {
-                    let fresh =
-                        Arc::new(Prepared::reusing(event, &scene.materials, &grid, Some(p)));
-                    match (&p.fault, &fresh.fault) {
-                        // The same surface with another slip: the model finds the tiles.
-                        (Some(old), Some(new))
-                            if Arc::ptr_eq(&old.field, &new.field)
-                                && old.surface.same_surface(&new.surface) =>
-                        {
-                            moved_faults.push((event.uid, old.surface.slip()));
-                        }
-                        _ => dirty.union_with(&Prepared::changed_tiles(&grid, p, &fresh)),
-                    }
-                    fresh
-                }
-                None => {
-                    let fresh = Arc::new(Prepared::new(event, &scene.materials, &grid));
-                    dirty.union_with(&fresh.influence(&grid));
-                    fresh
-                }
-            };
-            if let Some((old_index, _, _)) = old_event {
-                survivors.push((old_index, new_index));
-            }
-            prepared.push(p);
-        }
-        // Deleted events.
-        let new_uids: std::collections::HashSet<EventUid> =
-            scene.events.iter().map(|e| e.uid).collect();
-        for (e, p) in self.scene.events.iter().zip(&self.prepared) {
-            if !new_uids.contains(&e.uid) {
-                dirty.union_with(&p.influence(&grid));
-            }
-        }
-        // Moved events: those outside a longest run that kept its relative order. Any two
-        // events that swapped places include at least one of them.
-        let order: Vec<usize> = survivors.iter().map(|&(o, _)| o).collect();
-        let kept = longest_increasing(&order);
-        for (k, &(old_index, new_index)) in survivors.iter().enumerate() {
-            if !kept[k] {
-                dirty.union_with(&self.prepared[old_index].influence(&grid));
-                dirty.union_with(&prepared[new_index].influence(&grid));
-            }
-        }
-        self.compaction = compaction_plan(&scene);
-        self.scene = scene;
-        self.prepared = prepared;
-        Ok(Change {
-            dirty,
-            regrid: false,
-            moved_faults,
-        })
-    }
-}
-
 /// A scene and its evaluated columns.
 ///
 /// [`Model::new`] evaluates every tile; [`Model::update`] takes an edited scene and evaluates
@@ -366,20 +210,9 @@ impl Model {
 
     fn evaluate(&mut self, dirty: &TileSet, moved_faults: &[(EventUid, [f64; 2])]) {
         let grid = self.plan.scene.grid;
-        let prepared = &self.plan.prepared;
-        // Faults split the events into stages: each stage starts from the columns the fault
-        // before it displaced.
-        let faults: Vec<usize> = prepared
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| p.fault.is_some())
-            .map(|(k, _)| k)
-            .collect();
-        let uids: Vec<EventUid> = faults
-            .iter()
-            .map(|&k| self.plan.scene.events[k].uid)
-            .collect();
         let mut dirty = dirty.clone();
+        // One stored stage of columns per fault; when the faults change, all are made anew.
+        let uids = self.plan.fault_uids();
         let same_faults = self.stages.len() == uids.len()
             && self.stages.iter().zip(&uids).all(|((u, _), v)| u == v);
         if !same_faults {
@@ -391,25 +224,21 @@ impl Model {
             dirty = TileSet::all(&grid);
         }
         let compaction = self.plan.compaction.as_ref();
-        for stage in 0..=faults.len() {
-            let first = if stage == 0 { 0 } else { faults[stage - 1] + 1 };
-            let end = faults.get(stage).copied().unwrap_or(prepared.len());
-            let before = match stage.checked_sub(1) {
-                Some(s) => {
-                    let fault = prepared[faults[s]].fault.as_ref();
+        for stage in self.plan.stages() {
+            let before = match (stage.after_fault, stage.before()) {
+                (Some(k), Some(s)) => {
+                    let fault = self.plan.fault(k);
                     let pre = self.stages[s].1.as_slice();
                     if let Some(f) = fault {
-                        dirty.union_with(&reads_from(&grid, f, &dirty));
-                        if let Some((_, old)) = moved_faults.iter().find(|(u, _)| *u == uids[s]) {
-                            dirty.union_with(&hanging_tiles(&grid, f, *old, highest_top(pre)));
-                        }
+                        let highest = || Ok::<_, std::convert::Infallible>(highest_top(pre));
+                        let Ok(()) =
+                            Stage::grow_dirty(&grid, f, uids[s], &mut dirty, moved_faults, highest);
                     }
                     fault.map(|f| (f, pre))
                 }
-                None => None,
+                _ => None,
             };
-            let last = stage == faults.len();
-            let events = &prepared[first..end];
+            let events = &self.plan.prepared[stage.events.clone()];
             let tiles: Vec<TileId> = dirty.iter().collect();
             let results: Vec<(TileId, TileData)> = tiles
                 .par_iter()
@@ -420,17 +249,17 @@ impl Model {
                             &grid,
                             events,
                             start,
-                            last.then_some(compaction).flatten(),
+                            stage.last.then_some(compaction).flatten(),
                             w,
                         )
                     });
                     (tile, data)
                 })
                 .collect();
-            let target = if last {
+            let target = if stage.last {
                 &mut self.tiles
             } else {
-                &mut self.stages[stage].1
+                &mut self.stages[stage.index].1
             };
             for (tile, data) in results {
                 target[tile.0 as usize] = data;
@@ -525,115 +354,6 @@ impl Model {
 struct Start<'a> {
     before: Option<(&'a PreparedFault, &'a [TileData])>,
     tile: TileId,
-}
-
-/// The tiles a fault's output changes when its input changes in `dirty`: each dirty tile
-/// and the tiles its content slides to (anywhere between no slip and the full slip).
-pub(crate) fn reads_from(grid: &Grid, fault: &PreparedFault, dirty: &TileSet) -> TileSet {
-    let mut out = TileSet::empty(grid);
-    if fault.surface.is_inactive() {
-        return out;
-    }
-    let [vx, vy] = fault.surface.slip();
-    let [dx, dy] = grid.cell_size_m();
-    for tile in dirty.iter() {
-        let r = grid.tile_rect(tile);
-        let moved = Rect::new(
-            [r.min[0] + vx, r.min[1] + vy],
-            [r.max[0] + vx, r.max[1] + vy],
-        );
-        out.union_with(&grid.tiles_touching(&r.union(&moved).grown(dx.max(dy))));
-    }
-    out
-}
-
-/// The highest column top of a stage.
-fn highest_top(pre: &[TileData]) -> f32 {
-    pre.iter()
-        .flat_map(|t| {
-            t.offsets
-                .windows(2)
-                .filter(|w| w[1] > w[0])
-                .map(|w| t.intervals[w[1] as usize - 1].top)
-        })
-        .fold(0.0f32, f32::max)
-}
-
-/// The tiles whose columns a fault moves with its slip now or with `old_slip`: all but those
-/// where the surface lies above `highest` (the highest column top of the stage before it),
-/// over the tile and everywhere its hanging wall could come from (there it displaces
-/// nothing).
-pub(crate) fn hanging_tiles(
-    grid: &Grid,
-    fault: &PreparedFault,
-    old_slip: [f64; 2],
-    highest: f32,
-) -> TileSet {
-    let mut out = TileSet::empty(grid);
-    let [nx, ny] = grid.columns;
-    let [dx, dy] = grid.cell_size_m();
-    let span = Rect::new(grid.column_center(0, 0), grid.column_center(nx - 1, ny - 1));
-    let new = fault.surface.slip();
-    for k in 0..grid.tile_count() {
-        let tile = TileId(k as u32);
-        let r = grid.tile_rect(tile);
-        let shifted = |v: [f64; 2]| {
-            Rect::new(
-                [r.min[0] - v[0], r.min[1] - v[1]],
-                [r.max[0] - v[0], r.max[1] - v[1]],
-            )
-        };
-        let footprint = r
-            .union(&shifted(new))
-            .union(&shifted(old_slip))
-            .grown(dx.max(dy));
-        // The surface at every column centre in the footprint.
-        let range = |lo: f64, hi: f64, d: f64, n: u32| {
-            let a = ((lo / d - 0.5).ceil().max(0.0) as u32).min(n);
-            let b = (((hi / d - 0.5).floor() + 1.0).max(0.0) as u32).min(n);
-            a..b
-        };
-        let mut lowest = f64::INFINITY;
-        for j in range(footprint.min[1], footprint.max[1], dy, ny) {
-            for i in range(footprint.min[0], footprint.max[0], dx, nx) {
-                lowest = lowest.min(f64::from(fault.field.elevation[(j * nx + i) as usize]));
-            }
-        }
-        // Beyond the column centres the hanging wall's source is taken from the surface
-        // itself: sample it there, a cell apart, with the steepest slope as margin.
-        let mut margin = 0.01;
-        let outside = footprint.min[0] < span.min[0]
-            || footprint.min[1] < span.min[1]
-            || footprint.max[0] > span.max[0]
-            || footprint.max[1] > span.max[1];
-        if outside {
-            margin += fault.surface.max_slope() * dx.hypot(dy);
-            let steps = |lo: f64, hi: f64, d: f64| ((hi - lo) / d).ceil().max(1.0) as u32;
-            let (sx, sy) = (
-                steps(footprint.min[0], footprint.max[0], dx),
-                steps(footprint.min[1], footprint.max[1], dy),
-            );
-            for b in 0..=sy {
-                for a in 0..=sx {
-                    let p = [
-                        footprint.min[0]
-                            + (footprint.max[0] - footprint.min[0]) * f64::from(a) / f64::from(sx),
-                        footprint.min[1]
-                            + (footprint.max[1] - footprint.min[1]) * f64::from(b) / f64::from(sy),
-                    ];
-                    let within = (span.min[0]..=span.max[0]).contains(&p[0])
-                        && (span.min[1]..=span.max[1]).contains(&p[1]);
-                    if !within {
-                        lowest = lowest.min(fault.surface.elevation(p));
-                    }
-                }
-            }
-        }
-        if lowest <= f64::from(highest) + margin {
-            out.insert(tile);
-        }
-    }
-    out
 }
 
 /// The stored column `(i, j)` of a stage.
@@ -753,43 +473,14 @@ fn evaluate_tile(
     data
 }
 
-/// Marks a longest strictly increasing subsequence of `values` (patience sorting).
-fn longest_increasing(values: &[usize]) -> Vec<bool> {
-    let mut tails: Vec<usize> = Vec::new(); // index into values of the smallest tail per length
-    let mut parent: Vec<Option<usize>> = vec![None; values.len()];
-    for (k, &v) in values.iter().enumerate() {
-        let pos = tails.partition_point(|&t| values[t] < v);
-        parent[k] = pos.checked_sub(1).map(|p| tails[p]);
-        if pos == tails.len() {
-            tails.push(k);
-        } else {
-            tails[pos] = k;
-        }
-    }
-    let mut keep = vec![false; values.len()];
-    let mut cursor = tails.last().copied();
-    while let Some(k) = cursor {
-        keep[k] = true;
-        cursor = parent[k];
-    }
-    keep
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn longest_increasing_run() {
-        let keep = longest_increasing(&[0, 3, 1, 2, 4]);
-        assert_eq!(keep, vec![true, false, true, true, true]);
-        assert_eq!(longest_increasing(&[]), Vec::<bool>::new());
-        assert_eq!(
-            longest_increasing(&[2, 1, 0])
-                .iter()
-                .filter(|&&k| k)
-                .count(),
-            1
-        );
-    }
+/// The highest column top of a stage.
+fn highest_top(pre: &[TileData]) -> f32 {
+    pre.iter()
+        .flat_map(|t| {
+            t.offsets
+                .windows(2)
+                .filter(|w| w[1] > w[0])
+                .map(|w| t.intervals[w[1] as usize - 1].top)
+        })
+        .fold(0.0f32, f32::max)
 }

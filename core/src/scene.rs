@@ -64,6 +64,18 @@ impl Scene {
         }
     }
 
+    /// The scene a new sketch starts from: an empty box of 1 x 1 x 0.3 km on 512 x 512
+    /// columns with the [`palette`](crate::material::palette)'s sediments and water.
+    pub fn blank() -> Scene {
+        Scene::new(
+            Grid {
+                columns: [512, 512],
+                size_m: [1000.0, 1000.0, 300.0],
+            },
+            crate::material::palette(),
+        )
+    }
+
     /// A uid no event of the scene has.
     pub fn fresh_uid(&self) -> EventUid {
         EventUid(self.events.iter().map(|e| e.uid.0 + 1).max().unwrap_or(0))
@@ -136,31 +148,17 @@ impl Scene {
                     color: color.unwrap_or(self.material(material).color),
                 });
             };
+            let Some((role, m)) = event.kind.layer() else {
+                continue;
+            };
             match &event.kind {
-                EventKind::Layer(l) => add(0, LayerRole::Deposit, l.material, None),
-                EventKind::River(r) => {
-                    if let Some(fill) = r.params.fill {
-                        add(0, LayerRole::Fill, fill, None);
-                    }
-                }
-                EventKind::Area(a) => {
-                    if let Some((role, m)) = area_layer(&a.params) {
-                        add(0, role, m, None);
-                    }
-                }
                 EventKind::Sequence(s) => {
-                    let layer = match &s.template {
-                        SequenceTemplate::River(p) => p.fill.map(|m| (LayerRole::Fill, m)),
-                        SequenceTemplate::Area(p) => area_layer(p),
-                    };
-                    if let Some((role, m)) = layer {
-                        let n = s.step_count();
-                        for step in 0..n {
-                            add(step as u32, role, m, ramp_color(&s.ramp, step, n));
-                        }
+                    let n = s.step_count();
+                    for step in 0..n {
+                        add(step as u32, role, m, ramp_color(&s.ramp, step, n));
                     }
                 }
-                EventKind::Sea(_) | EventKind::Fault(_) => {}
+                _ => add(0, role, m, None),
             }
         }
         out
@@ -363,15 +361,6 @@ impl Scene {
             }
         }
         Ok(())
-    }
-}
-
-/// The layer an area makes, if any.
-fn area_layer(p: &AreaParams) -> Option<(LayerRole, MaterialId)> {
-    if p.height_m > 0.0 {
-        p.material.map(|m| (LayerRole::Deposit, m))
-    } else {
-        p.fill.map(|m| (LayerRole::Fill, m))
     }
 }
 

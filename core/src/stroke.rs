@@ -1,86 +1,11 @@
-//! Strokes: the polylines a user sketches on the map, and the plane geometry events need.
+//! Strokes: the polylines a user sketches on the map, with their pressure. The plane geometry
+//! they are measured with lives in [`crate::geometry`].
 //!
 //! All coordinates are map coordinates in metres (x east, y north), `f64` throughout.
 
 use serde::{Deserialize, Serialize};
 
-/// An axis-aligned rectangle in map coordinates. An empty rectangle has `min > max`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Rect {
-    /// South-west corner.
-    pub min: [f64; 2],
-    /// North-east corner.
-    pub max: [f64; 2],
-}
-
-impl Rect {
-    /// The rectangle that contains nothing; the identity of [`Rect::union`].
-    pub const EMPTY: Rect = Rect {
-        min: [f64::INFINITY; 2],
-        max: [f64::NEG_INFINITY; 2],
-    };
-
-    /// The rectangle from `min` to `max`.
-    pub const fn new(min: [f64; 2], max: [f64; 2]) -> Self {
-        Self { min, max }
-    }
-
-    /// True when the rectangle contains no point.
-    pub fn is_empty(&self) -> bool {
-        !(self.min[0] <= self.max[0] && self.min[1] <= self.max[1])
-    }
-
-    /// The smallest rectangle containing both.
-    pub fn union(&self, other: &Rect) -> Rect {
-        Rect {
-            min: [self.min[0].min(other.min[0]), self.min[1].min(other.min[1])],
-            max: [self.max[0].max(other.max[0]), self.max[1].max(other.max[1])],
-        }
-    }
-
-    /// The smallest rectangle containing `self` and the point `p`.
-    pub fn including(&self, p: [f64; 2]) -> Rect {
-        self.union(&Rect { min: p, max: p })
-    }
-
-    /// The rectangle grown by `margin_m` on every side (an empty one stays empty).
-    pub fn grown(&self, margin_m: f64) -> Rect {
-        if self.is_empty() {
-            return *self;
-        }
-        Rect {
-            min: [self.min[0] - margin_m, self.min[1] - margin_m],
-            max: [self.max[0] + margin_m, self.max[1] + margin_m],
-        }
-    }
-
-    /// True when the rectangles share at least one point (closed intervals).
-    pub fn intersects(&self, other: &Rect) -> bool {
-        !self.is_empty()
-            && !other.is_empty()
-            && self.min[0] <= other.max[0]
-            && other.min[0] <= self.max[0]
-            && self.min[1] <= other.max[1]
-            && other.min[1] <= self.max[1]
-    }
-
-    /// The four corners, counter-clockwise from the south-west one.
-    pub fn corners(&self) -> [[f64; 2]; 4] {
-        [
-            self.min,
-            [self.max[0], self.min[1]],
-            self.max,
-            [self.min[0], self.max[1]],
-        ]
-    }
-
-    /// Distance from `p` to the nearest point of the rectangle (0 inside).
-    pub fn distance_to(&self, p: [f64; 2]) -> f64 {
-        let dx = (self.min[0] - p[0]).max(p[0] - self.max[0]).max(0.0);
-        let dy = (self.min[1] - p[1]).max(p[1] - self.max[1]).max(0.0);
-        (dx * dx + dy * dy).sqrt()
-    }
-}
+use crate::geometry::{Lerp, Rect, chaikin, crossing_x, point_segment};
 
 /// One sampled point of a stroke: a map position and, where the device gave one, pressure.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -116,7 +41,11 @@ impl StrokePoint {
     pub const fn pos(&self) -> [f64; 2] {
         [self.x, self.y]
     }
+}
 
+impl Lerp for StrokePoint {
+    /// Pressure is interpolated where either end has one, a missing one standing for
+    /// [`NEUTRAL_PRESSURE`].
     fn lerp(a: &StrokePoint, b: &StrokePoint, t: f64) -> StrokePoint {
         let pressure = match (a.pressure, b.pressure) {
             (None, None) => None,
@@ -152,132 +81,6 @@ pub struct Nearest {
     pub segment: usize,
     /// Position along that segment, `0..=1`.
     pub t: f64,
-}
-
-/// Squared distance from `p` to the segment `a`-`b` and the parameter `t` of the nearest point.
-///
-/// This is the one distance function of the model: the baseline and the GPU reference use it,
-/// and the tile evaluator measures a block of columns against one [`SegmentFrame`] at once, so
-/// their distances agree bit for bit. Comparing squared distances saves a square root per
-/// segment; `sqrt` of the smallest is the smallest distance.
-#[inline]
-pub fn point_segment_sq(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
-    SegmentFrame::new(a, b).distance_sq(p)
-}
-
-/// A segment prepared for measuring many points against it: its start, its direction and the
-/// reciprocal of its squared length (0 for a segment that is a point).
-#[derive(Clone, Copy, Debug)]
-pub struct SegmentFrame {
-    a: [f64; 2],
-    ab: [f64; 2],
-    inv_len2: f64,
-}
-
-impl SegmentFrame {
-    /// The segment from `a` to `b`.
-    #[inline]
-    pub fn new(a: [f64; 2], b: [f64; 2]) -> Self {
-        let ab = [b[0] - a[0], b[1] - a[1]];
-        let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-        SegmentFrame {
-            a,
-            ab,
-            inv_len2: if len2 > 0.0 { 1.0 / len2 } else { 0.0 },
-        }
-    }
-
-    /// Squared distance from `p` and the parameter `t` of the nearest point. Branch-free, so
-    /// that a loop over points runs on several at once.
-    #[inline(always)]
-    pub fn distance_sq(&self, p: [f64; 2]) -> (f64, f64) {
-        let [abx, aby] = self.ab;
-        let apx = p[0] - self.a[0];
-        let apy = p[1] - self.a[1];
-        let t = (apx * abx + apy * aby) * self.inv_len2;
-        // `clamp(0.0, 1.0)` of a number that is not NaN.
-        let t = if t < 0.0 { 0.0 } else { t };
-        let t = if t > 1.0 { 1.0 } else { t };
-        let dx = apx - abx * t;
-        let dy = apy - aby * t;
-        (dx * dx + dy * dy, t)
-    }
-}
-
-/// Distance from `p` to the segment `a`-`b` and the parameter `t` of the nearest point.
-#[inline]
-pub fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, f64) {
-    let (d2, t) = point_segment_sq(p, a, b);
-    (d2.sqrt(), t)
-}
-
-/// Where the segment `a`-`b` crosses the horizontal line at `y`, for even-odd inside tests.
-///
-/// A segment counts when exactly one end lies strictly above the line, so a vertex on the line
-/// is counted once. The tile evaluator and the baseline share this function.
-#[inline]
-pub fn crossing_x(a: [f64; 2], b: [f64; 2], y: f64) -> Option<f64> {
-    if (a[1] > y) != (b[1] > y) {
-        Some(a[0] + (y - a[1]) * (b[0] - a[0]) / (b[1] - a[1]))
-    } else {
-        None
-    }
-}
-
-/// The smallest distance between a point of `rect` and a point of the segment `a`-`b`.
-pub fn rect_segment_min_distance(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> f64 {
-    // If the segment touches the rectangle the distance is 0.
-    if segment_intersects_rect(rect, a, b) {
-        return 0.0;
-    }
-    // Otherwise the minimum is reached at a segment end or a rectangle corner.
-    let mut best = rect.distance_to(a).min(rect.distance_to(b));
-    for c in rect.corners() {
-        best = best.min(point_segment(c, a, b).0);
-    }
-    best
-}
-
-/// The largest distance from any point of `rect` to the segment `a`-`b`. Distance to a convex
-/// set is a convex function, so the maximum over the rectangle is at one of its corners.
-pub fn rect_segment_max_distance(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> f64 {
-    rect_segment_max_distance_sq(rect, a, b).sqrt()
-}
-
-/// The square of [`rect_segment_max_distance`], without its square roots.
-pub fn rect_segment_max_distance_sq(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> f64 {
-    let segment = SegmentFrame::new(a, b);
-    rect.corners()
-        .iter()
-        .map(|&c| segment.distance_sq(c).0)
-        .fold(0.0, f64::max)
-}
-
-fn segment_intersects_rect(rect: &Rect, a: [f64; 2], b: [f64; 2]) -> bool {
-    // Liang-Barsky clipping of the segment against the rectangle.
-    let d = [b[0] - a[0], b[1] - a[1]];
-    let mut t0 = 0.0f64;
-    let mut t1 = 1.0f64;
-    for axis in 0..2 {
-        if d[axis] == 0.0 {
-            if a[axis] < rect.min[axis] || a[axis] > rect.max[axis] {
-                return false;
-            }
-        } else {
-            let inv = 1.0 / d[axis];
-            let mut ta = (rect.min[axis] - a[axis]) * inv;
-            let mut tb = (rect.max[axis] - a[axis]) * inv;
-            if ta > tb {
-                std::mem::swap(&mut ta, &mut tb);
-            }
-            t0 = t0.max(ta);
-            t1 = t1.min(tb);
-            if t0 > t1 {
-                return false;
-            }
-        }
-    }
-    true
 }
 
 /// A polyline sketched on the map. Whether it is read as open (a river) or closed (an area
@@ -456,35 +259,9 @@ impl Stroke {
         self.resample(if closed { n.max(3) } else { n + 1 }, closed)
     }
 
-    /// Chaikin corner cutting, `iterations` times: each segment is replaced by the points at
-    /// 1/4 and 3/4 of it, which rounds corners and converges to a quadratic B-spline. An open
-    /// stroke keeps its two end points.
+    /// Chaikin corner cutting, `iterations` times ([`chaikin`]).
     pub fn chaikin(&self, iterations: u32, closed: bool) -> Stroke {
-        let mut points = self.points.clone();
-        for _ in 0..iterations {
-            if points.len() < 3 {
-                break;
-            }
-            let current = Stroke::new(points);
-            let mut next = Vec::with_capacity(current.points.len() * 2);
-            if !closed {
-                next.push(current.points[0]);
-            }
-            for (a, b) in current.segments(closed) {
-                next.push(StrokePoint::lerp(a, b, 0.25));
-                next.push(StrokePoint::lerp(a, b, 0.75));
-            }
-            if !closed {
-                // Replace the cuts next to the ends so the ends stay where they were.
-                next.remove(1);
-                next.pop();
-                if let Some(&last) = current.points.last() {
-                    next.push(last);
-                }
-            }
-            points = next;
-        }
-        Stroke::new(points)
+        Stroke::new(chaikin(&self.points, closed, iterations))
     }
 
     /// The stroke walked the other way.
@@ -629,17 +406,6 @@ mod tests {
     }
 
     #[test]
-    fn segment_distance_and_parameter() {
-        let (d, t) = point_segment([5.0, 3.0], [0.0, 0.0], [10.0, 0.0]);
-        assert_eq!((d, t), (3.0, 0.5));
-        let (d, t) = point_segment([-4.0, 3.0], [0.0, 0.0], [10.0, 0.0]);
-        assert_eq!((d, t), (5.0, 0.0));
-        // A degenerate segment is a point.
-        let (d, _) = point_segment([3.0, 4.0], [0.0, 0.0], [0.0, 0.0]);
-        assert_eq!(d, 5.0);
-    }
-
-    #[test]
     fn lengths_and_closedness() {
         let s = square();
         assert_eq!(s.length_m(false), 30.0);
@@ -715,13 +481,5 @@ mod tests {
         assert!((r - 10.0).abs() < 1e-3, "{r}");
         let flat = Stroke::from_xy(&[[0.0, 0.0], [10.0, 0.0], [20.0, 0.0]]);
         assert_eq!(inscribed_radius(&flat, 1e-4), 0.0);
-    }
-
-    #[test]
-    fn rect_segment_bounds() {
-        let r = Rect::new([0.0, 0.0], [1.0, 1.0]);
-        assert_eq!(rect_segment_min_distance(&r, [3.0, 0.5], [3.0, 2.0]), 2.0);
-        assert_eq!(rect_segment_min_distance(&r, [-1.0, 0.5], [3.0, 0.5]), 0.0);
-        assert_eq!(rect_segment_max_distance(&r, [0.0, 0.0], [1.0, 0.0]), 1.0);
     }
 }

@@ -1,4 +1,4 @@
-//! Property tests of the column semantics (DESIGN.md items 1-5) against a reference written
+//! Property tests of the column semantics (`docs/design.md`, "Column semantics", items 1-5) against a reference written
 //! the other way round: a list of thicknesses instead of a list of tops.
 
 #![allow(

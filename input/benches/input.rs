@@ -3,55 +3,22 @@
 //!
 //! A plain harness: medians of repeated runs timed with `Instant`; allocations are counted by
 //! a counting allocator. Timings are printed, never asserted.
-#![expect(unsafe_code, reason = "the counting allocator implements GlobalAlloc")]
 #![allow(
     clippy::expect_used,
     reason = "a benchmark whose setup fails should stop loudly"
 )]
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use geosketch_input::*;
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: every call goes to the system allocator unchanged; the counter only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded with the caller's layout.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `alloc` with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+#[path = "../../core/benches/harness/mod.rs"]
+mod harness;
+use harness::median;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn median(runs: usize, mut f: impl FnMut()) -> Duration {
-    f();
-    let mut times: Vec<Duration> = (0..runs)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed()
-        })
-        .collect();
-    times.sort();
-    times[times.len() / 2]
-}
+static GLOBAL: harness::Counting = harness::Counting;
 
 /// `n` samples of a pen drawing a meander at 240 Hz.
 fn pen_samples(n: usize) -> Vec<Sample> {
@@ -97,9 +64,9 @@ fn main() {
         for s in &samples {
             events.clear();
             if s.phase == Phase::Move {
-                let before = ALLOCATIONS.load(Ordering::Relaxed);
+                let before = harness::Counting::allocations();
                 router.handle(s, Some(&view), &mut events);
-                allocations_in_moves += ALLOCATIONS.load(Ordering::Relaxed) - before;
+                allocations_in_moves += harness::Counting::allocations() - before;
             } else {
                 router.handle(s, Some(&view), &mut events);
             }

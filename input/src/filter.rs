@@ -103,8 +103,9 @@ impl Default for PressureSettings {
     }
 }
 
-/// The neutral pressure: what a sample without pressure stands for (nominal depth or height).
-pub const NEUTRAL_PRESSURE: f32 = 0.5;
+/// The neutral pressure ([`geosketch_core::NEUTRAL_PRESSURE`]) in the pen pipeline's `f32`:
+/// what a sample without pressure stands for (nominal depth or height).
+pub const NEUTRAL_PRESSURE: f32 = geosketch_core::NEUTRAL_PRESSURE as f32;
 
 impl PressureSettings {
     /// Raw pressure through the clamp, dead zone and curve (no smoothing).

@@ -51,14 +51,11 @@ pub use classify::{KindOverride, Platform, RawPointer, classify};
 pub use error::InputError;
 pub use filter::{NEUTRAL_PRESSURE, OneEuro, PressureFilter, PressureSettings};
 pub use operator::{
-    AreaMode, Candidate, Context, Inference, MapPoint, Operator, Tool, infer, map_curve,
-    robust_pressure,
+    AreaMode, Candidate, Context, Inference, Operator, Tool, infer, map_curve, robust_pressure,
 };
 pub use recognize::{Features, Gesture, Recognition, RecognizerSettings, features, recognize};
 pub use recording::{Header, RECORDING_VERSION, Recording};
 pub use router::{Router, RouterEvent, RouterSettings, TouchPolicy};
 pub use sample::{Face, Hit, Phase, PointerKind, Sample};
-pub use stroke::{
-    Stroke, StrokeBuilder, StrokePoint, StrokeSettings, Surface, segment_distance, simplify,
-};
+pub use stroke::{PenPoint, PenStroke, StrokeBuilder, StrokeSettings, Surface, simplify};
 pub use view::MapView;

@@ -11,11 +11,13 @@
 //!
 //! [`PressureSettings`]: crate::filter::PressureSettings
 
+use geosketch_core::geometry::{Face, chaikin};
+use geosketch_core::stroke::StrokePoint;
 use serde::{Deserialize, Serialize};
 
 use crate::recognize::{Gesture, Recognition, RecognizerSettings, recognize};
-use crate::sample::{Face, PointerKind};
-use crate::stroke::{Stroke, simplify};
+use crate::sample::PointerKind;
+use crate::stroke::{PenStroke, simplify};
 
 /// The tool the user chose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -91,17 +93,6 @@ impl Default for Context {
     }
 }
 
-/// A point of a curve on the map, metres, with its pressure.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MapPoint {
-    /// East, metres.
-    pub x: f64,
-    /// North, metres.
-    pub y: f64,
-    /// Pressure `0..=1`, or `None` where the device gave none.
-    pub pressure: Option<f32>,
-}
-
 /// A geological operator.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Operator {
@@ -113,12 +104,12 @@ pub enum Operator {
     /// A river along the path; depth scales with each vertex's pressure.
     River {
         /// The centreline.
-        path: Vec<MapPoint>,
+        path: Vec<StrokePoint>,
     },
     /// An area inside the contour; height scales with the pressure.
     Area {
         /// The contour (closed implicitly).
-        contour: Vec<MapPoint>,
+        contour: Vec<StrokePoint>,
         /// Deposit or erode.
         mode: AreaMode,
         /// Robust mean pressure of the stroke.
@@ -127,7 +118,7 @@ pub enum Operator {
     /// One key curve of a sequence being drawn.
     SequenceKey {
         /// The curve.
-        curve: Vec<MapPoint>,
+        curve: Vec<StrokePoint>,
         /// True for a closed curve (a sequence of areas).
         closed: bool,
     },
@@ -147,7 +138,7 @@ pub enum Operator {
         /// The profile.
         profile: Vec<[f64; 2]>,
         /// The trace.
-        trace: Vec<MapPoint>,
+        trace: Vec<StrokePoint>,
     },
     /// The sea level, set by a tap on a side face.
     Sea {
@@ -218,7 +209,7 @@ impl Inference {
 
 /// The robust mean pressure of a stroke: the median over its middle 80 % (the ends of a
 /// stroke are where pressure ramps up and down).
-pub fn robust_pressure(stroke: &Stroke) -> Option<f32> {
+pub fn robust_pressure(stroke: &PenStroke) -> Option<f32> {
     let n = stroke.points.len();
     let (a, b) = (n / 10, n - n / 10);
     let mut p: Vec<f32> = stroke.points[a..b.max(a)]
@@ -237,7 +228,7 @@ pub fn robust_pressure(stroke: &Stroke) -> Option<f32> {
 
 /// The stroke on the map: the points that hit the top, simplified for storage (0.75 points on
 /// the screen) and smoothed by two rounds of Chaikin corner cutting.
-pub fn map_curve(stroke: &Stroke, closed: bool) -> Vec<MapPoint> {
+pub fn map_curve(stroke: &PenStroke, closed: bool) -> Vec<StrokePoint> {
     let on_top: Vec<_> = stroke
         .points
         .iter()
@@ -247,55 +238,19 @@ pub fn map_curve(stroke: &Stroke, closed: bool) -> Vec<MapPoint> {
         })
         .collect();
     let screen: Vec<[f64; 2]> = on_top.iter().map(|p| p.0).collect();
-    let mut curve: Vec<MapPoint> = simplify(&screen, 0.75)
+    let mut curve: Vec<StrokePoint> = simplify(&screen, 0.75)
         .into_iter()
-        .map(|k| MapPoint {
+        .map(|k| StrokePoint {
             x: on_top[k].1[0],
             y: on_top[k].1[1],
-            pressure: on_top[k].2,
+            pressure: on_top[k].2.map(f64::from),
         })
         .collect();
     curve.dedup_by(|a, b| a.x == b.x && a.y == b.y);
-    for _ in 0..2 {
-        curve = chaikin(&curve, closed);
-    }
-    curve
+    chaikin(&curve, closed, 2)
 }
 
-fn chaikin(points: &[MapPoint], closed: bool) -> Vec<MapPoint> {
-    let n = points.len();
-    if n < 3 {
-        return points.to_vec();
-    }
-    let lerp = |a: &MapPoint, b: &MapPoint, t: f64| MapPoint {
-        x: a.x + (b.x - a.x) * t,
-        y: a.y + (b.y - a.y) * t,
-        pressure: match (a.pressure, b.pressure) {
-            (Some(p), Some(q)) => Some(p + (q - p) * t as f32),
-            (p, q) => p.or(q),
-        },
-    };
-    let segments = if closed { n } else { n - 1 };
-    let mut out = Vec::with_capacity(2 * n + 2);
-    if !closed {
-        out.push(points[0]);
-    }
-    for k in 0..segments {
-        let (a, b) = (&points[k], &points[(k + 1) % n]);
-        if closed || k > 0 {
-            out.push(lerp(a, b, 0.25));
-        }
-        if closed || k + 1 < segments {
-            out.push(lerp(a, b, 0.75));
-        }
-    }
-    if !closed {
-        out.push(points[n - 1]);
-    }
-    out
-}
-
-fn spread(curve: &[MapPoint]) -> f64 {
+fn spread(curve: &[StrokePoint]) -> f64 {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for p in curve {
         lo = [lo[0].min(p.x), lo[1].min(p.y)];
@@ -309,7 +264,7 @@ fn spread(curve: &[MapPoint]) -> f64 {
 }
 
 /// Infers the operators a finished stroke may mean, best first.
-pub fn infer(stroke: &Stroke, context: &Context, settings: &RecognizerSettings) -> Inference {
+pub fn infer(stroke: &PenStroke, context: &Context, settings: &RecognizerSettings) -> Inference {
     let recognition = recognize(stroke, settings);
     let mut candidates: Vec<Candidate> = Vec::new();
     let score = |g: Gesture| {
@@ -513,17 +468,17 @@ pub fn infer(stroke: &Stroke, context: &Context, settings: &RecognizerSettings) 
 mod tests {
     use super::*;
     use crate::sample::Hit;
-    use crate::stroke::StrokePoint;
+    use crate::stroke::PenPoint;
 
     /// A stroke whose screen points are also its map points (a map view at one metre per point).
-    fn stroke_on(face: Face, points: &[[f64; 2]], pressure: Option<f32>) -> Stroke {
-        Stroke {
+    fn stroke_on(face: Face, points: &[[f64; 2]], pressure: Option<f32>) -> PenStroke {
+        PenStroke {
             pointer: 1,
             kind: PointerKind::Pen,
             points: points
                 .iter()
                 .enumerate()
-                .map(|(k, &pos)| StrokePoint {
+                .map(|(k, &pos)| PenPoint {
                     pos,
                     hit: Some(Hit { face, pos }),
                     pressure,
@@ -543,7 +498,7 @@ mod tests {
             .collect()
     }
 
-    fn best(stroke: &Stroke, context: &Context) -> Option<Operator> {
+    fn best(stroke: &PenStroke, context: &Context) -> Option<Operator> {
         infer(stroke, context, &RecognizerSettings::default())
             .best()
             .cloned()
@@ -670,7 +625,7 @@ mod tests {
         for p in &path {
             let d = line
                 .windows(2)
-                .map(|w| crate::stroke::segment_distance([p.x, p.y], w[0], w[1]))
+                .map(|w| geosketch_core::geometry::segment_distance([p.x, p.y], w[0], w[1]))
                 .fold(f64::INFINITY, f64::min);
             assert!(d < 1.5, "{p:?} is {d} from the stroke");
         }

@@ -2,7 +2,7 @@
 //! straight line, open curve, closed curve or scribble, each with a score, best first.
 
 use crate::sample::{Face, PointerKind};
-use crate::stroke::{Stroke, simplify};
+use crate::stroke::{PenStroke, simplify};
 
 /// The shape of a stroke.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -99,7 +99,7 @@ pub struct Recognition {
 }
 
 /// Measures a stroke.
-pub fn features(stroke: &Stroke) -> Features {
+pub fn features(stroke: &PenStroke) -> Features {
     let pts: Vec<[f64; 2]> = stroke.points.iter().map(|p| p.pos).collect();
     let Some(&first) = pts.first() else {
         return Features::default();
@@ -153,7 +153,7 @@ pub fn features(stroke: &Stroke) -> Features {
     let last = *pts.last().unwrap_or(&first);
     let deviation = if length > 0.0 {
         pts.iter()
-            .map(|&p| crate::stroke::segment_distance(p, first, last))
+            .map(|&p| geosketch_core::geometry::segment_distance(p, first, last))
             .fold(0.0, f64::max)
             / length
     } else {
@@ -269,7 +269,7 @@ fn ramp(x: f64, zero: f64, one: f64) -> f64 {
 }
 
 /// Names the gesture of a finished stroke.
-pub fn recognize(stroke: &Stroke, settings: &RecognizerSettings) -> Recognition {
+pub fn recognize(stroke: &PenStroke, settings: &RecognizerSettings) -> Recognition {
     let f = features(stroke);
     let slop = if stroke.kind == PointerKind::Touch {
         settings.touch_tap_slop_pt
@@ -341,16 +341,16 @@ pub fn recognize(stroke: &Stroke, settings: &RecognizerSettings) -> Recognition 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stroke::StrokePoint;
+    use crate::stroke::PenPoint;
 
-    fn stroke(points: &[[f64; 2]], ms_per_point: f64) -> Stroke {
-        Stroke {
+    fn stroke(points: &[[f64; 2]], ms_per_point: f64) -> PenStroke {
+        PenStroke {
             pointer: 1,
             kind: PointerKind::Pen,
             points: points
                 .iter()
                 .enumerate()
-                .map(|(k, &pos)| StrokePoint {
+                .map(|(k, &pos)| PenPoint {
                     pos,
                     hit: None,
                     pressure: None,

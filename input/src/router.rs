@@ -8,7 +8,7 @@
 //! pen came down is cancelled.
 
 use crate::sample::{Phase, PointerKind, Sample};
-use crate::stroke::{Stroke, StrokeBuilder, StrokePoint, StrokeSettings, Surface};
+use crate::stroke::{PenPoint, PenStroke, StrokeBuilder, StrokeSettings, Surface};
 
 /// What fingers do.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -69,7 +69,7 @@ pub enum RouterEvent {
         pointer: u64,
     },
     /// A stroke ended.
-    StrokeFinished(Stroke),
+    StrokeFinished(PenStroke),
     /// A stroke was cancelled (by the system, or because it turned out to be a palm).
     StrokeCancelled {
         /// Its pointer.
@@ -181,7 +181,7 @@ impl Router {
     }
 
     /// The points of the stroke being drawn (for ink and the live preview).
-    pub fn live_points(&self) -> &[StrokePoint] {
+    pub fn live_points(&self) -> &[PenPoint] {
         if self.drawing.is_some() {
             self.builder.points()
         } else {

@@ -32,28 +32,7 @@ pub enum Phase {
     Cancel,
 }
 
-/// A face of the block.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Face {
-    /// The top of the block (the model's surface).
-    Top,
-    /// The side facing south (y = 0).
-    South,
-    /// The side facing east (x = Lx).
-    East,
-    /// The side facing north (y = Ly).
-    North,
-    /// The side facing west (x = 0).
-    West,
-}
-
-impl Face {
-    /// True for the four side faces.
-    pub fn is_side(self) -> bool {
-        self != Face::Top
-    }
-}
+pub use geosketch_core::geometry::Face;
 
 /// Where a sample lands on the block, found by the caller (ray casting in the app).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -1,6 +1,8 @@
 //! Building strokes from samples: dedupe, jitter filtering and pressure as samples arrive,
 //! without allocating per sample; simplification for storage and recognition.
 
+use geosketch_core::geometry::segment_distance;
+
 use crate::filter::{OneEuro, PressureFilter, PressureSettings};
 use crate::sample::{Hit, PointerKind, Sample};
 
@@ -33,7 +35,7 @@ impl Default for StrokeSettings {
 
 /// One point of a stroke.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StrokePoint {
+pub struct PenPoint {
     /// Filtered position on the screen, points.
     pub pos: [f64; 2],
     /// Where it lands on the block.
@@ -46,18 +48,18 @@ pub struct StrokePoint {
 
 /// A finished stroke.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Stroke {
+pub struct PenStroke {
     /// The pointer that drew it.
     pub pointer: u64,
     /// Its kind.
     pub kind: PointerKind,
     /// The points, in drawing order.
-    pub points: Vec<StrokePoint>,
+    pub points: Vec<PenPoint>,
     /// True when the device reported pressure (the pressures are not simulated).
     pub measured_pressure: bool,
 }
 
-impl Stroke {
+impl PenStroke {
     /// Time from the first to the last point, milliseconds.
     pub fn duration_ms(&self) -> f64 {
         match (self.points.first(), self.points.last()) {
@@ -73,7 +75,7 @@ pub struct StrokeBuilder {
     settings: StrokeSettings,
     filter: OneEuro,
     pressure: PressureFilter,
-    points: Vec<StrokePoint>,
+    points: Vec<PenPoint>,
     last_raw: Option<[f64; 2]>,
     pointer: u64,
     kind: PointerKind,
@@ -125,9 +127,9 @@ impl StrokeBuilder {
     }
 
     /// Ends the stroke with an up sample (always kept) and returns it.
-    pub fn finish(&mut self, sample: &Sample, surface: Option<&dyn Surface>) -> Stroke {
+    pub fn finish(&mut self, sample: &Sample, surface: Option<&dyn Surface>) -> PenStroke {
         self.add(sample, surface, true);
-        Stroke {
+        PenStroke {
             pointer: self.pointer,
             kind: self.kind,
             points: std::mem::take(&mut self.points),
@@ -136,7 +138,7 @@ impl StrokeBuilder {
     }
 
     /// The points so far (for ink and the live preview).
-    pub fn points(&self) -> &[StrokePoint] {
+    pub fn points(&self) -> &[PenPoint] {
         &self.points
     }
 
@@ -166,7 +168,7 @@ impl StrokeBuilder {
             Some(s) => s.hit(pos),
             None => sample.hit,
         };
-        self.points.push(StrokePoint {
+        self.points.push(PenPoint {
             pos,
             hit,
             pressure,
@@ -203,19 +205,6 @@ pub fn simplify(points: &[[f64; 2]], epsilon: f64) -> Vec<usize> {
         }
     }
     (0..n).filter(|&k| keep[k]).collect()
-}
-
-/// Distance from `p` to the segment `a`-`b`.
-pub fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let ab = [b[0] - a[0], b[1] - a[1]];
-    let ap = [p[0] - a[0], p[1] - a[1]];
-    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-    let t = if len2 > 0.0 {
-        ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (ap[0] - ab[0] * t).hypot(ap[1] - ab[1] * t)
 }
 
 #[cfg(test)]

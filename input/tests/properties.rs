@@ -6,6 +6,7 @@
     reason = "a failing test panics"
 )]
 
+use geosketch_core::geometry::segment_distance;
 use geosketch_input::*;
 use proptest::prelude::*;
 

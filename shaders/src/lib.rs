@@ -46,44 +46,50 @@ pub const ALL: &[(&str, &str)] = &[
 mod tests {
     use super::*;
 
-    fn validate(name: &str, source: &str) {
-        let module = naga::front::wgsl::parse_str(source).unwrap_or_else(|e| {
-            panic!("{name}.wgsl does not parse:\n{}", e.emit_to_string(source))
-        });
+    /// Parses and validates a module with naga, as the GPU driver will: the message names the
+    /// module and shows the error in its source.
+    fn validate(name: &str, source: &str) -> Result<(), String> {
+        let module = naga::front::wgsl::parse_str(source)
+            .map_err(|e| format!("{name}.wgsl does not parse:\n{}", e.emit_to_string(source)))?;
         naga::valid::Validator::new(
             naga::valid::ValidationFlags::all(),
             naga::valid::Capabilities::default(),
         )
         .validate(&module)
-        .unwrap_or_else(|e| {
-            panic!(
+        .map_err(|e| {
+            format!(
                 "{name}.wgsl does not validate:\n{}",
                 e.emit_to_string(source)
             )
-        });
+        })?;
+        Ok(())
     }
 
     #[test]
     fn every_module_validates() {
-        assert!(!ALL.is_empty());
+        assert_eq!(ALL.len(), 4);
         for (name, source) in ALL {
-            validate(name, source);
+            if let Err(e) = validate(name, source) {
+                panic!("{e}");
+            }
         }
     }
 
     #[test]
     fn a_broken_module_is_caught() {
-        let broken = format!("{EVALUATE}\nfn oops() -> f32 {{ return 1u; }}");
-        let parsed = naga::front::wgsl::parse_str(&broken);
-        let invalid = match parsed {
-            Err(_) => true,
-            Ok(module) => naga::valid::Validator::new(
-                naga::valid::ValidationFlags::all(),
-                naga::valid::Capabilities::default(),
-            )
-            .validate(&module)
-            .is_err(),
-        };
-        assert!(invalid);
+        // A type error that parses: validation must refuse it.
+        let mistyped = format!("{EVALUATE}\nfn oops() -> f32 {{ return 1u; }}");
+        let e = validate("mistyped", &mistyped).expect_err("a u32 returned as f32");
+        assert!(e.starts_with("mistyped.wgsl does not validate"), "{e}");
+        assert!(
+            e.contains("oops"),
+            "the message points at the function: {e}"
+        );
+        // A syntax error: parsing must refuse it.
+        let truncated = format!("{RESOLVE}\nfn cut_short(x: f32 {{");
+        let e = validate("truncated", &truncated).expect_err("an unclosed parameter list");
+        assert!(e.starts_with("truncated.wgsl does not parse"), "{e}");
+        // And the real module still passes, so the failures above come from the mistakes.
+        assert_eq!(validate("evaluate", EVALUATE), Ok(()));
     }
 }

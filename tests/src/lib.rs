@@ -35,22 +35,10 @@ pub fn example_scenes() -> Vec<PathBuf> {
     out
 }
 
-/// The materials of generated scenes: three sediments and water.
+/// The materials of generated scenes: three sediments and water (index 2), from the app's
+/// palette.
 pub fn materials() -> Vec<Material> {
-    let m = |name: &str, color: [u8; 3], lithology, opacity| Material {
-        athy: None,
-        name: name.into(),
-        color: Rgb(color),
-        opacity,
-        lithology,
-        group: None,
-    };
-    vec![
-        m("sand", [230, 195, 92], Lithology::Sandstone, 1.0),
-        m("shale", [110, 120, 100], Lithology::Shale, 1.0),
-        m("water", [61, 127, 217], Lithology::Water, 0.3),
-        m("gravel", [160, 140, 120], Lithology::Conglomerate, 1.0),
-    ]
+    geosketch_core::material::palette_of(&["sandstone", "shale", "water", "conglomerate"])
 }
 
 /// A point in unit coordinates with optional pressure.

@@ -1,5 +1,6 @@
-//! The dependency direction of the workspace (CONVENTIONS.md): `core` without its `gpu`
-//! feature and `input` never depend on wgpu, winit or egui; only `platform` and `app` touch
+//! The dependency direction of the workspace (ARCHITECTURE.md): `core` without its `gpu`
+//! feature and `input` never depend on wgpu, winit or egui, and `input` uses core only
+//! without that feature; only `platform` and `app` touch
 //! winit; only `app` touches egui.
 #![allow(
     clippy::unwrap_used,
@@ -53,10 +54,11 @@ fn dependencies_point_one_way() {
         &["gpu"],
         &["winit", "egui", "geosketch-platform"],
     );
+    // The pen pipeline measures with core's plane geometry (core without its GPU feature).
     assert_free_of(
         "geosketch-input",
         &[],
-        &["wgpu", "winit", "egui", "geosketch-core"],
+        &["wgpu", "winit", "egui", "geosketch-platform"],
     );
     assert_free_of("geosketch-shaders", &[], &["wgpu", "winit", "egui"]);
     assert_free_of("geosketch-platform", &[], &["egui", "geosketch-core"]);

@@ -6,7 +6,6 @@
 //! pyramid, render targets); [`Renderer::draw`] ray casts it; [`Renderer::read`] brings the
 //! image back. [`Renderer::render`] does all three.
 
-pub mod camera;
 pub mod style;
 
 use anyhow::{Context as _, bail};
@@ -15,8 +14,8 @@ use geosketch_core::gpu::layout::{BoundsPass, ViewUniform};
 use geosketch_core::{Rgb, Scene};
 use wgpu::util::DeviceExt as _;
 
-use self::camera::{Camera, Preset};
 use self::style::{StyleOptions, linear, styles};
+use crate::camera::{Camera, Preset, frame_position};
 
 /// The background behind the block (sRGB).
 pub const BACKGROUND: Rgb = Rgb([0xee, 0xf0, 0xf3]);
@@ -212,13 +211,9 @@ impl View {
             f64::from(self.settings.width),
             f64::from(self.settings.height),
         );
-        let clip = self.world_to_clip() * glam::DVec4::new(world[0], world[1], world[2], 1.0);
-        if clip.w <= 0.0 {
-            return None;
-        }
-        let ndc = clip.truncate() / clip.w;
-        let p = [(ndc.x + 1.0) / 2.0 * w, (1.0 - ndc.y) / 2.0 * h];
-        (p[0] >= 0.0 && p[0] < w && p[1] >= 0.0 && p[1] < h && (0.0..=1.0).contains(&ndc.z))
+        let ([u, v], depth) = frame_position(&self.world_to_clip(), world)?;
+        let p = [u * w, v * h];
+        (p[0] >= 0.0 && p[0] < w && p[1] >= 0.0 && p[1] < h && (0.0..=1.0).contains(&depth))
             .then_some(p)
     }
 }
@@ -258,126 +253,133 @@ impl Renderer {
     /// Creates the pipelines, inside a validation error scope: a device that cannot run them
     /// is an error here.
     pub fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> anyhow::Result<Renderer> {
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let uniform = wgpu::BufferBindingType::Uniform;
-        let scene_entries = |bound_read_only: bool| {
-            vec![
-                buffer_entry(0, uniform),
-                buffer_entry(1, storage(true)),
-                buffer_entry(2, storage(true)),
-                buffer_entry(3, storage(true)),
-                buffer_entry(4, storage(true)),
-                buffer_entry(5, storage(true)),
-                buffer_entry(6, storage(bound_read_only)),
-                buffer_entry(7, storage(bound_read_only)),
-            ]
-        };
-        let bounds_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("bounds"),
-            entries: &scene_entries(false),
-        });
-        let pass_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("bounds pass"),
-            entries: &[buffer_entry(0, uniform)],
-        });
-        let mut ray_entries = scene_entries(true);
-        ray_entries.push(wgpu::BindGroupLayoutEntry {
-            binding: 8,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::StorageTexture {
-                access: wgpu::StorageTextureAccess::WriteOnly,
-                format: wgpu::TextureFormat::Rgba16Float,
-                view_dimension: wgpu::TextureViewDimension::D2,
-            },
-            count: None,
-        });
-        ray_entries.push(buffer_entry(9, storage(false)));
-        let ray_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("raycast"),
-            entries: &ray_entries,
-        });
-        let resolve_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("resolve"),
-            entries: &[
-                buffer_entry(0, uniform),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
+        Ok(geosketch_core::gpu::validated(
+            device,
+            "the render pipelines",
+            || {
+                let uniform = wgpu::BufferBindingType::Uniform;
+                let scene_entries = |bound_read_only: bool| {
+                    vec![
+                        buffer_entry(0, uniform),
+                        buffer_entry(1, storage(true)),
+                        buffer_entry(2, storage(true)),
+                        buffer_entry(3, storage(true)),
+                        buffer_entry(4, storage(true)),
+                        buffer_entry(5, storage(true)),
+                        buffer_entry(6, storage(bound_read_only)),
+                        buffer_entry(7, storage(bound_read_only)),
+                    ]
+                };
+                let bounds_layout =
+                    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                        label: Some("bounds"),
+                        entries: &scene_entries(false),
+                    });
+                let pass_layout =
+                    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                        label: Some("bounds pass"),
+                        entries: &[buffer_entry(0, uniform)],
+                    });
+                let mut ray_entries = scene_entries(true);
+                ray_entries.push(wgpu::BindGroupLayoutEntry {
+                    binding: 8,
                     visibility: wgpu::ShaderStages::COMPUTE,
                     ty: wgpu::BindingType::StorageTexture {
                         access: wgpu::StorageTextureAccess::WriteOnly,
-                        format: wgpu::TextureFormat::Rgba8Unorm,
+                        format: wgpu::TextureFormat::Rgba16Float,
                         view_dimension: wgpu::TextureViewDimension::D2,
                     },
                     count: None,
-                },
-            ],
-        });
-        let module = |label: &str, source: &'static str| {
-            device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(label),
-                source: wgpu::ShaderSource::Wgsl(source.into()),
-            })
-        };
-        let bounds_module = module("bounds.wgsl", geosketch_shaders::BOUNDS);
-        let ray_module = module("raycast.wgsl", geosketch_shaders::RAYCAST);
-        let resolve_module = module("resolve.wgsl", geosketch_shaders::RESOLVE);
-        let pipeline = |label: &str,
-                        layouts: &[Option<&wgpu::BindGroupLayout>],
-                        m: &wgpu::ShaderModule,
-                        entry: &str| {
-            let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some(label),
-                bind_group_layouts: layouts,
-                immediate_size: 0,
-            });
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(label),
-                layout: Some(&layout),
-                module: m,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
-        };
-        let bounds_layouts = [Some(&bounds_layout), Some(&pass_layout)];
-        let renderer = Renderer {
-            column_bounds: pipeline(
-                "column bounds",
-                &bounds_layouts,
-                &bounds_module,
-                "column_bounds",
-            ),
-            quad_max: pipeline("quad max", &bounds_layouts, &bounds_module, "quad_max"),
-            mip_down: pipeline("mip down", &bounds_layouts, &bounds_module, "mip_down"),
-            raycast: pipeline("raycast", &[Some(&ray_layout)], &ray_module, "raycast"),
-            march: pipeline("march", &[Some(&ray_layout)], &ray_module, "march"),
-            resolve: pipeline(
-                "resolve",
-                &[Some(&resolve_layout)],
-                &resolve_module,
-                "resolve",
-            ),
-            device: device.clone(),
-            queue: queue.clone(),
-            bounds_layout,
-            pass_layout,
-            ray_layout,
-            resolve_layout,
-        };
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            bail!("the render pipelines are invalid on this device: {e}");
-        }
-        Ok(renderer)
+                });
+                ray_entries.push(buffer_entry(9, storage(false)));
+                let ray_layout =
+                    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                        label: Some("raycast"),
+                        entries: &ray_entries,
+                    });
+                let resolve_layout =
+                    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                        label: Some("resolve"),
+                        entries: &[
+                            buffer_entry(0, uniform),
+                            wgpu::BindGroupLayoutEntry {
+                                binding: 1,
+                                visibility: wgpu::ShaderStages::COMPUTE,
+                                ty: wgpu::BindingType::Texture {
+                                    sample_type: wgpu::TextureSampleType::Float {
+                                        filterable: false,
+                                    },
+                                    view_dimension: wgpu::TextureViewDimension::D2,
+                                    multisampled: false,
+                                },
+                                count: None,
+                            },
+                            wgpu::BindGroupLayoutEntry {
+                                binding: 2,
+                                visibility: wgpu::ShaderStages::COMPUTE,
+                                ty: wgpu::BindingType::StorageTexture {
+                                    access: wgpu::StorageTextureAccess::WriteOnly,
+                                    format: wgpu::TextureFormat::Rgba8Unorm,
+                                    view_dimension: wgpu::TextureViewDimension::D2,
+                                },
+                                count: None,
+                            },
+                        ],
+                    });
+                let module = |label: &str, source: &'static str| {
+                    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                        label: Some(label),
+                        source: wgpu::ShaderSource::Wgsl(source.into()),
+                    })
+                };
+                let bounds_module = module("bounds.wgsl", geosketch_shaders::BOUNDS);
+                let ray_module = module("raycast.wgsl", geosketch_shaders::RAYCAST);
+                let resolve_module = module("resolve.wgsl", geosketch_shaders::RESOLVE);
+                let pipeline = |label: &str,
+                                layouts: &[Option<&wgpu::BindGroupLayout>],
+                                m: &wgpu::ShaderModule,
+                                entry: &str| {
+                    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                        label: Some(label),
+                        bind_group_layouts: layouts,
+                        immediate_size: 0,
+                    });
+                    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                        label: Some(label),
+                        layout: Some(&layout),
+                        module: m,
+                        entry_point: Some(entry),
+                        compilation_options: Default::default(),
+                        cache: None,
+                    })
+                };
+                let bounds_layouts = [Some(&bounds_layout), Some(&pass_layout)];
+                Renderer {
+                    column_bounds: pipeline(
+                        "column bounds",
+                        &bounds_layouts,
+                        &bounds_module,
+                        "column_bounds",
+                    ),
+                    quad_max: pipeline("quad max", &bounds_layouts, &bounds_module, "quad_max"),
+                    mip_down: pipeline("mip down", &bounds_layouts, &bounds_module, "mip_down"),
+                    raycast: pipeline("raycast", &[Some(&ray_layout)], &ray_module, "raycast"),
+                    march: pipeline("march", &[Some(&ray_layout)], &ray_module, "march"),
+                    resolve: pipeline(
+                        "resolve",
+                        &[Some(&resolve_layout)],
+                        &resolve_module,
+                        "resolve",
+                    ),
+                    device: device.clone(),
+                    queue: queue.clone(),
+                    bounds_layout,
+                    pass_layout,
+                    ray_layout,
+                    resolve_layout,
+                }
+            },
+        )?)
     }
 
     /// Prepares `scene` (evaluated into `columns`) for drawing with `settings`, building the
@@ -414,10 +416,7 @@ impl Renderer {
         }
         let aspect = f64::from(settings.width) / f64::from(settings.height);
         let [lx, ly, lz] = grid.size_m;
-        let radius = 0.5 * (lx * lx + ly * ly + (lz * 3.0).powi(2)).sqrt();
-        let clip_to_world = settings
-            .camera
-            .clip_to_world(aspect, radius.max(settings.camera.distance_m * 0.5));
+        let clip_to_world = settings.camera.box_clip_to_world(aspect, grid.size_m);
         let [dx, dy] = grid.cell_size_m();
         let bg = linear(settings.background);
         let light = glam::DVec3::from(LIGHT).normalize();
@@ -606,7 +605,7 @@ impl Renderer {
             let top = self.read_f32(&mip_buffer, top_offset)?;
             let height = f64::from(top).clamp(lz * 0.05, lz.max(f64::from(top)));
             let camera = Camera::preset(preset, [lx, ly, height], aspect);
-            let clip_to_world = camera.clip_to_world(aspect, radius.max(camera.distance_m * 0.5));
+            let clip_to_world = camera.box_clip_to_world(aspect, grid.size_m);
             view.uniform.clip_to_world = clip_to_world.as_mat4().to_cols_array_2d();
             view.uniform.pixel[0] = camera.pixel_footprint(h) as f32;
             view.uniform.pixel[1] = f32::from(u8::from(camera.is_orthographic()));

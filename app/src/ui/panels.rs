@@ -2,11 +2,11 @@
 
 use egui::{Color32, RichText, Ui, Vec2};
 use geosketch_core::event::SequenceTemplate;
-use geosketch_core::fault::{FaultKind, FaultSurface};
+use geosketch_core::fault::FaultSurface;
 use geosketch_core::{Event, EventKind, EventUid, MaterialId, Scene};
 use geosketch_input::{AreaMode, KindOverride, Tool};
 
-use crate::render::camera::Preset;
+use crate::camera::Preset;
 use crate::state::{App, TimeMode};
 
 /// The smallest side of anything a finger must hit, points (Apple and Material guidelines).
@@ -29,47 +29,11 @@ fn color32(c: geosketch_core::Rgb) -> Color32 {
     Color32::from_rgb(c.0[0], c.0[1], c.0[2])
 }
 
-/// The material an event's layers are made of (or are filled with), if any.
-pub fn event_material(kind: &EventKind) -> Option<MaterialId> {
-    match kind {
-        EventKind::Layer(l) => Some(l.material),
-        EventKind::River(r) => r.params.fill,
-        EventKind::Area(a) => a.params.material.or(a.params.fill),
-        EventKind::Sequence(s) => match &s.template {
-            SequenceTemplate::River(p) => p.fill,
-            SequenceTemplate::Area(a) => a.material.or(a.fill),
-        },
-        EventKind::Sea(_) | EventKind::Fault(_) => None,
-    }
-}
-
-/// What an event is, in a geologist's words.
-pub fn event_kind_name(kind: &EventKind) -> &'static str {
-    match kind {
-        EventKind::Layer(_) => "layer",
-        EventKind::River(_) => "river",
-        EventKind::Area(a) if a.params.height_m >= 0.0 => "deposit",
-        EventKind::Area(_) => "erosion",
-        EventKind::Sequence(s) => match s.template {
-            SequenceTemplate::River(_) => "river sequence",
-            SequenceTemplate::Area(_) => "area sequence",
-        },
-        EventKind::Sea(_) => "sea level",
-        EventKind::Fault(f) => match geosketch_core::fault::FaultSurface::new(f).summary().kind {
-            FaultKind::Normal => "normal fault",
-            FaultKind::Reverse => "reverse fault",
-            FaultKind::Thrust => "thrust",
-            FaultKind::StrikeSlip => "strike-slip fault",
-            FaultKind::Inactive => "fault (no slip)",
-        },
-    }
-}
-
 /// An event's title: its name, or its kind and number.
 pub fn event_title(event: &Event) -> String {
     match &event.name {
         Some(n) => n.clone(),
-        None => format!("{} {}", event_kind_name(&event.kind), event.uid.0),
+        None => format!("{} {}", event.kind.description(), event.uid.0),
     }
 }
 
@@ -419,7 +383,9 @@ pub fn layers_panel(ui: &mut Ui, app: &mut App) {
                 let (row, dropped) = ui.dnd_drop_zone::<usize, _>(frame, |ui| {
                     ui.set_width(ui.available_width());
                     ui.horizontal(|ui| {
-                        let material = event_material(&event.kind)
+                        let material = event
+                            .kind
+                            .material_shown()
                             .and_then(|m| scene.materials.get(m.0 as usize));
                         let swatch = material
                             .map_or(Color32::from_rgb(0x3d, 0x7f, 0xd9), |m| color32(m.color));
@@ -440,7 +406,7 @@ pub fn layers_panel(ui: &mut Ui, app: &mut App) {
                                         sum.dip_deg, sum.throw_m
                                     )
                                 }
-                                other => format!("{} · open", event_kind_name(other)),
+                                other => format!("{} · open", other.description()),
                             },
                         };
                         // The title selects when tapped and carries the row when dragged.
@@ -519,9 +485,11 @@ pub fn layers_panel(ui: &mut Ui, app: &mut App) {
                             }
                         });
                     }
-                    if selected && event_material(&event.kind).is_some() {
+                    if selected && event.kind.material_shown().is_some() {
                         ui.horizontal(|ui| {
-                            let material_opacity = event_material(&event.kind)
+                            let material_opacity = event
+                                .kind
+                                .material_shown()
                                 .and_then(|m| scene.materials.get(m.0 as usize))
                                 .map_or(1.0, |m| m.opacity);
                             let mut o = app.doc.view.opacity(uid).unwrap_or(material_opacity);
@@ -538,7 +506,7 @@ pub fn layers_panel(ui: &mut Ui, app: &mut App) {
                                 app.doc.view_changed();
                             }
                         });
-                        if let Some(m) = event_material(&event.kind) {
+                        if let Some(m) = event.kind.material_shown() {
                             ui.horizontal(|ui| {
                                 ui.label("Group");
                                 let mut g = scene.materials[m.0 as usize]

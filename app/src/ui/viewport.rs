@@ -386,7 +386,7 @@ fn mouse(app: &App, phase: Phase, view: [f64; 2], t_ms: f64) -> Sample {
 fn draw_ink(painter: &egui::Painter, app: &App, rect: Rect) {
     let points = app.ink_points();
     let color = Color32::from_rgb(0x1a, 0x2a, 0x6c);
-    let at = |p: &geosketch_input::StrokePoint| {
+    let at = |p: &geosketch_input::PenPoint| {
         Pos2::new(rect.min.x + p.pos[0] as f32, rect.min.y + p.pos[1] as f32)
     };
     for w in points.windows(2) {

@@ -5,7 +5,8 @@ use wgpu::util::DeviceExt as _;
 use crate::error::Error;
 use crate::gpu::layout::{GpuInterval, column_slot, layer_key};
 use crate::grid::{Grid, TileId, TileSet};
-use crate::model::{Model, Plan};
+use crate::model::Model;
+use crate::plan::Plan;
 
 /// Interval slots kept free per column beyond what a tile needs now, so that most edits fit
 /// without a new layout.

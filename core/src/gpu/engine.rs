@@ -14,7 +14,8 @@ use crate::gpu::layout::{
 };
 use crate::grid::{TILE_SIZE, TileId, TileSet};
 use crate::imprint::{PreparedFault, Shape};
-use crate::model::{Plan, UpdateStats, hanging_tiles, reads_from};
+use crate::model::UpdateStats;
+use crate::plan::{Plan, Stage};
 use crate::scene::Scene;
 
 /// Evaluates a scene's columns with compute shaders, tile by tile, incrementally.
@@ -62,73 +63,72 @@ impl GpuEngine {
                 "the GPU engine binds {needed} storage buffers, the device allows {offered}"
             )));
         }
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("evaluate.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(geosketch_shaders::EVALUATE.into()),
-        });
-        let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let mut entries = vec![wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        }];
-        entries.extend((1..=7).map(|b| storage(b, true)));
-        entries.extend([storage(8, false), storage(9, false)]);
-        entries.extend((10..=14).map(|b| storage(b, true)));
-        entries.push(storage(15, false));
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("evaluate"),
-            entries: &entries,
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("evaluate"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("evaluate"),
-            layout: Some(&pipeline_layout),
-            module: &module,
-            entry_point: Some("evaluate_tiles"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        let highest = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("highest top"),
-            layout: None,
-            module: &module,
-            entry_point: Some("highest_top"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        let counts = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("displaced counts"),
-            layout: None,
-            module: &module,
-            entry_point: Some("displaced_counts"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(Error::Gpu(format!(
-                "the evaluation pipeline is invalid: {e}"
-            )));
-        }
+        let (layout, pipeline, highest, counts) =
+            super::validated(device, "the evaluation pipelines", || {
+                let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some("evaluate.wgsl"),
+                    source: wgpu::ShaderSource::Wgsl(geosketch_shaders::EVALUATE.into()),
+                });
+                let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
+                    binding,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                };
+                let mut entries = vec![wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                }];
+                entries.extend((1..=7).map(|b| storage(b, true)));
+                entries.extend([storage(8, false), storage(9, false)]);
+                entries.extend((10..=14).map(|b| storage(b, true)));
+                entries.push(storage(15, false));
+                let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("evaluate"),
+                    entries: &entries,
+                });
+                let pipeline_layout =
+                    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                        label: Some("evaluate"),
+                        bind_group_layouts: &[Some(&layout)],
+                        immediate_size: 0,
+                    });
+                let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("evaluate"),
+                    layout: Some(&pipeline_layout),
+                    module: &module,
+                    entry_point: Some("evaluate_tiles"),
+                    compilation_options: Default::default(),
+                    cache: None,
+                });
+                let highest = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("highest top"),
+                    layout: None,
+                    module: &module,
+                    entry_point: Some("highest_top"),
+                    compilation_options: Default::default(),
+                    cache: None,
+                });
+                let counts = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("displaced counts"),
+                    layout: None,
+                    module: &module,
+                    entry_point: Some("displaced_counts"),
+                    compilation_options: Default::default(),
+                    cache: None,
+                });
+                (layout, pipeline, highest, counts)
+            })?;
         let empty = |label: &str, usage: wgpu::BufferUsages| {
             device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -171,7 +171,7 @@ impl GpuEngine {
     /// evaluated (from what the fault displaces).
     fn lay_out(&mut self) -> Result<(), Error> {
         let grid = self.plan.scene.grid;
-        let uids = self.fault_uids();
+        let uids = self.plan.fault_uids();
         let first = imprint_needs(&self.plan, 0..self.first_fault());
         let none = vec![0; grid.tile_count()];
         let mut buffers = (0..=uids.len())
@@ -200,23 +200,7 @@ impl GpuEngine {
 
     /// The index of the first fault event (the event count when there is none).
     fn first_fault(&self) -> usize {
-        self.plan
-            .prepared
-            .iter()
-            .position(|p| p.fault.is_some())
-            .unwrap_or(self.plan.prepared.len())
-    }
-
-    /// The uids of the scene's faults, in time order.
-    fn fault_uids(&self) -> Vec<EventUid> {
-        self.plan
-            .scene
-            .events
-            .iter()
-            .zip(&self.plan.prepared)
-            .filter(|(_, p)| p.fault.is_some())
-            .map(|(e, _)| e.uid)
-            .collect()
+        self.plan.stages()[0].events.end
     }
 
     /// True when the first stage's buffers have less room than its imprints may need, or
@@ -262,7 +246,11 @@ impl GpuEngine {
     pub fn update(&mut self, scene: Scene) -> Result<UpdateStats, Error> {
         let previous = self.plan.clone();
         let change = self.plan.update(scene)?;
-        let same_faults = self.stages.iter().map(|(u, _)| *u).eq(self.fault_uids());
+        let same_faults = self
+            .stages
+            .iter()
+            .map(|(u, _)| *u)
+            .eq(self.plan.fault_uids());
         let relayout = self.stale || change.regrid || !same_faults || self.outgrown();
         let result = if relayout {
             self.lay_out()
@@ -389,45 +377,35 @@ impl GpuEngine {
         let b_edges = self.buffer("edges", bytemuck::cast_slice(&edges), storage);
         let b_athy = self.buffer("athy", bytemuck::cast_slice(&athy), storage);
 
-        let faults: Vec<usize> = self
-            .plan
-            .prepared
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| p.fault.is_some())
-            .map(|(k, _)| k)
-            .collect();
         let mut dirty = dirty.clone();
         self.grew = false;
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("evaluate"),
         });
-        for stage in 0..=faults.len() {
-            let first = if stage == 0 { 0 } else { faults[stage - 1] + 1 };
-            let end = faults
-                .get(stage)
-                .copied()
-                .unwrap_or(self.plan.prepared.len());
-            let last = stage == faults.len();
-            let fault = match stage.checked_sub(1) {
-                Some(s) => {
-                    let f = self.plan.prepared[faults[s]]
-                        .fault
-                        .as_ref()
+        for plan_stage in self.plan.stages() {
+            let (stage, last) = (plan_stage.index, plan_stage.last);
+            let (first, end) = (plan_stage.events.start, plan_stage.events.end);
+            let fault = match (plan_stage.after_fault, plan_stage.before()) {
+                (Some(k), Some(s)) => {
+                    let f = self
+                        .plan
+                        .fault(k)
                         .ok_or_else(|| Error::Gpu("a fault stage lost its fault".into()))?;
-                    dirty.union_with(&reads_from(&grid, f, &dirty));
                     let uid = self.stages[s].0;
-                    if let Some((_, old)) = moved_faults.iter().find(|(u, _)| *u == uid) {
-                        // What the stage before holds decides which tiles the slip moves:
-                        // finish the work so far and read its highest top back.
-                        self.queue.submit([encoder.finish()]);
-                        encoder = device.create_command_encoder(&Default::default());
-                        let highest = self.highest_top(&self.stages[s].1)?;
-                        dirty.union_with(&hanging_tiles(&grid, f, *old, highest));
-                    }
+                    // What the stage before holds decides which tiles a moved slip moves:
+                    // the work so far is finished and its highest top read back.
+                    let highest = || {
+                        self.queue.submit([std::mem::replace(
+                            &mut encoder,
+                            device.create_command_encoder(&Default::default()),
+                        )
+                        .finish()]);
+                        self.highest_top(&self.stages[s].1)
+                    };
+                    Stage::grow_dirty(&grid, f, uid, &mut dirty, moved_faults, highest)?;
                     Some(f)
                 }
-                None => None,
+                _ => None,
             };
             // A stage after a fault: where each column takes its hanging wall from (32 x 32
             // per tile), and room for what the fault gives it; with too little room the

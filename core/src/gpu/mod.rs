@@ -12,3 +12,20 @@ pub mod layout;
 
 pub use columns::GpuColumns;
 pub use engine::GpuEngine;
+
+/// Runs `create` (pipelines, shader modules) inside a validation error scope and returns the
+/// first validation error the device reported as [`crate::Error::Gpu`], naming `what`. The GPU
+/// engine and the renderer create every pipeline through it, so that a device that cannot run
+/// them is an error at creation rather than a lost device later.
+pub fn validated<T>(
+    device: &wgpu::Device,
+    what: &str,
+    create: impl FnOnce() -> T,
+) -> Result<T, crate::Error> {
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let made = create();
+    match pollster::block_on(scope.pop()) {
+        Some(e) => Err(crate::Error::Gpu(format!("{what} are invalid: {e}"))),
+        None => Ok(made),
+    }
+}

@@ -1,5 +1,7 @@
 //! The camera: orbiting a target on the box, perspective or orthographic, with the presets
 //! geologists expect (map view, a textbook oblique view, views from the south and the east).
+//! The renderer, picking and navigation all project through it: [`Camera::box_clip_to_world`]
+//! frames a box, [`frame_position`] maps a world point into a frame.
 
 use glam::{DMat4, DVec3};
 
@@ -166,6 +168,14 @@ impl Camera {
         (projection * view).inverse()
     }
 
+    /// [`Camera::clip_to_world`] for a box of `size_m`: the near and far planes keep the whole
+    /// box in view, its height counted three times over for exaggerated and exploded views.
+    pub fn box_clip_to_world(&self, aspect: f64, size_m: [f64; 3]) -> DMat4 {
+        let [lx, ly, lz] = size_m;
+        let radius = 0.5 * (lx * lx + ly * ly + (lz * 3.0).powi(2)).sqrt();
+        self.clip_to_world(aspect, radius.max(self.distance_m * 0.5))
+    }
+
     /// The size of one pixel: radians for perspective, metres for orthographic.
     pub fn pixel_footprint(&self, height_px: u32) -> f64 {
         match self.projection {
@@ -178,6 +188,18 @@ impl Camera {
     pub fn is_orthographic(&self) -> bool {
         matches!(self.projection, Projection::Orthographic { .. })
     }
+}
+
+/// Where a world point lands in a frame drawn with `world_to_clip`: fractions of the frame's
+/// width and height from its top left, and the depth in clip space (0 near, 1 far). `None`
+/// behind the camera.
+pub fn frame_position(world_to_clip: &DMat4, world: [f64; 3]) -> Option<([f64; 2], f64)> {
+    let clip = *world_to_clip * glam::DVec4::new(world[0], world[1], world[2], 1.0);
+    if clip.w <= 0.0 {
+        return None;
+    }
+    let ndc = clip.truncate() / clip.w;
+    Some(([(ndc.x + 1.0) / 2.0, (1.0 - ndc.y) / 2.0], ndc.z))
 }
 
 #[cfg(test)]
