@@ -43,9 +43,10 @@ fn main() {
     );
     settings.supersample = 1;
     settings.frame = Some(Preset::Oblique);
-    let view = renderer
+    let mut view = renderer
         .prepare(engine.scene(), engine.columns(), &settings)
         .unwrap();
+    renderer.frame_model(&mut view).unwrap();
     let frame_stats = |traversal: Traversal| -> (Duration, RayStats) {
         let time = median(3, || {
             renderer.draw(&view, traversal);

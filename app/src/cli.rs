@@ -197,7 +197,7 @@ fn open_window(args: WindowArgs) -> anyhow::Result<()> {
             args.ui_scale
         );
     }
-    let options = crate::state::Options {
+    let options = crate::shell::Options {
         data_dir: args.data_dir,
         open: args.scene,
         recover: args.recover,
@@ -325,66 +325,171 @@ fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
 }
 
 fn render(args: &RenderArgs) -> anyhow::Result<()> {
-    use crate::camera::{Camera, Preset, Projection};
-    use crate::engine::{Engine, EngineChoice};
-    use crate::render::{RenderSettings, Renderer, Traversal};
+    use crate::engine::Engine;
+    use crate::render::{Renderer, Traversal};
 
     // Everything about the arguments is checked before any work is done.
-    let (width, height) = parse_size(&args.size)?;
-    let engine_choice = EngineChoice::from_name(&args.engine)
-        .with_context(|| format!("--engine expects auto, gpu or cpu; got {:?}", args.engine))?;
-    if args.view.is_some() && args.camera.is_some() {
-        bail!("use either --view or --camera, not both");
-    }
-    let preset = match &args.view {
-        None => Preset::Oblique,
-        Some(v) => Preset::from_name(v)
-            .with_context(|| format!("--view expects oblique, map, south or east; got {v:?}"))?,
-    };
-    let camera_angles = args
-        .camera
-        .as_deref()
-        .map(|text| {
-            let numbers: Option<Vec<f64>> = text
-                .split(',')
-                .map(|p| p.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
-                .collect();
-            match numbers.as_deref() {
-                Some([az, el, dist]) if (-90.0..=90.0).contains(el) && *dist > 0.0 => Ok((*az, *el, *dist)),
-                _ => bail!(
-                    "--camera expects AZIMUTH_DEG,ELEVATION_DEG,DISTANCE with elevation between -90 and 90 and a positive distance, e.g. --camera 135,30,2500; got {text:?}"
-                ),
-            }
+    let view = RenderView::from_args(args)?;
+    let scene = load_scene(&args.scene)?;
+    let (settings, shown) = view.settings(scene, args)?;
+    let started = std::time::Instant::now();
+    let gpu = geosketch_platform::Gpu::headless()?;
+    let engine = Engine::new(&gpu, shown, view.engine)?;
+    let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
+    let frame = renderer.render(
+        engine.scene(),
+        engine.columns(),
+        &settings,
+        Traversal::MaxMip,
+    )?;
+    frame.save_png(&args.out)?;
+    eprintln!(
+        "wrote {} ({} x {}) on {}, {} engine, in {:.2} s",
+        args.out.display(),
+        settings.width,
+        settings.height,
+        gpu.describe(),
+        engine.name(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// What `geosketch render` draws, from its arguments (those that need the scene are checked
+/// in [`RenderView::settings`]).
+struct RenderView {
+    size: (u32, u32),
+    engine: crate::engine::EngineChoice,
+    preset: crate::camera::Preset,
+    /// `--camera`: azimuth, elevation (degrees) and distance (metres).
+    camera_angles: Option<(f64, f64, f64)>,
+    /// `--time-mode state`: the true state at the time (else the final layers).
+    state_mode: bool,
+}
+
+impl RenderView {
+    fn from_args(args: &RenderArgs) -> anyhow::Result<RenderView> {
+        use crate::camera::Preset;
+        use crate::engine::EngineChoice;
+        let size = parse_size(&args.size)?;
+        let engine = EngineChoice::from_name(&args.engine)
+            .with_context(|| format!("--engine expects auto, gpu or cpu; got {:?}", args.engine))?;
+        if args.view.is_some() && args.camera.is_some() {
+            bail!("use either --view or --camera, not both");
+        }
+        let preset = match &args.view {
+            None => Preset::Oblique,
+            Some(v) => Preset::from_name(v).with_context(|| {
+                format!("--view expects oblique, map, south or east; got {v:?}")
+            })?,
+        };
+        let camera_angles = args.camera.as_deref().map(parse_camera).transpose()?;
+        let state_mode = match args.time_mode.as_str() {
+            "final" => false,
+            "state" => true,
+            other => bail!("--time-mode expects final or state; got {other:?}"),
+        };
+        if let Some(gap) = args.exploded
+            && !(gap.is_finite() && gap >= 0.0)
+        {
+            bail!("--exploded expects a gap of zero or more metres; got {gap}");
+        }
+        if !(1..=4).contains(&args.supersample) {
+            bail!("--supersample expects 1 to 4; got {}", args.supersample);
+        }
+        if args
+            .out
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+            != Some("png")
+        {
+            bail!("--out must name a .png file; got {}", args.out.display());
+        }
+        Ok(RenderView {
+            size,
+            engine,
+            preset,
+            camera_angles,
+            state_mode,
         })
-        .transpose()?;
-    let state_mode = match args.time_mode.as_str() {
-        "final" => false,
-        "state" => true,
-        other => bail!("--time-mode expects final or state; got {other:?}"),
-    };
-    if let Some(gap) = args.exploded
-        && !(gap.is_finite() && gap >= 0.0)
-    {
-        bail!("--exploded expects a gap of zero or more metres; got {gap}");
-    }
-    if !(1..=4).contains(&args.supersample) {
-        bail!("--supersample expects 1 to 4; got {}", args.supersample);
-    }
-    if args
-        .out
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-        != Some("png")
-    {
-        bail!("--out must name a .png file; got {}", args.out.display());
     }
 
-    let scene = load_scene(&args.scene)?;
-    let [lx, ly, lz] = scene.grid.size_m;
+    /// The render settings for `scene`, and the scene to evaluate (cut to the time slider's
+    /// moment in the true-state mode).
+    fn settings(
+        &self,
+        scene: Scene,
+        args: &RenderArgs,
+    ) -> anyhow::Result<(crate::render::RenderSettings, Scene)> {
+        use crate::camera::{Camera, Projection};
+        let (width, height) = self.size;
+        let [lx, ly, lz] = scene.grid.size_m;
+        let (cut_x, cut_y) = parse_cuts(&args.cuts, scene.grid.size_m)?;
+        if let Some(t) = args.time
+            && t > scene.events.len()
+        {
+            bail!(
+                "--time {t} is past the last event: the scene has {} events",
+                scene.events.len()
+            );
+        }
+        let aspect = f64::from(width) / f64::from(height);
+        let camera = match self.camera_angles {
+            Some((azimuth_deg, elevation_deg, distance_m)) => Camera {
+                azimuth_deg,
+                elevation_deg,
+                distance_m,
+                target: [lx / 2.0, ly / 2.0, lz * 0.4],
+                projection: Projection::Perspective {
+                    fov_y_deg: crate::camera::FOV_Y_DEG,
+                },
+            },
+            None => Camera::preset(self.preset, scene.grid.size_m, aspect),
+        };
+        let mut settings = crate::render::RenderSettings::new(width, height, camera);
+        if self.camera_angles.is_none() {
+            settings.frame = Some(self.preset);
+        }
+        settings.supersample = args.supersample;
+        settings.cut_x = cut_x;
+        settings.cut_y = cut_y;
+        settings.style.exploded_gap_m = args.exploded.unwrap_or(0.0);
+        settings.style.staircase = args.staircase;
+        // The time slider: the true state evaluates the first T events; the final geometry
+        // hides the layers of later events.
+        let shown = match (args.time, self.state_mode) {
+            (Some(t), true) => scene.truncated(t),
+            (Some(t), false) => {
+                settings.style.visible_events = Some(t);
+                scene
+            }
+            (None, _) => scene,
+        };
+        Ok((settings, shown))
+    }
+}
+
+/// `--camera AZIMUTH_DEG,ELEVATION_DEG,DISTANCE`.
+fn parse_camera(text: &str) -> anyhow::Result<(f64, f64, f64)> {
+    let numbers: Option<Vec<f64>> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+        .collect();
+    match numbers.as_deref() {
+        Some([az, el, dist]) if (-90.0..=90.0).contains(el) && *dist > 0.0 => Ok((*az, *el, *dist)),
+        _ => bail!(
+            "--camera expects AZIMUTH_DEG,ELEVATION_DEG,DISTANCE with elevation between -90 and 90 and a positive distance, e.g. --camera 135,30,2500; got {text:?}"
+        ),
+    }
+}
+
+/// `--cut x=X` and `--cut y=Y`, each at most once and inside the box of `size_m`.
+fn parse_cuts(cuts: &[String], size_m: [f64; 3]) -> anyhow::Result<(Option<f64>, Option<f64>)> {
+    let [lx, ly, _] = size_m;
     let (mut cut_x, mut cut_y) = (None, None);
-    for cut in &args.cuts {
+    for cut in cuts {
         let (axis, value) = cut
             .split_once('=')
             .and_then(|(a, v)| Some((a.trim(), v.trim().parse::<f64>().ok()?)))
@@ -405,67 +510,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
             bail!("--cut {axis}= is given twice");
         }
     }
-    if let Some(t) = args.time
-        && t > scene.events.len()
-    {
-        bail!(
-            "--time {t} is past the last event: the scene has {} events",
-            scene.events.len()
-        );
-    }
-
-    let aspect = f64::from(width) / f64::from(height);
-    let camera = match camera_angles {
-        Some((azimuth_deg, elevation_deg, distance_m)) => Camera {
-            azimuth_deg,
-            elevation_deg,
-            distance_m,
-            target: [lx / 2.0, ly / 2.0, lz * 0.4],
-            projection: Projection::Perspective {
-                fov_y_deg: crate::camera::FOV_Y_DEG,
-            },
-        },
-        None => Camera::preset(preset, scene.grid.size_m, aspect),
-    };
-    let mut settings = RenderSettings::new(width, height, camera);
-    if camera_angles.is_none() {
-        settings.frame = Some(preset);
-    }
-    settings.supersample = args.supersample;
-    settings.cut_x = cut_x;
-    settings.cut_y = cut_y;
-    settings.style.exploded_gap_m = args.exploded.unwrap_or(0.0);
-    settings.style.staircase = args.staircase;
-    // The time slider: the true state evaluates the first T events; the final geometry hides
-    // the layers of later events.
-    let shown = match (args.time, state_mode) {
-        (Some(t), true) => scene.truncated(t),
-        (Some(t), false) => {
-            settings.style.visible_events = Some(t);
-            scene
-        }
-        (None, _) => scene,
-    };
-
-    let started = std::time::Instant::now();
-    let gpu = geosketch_platform::Gpu::headless()?;
-    let engine = Engine::new(&gpu, shown, engine_choice)?;
-    let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
-    let frame = renderer.render(
-        engine.scene(),
-        engine.columns(),
-        &settings,
-        Traversal::MaxMip,
-    )?;
-    frame.save_png(&args.out)?;
-    eprintln!(
-        "wrote {} ({width} x {height}) on {}, {} engine, in {:.2} s",
-        args.out.display(),
-        gpu.describe(),
-        engine.name(),
-        started.elapsed().as_secs_f64()
-    );
-    Ok(())
+    Ok((cut_x, cut_y))
 }
 
 fn replay(recording: &Path, base: Option<&Path>, out: &Path) -> anyhow::Result<()> {
@@ -478,7 +523,7 @@ fn replay(recording: &Path, base: Option<&Path>, out: &Path) -> anyhow::Result<(
         Some(path) => load_scene(path)?,
         None => Scene::blank(),
     };
-    let (scene, log) = crate::replay::replay(&recording_data, scene)
+    let (scene, log) = crate::editor::replay::replay(&recording_data, scene)
         .with_context(|| recording.display().to_string())?;
     save_scene(out, &scene)?;
     let strokes: Vec<&str> = log

@@ -2,6 +2,7 @@
 //! across a crash (the autosave holds all of it).
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use anyhow::Context as _;
 use geosketch_core::file::{SceneFormat, save_scene};
@@ -19,19 +20,19 @@ const DOCUMENT_SECTION: [u8; 4] = *b"docu";
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct Step {
     label: String,
-    scene: Scene,
+    scene: Arc<Scene>,
 }
 
 /// How the user sees each event's layers (not part of the scene file).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct LayerView {
+pub struct LayerDisplay {
     /// Events whose layers are hidden.
     pub hidden: Vec<EventUid>,
     /// Opacity set per event, instead of its material's.
     pub opacity: Vec<(EventUid, f64)>,
 }
 
-impl LayerView {
+impl LayerDisplay {
     /// True when the event's layers are shown.
     pub fn visible(&self, uid: EventUid) -> bool {
         !self.hidden.contains(&uid)
@@ -67,19 +68,19 @@ struct Saved {
     unsaved: bool,
     undo: Vec<Step>,
     redo: Vec<Step>,
-    view: LayerView,
+    view: LayerDisplay,
 }
 
 /// The scene being sketched, with its history.
 #[derive(Clone, Debug)]
 pub struct Document {
-    scene: Scene,
+    scene: Arc<Scene>,
     path: Option<PathBuf>,
     undo: Vec<Step>,
     redo: Vec<Step>,
     unsaved: bool,
     /// How each event's layers are shown.
-    pub view: LayerView,
+    view: LayerDisplay,
     /// Changes since the document was opened (every change counts, undo too).
     revision: u64,
     /// The label of the last change while it may still take merged changes.
@@ -90,12 +91,12 @@ impl Document {
     /// A document for `scene`, unsaved, with no history.
     pub fn new(scene: Scene, path: Option<PathBuf>) -> Self {
         Self {
-            scene,
+            scene: Arc::new(scene),
             path,
             undo: Vec::new(),
             redo: Vec::new(),
             unsaved: false,
-            view: LayerView::default(),
+            view: LayerDisplay::default(),
             revision: 0,
             merging: None,
         }
@@ -104,6 +105,26 @@ impl Document {
     /// The scene.
     pub fn scene(&self) -> &Scene {
         &self.scene
+    }
+
+    /// The scene, shared: cheap to keep (a frame request, a panel reading it while the
+    /// document changes).
+    pub fn shared_scene(&self) -> Arc<Scene> {
+        Arc::clone(&self.scene)
+    }
+
+    /// How each event's layers are shown.
+    pub fn layer_view(&self) -> &LayerDisplay {
+        &self.view
+    }
+
+    /// Changes how the layers are shown; a change is saved and autosaved like any other.
+    pub fn edit_layer_view(&mut self, f: impl FnOnce(&mut LayerDisplay)) {
+        let before = self.view.clone();
+        f(&mut self.view);
+        if self.view != before {
+            self.touched();
+        }
     }
 
     /// The file the document was opened from or saved to.
@@ -125,11 +146,11 @@ impl Document {
     /// (and nothing changes); returns whether the scene changed.
     pub fn change(&mut self, label: impl Into<String>, scene: Scene) -> anyhow::Result<bool> {
         self.merging = None;
-        if scene == self.scene {
+        if scene == *self.scene {
             return Ok(false);
         }
         scene.validate()?;
-        let before = std::mem::replace(&mut self.scene, scene);
+        let before = std::mem::replace(&mut self.scene, Arc::new(scene));
         self.undo.push(Step {
             label: label.into(),
             scene: before,
@@ -152,11 +173,11 @@ impl Document {
     ) -> anyhow::Result<bool> {
         let label = label.into();
         if self.merging.as_deref() == Some(label.as_str()) && !self.undo.is_empty() {
-            if scene == self.scene {
+            if scene == *self.scene {
                 return Ok(false);
             }
             scene.validate()?;
-            self.scene = scene;
+            self.scene = Arc::new(scene);
             self.redo.clear();
             self.touched();
             return Ok(true);
@@ -179,7 +200,7 @@ impl Document {
         label: impl Into<String>,
         f: impl FnOnce(&mut Scene),
     ) -> anyhow::Result<bool> {
-        let mut scene = self.scene.clone();
+        let mut scene = Scene::clone(&self.scene);
         f(&mut scene);
         self.change(label, scene)
     }
@@ -187,11 +208,6 @@ impl Document {
     fn touched(&mut self) {
         self.unsaved = true;
         self.revision += 1;
-    }
-
-    /// Marks a view change (visibility, opacity) as a change to save and autosave.
-    pub fn view_changed(&mut self) {
-        self.touched();
     }
 
     /// What undo would undo.
@@ -292,7 +308,7 @@ impl Document {
                 .collect()
         };
         Ok(Document {
-            scene: gsk.scene,
+            scene: Arc::new(gsk.scene),
             path: saved.path.map(PathBuf::from),
             undo: valid(saved.undo),
             redo: valid(saved.redo),
@@ -392,7 +408,7 @@ mod tests {
             .unwrap();
         }
         d.undo();
-        d.view.set_visible(EventUid(3), false);
+        d.edit_layer_view(|v| v.set_visible(EventUid(3), false));
         let bytes = d.to_autosave().unwrap();
         let mut back = Document::from_autosave(&bytes).unwrap();
         assert_eq!(back.scene(), d.scene());

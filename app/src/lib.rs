@@ -1,25 +1,29 @@
 //! # geosketch
 //!
-//! The app and its command line. This library holds what the binary and the benchmarks share:
+//! The app and its command line. Its owners, each in a module of its own:
 //!
-//! - [`render`]: the illustrative ray-casting renderer and its camera.
-//! - [`engine`]: evaluation on the GPU engine, or on the CPU where the GPU engine cannot run.
-//! - [`tools`]: the sketching state machine, pen samples in, scene edits out; [`pick`] finds
-//!   where the pen lands on the block and [`navigate`] moves the camera.
-//! - [`replay`]: recordings through the same tools.
+//! - [`editor`]: the scene being edited and everything that edits it, headless: the document
+//!   with its undo history, the sketching tools ([`editor::tools`]), picking
+//!   ([`editor::pick`]), camera navigation ([`editor::navigate`]), selection, view options and
+//!   the playback of recordings ([`editor::replay`] replays them without a window).
+//! - [`frames`]: what the view shows: render requests to the [`worker`] thread, the frames it
+//!   returns, PNG exports.
+//! - [`shell`]: startup and crash recovery ([`session`]), autosave, dialogs, files, messages.
+//! - [`ui`]: the egui screens over the shell; [`window`]: winit, the surface and egui-wgpu.
+//! - [`render`]: the illustrative ray-casting renderer; [`camera`]: the camera the renderer,
+//!   picking and navigation share; [`engine`]: evaluation on the GPU engine, or on the CPU
+//!   where the GPU engine cannot run.
 //! - [`cli`]: the subcommands (`inspect`, `convert`, `render`, `replay`).
 
 pub mod camera;
 pub mod cli;
 pub mod document;
+pub mod editor;
 pub mod engine;
-pub mod navigate;
-pub mod pick;
+pub mod frames;
 pub mod render;
-pub mod replay;
 pub mod session;
-pub mod state;
-pub mod tools;
+pub mod shell;
 pub mod ui;
 pub mod window;
 pub mod worker;

@@ -13,7 +13,7 @@ use winit::event::{StartCause, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, EventLoopProxy};
 use winit::window::{Window, WindowId};
 
-use crate::state::{App, Options};
+use crate::shell::{App, Options};
 
 /// Something happened off the UI thread (a frame is ready).
 #[derive(Clone, Copy, Debug)]
@@ -168,7 +168,7 @@ impl Shell {
         r.app.mouse_kind = r.hints.mouse_kind();
         let ctx = r.egui.egui_ctx().clone();
         let app = &mut r.app;
-        let mut output = ctx.run_ui(raw, |ui| crate::ui::show(ui, app));
+        let mut output = ctx.run_ui(raw, |ui| crate::ui::app_ui(ui, app));
         let mut textures = std::mem::take(&mut output.textures_delta);
         r.egui
             .handle_platform_output(&r.window, output.platform_output);

@@ -15,9 +15,9 @@ use crate::render::{Frame, RenderSettings, Renderer, Traversal};
 
 /// What to draw.
 #[derive(Clone, Debug)]
-pub struct Job {
+pub struct FrameRequest {
     /// The scene (with a provisional event while a stroke is drawn).
-    pub scene: Scene,
+    pub scene: Arc<Scene>,
     /// How.
     pub settings: RenderSettings,
     /// The caller's number for this request.
@@ -60,9 +60,9 @@ pub struct Drawn {
 
 /// The handle the UI keeps.
 #[derive(Debug)]
-pub struct Worker {
-    pending: Arc<Mutex<Option<Job>>>,
-    exports: Arc<Mutex<Vec<(Job, PathBuf)>>>,
+pub struct RenderWorker {
+    pending: Arc<Mutex<Option<FrameRequest>>>,
+    exports: Arc<Mutex<Vec<(FrameRequest, PathBuf)>>>,
     wake: Sender<()>,
     replies: Receiver<Reply>,
     thread: Option<JoinHandle<()>>,
@@ -70,13 +70,13 @@ pub struct Worker {
     pub engine_name: Arc<Mutex<&'static str>>,
 }
 
-impl Worker {
+impl RenderWorker {
     /// Starts the worker on `gpu`; `notify` is called (from the worker thread) whenever a reply
     /// is ready, to wake the UI.
-    pub fn start(gpu: Arc<Gpu>, notify: Box<dyn Fn() + Send>) -> anyhow::Result<Worker> {
+    pub fn start(gpu: Arc<Gpu>, notify: Box<dyn Fn() + Send>) -> anyhow::Result<RenderWorker> {
         let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
-        let pending: Arc<Mutex<Option<Job>>> = Arc::new(Mutex::new(None));
-        let exports: Arc<Mutex<Vec<(Job, PathBuf)>>> = Arc::new(Mutex::new(Vec::new()));
+        let pending: Arc<Mutex<Option<FrameRequest>>> = Arc::new(Mutex::new(None));
+        let exports: Arc<Mutex<Vec<(FrameRequest, PathBuf)>>> = Arc::new(Mutex::new(Vec::new()));
         let (wake, woken) = channel::<()>();
         let (send, replies) = channel();
         let engine_name = Arc::new(Mutex::new("none"));
@@ -112,7 +112,7 @@ impl Worker {
                     notify();
                 }
             })?;
-        Ok(Worker {
+        Ok(RenderWorker {
             pending,
             exports,
             wake,
@@ -123,7 +123,7 @@ impl Worker {
     }
 
     /// Asks for a frame, replacing a request that has not started yet.
-    pub fn request(&self, job: Job) {
+    pub fn request(&self, job: FrameRequest) {
         if let Ok(mut p) = self.pending.lock() {
             *p = Some(job);
         }
@@ -131,7 +131,7 @@ impl Worker {
     }
 
     /// Asks for an image of `job` written to `path` as PNG (done before pending frames).
-    pub fn export(&self, job: Job, path: PathBuf) {
+    pub fn export(&self, job: FrameRequest, path: PathBuf) {
         if let Ok(mut e) = self.exports.lock() {
             e.insert(0, (job, path));
         }
@@ -149,7 +149,7 @@ impl Worker {
     }
 }
 
-impl Drop for Worker {
+impl Drop for RenderWorker {
     fn drop(&mut self) {
         // Closing the channel ends the thread's loop.
         let (dead, _) = channel();
@@ -160,13 +160,19 @@ impl Drop for Worker {
     }
 }
 
-fn draw(gpu: &Gpu, renderer: &Renderer, engine: &mut Option<Engine>, job: &Job) -> Reply {
+fn draw(gpu: &Gpu, renderer: &Renderer, engine: &mut Option<Engine>, job: &FrameRequest) -> Reply {
     let result = (|| -> anyhow::Result<(Frame, RenderSettings, glam::DMat4)> {
         match engine {
             Some(e) if e.scene().grid == job.scene.grid => {
-                e.update(gpu, job.scene.clone())?;
+                e.update(gpu, Scene::clone(&job.scene))?;
             }
-            _ => *engine = Some(Engine::new(gpu, job.scene.clone(), EngineChoice::Auto)?),
+            _ => {
+                *engine = Some(Engine::new(
+                    gpu,
+                    Scene::clone(&job.scene),
+                    EngineChoice::Auto,
+                )?)
+            }
         }
         let Some(e) = engine.as_ref() else {
             anyhow::bail!("no engine");

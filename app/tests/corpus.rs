@@ -10,7 +10,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use geosketch::replay::replay;
+use geosketch::editor::replay::replay;
 use geosketch_core::EventKind;
 use geosketch_core::Scene;
 use geosketch_core::event::{River, RiverParams};

@@ -13,7 +13,7 @@ use std::sync::OnceLock;
 
 use geosketch::camera::{Camera, Preset, Projection};
 use geosketch::engine::{Engine, EngineChoice};
-use geosketch::render::{BACKGROUND, Frame, RenderSettings, Renderer, Traversal, View, shaded};
+use geosketch::render::{BACKGROUND, Drawing, Frame, RenderSettings, Renderer, Traversal, shaded};
 use geosketch_core::file::load_scene;
 use geosketch_core::json::scene_from_json;
 use geosketch_core::{Rgb, Scene};
@@ -39,12 +39,13 @@ fn example(name: &str) -> Scene {
     load_scene(&root().join(format!("assets/scenes/{name}.json"))).unwrap()
 }
 
-fn render(scene: &Scene, settings: &RenderSettings) -> (Frame, View) {
+fn render(scene: &Scene, settings: &RenderSettings) -> (Frame, Drawing) {
     let (gpu, renderer) = gpu();
     let engine = Engine::new(gpu, scene.clone(), EngineChoice::Auto).unwrap();
-    let view = renderer
+    let mut view = renderer
         .prepare(engine.scene(), engine.columns(), settings)
         .unwrap();
+    renderer.frame_model(&mut view).unwrap();
     renderer.draw(&view, Traversal::MaxMip);
     (renderer.read(&view).unwrap(), view)
 }
@@ -58,7 +59,7 @@ fn keep(frame: &Frame, name: &str) -> String {
     path.display().to_string()
 }
 
-fn pixel_at(frame: &Frame, view: &View, world: [f64; 3]) -> [u8; 3] {
+fn pixel_at(frame: &Frame, view: &Drawing, world: [f64; 3]) -> [u8; 3] {
     let p = view
         .project(world)
         .unwrap_or_else(|| panic!("{world:?} is not in the image"));

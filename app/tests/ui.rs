@@ -15,7 +15,7 @@ use egui::{Event, Pos2, TouchDeviceId, TouchId, TouchPhase};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use geosketch::document::Document;
-use geosketch::state::{App, Dialog};
+use geosketch::shell::{App, Dialog};
 use geosketch_core::{EventKind, Scene};
 use geosketch_input::KindOverride;
 use geosketch_platform::Gpu;
@@ -48,7 +48,7 @@ fn harness(app: App) -> Harness<'static, App> {
         .with_max_steps(64)
         .with_context_setup(geosketch::ui::setup)
         .wgpu()
-        .build_ui_state(|ui, app: &mut App| geosketch::ui::show(ui, app), app)
+        .build_ui_state(|ui, app: &mut App| geosketch::ui::app_ui(ui, app), app)
 }
 
 /// Runs frames until the view shows the latest request's frame.
@@ -124,7 +124,7 @@ fn a_pen_stroke_with_the_river_tool_adds_a_river_and_undo_redo_walk_it() {
     h.run_steps(2);
     let (origin, size) = view_origin(&mut h);
     pen_stroke(&mut h, origin, size, &wavy_line());
-    let scene = h.state().doc.scene().clone();
+    let scene = h.state().editor.scene().clone();
     assert_eq!(scene.events.len(), 1, "{:?}", h.state().messages);
     let EventKind::River(river) = &scene.events[0].kind else {
         panic!("not a river: {:?}", scene.events[0].kind);
@@ -142,19 +142,19 @@ fn a_pen_stroke_with_the_river_tool_adds_a_river_and_undo_redo_walk_it() {
     // Ctrl+Z undoes, Ctrl+Shift+Z redoes, the buttons too.
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_steps(2);
-    assert!(h.state().doc.scene().events.is_empty());
+    assert!(h.state().editor.scene().events.is_empty());
     h.key_press_modifiers(
         egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
         egui::Key::Z,
     );
     h.run_steps(2);
-    assert_eq!(h.state().doc.scene().events.len(), 1);
+    assert_eq!(h.state().editor.scene().events.len(), 1);
     h.get_by_label("Undo").click();
     h.run_steps(2);
-    assert!(h.state().doc.scene().events.is_empty());
+    assert!(h.state().editor.scene().events.is_empty());
     h.get_by_label("Redo").click();
     h.run_steps(2);
-    assert_eq!(h.state().doc.scene(), &scene);
+    assert_eq!(h.state().editor.scene(), &scene);
 }
 
 #[test]
@@ -162,30 +162,34 @@ fn an_alternative_replaces_the_inferred_operator_in_one_step() {
     let mut h = harness(app(empty_scene(), false));
     let (origin, size) = view_origin(&mut h);
     pen_stroke(&mut h, origin, size, &circle(0.5, 0.5, 0.2));
-    let first = h.state().doc.scene().events[0].kind.clone();
+    let first = h.state().editor.scene().events[0].kind.clone();
     assert!(
         matches!(&first, EventKind::Area(a) if a.params.height_m > 0.0),
         "{first:?}"
     );
     let alternatives = h
         .state()
+        .editor
         .alternatives
         .clone()
         .expect("alternatives are offered after a stroke");
     let other = alternatives.candidates[1].operator.name().to_string();
-    assert_eq!(h.state().doc.undo_depth(), 1);
+    assert_eq!(h.state().editor.doc().undo_depth(), 1);
     h.get_by_label(other.as_str()).click();
     h.run_steps(2);
-    let scene = h.state().doc.scene();
+    let scene = h.state().editor.scene();
     assert_eq!(scene.events.len(), 1, "the alternative replaces the event");
     assert_ne!(scene.events[0].kind, first);
     assert_eq!(
-        h.state().doc.undo_depth(),
+        h.state().editor.doc().undo_depth(),
         1,
         "{:?}",
-        h.state().doc.undo_label()
+        h.state().editor.doc().undo_label()
     );
-    assert_eq!(h.state().alternatives.as_ref().map(|a| a.chosen), Some(1));
+    assert_eq!(
+        h.state().editor.alternatives.as_ref().map(|a| a.chosen),
+        Some(1)
+    );
 }
 
 #[test]
@@ -194,7 +198,7 @@ fn a_scribble_deletes_and_two_finger_taps_undo() {
     h.get_by_label("River").click();
     let (origin, size) = view_origin(&mut h);
     pen_stroke(&mut h, origin, size, &wavy_line());
-    assert_eq!(h.state().doc.scene().events.len(), 1);
+    assert_eq!(h.state().editor.scene().events.len(), 1);
     h.get_by_label("Auto").click();
     h.run_steps(2);
     // Back and forth over the river, six times.
@@ -209,14 +213,14 @@ fn a_scribble_deletes_and_two_finger_taps_undo() {
         .collect();
     pen_stroke(&mut h, origin, size, &scribble);
     assert!(
-        h.state().doc.scene().events.is_empty(),
+        h.state().editor.scene().events.is_empty(),
         "{:?} {:?}",
-        h.state().alternatives.as_ref().map(|a| a
+        h.state().editor.alternatives.as_ref().map(|a| a
             .candidates
             .iter()
             .map(|c| c.operator.name())
             .collect::<Vec<_>>()),
-        h.state().doc.undo_label()
+        h.state().editor.doc().undo_label()
     );
     // Two fingers tap: undo the deletion (after a pause: touches right after the pen are
     // taken for the palm).
@@ -244,12 +248,12 @@ fn a_scribble_deletes_and_two_finger_taps_undo() {
     }
     h.step();
     h.run_steps(2);
-    assert_eq!(h.state().doc.scene().events.len(), 1);
+    assert_eq!(h.state().editor.scene().events.len(), 1);
 }
 
 #[test]
 fn layers_reorder_and_delete_from_the_panel() {
-    let scene = geosketch::state::example_scene();
+    let scene = geosketch::shell::example_scene();
     let names: Vec<String> = scene
         .events
         .iter()
@@ -262,40 +266,26 @@ fn layers_reorder_and_delete_from_the_panel() {
     h.get_by_label(names[0].as_str()).click();
     h.run_steps(2);
     assert_eq!(
-        h.state().selected(),
-        Some(h.state().doc.scene().events[0].uid),
+        h.state().editor.selected(),
+        Some(h.state().editor.scene().events[0].uid),
         "tapping a row selects its event"
     );
     h.get_by_label("Later").click();
     h.run_steps(2);
-    let order: Vec<String> = h
-        .state()
-        .doc
-        .scene()
-        .events
-        .iter()
-        .map(|e| e.name.clone().unwrap_or_default())
-        .collect();
+    let order = event_names(&h);
     assert_eq!(order[0], names[1]);
     assert_eq!(order[1], names[0]);
     // Delete it from its row.
     h.get_by_label("Delete").click();
     h.run_steps(2);
-    let left: Vec<String> = h
-        .state()
-        .doc
-        .scene()
-        .events
-        .iter()
-        .map(|e| e.name.clone().unwrap_or_default())
-        .collect();
+    let left = event_names(&h);
     assert_eq!(left.len(), names.len() - 1);
     assert!(!left.contains(&names[0]));
     // Undo brings it back where it was (one later than at first).
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
     h.run_steps(2);
     assert_eq!(
-        h.state().doc.scene().events[1].name.as_deref(),
+        h.state().editor.scene().events[1].name.as_deref(),
         Some(names[0].as_str())
     );
 }
@@ -310,7 +300,7 @@ fn tolerant() -> egui_kittest::SnapshotOptions {
 
 #[test]
 fn snapshots_of_the_main_screens() {
-    let mut h = harness(app(geosketch::state::example_scene(), true));
+    let mut h = harness(app(geosketch::shell::example_scene(), true));
     settle(&mut h);
     h.snapshot_options("main", &tolerant());
     h.get_by_label("View").click();
@@ -326,9 +316,9 @@ fn snapshots_of_the_main_screens() {
     h.get_by_label("Deposit").click();
     h.run_steps(2);
     let (origin, size) = view_origin(&mut h);
-    let before = h.state().doc.scene().events.len();
+    let before = h.state().editor.scene().events.len();
     pen_stroke(&mut h, origin, size, &circle(0.3, 0.5, 0.1));
-    assert_eq!(h.state().doc.scene().events.len(), before + 1);
+    assert_eq!(h.state().editor.scene().events.len(), before + 1);
     settle(&mut h);
     h.snapshot_options("after-stroke", &tolerant());
 }
@@ -367,7 +357,7 @@ fn through_dialog(
 #[test]
 fn save_as_open_and_export_through_the_dialogs() {
     let dir = temp_dir("files");
-    let scene = geosketch::state::example_scene();
+    let scene = geosketch::shell::example_scene();
     let mut h = harness(app(scene.clone(), true));
     settle(&mut h);
     for name in ["sketch.json", "sketch.gsk"] {
@@ -377,17 +367,14 @@ fn save_as_open_and_export_through_the_dialogs() {
             geosketch_core::file::load_scene(&dir.join(name)).unwrap(),
             scene
         );
-        assert!(!h.state().doc.is_unsaved());
+        assert!(!h.state().editor.doc().is_unsaved());
     }
     // A damaged file gives a clear error in the dialog and changes nothing.
     std::fs::write(dir.join("damaged.gsk"), b"\x89GSK\r\n\x1a\nnot really").unwrap();
-    h.state_mut()
-        .doc
-        .edit("layer", |s| {
-            s.events.remove(0);
-        })
-        .unwrap();
-    let edited = h.state().doc.scene().clone();
+    h.state_mut().editor.edit_scene("layer", |s| {
+        s.events.remove(0);
+    });
+    let edited = h.state().editor.scene().clone();
     through_dialog(&mut h, "Open", &dir, "damaged.gsk", "Open file");
     match &h.state().dialog {
         Some(Dialog::File(d)) => assert!(
@@ -399,12 +386,12 @@ fn save_as_open_and_export_through_the_dialogs() {
         ),
         other => panic!("the dialog should stay open with the error: {other:?}"),
     }
-    assert_eq!(h.state().doc.scene(), &edited);
+    assert_eq!(h.state().editor.scene(), &edited);
     h.get_by_label("Cancel").click();
     h.run_steps(2);
     // Opening a good file replaces the scene.
     through_dialog(&mut h, "Open", &dir, "sketch.json", "Open file");
-    assert_eq!(h.state().doc.scene(), &scene);
+    assert_eq!(h.state().editor.scene(), &scene);
     // Export at a chosen size.
     through_dialog(&mut h, "Export PNG", &dir, "view.png", "Export image");
     let png = dir.join("view.png");
@@ -430,7 +417,7 @@ fn closing_with_unsaved_changes_asks() {
     h.get_by_label("Layer").click();
     let (origin, size) = view_origin(&mut h);
     pen_stroke(&mut h, origin, size, &[[0.5, 0.5], [0.5, 0.5]]);
-    assert_eq!(h.state().doc.scene().events.len(), 1);
+    assert_eq!(h.state().editor.scene().events.len(), 1);
     h.state_mut().request_close();
     h.run_steps(2);
     assert!(!h.state().quit);
@@ -443,6 +430,17 @@ fn closing_with_unsaved_changes_asks() {
     h.get_by_label("Don't save").click();
     h.run_steps(2);
     assert!(h.state().quit && h.state().discard_on_quit);
+}
+
+/// The names of the scene's events, oldest first.
+fn event_names(h: &Harness<'static, App>) -> Vec<String> {
+    h.state()
+        .editor
+        .scene()
+        .events
+        .iter()
+        .map(|e| e.name.clone().unwrap_or_default())
+        .collect()
 }
 
 /// A mouse drag from `a` to `b`, one event per frame.
@@ -465,7 +463,7 @@ fn mouse_drag(h: &mut Harness<'static, App>, a: Pos2, b: Pos2) {
 
 #[test]
 fn dragging_a_row_changes_the_time_order_and_a_handle_moves_a_cut() {
-    let scene = geosketch::state::example_scene();
+    let scene = geosketch::shell::example_scene();
     let names: Vec<String> = scene
         .events
         .iter()
@@ -480,25 +478,18 @@ fn dragging_a_row_changes_the_time_order_and_a_handle_moves_a_cut() {
         .center();
     let oldest = h.get_by_label(names[0].as_str()).rect().center();
     mouse_drag(&mut h, youngest, oldest);
-    let order: Vec<String> = h
-        .state()
-        .doc
-        .scene()
-        .events
-        .iter()
-        .map(|e| e.name.clone().unwrap_or_default())
-        .collect();
+    let order = event_names(&h);
     assert_eq!(order[0], names[names.len() - 1], "{order:?}");
-    assert_eq!(h.state().doc.undo_label(), Some("move earlier"));
+    assert_eq!(h.state().editor.doc().undo_label(), Some("move earlier"));
     // Turn on the east cut and drag its handle on the block towards the west.
     h.get_by_label("View").click();
     h.run_steps(2);
     h.get_by_label("Cut away the east").click();
     settle(&mut h);
-    let before = h.state().view.cut_x.unwrap();
-    let shown = h.state().shown.as_ref().unwrap();
+    let before = h.state().editor.view.cut_x.unwrap();
+    let shown = h.state().frames.shown().unwrap();
     let rect = h.state().view_rect.unwrap();
-    let [lx, ly, lz] = h.state().doc.scene().grid.size_m;
+    let [lx, ly, lz] = h.state().editor.scene().grid.size_m;
     let at = |p: [f64; 3]| {
         let f = shown.project(p).unwrap();
         rect.min + egui::vec2(f[0] as f32 * rect.width(), f[1] as f32 * rect.height())
@@ -507,18 +498,18 @@ fn dragging_a_row_changes_the_time_order_and_a_handle_moves_a_cut() {
     let west = at([before - 200.0, ly * 0.5, lz * 0.5]);
     let _ = lx;
     mouse_drag(&mut h, handle, west);
-    let after = h.state().view.cut_x.unwrap();
+    let after = h.state().editor.view.cut_x.unwrap();
     assert!(
         (after - (before - 200.0)).abs() < 30.0,
         "{before} -> {after}"
     );
     // The handle moves the view, not the scene: nothing to undo.
-    assert_eq!(h.state().doc.undo_label(), Some("move earlier"));
+    assert_eq!(h.state().editor.doc().undo_label(), Some("move earlier"));
 }
 
 /// Where a world point is in the view, as fractions of its width and height.
 fn on_screen(h: &Harness<'static, App>, world: [f64; 3]) -> [f32; 2] {
-    let f = h.state().shown.as_ref().unwrap().project(world).unwrap();
+    let f = h.state().frames.shown().unwrap().project(world).unwrap();
     [f[0] as f32, f[1] as f32]
 }
 
@@ -548,7 +539,7 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
         .collect();
     pen_stroke(&mut h, origin, size, &profile);
     assert!(
-        h.state().sketcher.context.fault_profile.is_some(),
+        h.state().editor.sketcher.context.fault_profile.is_some(),
         "the profile waits for its trace"
     );
     h.run_steps(60);
@@ -557,7 +548,7 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
         .map(|k| on_screen(&h, [500.0, 150.0 + 700.0 * f64::from(k) / 30.0, 140.0]))
         .collect();
     pen_stroke(&mut h, origin, size, &trace);
-    let scene = h.state().doc.scene().clone();
+    let scene = h.state().editor.scene().clone();
     let Some(EventKind::Fault(fault)) = scene.events.last().map(|e| &e.kind) else {
         panic!("no fault: {:?}", scene.events.last());
     };
@@ -568,7 +559,7 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
     assert!((summary.heave_m - 40.0).abs() < 1e-6);
     // Its row selects it; the strip names it and offers the slip.
     let uid = scene.events.last().unwrap().uid;
-    h.state_mut().select(Some(uid));
+    h.state_mut().editor.select(Some(uid));
     h.run_steps(2);
     h.get_by_label_contains("normal, dip");
     // Playing the slip as the slider does, through zero to up the dip: each step
@@ -576,14 +567,14 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
     let n = fault.slip_m[0].hypot(fault.slip_m[1]);
     let dir = [fault.slip_m[0] / n, fault.slip_m[1] / n];
     for slip in [20.0, 0.0, -20.0, -60.0] {
-        h.state_mut().edit_event(uid, "slip", |k| {
+        h.state_mut().editor.edit_event(uid, "slip", |k| {
             if let EventKind::Fault(f) = k {
                 f.slip_m = [dir[0] * slip, dir[1] * slip];
             }
         });
         settle(&mut h);
     }
-    let scene = h.state().doc.scene();
+    let scene = h.state().editor.scene();
     let Some(EventKind::Fault(fault)) = scene.events.last().map(|e| &e.kind) else {
         panic!();
     };
@@ -591,6 +582,6 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
     // Up a 43-degree dip: a thrust, the hanging wall raised.
     assert_eq!(summary.kind.name(), "thrust", "{summary:?}");
     assert!(summary.throw_m > 0.0);
-    assert_eq!(h.state().doc.undo_label(), Some("slip"));
+    assert_eq!(h.state().editor.doc().undo_label(), Some("slip"));
     h.snapshot_options("fault", &tolerant());
 }

@@ -10,7 +10,7 @@ use crate::compaction::CompactionMode;
 use crate::error::Error;
 use crate::geometry::point_segment_sq;
 use crate::grid::Grid;
-use crate::imprint::{Nearest, Prepared, Shape, area_profile};
+use crate::imprint::{NearestSegment, Prepared, Shape, area_profile};
 use crate::scene::Scene;
 
 /// Evaluates a scene the thesis's way and returns every column, row-major from the
@@ -22,7 +22,7 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
     let mut columns = vec![Column::new(); n];
     let mut relative = vec![0.0f64; n];
     let mut visited = vec![false; n];
-    let mut nearest = vec![Nearest::NONE; n];
+    let mut nearest = vec![NearestSegment::NONE; n];
     let mut touched: Vec<usize> = Vec::new();
     let compaction = scene.compaction.filter(|c| c.strength > 0.0);
     let layers: std::collections::HashMap<_, _> = scene
@@ -93,7 +93,7 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
                                         if best.d2 == f64::INFINITY {
                                             touched.push(cell);
                                         }
-                                        *best = Nearest {
+                                        *best = NearestSegment {
                                             path,
                                             d2,
                                             segment: k,
@@ -105,7 +105,7 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
                         }
                         for &cell in &touched {
                             relative[cell] = river.deepest(relative[cell], &nearest[cell]);
-                            nearest[cell] = Nearest::NONE;
+                            nearest[cell] = NearestSegment::NONE;
                         }
                         start = end;
                     }

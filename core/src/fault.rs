@@ -285,19 +285,7 @@ pub(crate) struct FaultField {
 impl FaultField {
     /// The surface at a map point, bilinear between column centres; `None` outside them.
     pub(crate) fn elevation_at(&self, grid: &Grid, p: [f64; 2]) -> Option<f64> {
-        let [nx, ny] = grid.columns;
-        let [dx, dy] = grid.cell_size_m();
-        let (u, v) = (p[0] / dx - 0.5, p[1] / dy - 0.5);
-        if !(0.0..=f64::from(nx - 1)).contains(&u) || !(0.0..=f64::from(ny - 1)).contains(&v) {
-            return None;
-        }
-        let (i0, j0) = (u.floor() as u32, v.floor() as u32);
-        let (i1, j1) = ((i0 + 1).min(nx - 1), (j0 + 1).min(ny - 1));
-        let (fu, fv) = (u - f64::from(i0), v - f64::from(j0));
-        let e = |i: u32, j: u32| f64::from(self.elevation[(j * nx + i) as usize]);
-        let a = e(i0, j0) + (e(i1, j0) - e(i0, j0)) * fu;
-        let b = e(i0, j1) + (e(i1, j1) - e(i0, j1)) * fu;
-        Some(a + (b - a) * fv)
+        grid.bilinear(&self.elevation, p)
     }
 
     pub(crate) fn new(surface: &FaultSurface, grid: &Grid) -> FaultField {

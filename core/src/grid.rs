@@ -94,6 +94,39 @@ impl Grid {
         self.columns[0] as usize * self.columns[1] as usize
     }
 
+    /// A value given at every column centre (row-major, `values[j * nx + i]`) at map point
+    /// `p`, bilinear between the centres; `None` outside them.
+    pub fn bilinear(&self, values: &[f32], p: [f64; 2]) -> Option<f64> {
+        let [nx, ny] = self.columns;
+        let [dx, dy] = self.cell_size_m();
+        let (u, v) = (p[0] / dx - 0.5, p[1] / dy - 0.5);
+        let inside =
+            (0.0..=f64::from(nx - 1)).contains(&u) && (0.0..=f64::from(ny - 1)).contains(&v);
+        inside.then(|| self.bilinear_uv(values, u, v))
+    }
+
+    /// [`Grid::bilinear`] with `p` moved onto the nearest point the column centres span (the
+    /// value beyond the outermost centres is theirs).
+    pub fn bilinear_clamped(&self, values: &[f32], p: [f64; 2]) -> f64 {
+        let [nx, ny] = self.columns;
+        let [dx, dy] = self.cell_size_m();
+        let u = (p[0] / dx - 0.5).clamp(0.0, f64::from(nx - 1));
+        let v = (p[1] / dy - 0.5).clamp(0.0, f64::from(ny - 1));
+        self.bilinear_uv(values, u, v)
+    }
+
+    /// Bilinear at grid coordinates `u`, `v` (column indices, fractional) within the grid.
+    fn bilinear_uv(&self, values: &[f32], u: f64, v: f64) -> f64 {
+        let [nx, ny] = self.columns;
+        let (i0, j0) = (u.floor() as u32, v.floor() as u32);
+        let (i1, j1) = ((i0 + 1).min(nx - 1), (j0 + 1).min(ny - 1));
+        let (fu, fv) = (u - f64::from(i0), v - f64::from(j0));
+        let e = |i: u32, j: u32| f64::from(values[(j * nx + i) as usize]);
+        let a = e(i0, j0) + (e(i1, j0) - e(i0, j0)) * fu;
+        let b = e(i0, j1) + (e(i1, j1) - e(i0, j1)) * fu;
+        a + (b - a) * fv
+    }
+
     /// Map position of the centre of column `(i, j)`.
     #[inline]
     pub fn column_center(&self, i: u32, j: u32) -> [f64; 2] {

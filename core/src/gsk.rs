@@ -172,6 +172,61 @@ pub type Section = ([u8; 4], Vec<u8>);
 /// Decodes `.gsk` bytes and also returns the optional sections it holds (checked like the
 /// rest).
 pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Error> {
+    let write_version = check_header(bytes)?;
+    let mut at = HEADER_LEN;
+    let mut scene: Option<SceneWire> = None;
+    let mut physics: Option<PhysicsWire> = None;
+    let mut optional: Vec<Section> = Vec::new();
+    loop {
+        let (tag, payload, next) = section_at(bytes, at)?;
+        let name = String::from_utf8_lossy(&tag).into_owned();
+        at = next;
+        match tag {
+            TAG_END => {
+                if at != bytes.len() {
+                    return Err(Error::Damaged(format!(
+                        "{} bytes follow the end marker",
+                        bytes.len() - at
+                    )));
+                }
+                break;
+            }
+            TAG_SCENE => {
+                if scene.is_some() {
+                    return Err(Error::Damaged("the file holds two scenes".into()));
+                }
+                scene = Some(decode_whole(payload, "the scene", "does")?);
+            }
+            TAG_PHYSICS => {
+                if physics.is_some() {
+                    return Err(Error::Damaged("the file holds two PHYS sections".into()));
+                }
+                physics = Some(decode_whole(payload, "the compaction settings", "do")?);
+            }
+            // An optional section: an app's own data, or a newer build's.
+            _ if tag[0].is_ascii_lowercase() => optional.push((tag, payload.to_vec())),
+            _ => {
+                return Err(Error::Newer(format!(
+                    "it holds a section {name:?} this build does not know"
+                )));
+            }
+        }
+    }
+    let wire = scene.ok_or_else(|| Error::Damaged("the file holds no scene".into()))?;
+    let scene = assemble(wire, physics)?;
+    scene.validate()?;
+    Ok((
+        GskScene {
+            scene,
+            read_only: write_version > FORMAT_VERSION,
+        },
+        optional,
+    ))
+}
+
+/// Checks the signature, the header's checksum, its read version and its flags; returns the
+/// write version.
+fn check_header(bytes: &[u8]) -> Result<u16, Error> {
     if bytes.len() < SIGNATURE.len() || bytes[..4] != SIGNATURE[..4] {
         return Err(Error::NotAScene(
             "the file does not start with the .gsk signature".into(),
@@ -189,7 +244,6 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
         return Err(Error::Damaged("the header checksum does not match".into()));
     }
     let read_version = u16_at(bytes, 8);
-    let write_version = u16_at(bytes, 10);
     if read_version > FORMAT_VERSION {
         return Err(Error::Newer(format!(
             "format version {read_version}; this build reads version {FORMAT_VERSION}"
@@ -200,85 +254,56 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
             "the file uses header flags this build does not know".into(),
         ));
     }
+    Ok(u16_at(bytes, 10))
+}
 
-    let mut at = HEADER_LEN;
-    let mut scene: Option<SceneWire> = None;
-    let mut physics: Option<PhysicsWire> = None;
-    let mut optional: Vec<Section> = Vec::new();
-    loop {
-        if bytes.len() - at < 8 {
-            return Err(Error::Damaged(format!(
-                "truncated at byte {at}: the file ends before its end marker"
-            )));
-        }
-        let tag: [u8; 4] = [bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]];
-        let len = u32_at(bytes, at + 4) as usize;
-        let name = String::from_utf8_lossy(&tag).into_owned();
-        let available = bytes.len() - at - 8;
-        if available < 4 || len > available - 4 {
-            return Err(Error::Damaged(format!(
-                "truncated: section {name:?} at byte {at} claims {len} bytes, the file holds {}",
-                available.saturating_sub(4)
-            )));
-        }
-        let end = at + 8 + len;
-        if crc32fast::hash(&bytes[at..end]) != u32_at(bytes, end) {
-            return Err(Error::Damaged(format!(
-                "section {name:?} at byte {at} fails its checksum"
-            )));
-        }
-        let payload = &bytes[at + 8..end];
-        at = end + 4;
-        match tag {
-            TAG_END => {
-                if at != bytes.len() {
-                    return Err(Error::Damaged(format!(
-                        "{} bytes follow the end marker",
-                        bytes.len() - at
-                    )));
-                }
-                break;
-            }
-            TAG_SCENE => {
-                if scene.is_some() {
-                    return Err(Error::Damaged("the file holds two scenes".into()));
-                }
-                let (decoded, rest) = postcard::take_from_bytes::<SceneWire>(payload)
-                    .map_err(|e| Error::Damaged(format!("the scene does not decode: {e}")))?;
-                if !rest.is_empty() {
-                    return Err(Error::Damaged(format!(
-                        "{} unexplained bytes after the scene",
-                        rest.len()
-                    )));
-                }
-                scene = Some(decoded);
-            }
-            TAG_PHYSICS => {
-                if physics.is_some() {
-                    return Err(Error::Damaged("the file holds two PHYS sections".into()));
-                }
-                let (decoded, rest) =
-                    postcard::take_from_bytes::<PhysicsWire>(payload).map_err(|e| {
-                        Error::Damaged(format!("the compaction settings do not decode: {e}"))
-                    })?;
-                if !rest.is_empty() {
-                    return Err(Error::Damaged(format!(
-                        "{} unexplained bytes after the compaction settings",
-                        rest.len()
-                    )));
-                }
-                physics = Some(decoded);
-            }
-            // An optional section: an app's own data, or a newer build's.
-            _ if tag[0].is_ascii_lowercase() => optional.push((tag, payload.to_vec())),
-            _ => {
-                return Err(Error::Newer(format!(
-                    "it holds a section {name:?} this build does not know"
-                )));
-            }
-        }
+/// The section at byte `at`, checked against its length and checksum: its tag, its payload
+/// and where the next section starts.
+fn section_at(bytes: &[u8], at: usize) -> Result<([u8; 4], &[u8], usize), Error> {
+    if bytes.len() - at < 8 {
+        return Err(Error::Damaged(format!(
+            "truncated at byte {at}: the file ends before its end marker"
+        )));
     }
-    let wire = scene.ok_or_else(|| Error::Damaged("the file holds no scene".into()))?;
+    let tag: [u8; 4] = [bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]];
+    let len = u32_at(bytes, at + 4) as usize;
+    let name = String::from_utf8_lossy(&tag);
+    let available = bytes.len() - at - 8;
+    if available < 4 || len > available - 4 {
+        return Err(Error::Damaged(format!(
+            "truncated: section {name:?} at byte {at} claims {len} bytes, the file holds {}",
+            available.saturating_sub(4)
+        )));
+    }
+    let end = at + 8 + len;
+    if crc32fast::hash(&bytes[at..end]) != u32_at(bytes, end) {
+        return Err(Error::Damaged(format!(
+            "section {name:?} at byte {at} fails its checksum"
+        )));
+    }
+    Ok((tag, &bytes[at + 8..end], end + 4))
+}
+
+/// Decodes a section's payload, which must hold `what` and nothing more (`does` is the verb
+/// that goes with `what` in the message).
+fn decode_whole<T: serde::de::DeserializeOwned>(
+    payload: &[u8],
+    what: &str,
+    does: &str,
+) -> Result<T, Error> {
+    let (decoded, rest) = postcard::take_from_bytes::<T>(payload)
+        .map_err(|e| Error::Damaged(format!("{what} {does} not decode: {e}")))?;
+    if !rest.is_empty() {
+        return Err(Error::Damaged(format!(
+            "{} unexplained bytes after {what}",
+            rest.len()
+        )));
+    }
+    Ok(decoded)
+}
+
+/// The scene from its sections: the materials take their compaction parameters from `PHYS`.
+fn assemble(wire: SceneWire, physics: Option<PhysicsWire>) -> Result<Scene, Error> {
     if let Some(p) = &physics
         && p.athy.len() != wire.materials.len()
     {
@@ -289,7 +314,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
         )));
     }
     let athy = physics.as_ref().map(|p| p.athy.clone());
-    let scene = Scene {
+    Ok(Scene {
         grid: wire.grid,
         materials: wire
             .materials
@@ -306,15 +331,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
             .collect(),
         events: wire.events,
         compaction: physics.and_then(|p| p.compaction),
-    };
-    scene.validate()?;
-    Ok((
-        GskScene {
-            scene,
-            read_only: write_version > FORMAT_VERSION,
-        },
-        optional,
-    ))
+    })
 }
 
 #[cfg(test)]

@@ -198,13 +198,13 @@ impl RiverShape {
     /// reference the block evaluation is held to.
     pub(crate) fn value_at(&self, p: [f64; 2]) -> f64 {
         let mut v = 0.0f64;
-        let mut nearest = Nearest::NONE;
+        let mut nearest = NearestSegment::NONE;
         for (k, s) in self.segments.iter().enumerate() {
             if s.path != nearest.path {
                 v = self.deepest(v, &nearest);
-                nearest = Nearest {
+                nearest = NearestSegment {
                     path: s.path,
-                    ..Nearest::NONE
+                    ..NearestSegment::NONE
                 };
             }
             let (d2, t) = point_segment_sq(p, s.a, s.b);
@@ -219,7 +219,7 @@ impl RiverShape {
 
     /// `v`, or the profile of the nearest segment of one path where that is deeper.
     #[inline]
-    pub(crate) fn deepest(&self, v: f64, nearest: &Nearest) -> f64 {
+    pub(crate) fn deepest(&self, v: f64, nearest: &NearestSegment) -> f64 {
         let d = nearest.d2.sqrt();
         if d < self.half_width {
             let depth = self.segments[nearest.segment].depth_at(nearest.t);
@@ -234,15 +234,15 @@ impl RiverShape {
 
 /// The nearest segment of one path found so far.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Nearest {
+pub(crate) struct NearestSegment {
     pub(crate) path: u32,
     pub(crate) d2: f64,
     pub(crate) segment: usize,
     pub(crate) t: f64,
 }
 
-impl Nearest {
-    pub(crate) const NONE: Nearest = Nearest {
+impl NearestSegment {
+    pub(crate) const NONE: NearestSegment = NearestSegment {
         path: u32::MAX,
         d2: f64::INFINITY,
         segment: 0,

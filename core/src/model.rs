@@ -142,12 +142,12 @@ pub struct Model {
 thread_local! {
     /// Buffers for tile evaluation, kept per thread so that their allocations are reused
     /// from one update to the next (the live preview evaluates a few tiles per pen sample).
-    static WORKER: std::cell::RefCell<Worker> = std::cell::RefCell::new(Worker::default());
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
 }
 
 /// Per-thread buffers for tile evaluation.
 #[derive(Default)]
-struct Worker {
+struct Scratch {
     columns: Vec<Column>,
     values: Vec<f64>,
     tables: TileTables,
@@ -243,7 +243,7 @@ impl Model {
             let results: Vec<(TileId, TileData)> = tiles
                 .par_iter()
                 .map(|&tile| {
-                    let data = WORKER.with_borrow_mut(|w| {
+                    let data = SCRATCH.with_borrow_mut(|w| {
                         let start = Start { before, tile };
                         evaluate_tile(
                             &grid,
@@ -396,7 +396,7 @@ fn evaluate_tile(
     prepared: &[Arc<Prepared>],
     start: Start<'_>,
     compaction: Option<&(Compaction, HashMap<LayerId, Athy>)>,
-    w: &mut Worker,
+    w: &mut Scratch,
 ) -> TileData {
     let tile = start.tile;
     let cols = grid.tile_columns(tile);

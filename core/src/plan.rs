@@ -80,6 +80,16 @@ fn compaction_plan(scene: &Scene) -> Option<(Compaction, HashMap<LayerId, Athy>)
     Some((setting, layers))
 }
 
+/// The events of a new scene compared with the plan's.
+struct Compared {
+    prepared: Vec<Arc<Prepared>>,
+    /// The reach of the events added or edited.
+    dirty: TileSet,
+    moved_faults: Vec<(EventUid, [f64; 2])>,
+    /// Old and new index of each event in both scenes, in the new order.
+    survivors: Vec<(usize, usize)>,
+}
+
 /// What a new scene changes.
 pub(crate) struct Change {
     /// Tiles to evaluate again.
@@ -113,24 +123,7 @@ impl Plan {
     /// moved in time order. On error the plan is unchanged.
     pub(crate) fn update(&mut self, scene: Scene) -> Result<Change, Error> {
         scene.validate()?;
-        // Water is the one material property the columns depend on; when it changes, the
-        // prepared events carry stale flags, so everything is prepared and evaluated anew.
-        let water_changed = self
-            .scene
-            .materials
-            .iter()
-            .zip(&scene.materials)
-            .any(|(a, b)| a.is_water() != b.is_water());
-        // So is how layers compact, when compaction is on.
-        let compaction_changed = scene.compaction != self.scene.compaction
-            || (scene.compaction.is_some()
-                && self
-                    .scene
-                    .materials
-                    .iter()
-                    .zip(&scene.materials)
-                    .any(|(a, b)| a.compaction() != b.compaction()));
-        if scene.grid != self.scene.grid || water_changed || compaction_changed {
+        if self.must_rebuild(&scene) {
             let regrid = scene.grid != self.scene.grid;
             *self = Plan::new(scene)?;
             return Ok(Change {
@@ -139,6 +132,36 @@ impl Plan {
                 moved_faults: Vec::new(),
             });
         }
+        let compared = self.compare_events(&scene);
+        let mut dirty = compared.dirty;
+        dirty.union_with(&self.deleted_reach(&scene));
+        dirty.union_with(&self.reordered_reach(&compared.prepared, &compared.survivors));
+        self.compaction = compaction_plan(&scene);
+        self.scene = scene;
+        self.prepared = compared.prepared;
+        Ok(Change {
+            dirty,
+            regrid: false,
+            moved_faults: compared.moved_faults,
+        })
+    }
+
+    /// True when an edit changes what every column depends on: the grid, which materials are
+    /// water (the prepared events carry water flags), or how layers compact while compaction
+    /// is on. Then everything is prepared and evaluated anew.
+    fn must_rebuild(&self, scene: &Scene) -> bool {
+        let pairs = || self.scene.materials.iter().zip(&scene.materials);
+        let water_changed = pairs().any(|(a, b)| a.is_water() != b.is_water());
+        let compaction_changed = scene.compaction != self.scene.compaction
+            || (scene.compaction.is_some()
+                && pairs().any(|(a, b)| a.compaction() != b.compaction()));
+        scene.grid != self.scene.grid || water_changed || compaction_changed
+    }
+
+    /// The new scene's events prepared (reusing what did not change), the reach of those
+    /// added or edited, the faults whose slip alone changed, and the surviving events' old and
+    /// new positions.
+    fn compare_events(&self, scene: &Scene) -> Compared {
         let grid = scene.grid;
         let old: HashMap<EventUid, (usize, &Arc<Prepared>)> = self
             .scene
@@ -148,12 +171,12 @@ impl Plan {
             .enumerate()
             .map(|(i, (e, p))| (e.uid, (i, p)))
             .collect();
-
-        let mut dirty = TileSet::empty(&grid);
-        let mut moved_faults = Vec::new();
-        let mut prepared = Vec::with_capacity(scene.events.len());
-        // Old positions of the events that survive, in their new order.
-        let mut survivors: Vec<(usize, usize)> = Vec::new();
+        let mut out = Compared {
+            prepared: Vec::with_capacity(scene.events.len()),
+            dirty: TileSet::empty(&grid),
+            moved_faults: Vec::new(),
+            survivors: Vec::new(),
+        };
         for (new_index, event) in scene.events.iter().enumerate() {
             let old_event = old
                 .get(&event.uid)
@@ -169,49 +192,57 @@ impl Plan {
                             if Arc::ptr_eq(&old.field, &new.field)
                                 && old.surface.same_surface(&new.surface) =>
                         {
-                            moved_faults.push((event.uid, old.surface.slip()));
+                            out.moved_faults.push((event.uid, old.surface.slip()));
                         }
-                        _ => dirty.union_with(&Prepared::changed_tiles(&grid, p, &fresh)),
+                        _ => out
+                            .dirty
+                            .union_with(&Prepared::changed_tiles(&grid, p, &fresh)),
                     }
                     fresh
                 }
                 None => {
                     let fresh = Arc::new(Prepared::new(event, &scene.materials, &grid));
-                    dirty.union_with(&fresh.influence(&grid));
+                    out.dirty.union_with(&fresh.influence(&grid));
                     fresh
                 }
             };
             if let Some((old_index, _, _)) = old_event {
-                survivors.push((old_index, new_index));
+                out.survivors.push((old_index, new_index));
             }
-            prepared.push(p);
+            out.prepared.push(p);
         }
-        // Deleted events.
+        out
+    }
+
+    /// The reach of the events the new scene no longer has.
+    fn deleted_reach(&self, scene: &Scene) -> TileSet {
+        let grid = scene.grid;
         let new_uids: std::collections::HashSet<EventUid> =
             scene.events.iter().map(|e| e.uid).collect();
+        let mut dirty = TileSet::empty(&grid);
         for (e, p) in self.scene.events.iter().zip(&self.prepared) {
             if !new_uids.contains(&e.uid) {
                 dirty.union_with(&p.influence(&grid));
             }
         }
-        // Moved events: those outside a longest run that kept its relative order. Any two
-        // events that swapped places include at least one of them.
+        dirty
+    }
+
+    /// The old and new reach of the events that moved in time order: those outside a longest
+    /// run that kept its relative order (any two events that swapped places include at least
+    /// one of them).
+    fn reordered_reach(&self, prepared: &[Arc<Prepared>], survivors: &[(usize, usize)]) -> TileSet {
+        let grid = self.scene.grid;
         let order: Vec<usize> = survivors.iter().map(|&(o, _)| o).collect();
         let kept = longest_increasing(&order);
+        let mut dirty = TileSet::empty(&grid);
         for (k, &(old_index, new_index)) in survivors.iter().enumerate() {
             if !kept[k] {
                 dirty.union_with(&self.prepared[old_index].influence(&grid));
                 dirty.union_with(&prepared[new_index].influence(&grid));
             }
         }
-        self.compaction = compaction_plan(&scene);
-        self.scene = scene;
-        self.prepared = prepared;
-        Ok(Change {
-            dirty,
-            regrid: false,
-            moved_faults,
-        })
+        dirty
     }
 
     /// The uids of the scene's faults, in time order: one stored stage of columns each.

@@ -74,7 +74,7 @@ pub const DEFAULT_CLOSED_GAP_RATIO: f64 = 0.15;
 
 /// The nearest point of a polyline to a query point.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Nearest {
+pub struct NearestPoint {
     /// Distance from the query point, in metres.
     pub distance_m: f64,
     /// Index of the segment (from point `segment` to point `segment + 1`, wrapping when closed).
@@ -159,20 +159,20 @@ impl Stroke {
     }
 
     /// The nearest point of the polyline to `p`; `None` for an empty stroke.
-    pub fn nearest(&self, p: [f64; 2], closed: bool) -> Option<Nearest> {
+    pub fn nearest(&self, p: [f64; 2], closed: bool) -> Option<NearestPoint> {
         if self.points.len() == 1 {
             let q = self.points[0].pos();
-            return Some(Nearest {
+            return Some(NearestPoint {
                 distance_m: (p[0] - q[0]).hypot(p[1] - q[1]),
                 segment: 0,
                 t: 0.0,
             });
         }
-        let mut best: Option<Nearest> = None;
+        let mut best: Option<NearestPoint> = None;
         for (i, (a, b)) in self.segments(closed).enumerate() {
             let (d, t) = point_segment(p, a.pos(), b.pos());
             if best.is_none_or(|n| d < n.distance_m) {
-                best = Some(Nearest {
+                best = Some(NearestPoint {
                     distance_m: d,
                     segment: i,
                     t,

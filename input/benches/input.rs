@@ -47,7 +47,7 @@ fn pen_samples(n: usize) -> Vec<Sample> {
 }
 
 fn main() {
-    let view = MapView {
+    let view = MapSurface {
         viewport_pt: [1000.0, 800.0],
         box_m: [1000.0, 1000.0],
     };

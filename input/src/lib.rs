@@ -12,13 +12,13 @@
 //!   closed, scribble), scored.
 //! - [`infer`]: the operator the stroke means in its [`Context`] (tool, area mode, a waiting
 //!   fault profile), with the runners-up and their confidence.
-//! - [`Recording`]: samples as JSON lines, for replay and tests; [`MapView`]: the map view's
+//! - [`Recording`]: samples as JSON lines, for replay and tests; [`MapSurface`]: the map view's
 //!   screen-to-map mapping.
 //!
 //! ```
 //! use geosketch_input::*;
 //!
-//! let view = MapView { viewport_pt: [800.0, 800.0], box_m: [1000.0, 1000.0] };
+//! let view = MapSurface { viewport_pt: [800.0, 800.0], box_m: [1000.0, 1000.0] };
 //! let mut router = Router::new(RouterSettings::default(), StrokeSettings::default());
 //! let mut events = Vec::new();
 //! // A pen drawn across the map from west to east.
@@ -39,17 +39,18 @@
 mod classify;
 mod error;
 mod filter;
+mod map_surface;
 mod operator;
 mod recognize;
 mod recording;
 mod router;
 mod sample;
 mod stroke;
-mod view;
 
 pub use classify::{KindOverride, Platform, RawPointer, classify};
 pub use error::InputError;
 pub use filter::{NEUTRAL_PRESSURE, OneEuro, PressureFilter, PressureSettings};
+pub use map_surface::MapSurface;
 pub use operator::{
     AreaMode, Candidate, Context, Inference, Operator, Tool, infer, map_curve, robust_pressure,
 };
@@ -58,4 +59,3 @@ pub use recording::{Header, RECORDING_VERSION, Recording};
 pub use router::{Router, RouterEvent, RouterSettings, TouchPolicy};
 pub use sample::{Face, Hit, Phase, PointerKind, Sample};
 pub use stroke::{PenPoint, PenStroke, StrokeBuilder, StrokeSettings, Surface, simplify};
-pub use view::MapView;

@@ -16,8 +16,8 @@ use geosketch_core::stroke::StrokePoint;
 use serde::{Deserialize, Serialize};
 
 use crate::recognize::{Gesture, Recognition, RecognizerSettings, recognize};
-use crate::sample::PointerKind;
-use crate::stroke::{PenStroke, simplify};
+use crate::sample::{Hit, PointerKind};
+use crate::stroke::{PenPoint, PenStroke, simplify};
 
 /// The tool the user chose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -265,228 +265,292 @@ fn spread(curve: &[StrokePoint]) -> f64 {
 
 /// Infers the operators a finished stroke may mean, best first.
 pub fn infer(stroke: &PenStroke, context: &Context, settings: &RecognizerSettings) -> Inference {
-    let recognition = recognize(stroke, settings);
-    let mut candidates: Vec<Candidate> = Vec::new();
-    let score = |g: Gesture| {
-        recognition
+    let reading = Reading::new(stroke, settings);
+    let mut candidates = Candidates::default();
+    if stroke.kind == PointerKind::Eraser {
+        if reading.on_top {
+            candidates.add(reading.delete(), 1.0);
+        }
+    } else {
+        match context.tool {
+            Tool::Navigate => {}
+            Tool::Layer | Tool::River | Tool::Area | Tool::Sequence => {
+                reading.with_tool(context, &mut candidates);
+            }
+            Tool::Fault | Tool::Auto => {
+                let fault_tool = context.tool == Tool::Fault;
+                if let Some(face) = reading.on_side {
+                    reading.on_side_face(face, &mut candidates);
+                } else if reading.on_top {
+                    reading.on_top_face(context, fault_tool, &mut candidates);
+                }
+            }
+        }
+    }
+    Inference {
+        recognition: reading.recognition,
+        candidates: candidates.ranked(),
+    }
+}
+
+/// The candidates found so far.
+#[derive(Default)]
+struct Candidates(Vec<Candidate>);
+
+impl Candidates {
+    fn add(&mut self, operator: Operator, confidence: f32) {
+        self.0.push(Candidate {
+            operator,
+            confidence: confidence.clamp(0.0, 1.0),
+        });
+    }
+
+    /// Those with some confidence, best first.
+    fn ranked(mut self) -> Vec<Candidate> {
+        self.0.retain(|c| c.confidence > 0.0);
+        self.0.sort_by(|a, b| b.confidence.total_cmp(&a.confidence));
+        self.0
+    }
+}
+
+/// What a finished stroke shows: its recognised gesture, where it lies on the block, its
+/// pressure, and its map curves (each made once, however many candidates use it).
+struct Reading<'a> {
+    stroke: &'a PenStroke,
+    recognition: Recognition,
+    /// At least half of the stroke lies on the top.
+    on_top: bool,
+    /// Most of the stroke (80 %) lies on this side face.
+    on_side: Option<Face>,
+    first_hit: Option<Hit>,
+    pressure: Option<f32>,
+    /// How much the stroke is not a tap or a long press.
+    moving: f32,
+    open: std::cell::OnceCell<Vec<StrokePoint>>,
+    closed: std::cell::OnceCell<Vec<StrokePoint>>,
+}
+
+impl<'a> Reading<'a> {
+    fn new(stroke: &'a PenStroke, settings: &RecognizerSettings) -> Self {
+        let recognition = recognize(stroke, settings);
+        let face = recognition.features.face;
+        let mut reading = Reading {
+            stroke,
+            on_top: matches!(face, Some((Face::Top, share)) if share >= 0.5),
+            on_side: match face {
+                Some((f, share)) if f.is_side() && share >= 0.8 => Some(f),
+                _ => None,
+            },
+            first_hit: stroke.points.iter().find_map(|p| p.hit),
+            pressure: robust_pressure(stroke),
+            moving: 0.0,
+            open: std::cell::OnceCell::new(),
+            closed: std::cell::OnceCell::new(),
+            recognition,
+        };
+        reading.moving = 1.0 - reading.score(Gesture::Tap) - reading.score(Gesture::LongPress);
+        reading
+    }
+
+    /// The recogniser's score for a gesture.
+    fn score(&self, g: Gesture) -> f32 {
+        self.recognition
             .ranked
             .iter()
             .find(|(x, _)| *x == g)
             .map_or(0.0, |(_, s)| *s)
-    };
-    let face = recognition.features.face;
-    let on_top = matches!(face, Some((Face::Top, share)) if share >= 0.5);
-    let on_side = match face {
-        Some((f, share)) if f.is_side() && share >= 0.8 => Some(f),
-        _ => None,
-    };
-    let gesture = recognition.gesture;
-    let pressure = robust_pressure(stroke);
-    let mut add = |operator: Operator, confidence: f32| {
-        candidates.push(Candidate {
-            operator,
-            confidence: confidence.clamp(0.0, 1.0),
-        });
-    };
-    let first_hit = stroke.points.iter().find_map(|p| p.hit);
-    // Each map curve is made once, however many candidates use it.
-    let open_cell = std::cell::OnceCell::new();
-    let closed_cell = std::cell::OnceCell::new();
-    let curve_open = || open_cell.get_or_init(|| map_curve(stroke, false)).clone();
-    let curve_closed = || closed_cell.get_or_init(|| map_curve(stroke, true)).clone();
-    let side_profile = || -> Vec<[f64; 2]> {
-        let pts: Vec<[f64; 2]> = stroke
-            .points
-            .iter()
-            .filter_map(|p| p.hit.filter(|h| Some(h.face) == on_side).map(|h| h.pos))
-            .collect();
-        let screen: Vec<[f64; 2]> = stroke
-            .points
-            .iter()
-            .filter(|p| p.hit.is_some_and(|h| Some(h.face) == on_side))
-            .map(|p| p.pos)
-            .collect();
+    }
+
+    fn curve_open(&self) -> Vec<StrokePoint> {
+        self.open
+            .get_or_init(|| map_curve(self.stroke, false))
+            .clone()
+    }
+
+    fn curve_closed(&self) -> Vec<StrokePoint> {
+        self.closed
+            .get_or_init(|| map_curve(self.stroke, true))
+            .clone()
+    }
+
+    /// Deleting what the stroke crosses.
+    fn delete(&self) -> Operator {
+        Operator::Delete {
+            outline: self.curve_open().iter().map(|p| [p.x, p.y]).collect(),
+        }
+    }
+
+    /// The stroke's points on its side face, simplified on the screen (0.75 points).
+    fn side_profile(&self) -> Vec<[f64; 2]> {
+        let on_face = |p: &&PenPoint| p.hit.is_some_and(|h| Some(h.face) == self.on_side);
+        let points: Vec<&PenPoint> = self.stroke.points.iter().filter(on_face).collect();
+        let screen: Vec<[f64; 2]> = points.iter().map(|p| p.pos).collect();
         simplify(&screen, 0.75)
             .into_iter()
-            .map(|k| pts[k])
+            .filter_map(|k| points[k].hit.map(|h| h.pos))
             .collect()
-    };
-    let moving = 1.0 - score(Gesture::Tap) - score(Gesture::LongPress);
+    }
 
-    if stroke.kind == PointerKind::Eraser {
-        if on_top {
-            add(
-                Operator::Delete {
-                    outline: curve_open().iter().map(|p| [p.x, p.y]).collect(),
+    /// A tool that makes one kind of event: the stroke makes it, or nothing.
+    fn with_tool(&self, context: &Context, out: &mut Candidates) {
+        match context.tool {
+            Tool::Layer => {
+                if self.first_hit.is_some() {
+                    out.add(
+                        Operator::Layer {
+                            pressure: self.pressure,
+                        },
+                        1.0,
+                    );
+                }
+            }
+            Tool::River => {
+                let path = self.curve_open();
+                if self.on_top && path.len() >= 2 && spread(&path) > 0.0 {
+                    out.add(Operator::River { path }, 1.0);
+                }
+            }
+            Tool::Area => {
+                let contour = self.curve_closed();
+                if self.on_top && contour.len() >= 3 {
+                    out.add(
+                        Operator::Area {
+                            contour,
+                            mode: context.area_mode,
+                            pressure: self.pressure,
+                        },
+                        1.0,
+                    );
+                }
+            }
+            Tool::Sequence => {
+                if matches!(self.recognition.gesture, Gesture::Tap | Gesture::LongPress) {
+                    out.add(Operator::FinishSequence, 1.0);
+                } else if self.on_top {
+                    let closed = self.score(Gesture::Closed) > 0.5;
+                    let curve = if closed {
+                        self.curve_closed()
+                    } else {
+                        self.curve_open()
+                    };
+                    if curve.len() >= 2 {
+                        out.add(Operator::SequenceKey { curve, closed }, 1.0);
+                    }
+                }
+            }
+            Tool::Navigate | Tool::Fault | Tool::Auto => {}
+        }
+    }
+
+    /// On a side face: a curve is a fault's profile; a tap sets the sea level there.
+    fn on_side_face(&self, face: Face, out: &mut Candidates) {
+        if self.moving > 0.5 {
+            let profile = self.side_profile();
+            if profile.len() >= 2 {
+                out.add(Operator::FaultProfile { face, profile }, 0.9 * self.moving);
+            }
+        } else if let Some(h) = self.first_hit.filter(|h| h.face.is_side()) {
+            out.add(
+                Operator::Sea { level_m: h.pos[1] },
+                0.9 * self.score(Gesture::Tap).max(self.score(Gesture::LongPress)),
+            );
+            out.add(
+                Operator::Layer {
+                    pressure: self.pressure,
                 },
-                1.0,
+                0.3,
             );
         }
-        candidates.sort_by(|a, b| b.confidence.total_cmp(&a.confidence));
-        return Inference {
-            recognition,
-            candidates,
-        };
     }
 
-    match context.tool {
-        Tool::Navigate => {}
-        Tool::Layer => {
-            if first_hit.is_some() {
-                add(Operator::Layer { pressure }, 1.0);
+    /// On the top: a tap lays a layer, a long press selects, a curve is a fault's trace, a
+    /// river, an area or (scribbled) a deletion.
+    fn on_top_face(&self, context: &Context, fault_tool: bool, out: &mut Candidates) {
+        let tap = self.score(Gesture::Tap);
+        let long = self.score(Gesture::LongPress);
+        let layer = Operator::Layer {
+            pressure: self.pressure,
+        };
+        if tap > 0.0 && !fault_tool {
+            out.add(layer.clone(), tap);
+        }
+        if long > 0.0
+            && let Some(h) = self.first_hit
+        {
+            out.add(Operator::Select { at: h.pos }, long);
+            if !fault_tool {
+                out.add(layer, 0.5 * long);
             }
         }
-        Tool::River => {
-            let path = curve_open();
-            if on_top && path.len() >= 2 && spread(&path) > 0.0 {
-                add(Operator::River { path }, 1.0);
-            }
-        }
-        Tool::Area => {
-            let contour = curve_closed();
-            if on_top && contour.len() >= 3 {
-                add(
-                    Operator::Area {
-                        contour,
-                        mode: context.area_mode,
-                        pressure,
-                    },
-                    1.0,
-                );
-            }
-        }
-        Tool::Sequence => {
-            if matches!(gesture, Gesture::Tap | Gesture::LongPress) {
-                add(Operator::FinishSequence, 1.0);
-            } else if on_top {
-                let closed = score(Gesture::Closed) > 0.5;
-                let curve = if closed { curve_closed() } else { curve_open() };
-                if curve.len() >= 2 {
-                    add(Operator::SequenceKey { curve, closed }, 1.0);
-                }
-            }
-        }
-        Tool::Fault | Tool::Auto => {
-            let fault_tool = context.tool == Tool::Fault;
-            if let Some(face) = on_side {
-                if moving > 0.5 {
-                    let profile = side_profile();
-                    if profile.len() >= 2 {
-                        add(Operator::FaultProfile { face, profile }, 0.9 * moving);
-                    }
-                } else if let Some(h) = first_hit.filter(|h| h.face.is_side()) {
-                    add(
-                        Operator::Sea { level_m: h.pos[1] },
-                        0.9 * score(Gesture::Tap).max(score(Gesture::LongPress)),
-                    );
-                    add(Operator::Layer { pressure }, 0.3);
-                }
-            } else if on_top {
-                let tap = score(Gesture::Tap);
-                let long = score(Gesture::LongPress);
-                if tap > 0.0 && !fault_tool {
-                    add(Operator::Layer { pressure }, tap);
-                }
-                if long > 0.0
-                    && let Some(h) = first_hit
-                {
-                    add(Operator::Select { at: h.pos }, long);
-                    if !fault_tool {
-                        add(Operator::Layer { pressure }, 0.5 * long);
-                    }
-                }
-                if moving > 0.0 {
-                    let open = score(Gesture::Open).max(score(Gesture::Straight));
-                    let closed = score(Gesture::Closed);
-                    let scribble = score(Gesture::Scribble);
-                    // A curve on top right after a profile on a side face is the fault's trace;
-                    // a river stays the runner-up.
-                    let mut river_weight = 1.0;
-                    if let Some((face, profile)) = &context.fault_profile {
-                        let trace = curve_open();
-                        if trace.len() >= 2 {
-                            add(
-                                Operator::Fault {
-                                    face: *face,
-                                    profile: profile.clone(),
-                                    trace,
-                                },
-                                open.max(0.5 * closed) * moving,
-                            );
-                            river_weight = 0.5;
-                        }
-                    }
-                    if !fault_tool {
-                        let path = curve_open();
-                        if path.len() >= 2 && spread(&path) > 0.0 {
-                            add(
-                                Operator::River { path },
-                                river_weight * open.max(0.2 * closed) * moving,
-                            );
-                        }
-                        let contour = curve_closed();
-                        if contour.len() >= 3 && spread(&contour) > 0.0 {
-                            add(
-                                Operator::Area {
-                                    contour: contour.clone(),
-                                    mode: context.area_mode,
-                                    pressure,
-                                },
-                                closed.max(0.15 * open) * moving,
-                            );
-                            add(
-                                Operator::Area {
-                                    contour,
-                                    mode: context.area_mode.other(),
-                                    pressure,
-                                },
-                                0.6 * closed * moving,
-                            );
-                        }
-                        if scribble > 0.0 {
-                            add(
-                                Operator::Delete {
-                                    outline: curve_open().iter().map(|p| [p.x, p.y]).collect(),
-                                },
-                                scribble,
-                            );
-                        }
-                    }
-                }
-            }
+        if self.moving > 0.0 {
+            self.curve_on_top(context, fault_tool, out);
         }
     }
-    candidates.retain(|c| c.confidence > 0.0);
-    candidates.sort_by(|a, b| b.confidence.total_cmp(&a.confidence));
-    Inference {
-        recognition,
-        candidates,
+
+    fn curve_on_top(&self, context: &Context, fault_tool: bool, out: &mut Candidates) {
+        let moving = self.moving;
+        let open = self.score(Gesture::Open).max(self.score(Gesture::Straight));
+        let closed = self.score(Gesture::Closed);
+        let scribble = self.score(Gesture::Scribble);
+        // A curve on top right after a profile on a side face is the fault's trace; a river
+        // stays the runner-up.
+        let mut river_weight = 1.0;
+        if let Some((face, profile)) = &context.fault_profile {
+            let trace = self.curve_open();
+            if trace.len() >= 2 {
+                out.add(
+                    Operator::Fault {
+                        face: *face,
+                        profile: profile.clone(),
+                        trace,
+                    },
+                    open.max(0.5 * closed) * moving,
+                );
+                river_weight = 0.5;
+            }
+        }
+        if fault_tool {
+            return;
+        }
+        let path = self.curve_open();
+        if path.len() >= 2 && spread(&path) > 0.0 {
+            out.add(
+                Operator::River { path },
+                river_weight * open.max(0.2 * closed) * moving,
+            );
+        }
+        let contour = self.curve_closed();
+        if contour.len() >= 3 && spread(&contour) > 0.0 {
+            out.add(
+                Operator::Area {
+                    contour: contour.clone(),
+                    mode: context.area_mode,
+                    pressure: self.pressure,
+                },
+                closed.max(0.15 * open) * moving,
+            );
+            out.add(
+                Operator::Area {
+                    contour,
+                    mode: context.area_mode.other(),
+                    pressure: self.pressure,
+                },
+                0.6 * closed * moving,
+            );
+        }
+        if scribble > 0.0 {
+            out.add(self.delete(), scribble);
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sample::Hit;
-    use crate::stroke::PenPoint;
 
     /// A stroke whose screen points are also its map points (a map view at one metre per point).
     fn stroke_on(face: Face, points: &[[f64; 2]], pressure: Option<f32>) -> PenStroke {
-        PenStroke {
-            pointer: 1,
-            kind: PointerKind::Pen,
-            points: points
-                .iter()
-                .enumerate()
-                .map(|(k, &pos)| PenPoint {
-                    pos,
-                    hit: Some(Hit { face, pos }),
-                    pressure,
-                    t_ms: k as f64 * 8.0,
-                })
-                .collect(),
-            measured_pressure: pressure.is_some(),
-        }
+        PenStroke::drawn(points, 8.0, Some(face), pressure)
     }
 
     fn circle() -> Vec<[f64; 2]> {

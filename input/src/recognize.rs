@@ -341,24 +341,9 @@ pub fn recognize(stroke: &PenStroke, settings: &RecognizerSettings) -> Recogniti
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stroke::PenPoint;
 
     fn stroke(points: &[[f64; 2]], ms_per_point: f64) -> PenStroke {
-        PenStroke {
-            pointer: 1,
-            kind: PointerKind::Pen,
-            points: points
-                .iter()
-                .enumerate()
-                .map(|(k, &pos)| PenPoint {
-                    pos,
-                    hit: None,
-                    pressure: None,
-                    t_ms: k as f64 * ms_per_point,
-                })
-                .collect(),
-            measured_pressure: false,
-        }
+        PenStroke::drawn(points, ms_per_point, None, None)
     }
 
     fn circle(n: usize, sweep: f64) -> Vec<[f64; 2]> {

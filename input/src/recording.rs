@@ -11,7 +11,7 @@
 //! also name the `tool` (default `auto`), the area `mode` (`deposit` or `erode`) and a `label`
 //! (what the recording is meant to show, for the test corpus). In `map` view the box's top
 //! face fills the largest centred rectangle of the viewport with the box's aspect ratio,
-//! north up, orthographic (see [`crate::MapView`]); other views name a camera as the render
+//! north up, orthographic (see [`crate::MapSurface`]); other views name a camera as the render
 //! command does.
 
 use serde::{Deserialize, Serialize};

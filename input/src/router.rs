@@ -124,7 +124,7 @@ struct Finger {
 
 /// A gesture of fingers in progress.
 #[derive(Clone, Debug, Default)]
-struct Gesture {
+struct FingerGesture {
     fingers: Vec<Finger>,
     /// Most fingers down at once.
     most: usize,
@@ -145,7 +145,7 @@ pub struct Router {
     pen_seen: bool,
     pen_down: bool,
     pen_up_ms: f64,
-    gesture: Gesture,
+    gesture: FingerGesture,
     /// A mouse orbiting (navigate tool): its last position.
     mouse_orbit: Option<[f64; 2]>,
 }
@@ -160,7 +160,7 @@ impl Router {
             pen_seen: false,
             pen_down: false,
             pen_up_ms: f64::NEG_INFINITY,
-            gesture: Gesture::default(),
+            gesture: FingerGesture::default(),
             mouse_orbit: None,
         }
     }
@@ -301,111 +301,131 @@ impl Router {
     fn touch(&mut self, s: &Sample, surface: Option<&dyn Surface>, out: &mut Vec<RouterEvent>) {
         match s.phase {
             Phase::Hover => {}
-            Phase::Down => {
-                let palm_time =
-                    self.pen_down || s.t_ms - self.pen_up_ms <= self.settings.palm_after_pen_ms;
-                if self.gesture.fingers.is_empty() {
-                    self.gesture = Gesture {
-                        started_ms: s.t_ms,
-                        ignored: self.pen_seen && palm_time,
-                        ..Gesture::default()
-                    };
-                } else if self.pen_seen && palm_time {
-                    self.gesture.ignored = true;
-                }
-                self.gesture.fingers.push(Finger {
-                    id: s.pointer,
-                    down_pos: s.pos,
-                    pos: s.pos,
-                });
-                self.gesture.most = self.gesture.most.max(self.gesture.fingers.len());
-                // A second finger turns a finger drawing into navigation.
-                if self.gesture.fingers.len() > 1
-                    && let Some((id, PointerKind::Touch)) = self.drawing
-                {
-                    self.drawing = None;
-                    out.push(RouterEvent::StrokeCancelled { pointer: id });
-                }
-                if self.gesture.fingers.len() == 1
-                    && !self.gesture.ignored
-                    && self.fingers_draw()
-                    && self.drawing.is_none()
-                {
-                    self.builder.begin(s, surface);
-                    self.drawing = Some((s.pointer, s.kind));
-                    out.push(RouterEvent::StrokeStarted { pointer: s.pointer });
-                }
+            Phase::Down => self.finger_down(s, surface, out),
+            Phase::Move => self.finger_moved(s, surface, out),
+            Phase::Up | Phase::Cancel => self.finger_up(s, surface, out),
+        }
+    }
+
+    /// A finger touches: it joins the gesture (a palm while the pen is near is ignored), and
+    /// a lone finger may draw.
+    fn finger_down(
+        &mut self,
+        s: &Sample,
+        surface: Option<&dyn Surface>,
+        out: &mut Vec<RouterEvent>,
+    ) {
+        let palm_time = self.pen_down || s.t_ms - self.pen_up_ms <= self.settings.palm_after_pen_ms;
+        if self.gesture.fingers.is_empty() {
+            self.gesture = FingerGesture {
+                started_ms: s.t_ms,
+                ignored: self.pen_seen && palm_time,
+                ..FingerGesture::default()
+            };
+        } else if self.pen_seen && palm_time {
+            self.gesture.ignored = true;
+        }
+        self.gesture.fingers.push(Finger {
+            id: s.pointer,
+            down_pos: s.pos,
+            pos: s.pos,
+        });
+        self.gesture.most = self.gesture.most.max(self.gesture.fingers.len());
+        // A second finger turns a finger drawing into navigation.
+        if self.gesture.fingers.len() > 1
+            && let Some((id, PointerKind::Touch)) = self.drawing
+        {
+            self.drawing = None;
+            out.push(RouterEvent::StrokeCancelled { pointer: id });
+        }
+        if self.gesture.fingers.len() == 1
+            && !self.gesture.ignored
+            && self.fingers_draw()
+            && self.drawing.is_none()
+        {
+            self.builder.begin(s, surface);
+            self.drawing = Some((s.pointer, s.kind));
+            out.push(RouterEvent::StrokeStarted { pointer: s.pointer });
+        }
+    }
+
+    /// A finger moves: it draws, or once past the slop the fingers navigate.
+    fn finger_moved(
+        &mut self,
+        s: &Sample,
+        surface: Option<&dyn Surface>,
+        out: &mut Vec<RouterEvent>,
+    ) {
+        if self.drawing == Some((s.pointer, PointerKind::Touch)) {
+            if self.builder.push(s, surface) {
+                out.push(RouterEvent::StrokeMoved { pointer: s.pointer });
             }
-            Phase::Move => {
-                if self.drawing == Some((s.pointer, PointerKind::Touch)) {
-                    if self.builder.push(s, surface) {
-                        out.push(RouterEvent::StrokeMoved { pointer: s.pointer });
-                    }
-                    return;
-                }
-                let Some(k) = self.gesture.fingers.iter().position(|f| f.id == s.pointer) else {
-                    return;
-                };
-                let before: Vec<[f64; 2]> = self.gesture.fingers.iter().map(|f| f.pos).collect();
-                self.gesture.fingers[k].pos = s.pos;
-                if self.gesture.ignored {
-                    return;
-                }
-                let finger = self.gesture.fingers[k];
-                let moved =
-                    (finger.pos[0] - finger.down_pos[0]).hypot(finger.pos[1] - finger.down_pos[1]);
-                if !self.gesture.navigating {
-                    // Several fingers get the (larger) tap slop, so a tap is not taken for a pan.
-                    let slop = if self.gesture.most > 1 {
-                        self.settings
-                            .drag_slop_pt
-                            .max(self.settings.multi_tap_slop_pt)
-                    } else {
-                        self.settings.drag_slop_pt
-                    };
-                    if moved <= slop {
-                        return;
-                    }
-                    self.gesture.navigating = true;
-                }
-                let after: Vec<[f64; 2]> = self.gesture.fingers.iter().map(|f| f.pos).collect();
-                navigation(&before, &after, out);
+            return;
+        }
+        let Some(k) = self.gesture.fingers.iter().position(|f| f.id == s.pointer) else {
+            return;
+        };
+        let before: Vec<[f64; 2]> = self.gesture.fingers.iter().map(|f| f.pos).collect();
+        self.gesture.fingers[k].pos = s.pos;
+        if self.gesture.ignored {
+            return;
+        }
+        let finger = self.gesture.fingers[k];
+        let moved = (finger.pos[0] - finger.down_pos[0]).hypot(finger.pos[1] - finger.down_pos[1]);
+        if !self.gesture.navigating {
+            // Several fingers get the (larger) tap slop, so a tap is not taken for a pan.
+            let slop = if self.gesture.most > 1 {
+                self.settings
+                    .drag_slop_pt
+                    .max(self.settings.multi_tap_slop_pt)
+            } else {
+                self.settings.drag_slop_pt
+            };
+            if moved <= slop {
+                return;
             }
-            Phase::Up | Phase::Cancel => {
-                if self.drawing == Some((s.pointer, PointerKind::Touch)) {
-                    self.drawing = None;
-                    if s.phase == Phase::Up {
-                        out.push(RouterEvent::StrokeFinished(self.builder.finish(s, surface)));
-                    } else {
-                        out.push(RouterEvent::StrokeCancelled { pointer: s.pointer });
-                    }
-                }
-                let Some(k) = self.gesture.fingers.iter().position(|f| f.id == s.pointer) else {
-                    return;
-                };
-                let finger = self.gesture.fingers.remove(k);
-                if s.phase == Phase::Cancel && self.gesture.navigating && !self.gesture.ignored {
-                    out.push(RouterEvent::NavigationCancelled);
-                    self.gesture.ignored = true;
-                }
-                if self.gesture.fingers.is_empty() {
-                    let tap = !self.gesture.navigating
-                        && !self.gesture.ignored
-                        && s.phase == Phase::Up
-                        && s.t_ms - self.gesture.started_ms <= self.settings.multi_tap_ms
-                        && (s.pos[0] - finger.down_pos[0]).hypot(s.pos[1] - finger.down_pos[1])
-                            <= self.settings.multi_tap_slop_pt;
-                    if tap {
-                        match self.gesture.most {
-                            2 => out.push(RouterEvent::Undo),
-                            3 => out.push(RouterEvent::Redo),
-                            _ => {}
-                        }
-                    }
-                    self.gesture = Gesture::default();
-                }
+            self.gesture.navigating = true;
+        }
+        let after: Vec<[f64; 2]> = self.gesture.fingers.iter().map(|f| f.pos).collect();
+        navigation(&before, &after, out);
+    }
+
+    /// A finger lifts (or is cancelled): its stroke ends, and when the last finger lifts a
+    /// quick tap of two or three fingers undoes or redoes.
+    fn finger_up(&mut self, s: &Sample, surface: Option<&dyn Surface>, out: &mut Vec<RouterEvent>) {
+        if self.drawing == Some((s.pointer, PointerKind::Touch)) {
+            self.drawing = None;
+            if s.phase == Phase::Up {
+                out.push(RouterEvent::StrokeFinished(self.builder.finish(s, surface)));
+            } else {
+                out.push(RouterEvent::StrokeCancelled { pointer: s.pointer });
             }
         }
+        let Some(k) = self.gesture.fingers.iter().position(|f| f.id == s.pointer) else {
+            return;
+        };
+        let finger = self.gesture.fingers.remove(k);
+        if s.phase == Phase::Cancel && self.gesture.navigating && !self.gesture.ignored {
+            out.push(RouterEvent::NavigationCancelled);
+            self.gesture.ignored = true;
+        }
+        if !self.gesture.fingers.is_empty() {
+            return;
+        }
+        let tap = !self.gesture.navigating
+            && !self.gesture.ignored
+            && s.phase == Phase::Up
+            && s.t_ms - self.gesture.started_ms <= self.settings.multi_tap_ms
+            && (s.pos[0] - finger.down_pos[0]).hypot(s.pos[1] - finger.down_pos[1])
+                <= self.settings.multi_tap_slop_pt;
+        if tap {
+            match self.gesture.most {
+                2 => out.push(RouterEvent::Undo),
+                3 => out.push(RouterEvent::Redo),
+                _ => {}
+            }
+        }
+        self.gesture = FingerGesture::default();
     }
 }
 

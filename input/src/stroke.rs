@@ -59,6 +59,34 @@ pub struct PenStroke {
     pub measured_pressure: bool,
 }
 
+#[cfg(test)]
+impl PenStroke {
+    /// A pen stroke through screen `points`, `ms_per_point` apart, every point on `face` at the
+    /// same position in face coordinates (a map view at one metre per point), for tests.
+    pub(crate) fn drawn(
+        points: &[[f64; 2]],
+        ms_per_point: f64,
+        face: Option<crate::sample::Face>,
+        pressure: Option<f32>,
+    ) -> PenStroke {
+        PenStroke {
+            pointer: 1,
+            kind: PointerKind::Pen,
+            points: points
+                .iter()
+                .enumerate()
+                .map(|(k, &pos)| PenPoint {
+                    pos,
+                    hit: face.map(|face| Hit { face, pos }),
+                    pressure,
+                    t_ms: k as f64 * ms_per_point,
+                })
+                .collect(),
+            measured_pressure: pressure.is_some(),
+        }
+    }
+}
+
 impl PenStroke {
     /// Time from the first to the last point, milliseconds.
     pub fn duration_ms(&self) -> f64 {

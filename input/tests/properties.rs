@@ -51,7 +51,7 @@ proptest! {
     #[test]
     fn the_pipeline_takes_anything(mut samples in prop::collection::vec(arb_sample(), 0..200)) {
         samples.sort_by(|a, b| a.t_ms.total_cmp(&b.t_ms));
-        let view = MapView { viewport_pt: [1000.0, 800.0], box_m: [1000.0, 1000.0] };
+        let view = MapSurface { viewport_pt: [1000.0, 800.0], box_m: [1000.0, 1000.0] };
         let mut router = Router::new(RouterSettings::default(), StrokeSettings::default());
         let mut events = Vec::new();
         for s in &samples {

@@ -20,7 +20,7 @@
 //   2 storage  segments: array<GpuSegment>        (read) river centreline segments
 //   3 storage  edges: array<vec4f>                (read) area contour edges (a.xy, b.xy)
 //   4 storage  tile_jobs: array<TileJob>          (read) one per dispatched tile
-//   5 storage  jobs: array<Job>                   (read) the imprints reaching each tile
+//   5 storage  jobs: array<GpuJob>                   (read) the imprints reaching each tile
 //   6 storage  candidates: array<u32>             (read) culled segment / edge indices
 //   7 storage  starts: array<u32>                 (read) first interval slot of each column
 //   8 storage  counts: array<u32>                 (read_write) intervals of each column
@@ -89,7 +89,7 @@ struct TileJob {
     capacity: u32,
 }
 
-struct Job {
+struct GpuJob {
     imprint: u32,
     first: u32,         // into candidates
     count: u32,
@@ -101,7 +101,7 @@ struct Job {
 @group(0) @binding(2) var<storage, read> segments: array<GpuSegment>;
 @group(0) @binding(3) var<storage, read> edges: array<vec4f>;
 @group(0) @binding(4) var<storage, read> tile_jobs: array<TileJob>;
-@group(0) @binding(5) var<storage, read> jobs: array<Job>;
+@group(0) @binding(5) var<storage, read> jobs: array<GpuJob>;
 @group(0) @binding(6) var<storage, read> candidates: array<u32>;
 @group(0) @binding(7) var<storage, read> starts: array<u32>;
 @group(0) @binding(8) var<storage, read_write> counts: array<u32>;
@@ -208,7 +208,7 @@ fn erode(base: u32, n_in: u32, depth: f32) -> vec2f {
     return vec2f(f32(n), top - target_z);
 }
 
-fn river_value(im: GpuImprint, job: Job, p: vec2f) -> f32 {
+fn river_value(im: GpuImprint, job: GpuJob, p: vec2f) -> f32 {
     let r = im.radius;
     var v = 0.0;
     var path = 0xffffffffu;
@@ -248,7 +248,7 @@ fn river_path_value(im: GpuImprint, d2: f32, k: u32, t: f32, r: f32) -> f32 {
     return 0.0;
 }
 
-fn area_value(im: GpuImprint, job: Job, p: vec2f) -> f32 {
+fn area_value(im: GpuImprint, job: GpuJob, p: vec2f) -> f32 {
     // Even-odd inside test over the whole contour.
     var inside = false;
     for (var e = 0u; e < im.count; e += 1u) {

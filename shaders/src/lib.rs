@@ -8,8 +8,10 @@
 //! - [`RAYCAST`]: the renderer (entry `raycast`) and its fixed-step baseline (entry `march`).
 //! - [`RESOLVE`]: supersampled linear colour to 8-bit sRGB.
 //!
-//! Each module documents its bind groups at its top. The tests parse and validate every module
-//! with naga.
+//! Each module documents its bind groups at its top. [`validate`] parses and validates a module
+//! with naga, as a driver will, and the tests hold every module to it; [`struct_size`] reads a
+//! struct's size from the WGSL itself, so that the Rust side's `#[repr(C)]` structs can be
+//! tested against it.
 
 /// Shared declarations, prepended to every module.
 pub const COMMON: &str = include_str!("common.wgsl");
@@ -42,28 +44,46 @@ pub const ALL: &[(&str, &str)] = &[
     ("resolve", RESOLVE),
 ];
 
+/// Parses and validates a WGSL module with naga, as the GPU driver will: the message names the
+/// module and shows the error in its source.
+pub fn validate(name: &str, source: &str) -> Result<(), String> {
+    let module = parse(name, source)?;
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .map_err(|e| {
+        format!(
+            "{name}.wgsl does not validate:\n{}",
+            e.emit_to_string(source)
+        )
+    })?;
+    Ok(())
+}
+
+/// The size in bytes of the struct `name` as the WGSL `source` declares it.
+pub fn struct_size(source: &str, name: &str) -> Result<usize, String> {
+    let module = parse("module", source)?;
+    module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .ok_or_else(|| format!("no struct {name} in the module"))
+        .and_then(|(_, t)| match t.inner {
+            naga::TypeInner::Struct { span, .. } => Ok(span as usize),
+            _ => Err(format!("{name} is not a struct")),
+        })
+}
+
+fn parse(name: &str, source: &str) -> Result<naga::Module, String> {
+    naga::front::wgsl::parse_str(source)
+        .map_err(|e| format!("{name}.wgsl does not parse:\n{}", e.emit_to_string(source)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Parses and validates a module with naga, as the GPU driver will: the message names the
-    /// module and shows the error in its source.
-    fn validate(name: &str, source: &str) -> Result<(), String> {
-        let module = naga::front::wgsl::parse_str(source)
-            .map_err(|e| format!("{name}.wgsl does not parse:\n{}", e.emit_to_string(source)))?;
-        naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::default(),
-        )
-        .validate(&module)
-        .map_err(|e| {
-            format!(
-                "{name}.wgsl does not validate:\n{}",
-                e.emit_to_string(source)
-            )
-        })?;
-        Ok(())
-    }
 
     #[test]
     fn every_module_validates() {
@@ -91,5 +111,14 @@ mod tests {
         assert!(e.starts_with("truncated.wgsl does not parse"), "{e}");
         // And the real module still passes, so the failures above come from the mistakes.
         assert_eq!(validate("evaluate", EVALUATE), Ok(()));
+    }
+
+    #[test]
+    fn struct_sizes_follow_wgsl_layout() {
+        let source = "struct A { x: f32, v: vec3<f32> }\nstruct B { m: mat4x4<f32>, k: u32 }";
+        // vec3 aligns to 16 bytes; the struct rounds up to its alignment.
+        assert_eq!(struct_size(source, "A"), Ok(32));
+        assert_eq!(struct_size(source, "B"), Ok(80));
+        assert!(struct_size(source, "C").is_err());
     }
 }

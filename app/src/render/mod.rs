@@ -2,19 +2,20 @@
 //! section B.3.2, Paper C section C.4.3), headless or for a window.
 //!
 //! A [`Renderer`] holds the pipelines. [`Renderer::prepare`] turns a scene, its evaluated
-//! [`GpuColumns`] and the [`RenderSettings`] into a [`View`] (layer styles, the max-mip
+//! [`GpuColumns`] and the [`RenderSettings`] into a [`Drawing`] (layer styles, the max-mip
 //! pyramid, render targets); [`Renderer::draw`] ray casts it; [`Renderer::read`] brings the
 //! image back. [`Renderer::render`] does all three.
 
+pub mod layout;
 pub mod style;
 
+use self::layout::{BoundsPass, ViewUniform};
 use anyhow::{Context as _, bail};
 use geosketch_core::gpu::GpuColumns;
-use geosketch_core::gpu::layout::{BoundsPass, ViewUniform};
 use geosketch_core::{Rgb, Scene};
 use wgpu::util::DeviceExt as _;
 
-use self::style::{StyleOptions, linear, styles};
+use self::style::{StyleOptions, Styles, linear, styles};
 use crate::camera::{Camera, Preset, frame_position};
 
 /// The background behind the block (sRGB).
@@ -175,7 +176,7 @@ pub struct Renderer {
 
 /// A scene prepared for drawing with particular settings.
 #[derive(Debug)]
-pub struct View {
+pub struct Drawing {
     uniform: ViewUniform,
     levels: Vec<[u32; 4]>,
     bounds_group: wgpu::BindGroup,
@@ -183,11 +184,14 @@ pub struct View {
     resolve_group: wgpu::BindGroup,
     output: wgpu::Texture,
     stats: wgpu::Buffer,
+    view_buffer: wgpu::Buffer,
+    mip_buffer: wgpu::Buffer,
+    grid: geosketch_core::Grid,
     settings: RenderSettings,
     sea_level_m: Option<f64>,
 }
 
-impl View {
+impl Drawing {
     /// The settings the view was prepared with.
     pub fn settings(&self) -> &RenderSettings {
         &self.settings
@@ -215,6 +219,88 @@ impl View {
         let p = [u * w, v * h];
         (p[0] >= 0.0 && p[0] < w && p[1] >= 0.0 && p[1] < h && (0.0..=1.0).contains(&depth))
             .then_some(p)
+    }
+}
+
+/// The buffers a [`Drawing`] binds.
+struct SceneBuffers {
+    view: wgpu::Buffer,
+    starts: wgpu::Buffer,
+    counts: wgpu::Buffer,
+    intervals: wgpu::Buffer,
+    uid_first: wgpu::Buffer,
+    styles: wgpu::Buffer,
+    bounds: wgpu::Buffer,
+    mips: wgpu::Buffer,
+}
+
+/// The images a [`Drawing`] writes.
+struct Targets {
+    hdr: wgpu::Texture,
+    output: wgpu::Texture,
+    stats: wgpu::Buffer,
+}
+
+/// The bind groups of a [`Drawing`]'s passes.
+struct BindGroups {
+    bounds: wgpu::BindGroup,
+    ray: wgpu::BindGroup,
+    resolve: wgpu::BindGroup,
+}
+
+/// The view uniform for `settings`: the camera's matrix, the box and its grid, the cuts, the
+/// sea, the image, the lighting and the pyramid's levels.
+fn view_uniform(
+    scene: &Scene,
+    table: &Styles,
+    levels: &[[u32; 4]],
+    settings: &RenderSettings,
+    factor: u32,
+) -> ViewUniform {
+    let grid = scene.grid;
+    let (w, h) = (settings.width * factor, settings.height * factor);
+    let mut mips = [[0u32; 4]; 16];
+    for (k, l) in levels.iter().enumerate() {
+        mips[k] = *l;
+    }
+    let aspect = f64::from(settings.width) / f64::from(settings.height);
+    let [lx, ly, lz] = grid.size_m;
+    let clip_to_world = settings.camera.box_clip_to_world(aspect, grid.size_m);
+    let [dx, dy] = grid.cell_size_m();
+    let bg = linear(settings.background);
+    let light = glam::DVec3::from(LIGHT).normalize();
+    let footprint = settings.camera.pixel_footprint(h);
+    let flag = |on: bool| f32::from(u8::from(on));
+    ViewUniform {
+        clip_to_world: clip_to_world.as_mat4().to_cols_array_2d(),
+        box_size: [lx as f32, ly as f32, lz as f32, 0.0],
+        columns: grid.columns,
+        layer_count: table.styles.len() as u32,
+        mip_levels: levels.len() as u32,
+        cell: [dx as f32, dy as f32, (1.0 / dx) as f32, (1.0 / dy) as f32],
+        cut: [
+            settings.cut_x.unwrap_or(0.0) as f32,
+            settings.cut_y.unwrap_or(0.0) as f32,
+            flag(settings.cut_x.is_some()),
+            flag(settings.cut_y.is_some()),
+        ],
+        sea: [
+            table.sea_level_m.unwrap_or(0.0) as f32,
+            flag(table.sea_level_m.is_some()),
+            0.0,
+            0.0,
+        ],
+        image: [w as f32, h as f32, 1.0 / w as f32, 1.0 / h as f32],
+        background: [bg[0], bg[1], bg[2], 1.0],
+        light: [light.x as f32, light.y as f32, light.z as f32, 0.0],
+        shading: [AMBIENT as f32, DIFFUSE as f32, LINE_BRIGHTNESS as f32, 0.0],
+        pixel: [
+            footprint as f32,
+            flag(settings.camera.is_orthographic()),
+            (LINE_WIDTH_PX * f64::from(factor)) as f32,
+            MAX_STEPS as f32,
+        ],
+        mips,
     }
 }
 
@@ -383,13 +469,49 @@ impl Renderer {
     }
 
     /// Prepares `scene` (evaluated into `columns`) for drawing with `settings`, building the
-    /// whole max-mip pyramid.
+    /// whole max-mip pyramid. A preset framing ([`RenderSettings::frame`]) is applied by
+    /// [`Renderer::frame_model`], which reads the model's height back from the GPU.
     pub fn prepare(
         &self,
         scene: &Scene,
         columns: &GpuColumns,
         settings: &RenderSettings,
-    ) -> anyhow::Result<View> {
+    ) -> anyhow::Result<Drawing> {
+        let factor = self.check_sizes(scene, columns, settings)?;
+        let table = styles(scene, &settings.style);
+        let levels = pyramid(scene.grid.columns);
+        let uniform = view_uniform(scene, &table, &levels, settings, factor);
+        let buffers = self.scene_buffers(scene, columns, &table, &levels, &uniform);
+        let targets = self.targets(settings, factor);
+        let groups = self.bind_groups(&buffers, &targets, factor);
+        let drawing = Drawing {
+            uniform,
+            levels,
+            bounds_group: groups.bounds,
+            ray_group: groups.ray,
+            resolve_group: groups.resolve,
+            output: targets.output,
+            stats: targets.stats,
+            view_buffer: buffers.view,
+            mip_buffer: buffers.mips,
+            grid: scene.grid,
+            settings: settings.clone(),
+            sea_level_m: table.sea_level_m,
+        };
+        self.rebuild_bounds(
+            &drawing,
+            [0, 0, scene.grid.columns[0], scene.grid.columns[1]],
+        );
+        Ok(drawing)
+    }
+
+    /// The supersampling factor, once the image fits this GPU and the columns fit the scene.
+    fn check_sizes(
+        &self,
+        scene: &Scene,
+        columns: &GpuColumns,
+        settings: &RenderSettings,
+    ) -> anyhow::Result<u32> {
         if settings.width == 0 || settings.height == 0 {
             bail!("the image size must not be 0");
         }
@@ -406,52 +528,20 @@ impl Renderer {
         if columns.grid() != &scene.grid {
             bail!("the columns were evaluated for another grid");
         }
+        Ok(factor)
+    }
+
+    /// The buffers the passes read: the view uniform, the evaluated columns, the layer
+    /// styles, the column bounds and the max-mip pyramid.
+    fn scene_buffers(
+        &self,
+        scene: &Scene,
+        columns: &GpuColumns,
+        table: &Styles,
+        levels: &[[u32; 4]],
+        uniform: &ViewUniform,
+    ) -> SceneBuffers {
         let device = &self.device;
-        let grid = scene.grid;
-        let table = styles(scene, &settings.style);
-        let levels = pyramid(grid.columns);
-        let mut mips = [[0u32; 4]; 16];
-        for (k, l) in levels.iter().enumerate() {
-            mips[k] = *l;
-        }
-        let aspect = f64::from(settings.width) / f64::from(settings.height);
-        let [lx, ly, lz] = grid.size_m;
-        let clip_to_world = settings.camera.box_clip_to_world(aspect, grid.size_m);
-        let [dx, dy] = grid.cell_size_m();
-        let bg = linear(settings.background);
-        let light = glam::DVec3::from(LIGHT).normalize();
-        let footprint = settings.camera.pixel_footprint(h);
-        let uniform = ViewUniform {
-            clip_to_world: clip_to_world.as_mat4().to_cols_array_2d(),
-            box_size: [lx as f32, ly as f32, lz as f32, 0.0],
-            columns: grid.columns,
-            layer_count: table.styles.len() as u32,
-            mip_levels: levels.len() as u32,
-            cell: [dx as f32, dy as f32, (1.0 / dx) as f32, (1.0 / dy) as f32],
-            cut: [
-                settings.cut_x.unwrap_or(0.0) as f32,
-                settings.cut_y.unwrap_or(0.0) as f32,
-                f32::from(u8::from(settings.cut_x.is_some())),
-                f32::from(u8::from(settings.cut_y.is_some())),
-            ],
-            sea: [
-                table.sea_level_m.unwrap_or(0.0) as f32,
-                f32::from(u8::from(table.sea_level_m.is_some())),
-                0.0,
-                0.0,
-            ],
-            image: [w as f32, h as f32, 1.0 / w as f32, 1.0 / h as f32],
-            background: [bg[0], bg[1], bg[2], 1.0],
-            light: [light.x as f32, light.y as f32, light.z as f32, 0.0],
-            shading: [AMBIENT as f32, DIFFUSE as f32, LINE_BRIGHTNESS as f32, 0.0],
-            pixel: [
-                footprint as f32,
-                f32::from(u8::from(settings.camera.is_orthographic())),
-                (LINE_WIDTH_PX * f64::from(factor)) as f32,
-                MAX_STEPS as f32,
-            ],
-            mips,
-        };
         let init = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| {
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
@@ -459,96 +549,114 @@ impl Renderer {
                 usage,
             })
         };
-        let view_buffer = init(
-            "view",
-            bytemuck::bytes_of(&uniform),
-            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        );
-        let uid_buffer = init(
-            "uid first",
-            bytemuck::cast_slice(&table.uid_first),
-            wgpu::BufferUsages::STORAGE,
-        );
-        let style_buffer = init(
-            "styles",
-            bytemuck::cast_slice(&table.styles),
-            wgpu::BufferUsages::STORAGE,
-        );
-        let bound = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("column bounds"),
-            size: (grid.column_count() * 4) as u64,
-            usage: wgpu::BufferUsages::STORAGE,
-            mapped_at_creation: false,
-        });
-        let last = levels[levels.len() - 1];
-        let mip_buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("max mips"),
-            size: (u64::from(last[0]) + 1) * 4,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            mapped_at_creation: false,
-        });
-        let scene_buffers = [
-            &view_buffer,
-            columns.starts(),
-            columns.counts(),
-            columns.intervals(),
-            &uid_buffer,
-            &style_buffer,
-            &bound,
-            &mip_buffer,
-        ];
-        let entries: Vec<wgpu::BindGroupEntry<'_>> = scene_buffers
-            .iter()
-            .enumerate()
-            .map(|(k, b)| wgpu::BindGroupEntry {
-                binding: k as u32,
-                resource: b.as_entire_binding(),
+        let storage = |label: &str, size: u64, usage: wgpu::BufferUsages| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::STORAGE | usage,
+                mapped_at_creation: false,
             })
-            .collect();
-        let bounds_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        };
+        let last = levels[levels.len() - 1];
+        SceneBuffers {
+            view: init(
+                "view",
+                bytemuck::bytes_of(uniform),
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            ),
+            starts: columns.starts().clone(),
+            counts: columns.counts().clone(),
+            intervals: columns.intervals().clone(),
+            uid_first: init(
+                "uid first",
+                bytemuck::cast_slice(&table.uid_first),
+                wgpu::BufferUsages::STORAGE,
+            ),
+            styles: init(
+                "styles",
+                bytemuck::cast_slice(&table.styles),
+                wgpu::BufferUsages::STORAGE,
+            ),
+            bounds: storage(
+                "column bounds",
+                (scene.grid.column_count() * 4) as u64,
+                wgpu::BufferUsages::empty(),
+            ),
+            mips: storage(
+                "max mips",
+                (u64::from(last[0]) + 1) * 4,
+                wgpu::BufferUsages::COPY_SRC,
+            ),
+        }
+    }
+
+    /// The images the passes write: the supersampled linear colour, the output and the ray
+    /// statistics.
+    fn targets(&self, settings: &RenderSettings, factor: u32) -> Targets {
+        let device = &self.device;
+        let texture = |label: &str, size: [u32; 2], format, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width: size[0],
+                    height: size[1],
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let (w, h) = (settings.width * factor, settings.height * factor);
+        Targets {
+            hdr: texture(
+                "linear colour",
+                [w, h],
+                wgpu::TextureFormat::Rgba16Float,
+                wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+            ),
+            output: texture(
+                "image",
+                [settings.width, settings.height],
+                wgpu::TextureFormat::Rgba8Unorm,
+                wgpu::TextureUsages::STORAGE_BINDING
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::TEXTURE_BINDING,
+            ),
+            stats: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("ray stats"),
+                size: 16,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+        }
+    }
+
+    /// The bind groups of the three passes (bounds, ray casting, resolve).
+    fn bind_groups(&self, buffers: &SceneBuffers, targets: &Targets, factor: u32) -> BindGroups {
+        let device = &self.device;
+        let scene_buffers = [
+            &buffers.view,
+            &buffers.starts,
+            &buffers.counts,
+            &buffers.intervals,
+            &buffers.uid_first,
+            &buffers.styles,
+            &buffers.bounds,
+            &buffers.mips,
+        ];
+        let entries = geosketch_core::gpu::buffer_entries(&scene_buffers);
+        let bounds = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("bounds"),
             layout: &self.bounds_layout,
             entries: &entries,
         });
-        let hdr = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("linear colour"),
-            size: wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba16Float,
-            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let output = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("image"),
-            size: wgpu::Extent3d {
-                width: settings.width,
-                height: settings.height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::STORAGE_BINDING
-                | wgpu::TextureUsages::COPY_SRC
-                | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let stats = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("ray stats"),
-            size: 16,
-            usage: wgpu::BufferUsages::STORAGE
-                | wgpu::BufferUsages::COPY_SRC
-                | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let hdr_view = hdr.create_view(&Default::default());
+        let hdr_view = targets.hdr.create_view(&Default::default());
         let mut ray_entries = entries.clone();
         ray_entries.push(wgpu::BindGroupEntry {
             binding: 8,
@@ -556,20 +664,20 @@ impl Renderer {
         });
         ray_entries.push(wgpu::BindGroupEntry {
             binding: 9,
-            resource: stats.as_entire_binding(),
+            resource: targets.stats.as_entire_binding(),
         });
-        let ray_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        let ray = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("raycast"),
             layout: &self.ray_layout,
             entries: &ray_entries,
         });
-        let resolve_uniform = init(
-            "resolve",
-            bytemuck::cast_slice(&[factor, 0u32, 0, 0]),
-            wgpu::BufferUsages::UNIFORM,
-        );
-        let output_view = output.create_view(&Default::default());
-        let resolve_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        let resolve_uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("resolve"),
+            contents: bytemuck::cast_slice(&[factor, 0u32, 0, 0]),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let output_view = targets.output.create_view(&Default::default());
+        let resolve = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("resolve"),
             layout: &self.resolve_layout,
             entries: &[
@@ -587,33 +695,40 @@ impl Renderer {
                 },
             ],
         });
-        let top_offset = u64::from(last[0]) * 4;
-        let mut view = View {
-            uniform,
-            levels,
-            bounds_group,
-            ray_group,
-            resolve_group,
-            output,
-            stats,
-            settings: settings.clone(),
-            sea_level_m: table.sea_level_m,
-        };
-        self.rebuild_bounds(&view, [0, 0, grid.columns[0], grid.columns[1]]);
-        if let Some(preset) = settings.frame {
-            // Frame what the model contains: its highest point is the pyramid's top cell.
-            let top = self.read_f32(&mip_buffer, top_offset)?;
-            let height = f64::from(top).clamp(lz * 0.05, lz.max(f64::from(top)));
-            let camera = Camera::preset(preset, [lx, ly, height], aspect);
-            let clip_to_world = camera.box_clip_to_world(aspect, grid.size_m);
-            view.uniform.clip_to_world = clip_to_world.as_mat4().to_cols_array_2d();
-            view.uniform.pixel[0] = camera.pixel_footprint(h) as f32;
-            view.uniform.pixel[1] = f32::from(u8::from(camera.is_orthographic()));
-            view.settings.camera = camera;
-            self.queue
-                .write_buffer(&view_buffer, 0, bytemuck::bytes_of(&view.uniform));
+        BindGroups {
+            bounds,
+            ray,
+            resolve,
         }
-        Ok(view)
+    }
+
+    /// Applies the preset framing the drawing's settings ask for ([`RenderSettings::frame`]):
+    /// reads the model's highest point back (the pyramid's top cell) and puts the camera at
+    /// the preset for the box up to that height. Nothing happens without a preset.
+    pub fn frame_model(&self, drawing: &mut Drawing) -> anyhow::Result<()> {
+        let Some(preset) = drawing.settings.frame else {
+            return Ok(());
+        };
+        let grid = drawing.grid;
+        let [lx, ly, lz] = grid.size_m;
+        let top_offset = u64::from(drawing.levels[drawing.levels.len() - 1][0]) * 4;
+        let top = f64::from(self.read_f32(&drawing.mip_buffer, top_offset)?);
+        let height = top.clamp(lz * 0.05, lz.max(top));
+        let settings = &drawing.settings;
+        let aspect = f64::from(settings.width) / f64::from(settings.height);
+        let h = settings.height * settings.supersample.clamp(1, 4);
+        let camera = Camera::preset(preset, [lx, ly, height], aspect);
+        let clip_to_world = camera.box_clip_to_world(aspect, grid.size_m);
+        drawing.uniform.clip_to_world = clip_to_world.as_mat4().to_cols_array_2d();
+        drawing.uniform.pixel[0] = camera.pixel_footprint(h) as f32;
+        drawing.uniform.pixel[1] = f32::from(u8::from(camera.is_orthographic()));
+        drawing.settings.camera = camera;
+        self.queue.write_buffer(
+            &drawing.view_buffer,
+            0,
+            bytemuck::bytes_of(&drawing.uniform),
+        );
+        Ok(())
     }
 
     /// Reads one `f32` from a buffer.
@@ -638,7 +753,7 @@ impl Renderer {
 
     /// Rebuilds the max-mip pyramid over a rectangle of columns `[x0, y0, x1, y1)` (after an
     /// edit, the dirty tiles' rectangle), and the levels above it.
-    pub fn rebuild_bounds(&self, view: &View, region: [u32; 4]) {
+    pub fn rebuild_bounds(&self, view: &Drawing, region: [u32; 4]) {
         let [nx, ny] = view.uniform.columns;
         let [x0, y0, x1, y1] = [
             region[0].min(nx),
@@ -709,7 +824,7 @@ impl Renderer {
 
     /// Ray casts the view and resolves it into the output image (on the GPU; see
     /// [`Renderer::read`]).
-    pub fn draw(&self, view: &View, traversal: Traversal) {
+    pub fn draw(&self, view: &Drawing, traversal: Traversal) {
         self.queue.write_buffer(&view.stats, 0, &[0u8; 16]);
         let mut encoder = self
             .device
@@ -751,7 +866,7 @@ impl Renderer {
     }
 
     /// Reads the drawn image and its ray statistics back.
-    pub fn read(&self, view: &View) -> anyhow::Result<Frame> {
+    pub fn read(&self, view: &Drawing) -> anyhow::Result<Frame> {
         let (width, height) = (view.settings.width, view.settings.height);
         let row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -833,9 +948,10 @@ impl Renderer {
         settings: &RenderSettings,
         traversal: Traversal,
     ) -> anyhow::Result<Frame> {
-        let view = self.prepare(scene, columns, settings)?;
-        self.draw(&view, traversal);
-        self.read(&view)
+        let mut drawing = self.prepare(scene, columns, settings)?;
+        self.frame_model(&mut drawing)?;
+        self.draw(&drawing, traversal);
+        self.read(&drawing)
     }
 }
 

@@ -3,7 +3,9 @@
 
 use std::collections::HashMap;
 
-use geosketch_core::gpu::layout::{LayerStyle, NO_LAYER, STYLE_VISIBLE, STYLE_WATER};
+use geosketch_core::gpu::layout::NO_LAYER;
+
+use super::layout::{LayerStyle, STYLE_VISIBLE, STYLE_WATER};
 use geosketch_core::{EventKind, EventUid, Rgb, Scene};
 
 /// The sea's look where the scene has no water material to take it from.

@@ -8,8 +8,8 @@ pub mod viewport;
 
 use egui::{Key, KeyboardShortcut, Modifiers, RichText, Ui};
 
-use crate::state::{AfterUnsaved, App, Dialog, FileDialog, FilePurpose};
-use panels::big_button;
+use crate::shell::{AfterUnsaved, App, Dialog, FileDialog, FilePurpose};
+use panels::big_button_ui;
 
 /// Which side panel is open.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -43,28 +43,29 @@ pub fn setup(ctx: &egui::Context) {
 }
 
 /// One frame of the app's screens.
-pub fn show(ui: &mut Ui, app: &mut App) {
+pub fn app_ui(ui: &mut Ui, app: &mut App) {
     let ctx = ui.ctx().clone();
-    app.now = ctx.input(|i| i.time);
+    let now = ctx.input(|i| i.time);
+    app.editor.now = now;
     if (ctx.zoom_factor() - app.ui_scale).abs() > 1e-3 {
         ctx.set_zoom_factor(app.ui_scale);
     }
     shortcuts(&ctx, app);
     // A slider let go ends its undo step.
     if !ctx.input(|i| i.pointer.any_down()) && ctx.memory(|m| m.focused().is_none()) {
-        app.doc.end_merge();
+        app.editor.end_merge();
     }
-    egui::Panel::top("files").show(ui, |ui| top_bar(ui, app));
+    egui::Panel::top("files").show(ui, |ui| top_bar_ui(ui, app));
     egui::Panel::left("tools")
         .resizable(false)
         .exact_size(104.0)
         .show(ui, |ui| {
             ui.add_space(6.0);
-            panels::tool_rail(ui, app);
+            panels::tool_rail_ui(ui, app);
         });
     egui::Panel::bottom("parameters").show(ui, |ui| {
         ui.add_space(4.0);
-        panels::parameter_strip(ui, app);
+        panels::parameter_strip_ui(ui, app);
         ui.add_space(4.0);
     });
     egui::Panel::right("side")
@@ -75,29 +76,29 @@ pub fn show(ui: &mut Ui, app: &mut App) {
             let mut side: Side = ui.data(|d| d.get_temp(id)).unwrap_or_default();
             ui.add_space(6.0);
             ui.horizontal(|ui| {
-                if big_button(ui, "Layers", side == Side::Layers).clicked() {
+                if big_button_ui(ui, "Layers", side == Side::Layers).clicked() {
                     side = Side::Layers;
                 }
-                if big_button(ui, "View", side == Side::View).clicked() {
+                if big_button_ui(ui, "View", side == Side::View).clicked() {
                     side = Side::View;
                 }
             });
             ui.separator();
             ui.data_mut(|d| d.insert_temp(id, side));
             match side {
-                Side::Layers => panels::layers_panel(ui, app),
+                Side::Layers => panels::layers_panel_ui(ui, app),
                 Side::View => {
-                    egui::ScrollArea::vertical().show(ui, |ui| panels::view_panel(ui, app));
+                    egui::ScrollArea::vertical().show(ui, |ui| panels::view_panel_ui(ui, app));
                 }
             }
         });
     egui::CentralPanel::no_frame().show(ui, |ui| {
         let rect = ui.max_rect();
-        viewport::show(ui, app);
-        messages(ui, app, rect);
+        viewport::viewport_ui(ui, app);
+        messages_ui(ui, app, rect);
     });
     dialogs(&ctx, app);
-    if let Some(after) = app.update(&ctx) {
+    if let Some(after) = app.update(&ctx, now) {
         ctx.request_repaint_after(std::time::Duration::from_secs_f64(after.max(0.0)));
     }
 }
@@ -115,11 +116,11 @@ fn shortcuts(ctx: &egui::Context, app: &mut App) {
         .iter()
         .any(|s| ctx.input_mut(|i| i.consume_shortcut(s)))
     {
-        app.redo();
+        app.editor.redo();
     } else if ctx
         .input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Z)))
     {
-        app.undo();
+        app.editor.undo();
     }
     if ctx.input_mut(|i| {
         i.consume_shortcut(&KeyboardShortcut::new(
@@ -140,32 +141,32 @@ fn shortcuts(ctx: &egui::Context, app: &mut App) {
         app.new_sketch(true);
     }
     if ctx.input_mut(|i| i.consume_key(Modifiers::NONE, Key::Escape)) {
-        app.select(None);
-        app.alternatives = None;
+        app.editor.select(None);
+        app.editor.alternatives = None;
     }
 }
 
-fn top_bar(ui: &mut Ui, app: &mut App) {
+fn top_bar_ui(ui: &mut Ui, app: &mut App) {
     ui.add_space(4.0);
     ui.horizontal(|ui| {
-        if big_button(ui, "New", false).clicked() {
+        if big_button_ui(ui, "New", false).clicked() {
             app.new_sketch(true);
         }
-        if big_button(ui, "Open", false).clicked() {
+        if big_button_ui(ui, "Open", false).clicked() {
             app.file_dialog(FilePurpose::Open);
         }
-        if big_button(ui, "Save", false).clicked() {
+        if big_button_ui(ui, "Save", false).clicked() {
             app.save();
         }
-        if big_button(ui, "Save as", false).clicked() {
+        if big_button_ui(ui, "Save as", false).clicked() {
             app.file_dialog(FilePurpose::SaveAs);
         }
-        if big_button(ui, "Export PNG", false).clicked() {
+        if big_button_ui(ui, "Export PNG", false).clicked() {
             app.file_dialog(FilePurpose::Export);
         }
         ui.separator();
-        let undo = app.doc.undo_label().map(|l| format!("Undo {l}"));
-        let redo = app.doc.redo_label().map(|l| format!("Redo {l}"));
+        let undo = app.editor.doc().undo_label().map(|l| format!("Undo {l}"));
+        let redo = app.editor.doc().redo_label().map(|l| format!("Redo {l}"));
         if ui
             .add_enabled(
                 undo.is_some(),
@@ -174,7 +175,7 @@ fn top_bar(ui: &mut Ui, app: &mut App) {
             .on_hover_text(undo.unwrap_or_default())
             .clicked()
         {
-            app.undo();
+            app.editor.undo();
         }
         if ui
             .add_enabled(
@@ -184,17 +185,18 @@ fn top_bar(ui: &mut Ui, app: &mut App) {
             .on_hover_text(redo.unwrap_or_default())
             .clicked()
         {
-            app.redo();
+            app.editor.redo();
         }
         ui.separator();
         let name = app
-            .doc
+            .editor
+            .doc()
             .path()
             .and_then(|p| p.file_name())
             .map_or("Untitled sketch".to_string(), |n| {
                 n.to_string_lossy().into_owned()
             });
-        let mark = if app.doc.is_unsaved() {
+        let mark = if app.editor.doc().is_unsaved() {
             " (not saved)"
         } else {
             ""
@@ -204,7 +206,7 @@ fn top_bar(ui: &mut Ui, app: &mut App) {
     ui.add_space(4.0);
 }
 
-fn messages(ui: &mut Ui, app: &mut App, rect: egui::Rect) {
+fn messages_ui(ui: &mut Ui, app: &mut App, rect: egui::Rect) {
     if app.messages.is_empty() {
         return;
     }
@@ -223,7 +225,7 @@ fn messages(ui: &mut Ui, app: &mut App, rect: egui::Rect) {
                         } else {
                             text
                         });
-                        if m.error && big_button(ui, "Dismiss", false).clicked() {
+                        if m.error && big_button_ui(ui, "Dismiss", false).clicked() {
                             dismiss = Some(k);
                         }
                     });
@@ -262,10 +264,10 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
                     newest.document.scene().events.len()
                 ));
                 ui.horizontal(|ui| {
-                    if big_button(ui, "Recover", false).clicked() {
+                    if big_button_ui(ui, "Recover", false).clicked() {
                         choice = Some(true);
                     }
-                    if big_button(ui, "Discard it", false).clicked() {
+                    if big_button_ui(ui, "Discard it", false).clicked() {
                         choice = Some(false);
                     }
                 });
@@ -297,19 +299,19 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
                     AfterUnsaved::New => "Starting a new sketch: the current one has changes that are not saved to a file.",
                 });
                 ui.horizontal(|ui| {
-                    if big_button(ui, "Save", false).clicked() {
+                    if big_button_ui(ui, "Save", false).clicked() {
                         choice = Some(0);
                     }
-                    if big_button(ui, "Don't save", false).clicked() {
+                    if big_button_ui(ui, "Don't save", false).clicked() {
                         choice = Some(1);
                     }
-                    if big_button(ui, "Cancel", false).clicked() {
+                    if big_button_ui(ui, "Cancel", false).clicked() {
                         choice = Some(2);
                     }
                 });
             });
             match choice {
-                Some(0) => match app.doc.save() {
+                Some(0) => match app.editor.save() {
                     Ok(true) => finish_unsaved(app, after),
                     Ok(false) => {
                         app.file_dialog(FilePurpose::SaveAs);
@@ -337,7 +339,7 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
             let mut done = None;
             let mut cancel = false;
             modal("file", &mut |ui| {
-                file_dialog(ui, &mut d, &mut done, &mut cancel)
+                file_dialog_ui(ui, &mut d, &mut done, &mut cancel)
             });
             if cancel {
                 return;
@@ -357,7 +359,7 @@ fn finish_unsaved(app: &mut App, after: AfterUnsaved) {
     }
 }
 
-fn file_dialog(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel: &mut bool) {
+fn file_dialog_ui(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel: &mut bool) {
     ui.heading(match d.purpose {
         FilePurpose::Open => "Open a scene",
         FilePurpose::SaveAs => "Save the scene as",
@@ -368,7 +370,7 @@ fn file_dialog(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel: &
     egui::ScrollArea::vertical()
         .max_height(260.0)
         .show(ui, |ui| {
-            if big_button(ui, "Up one folder", false).clicked() {
+            if big_button_ui(ui, "Up one folder", false).clicked() {
                 enter = Some("..".to_string());
             }
             for (name, is_dir) in &d.entries {
@@ -377,7 +379,7 @@ fn file_dialog(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel: &
                 } else {
                     name.clone()
                 };
-                if big_button(ui, text, d.name == *name).clicked() {
+                if big_button_ui(ui, text, d.name == *name).clicked() {
                     if *is_dir {
                         enter = Some(name.clone());
                     } else {
@@ -424,10 +426,10 @@ fn file_dialog(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel: &
             FilePurpose::SaveAs => "Save file",
             FilePurpose::Export => "Export image",
         };
-        if big_button(ui, verb, false).clicked() && !d.name.trim().is_empty() {
+        if big_button_ui(ui, verb, false).clicked() && !d.name.trim().is_empty() {
             *done = Some(());
         }
-        if big_button(ui, "Cancel", false).clicked() {
+        if big_button_ui(ui, "Cancel", false).clicked() {
             *cancel = true;
         }
     });

@@ -1,19 +1,20 @@
 //! The side panels: the tool rail, the parameter strip, the layers panel and the view panel.
 
 use egui::{Color32, RichText, Ui, Vec2};
-use geosketch_core::event::SequenceTemplate;
+use geosketch_core::event::{AreaParams, Fault, Layer, RiverParams, Sequence, SequenceTemplate};
 use geosketch_core::fault::FaultSurface;
 use geosketch_core::{Event, EventKind, EventUid, MaterialId, Scene};
 use geosketch_input::{AreaMode, KindOverride, Tool};
 
 use crate::camera::Preset;
-use crate::state::{App, TimeMode};
+use crate::editor::TimeMode;
+use crate::shell::App;
 
 /// The smallest side of anything a finger must hit, points (Apple and Material guidelines).
 pub const TARGET_PT: f32 = 44.0;
 
 /// A button at least [`TARGET_PT`] high.
-pub fn big_button(
+pub fn big_button_ui(
     ui: &mut Ui,
     text: impl Into<egui::WidgetText>,
     selected: bool,
@@ -38,11 +39,11 @@ pub fn event_title(event: &Event) -> String {
 }
 
 /// The tool rail.
-pub fn tool_rail(ui: &mut Ui, app: &mut App) {
+pub fn tool_rail_ui(ui: &mut Ui, app: &mut App) {
     ui.vertical_centered_justified(|ui| {
         ui.spacing_mut().item_spacing.y = 6.0;
-        let tool = app.sketcher.context.tool;
-        let mode = app.sketcher.context.area_mode;
+        let tool = app.editor.sketcher.context.tool;
+        let mode = app.editor.sketcher.context.area_mode;
         let entries: [(&str, Tool, Option<AreaMode>); 8] = [
             ("Auto", Tool::Auto, None),
             ("Layer", Tool::Layer, None),
@@ -55,12 +56,12 @@ pub fn tool_rail(ui: &mut Ui, app: &mut App) {
         ];
         for (label, t, m) in entries {
             let selected = tool == t && m.is_none_or(|m| m == mode);
-            let r = big_button(ui, RichText::new(label).size(15.0), selected)
+            let r = big_button_ui(ui, RichText::new(label).size(15.0), selected)
                 .on_hover_text(tool_help(t, m));
             if r.clicked() {
-                app.set_tool(t);
+                app.editor.set_tool(t);
                 if let Some(m) = m {
-                    app.sketcher.set_area_mode(m);
+                    app.editor.sketcher.set_area_mode(m);
                 }
             }
         }
@@ -83,7 +84,7 @@ fn tool_help(tool: Tool, mode: Option<AreaMode>) -> &'static str {
 }
 
 /// A number in metres, as a wide slider.
-fn metres(
+fn metres_ui(
     ui: &mut Ui,
     label: &str,
     value: &mut f64,
@@ -99,7 +100,7 @@ fn metres(
     .labelled_by(name.id)
 }
 
-fn material_combo(
+fn material_combo_ui(
     ui: &mut Ui,
     label: &str,
     scene: &Scene,
@@ -128,12 +129,12 @@ fn material_combo(
 }
 
 /// The parameter strip: the selected event's parameters, else those of new events.
-pub fn parameter_strip(ui: &mut Ui, app: &mut App) {
+pub fn parameter_strip_ui(ui: &mut Ui, app: &mut App) {
     ui.horizontal_wrapped(|ui| {
         ui.spacing_mut().slider_width = 120.0;
-        if let Some(uid) = app.selected()
+        if let Some(uid) = app.editor.selected()
             && let Some(event) = app
-                .doc
+                .editor
                 .scene()
                 .events
                 .iter()
@@ -141,28 +142,31 @@ pub fn parameter_strip(ui: &mut Ui, app: &mut App) {
                 .cloned()
         {
             ui.label(RichText::new(event_title(&event)).strong());
-            selected_parameters(ui, app, &event);
-            if big_button(ui, "Delete event", false).clicked() {
-                app.delete(uid);
+            selected_parameters_ui(ui, app, &event);
+            if big_button_ui(ui, "Delete event", false).clicked() {
+                app.editor.delete(uid);
             }
-            if big_button(ui, "Done", false).clicked() {
-                app.select(None);
+            if big_button_ui(ui, "Done", false).clicked() {
+                app.editor.select(None);
             }
             return;
         }
-        let scene = app.doc.scene().clone();
-        let keys = app.sketcher.sequence_keys();
-        let waiting = app.sketcher.context.fault_profile.is_some();
-        let p = &mut app.sketcher.params;
-        match (app.sketcher.context.tool, app.sketcher.context.area_mode) {
+        let scene = app.editor.shared_scene();
+        let keys = app.editor.sketcher.sequence_keys();
+        let waiting = app.editor.sketcher.context.fault_profile.is_some();
+        let p = &mut app.editor.sketcher.params;
+        match (
+            app.editor.sketcher.context.tool,
+            app.editor.sketcher.context.area_mode,
+        ) {
             (Tool::Layer, _) => {
-                metres(ui, "Thickness", &mut p.layer_thickness_m, 1.0..=200.0);
-                material_combo(ui, "Material", &scene, &mut p.material, "next in turn");
+                metres_ui(ui, "Thickness", &mut p.layer_thickness_m, 1.0..=200.0);
+                material_combo_ui(ui, "Material", &scene, &mut p.material, "next in turn");
             }
             (Tool::River, _) => {
-                metres(ui, "Width", &mut p.river_width_m, 5.0..=400.0);
-                metres(ui, "Depth", &mut p.river_depth_m, 1.0..=100.0);
-                material_combo(ui, "Fill", &scene, &mut p.fill, "none (open channel)");
+                metres_ui(ui, "Width", &mut p.river_width_m, 5.0..=400.0);
+                metres_ui(ui, "Depth", &mut p.river_depth_m, 1.0..=100.0);
+                material_combo_ui(ui, "Fill", &scene, &mut p.fill, "none (open channel)");
             }
             (Tool::Area, mode) => {
                 let label = if mode == AreaMode::Deposit {
@@ -170,11 +174,11 @@ pub fn parameter_strip(ui: &mut Ui, app: &mut App) {
                 } else {
                     "Depth"
                 };
-                metres(ui, label, &mut p.area_height_m, 1.0..=200.0);
+                metres_ui(ui, label, &mut p.area_height_m, 1.0..=200.0);
                 if mode == AreaMode::Deposit {
-                    material_combo(ui, "Material", &scene, &mut p.material, "next in turn");
+                    material_combo_ui(ui, "Material", &scene, &mut p.material, "next in turn");
                 } else {
-                    material_combo(ui, "Fill", &scene, &mut p.fill, "none (open)");
+                    material_combo_ui(ui, "Fill", &scene, &mut p.fill, "none (open)");
                 }
             }
             (Tool::Sequence, _) => {
@@ -190,14 +194,14 @@ pub fn parameter_strip(ui: &mut Ui, app: &mut App) {
                         .text("steps between keys")
                         .clamping(egui::SliderClamping::Edits),
                 );
-                metres(ui, "Width", &mut p.river_width_m, 5.0..=400.0);
-                metres(ui, "Depth", &mut p.river_depth_m, 1.0..=100.0);
+                metres_ui(ui, "Width", &mut p.river_width_m, 5.0..=400.0);
+                metres_ui(ui, "Depth", &mut p.river_depth_m, 1.0..=100.0);
             }
             (Tool::Auto, _) => {
-                metres(ui, "Layer thickness", &mut p.layer_thickness_m, 1.0..=200.0);
-                metres(ui, "River width", &mut p.river_width_m, 5.0..=400.0);
-                metres(ui, "River depth", &mut p.river_depth_m, 1.0..=100.0);
-                metres(ui, "Area height", &mut p.area_height_m, 1.0..=200.0);
+                metres_ui(ui, "Layer thickness", &mut p.layer_thickness_m, 1.0..=200.0);
+                metres_ui(ui, "River width", &mut p.river_width_m, 5.0..=400.0);
+                metres_ui(ui, "River depth", &mut p.river_depth_m, 1.0..=100.0);
+                metres_ui(ui, "Area height", &mut p.area_height_m, 1.0..=200.0);
             }
             (Tool::Fault, _) => {
                 ui.label(
@@ -227,331 +231,375 @@ pub fn parameter_strip(ui: &mut Ui, app: &mut App) {
     });
 }
 
-fn selected_parameters(ui: &mut Ui, app: &mut App, event: &Event) {
-    let uid = event.uid;
-    let scene = app.doc.scene().clone();
+fn selected_parameters_ui(ui: &mut Ui, app: &mut App, event: &Event) {
+    let scene = app.editor.shared_scene();
     let mut kind = event.kind.clone();
-    let mut label = None;
-    match &mut kind {
-        EventKind::Layer(l) => {
-            if metres(ui, "Thickness", &mut l.thickness_m, 0.5..=200.0).changed() {
-                label = Some("thickness");
-            }
-            let mut m = Some(l.material);
-            if material_combo(ui, "Material", &scene, &mut m, "first") {
-                l.material = m.unwrap_or(MaterialId(0));
-                label = Some("material");
-            }
-        }
-        EventKind::River(r) => {
-            if metres(ui, "Width", &mut r.params.width_m, 1.0..=400.0).changed() {
-                label = Some("width");
-            }
-            if metres(ui, "Depth", &mut r.params.depth_m, 0.5..=100.0).changed() {
-                label = Some("depth");
-            }
-            if material_combo(ui, "Fill", &scene, &mut r.params.fill, "none") {
-                label = Some("fill");
-            }
-        }
-        EventKind::Area(a) => {
-            let mut h = a.params.height_m;
-            if ui
-                .add(
-                    egui::Slider::new(&mut h, -200.0..=200.0)
-                        .clamping(egui::SliderClamping::Edits)
-                        .text("height (below 0 erodes)")
-                        .suffix(" m")
-                        .max_decimals(1),
-                )
-                .changed()
-                && h != 0.0
-            {
-                a.params.height_m = h;
-                label = Some("height");
-            }
-            let what = if a.params.height_m >= 0.0 {
-                "Material"
-            } else {
-                "Fill"
-            };
-            let target = if a.params.height_m >= 0.0 {
-                &mut a.params.material
-            } else {
-                &mut a.params.fill
-            };
-            if material_combo(ui, what, &scene, target, "none") {
-                label = Some("material");
-            }
-        }
-        EventKind::Sequence(s) => {
-            if ui
-                .add(
-                    egui::Slider::new(&mut s.steps, 0..=20)
-                        .text("steps between keys")
-                        .clamping(egui::SliderClamping::Edits),
-                )
-                .changed()
-            {
-                label = Some("steps");
-            }
-            if let SequenceTemplate::River(p) = &mut s.template {
-                if metres(ui, "Width", &mut p.width_m, 1.0..=400.0).changed() {
-                    label = Some("width");
-                }
-                if metres(ui, "Depth", &mut p.depth_m, 0.5..=100.0).changed() {
-                    label = Some("depth");
-                }
-            }
-        }
+    let label = match &mut kind {
+        EventKind::Layer(l) => layer_parameters_ui(ui, &scene, l),
+        EventKind::River(r) => river_parameters_ui(ui, &mut r.params, Some(&scene)),
+        EventKind::Area(a) => area_parameters_ui(ui, &scene, &mut a.params),
+        EventKind::Sequence(s) => sequence_parameters_ui(ui, s),
         EventKind::Sea(s) => {
             let top = scene.grid.size_m[2];
-            if metres(ui, "Sea level", &mut s.level_m, 0.0..=top).changed() {
-                label = Some("sea level");
-            }
-        }
-        EventKind::Fault(f) => {
-            // One slider for the slip along its direction (down the dip when there is none):
-            // positive is the sketched sense, negative the opposite; dragging it plays the
-            // fault.
-            let length = f.slip_m[0].hypot(f.slip_m[1]);
-            let dir = if length > 1e-9 {
-                [f.slip_m[0] / length, f.slip_m[1] / length]
-            } else {
-                FaultSurface::new(f).dip_direction()
-            };
-            let reach = 0.3 * scene.grid.size_m[0].max(scene.grid.size_m[1]);
-            let mut amount = length;
-            let name = ui.label("Slip");
-            if ui
-                .add(
-                    egui::Slider::new(&mut amount, -reach..=reach)
-                        .suffix(" m")
-                        .max_decimals(1)
-                        .clamping(egui::SliderClamping::Edits),
-                )
-                .labelled_by(name.id)
+            metres_ui(ui, "Sea level", &mut s.level_m, 0.0..=top)
                 .changed()
-            {
-                f.slip_m = [dir[0] * amount, dir[1] * amount];
-                label = Some("slip");
-            }
-            if ui.checkbox(&mut f.taper, "Dies out at the ends").changed() {
-                label = Some("taper");
-            }
-            let sum = FaultSurface::new(f).summary();
-            ui.label(format!(
-                "{}, dip {:.0} deg, throw {:+.1} m, heave {:.1} m",
-                sum.kind.name(),
-                sum.dip_deg,
-                sum.throw_m,
-                sum.heave_m
-            ));
+                .then_some("sea level")
         }
-    }
+        EventKind::Fault(f) => fault_parameters_ui(ui, &scene, f),
+    };
     if let Some(label) = label {
         let label = format!("{label} of {}", event_title(event));
-        app.edit_event(uid, &label, |k| *k = kind);
+        app.editor.edit_event(event.uid, &label, |k| *k = kind);
     }
     ui.label(RichText::new("Draw over part of its curve to redraw that part.").weak());
 }
 
+/// A constant layer's thickness and material; returns what changed, if anything.
+fn layer_parameters_ui(ui: &mut Ui, scene: &Scene, l: &mut Layer) -> Option<&'static str> {
+    let mut label = None;
+    if metres_ui(ui, "Thickness", &mut l.thickness_m, 0.5..=200.0).changed() {
+        label = Some("thickness");
+    }
+    let mut m = Some(l.material);
+    if material_combo_ui(ui, "Material", scene, &mut m, "first") {
+        l.material = m.unwrap_or(MaterialId(0));
+        label = Some("material");
+    }
+    label
+}
+
+/// A river's width and depth, and (given the scene's materials) its fill.
+fn river_parameters_ui(
+    ui: &mut Ui,
+    p: &mut RiverParams,
+    fill_from: Option<&Scene>,
+) -> Option<&'static str> {
+    let mut label = None;
+    if metres_ui(ui, "Width", &mut p.width_m, 1.0..=400.0).changed() {
+        label = Some("width");
+    }
+    if metres_ui(ui, "Depth", &mut p.depth_m, 0.5..=100.0).changed() {
+        label = Some("depth");
+    }
+    if let Some(scene) = fill_from
+        && material_combo_ui(ui, "Fill", scene, &mut p.fill, "none")
+    {
+        label = Some("fill");
+    }
+    label
+}
+
+/// An area's height (below 0 it erodes) and its material or fill.
+fn area_parameters_ui(ui: &mut Ui, scene: &Scene, p: &mut AreaParams) -> Option<&'static str> {
+    let mut label = None;
+    let mut h = p.height_m;
+    if ui
+        .add(
+            egui::Slider::new(&mut h, -200.0..=200.0)
+                .clamping(egui::SliderClamping::Edits)
+                .text("height (below 0 erodes)")
+                .suffix(" m")
+                .max_decimals(1),
+        )
+        .changed()
+        && h != 0.0
+    {
+        p.height_m = h;
+        label = Some("height");
+    }
+    let (what, target) = if p.height_m >= 0.0 {
+        ("Material", &mut p.material)
+    } else {
+        ("Fill", &mut p.fill)
+    };
+    if material_combo_ui(ui, what, scene, target, "none") {
+        label = Some("material");
+    }
+    label
+}
+
+/// A sequence's steps between keys, and a river sequence's width and depth.
+fn sequence_parameters_ui(ui: &mut Ui, s: &mut Sequence) -> Option<&'static str> {
+    let mut label = ui
+        .add(
+            egui::Slider::new(&mut s.steps, 0..=20)
+                .text("steps between keys")
+                .clamping(egui::SliderClamping::Edits),
+        )
+        .changed()
+        .then_some("steps");
+    if let SequenceTemplate::River(p) = &mut s.template
+        && let Some(l) = river_parameters_ui(ui, p, None)
+    {
+        label = Some(l);
+    }
+    label
+}
+
+/// A fault's slip, on one slider along its direction (down the dip when there is none):
+/// positive is the sketched sense, negative the opposite; dragging it plays the fault.
+fn fault_parameters_ui(ui: &mut Ui, scene: &Scene, f: &mut Fault) -> Option<&'static str> {
+    let mut label = None;
+    let length = f.slip_m[0].hypot(f.slip_m[1]);
+    let dir = if length > 1e-9 {
+        [f.slip_m[0] / length, f.slip_m[1] / length]
+    } else {
+        FaultSurface::new(f).dip_direction()
+    };
+    let reach = 0.3 * scene.grid.size_m[0].max(scene.grid.size_m[1]);
+    let mut amount = length;
+    let name = ui.label("Slip");
+    if ui
+        .add(
+            egui::Slider::new(&mut amount, -reach..=reach)
+                .suffix(" m")
+                .max_decimals(1)
+                .clamping(egui::SliderClamping::Edits),
+        )
+        .labelled_by(name.id)
+        .changed()
+    {
+        f.slip_m = [dir[0] * amount, dir[1] * amount];
+        label = Some("slip");
+    }
+    if ui.checkbox(&mut f.taper, "Dies out at the ends").changed() {
+        label = Some("taper");
+    }
+    let sum = FaultSurface::new(f).summary();
+    ui.label(format!(
+        "{}, dip {:.0} deg, throw {:+.1} m, heave {:.1} m",
+        sum.kind.name(),
+        sum.dip_deg,
+        sum.throw_m,
+        sum.heave_m
+    ));
+    label
+}
+
 /// The layers panel: every event, youngest at the top.
-pub fn layers_panel(ui: &mut Ui, app: &mut App) {
-    let scene = app.doc.scene().clone();
+pub fn layers_panel_ui(ui: &mut Ui, app: &mut App) {
+    let scene = app.editor.shared_scene();
     let n = scene.events.len();
     ui.label(RichText::new("Youngest at the top; drag a row to change the order in time.").weak());
     if n == 0 {
         ui.label("No events yet: tap the block to lay a layer.");
         return;
     }
-    let mut moved: Option<(usize, usize)> = None;
-    let mut renamed = false;
-    let mut renaming = ui.data(|d| d.get_temp::<(EventUid, String)>(egui::Id::unique("renaming")));
+    let renaming_id = egui::Id::unique("renaming");
+    let mut rows = Rows {
+        moved: None,
+        renaming: ui.data(|d| d.get_temp::<(EventUid, String)>(renaming_id)),
+        renamed: false,
+    };
     egui::ScrollArea::vertical()
         .auto_shrink([false, false])
         .show(ui, |ui| {
             for index in (0..n).rev() {
-                let event = &scene.events[index];
-                let uid = event.uid;
-                let selected = app.selected() == Some(uid);
+                let selected = app.editor.selected() == Some(scene.events[index].uid);
                 let frame = egui::Frame::group(ui.style()).fill(if selected {
                     ui.visuals().selection.bg_fill.gamma_multiply(0.35)
                 } else {
                     ui.visuals().faint_bg_color
                 });
-                let (row, dropped) = ui.dnd_drop_zone::<usize, _>(frame, |ui| {
+                let (_, dropped) = ui.dnd_drop_zone::<usize, _>(frame, |ui| {
                     ui.set_width(ui.available_width());
-                    ui.horizontal(|ui| {
-                        let material = event
-                            .kind
-                            .material_shown()
-                            .and_then(|m| scene.materials.get(m.0 as usize));
-                        let swatch = material
-                            .map_or(Color32::from_rgb(0x3d, 0x7f, 0xd9), |m| color32(m.color));
-                        let detail = match material {
-                            Some(m) => match &m.group {
-                                Some(g) => {
-                                    format!("{} · {} · group {g}", m.name, m.lithology.name())
-                                }
-                                None => format!("{} · {}", m.name, m.lithology.name()),
-                            },
-                            None => match &event.kind {
-                                EventKind::River(_) => "river · open channel".to_string(),
-                                EventKind::Sea(s) => format!("sea level at {:.0} m", s.level_m),
-                                EventKind::Fault(f) => {
-                                    let sum = FaultSurface::new(f).summary();
-                                    format!(
-                                        "dip {:.0} deg · throw {:+.0} m",
-                                        sum.dip_deg, sum.throw_m
-                                    )
-                                }
-                                other => format!("{} · open", other.description()),
-                            },
-                        };
-                        // The title selects when tapped and carries the row when dragged.
-                        let (r, painter) =
-                            ui.allocate_painter(Vec2::new(22.0, TARGET_PT), egui::Sense::hover());
-                        painter.rect_filled(r.rect.shrink2(Vec2::new(2.0, 6.0)), 3.0, swatch);
-                        let width = (ui.available_width() - 70.0).max(80.0);
-                        let (rect, title) = ui.allocate_exact_size(
-                            Vec2::new(width, TARGET_PT),
-                            egui::Sense::click_and_drag(),
-                        );
-                        let name = event_title(event);
-                        title.widget_info(|| {
-                            egui::WidgetInfo::labeled(egui::Role::Button, true, &name)
-                        });
-                        if title.drag_started() {
-                            title.dnd_set_drag_payload(index);
-                        }
-                        let painter = ui.painter();
-                        let color = ui.visuals().text_color();
-                        painter.text(
-                            rect.left_top() + Vec2::new(4.0, 4.0),
-                            egui::Align2::LEFT_TOP,
-                            &name,
-                            egui::FontId::proportional(15.0),
-                            color,
-                        );
-                        painter.text(
-                            rect.left_bottom() + Vec2::new(4.0, -4.0),
-                            egui::Align2::LEFT_BOTTOM,
-                            &detail,
-                            egui::FontId::proportional(12.0),
-                            ui.visuals().weak_text_color(),
-                        );
-                        if title.clicked() {
-                            app.select(if selected { None } else { Some(uid) });
-                        }
-                        let mut visible = app.doc.view.visible(uid);
-                        if big_button(ui, if visible { "Hide" } else { "Show" }, !visible).clicked()
-                        {
-                            visible = !visible;
-                            app.doc.view.set_visible(uid, visible);
-                            app.doc.view_changed();
-                        }
-                    });
-                    if selected {
-                        ui.horizontal_wrapped(|ui| {
-                            if big_button(ui, "Earlier", false).clicked() && index > 0 {
-                                moved = Some((index, index - 1));
-                            }
-                            if big_button(ui, "Later", false).clicked() && index + 1 < n {
-                                moved = Some((index, index + 1));
-                            }
-                            if big_button(ui, "Rename", false).clicked() {
-                                renaming = Some((uid, event.name.clone().unwrap_or_default()));
-                            }
-                            if big_button(ui, "Delete", false).clicked() {
-                                app.delete(uid);
-                            }
-                        });
-                    }
-                    if let Some((r_uid, text)) = &mut renaming
-                        && *r_uid == uid
-                    {
-                        ui.horizontal(|ui| {
-                            let edit = ui.add(
-                                egui::TextEdit::singleline(text)
-                                    .hint_text("name")
-                                    .desired_width(160.0),
-                            );
-                            let enter =
-                                edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-                            if big_button(ui, "OK", false).clicked() || enter {
-                                app.rename(uid, text);
-                                renamed = true;
-                            }
-                        });
-                    }
-                    if selected && event.kind.material_shown().is_some() {
-                        ui.horizontal(|ui| {
-                            let material_opacity = event
-                                .kind
-                                .material_shown()
-                                .and_then(|m| scene.materials.get(m.0 as usize))
-                                .map_or(1.0, |m| m.opacity);
-                            let mut o = app.doc.view.opacity(uid).unwrap_or(material_opacity);
-                            if ui
-                                .add(
-                                    egui::Slider::new(&mut o, 0.0..=1.0)
-                                        .text("opacity")
-                                        .fixed_decimals(2)
-                                        .clamping(egui::SliderClamping::Edits),
-                                )
-                                .changed()
-                            {
-                                app.doc.view.set_opacity(uid, o);
-                                app.doc.view_changed();
-                            }
-                        });
-                        if let Some(m) = event.kind.material_shown() {
-                            ui.horizontal(|ui| {
-                                ui.label("Group");
-                                let mut g = scene.materials[m.0 as usize]
-                                    .group
-                                    .clone()
-                                    .unwrap_or_default();
-                                let edit = ui.add(
-                                    egui::TextEdit::singleline(&mut g)
-                                        .hint_text("none: lines between layers")
-                                        .desired_width(160.0),
-                                );
-                                if edit.lost_focus() {
-                                    let mut s = app.doc.scene().clone();
-                                    let g = g.trim();
-                                    s.materials[m.0 as usize].group =
-                                        (!g.is_empty()).then(|| g.to_string());
-                                    app.change("group", s);
-                                }
-                            });
-                        }
-                    }
+                    layer_row_ui(ui, app, &scene, index, &mut rows);
                 });
                 if let Some(from) = dropped {
-                    moved = Some((*from, index));
+                    rows.moved = Some((*from, index));
                 }
-                let _ = row;
             }
         });
-    if renamed {
-        renaming = None;
+    if rows.renamed {
+        rows.renaming = None;
     }
-    ui.data_mut(|d| match renaming {
+    ui.data_mut(|d| match rows.renaming {
         Some(r) => {
-            d.insert_temp(egui::Id::unique("renaming"), r);
+            d.insert_temp(renaming_id, r);
         }
-        None => d.remove::<(EventUid, String)>(egui::Id::unique("renaming")),
+        None => d.remove::<(EventUid, String)>(renaming_id),
     });
-    if let Some((from, to)) = moved {
-        app.reorder(from, to);
+    if let Some((from, to)) = rows.moved {
+        app.editor.reorder(from, to);
     }
 }
 
+/// What the rows of the layers panel decided this frame.
+struct Rows {
+    /// An event to move in time order: from, to.
+    moved: Option<(usize, usize)>,
+    /// The event being renamed, with the name typed so far.
+    renaming: Option<(EventUid, String)>,
+    /// The renaming was confirmed.
+    renamed: bool,
+}
+
+/// One row: the title line, and for the selected event its actions and how it looks.
+fn layer_row_ui(ui: &mut Ui, app: &mut App, scene: &Scene, index: usize, rows: &mut Rows) {
+    let event = &scene.events[index];
+    let uid = event.uid;
+    let selected = app.editor.selected() == Some(uid);
+    title_line_ui(ui, app, scene, index);
+    if selected {
+        row_actions_ui(ui, app, scene, index, rows);
+    }
+    if let Some((r_uid, text)) = &mut rows.renaming
+        && *r_uid == uid
+    {
+        ui.horizontal(|ui| {
+            let edit = ui.add(
+                egui::TextEdit::singleline(text)
+                    .hint_text("name")
+                    .desired_width(160.0),
+            );
+            let enter = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            if big_button_ui(ui, "OK", false).clicked() || enter {
+                app.editor.rename(uid, text);
+                rows.renamed = true;
+            }
+        });
+    }
+    if selected && let Some(m) = event.kind.material_shown() {
+        layer_look_ui(ui, app, scene, uid, m);
+    }
+}
+
+/// The row's title line: the material's swatch, the title (tap: select; drag: move in time)
+/// with what the event is made of, and the show or hide button.
+fn title_line_ui(ui: &mut Ui, app: &mut App, scene: &Scene, index: usize) {
+    let event = &scene.events[index];
+    let uid = event.uid;
+    let selected = app.editor.selected() == Some(uid);
+    ui.horizontal(|ui| {
+        let material = event
+            .kind
+            .material_shown()
+            .and_then(|m| scene.materials.get(m.0 as usize));
+        let swatch = material.map_or(Color32::from_rgb(0x3d, 0x7f, 0xd9), |m| color32(m.color));
+        let (r, painter) = ui.allocate_painter(Vec2::new(22.0, TARGET_PT), egui::Sense::hover());
+        painter.rect_filled(r.rect.shrink2(Vec2::new(2.0, 6.0)), 3.0, swatch);
+        let width = (ui.available_width() - 70.0).max(80.0);
+        let (rect, title) =
+            ui.allocate_exact_size(Vec2::new(width, TARGET_PT), egui::Sense::click_and_drag());
+        let name = event_title(event);
+        title.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Button, true, &name));
+        if title.drag_started() {
+            title.dnd_set_drag_payload(index);
+        }
+        let painter = ui.painter();
+        painter.text(
+            rect.left_top() + Vec2::new(4.0, 4.0),
+            egui::Align2::LEFT_TOP,
+            &name,
+            egui::FontId::proportional(15.0),
+            ui.visuals().text_color(),
+        );
+        painter.text(
+            rect.left_bottom() + Vec2::new(4.0, -4.0),
+            egui::Align2::LEFT_BOTTOM,
+            event_detail(scene, event),
+            egui::FontId::proportional(12.0),
+            ui.visuals().weak_text_color(),
+        );
+        if title.clicked() {
+            app.editor.select(if selected { None } else { Some(uid) });
+        }
+        let mut visible = app.editor.doc().layer_view().visible(uid);
+        if big_button_ui(ui, if visible { "Hide" } else { "Show" }, !visible).clicked() {
+            visible = !visible;
+            app.editor.edit_layer_view(|v| v.set_visible(uid, visible));
+        }
+    });
+}
+
+/// The second line of a row: what the event's layer is made of, or what the event is.
+fn event_detail(scene: &Scene, event: &Event) -> String {
+    let material = event
+        .kind
+        .material_shown()
+        .and_then(|m| scene.materials.get(m.0 as usize));
+    match material {
+        Some(m) => match &m.group {
+            Some(g) => format!("{} · {} · group {g}", m.name, m.lithology.name()),
+            None => format!("{} · {}", m.name, m.lithology.name()),
+        },
+        None => match &event.kind {
+            EventKind::River(_) => "river · open channel".to_string(),
+            EventKind::Sea(s) => format!("sea level at {:.0} m", s.level_m),
+            EventKind::Fault(f) => {
+                let sum = FaultSurface::new(f).summary();
+                format!("dip {:.0} deg · throw {:+.0} m", sum.dip_deg, sum.throw_m)
+            }
+            other => format!("{} · open", other.description()),
+        },
+    }
+}
+
+/// The selected row's actions: earlier, later, rename, delete.
+fn row_actions_ui(ui: &mut Ui, app: &mut App, scene: &Scene, index: usize, rows: &mut Rows) {
+    let event = &scene.events[index];
+    let n = scene.events.len();
+    ui.horizontal_wrapped(|ui| {
+        if big_button_ui(ui, "Earlier", false).clicked() && index > 0 {
+            rows.moved = Some((index, index - 1));
+        }
+        if big_button_ui(ui, "Later", false).clicked() && index + 1 < n {
+            rows.moved = Some((index, index + 1));
+        }
+        if big_button_ui(ui, "Rename", false).clicked() {
+            rows.renaming = Some((event.uid, event.name.clone().unwrap_or_default()));
+        }
+        if big_button_ui(ui, "Delete", false).clicked() {
+            app.editor.delete(event.uid);
+        }
+    });
+}
+
+/// How the selected event's layer looks: its opacity in this view, and the group of its
+/// material (no separator lines inside a group).
+fn layer_look_ui(ui: &mut Ui, app: &mut App, scene: &Scene, uid: EventUid, m: MaterialId) {
+    let Some(material) = scene.materials.get(m.0 as usize) else {
+        return;
+    };
+    ui.horizontal(|ui| {
+        let mut o = app
+            .editor
+            .doc()
+            .layer_view()
+            .opacity(uid)
+            .unwrap_or(material.opacity);
+        if ui
+            .add(
+                egui::Slider::new(&mut o, 0.0..=1.0)
+                    .text("opacity")
+                    .fixed_decimals(2)
+                    .clamping(egui::SliderClamping::Edits),
+            )
+            .changed()
+        {
+            app.editor.edit_layer_view(|v| v.set_opacity(uid, o));
+        }
+    });
+    ui.horizontal(|ui| {
+        ui.label("Group");
+        let mut g = material.group.clone().unwrap_or_default();
+        let edit = ui.add(
+            egui::TextEdit::singleline(&mut g)
+                .hint_text("none: lines between layers")
+                .desired_width(160.0),
+        );
+        if edit.lost_focus() {
+            let g = g.trim();
+            app.editor.edit_scene("group", |s| {
+                s.materials[m.0 as usize].group = (!g.is_empty()).then(|| g.to_string());
+            });
+        }
+    });
+}
+
 /// The view panel: camera presets, cuts, exploded, staircase, time, presentation.
-pub fn view_panel(ui: &mut Ui, app: &mut App) {
-    let [lx, ly, lz] = app.doc.scene().grid.size_m;
+pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
+    let [lx, ly, lz] = app.editor.scene().grid.size_m;
     ui.heading("Camera");
     ui.horizontal_wrapped(|ui| {
         for (name, preset) in [
@@ -560,18 +608,18 @@ pub fn view_panel(ui: &mut Ui, app: &mut App) {
             ("South", Preset::South),
             ("East", Preset::East),
         ] {
-            if big_button(ui, name, false).clicked() {
-                app.set_preset(preset);
+            if big_button_ui(ui, name, false).clicked() {
+                app.editor.set_preset(preset);
             }
         }
     });
     ui.separator();
     ui.heading("Cuts");
-    let mut cut_x = app.view.cut_x.is_some();
+    let mut cut_x = app.editor.view.cut_x.is_some();
     if ui.checkbox(&mut cut_x, "Cut away the east").changed() {
-        app.view.cut_x = cut_x.then_some(lx * 0.6);
+        app.editor.view.cut_x = cut_x.then_some(lx * 0.6);
     }
-    if let Some(x) = &mut app.view.cut_x {
+    if let Some(x) = &mut app.editor.view.cut_x {
         ui.add(
             egui::Slider::new(x, 0.0..=lx)
                 .text("x")
@@ -579,11 +627,11 @@ pub fn view_panel(ui: &mut Ui, app: &mut App) {
                 .max_decimals(0),
         );
     }
-    let mut cut_y = app.view.cut_y.is_some();
+    let mut cut_y = app.editor.view.cut_y.is_some();
     if ui.checkbox(&mut cut_y, "Cut away the south").changed() {
-        app.view.cut_y = cut_y.then_some(ly * 0.4);
+        app.editor.view.cut_y = cut_y.then_some(ly * 0.4);
     }
-    if let Some(y) = &mut app.view.cut_y {
+    if let Some(y) = &mut app.editor.view.cut_y {
         ui.add(
             egui::Slider::new(y, 0.0..=ly)
                 .text("y")
@@ -595,51 +643,62 @@ pub fn view_panel(ui: &mut Ui, app: &mut App) {
     ui.separator();
     ui.heading("Exploded and staircase");
     ui.add(
-        egui::Slider::new(&mut app.view.exploded_gap_m, 0.0..=(lz / 3.0).max(10.0))
-            .text("gap")
-            .suffix(" m")
-            .max_decimals(0),
+        egui::Slider::new(
+            &mut app.editor.view.exploded_gap_m,
+            0.0..=(lz / 3.0).max(10.0),
+        )
+        .text("gap")
+        .suffix(" m")
+        .max_decimals(0),
     );
-    ui.checkbox(&mut app.view.staircase, "Staircase");
+    ui.checkbox(&mut app.editor.view.staircase, "Staircase");
     ui.separator();
     ui.heading("Time");
-    let n = app.doc.scene().events.len();
-    let mut t = app.view.time.unwrap_or(n);
+    let n = app.editor.scene().events.len();
+    let mut t = app.editor.view.time.unwrap_or(n);
     let slider = ui.add(egui::Slider::new(&mut t, 0..=n).text("events"));
     if slider.changed() {
-        app.view.time = (t < n).then_some(t);
-        app.view.playing = None;
+        app.editor.view.time = (t < n).then_some(t);
+        app.editor.view.playing = None;
     }
     ui.horizontal(|ui| {
-        let playing = app.view.playing.is_some();
-        if big_button(ui, if playing { "Pause" } else { "Play" }, playing).clicked() {
+        let playing = app.editor.view.playing.is_some();
+        if big_button_ui(ui, if playing { "Pause" } else { "Play" }, playing).clicked() {
             if playing {
-                app.view.playing = None;
+                app.editor.view.playing = None;
             } else {
-                if app.view.time.is_none_or(|t| t >= n) {
-                    app.view.time = Some(0);
+                if app.editor.view.time.is_none_or(|t| t >= n) {
+                    app.editor.view.time = Some(0);
                 }
-                app.view.playing = Some(app.now);
+                app.editor.view.playing = Some(app.editor.now);
             }
         }
-        if big_button(ui, "Final layers", app.view.time_mode == TimeMode::Final)
-            .on_hover_text("The layers of the first events as they are at the end")
-            .clicked()
+        if big_button_ui(
+            ui,
+            "Final layers",
+            app.editor.view.time_mode == TimeMode::Final,
+        )
+        .on_hover_text("The layers of the first events as they are at the end")
+        .clicked()
         {
-            app.view.time_mode = TimeMode::Final;
+            app.editor.view.time_mode = TimeMode::Final;
         }
-        if big_button(ui, "True state", app.view.time_mode == TimeMode::State)
-            .on_hover_text("The model as it was right after the event")
-            .clicked()
+        if big_button_ui(
+            ui,
+            "True state",
+            app.editor.view.time_mode == TimeMode::State,
+        )
+        .on_hover_text("The model as it was right after the event")
+        .clicked()
         {
-            app.view.time_mode = TimeMode::State;
+            app.editor.view.time_mode = TimeMode::State;
         }
     });
     ui.separator();
     ui.heading("Presentation");
     ui.horizontal_wrapped(|ui| {
         for (name, scale) in [("100%", 1.0), ("150%", 1.5), ("200%", 2.0)] {
-            if big_button(ui, name, (app.ui_scale - scale).abs() < 0.01).clicked() {
+            if big_button_ui(ui, name, (app.ui_scale - scale).abs() < 0.01).clicked() {
                 app.ui_scale = scale;
             }
         }
@@ -651,12 +710,12 @@ pub fn view_panel(ui: &mut Ui, app: &mut App) {
             ("Pen", KindOverride::TouchIsPen),
             ("Finger", KindOverride::TouchIsFinger),
         ] {
-            if big_button(ui, name, app.kind_override == choice).clicked() {
+            if big_button_ui(ui, name, app.kind_override == choice).clicked() {
                 app.kind_override = choice;
             }
         }
     });
-    if let Some(adapter) = &app.adapter {
+    if let Some(adapter) = &app.frames.adapter() {
         ui.label(RichText::new(format!("Drawn on {adapter}")).small().weak());
     }
 }

@@ -4,8 +4,8 @@
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Ui, Vec2};
 use geosketch_input::{KindOverride, Phase, PointerKind, RouterEvent, Sample};
 
-use crate::state::App;
-use crate::ui::panels::big_button;
+use crate::shell::App;
+use crate::ui::panels::big_button_ui;
 
 /// The mouse's pointer id (touch ids are offset past it).
 const MOUSE: u64 = 0;
@@ -50,17 +50,17 @@ fn touch_kind(app: &App, id: u64) -> PointerKind {
 }
 
 /// Draws the view and feeds it its input.
-pub fn show(ui: &mut Ui, app: &mut App) {
+pub fn viewport_ui(ui: &mut Ui, app: &mut App) {
     let (rect, _response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
-    app.viewport_pt = [
+    app.editor.viewport_pt = [
         f64::from(rect.width()).max(1.0),
         f64::from(rect.height()).max(1.0),
     ];
     app.view_rect = Some(rect);
-    app.pixels_per_point = ui.ctx().pixels_per_point();
+    app.frames.pixels_per_point = ui.ctx().pixels_per_point();
     let painter = ui.painter_at(rect);
     painter.rect_filled(rect, 0.0, Color32::from_rgb(0xee, 0xf0, 0xf3));
-    match &app.shown {
+    match &app.frames.shown() {
         Some(shown) => {
             painter.image(
                 shown.texture.id(),
@@ -70,7 +70,7 @@ pub fn show(ui: &mut Ui, app: &mut App) {
             );
         }
         None => {
-            let text = if app.adapter.is_none() {
+            let text = if app.frames.adapter().is_none() {
                 "No GPU adapter was found, so the 3D view cannot be drawn.\nInstall a Vulkan, Metal or DirectX 12 driver (Mesa's software Vulkan will do)."
             } else {
                 "Drawing the block..."
@@ -86,20 +86,20 @@ pub fn show(ui: &mut Ui, app: &mut App) {
     }
     let id = ui.scope_id().with("view-input");
     let mut input: Input = ui.data(|d| d.get_temp(id)).unwrap_or_default();
-    let handles = cut_handles(ui, app, rect, &mut input);
-    feed(ui, app, rect, &handles, &mut input);
+    let handles = cut_handles_ui(ui, app, rect, &mut input);
+    feed_ui(ui, app, rect, &handles, &mut input);
     ui.data_mut(|d| d.insert_temp(id, input));
     draw_ink(&painter, app, rect);
-    alternatives(ui, app, rect);
+    alternatives_ui(ui, app, rect);
     selection_note(&painter, app, rect);
 }
 
 fn selection_note(painter: &egui::Painter, app: &App, rect: Rect) {
-    if app.interacting() {
+    if app.editor.interacting() {
         return;
     }
-    if let Some(uid) = app.selected()
-        && let Some(e) = app.doc.scene().events.iter().find(|e| e.uid == uid)
+    if let Some(uid) = app.editor.selected()
+        && let Some(e) = app.editor.scene().events.iter().find(|e| e.uid == uid)
     {
         painter.text(
             rect.left_top() + Vec2::new(12.0, 10.0),
@@ -113,10 +113,10 @@ fn selection_note(painter: &egui::Painter, app: &App, rect: Rect) {
 
 /// Where the cut handles are on the screen: on the top edge of each cutting plane.
 fn handle_positions(app: &App, rect: Rect) -> Vec<(Handle, Pos2, Vec2)> {
-    let Some(shown) = &app.shown else {
+    let Some(shown) = &app.frames.shown() else {
         return Vec::new();
     };
-    let [lx, ly, lz] = app.doc.scene().grid.size_m;
+    let [lx, ly, lz] = app.editor.scene().grid.size_m;
     let top = lz * 0.5;
     let to_screen = |p: [f64; 3]| -> Option<Pos2> {
         let f = shown.project(p)?;
@@ -126,14 +126,14 @@ fn handle_positions(app: &App, rect: Rect) -> Vec<(Handle, Pos2, Vec2)> {
         ))
     };
     let mut out = Vec::new();
-    if let Some(x) = app.view.cut_x {
-        let y = app.view.cut_y.map_or(ly * 0.5, |y| (y + ly) * 0.5);
+    if let Some(x) = app.editor.view.cut_x {
+        let y = app.editor.view.cut_y.map_or(ly * 0.5, |y| (y + ly) * 0.5);
         if let (Some(a), Some(b)) = (to_screen([x, y, top]), to_screen([x + lx * 0.01, y, top])) {
             out.push((Handle::X, a, (b - a) / (lx as f32 * 0.01)));
         }
     }
-    if let Some(y) = app.view.cut_y {
-        let x = app.view.cut_x.map_or(lx * 0.5, |x| x * 0.5);
+    if let Some(y) = app.editor.view.cut_y {
+        let x = app.editor.view.cut_x.map_or(lx * 0.5, |x| x * 0.5);
         if let (Some(a), Some(b)) = (to_screen([x, y, top]), to_screen([x, y + ly * 0.01, top])) {
             out.push((Handle::Y, a, (b - a) / (ly as f32 * 0.01)));
         }
@@ -142,9 +142,9 @@ fn handle_positions(app: &App, rect: Rect) -> Vec<(Handle, Pos2, Vec2)> {
 }
 
 /// The cut handles: round targets the size of a fingertip, dragged along their axis.
-fn cut_handles(ui: &mut Ui, app: &mut App, rect: Rect, input: &mut Input) -> Vec<Rect> {
+fn cut_handles_ui(ui: &mut Ui, app: &mut App, rect: Rect, input: &mut Input) -> Vec<Rect> {
     let mut rects = Vec::new();
-    let [lx, ly, _] = app.doc.scene().grid.size_m;
+    let [lx, ly, _] = app.editor.scene().grid.size_m;
     for (handle, pos, per_metre) in handle_positions(app, rect) {
         if !rect.contains(pos) {
             continue;
@@ -164,12 +164,12 @@ fn cut_handles(ui: &mut Ui, app: &mut App, rect: Rect, input: &mut Input) -> Vec
                 let metres = f64::from(d.dot(per_metre) / len2);
                 match handle {
                     Handle::X => {
-                        if let Some(x) = &mut app.view.cut_x {
+                        if let Some(x) = &mut app.editor.view.cut_x {
                             *x = (*x + metres).clamp(0.0, lx);
                         }
                     }
                     Handle::Y => {
-                        if let Some(y) = &mut app.view.cut_y {
+                        if let Some(y) = &mut app.editor.view.cut_y {
                             *y = (*y + metres).clamp(0.0, ly);
                         }
                     }
@@ -211,27 +211,28 @@ fn cut_handles(ui: &mut Ui, app: &mut App, rect: Rect, input: &mut Input) -> Vec
 }
 
 /// Turns this frame's pointer events into samples for the tools.
-fn feed(ui: &mut Ui, app: &mut App, rect: Rect, handles: &[Rect], input: &mut Input) {
-    let (events, time_s) = ui.input(|i| (i.events.clone(), i.time));
-    let to_view = |p: Pos2| [f64::from(p.x - rect.min.x), f64::from(p.y - rect.min.y)];
+fn feed_ui(ui: &mut Ui, app: &mut App, rect: Rect, handles: &[Rect], input: &mut Input) {
+    let (events, time_s, hover, latest) = ui.input(|i| {
+        (
+            i.events.clone(),
+            i.time,
+            i.pointer.hover_pos(),
+            i.pointer.latest_pos(),
+        )
+    });
     let has_touch = events
         .iter()
         .any(|e| matches!(e, egui::Event::Touch { .. }));
-    // A press on a handle, or on anything drawn over the view (the alternatives, messages,
-    // dialogs), is not a stroke.
-    let layer = ui.layer_id();
-    let ctx = ui.ctx().clone();
-    let on_handle = |p: Pos2| {
-        handles.iter().any(|h| h.contains(p)) || ctx.layer_id_at(p).is_some_and(|l| l != layer)
+    let feed = Feed {
+        rect,
+        handles,
+        layer: ui.layer_id(),
+        ctx: ui.ctx().clone(),
+        blocked: app.dialog.is_some() || input.handle.is_some(),
+        time_s,
+        hover: hover.filter(|p| rect.contains(*p)),
     };
-    let blocked = app.dialog.is_some() || input.handle.is_some();
     let mut samples: Vec<Sample> = Vec::new();
-    let clock = |input: &mut Input| {
-        // Several events in one frame get distinct, increasing times.
-        let t = (time_s * 1000.0).max(input.last_t_ms + 1.0);
-        input.last_t_ms = t;
-        t
-    };
     for event in &events {
         match event {
             egui::Event::Touch {
@@ -240,43 +241,7 @@ fn feed(ui: &mut Ui, app: &mut App, rect: Rect, handles: &[Rect], input: &mut In
                 pos,
                 force,
                 ..
-            } => {
-                let pointer = id.0 + 1;
-                let phase = match phase {
-                    egui::TouchPhase::Start => Phase::Down,
-                    egui::TouchPhase::Move => Phase::Move,
-                    egui::TouchPhase::End => Phase::Up,
-                    egui::TouchPhase::Cancel => Phase::Cancel,
-                };
-                match phase {
-                    Phase::Down => {
-                        input.touches.push(pointer);
-                        if !rect.contains(*pos) || on_handle(*pos) || blocked {
-                            continue;
-                        }
-                        input.captured.push(pointer);
-                    }
-                    Phase::Up | Phase::Cancel => input.touches.retain(|t| *t != pointer),
-                    _ => {}
-                }
-                if !input.captured.contains(&pointer) {
-                    continue;
-                }
-                if matches!(phase, Phase::Up | Phase::Cancel) {
-                    input.captured.retain(|t| *t != pointer);
-                }
-                let kind = touch_kind(app, id.0);
-                samples.push(Sample {
-                    pos: to_view(*pos),
-                    hit: None,
-                    pressure: force.filter(|f| f.is_finite() && *f > 0.0),
-                    tilt: None,
-                    t_ms: clock(input),
-                    pointer,
-                    kind,
-                    phase,
-                });
-            }
+            } => feed.touch(app, input, id.0, *phase, *pos, *force, &mut samples),
             // Pointer events that egui makes from touches are not a mouse.
             egui::Event::PointerButton { .. } | egui::Event::PointerMoved(_)
                 if has_touch || !input.touches.is_empty() => {}
@@ -285,68 +250,11 @@ fn feed(ui: &mut Ui, app: &mut App, rect: Rect, handles: &[Rect], input: &mut In
                 button,
                 pressed,
                 ..
-            } => {
-                let pos = *pos;
-                let inside = rect.contains(pos) && !blocked;
-                match (button, pressed) {
-                    (egui::PointerButton::Primary, true) if inside && !on_handle(pos) => {
-                        input.captured.push(MOUSE);
-                        samples.push(mouse(app, Phase::Down, to_view(pos), clock(input)));
-                    }
-                    (egui::PointerButton::Primary, false) if input.captured.contains(&MOUSE) => {
-                        input.captured.retain(|p| *p != MOUSE);
-                        samples.push(mouse(app, Phase::Up, to_view(pos), clock(input)));
-                    }
-                    (b @ (egui::PointerButton::Secondary | egui::PointerButton::Middle), true)
-                        if inside =>
-                    {
-                        input.mouse_nav = Some((*b, pos));
-                    }
-                    (_, false) => input.mouse_nav = None,
-                    _ => {}
-                }
-            }
-            egui::Event::PointerMoved(pos) => {
-                let pos = *pos;
-                if let Some((button, last)) = input.mouse_nav {
-                    let d = pos - last;
-                    let delta_pt = [f64::from(d.x), f64::from(d.y)];
-                    let nav = if button == egui::PointerButton::Middle {
-                        RouterEvent::Pan { delta_pt }
-                    } else {
-                        RouterEvent::Orbit { delta_pt }
-                    };
-                    app.navigate(&nav);
-                    input.mouse_nav = Some((button, pos));
-                } else if input.captured.contains(&MOUSE) {
-                    samples.push(mouse(app, Phase::Move, to_view(pos), clock(input)));
-                } else if rect.contains(pos) {
-                    samples.push(mouse(app, Phase::Hover, to_view(pos), clock(input)));
-                }
-            }
-            egui::Event::MouseWheel { delta, unit, .. } => {
-                let hover = ui.input(|i| i.pointer.hover_pos());
-                if let Some(p) = hover.filter(|p| rect.contains(*p))
-                    && !blocked
-                {
-                    let per = match unit {
-                        egui::MouseWheelUnit::Point => 1.0,
-                        egui::MouseWheelUnit::Line => 40.0,
-                        egui::MouseWheelUnit::Page => 400.0,
-                    };
-                    let factor = (f64::from(delta.y) * per * WHEEL_ZOOM_PER_PT).exp();
-                    app.navigate(&RouterEvent::Zoom {
-                        factor,
-                        center_pt: to_view(p),
-                    });
-                }
-            }
-            egui::Event::Zoom(factor)
-                if ui
-                    .input(|i| i.pointer.hover_pos())
-                    .is_some_and(|p| rect.contains(p)) =>
-            {
-                app.navigate(&RouterEvent::Zoom {
+            } => feed.button(app, input, *pos, *button, *pressed, &mut samples),
+            egui::Event::PointerMoved(pos) => feed.moved(app, input, *pos, &mut samples),
+            egui::Event::MouseWheel { delta, unit, .. } => feed.wheel(app, *delta, *unit),
+            egui::Event::Zoom(factor) if feed.hover.is_some() => {
+                app.editor.navigate(&RouterEvent::Zoom {
                     factor: f64::from(*factor),
                     center_pt: [
                         f64::from(rect.width()) / 2.0,
@@ -356,16 +264,172 @@ fn feed(ui: &mut Ui, app: &mut App, rect: Rect, handles: &[Rect], input: &mut In
             }
             egui::Event::PointerGone if input.captured.contains(&MOUSE) => {
                 input.captured.retain(|p| *p != MOUSE);
-                let pos = ui
-                    .input(|i| i.pointer.latest_pos())
-                    .unwrap_or(rect.center());
-                samples.push(mouse(app, Phase::Cancel, to_view(pos), clock(input)));
+                let pos = feed.view(latest.unwrap_or(rect.center()));
+                samples.push(mouse(app, Phase::Cancel, pos, feed.clock(input)));
             }
             _ => {}
         }
     }
     for s in &samples {
         app.pointer(s);
+    }
+}
+
+/// What the pointer events of one frame are read against.
+struct Feed<'a> {
+    /// The view, in window points.
+    rect: Rect,
+    /// The cut handles drawn over the view.
+    handles: &'a [Rect],
+    /// The view's layer: a press on another layer (the alternatives, messages, dialogs) is
+    /// not a stroke.
+    layer: egui::LayerId,
+    ctx: egui::Context,
+    /// A dialog is open or a handle is held: no new strokes.
+    blocked: bool,
+    /// The frame's time, seconds.
+    time_s: f64,
+    /// Where the pointer hovers over the view, if it does.
+    hover: Option<Pos2>,
+}
+
+impl Feed<'_> {
+    /// A window position in view points from the view's top left.
+    fn view(&self, p: Pos2) -> [f64; 2] {
+        [
+            f64::from(p.x - self.rect.min.x),
+            f64::from(p.y - self.rect.min.y),
+        ]
+    }
+
+    /// True over a handle or anything drawn over the view.
+    fn on_handle(&self, p: Pos2) -> bool {
+        self.handles.iter().any(|h| h.contains(p))
+            || self.ctx.layer_id_at(p).is_some_and(|l| l != self.layer)
+    }
+
+    /// The sample time: several events in one frame get distinct, increasing times.
+    fn clock(&self, input: &mut Input) -> f64 {
+        let t = (self.time_s * 1000.0).max(input.last_t_ms + 1.0);
+        input.last_t_ms = t;
+        t
+    }
+
+    /// A touch (finger or pen): captured when it starts on the view, followed until it ends.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the touch event's fields, unpacked"
+    )]
+    fn touch(
+        &self,
+        app: &App,
+        input: &mut Input,
+        id: u64,
+        phase: egui::TouchPhase,
+        pos: Pos2,
+        force: Option<f32>,
+        samples: &mut Vec<Sample>,
+    ) {
+        let pointer = id + 1;
+        let phase = match phase {
+            egui::TouchPhase::Start => Phase::Down,
+            egui::TouchPhase::Move => Phase::Move,
+            egui::TouchPhase::End => Phase::Up,
+            egui::TouchPhase::Cancel => Phase::Cancel,
+        };
+        match phase {
+            Phase::Down => {
+                input.touches.push(pointer);
+                if !self.rect.contains(pos) || self.on_handle(pos) || self.blocked {
+                    return;
+                }
+                input.captured.push(pointer);
+            }
+            Phase::Up | Phase::Cancel => input.touches.retain(|t| *t != pointer),
+            _ => {}
+        }
+        if !input.captured.contains(&pointer) {
+            return;
+        }
+        if matches!(phase, Phase::Up | Phase::Cancel) {
+            input.captured.retain(|t| *t != pointer);
+        }
+        samples.push(Sample {
+            pos: self.view(pos),
+            hit: None,
+            pressure: force.filter(|f| f.is_finite() && *f > 0.0),
+            tilt: None,
+            t_ms: self.clock(input),
+            pointer,
+            kind: touch_kind(app, id),
+            phase,
+        });
+    }
+
+    /// A mouse button: the primary draws, the secondary orbits, the middle pans.
+    fn button(
+        &self,
+        app: &App,
+        input: &mut Input,
+        pos: Pos2,
+        button: egui::PointerButton,
+        pressed: bool,
+        samples: &mut Vec<Sample>,
+    ) {
+        let inside = self.rect.contains(pos) && !self.blocked;
+        match (button, pressed) {
+            (egui::PointerButton::Primary, true) if inside && !self.on_handle(pos) => {
+                input.captured.push(MOUSE);
+                samples.push(mouse(app, Phase::Down, self.view(pos), self.clock(input)));
+            }
+            (egui::PointerButton::Primary, false) if input.captured.contains(&MOUSE) => {
+                input.captured.retain(|p| *p != MOUSE);
+                samples.push(mouse(app, Phase::Up, self.view(pos), self.clock(input)));
+            }
+            (b @ (egui::PointerButton::Secondary | egui::PointerButton::Middle), true)
+                if inside =>
+            {
+                input.mouse_nav = Some((b, pos));
+            }
+            (_, false) => input.mouse_nav = None,
+            _ => {}
+        }
+    }
+
+    /// The mouse moved: navigating with a held button, drawing, or hovering.
+    fn moved(&self, app: &mut App, input: &mut Input, pos: Pos2, samples: &mut Vec<Sample>) {
+        if let Some((button, last)) = input.mouse_nav {
+            let d = pos - last;
+            let delta_pt = [f64::from(d.x), f64::from(d.y)];
+            let nav = if button == egui::PointerButton::Middle {
+                RouterEvent::Pan { delta_pt }
+            } else {
+                RouterEvent::Orbit { delta_pt }
+            };
+            app.editor.navigate(&nav);
+            input.mouse_nav = Some((button, pos));
+        } else if input.captured.contains(&MOUSE) {
+            samples.push(mouse(app, Phase::Move, self.view(pos), self.clock(input)));
+        } else if self.rect.contains(pos) {
+            samples.push(mouse(app, Phase::Hover, self.view(pos), self.clock(input)));
+        }
+    }
+
+    /// The mouse wheel zooms about the pointer.
+    fn wheel(&self, app: &mut App, delta: egui::Vec2, unit: egui::MouseWheelUnit) {
+        let Some(p) = self.hover.filter(|_| !self.blocked) else {
+            return;
+        };
+        let per = match unit {
+            egui::MouseWheelUnit::Point => 1.0,
+            egui::MouseWheelUnit::Line => 40.0,
+            egui::MouseWheelUnit::Page => 400.0,
+        };
+        let factor = (f64::from(delta.y) * per * WHEEL_ZOOM_PER_PT).exp();
+        app.editor.navigate(&RouterEvent::Zoom {
+            factor,
+            center_pt: self.view(p),
+        });
     }
 }
 
@@ -384,7 +448,7 @@ fn mouse(app: &App, phase: Phase, view: [f64; 2], t_ms: f64) -> Sample {
 
 /// The ink of the stroke being drawn, its width following the pressure.
 fn draw_ink(painter: &egui::Painter, app: &App, rect: Rect) {
-    let points = app.ink_points();
+    let points = app.editor.ink_points();
     let color = Color32::from_rgb(0x1a, 0x2a, 0x6c);
     let at = |p: &geosketch_input::PenPoint| {
         Pos2::new(rect.min.x + p.pos[0] as f32, rect.min.y + p.pos[1] as f32)
@@ -401,11 +465,11 @@ fn draw_ink(painter: &egui::Painter, app: &App, rect: Rect) {
 }
 
 /// The inferred operator of the last stroke, with the runners-up one tap away.
-fn alternatives(ui: &mut Ui, app: &mut App, rect: Rect) {
-    let Some(alt) = &app.alternatives else {
+fn alternatives_ui(ui: &mut Ui, app: &mut App, rect: Rect) {
+    let Some(alt) = &app.editor.alternatives else {
         return;
     };
-    if !app.sketcher.router().live_points().is_empty() {
+    if !app.editor.sketcher.router().live_points().is_empty() {
         return;
     }
     let names: Vec<(String, f32)> = alt
@@ -427,23 +491,23 @@ fn alternatives(ui: &mut Ui, app: &mut App, rect: Rect) {
                         if k == chosen {
                             continue;
                         }
-                        if big_button(ui, name.as_str(), false)
+                        if big_button_ui(ui, name.as_str(), false)
                             .on_hover_text(format!("confidence {:.0}%", confidence * 100.0))
                             .clicked()
                         {
                             pick = Some(k);
                         }
                     }
-                    if big_button(ui, "OK", false).clicked() {
+                    if big_button_ui(ui, "OK", false).clicked() {
                         dismiss = true;
                     }
                 });
             });
         });
     if let Some(k) = pick {
-        app.choose_alternative(k);
+        app.editor.choose_alternative(k);
     }
     if dismiss {
-        app.alternatives = None;
+        app.editor.alternatives = None;
     }
 }

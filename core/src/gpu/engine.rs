@@ -10,7 +10,7 @@ use crate::event::EventUid;
 use crate::gpu::columns::{GpuColumns, imprint_needs, read_buffer};
 use crate::gpu::layout::{
     EVAL_BURIAL, EVAL_COMPACT, EVAL_DISPLACED, EVAL_ELASTIC, EvalParams, GpuAthy, GpuImprint,
-    GpuInterval, GpuSegment, GpuSource, Job, NO_LAYER, TileJob, column_slot, layer_key, to_gpu,
+    GpuInterval, GpuJob, GpuSegment, GpuSource, NO_LAYER, TileJob, column_slot, layer_key, to_gpu,
 };
 use crate::grid::{TILE_SIZE, TileId, TileSet};
 use crate::imprint::{PreparedFault, Shape};
@@ -297,269 +297,30 @@ impl GpuEngine {
         moved_faults: &[(EventUid, [f64; 2])],
     ) -> Result<(), Error> {
         let grid = self.plan.scene.grid;
-        let device = &self.device;
-        // Every imprint of the scene, in time order, with its event's index.
-        let mut imprints: Vec<GpuImprint> = Vec::new();
-        let mut segments: Vec<GpuSegment> = Vec::new();
-        let mut edges: Vec<[f32; 4]> = Vec::new();
-        let mut sources = Vec::new();
-        for (index, event) in self.plan.prepared.iter().enumerate() {
-            for imprint in &event.imprints {
-                let key = match imprint.layer {
-                    Some(l) => layer_key(l.id, l.water).ok_or_else(|| too_large(l.id.event))?,
-                    None => NO_LAYER,
-                };
-                let gpu = match &imprint.shape {
-                    Shape::Constant(v) => GpuImprint {
-                        kind: 0,
-                        key,
-                        value: to_gpu(*v),
-                        radius: 0.0,
-                        first: 0,
-                        count: 0,
-                        _pad: [0; 2],
-                    },
-                    Shape::River(river) => {
-                        let first = segments.len() as u32;
-                        segments.extend(river.segments.iter().map(|s| GpuSegment {
-                            a: [to_gpu(s.a[0]), to_gpu(s.a[1])],
-                            b: [to_gpu(s.b[0]), to_gpu(s.b[1])],
-                            depth: [to_gpu(s.depth_a), to_gpu(s.depth_b)],
-                            path: s.path,
-                            _pad: 0,
-                        }));
-                        GpuImprint {
-                            kind: 1,
-                            key,
-                            value: 0.0,
-                            radius: to_gpu(river.half_width),
-                            first,
-                            count: river.segments.len() as u32,
-                            _pad: [0; 2],
-                        }
-                    }
-                    Shape::Area(area) => {
-                        let first = edges.len() as u32;
-                        edges.extend(area.edges.iter().map(|(a, b)| {
-                            [to_gpu(a[0]), to_gpu(a[1]), to_gpu(b[0]), to_gpu(b[1])]
-                        }));
-                        GpuImprint {
-                            kind: 2,
-                            key,
-                            value: to_gpu(area.alpha),
-                            radius: to_gpu(area.d_max),
-                            first,
-                            count: area.edges.len() as u32,
-                            _pad: [0; 2],
-                        }
-                    }
-                };
-                sources.push((index, imprint));
-                imprints.push(gpu);
-            }
-        }
-        // How each layer compacts, sorted by key for the shader's binary search.
-        let mut athy: Vec<GpuAthy> = Vec::new();
-        if let Some((_, layers)) = &self.plan.compaction {
-            for (id, a) in layers {
-                athy.push(GpuAthy {
-                    key: layer_key(*id, false).ok_or_else(|| too_large(id.event))?,
-                    phi0: to_gpu(a.phi0),
-                    c: to_gpu(a.c_per_m),
-                    _pad: 0,
-                });
-            }
-            athy.sort_by_key(|a| a.key);
-        }
-        let storage = wgpu::BufferUsages::STORAGE;
-        let b_imprints = self.buffer("imprints", bytemuck::cast_slice(&imprints), storage);
-        let b_segments = self.buffer("segments", bytemuck::cast_slice(&segments), storage);
-        let b_edges = self.buffer("edges", bytemuck::cast_slice(&edges), storage);
-        let b_athy = self.buffer("athy", bytemuck::cast_slice(&athy), storage);
-
+        let scene = SceneImprints::new(&self.plan)?;
+        let shared = self.upload(&scene);
         let mut dirty = dirty.clone();
         self.grew = false;
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("evaluate"),
-        });
-        for plan_stage in self.plan.stages() {
-            let (stage, last) = (plan_stage.index, plan_stage.last);
-            let (first, end) = (plan_stage.events.start, plan_stage.events.end);
-            let fault = match (plan_stage.after_fault, plan_stage.before()) {
-                (Some(k), Some(s)) => {
-                    let f = self
-                        .plan
-                        .fault(k)
-                        .ok_or_else(|| Error::Gpu("a fault stage lost its fault".into()))?;
-                    let uid = self.stages[s].0;
-                    // What the stage before holds decides which tiles a moved slip moves:
-                    // the work so far is finished and its highest top read back.
-                    let highest = || {
-                        self.queue.submit([std::mem::replace(
-                            &mut encoder,
-                            device.create_command_encoder(&Default::default()),
-                        )
-                        .finish()]);
-                        self.highest_top(&self.stages[s].1)
-                    };
-                    Stage::grow_dirty(&grid, f, uid, &mut dirty, moved_faults, highest)?;
-                    Some(f)
-                }
-                _ => None,
-            };
-            // A stage after a fault: where each column takes its hanging wall from (32 x 32
-            // per tile), and room for what the fault gives it; with too little room the
-            // stage's buffers are made anew and every tile is evaluated from here on.
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("evaluate"),
+            });
+        for stage in self.plan.stages() {
+            self.grow_dirty(&stage, &mut dirty, moved_faults, &mut encoder)?;
             let mut tiles: Vec<TileId> = dirty.iter().collect();
-            let mut displaced = Vec::new();
-            if let (Some(f), Some(s), false) = (fault, stage.checked_sub(1), tiles.is_empty()) {
-                self.queue.submit([encoder.finish()]);
-                encoder = device.create_command_encoder(&Default::default());
-                let pre = &self.stages[s].1;
-                let adds = imprint_needs(&self.plan, first..end);
-                let target = if last {
-                    &self.columns
-                } else {
-                    &self.stages[stage].1
-                };
-                displaced = fault_sources(f, &grid, &tiles);
-                let mut most = self.displaced_counts(pre, &tiles, &displaced)?;
-                let fits = tiles
-                    .iter()
-                    .zip(&most)
-                    .all(|(t, m)| m + adds[t.0 as usize] <= target.capacity(*t));
-                if !fits {
-                    if tiles.len() < grid.tile_count() {
-                        tiles = TileSet::all(&grid).iter().collect();
-                        displaced = fault_sources(f, &grid, &tiles);
-                        most = self.displaced_counts(pre, &tiles, &displaced)?;
-                    }
-                    let needs: Vec<u32> = most.iter().zip(&adds).map(|(m, a)| m + a).collect();
-                    let columns = GpuColumns::new(device, grid, &needs)?;
-                    if last {
-                        self.burial = self.burial_for(&columns);
-                        self.columns = columns;
-                        self.grew = true;
-                    } else {
-                        self.stages[stage].1 = columns;
-                    }
-                    dirty = TileSet::all(&grid);
-                }
-            }
-            // The jobs of each dirty tile over this stage's events, with the segments culled
-            // for it on the CPU.
-            let target = if last {
-                &self.columns
+            let displaced = if stage.after_fault.is_some() && !tiles.is_empty() {
+                // What the stage before holds decides the room the fault needs.
+                self.submit(&mut encoder);
+                self.make_room(&stage, &mut tiles, &mut dirty)?
             } else {
-                &self.stages[stage].1
+                Vec::new()
             };
-            let mut tile_jobs: Vec<TileJob> = Vec::with_capacity(tiles.len());
-            let mut jobs: Vec<Job> = Vec::new();
-            let mut candidates: Vec<u32> = Vec::new();
-            let mut scratch = Vec::new();
-            for &tile in &tiles {
-                let rect = grid.tile_rect(tile);
-                let first_job = jobs.len() as u32;
-                for (index, &(event, imprint)) in sources.iter().enumerate() {
-                    if event < first || event >= end || !imprint.tiles.contains(tile) {
-                        continue;
-                    }
-                    scratch.clear();
-                    imprint.tile_candidates(&rect, &mut scratch);
-                    if !matches!(imprint.shape, Shape::Constant(_)) && scratch.is_empty() {
-                        continue;
-                    }
-                    jobs.push(Job {
-                        imprint: index as u32,
-                        first: candidates.len() as u32,
-                        count: scratch.len() as u32,
-                        _pad: 0,
-                    });
-                    candidates.extend(scratch.iter().map(|&k| k as u32));
-                }
-                tile_jobs.push(TileJob {
-                    tile: tile.0,
-                    first_job,
-                    job_count: jobs.len() as u32 - first_job,
-                    capacity: target.capacity(tile),
-                });
-            }
-            if tile_jobs.is_empty() {
+            let jobs = self.tile_jobs(&scene, &stage, &tiles);
+            if jobs.tiles.is_empty() {
                 continue;
             }
-            let mut flags = if fault.is_some() { EVAL_DISPLACED } else { 0 };
-            let mut strength = 0.0;
-            if last && let Some((setting, _)) = &self.plan.compaction {
-                strength = to_gpu(setting.strength);
-                flags |= EVAL_COMPACT
-                    | match setting.mode {
-                        CompactionMode::Irreversible => EVAL_BURIAL,
-                        CompactionMode::Elastic => EVAL_ELASTIC,
-                    };
-            }
-            let [dx, dy] = grid.cell_size_m();
-            let params = EvalParams {
-                columns: grid.columns,
-                tiles_x: grid.tiles()[0],
-                flags,
-                cell: [to_gpu(dx), to_gpu(dy)],
-                strength,
-                athy_count: athy.len() as u32,
-            };
-            let uniform = self.buffer(
-                "evaluate params",
-                bytemuck::bytes_of(&params),
-                wgpu::BufferUsages::UNIFORM,
-            );
-            let b_tiles = self.buffer("tile jobs", bytemuck::cast_slice(&tile_jobs), storage);
-            let b_jobs = self.buffer("jobs", bytemuck::cast_slice(&jobs), storage);
-            let b_candidates =
-                self.buffer("candidates", bytemuck::cast_slice(&candidates), storage);
-            let b_sources = self.buffer("fault sources", bytemuck::cast_slice(&displaced), storage);
-            let pre = stage.checked_sub(1).map(|s| &self.stages[s].1);
-            let burial = match (&self.burial, last) {
-                (Some(b), true) => b,
-                _ => &self.empty_write,
-            };
-            let buffers = [
-                &uniform,
-                &b_imprints,
-                &b_segments,
-                &b_edges,
-                &b_tiles,
-                &b_jobs,
-                &b_candidates,
-                target.starts(),
-                target.counts(),
-                target.intervals(),
-                pre.map_or(&self.empty_read, |p| p.starts()),
-                pre.map_or(&self.empty_read, |p| p.counts()),
-                pre.map_or(&self.empty_read, |p| p.intervals()),
-                &b_sources,
-                &b_athy,
-                burial,
-            ];
-            let entries: Vec<wgpu::BindGroupEntry<'_>> = buffers
-                .iter()
-                .enumerate()
-                .map(|(k, b)| wgpu::BindGroupEntry {
-                    binding: k as u32,
-                    resource: b.as_entire_binding(),
-                })
-                .collect();
-            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("evaluate"),
-                layout: &self.layout,
-                entries: &entries,
-            });
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("evaluate"),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &bind_group, &[]);
-            // 16 workgroups of 8 x 8 columns cover a 32 x 32 tile.
-            pass.dispatch_workgroups(16, tile_jobs.len() as u32, 1);
+            self.dispatch(&mut encoder, &stage, &shared, &jobs, &displaced);
         }
         self.queue.submit([encoder.finish()]);
         self.last = UpdateStats {
@@ -568,6 +329,243 @@ impl GpuEngine {
         };
         self.last_dirty = dirty;
         Ok(())
+    }
+
+    /// Submits the work recorded so far and starts a new encoder.
+    fn submit(&self, encoder: &mut wgpu::CommandEncoder) {
+        let done = std::mem::replace(
+            encoder,
+            self.device.create_command_encoder(&Default::default()),
+        );
+        self.queue.submit([done.finish()]);
+    }
+
+    /// Grows `dirty` by what the fault that starts `stage` carries (see
+    /// [`Stage::grow_dirty`]); a moved slip needs the highest top before the fault, read back
+    /// once the work so far is done.
+    fn grow_dirty(
+        &self,
+        stage: &Stage,
+        dirty: &mut TileSet,
+        moved_faults: &[(EventUid, [f64; 2])],
+        encoder: &mut wgpu::CommandEncoder,
+    ) -> Result<(), Error> {
+        let (Some(k), Some(s)) = (stage.after_fault, stage.before()) else {
+            return Ok(());
+        };
+        let fault = self
+            .plan
+            .fault(k)
+            .ok_or_else(|| Error::Gpu("a fault stage lost its fault".into()))?;
+        let grid = self.plan.scene.grid;
+        let highest = || {
+            self.submit(encoder);
+            self.highest_top(&self.stages[s].1)
+        };
+        Stage::grow_dirty(&grid, fault, self.stages[s].0, dirty, moved_faults, highest)
+    }
+
+    /// For a stage after a fault: where each column of `tiles` takes its hanging wall from
+    /// (32 x 32 per tile), with room made for what the fault gives it. With too little room
+    /// the stage's buffers are made anew and every tile is evaluated from here on (`tiles`
+    /// and `dirty` become all tiles).
+    fn make_room(
+        &mut self,
+        stage: &Stage,
+        tiles: &mut Vec<TileId>,
+        dirty: &mut TileSet,
+    ) -> Result<Vec<GpuSource>, Error> {
+        let (Some(k), Some(s)) = (stage.after_fault, stage.before()) else {
+            return Ok(Vec::new());
+        };
+        let grid = self.plan.scene.grid;
+        let fault = self
+            .plan
+            .fault(k)
+            .ok_or_else(|| Error::Gpu("a fault stage lost its fault".into()))?;
+        let pre = &self.stages[s].1;
+        let adds = imprint_needs(&self.plan, stage.events.clone());
+        let target = self.target(stage);
+        let mut displaced = fault_sources(fault, &grid, tiles);
+        let mut most = self.displaced_counts(pre, tiles, &displaced)?;
+        let fits = tiles
+            .iter()
+            .zip(&most)
+            .all(|(t, m)| m + adds[t.0 as usize] <= target.capacity(*t));
+        if fits {
+            return Ok(displaced);
+        }
+        if tiles.len() < grid.tile_count() {
+            *tiles = TileSet::all(&grid).iter().collect();
+            displaced = fault_sources(fault, &grid, tiles);
+            most = self.displaced_counts(pre, tiles, &displaced)?;
+        }
+        let needs: Vec<u32> = most.iter().zip(&adds).map(|(m, a)| m + a).collect();
+        let columns = GpuColumns::new(&self.device, grid, &needs)?;
+        if stage.last {
+            self.burial = self.burial_for(&columns);
+            self.columns = columns;
+            self.grew = true;
+        } else {
+            self.stages[stage.index].1 = columns;
+        }
+        *dirty = TileSet::all(&grid);
+        Ok(displaced)
+    }
+
+    /// The columns a stage writes: the engine's own for the last, a stored stage otherwise.
+    fn target(&self, stage: &Stage) -> &GpuColumns {
+        if stage.last {
+            &self.columns
+        } else {
+            &self.stages[stage.index].1
+        }
+    }
+
+    /// The jobs of each of `tiles` over the stage's events, with the segments culled for it
+    /// on the CPU.
+    fn tile_jobs(&self, scene: &SceneImprints, stage: &Stage, tiles: &[TileId]) -> StageJobs {
+        let grid = self.plan.scene.grid;
+        let target = self.target(stage);
+        let mut out = StageJobs::default();
+        let mut scratch = Vec::new();
+        for &tile in tiles {
+            let rect = grid.tile_rect(tile);
+            let first_job = out.jobs.len() as u32;
+            for (index, &(event, k)) in scene.sources.iter().enumerate() {
+                let imprint = &self.plan.prepared[event].imprints[k];
+                if !stage.events.contains(&event) || !imprint.tiles.contains(tile) {
+                    continue;
+                }
+                scratch.clear();
+                imprint.tile_candidates(&rect, &mut scratch);
+                if !matches!(imprint.shape, Shape::Constant(_)) && scratch.is_empty() {
+                    continue;
+                }
+                out.jobs.push(GpuJob {
+                    imprint: index as u32,
+                    first: out.candidates.len() as u32,
+                    count: scratch.len() as u32,
+                    _pad: 0,
+                });
+                out.candidates.extend(scratch.iter().map(|&k| k as u32));
+            }
+            out.tiles.push(TileJob {
+                tile: tile.0,
+                first_job,
+                job_count: out.jobs.len() as u32 - first_job,
+                capacity: target.capacity(tile),
+            });
+        }
+        out
+    }
+
+    /// The stage's uniform: what the shader does to its columns (displace them, compact them
+    /// at the end of the last stage).
+    fn eval_params(&self, stage: &Stage, athy_count: usize) -> EvalParams {
+        let grid = self.plan.scene.grid;
+        let mut flags = if stage.after_fault.is_some() {
+            EVAL_DISPLACED
+        } else {
+            0
+        };
+        let mut strength = 0.0;
+        if stage.last
+            && let Some((setting, _)) = &self.plan.compaction
+        {
+            strength = to_gpu(setting.strength);
+            flags |= EVAL_COMPACT
+                | match setting.mode {
+                    CompactionMode::Irreversible => EVAL_BURIAL,
+                    CompactionMode::Elastic => EVAL_ELASTIC,
+                };
+        }
+        let [dx, dy] = grid.cell_size_m();
+        EvalParams {
+            columns: grid.columns,
+            tiles_x: grid.tiles()[0],
+            flags,
+            cell: [to_gpu(dx), to_gpu(dy)],
+            strength,
+            athy_count: athy_count as u32,
+        }
+    }
+
+    /// The scene's imprints, segments, edges and compaction laws in GPU buffers.
+    fn upload(&self, scene: &SceneImprints) -> SharedBuffers {
+        let storage = wgpu::BufferUsages::STORAGE;
+        SharedBuffers {
+            imprints: self.buffer("imprints", bytemuck::cast_slice(&scene.imprints), storage),
+            segments: self.buffer("segments", bytemuck::cast_slice(&scene.segments), storage),
+            edges: self.buffer("edges", bytemuck::cast_slice(&scene.edges), storage),
+            athy: self.buffer("athy", bytemuck::cast_slice(&scene.athy), storage),
+            athy_count: scene.athy.len(),
+        }
+    }
+
+    /// Records the stage's dispatch: its buffers bound, 16 workgroups of 8 x 8 columns per
+    /// tile.
+    fn dispatch(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        stage: &Stage,
+        shared: &SharedBuffers,
+        jobs: &StageJobs,
+        displaced: &[GpuSource],
+    ) {
+        let storage = wgpu::BufferUsages::STORAGE;
+        let params = self.eval_params(stage, shared.athy_count);
+        let uniform = self.buffer(
+            "evaluate params",
+            bytemuck::bytes_of(&params),
+            wgpu::BufferUsages::UNIFORM,
+        );
+        let b_tiles = self.buffer("tile jobs", bytemuck::cast_slice(&jobs.tiles), storage);
+        let b_jobs = self.buffer("jobs", bytemuck::cast_slice(&jobs.jobs), storage);
+        let b_candidates = self.buffer(
+            "candidates",
+            bytemuck::cast_slice(&jobs.candidates),
+            storage,
+        );
+        let b_sources = self.buffer("fault sources", bytemuck::cast_slice(displaced), storage);
+        let target = self.target(stage);
+        let pre = stage.before().map(|s| &self.stages[s].1);
+        let burial = match (&self.burial, stage.last) {
+            (Some(b), true) => b,
+            _ => &self.empty_write,
+        };
+        let buffers = [
+            &uniform,
+            &shared.imprints,
+            &shared.segments,
+            &shared.edges,
+            &b_tiles,
+            &b_jobs,
+            &b_candidates,
+            target.starts(),
+            target.counts(),
+            target.intervals(),
+            pre.map_or(&self.empty_read, |p| p.starts()),
+            pre.map_or(&self.empty_read, |p| p.counts()),
+            pre.map_or(&self.empty_read, |p| p.intervals()),
+            &b_sources,
+            &shared.athy,
+            burial,
+        ];
+        let entries = super::buffer_entries(&buffers);
+        let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("evaluate"),
+            layout: &self.layout,
+            entries: &entries,
+        });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("evaluate"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind_group, &[]);
+        // 16 workgroups of 8 x 8 columns cover a 32 x 32 tile.
+        pass.dispatch_workgroups(16, jobs.tiles.len() as u32, 1);
     }
 
     /// Per tile of `tiles`, the most intervals the fault gives a column (from the columns
@@ -689,6 +687,107 @@ impl GpuEngine {
         words_read.truncate(words);
         Ok(words_read)
     }
+}
+
+/// Every imprint of the scene in time order, flattened for the GPU, with how each layer
+/// compacts.
+struct SceneImprints {
+    imprints: Vec<GpuImprint>,
+    segments: Vec<GpuSegment>,
+    edges: Vec<[f32; 4]>,
+    /// Per imprint: its event's index and its index among the event's imprints.
+    sources: Vec<(usize, usize)>,
+    /// Sorted by key, for the shader's binary search.
+    athy: Vec<GpuAthy>,
+}
+
+impl SceneImprints {
+    fn new(plan: &Plan) -> Result<SceneImprints, Error> {
+        let mut out = SceneImprints {
+            imprints: Vec::new(),
+            segments: Vec::new(),
+            edges: Vec::new(),
+            sources: Vec::new(),
+            athy: Vec::new(),
+        };
+        for (index, event) in plan.prepared.iter().enumerate() {
+            for (k, imprint) in event.imprints.iter().enumerate() {
+                let key = match imprint.layer {
+                    Some(l) => layer_key(l.id, l.water).ok_or_else(|| too_large(l.id.event))?,
+                    None => NO_LAYER,
+                };
+                let gpu = out.flatten(&imprint.shape, key);
+                out.sources.push((index, k));
+                out.imprints.push(gpu);
+            }
+        }
+        if let Some((_, layers)) = &plan.compaction {
+            for (id, a) in layers {
+                out.athy.push(GpuAthy {
+                    key: layer_key(*id, false).ok_or_else(|| too_large(id.event))?,
+                    phi0: to_gpu(a.phi0),
+                    c: to_gpu(a.c_per_m),
+                    _pad: 0,
+                });
+            }
+            out.athy.sort_by_key(|a| a.key);
+        }
+        Ok(out)
+    }
+
+    /// One imprint for the GPU, its river segments or area edges appended.
+    fn flatten(&mut self, shape: &Shape, key: u32) -> GpuImprint {
+        let imprint = |kind: u32, value: f64, radius: f64, first: usize, count: usize| GpuImprint {
+            kind,
+            key,
+            value: to_gpu(value),
+            radius: to_gpu(radius),
+            first: first as u32,
+            count: count as u32,
+            _pad: [0; 2],
+        };
+        match shape {
+            Shape::Constant(v) => imprint(0, *v, 0.0, 0, 0),
+            Shape::River(river) => {
+                let first = self.segments.len();
+                self.segments
+                    .extend(river.segments.iter().map(|s| GpuSegment {
+                        a: [to_gpu(s.a[0]), to_gpu(s.a[1])],
+                        b: [to_gpu(s.b[0]), to_gpu(s.b[1])],
+                        depth: [to_gpu(s.depth_a), to_gpu(s.depth_b)],
+                        path: s.path,
+                        _pad: 0,
+                    }));
+                imprint(1, 0.0, river.half_width, first, river.segments.len())
+            }
+            Shape::Area(area) => {
+                let first = self.edges.len();
+                self.edges.extend(
+                    area.edges
+                        .iter()
+                        .map(|(a, b)| [to_gpu(a[0]), to_gpu(a[1]), to_gpu(b[0]), to_gpu(b[1])]),
+                );
+                imprint(2, area.alpha, area.d_max, first, area.edges.len())
+            }
+        }
+    }
+}
+
+/// The scene's buffers every stage binds.
+struct SharedBuffers {
+    imprints: wgpu::Buffer,
+    segments: wgpu::Buffer,
+    edges: wgpu::Buffer,
+    athy: wgpu::Buffer,
+    athy_count: usize,
+}
+
+/// A stage's work: per tile its jobs, per job an imprint and its culled candidates.
+#[derive(Default)]
+struct StageJobs {
+    tiles: Vec<TileJob>,
+    jobs: Vec<GpuJob>,
+    candidates: Vec<u32>,
 }
 
 /// Where each column of `tiles` takes its hanging wall from, 32 x 32 per tile in order.

@@ -156,7 +156,7 @@ pub struct TileJob {
 /// One imprint reaching a tile, with the segments or edges culled for it.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct Job {
+pub struct GpuJob {
     /// The imprint.
     pub imprint: u32,
     /// First candidate.
@@ -176,77 +176,6 @@ pub struct GpuInterval {
     /// Layer key.
     pub key: u32,
 }
-
-/// The renderer's per-view uniform (`View` in `scene.wgsl`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct ViewUniform {
-    /// Clip space to world, column-major.
-    pub clip_to_world: [[f32; 4]; 4],
-    /// Box size `[Lx, Ly, Lz, 0]`.
-    pub box_size: [f32; 4],
-    /// Columns along x and y.
-    pub columns: [u32; 2],
-    /// Layer styles (the sea is the last).
-    pub layer_count: u32,
-    /// Levels of the max-mip pyramid.
-    pub mip_levels: u32,
-    /// `[dx, dy, 1/dx, 1/dy]`.
-    pub cell: [f32; 4],
-    /// `[cut x, cut y, has x, has y]`.
-    pub cut: [f32; 4],
-    /// `[sea level, visible, 0, 0]`.
-    pub sea: [f32; 4],
-    /// `[width, height, 1/width, 1/height]` of the render target.
-    pub image: [f32; 4],
-    /// Background, linear RGB.
-    pub background: [f32; 4],
-    /// Unit vector towards the light.
-    pub light: [f32; 4],
-    /// `[ambient, diffuse, separator line brightness, 0]`.
-    pub shading: [f32; 4],
-    /// `[footprint, orthographic, line width px, max steps]`.
-    pub pixel: [f32; 4],
-    /// Per pyramid level: offset, width, height, 0.
-    pub mips: [[u32; 4]; 16],
-}
-
-/// The uniform of one bounds pass (`Pass` in `bounds.wgsl`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct BoundsPass {
-    /// The pyramid level written (mip_down).
-    pub level: u32,
-    /// Padding.
-    pub _pad: [u32; 3],
-    /// `[x0, y0, x1, y1]`, x1 and y1 exclusive.
-    pub region: [u32; 4],
-}
-
-/// How one layer looks in a view (`LayerStyle` in `scene.wgsl`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
-pub struct LayerStyle {
-    /// Linear RGB and opacity.
-    pub color: [f32; 4],
-    /// Stacking rank.
-    pub slot: u32,
-    /// Separator group (0: none).
-    pub group: u32,
-    /// [`STYLE_WATER`] and [`STYLE_VISIBLE`].
-    pub flags: u32,
-    /// Staircase: the layer exists where x <= this.
-    pub stair_x: f32,
-    /// Exploded view: raised by this much.
-    pub offset: f32,
-    /// Padding.
-    pub _pad: [f32; 3],
-}
-
-/// [`LayerStyle::flags`]: water, drawn translucent.
-pub const STYLE_WATER: u32 = 1;
-/// [`LayerStyle::flags`]: shown in this view.
-pub const STYLE_VISIBLE: u32 = 2;
 
 /// Converts a model coordinate or height to the GPU's `f32` (the one place this happens).
 #[inline]
@@ -304,23 +233,15 @@ mod tests {
     /// The sizes of the structs the shaders declare, read from the WGSL itself.
     #[test]
     fn sizes_match_the_shaders() {
-        let module = naga::front::wgsl::parse_str(geosketch_shaders::EVALUATE).unwrap();
         let size = |name: &str| {
-            module
-                .types
-                .iter()
-                .find(|(_, t)| t.name.as_deref() == Some(name))
-                .map(|(_, t)| match t.inner {
-                    naga::TypeInner::Struct { span, .. } => span as usize,
-                    _ => panic!("{name} is not a struct"),
-                })
-                .unwrap_or_else(|| panic!("{name} is not in evaluate.wgsl"))
+            geosketch_shaders::struct_size(geosketch_shaders::EVALUATE, name)
+                .unwrap_or_else(|e| panic!("evaluate.wgsl: {e}"))
         };
         assert_eq!(size("EvalParams"), size_of::<EvalParams>());
         assert_eq!(size("GpuImprint"), size_of::<GpuImprint>());
         assert_eq!(size("GpuSegment"), size_of::<GpuSegment>());
         assert_eq!(size("TileJob"), size_of::<TileJob>());
-        assert_eq!(size("Job"), size_of::<Job>());
+        assert_eq!(size("GpuJob"), size_of::<GpuJob>());
         assert_eq!(size("Interval"), size_of::<GpuInterval>());
         assert_eq!(size("GpuSource"), size_of::<GpuSource>());
         assert_eq!(size("GpuAthy"), size_of::<GpuAthy>());
@@ -332,33 +253,5 @@ mod tests {
             geosketch_shaders::EVALUATE.contains(&min_effect),
             "{min_effect}"
         );
-    }
-
-    #[test]
-    fn render_sizes_match_the_shaders() {
-        let module = naga::front::wgsl::parse_str(geosketch_shaders::RAYCAST).unwrap();
-        let size = |name: &str| {
-            module
-                .types
-                .iter()
-                .find(|(_, t)| t.name.as_deref() == Some(name))
-                .map(|(_, t)| match t.inner {
-                    naga::TypeInner::Struct { span, .. } => span as usize,
-                    _ => panic!("{name} is not a struct"),
-                })
-                .unwrap_or_else(|| panic!("{name} is not in raycast.wgsl"))
-        };
-        assert_eq!(size("View"), size_of::<ViewUniform>());
-        assert_eq!(size("LayerStyle"), size_of::<LayerStyle>());
-        let bounds = naga::front::wgsl::parse_str(geosketch_shaders::BOUNDS).unwrap();
-        let pass = bounds
-            .types
-            .iter()
-            .find(|(_, t)| t.name.as_deref() == Some("Pass"))
-            .map(|(_, t)| match t.inner {
-                naga::TypeInner::Struct { span, .. } => span as usize,
-                _ => 0,
-            });
-        assert_eq!(pass, Some(size_of::<BoundsPass>()));
     }
 }

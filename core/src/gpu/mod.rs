@@ -29,3 +29,15 @@ pub fn validated<T>(
         None => Ok(made),
     }
 }
+
+/// The entries of a bind group whose bindings `0..` are one whole buffer each, in order.
+pub fn buffer_entries<'a>(buffers: &[&'a wgpu::Buffer]) -> Vec<wgpu::BindGroupEntry<'a>> {
+    buffers
+        .iter()
+        .enumerate()
+        .map(|(k, b)| wgpu::BindGroupEntry {
+            binding: k as u32,
+            resource: b.as_entire_binding(),
+        })
+        .collect()
+}

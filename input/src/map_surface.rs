@@ -6,14 +6,14 @@ use crate::stroke::Surface;
 
 /// A map view of a box of `box_m` (`[Lx, Ly]`) in a viewport of `viewport_pt`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MapView {
+pub struct MapSurface {
     /// Viewport size, points.
     pub viewport_pt: [f64; 2],
     /// The box's size on the map, metres.
     pub box_m: [f64; 2],
 }
 
-impl MapView {
+impl MapSurface {
     /// Points per metre, and the screen position of the box's north-west corner.
     fn layout(&self) -> (f64, [f64; 2]) {
         let [w, h] = self.viewport_pt;
@@ -40,7 +40,7 @@ impl MapView {
     }
 }
 
-impl Surface for MapView {
+impl Surface for MapSurface {
     fn hit(&self, pos_in_screen: [f64; 2]) -> Option<Hit> {
         self.to_map(pos_in_screen).map(|pos| Hit {
             face: Face::Top,
@@ -55,7 +55,7 @@ mod tests {
 
     #[test]
     fn the_box_fills_the_centred_rectangle_north_up() {
-        let v = MapView {
+        let v = MapSurface {
             viewport_pt: [1200.0, 800.0],
             box_m: [1000.0, 1000.0],
         };

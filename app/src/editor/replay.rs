@@ -2,12 +2,12 @@
 
 use anyhow::{Context as _, bail};
 use geosketch_core::{Model, Scene};
-use geosketch_input::{MapView, Recording, RouterEvent, Surface};
+use geosketch_input::{MapSurface, Recording, RouterEvent, Surface};
 
 use crate::camera::{Camera, FOV_Y_DEG, Preset, Projection};
-use crate::navigate::navigate;
-use crate::pick::CameraSurface;
-use crate::tools::{Outcome, Sketcher, ToolEvent};
+use crate::editor::navigate::navigate;
+use crate::editor::pick::CameraSurface;
+use crate::editor::tools::{Outcome, Sketcher, ToolEvent};
 
 /// What a replay did, stroke by stroke.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -54,7 +54,7 @@ pub fn replay(recording: &Recording, mut scene: Scene) -> anyhow::Result<(Scene,
         sketcher.set_area_mode(mode);
     }
     let mut log = ReplayLog::default();
-    let map = (header.view == "map").then_some(MapView {
+    let map = (header.view == "map").then_some(MapSurface {
         viewport_pt: viewport,
         box_m: [scene.grid.size_m[0], scene.grid.size_m[1]],
     });

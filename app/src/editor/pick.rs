@@ -1,7 +1,7 @@
 //! Picking: where a point of the screen lands on the block, found on the CPU from the
 //! evaluated surface heights (the pen needs it for every sample; no GPU round trip).
 
-use geosketch_core::Model;
+use geosketch_core::{Grid, Model};
 use geosketch_input::{Face, Hit, Surface};
 
 use crate::camera::Camera;
@@ -11,8 +11,7 @@ use crate::camera::Camera;
 pub struct CameraSurface {
     camera: Camera,
     viewport_pt: [f64; 2],
-    size_m: [f64; 3],
-    columns: [u32; 2],
+    grid: Grid,
     heights: Vec<f32>,
     clip_to_world: glam::DMat4,
 }
@@ -27,8 +26,7 @@ impl CameraSurface {
             clip_to_world: camera.box_clip_to_world(aspect, grid.size_m),
             camera,
             viewport_pt,
-            size_m: grid.size_m,
-            columns: grid.columns,
+            grid,
             heights,
         }
     }
@@ -45,16 +43,7 @@ impl CameraSurface {
 
     /// Height of the surface at a map point (bilinear between column centres).
     pub fn height_at(&self, x: f64, y: f64) -> f64 {
-        let [nx, ny] = self.columns;
-        let u = (x / self.size_m[0] * f64::from(nx) - 0.5).clamp(0.0, f64::from(nx - 1));
-        let v = (y / self.size_m[1] * f64::from(ny) - 0.5).clamp(0.0, f64::from(ny - 1));
-        let (i0, j0) = (u.floor() as u32, v.floor() as u32);
-        let (i1, j1) = ((i0 + 1).min(nx - 1), (j0 + 1).min(ny - 1));
-        let (fu, fv) = (u - f64::from(i0), v - f64::from(j0));
-        let h = |i: u32, j: u32| f64::from(self.heights[(j * nx + i) as usize]);
-        let a = h(i0, j0) + (h(i1, j0) - h(i0, j0)) * fu;
-        let b = h(i0, j1) + (h(i1, j1) - h(i0, j1)) * fu;
-        a + (b - a) * fv
+        self.grid.bilinear_clamped(&self.heights, [x, y])
     }
 
     fn ray(&self, screen: [f64; 2]) -> (glam::DVec3, glam::DVec3) {
@@ -71,7 +60,7 @@ impl CameraSurface {
 impl Surface for CameraSurface {
     fn hit(&self, screen: [f64; 2]) -> Option<Hit> {
         let (o, d) = self.ray(screen);
-        let [lx, ly, lz] = self.size_m;
+        let [lx, ly, lz] = self.grid.size_m;
         let top = self.heights.iter().copied().fold(0.0f32, f32::max) as f64;
         let hi = glam::DVec3::new(lx, ly, lz.max(top) + 1.0);
         let inv = d.recip();
@@ -97,11 +86,12 @@ impl Surface for CameraSurface {
         {
             return Some(Hit {
                 face,
-                pos: [face.along([p0.x, p0.y], self.size_m), p0.z],
+                pos: [face.along([p0.x, p0.y], self.grid.size_m), p0.z],
             });
         }
         // March to the surface in half-cell steps, then refine by bisection.
-        let step = 0.5 * (lx / f64::from(self.columns[0])).min(ly / f64::from(self.columns[1]));
+        let step =
+            0.5 * (lx / f64::from(self.grid.columns[0])).min(ly / f64::from(self.grid.columns[1]));
         let below = |t: f64| {
             let p = o + d * t;
             p.z <= self.height_at(p.x, p.y)

@@ -12,7 +12,7 @@ use geosketch_core::event::{
 use geosketch_core::stroke::{Stroke as CoreStroke, StrokePoint};
 use geosketch_core::{EventUid, Lithology, MaterialId, Scene};
 use geosketch_input::{
-    AreaMode, Context, Inference, Operator, RecognizerSettings, Router, RouterEvent,
+    AreaMode, Context, Inference, Operator, PenStroke, RecognizerSettings, Router, RouterEvent,
     RouterSettings, Sample, StrokeSettings, Surface, Tool, infer,
 };
 
@@ -153,38 +153,56 @@ impl Sketcher {
         surface: Option<&dyn Surface>,
         scene: &mut Scene,
     ) -> Vec<ToolEvent> {
+        self.route(sample, surface)
+            .into_iter()
+            .map(|event| match event {
+                RouterEvent::StrokeFinished(stroke) => {
+                    ToolEvent::Stroke(Box::new(self.finish(&stroke, scene)))
+                }
+                other => ToolEvent::Navigation(other),
+            })
+            .collect()
+    }
+
+    /// Routes one sample: finished strokes (for [`Sketcher::finish`]) and navigation, with
+    /// the stroke's own progress left out.
+    pub fn route(&mut self, sample: &Sample, surface: Option<&dyn Surface>) -> Vec<RouterEvent> {
         let mut events = std::mem::take(&mut self.events);
         events.clear();
         self.router.handle(sample, surface, &mut events);
-        let mut out = Vec::new();
-        for event in events.drain(..) {
-            match event {
-                RouterEvent::StrokeFinished(stroke) => {
-                    let mut inference = infer(&stroke, &self.context, &self.recognizer);
-                    let outcome = match self.oversketch(&stroke, &inference, scene) {
-                        Some(uid) => Outcome {
-                            inference,
-                            applied: None,
-                            added: None,
-                            deleted: None,
-                            selected: None,
-                            edited: Some(uid),
-                        },
-                        None => {
-                            self.prefer_selection(&stroke, &mut inference, scene);
-                            self.apply(inference, scene)
-                        }
-                    };
-                    out.push(ToolEvent::Stroke(Box::new(outcome)));
-                }
-                RouterEvent::StrokeStarted { .. }
-                | RouterEvent::StrokeMoved { .. }
-                | RouterEvent::StrokeCancelled { .. } => {}
-                other => out.push(ToolEvent::Navigation(other)),
-            }
-        }
+        let out = events
+            .drain(..)
+            .filter(|e| {
+                !matches!(
+                    e,
+                    RouterEvent::StrokeStarted { .. }
+                        | RouterEvent::StrokeMoved { .. }
+                        | RouterEvent::StrokeCancelled { .. }
+                )
+            })
+            .collect();
         self.events = events;
         out
+    }
+
+    /// Acts on a finished stroke: redraws part of the selected event's curve, or applies the
+    /// inferred operator to `scene`.
+    pub fn finish(&mut self, stroke: &PenStroke, scene: &mut Scene) -> Outcome {
+        let mut inference = infer(stroke, &self.context, &self.recognizer);
+        match self.oversketch(stroke, &inference, scene) {
+            Some(uid) => Outcome {
+                inference,
+                applied: None,
+                added: None,
+                deleted: None,
+                selected: None,
+                edited: Some(uid),
+            },
+            None => {
+                self.prefer_selection(stroke, &mut inference, scene);
+                self.apply(inference, scene)
+            }
+        }
     }
 
     /// Applies an inference's best operator to the scene.
@@ -662,7 +680,7 @@ fn target(scene: &Scene, outline: &[[f64; 2]]) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use geosketch_input::{MapView, Phase, PointerKind};
+    use geosketch_input::{MapSurface, Phase, PointerKind};
 
     fn scene() -> Scene {
         Scene::blank()
@@ -693,7 +711,7 @@ mod tests {
     }
 
     fn run(sketcher: &mut Sketcher, scene: &mut Scene, samples: &[Sample]) -> Vec<ToolEvent> {
-        let view = MapView {
+        let view = MapSurface {
             viewport_pt: [1000.0, 1000.0],
             box_m: [1000.0, 1000.0],
         };

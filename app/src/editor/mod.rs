@@ -1,0 +1,676 @@
+//! The editor: the scene being edited and everything that edits it, with no widget and no
+//! window in it. It owns the document (scene, undo history, layer view), the sketching tools,
+//! the selection, the camera and the view options, the operator alternatives of the last
+//! stroke, picking, and the playback of recordings. The UI reads it and sends it intents
+//! (a pointer sample, a tool, an edit of an event, a view option); it answers with the notes
+//! it leaves in its outbox ([`Editor::take_notes`]) instead of calling the shell.
+//!
+//! - [`tools`]: the sketching state machine, pen samples in, scene edits out.
+//! - [`pick`]: where a point of the screen lands on the block.
+//! - [`navigate`]: camera moves from finger gestures.
+//! - [`replay`]: recordings through the same tools, headless (`geosketch replay`).
+
+pub mod navigate;
+pub mod pick;
+pub mod replay;
+pub mod tools;
+
+use std::sync::Arc;
+
+use geosketch_core::{EventKind, EventUid, Model, Scene};
+use geosketch_input::{
+    Candidate, Operator, PenPoint, Recording, RouterEvent, Sample, Surface, Tool,
+};
+
+use crate::camera::{Camera, Preset, Projection};
+use crate::document::{Document, LayerDisplay};
+use navigate::navigate;
+use pick::CameraSurface;
+use tools::{Applied, Outcome, Sketcher};
+
+/// How far a finger may miss a stroke and still pick it, points.
+pub const PICK_MARGIN_PT: f64 = 16.0;
+
+/// Seconds after the last navigation or stroke sample during which frames are drawn at half
+/// resolution (they come twice as fast).
+const INTERACTIVE_S: f64 = 0.35;
+
+/// Seconds per event when the time slider plays.
+pub const PLAY_STEP_S: f64 = 0.8;
+
+/// What the time slider shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TimeMode {
+    /// The layers of the first events as they are at the end (the later events hidden).
+    Final,
+    /// The model as it was right after an event (the later events not yet happened).
+    State,
+}
+
+/// The view's options besides the camera.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewOptions {
+    /// A vertical cut at this x (the block east of it removed).
+    pub cut_x: Option<f64>,
+    /// A vertical cut at this y (the block south of it removed).
+    pub cut_y: Option<f64>,
+    /// Exploded view gap, metres (0: off).
+    pub exploded_gap_m: f64,
+    /// Staircase view.
+    pub staircase: bool,
+    /// The time slider: show up to this many events (`None`: all).
+    pub time: Option<usize>,
+    /// What the time slider shows.
+    pub time_mode: TimeMode,
+    /// The time slider is playing: it last stepped at this time, seconds.
+    pub playing: Option<f64>,
+}
+
+impl Default for ViewOptions {
+    fn default() -> Self {
+        Self {
+            cut_x: None,
+            cut_y: None,
+            exploded_gap_m: 0.0,
+            staircase: false,
+            time: None,
+            time_mode: TimeMode::Final,
+            playing: None,
+        }
+    }
+}
+
+/// The inferred operator of the last stroke and its runners-up, offered as one-tap choices.
+#[derive(Clone, Debug)]
+pub struct Alternatives {
+    /// The candidates, best first.
+    pub candidates: Vec<Candidate>,
+    /// The one in effect.
+    pub chosen: usize,
+    /// Whether the one in effect changed the scene (one undo step).
+    changed: bool,
+    /// When they were offered, seconds.
+    pub since: f64,
+}
+
+/// What the editor tells the user.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Note {
+    /// Something done or not needed ("Nothing to undo.").
+    Info(String),
+    /// A change that was refused, and why.
+    Error(String),
+}
+
+/// Picking on the CPU: the committed scene's surface as the camera sees it.
+#[derive(Debug)]
+struct Picking {
+    model: Model,
+    revision: u64,
+    surface: Option<CameraSurface>,
+}
+
+/// A recording played into the editor (for demonstrations and the end-to-end test).
+#[derive(Debug)]
+struct Player {
+    recording: Recording,
+    next: usize,
+    started: f64,
+}
+
+/// The ink of the last stroke, kept until a frame with its result is on screen.
+#[derive(Debug)]
+struct Ink {
+    points: Vec<PenPoint>,
+    /// The frame request that shows the result (`None` until one is made).
+    request: Option<u64>,
+}
+
+/// The editor.
+#[derive(Debug)]
+pub struct Editor {
+    /// The document (scene, undo history, layer view, file): read it here, change it through
+    /// the editor.
+    doc: Document,
+    /// The sketching tools.
+    pub sketcher: Sketcher,
+    /// The camera.
+    pub camera: Camera,
+    /// Cuts, exploded, staircase, time.
+    pub view: ViewOptions,
+    /// The last stroke's operator and its alternatives.
+    pub alternatives: Option<Alternatives>,
+    /// The view's size, points.
+    pub viewport_pt: [f64; 2],
+    /// The time, seconds (from the UI's clock).
+    pub now: f64,
+    notes: Vec<Note>,
+    ink: Option<Ink>,
+    picking: Option<Picking>,
+    gesture_camera: Camera,
+    interacting_until: f64,
+    player: Option<Player>,
+}
+
+fn camera_for(scene: &Scene, viewport_pt: [f64; 2]) -> Camera {
+    Camera::preset(
+        Preset::Oblique,
+        scene.grid.size_m,
+        viewport_pt[0] / viewport_pt[1].max(1.0),
+    )
+}
+
+/// Brings the picking model up to the document and the surface up to the camera.
+fn picking_surface<'a>(
+    picking: &'a mut Option<Picking>,
+    doc: &Document,
+    camera: Camera,
+    viewport: [f64; 2],
+) -> Option<&'a CameraSurface> {
+    let revision = doc.revision();
+    if picking.as_ref().is_none_or(|p| p.revision != revision) {
+        let scene = doc.scene().clone();
+        let model = match picking.take() {
+            Some(mut p) if p.model.grid() == &scene.grid => {
+                p.model.update(scene).ok().map(|_| p.model)
+            }
+            _ => Model::new(scene).ok(),
+        };
+        *picking = model.map(|model| Picking {
+            model,
+            revision,
+            surface: None,
+        });
+    }
+    let p = picking.as_mut()?;
+    let fresh = p
+        .surface
+        .as_ref()
+        .is_some_and(|s| *s.camera() == camera && s.viewport_pt() == viewport);
+    if !fresh {
+        p.surface = Some(CameraSurface::new(camera, viewport, &p.model));
+    }
+    p.surface.as_ref()
+}
+
+impl Editor {
+    /// An editor on `doc`.
+    pub fn new(doc: Document) -> Editor {
+        let viewport_pt = [1000.0, 700.0];
+        let camera = camera_for(doc.scene(), viewport_pt);
+        Editor {
+            doc,
+            sketcher: Sketcher::new(),
+            camera,
+            view: ViewOptions::default(),
+            alternatives: None,
+            viewport_pt,
+            now: 0.0,
+            notes: Vec::new(),
+            ink: None,
+            picking: None,
+            gesture_camera: camera,
+            interacting_until: f64::NEG_INFINITY,
+            player: None,
+        }
+    }
+
+    /// The document.
+    pub fn doc(&self) -> &Document {
+        &self.doc
+    }
+
+    /// The scene being edited.
+    pub fn scene(&self) -> &Scene {
+        self.doc.scene()
+    }
+
+    /// The scene being edited, shared (cheap to keep while the editor changes).
+    pub fn shared_scene(&self) -> Arc<Scene> {
+        self.doc.shared_scene()
+    }
+
+    /// The notes left since the last call, oldest first.
+    pub fn take_notes(&mut self) -> Vec<Note> {
+        std::mem::take(&mut self.notes)
+    }
+
+    fn info(&mut self, text: impl Into<String>) {
+        self.notes.push(Note::Info(text.into()));
+    }
+
+    /// True while the user is drawing or moving the camera.
+    pub fn interacting(&self) -> bool {
+        self.now < self.interacting_until || !self.sketcher.router().live_points().is_empty()
+    }
+
+    /// Seconds until the interaction settles (0 when it has).
+    pub fn settles_in(&self) -> f64 {
+        (self.interacting_until - self.now).max(0.0)
+    }
+
+    /// Metres per point at the camera's target.
+    pub fn metres_per_point(&self) -> f64 {
+        match self.camera.projection {
+            Projection::Perspective { fov_y_deg } => {
+                2.0 * self.camera.distance_m * (fov_y_deg.to_radians() / 2.0).tan()
+                    / self.viewport_pt[1].max(1.0)
+            }
+            Projection::Orthographic { height_m } => height_m / self.viewport_pt[1].max(1.0),
+        }
+    }
+
+    /// One pointer sample in the view (positions in points from the view's top left).
+    pub fn pointer(&mut self, sample: &Sample) {
+        if sample.phase == geosketch_input::Phase::Down {
+            self.gesture_camera = self.camera;
+        }
+        self.sketcher.pick_margin_m = self.metres_per_point() * PICK_MARGIN_PT;
+        let ink = if matches!(sample.phase, geosketch_input::Phase::Up) {
+            self.sketcher.router().live_points().to_vec()
+        } else {
+            Vec::new()
+        };
+        let surface = picking_surface(&mut self.picking, &self.doc, self.camera, self.viewport_pt);
+        let events = self
+            .sketcher
+            .route(sample, surface.map(|s| s as &dyn Surface));
+        if !self.sketcher.router().live_points().is_empty() {
+            self.interacting_until = self.now + INTERACTIVE_S;
+        }
+        let mut ink = Some(ink);
+        for event in events {
+            match event {
+                RouterEvent::StrokeFinished(stroke) => {
+                    // The scene is copied only when a stroke may change it.
+                    let mut scene = self.doc.scene().clone();
+                    let outcome = self.sketcher.finish(&stroke, &mut scene);
+                    let ink = ink.take().unwrap_or_default();
+                    self.stroke_done(outcome, scene, ink);
+                }
+                RouterEvent::Undo => self.undo(),
+                RouterEvent::Redo => self.redo(),
+                RouterEvent::NavigationCancelled => self.camera = self.gesture_camera,
+                nav => self.navigate(&nav),
+            }
+        }
+    }
+
+    /// Moves the camera by a navigation gesture.
+    pub fn navigate(&mut self, event: &RouterEvent) {
+        let frame = camera_for(self.doc.scene(), self.viewport_pt).distance_m;
+        if navigate(&mut self.camera, event, self.viewport_pt, frame) {
+            self.interacting_until = self.now + INTERACTIVE_S;
+        }
+    }
+
+    fn stroke_done(&mut self, outcome: Outcome, scene: Scene, ink: Vec<PenPoint>) {
+        let label = match (&outcome.applied, outcome.edited) {
+            (_, Some(_)) => "redraw",
+            (Some(o), None) => o.name(),
+            (None, None) => "stroke",
+        };
+        let changed = self.change(label, scene);
+        if matches!(outcome.applied, Some(Operator::Select { .. })) {
+            self.select(outcome.selected);
+        } else if outcome.deleted.is_some() {
+            self.select(None);
+        }
+        self.alternatives = (outcome.edited.is_none() && outcome.inference.candidates.len() > 1)
+            .then(|| Alternatives {
+                candidates: outcome.inference.candidates.clone(),
+                chosen: 0,
+                changed,
+                since: self.now,
+            });
+        self.ink = Some(Ink {
+            points: ink,
+            request: None,
+        });
+    }
+
+    /// The ink to draw: the stroke being drawn, or the last one until its result is on screen.
+    pub fn ink_points(&self) -> &[PenPoint] {
+        let live = self.sketcher.router().live_points();
+        if !live.is_empty() {
+            return live;
+        }
+        match &self.ink {
+            Some(ink) => &ink.points,
+            None => &[],
+        }
+    }
+
+    /// A frame was requested as `id`: the first one after a stroke shows its result.
+    pub fn frame_requested(&mut self, id: u64) {
+        if let Some(ink) = &mut self.ink
+            && ink.request.is_none()
+            && self.sketcher.router().live_points().is_empty()
+        {
+            ink.request = Some(id);
+        }
+    }
+
+    /// The frame answering request `id` is on screen: the ink it replaces goes.
+    pub fn frame_shown(&mut self, id: u64) {
+        if self
+            .ink
+            .as_ref()
+            .is_some_and(|ink| ink.request.is_some_and(|r| r <= id))
+        {
+            self.ink = None;
+        }
+    }
+
+    /// Applies a changed scene as one undoable step; notes a refusal.
+    pub fn change(&mut self, label: &str, scene: Scene) -> bool {
+        let result = self.doc.change(label, scene);
+        self.changed(result)
+    }
+
+    /// Like [`Editor::change`], merged with the previous change of the same label (a slider
+    /// being dragged makes one undo step).
+    pub fn change_merged(&mut self, label: &str, scene: Scene) -> bool {
+        let result = self.doc.change_merged(label, scene);
+        self.changed(result)
+    }
+
+    /// Ends the merging of changes (a slider was let go).
+    pub fn end_merge(&mut self) {
+        self.doc.end_merge();
+    }
+
+    /// Changes how the layers are shown (visibility, opacity): the one door to the layer
+    /// view, so that the change is saved and autosaved.
+    pub fn edit_layer_view(&mut self, f: impl FnOnce(&mut LayerDisplay)) {
+        self.doc.edit_layer_view(f);
+    }
+
+    /// What the document said of a change: follow it up, or note why it was refused.
+    fn changed(&mut self, result: anyhow::Result<bool>) -> bool {
+        match result {
+            Ok(changed) => {
+                if changed {
+                    self.after_change();
+                }
+                changed
+            }
+            Err(e) => {
+                self.notes
+                    .push(Note::Error(format!("That change was not made: {e:#}")));
+                false
+            }
+        }
+    }
+
+    fn after_change(&mut self) {
+        // The selection and the time slider follow the scene.
+        if let Some(uid) = self.sketcher.selected
+            && !self.doc.scene().events.iter().any(|e| e.uid == uid)
+        {
+            self.sketcher.selected = None;
+        }
+        let n = self.doc.scene().events.len();
+        if let Some(t) = self.view.time
+            && t > n
+        {
+            self.view.time = Some(n);
+        }
+    }
+
+    /// Undoes the last change.
+    pub fn undo(&mut self) {
+        if self.doc.undo() {
+            self.alternatives = None;
+            self.after_change();
+        } else {
+            self.info("Nothing to undo.");
+        }
+    }
+
+    /// Redoes the last undone change.
+    pub fn redo(&mut self) {
+        if self.doc.redo() {
+            self.alternatives = None;
+            self.after_change();
+        } else {
+            self.info("Nothing to redo.");
+        }
+    }
+
+    /// Takes the `k`-th alternative instead of the operator the stroke was taken for.
+    pub fn choose_alternative(&mut self, k: usize) {
+        let Some(mut alt) = self.alternatives.take() else {
+            return;
+        };
+        if k >= alt.candidates.len() || k == alt.chosen {
+            self.alternatives = Some(alt);
+            return;
+        }
+        if alt.changed {
+            self.doc.undo();
+        }
+        let operator = alt.candidates[k].operator.clone();
+        let mut scene = self.doc.scene().clone();
+        let applied = self.sketcher.operate(&operator, &mut scene);
+        alt.changed = self.change(operator.name(), scene);
+        alt.chosen = k;
+        match applied {
+            Applied::Added(uid) => self.select(Some(uid)),
+            Applied::Selected(uid) => self.select(uid),
+            _ => self.select(None),
+        }
+        self.after_change();
+        self.alternatives = Some(alt);
+    }
+
+    /// The selected event.
+    pub fn selected(&self) -> Option<EventUid> {
+        self.sketcher.selected
+    }
+
+    /// Selects an event (or nothing).
+    pub fn select(&mut self, uid: Option<EventUid>) {
+        self.sketcher.selected = uid;
+    }
+
+    /// Chooses a tool.
+    pub fn set_tool(&mut self, tool: Tool) {
+        self.sketcher.set_tool(tool);
+        self.alternatives = None;
+    }
+
+    /// Moves the event at `from` (index in time order) to `to`: a change of geological
+    /// time order.
+    pub fn reorder(&mut self, from: usize, to: usize) {
+        let n = self.doc.scene().events.len();
+        if from >= n || to >= n || from == to {
+            return;
+        }
+        let mut scene = self.doc.scene().clone();
+        let e = scene.events.remove(from);
+        scene.events.insert(to, e);
+        let label = if to > from {
+            "move later"
+        } else {
+            "move earlier"
+        };
+        self.change(label, scene);
+    }
+
+    /// Deletes an event.
+    pub fn delete(&mut self, uid: EventUid) {
+        let mut scene = self.doc.scene().clone();
+        scene.events.retain(|e| e.uid != uid);
+        if self.change("delete", scene) && self.selected() == Some(uid) {
+            self.select(None);
+        }
+    }
+
+    /// Renames an event (an empty name clears it).
+    pub fn rename(&mut self, uid: EventUid, name: &str) {
+        let mut scene = self.doc.scene().clone();
+        if let Some(e) = scene.events.iter_mut().find(|e| e.uid == uid) {
+            let name = name.trim();
+            e.name = (!name.is_empty()).then(|| name.to_string());
+        }
+        self.change("rename", scene);
+    }
+
+    /// Edits an event's parameters (merged while a slider is dragged).
+    pub fn edit_event(&mut self, uid: EventUid, label: &str, f: impl FnOnce(&mut EventKind)) {
+        let mut scene = self.doc.scene().clone();
+        if let Some(e) = scene.events.iter_mut().find(|e| e.uid == uid) {
+            f(&mut e.kind);
+        }
+        self.change_merged(label, scene);
+    }
+
+    /// Edits the scene outside its events (a material's group, say) as one undo step.
+    pub fn edit_scene(&mut self, label: &str, f: impl FnOnce(&mut Scene)) {
+        let mut scene = self.doc.scene().clone();
+        f(&mut scene);
+        self.change(label, scene);
+    }
+
+    /// Puts the camera at a preset.
+    pub fn set_preset(&mut self, preset: Preset) {
+        self.camera = Camera::preset(
+            preset,
+            self.doc.scene().grid.size_m,
+            self.viewport_pt[0] / self.viewport_pt[1].max(1.0),
+        );
+    }
+
+    /// Plays a recording into the view, as fast as it was recorded.
+    pub fn play(&mut self, recording: Recording) {
+        if let Some(tool) = recording.header.tool {
+            self.set_tool(tool);
+        }
+        if let Some(mode) = recording.header.mode {
+            self.sketcher.set_area_mode(mode);
+        }
+        if recording.header.view != "map"
+            && let Ok(c) =
+                replay::view_camera(&recording.header.view, self.doc.scene(), self.viewport_pt)
+        {
+            self.camera = c;
+        } else {
+            self.set_preset(Preset::Map);
+        }
+        self.player = Some(Player {
+            recording,
+            next: 0,
+            started: self.now,
+        });
+    }
+
+    /// True while a recording plays.
+    pub fn playing_recording(&self) -> bool {
+        self.player.is_some()
+    }
+
+    /// Feeds the recording's samples that are due by now.
+    fn play_samples(&mut self) {
+        let Some(mut player) = self.player.take() else {
+            return;
+        };
+        let t0 = player.recording.samples.first().map_or(0.0, |s| s.t_ms);
+        let elapsed_ms = (self.now - player.started) * 1000.0;
+        let rec_view = player.recording.header.viewport;
+        while let Some(s) = player.recording.samples.get(player.next) {
+            if s.t_ms - t0 > elapsed_ms {
+                break;
+            }
+            let mut sample = *s;
+            sample.pos = [
+                s.pos[0] / rec_view[0] * self.viewport_pt[0],
+                s.pos[1] / rec_view[1] * self.viewport_pt[1],
+            ];
+            sample.t_ms = self.now * 1000.0;
+            sample.hit = None;
+            self.pointer(&sample);
+            player.next += 1;
+        }
+        if player.next < player.recording.samples.len() {
+            self.player = Some(player);
+        }
+    }
+
+    /// Steps the time slider while it plays.
+    fn play_time(&mut self) {
+        let Some(last) = self.view.playing else {
+            return;
+        };
+        if self.now - last < PLAY_STEP_S {
+            return;
+        }
+        let n = self.doc.scene().events.len();
+        let t = self.view.time.unwrap_or(n);
+        if t >= n {
+            self.view.playing = None;
+            self.view.time = None;
+        } else {
+            self.view.time = Some(t + 1);
+            self.view.playing = Some(self.now);
+        }
+    }
+
+    /// Once per UI frame at time `now`: plays the recording and the time slider. Returns how
+    /// soon (seconds) the editor wants to run again without input, if at all.
+    pub fn tick(&mut self, now: f64) -> Option<f64> {
+        self.now = now;
+        self.play_samples();
+        self.play_time();
+        let recording = self.player.is_some().then_some(0.008);
+        let slider = self
+            .view
+            .playing
+            .map(|last| PLAY_STEP_S - (self.now - last).min(PLAY_STEP_S));
+        [recording, slider].into_iter().flatten().reduce(f64::min)
+    }
+
+    /// The scene the view shows: the document's, with the stroke being drawn previewed, cut
+    /// to the time slider's moment in the true-state mode.
+    pub fn shown_scene(&self) -> Arc<Scene> {
+        let preview = self.sketcher.preview(self.doc.scene());
+        let truncate = match (self.view.time_mode, self.view.time) {
+            (TimeMode::State, Some(t)) => Some(t),
+            _ => None,
+        };
+        match (preview, truncate) {
+            (None, None) => self.doc.shared_scene(),
+            (Some(mut scene), t) => {
+                if let Some(t) = t {
+                    scene.events.truncate(t);
+                }
+                Arc::new(scene)
+            }
+            (None, Some(t)) => Arc::new(self.doc.scene().truncated(t)),
+        }
+    }
+
+    /// Replaces the document (a file opened, a new sketch, a recovered session): the
+    /// selection, the alternatives and the view start afresh; the camera too for another box.
+    pub fn replace_document(&mut self, doc: Document) {
+        let same_box = doc.scene().grid == self.doc.scene().grid;
+        self.doc = doc;
+        self.picking = None;
+        self.alternatives = None;
+        self.select(None);
+        self.view = ViewOptions::default();
+        if !same_box {
+            self.set_preset(Preset::Oblique);
+        }
+    }
+
+    /// Saves to the document's file; `Ok(false)` when it has none yet.
+    pub fn save(&mut self) -> anyhow::Result<bool> {
+        self.doc.save()
+    }
+
+    /// Saves as `path` (.gsk or .json), which becomes the document's file.
+    pub fn save_as(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
+        self.doc.save_as(path)
+    }
+}

@@ -1,0 +1,268 @@
+//! The frames: what the view shows. It asks the render worker for a frame whenever what the
+//! editor shows changed (the scene with its live preview, the camera, the view options),
+//! takes the finished frames into an egui texture, and exports PNGs.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use geosketch_core::Scene;
+use geosketch_platform::Gpu;
+
+use crate::editor::{Editor, Note, TimeMode};
+use crate::render::RenderSettings;
+use crate::worker::{Drawn, FrameRequest, RenderWorker, Reply};
+
+/// The longest side of a frame drawn for the view, pixels.
+const MAX_FRAME_SIDE: f64 = 2048.0;
+
+/// The frame on screen.
+pub struct Shown {
+    /// The image, as an egui texture.
+    pub texture: egui::TextureHandle,
+    /// The settings it was drawn with.
+    pub settings: RenderSettings,
+    /// World to clip space of the frame.
+    pub world_to_clip: glam::DMat4,
+    /// The request it answers.
+    pub id: u64,
+}
+
+impl std::fmt::Debug for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Shown")
+            .field("id", &self.id)
+            .field("size", &self.texture.size())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Shown {
+    /// Where a world point is in the frame, as fractions of its width and height.
+    pub fn project(&self, world: [f64; 3]) -> Option<[f64; 2]> {
+        crate::camera::frame_position(&self.world_to_clip, world).map(|(p, _)| p)
+    }
+}
+
+/// The owner of the view's frames.
+#[derive(Debug)]
+pub struct Frames {
+    worker: Option<RenderWorker>,
+    adapter: Option<String>,
+    next_id: u64,
+    last_request: Option<(Arc<Scene>, RenderSettings)>,
+    shown: Option<Shown>,
+    exporting: usize,
+    notes: Vec<Note>,
+    /// Pixels per point of the screen.
+    pub pixels_per_point: f32,
+}
+
+impl Default for Frames {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Frames {
+    /// No renderer yet: nothing is drawn until [`Frames::start`].
+    pub fn new() -> Frames {
+        Frames {
+            worker: None,
+            adapter: None,
+            next_id: 0,
+            last_request: None,
+            shown: None,
+            exporting: 0,
+            notes: Vec::new(),
+            pixels_per_point: 1.0,
+        }
+    }
+
+    /// Starts the render worker on `gpu`; `notify` wakes the UI when a frame is ready.
+    pub fn start(&mut self, gpu: Arc<Gpu>, notify: Box<dyn Fn() + Send>) -> anyhow::Result<()> {
+        self.adapter = Some(gpu.describe());
+        self.worker = Some(RenderWorker::start(gpu, notify)?);
+        Ok(())
+    }
+
+    /// Stops the render worker.
+    pub fn stop(&mut self) {
+        self.worker = None;
+    }
+
+    /// The adapter the view is drawn on, in words.
+    pub fn adapter(&self) -> Option<&str> {
+        self.adapter.as_deref()
+    }
+
+    /// The frame on screen, if any.
+    pub fn shown(&self) -> Option<&Shown> {
+        self.shown.as_ref()
+    }
+
+    /// PNG exports not finished yet.
+    pub fn exporting(&self) -> usize {
+        self.exporting
+    }
+
+    /// The render settings for the editor's view at `scale` of the screen's resolution.
+    pub fn render_settings(&self, editor: &Editor, scale: f64) -> RenderSettings {
+        let px = |pt: f64| pt * f64::from(self.pixels_per_point) * scale;
+        let viewport = editor.viewport_pt;
+        let (mut w, mut h) = (px(viewport[0]), px(viewport[1]));
+        let longest = w.max(h);
+        if longest > MAX_FRAME_SIDE {
+            w *= MAX_FRAME_SIDE / longest;
+            h *= MAX_FRAME_SIDE / longest;
+        }
+        let mut settings = RenderSettings::new(
+            w.round().max(16.0) as u32,
+            h.round().max(16.0) as u32,
+            editor.camera,
+        );
+        let view = &editor.view;
+        settings.supersample = 1;
+        settings.cut_x = view.cut_x;
+        settings.cut_y = view.cut_y;
+        settings.style.exploded_gap_m = view.exploded_gap_m;
+        settings.style.staircase = view.staircase;
+        if view.time_mode == TimeMode::Final {
+            settings.style.visible_events = view.time;
+        }
+        let layers = editor.doc().layer_view();
+        settings.style.hidden_events = layers.hidden.clone();
+        settings.style.opacity = layers.opacity.clone();
+        settings
+    }
+
+    /// What the user should hear of failed frames and exports since the last call.
+    pub fn take_notes(&mut self) -> Vec<Note> {
+        std::mem::take(&mut self.notes)
+    }
+
+    /// Takes the worker's finished frames into the view.
+    pub fn take(&mut self, ctx: &egui::Context, editor: &mut Editor) {
+        let Some(worker) = &self.worker else {
+            return;
+        };
+        let mut replies = Vec::new();
+        while let Some(r) = worker.poll() {
+            replies.push(r);
+        }
+        for reply in replies {
+            match reply {
+                Reply::Frame(drawn) => {
+                    self.show(ctx, *drawn);
+                    if let Some(id) = self.shown.as_ref().map(|s| s.id) {
+                        editor.frame_shown(id);
+                    }
+                }
+                Reply::Failed { message, .. } => self.notes.push(Note::Error(format!(
+                    "The view could not be drawn: {message}"
+                ))),
+                Reply::Exported { path, result } => {
+                    self.exporting = self.exporting.saturating_sub(1);
+                    self.notes.push(match result {
+                        Ok(()) => Note::Info(format!("Exported {}", path.display())),
+                        Err(e) => Note::Error(format!("Export to {} failed: {e}", path.display())),
+                    });
+                }
+            }
+        }
+    }
+
+    fn show(&mut self, ctx: &egui::Context, drawn: Drawn) {
+        let Drawn {
+            id,
+            frame,
+            settings,
+            world_to_clip,
+        } = drawn;
+        let image = egui::ColorImage::from_rgba_unmultiplied(
+            [frame.width as usize, frame.height as usize],
+            &frame.rgba,
+        );
+        let texture = match self.shown.take() {
+            Some(mut s) => {
+                s.texture.set(image, egui::TextureOptions::LINEAR);
+                s.texture
+            }
+            None => ctx.load_texture("view", image, egui::TextureOptions::LINEAR),
+        };
+        self.shown = Some(Shown {
+            texture,
+            settings,
+            world_to_clip,
+            id,
+        });
+        ctx.request_repaint();
+    }
+
+    /// Asks the worker for a frame when what the editor shows changed (half resolution while
+    /// the user interacts).
+    pub fn request(&mut self, editor: &mut Editor) {
+        let Some(worker) = &self.worker else {
+            return;
+        };
+        let scale = if editor.interacting() { 0.5 } else { 1.0 };
+        let settings = self.render_settings(editor, scale);
+        let scene = editor.shown_scene();
+        if self
+            .last_request
+            .as_ref()
+            .is_some_and(|(s, r)| (Arc::ptr_eq(s, &scene) || **s == *scene) && *r == settings)
+        {
+            return;
+        }
+        self.next_id += 1;
+        worker.request(FrameRequest {
+            scene: Arc::clone(&scene),
+            settings: settings.clone(),
+            id: self.next_id,
+        });
+        editor.frame_requested(self.next_id);
+        self.last_request = Some((scene, settings));
+    }
+
+    /// Waits until the frame for the latest request is on screen (tests, exports).
+    pub fn wait_for_frame(
+        &mut self,
+        ctx: &egui::Context,
+        editor: &mut Editor,
+        timeout: std::time::Duration,
+    ) -> bool {
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            self.take(ctx, editor);
+            if self.shown.as_ref().is_some_and(|s| s.id == self.next_id) {
+                return true;
+            }
+            if self.worker.is_none() || std::time::Instant::now() > deadline {
+                return false;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    }
+
+    /// Exports the editor's view as a PNG of `size` pixels.
+    pub fn export(&mut self, editor: &Editor, path: PathBuf, size: [u32; 2]) -> Result<(), Note> {
+        let Some(worker) = &self.worker else {
+            return Err(Note::Error("Export needs a GPU; none was found.".into()));
+        };
+        let mut settings = self.render_settings(editor, 1.0);
+        settings.width = size[0].max(1);
+        settings.height = size[1].max(1);
+        settings.supersample = 2;
+        self.next_id += 1;
+        self.exporting += 1;
+        worker.export(
+            FrameRequest {
+                scene: editor.shown_scene(),
+                settings,
+                id: self.next_id,
+            },
+            path,
+        );
+        Ok(())
+    }
+}
