@@ -254,11 +254,7 @@ fn a_scribble_deletes_and_two_finger_taps_undo() {
 #[test]
 fn layers_reorder_and_delete_from_the_panel() {
     let scene = geosketch::shell::example_scene();
-    let names: Vec<String> = scene
-        .events
-        .iter()
-        .map(|e| e.name.clone().unwrap_or_default())
-        .collect();
+    let names = event_names(&scene);
     assert!(names.len() >= 3);
     let mut h = harness(app(scene, false));
     h.run_steps(2);
@@ -272,13 +268,13 @@ fn layers_reorder_and_delete_from_the_panel() {
     );
     h.get_by_label("Later").click();
     h.run_steps(2);
-    let order = event_names(&h);
+    let order = event_names(h.state().editor.scene());
     assert_eq!(order[0], names[1]);
     assert_eq!(order[1], names[0]);
     // Delete it from its row.
     h.get_by_label("Delete").click();
     h.run_steps(2);
-    let left = event_names(&h);
+    let left = event_names(h.state().editor.scene());
     assert_eq!(left.len(), names.len() - 1);
     assert!(!left.contains(&names[0]));
     // Undo brings it back where it was (one later than at first).
@@ -433,10 +429,8 @@ fn closing_with_unsaved_changes_asks() {
 }
 
 /// The names of the scene's events, oldest first.
-fn event_names(h: &Harness<'static, App>) -> Vec<String> {
-    h.state()
-        .editor
-        .scene()
+fn event_names(scene: &Scene) -> Vec<String> {
+    scene
         .events
         .iter()
         .map(|e| e.name.clone().unwrap_or_default())
@@ -464,11 +458,7 @@ fn mouse_drag(h: &mut Harness<'static, App>, a: Pos2, b: Pos2) {
 #[test]
 fn dragging_a_row_changes_the_time_order_and_a_handle_moves_a_cut() {
     let scene = geosketch::shell::example_scene();
-    let names: Vec<String> = scene
-        .events
-        .iter()
-        .map(|e| e.name.clone().unwrap_or_default())
-        .collect();
+    let names = event_names(&scene);
     let mut h = harness(app(scene, true));
     settle(&mut h);
     // Drag the youngest row (at the top) onto the oldest one (at the bottom).
@@ -478,7 +468,7 @@ fn dragging_a_row_changes_the_time_order_and_a_handle_moves_a_cut() {
         .center();
     let oldest = h.get_by_label(names[0].as_str()).rect().center();
     mouse_drag(&mut h, youngest, oldest);
-    let order = event_names(&h);
+    let order = event_names(h.state().editor.scene());
     assert_eq!(order[0], names[names.len() - 1], "{order:?}");
     assert_eq!(h.state().editor.doc().undo_label(), Some("move earlier"));
     // Turn on the east cut and drag its handle on the block towards the west.

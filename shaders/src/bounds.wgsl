@@ -60,15 +60,10 @@ fn quad_max(@builtin(global_invocation_id) id: vec3u) {
     if (qi >= pass_info.region.z || qj >= pass_info.region.w) {
         return;
     }
-    let nx = view.columns.x;
-    let ny = view.columns.y;
-    let i0 = u32(clamp(i32(qi) - 1, 0, i32(nx) - 1));
-    let i1 = min(qi, nx - 1u);
-    let j0 = u32(clamp(i32(qj) - 1, 0, i32(ny) - 1));
-    let j1 = min(qj, ny - 1u);
+    let c = quad_corners_row_major(qi, qj);
     let m = max(
-        max(column_bound[j0 * nx + i0], column_bound[j0 * nx + i1]),
-        max(column_bound[j1 * nx + i0], column_bound[j1 * nx + i1]),
+        max(column_bound[c.x], column_bound[c.y]),
+        max(column_bound[c.z], column_bound[c.w]),
     );
     let level = view.mips[0];
     mips[level.x + qj * level.y + qi] = m;

@@ -354,16 +354,23 @@ fn push_top(base: u32, n: u32, capacity: u32, top: f32, key: u32) -> u32 {
     return n + 1u;
 }
 
+// Where the foot wall of a column before the fault ends: the fault surface, or the column's
+// top where the surface lies above it (ahead of a thrust the hanging wall rests on that top).
+fn foot_wall_top(column: u32, s: GpuSource) -> f32 {
+    let dn = pre_counts[column];
+    var top = 0.0;
+    if (dn > 0u) {
+        top = pre_intervals[pre_starts[column] + dn - 1u].top;
+    }
+    return min(s.f_p, top);
+}
+
 // geosketch_core::fault::displace: the foot wall of the column itself below the surface,
 // then the hanging wall of the source column above the surface, moved along it.
 fn displace(base: u32, capacity: u32, column: u32, s: GpuSource) -> u32 {
     let d0 = pre_starts[column];
     let dn = pre_counts[column];
-    var dest_top = 0.0;
-    if (dn > 0u) {
-        dest_top = pre_intervals[d0 + dn - 1u].top;
-    }
-    let f_p = min(s.f_p, dest_top);
+    let f_p = foot_wall_top(column, s);
     var n = 0u;
     for (var k = 0u; k < dn; k += 1u) {
         let iv = pre_intervals[d0 + k];
@@ -515,11 +522,7 @@ fn displaced_counts(
     let s = sources[wg.y * 1024u + c.z];
     let d0 = pre_starts[column];
     let dn = pre_counts[column];
-    var dest_top = 0.0;
-    if (dn > 0u) {
-        dest_top = pre_intervals[d0 + dn - 1u].top;
-    }
-    let f_p = min(s.f_p, dest_top);
+    let f_p = foot_wall_top(column, s);
     var n = 0u;
     for (var k = 0u; k < dn; k += 1u) {
         n += 1u;

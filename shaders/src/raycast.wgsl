@@ -131,13 +131,10 @@ fn removed_range(r: Ray) -> Segment {
 
 // Column indices of the four corners of quad (qi, qj): 00, 10, 01, 11.
 fn quad_corners(qi: u32, qj: u32) -> vec4u {
-    let nx = view.columns.x;
-    let ny = view.columns.y;
-    let i0 = u32(clamp(i32(qi) - 1, 0, i32(nx) - 1));
-    let i1 = min(qi, nx - 1u);
-    let j0 = u32(clamp(i32(qj) - 1, 0, i32(ny) - 1));
-    let j1 = min(qj, ny - 1u);
-    return vec4u(column_index(i0, j0), column_index(i1, j0), column_index(i0, j1), column_index(i1, j1));
+    let s = quad_span(qi, qj);
+    return vec4u(
+        column_index(s.x, s.y), column_index(s.z, s.y), column_index(s.x, s.w), column_index(s.z, s.w),
+    );
 }
 
 // Map position to quad space: quad qi spans s in [qi, qi + 1).
@@ -451,15 +448,9 @@ fn bound_at(p: vec2f) -> f32 {
     let q = quad_space(p);
     let qi = u32(clamp(floor(q.x), 0.0, f32(view.columns.x)));
     let qj = u32(clamp(floor(q.y), 0.0, f32(view.columns.y)));
-    let nx = view.columns.x;
-    let ny = view.columns.y;
-    let i0 = u32(clamp(i32(qi) - 1, 0, i32(nx) - 1));
-    let i1 = min(qi, nx - 1u);
-    let j0 = u32(clamp(i32(qj) - 1, 0, i32(ny) - 1));
-    let j1 = min(qj, ny - 1u);
+    let c = quad_corners_row_major(qi, qj);
     let h = vec4f(
-        column_bound[j0 * nx + i0], column_bound[j0 * nx + i1],
-        column_bound[j1 * nx + i0], column_bound[j1 * nx + i1],
+        column_bound[c.x], column_bound[c.y], column_bound[c.z], column_bound[c.w],
     );
     return bilinear(h, clamp(q - vec2f(f32(qi), f32(qj)), vec2f(0.0), vec2f(1.0)));
 }
@@ -655,24 +646,23 @@ fn record(steps: u32) {
     atomicAdd(&stats[2], 1u);
 }
 
-@compute @workgroup_size(8, 8, 1)
-fn raycast(@builtin(global_invocation_id) id: vec3u) {
+// One sample of the image: through the pyramid, or in fixed steps (the baseline).
+fn cast_sample(id: vec3u, fixed_step: bool) {
     if (f32(id.x) >= view.image.x || f32(id.y) >= view.image.y) {
         return;
     }
     var steps = 0u;
-    let color = render_pixel(vec2f(id.xy) + 0.5, false, &steps);
+    let color = render_pixel(vec2f(id.xy) + 0.5, fixed_step, &steps);
     record(steps);
     textureStore(output, id.xy, vec4f(color, 1.0));
 }
 
 @compute @workgroup_size(8, 8, 1)
+fn raycast(@builtin(global_invocation_id) id: vec3u) {
+    cast_sample(id, false);
+}
+
+@compute @workgroup_size(8, 8, 1)
 fn march(@builtin(global_invocation_id) id: vec3u) {
-    if (f32(id.x) >= view.image.x || f32(id.y) >= view.image.y) {
-        return;
-    }
-    var steps = 0u;
-    let color = render_pixel(vec2f(id.xy) + 0.5, true, &steps);
-    record(steps);
-    textureStore(output, id.xy, vec4f(color, 1.0));
+    cast_sample(id, true);
 }

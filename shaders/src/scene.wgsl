@@ -59,3 +59,21 @@ fn style_of(key: u32) -> u32 {
 fn column_index(i: u32, j: u32) -> u32 {
     return column_slot(i, j, view.columns);
 }
+
+// The columns at the corners of quad (qi, qj) as (i0, j0, i1, j1): the quad lies between
+// columns i0 and i1 and rows j0 and j1 (a quad on the border repeats its edge columns).
+fn quad_span(qi: u32, qj: u32) -> vec4u {
+    let nx = view.columns.x;
+    let ny = view.columns.y;
+    let i0 = u32(clamp(i32(qi) - 1, 0, i32(nx) - 1));
+    let j0 = u32(clamp(i32(qj) - 1, 0, i32(ny) - 1));
+    return vec4u(i0, j0, min(qi, nx - 1u), min(qj, ny - 1u));
+}
+
+// Row-major indices (for per-column arrays such as the bounds) of the corners of quad
+// (qi, qj): 00, 10, 01, 11.
+fn quad_corners_row_major(qi: u32, qj: u32) -> vec4u {
+    let s = quad_span(qi, qj);
+    let nx = view.columns.x;
+    return vec4u(s.y * nx + s.x, s.y * nx + s.z, s.w * nx + s.x, s.w * nx + s.z);
+}

@@ -34,6 +34,17 @@ const AUTOSAVE_RETRY_S: f64 = 5.0;
 /// Seconds a message that is not an error stays.
 const MESSAGE_S: f64 = 4.0;
 
+/// What [`App::save`] did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Saved {
+    /// Saved to the document's file.
+    Done,
+    /// The document has no file yet: the file dialog asks for one.
+    Asking,
+    /// Saving failed (the message says why).
+    Failed,
+}
+
 /// A message shown for a while at the bottom of the view.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Message {
@@ -393,8 +404,8 @@ impl App {
         Ok(())
     }
 
-    /// Saves to the document's file, or asks for one.
-    pub fn save(&mut self) {
+    /// Saves to the document's file, or asks for one (the file dialog opens).
+    pub fn save(&mut self) -> Saved {
         match self.editor.save() {
             Ok(true) => {
                 let name = self
@@ -404,9 +415,45 @@ impl App {
                     .map(|p| p.display().to_string())
                     .unwrap_or_default();
                 self.info(format!("Saved {name}"));
+                Saved::Done
             }
-            Ok(false) => self.file_dialog(FilePurpose::SaveAs),
-            Err(e) => self.error(format!("Not saved: {e:#}")),
+            Ok(false) => {
+                self.file_dialog(FilePurpose::SaveAs);
+                Saved::Asking
+            }
+            Err(e) => {
+                self.error(format!("Not saved: {e:#}"));
+                Saved::Failed
+            }
+        }
+    }
+
+    /// Saves, then quits or starts anew (once a file is chosen, if there is none yet); when
+    /// the save fails the question is asked again.
+    pub fn save_then(&mut self, after: AfterUnsaved) {
+        match self.save() {
+            Saved::Done => self.after_unsaved(after),
+            Saved::Asking => {
+                if let Some(Dialog::File(d)) = &mut self.dialog {
+                    d.then = Some(after);
+                }
+            }
+            Saved::Failed => self.dialog = Some(Dialog::Unsaved(after)),
+        }
+    }
+
+    /// Quits or starts anew without saving the changes (the session is not kept either).
+    pub fn discard_then(&mut self, after: AfterUnsaved) {
+        if after == AfterUnsaved::Quit {
+            self.discard_on_quit = true;
+        }
+        self.after_unsaved(after);
+    }
+
+    fn after_unsaved(&mut self, after: AfterUnsaved) {
+        match after {
+            AfterUnsaved::Quit => self.quit = true,
+            AfterUnsaved::New => self.new_sketch(false),
         }
     }
 
@@ -481,11 +528,11 @@ impl App {
             }
         };
         match result {
-            Ok(()) => match dialog.then {
-                Some(AfterUnsaved::Quit) => self.quit = true,
-                Some(AfterUnsaved::New) => self.new_sketch(false),
-                None => {}
-            },
+            Ok(()) => {
+                if let Some(after) = dialog.then {
+                    self.after_unsaved(after);
+                }
+            }
             Err(e) => {
                 dialog.error = Some(format!("{e:#}"));
                 self.dialog = Some(Dialog::File(dialog));

@@ -311,26 +311,8 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
                 });
             });
             match choice {
-                Some(0) => match app.editor.save() {
-                    Ok(true) => finish_unsaved(app, after),
-                    Ok(false) => {
-                        app.file_dialog(FilePurpose::SaveAs);
-                        if let Some(Dialog::File(d)) = &mut app.dialog {
-                            d.then = Some(after);
-                        }
-                    }
-                    Err(e) => {
-                        app.error(format!("Not saved: {e:#}"));
-                        app.dialog = Some(Dialog::Unsaved(after));
-                    }
-                },
-                Some(1) => match after {
-                    AfterUnsaved::Quit => {
-                        app.discard_on_quit = true;
-                        app.quit = true;
-                    }
-                    AfterUnsaved::New => app.new_sketch(false),
-                },
+                Some(0) => app.save_then(after),
+                Some(1) => app.discard_then(after),
                 Some(_) => {}
                 None => app.dialog = Some(Dialog::Unsaved(after)),
             }
@@ -349,13 +331,6 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
                 None => app.dialog = Some(Dialog::File(d)),
             }
         }
-    }
-}
-
-fn finish_unsaved(app: &mut App, after: AfterUnsaved) {
-    match after {
-        AfterUnsaved::Quit => app.quit = true,
-        AfterUnsaved::New => app.new_sketch(false),
     }
 }
 
