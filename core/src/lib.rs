@@ -57,6 +57,7 @@ pub mod material;
 mod model;
 mod plan;
 pub mod scene;
+pub mod section;
 pub mod stroke;
 
 pub use column::{Interval, LayerId};
