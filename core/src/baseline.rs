@@ -65,6 +65,17 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
             relative.fill(0.0);
             match &imprint.shape {
                 Shape::Constant(v) => relative.fill(*v),
+                // A surface's height or a fold's displacement at every column centre (what
+                // the column makes of it is the imprint's to say).
+                Shape::Surface(_) | Shape::Shift(_) => {
+                    let [nx, ny] = grid.columns;
+                    for j in 0..ny {
+                        for i in 0..nx {
+                            relative[(j * nx + i) as usize] =
+                                imprint.value_at(grid.column_center(i, j));
+                        }
+                    }
+                }
                 Shape::River(river) => {
                     // Path by path: the nearest segment of the path per cell, then the profile.
                     let r = river.half_width;
@@ -134,13 +145,12 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
                     }
                 }
             }
-            for (column, &r) in columns.iter_mut().zip(&relative) {
-                if r <= -crate::column::MIN_EFFECT_M
-                    && let Some(setting) = &track
-                {
-                    column.record_burial(&athy, setting);
-                }
-                column.apply(r, imprint.layer);
+            for (column, &v) in columns.iter_mut().zip(&relative) {
+                imprint.apply_to(v, column, |c| {
+                    if let Some(setting) = &track {
+                        c.record_burial(&athy, setting);
+                    }
+                });
             }
         }
     }

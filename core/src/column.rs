@@ -131,6 +131,14 @@ impl Column {
         self.slabs.last().map_or(0.0, |s| s.top)
     }
 
+    /// Height of the top of the column's sediment: its top, less the water lying on it.
+    pub fn sediment_top(&self) -> f64 {
+        self.slabs
+            .iter()
+            .rposition(|s| !s.layer.water)
+            .map_or(0.0, |k| self.slabs[k].top)
+    }
+
     /// Number of intervals.
     pub fn len(&self) -> usize {
         self.slabs.len()
@@ -258,6 +266,21 @@ impl Column {
         }
         debug_assert!(self.is_valid());
         top - target
+    }
+
+    /// Moves every interval up by `dz_m` (a fold; down where negative). The lowest layer goes
+    /// on below the floor, so lifting the column thickens it from below; what moves below the
+    /// floor is gone. The burial of each interval below the surface does not change.
+    pub fn shift(&mut self, dz_m: f64) {
+        if dz_m.is_nan() || dz_m == 0.0 {
+            return;
+        }
+        for s in &mut self.slabs {
+            s.top += dz_m;
+        }
+        let gone = self.slabs.iter().take_while(|s| s.top <= 0.0).count();
+        self.slabs.drain(..gone);
+        debug_assert!(self.is_valid());
     }
 
     /// Puts `layer` on top up to height `top` (fault displacement): nothing when `top` is not

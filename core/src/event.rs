@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::fault::{FaultKind, FaultSurface};
 use crate::material::MaterialId;
 use crate::scene::LayerRole;
+use crate::section::SectionCurve;
 use crate::stroke::Stroke;
 
 /// A stable identity of an event within a scene. It survives reordering and editing, so
@@ -39,6 +40,12 @@ pub enum EventKind {
     Sea(Sea),
     /// A fault: the hanging wall slides along a sketched surface (Paper C, section C.4.2).
     Fault(Fault),
+    /// A layer boundary drawn on one or more sections (Paper A): deposits up to its surface,
+    /// erodes down to it, or both.
+    Horizon(Horizon),
+    /// A fold (Paper A's deformation stroke): every column moves up by a displacement drawn
+    /// on sections.
+    Fold(Fold),
 }
 
 impl EventKind {
@@ -52,6 +59,8 @@ impl EventKind {
             EventKind::Sequence(_) => "sequence",
             EventKind::Sea(_) => "sea",
             EventKind::Fault(_) => "fault",
+            EventKind::Horizon(_) => "horizon",
+            EventKind::Fold(_) => "fold",
         }
     }
 
@@ -75,6 +84,11 @@ impl EventKind {
                 FaultKind::StrikeSlip => "strike-slip fault",
                 FaultKind::Inactive => "fault (no slip)",
             },
+            EventKind::Horizon(h) => match h.rule {
+                HorizonRule::Deposit | HorizonRule::Both => "horizon",
+                HorizonRule::Erode => "erosion surface",
+            },
+            EventKind::Fold(_) => "fold",
         }
     }
 
@@ -97,7 +111,8 @@ impl EventKind {
                 SequenceTemplate::River(p) => p.layer(),
                 SequenceTemplate::Area(p) => p.layer(),
             },
-            EventKind::Sea(_) | EventKind::Fault(_) => None,
+            EventKind::Horizon(h) => h.layer(),
+            EventKind::Sea(_) | EventKind::Fault(_) | EventKind::Fold(_) => None,
         }
     }
 }
@@ -207,6 +222,85 @@ impl Sequence {
             k => k + (k - 1) * self.steps as usize,
         }
     }
+}
+
+/// What a horizon's surface `H` does to a column whose sediment top is `t`.
+// wire: append only, do not reorder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum HorizonRule {
+    /// The material fills up to `H` where `t < H`; a higher column is left alone (onlap).
+    Deposit,
+    /// Everything above `H` is removed (an erosion surface, an unconformity).
+    Erode,
+    /// The column's top becomes `H`: deposit below it, erode above it.
+    Both,
+}
+
+impl HorizonRule {
+    /// The name in scene files: `deposit`, `erode` or `both`.
+    pub fn name(self) -> &'static str {
+        match self {
+            HorizonRule::Deposit => "deposit",
+            HorizonRule::Erode => "erode",
+            HorizonRule::Both => "both",
+        }
+    }
+
+    /// The rule of a name in scene files.
+    pub fn from_name(name: &str) -> Option<HorizonRule> {
+        [HorizonRule::Deposit, HorizonRule::Erode, HorizonRule::Both]
+            .into_iter()
+            .find(|r| r.name() == name)
+    }
+
+    /// The relative value for a column whose sediment top is `sediment_m` and whose top
+    /// (water included) is `top_m`, at a surface height `h_m`: a deposit fills the sediment
+    /// up to `H` (and sinks beneath water as every deposit does); an erosion removes
+    /// everything above `H`.
+    pub fn relative_value(self, h_m: f64, sediment_m: f64, top_m: f64) -> f64 {
+        let deposit = (h_m - sediment_m).max(0.0);
+        let erode = (top_m - h_m).max(0.0);
+        match self {
+            HorizonRule::Deposit => deposit,
+            HorizonRule::Erode => -erode,
+            HorizonRule::Both if deposit > 0.0 => deposit,
+            HorizonRule::Both => -erode,
+        }
+    }
+}
+
+/// A horizon: a layer boundary drawn on sections, its surface over the map made by
+/// [`crate::section::SectionSurface`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Horizon {
+    /// The curves drawn on sections (at least one).
+    pub sections: Vec<SectionCurve>,
+    /// What the surface does to each column.
+    pub rule: HorizonRule,
+    /// What is deposited (for `deposit` and `both`).
+    pub material: Option<MaterialId>,
+}
+
+impl Horizon {
+    /// The layer a horizon makes: its material where it deposits; an erosion surface makes
+    /// none.
+    pub fn layer(&self) -> Option<(LayerRole, MaterialId)> {
+        match self.rule {
+            HorizonRule::Erode => None,
+            HorizonRule::Deposit | HorizonRule::Both => {
+                self.material.map(|m| (LayerRole::Deposit, m))
+            }
+        }
+    }
+}
+
+/// A fold: the curves drawn on sections give a vertical displacement `dz` (metres, up
+/// positive), spread over the map as a horizon's surface is. Every interval that exists at the
+/// fold's place in the event list moves by `dz`; later events drape over it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fold {
+    /// The displacement curves, `[s, dz]` on their sections (at least one).
+    pub sections: Vec<SectionCurve>,
 }
 
 /// A sea level event.

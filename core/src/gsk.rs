@@ -20,8 +20,9 @@
 //!
 //! Sections: `SCEN` (the postcard-encoded grid, materials and events), `PHYS` (compaction
 //! and per-material compaction parameters, only when the scene has any) and `ENDS` (empty; a
-//! file without it was cut short). A file with faults or a `PHYS` section has read version 2,
-//! so that version-1 readers refuse it clearly; any other file stays readable by them.
+//! file without it was cut short). A file with horizons has read version 3; one with faults or
+//! a `PHYS` section read version 2, so that older readers refuse it clearly; any other file
+//! stays readable by version-1 readers.
 
 use crate::error::Error;
 use crate::scene::Scene;
@@ -30,7 +31,7 @@ use crate::scene::Scene;
 pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
 
 /// The newest container version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 2;
+pub const FORMAT_VERSION: u16 = 3;
 
 const HEADER_LEN: usize = 20;
 const TAG_SCENE: [u8; 4] = *b"SCEN";
@@ -117,11 +118,23 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
         .map(|p| postcard::to_stdvec(&p))
         .transpose()
         .map_err(|e| Error::Damaged(format!("the scene cannot be encoded: {e}")))?;
-    let faults = scene
-        .events
-        .iter()
-        .any(|e| matches!(e.kind, crate::event::EventKind::Fault(_)));
-    let read_version: u16 = if faults || physics.is_some() { 2 } else { 1 };
+    let has =
+        |kind: fn(&crate::event::EventKind) -> bool| scene.events.iter().any(|e| kind(&e.kind));
+    let faults = has(|k| matches!(k, crate::event::EventKind::Fault(_)));
+    let horizons = has(|k| {
+        matches!(
+            k,
+            crate::event::EventKind::Horizon(_) | crate::event::EventKind::Fold(_)
+        )
+    });
+    // The oldest version that reads the file right: readers before 3 do not know horizons.
+    let read_version: u16 = if horizons {
+        3
+    } else if faults || physics.is_some() {
+        2
+    } else {
+        1
+    };
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + 24);
     out.extend_from_slice(&SIGNATURE);
     out.extend_from_slice(&read_version.to_le_bytes());
@@ -394,21 +407,45 @@ mod tests {
         }
     }
 
+    /// Files that older readers would misread carry the version that reads them right.
+    #[test]
+    fn read_versions_follow_what_the_file_holds() {
+        let read_version = |json: &str| {
+            let scene = crate::json::scene_from_json(json).unwrap();
+            let bytes = scene_to_gsk(&scene).unwrap();
+            assert_eq!(scene_from_gsk(&bytes).unwrap().scene, scene);
+            u16::from_le_bytes([bytes[8], bytes[9]])
+        };
+        let with = |event: &str| {
+            format!(
+                r##"{{"geosketch": 1, "grid": {{"columns": [8, 8], "size": [100.0, 100.0, 50.0]}},
+                  "materials": [{{"name": "sand", "color": "#e6c35c"}}], "events": [{event}]}}"##
+            )
+        };
+        let layer = r#"{"kind": "layer", "thickness": 5.0, "material": "sand"}"#;
+        let fault = r#"{"kind": "fault", "trace": [[0, 50], [100, 50]], "profile": [[-10, 40], [10, 0]], "slip": [0, 5]}"#;
+        let fold = r#"{"kind": "fold", "sections": [{"from": [0, 50], "to": [100, 50], "curve": [[0, 0], [50, 4], [100, 0]]}]}"#;
+        assert_eq!(read_version(&with(layer)), 1);
+        assert_eq!(read_version(&with(&format!("{layer}, {fault}"))), 2);
+        assert_eq!(read_version(&with(&format!("{layer}, {fold}"))), 3);
+    }
+
     #[test]
     fn newer_versions_are_named() {
+        let newer = FORMAT_VERSION + 1;
         let mut bytes = scene_to_gsk(&scene()).unwrap();
-        bytes[8] = 3;
+        bytes[8..10].copy_from_slice(&newer.to_le_bytes());
         let crc = crc32fast::hash(&bytes[..16]);
         bytes[16..20].copy_from_slice(&crc.to_le_bytes());
         let e = scene_from_gsk(&bytes).unwrap_err().to_string();
         assert!(
-            e.contains("newer geosketch") && e.contains("format version 3"),
+            e.contains("newer geosketch") && e.contains(&format!("format version {newer}")),
             "{e}"
         );
 
         // A newer writer whose files this build can still read: read-only.
         let mut bytes = scene_to_gsk(&scene()).unwrap();
-        bytes[10] = 3;
+        bytes[10..12].copy_from_slice(&newer.to_le_bytes());
         let crc = crc32fast::hash(&bytes[..16]);
         bytes[16..20].copy_from_slice(&crc.to_le_bytes());
         assert!(scene_from_gsk(&bytes).unwrap().read_only);

@@ -4,11 +4,13 @@
 //! Relative values are computed a tile at a time, with the stroke segments culled to those
 //! that can matter inside the tile.
 
+use crate::event::HorizonRule;
+use crate::section::SectionSurface;
 use std::f64::consts::PI;
 use std::ops::Range;
 use std::sync::Arc;
 
-use crate::column::{ColumnLayer, LayerId};
+use crate::column::{Column, ColumnLayer, LayerId, MIN_EFFECT_M};
 use crate::event::{AreaParams, Event, EventKind, RiverParams, SequenceTemplate, pressure_scale};
 use crate::fault::{FaultField, FaultSurface};
 use crate::geometry::{
@@ -64,6 +66,28 @@ pub(crate) enum Shape {
     River(RiverShape),
     /// A closed contour: `h = alpha (1 - cos(pi d / d_max)) / 2` inside.
     Area(AreaShape),
+    /// A surface drawn on sections: its height `H` at each column, which the rule turns into
+    /// the column's relative value from the column itself ([`HorizonRule::relative_value`]).
+    Surface(SurfaceShape),
+    /// A fold: the displacement at each column, by which the whole column moves
+    /// ([`Column::shift`]).
+    Shift(Arc<SectionSurface>),
+}
+
+/// A horizon's surface and rule, ready to evaluate.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct SurfaceShape {
+    pub(crate) surface: Arc<SectionSurface>,
+    pub(crate) rule: HorizonRule,
+}
+
+impl SurfaceShape {
+    /// The relative value for `column` where the surface stands at `h_m`.
+    #[inline]
+    pub(crate) fn relative_value(&self, h_m: f64, column: &Column) -> f64 {
+        self.rule
+            .relative_value(h_m, column.sediment_top(), column.top())
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -619,6 +643,7 @@ impl Imprint {
                     return None;
                 }
             }
+            Shape::Surface(_) | Shape::Shift(_) => {}
             Shape::River(_) => {
                 self.tile_candidates(tile_rect, &mut tables.candidates);
                 if tables.candidates.len() == first {
@@ -699,6 +724,13 @@ impl Imprint {
                 let inside = &tables.inside[prepared.inside.clone()];
                 area.block_values(cols, b, rect, candidates, inside, scratch, out)
             }
+            Shape::Surface(SurfaceShape { surface, .. }) | Shape::Shift(surface) => {
+                let lanes = &scratch.lanes;
+                for (m, v) in out.iter_mut().enumerate() {
+                    *v = surface.height_at([lanes.px[m], lanes.py[m]]);
+                }
+                true
+            }
         }
     }
 
@@ -707,7 +739,7 @@ impl Imprint {
     /// area those that can be the nearest edge of some point within d_max. Appended to `out`.
     pub(crate) fn tile_candidates(&self, tile_rect: &Rect, out: &mut Vec<usize>) {
         match &self.shape {
-            Shape::Constant(_) => {}
+            Shape::Constant(_) | Shape::Surface(_) | Shape::Shift(_) => {}
             Shape::River(river) => {
                 let r = river.half_width;
                 out.extend((0..river.segments.len()).filter(|&k| {
@@ -735,11 +767,48 @@ impl Imprint {
         }
     }
 
+    /// Applies the imprint's value `v` at a column (what [`Imprint::block_values`] or
+    /// [`Imprint::value_at`] gave there): a relative value through the column semantics, a
+    /// surface's height through its rule, a fold's displacement as a shift of the column.
+    /// `before_erosion` runs just before the column is eroded (compaction records burial
+    /// there). Values within [`MIN_EFFECT_M`] of zero do nothing.
+    #[inline]
+    pub(crate) fn apply_to(
+        &self,
+        v: f64,
+        column: &mut Column,
+        before_erosion: impl FnOnce(&mut Column),
+    ) {
+        let (r, layer) = match &self.shape {
+            Shape::Shift(_) => {
+                if v.abs() >= MIN_EFFECT_M {
+                    column.shift(v);
+                }
+                return;
+            }
+            // A surface's layer is what it deposits: its erosion has no fill.
+            Shape::Surface(s) => {
+                let r = s.relative_value(v, column);
+                (r, if r < 0.0 { None } else { self.layer })
+            }
+            _ => (v, self.layer),
+        };
+        if r.abs() >= MIN_EFFECT_M {
+            if r < 0.0 {
+                before_erosion(column);
+            }
+            column.apply(r, layer);
+        }
+    }
+
     /// The relative value at a single map point, from every segment (no culling). The
-    /// reference the tiled evaluation is held to.
+    /// reference the tiled evaluation is held to. For a surface, its height there (the
+    /// relative value depends on the column too).
     pub(crate) fn value_at(&self, p: [f64; 2]) -> f64 {
         match &self.shape {
             Shape::Constant(v) => *v,
+            Shape::Surface(s) => s.surface.height_at(p),
+            Shape::Shift(surface) => surface.height_at(p),
             Shape::River(river) => river.value_at(p),
             Shape::Area(area) => {
                 if area.contains(p) {
@@ -821,6 +890,28 @@ impl Prepared {
                     })
                     .collect()
             }
+            EventKind::Horizon(h) => match SectionSurface::new(&h.sections) {
+                Ok(surface) => vec![Imprint {
+                    layer: layer(0, h.layer().map(|(_, m)| m)),
+                    rect: EVERYWHERE,
+                    tiles: TileSet::all(grid),
+                    shape: Shape::Surface(SurfaceShape {
+                        surface: Arc::new(surface),
+                        rule: h.rule,
+                    }),
+                }],
+                // A validated scene's sections make a surface.
+                Err(_) => Vec::new(),
+            },
+            EventKind::Fold(f) => match SectionSurface::new(&f.sections) {
+                Ok(surface) => vec![Imprint {
+                    layer: None,
+                    rect: EVERYWHERE,
+                    tiles: TileSet::all(grid),
+                    shape: Shape::Shift(Arc::new(surface)),
+                }],
+                Err(_) => Vec::new(),
+            },
             EventKind::Sea(_) | EventKind::Fault(_) => Vec::new(),
         };
         Prepared {

@@ -10,12 +10,13 @@ use serde::{Deserialize, Serialize};
 use crate::compaction::{Compaction, CompactionMode};
 use crate::error::Error;
 use crate::event::{
-    Area, AreaParams, Event, EventKind, EventUid, Fault, Layer, River, RiverParams, Sea, Sequence,
-    SequenceTemplate,
+    Area, AreaParams, Event, EventKind, EventUid, Fault, Fold, Horizon, HorizonRule, Layer, River,
+    RiverParams, Sea, Sequence, SequenceTemplate,
 };
 use crate::grid::Grid;
 use crate::material::{Lithology, Material, MaterialId, Rgb};
 use crate::scene::Scene;
+use crate::section::{Section, SectionCurve};
 use crate::stroke::{Stroke, StrokePoint};
 
 /// The scene JSON version this build reads and writes.
@@ -123,6 +124,28 @@ enum EventFile {
         #[serde(default, skip_serializing_if = "std::ops::Not::not")]
         taper: bool,
     },
+    Horizon {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        name: Option<String>,
+        sections: Vec<SectionCurveFile>,
+        rule: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        material: Option<String>,
+    },
+    Fold {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        name: Option<String>,
+        sections: Vec<SectionCurveFile>,
+    },
+}
+
+/// A curve drawn on a section: `{"from": [x, y], "to": [x, y], "curve": [[s, z], ...]}`.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SectionCurveFile {
+    from: [f64; 2],
+    to: [f64; 2],
+    curve: Vec<[f64; 2]>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -334,6 +357,16 @@ impl SceneFile {
                         slip: f.slip_m,
                         taper: f.taper,
                     },
+                    EventKind::Horizon(h) => EventFile::Horizon {
+                        name: n,
+                        sections: sections_file(&h.sections),
+                        rule: h.rule.name().to_string(),
+                        material: h.material.map(name),
+                    },
+                    EventKind::Fold(f) => EventFile::Fold {
+                        name: n,
+                        sections: sections_file(&f.sections),
+                    },
                 }
             })
             .collect();
@@ -401,6 +434,8 @@ impl EventFile {
             EventFile::Sequence { .. } => "sequence",
             EventFile::Sea { .. } => "sea",
             EventFile::Fault { .. } => "fault",
+            EventFile::Horizon { .. } => "horizon",
+            EventFile::Fold { .. } => "fold",
         }
     }
 
@@ -522,8 +557,53 @@ impl EventFile {
                     taper,
                 }),
             ),
+            EventFile::Horizon {
+                name,
+                sections,
+                rule,
+                material,
+            } => (
+                name,
+                EventKind::Horizon(Horizon {
+                    sections: section_curves(sections),
+                    rule: HorizonRule::from_name(&rule).ok_or_else(|| {
+                        format!("rule must be deposit, erode or both, got {rule:?}")
+                    })?,
+                    material: material.map(|x| m.get("material", &x)).transpose()?,
+                }),
+            ),
+            EventFile::Fold { name, sections } => (
+                name,
+                EventKind::Fold(Fold {
+                    sections: section_curves(sections),
+                }),
+            ),
         })
     }
+}
+
+fn sections_file(curves: &[SectionCurve]) -> Vec<SectionCurveFile> {
+    curves
+        .iter()
+        .map(|c| SectionCurveFile {
+            from: c.section.from,
+            to: c.section.to,
+            curve: c.curve.clone(),
+        })
+        .collect()
+}
+
+fn section_curves(files: Vec<SectionCurveFile>) -> Vec<SectionCurve> {
+    files
+        .into_iter()
+        .map(|c| SectionCurve {
+            section: Section {
+                from: c.from,
+                to: c.to,
+            },
+            curve: c.curve,
+        })
+        .collect()
 }
 
 fn stroke(what: &str, raw: &[Vec<f64>]) -> Result<Stroke, String> {

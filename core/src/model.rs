@@ -6,13 +6,13 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::column::{Column, Interval, LayerId, MIN_EFFECT_M, with_bottoms};
+use crate::column::{Column, Interval, LayerId, with_bottoms};
 use crate::compaction::{Athy, Compaction, CompactionMode};
 use crate::error::Error;
 use crate::event::EventUid;
 use crate::grid::{Grid, TileId, TileSet};
 use crate::imprint::{
-    BlockScratch, Imprint, Prepared, PreparedFault, Shape, TileImprint, TileTables, blocks,
+    BlockScratch, Imprint, Prepared, PreparedFault, TileImprint, TileTables, blocks,
 };
 use crate::plan::{Plan, Stage};
 use crate::scene::Scene;
@@ -436,7 +436,6 @@ fn evaluate_tile(
         let values = &mut w.values[..b.count()];
         w.block.set_block(grid, b);
         for (imprint, t) in &active {
-            let constant = matches!(imprint.shape, Shape::Constant(_));
             if !imprint.block_values(cols, b, &rect, t, &w.tables, &mut w.block, values) {
                 continue;
             }
@@ -445,15 +444,11 @@ fn evaluate_tile(
                 let row = &mut columns[first..first + bw];
                 let row_values = &values[(j - b.j0) as usize * bw..][..bw];
                 for (c, &v) in row.iter_mut().zip(row_values) {
-                    if v.abs() >= MIN_EFFECT_M {
-                        if !constant
-                            && v < 0.0
-                            && let Some((setting, _)) = track
-                        {
+                    imprint.apply_to(v, c, |c| {
+                        if let Some((setting, _)) = track {
                             c.record_burial(&athy, setting);
                         }
-                        c.apply(v, imprint.layer);
-                    }
+                    });
                 }
             }
         }

@@ -270,6 +270,8 @@ impl Scene {
             }
             EventKind::Sea(s) => finite("level", s.level_m),
             EventKind::Fault(f) => self.check_fault(f),
+            EventKind::Horizon(h) => self.check_horizon(h),
+            EventKind::Fold(f) => crate::section::SectionSurface::new(&f.sections).map(|_| ()),
         }
     }
 
@@ -327,6 +329,22 @@ impl Scene {
             self.check_material("fill", fill)?;
         }
         Ok(())
+    }
+
+    fn check_horizon(&self, h: &crate::event::Horizon) -> Result<(), String> {
+        crate::section::SectionSurface::new(&h.sections)?;
+        match (h.rule, h.material) {
+            (crate::event::HorizonRule::Erode, Some(_)) => Err(
+                "an erosion surface (rule erode) removes and deposits nothing: it takes no material"
+                    .into(),
+            ),
+            (crate::event::HorizonRule::Erode, None) => Ok(()),
+            (_, Some(m)) => self.check_material("material", m),
+            (rule, None) => Err(format!(
+                "a horizon with rule {} deposits: it needs a material",
+                rule.name()
+            )),
+        }
     }
 
     fn check_area(&self, p: &AreaParams) -> Result<(), String> {

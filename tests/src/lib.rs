@@ -8,8 +8,10 @@ use std::path::PathBuf;
 
 use geosketch_core::compaction::{Compaction, CompactionMode};
 use geosketch_core::event::{
-    Area, AreaParams, EventKind, Fault, Layer, River, RiverParams, Sea, Sequence, SequenceTemplate,
+    Area, AreaParams, EventKind, Fault, Fold, Horizon, HorizonRule, Layer, River, RiverParams, Sea,
+    Sequence, SequenceTemplate,
 };
+use geosketch_core::section::{Section, SectionCurve, SectionSurface};
 use geosketch_core::stroke::{Stroke, StrokePoint};
 use geosketch_core::{Grid, Lithology, Material, MaterialId, Rgb, Scene};
 use proptest::prelude::*;
@@ -60,6 +62,50 @@ pub enum EventSpec {
     /// A fault: trace, profile `(distance, z)` as fractions of the box width and height,
     /// slip as fractions of the box, taper.
     Fault(Vec<UnitPoint>, Vec<(f64, f64)>, (f64, f64), bool),
+    /// A horizon: sections (ends in unit map coordinates, curve points as fractions of the
+    /// section's length and the box height), the rule (0 deposit, 1 erode, 2 both), material.
+    Horizon(Vec<UnitSection>, u8, u32),
+    /// A fold: displacement curves on sections (their `z` a fraction of the box height, from
+    /// -0.3 to 0.3).
+    Fold(Vec<UnitSection>),
+}
+
+/// A section in unit coordinates: its ends and its curve's `(s, z)` points as fractions.
+pub type UnitSection = ((f64, f64), (f64, f64), Vec<(f64, f64)>);
+
+/// A random horizon on one to three sections.
+pub fn arb_horizon() -> impl Strategy<Value = EventSpec> {
+    (
+        prop::collection::vec(arb_unit_section(0.0..0.6), 1..=3),
+        0u8..3,
+        0u32..4,
+    )
+        .prop_map(|(sections, rule, m)| EventSpec::Horizon(sections, rule, m))
+}
+
+/// A random fold on one to three sections.
+pub fn arb_fold() -> impl Strategy<Value = EventSpec> {
+    prop::collection::vec(arb_unit_section(-0.3..0.3), 1..=3).prop_map(EventSpec::Fold)
+}
+
+/// A section across (or near) the box with a curve of `z` in `z` (fractions).
+fn arb_unit_section(z: std::ops::Range<f64>) -> impl Strategy<Value = UnitSection> {
+    (
+        (-0.1f64..1.1, -0.1f64..1.1),
+        (-0.1f64..1.1, -0.1f64..1.1),
+        prop::collection::vec((0.05f64..0.5, z), 1..=5),
+    )
+        .prop_map(|(a, b, steps)| {
+            let mut s = -0.2;
+            let curve = steps
+                .into_iter()
+                .map(|(ds, z)| {
+                    s += ds;
+                    (s, z)
+                })
+                .collect();
+            (a, b, curve)
+        })
 }
 
 fn arb_point() -> impl Strategy<Value = UnitPoint> {
@@ -100,6 +146,12 @@ pub fn arb_fault() -> impl Strategy<Value = EventSpec> {
 /// A random event, faults included.
 pub fn arb_event_with_faults() -> impl Strategy<Value = EventSpec> {
     prop_oneof![4 => arb_event(), 1 => arb_fault()]
+}
+
+/// A random event, faults and horizons drawn on sections included (the CPU engine's events;
+/// the GPU engine leaves horizons to it).
+pub fn arb_event_with_sections() -> impl Strategy<Value = EventSpec> {
+    prop_oneof![4 => arb_event(), 1 => arb_fault(), 1 => arb_horizon(), 1 => arb_fold()]
 }
 
 /// A random event.
@@ -145,9 +197,18 @@ pub fn arb_grid() -> impl Strategy<Value = Grid> {
 
 /// A random valid scene with faults among its events and, half the time, compaction.
 pub fn arb_scene_with_faults() -> impl Strategy<Value = Scene> {
+    arb_scene_of(arb_event_with_faults().boxed())
+}
+
+/// Like [`arb_scene_with_faults`], with horizons drawn on sections among the events.
+pub fn arb_scene_with_sections() -> impl Strategy<Value = Scene> {
+    arb_scene_of(arb_event_with_sections().boxed())
+}
+
+fn arb_scene_of(events: BoxedStrategy<EventSpec>) -> impl Strategy<Value = Scene> {
     (
         arb_grid(),
-        prop::collection::vec(arb_event_with_faults(), 0..8),
+        prop::collection::vec(events, 0..8),
         prop_oneof![
             Just(None),
             (0.5f64..3.0, any::<bool>()).prop_map(|(strength, elastic)| Some(Compaction {
@@ -300,8 +361,45 @@ impl EventSpec {
                     taper: *taper,
                 })
             }
+            EventSpec::Fold(sections) => EventKind::Fold(Fold {
+                sections: section_curves(grid, sections)?,
+            }),
+            EventSpec::Horizon(sections, rule, m) => {
+                let sections = section_curves(grid, sections)?;
+                let rule = match rule {
+                    0 => HorizonRule::Deposit,
+                    1 => HorizonRule::Erode,
+                    _ => HorizonRule::Both,
+                };
+                EventKind::Horizon(Horizon {
+                    sections,
+                    rule,
+                    material: (rule != HorizonRule::Erode).then_some(MaterialId(*m)),
+                })
+            }
         })
     }
+}
+
+/// Curves on sections from unit coordinates; `None` when they make no surface (a section too
+/// short, two on one line).
+fn section_curves(grid: &Grid, sections: &[UnitSection]) -> Option<Vec<SectionCurve>> {
+    let [lx, ly, lz] = grid.size_m;
+    let sections: Vec<SectionCurve> = sections
+        .iter()
+        .map(|&((ax, ay), (bx, by), ref curve)| {
+            let section = Section {
+                from: [ax * lx, ay * ly],
+                to: [bx * lx, by * ly],
+            };
+            let length = section.length_m();
+            SectionCurve {
+                section,
+                curve: curve.iter().map(|&(s, z)| [s * length, z * lz]).collect(),
+            }
+        })
+        .collect();
+    SectionSurface::new(&sections).ok().map(|_| sections)
 }
 
 /// An edit of a scene, with indices taken modulo what the scene has.
@@ -331,6 +429,16 @@ pub fn arb_edit_with_faults() -> impl Strategy<Value = Edit> {
         1 => (any::<usize>(), arb_fault()).prop_map(|(i, e)| Edit::Insert(i, e)),
         1 => (any::<usize>(), arb_fault()).prop_map(|(i, e)| Edit::Replace(i, e)),
         6 => arb_edit(),
+    ]
+}
+
+/// A random edit that may insert or replace faults and horizons.
+pub fn arb_edit_with_sections() -> impl Strategy<Value = Edit> {
+    prop_oneof![
+        1 => (any::<usize>(), arb_horizon()).prop_map(|(i, e)| Edit::Insert(i, e)),
+        1 => (any::<usize>(), arb_horizon()).prop_map(|(i, e)| Edit::Replace(i, e)),
+        1 => (any::<usize>(), arb_fold()).prop_map(|(i, e)| Edit::Insert(i, e)),
+        6 => arb_edit_with_faults(),
     ]
 }
 
@@ -411,6 +519,14 @@ pub fn apply_edit(scene: &mut Scene, edit: &Edit) {
             EventKind::Sea(s) => s.level_m *= f,
             EventKind::Fault(fault) => {
                 fault.slip_m = [fault.slip_m[0] * f, fault.slip_m[1] * f];
+            }
+            EventKind::Horizon(geosketch_core::event::Horizon { sections, .. })
+            | EventKind::Fold(Fold { sections }) => {
+                for c in sections {
+                    for p in &mut c.curve {
+                        p[1] *= f;
+                    }
+                }
             }
         },
         Edit::ToggleWater(m) => {

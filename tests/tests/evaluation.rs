@@ -9,7 +9,7 @@
 
 use geosketch_core::column::with_bottoms;
 use geosketch_core::{Interval, Model, Scene, baseline};
-use geosketch_tests::{apply_edit, arb_edit_with_faults, arb_scene_with_faults};
+use geosketch_tests::{apply_edit, arb_edit_with_sections, arb_scene_with_sections};
 use proptest::prelude::*;
 
 fn bits(columns: &[Interval]) -> Vec<(u32, u32, u16, u16)> {
@@ -30,7 +30,7 @@ proptest! {
     /// After every edit of a random edit sequence, the incrementally updated model holds
     /// exactly the columns of a model evaluated from scratch.
     #[test]
-    fn incremental_equals_full(scene in arb_scene_with_faults(), edits in prop::collection::vec(arb_edit_with_faults(), 1..6)) {
+    fn incremental_equals_full(scene in arb_scene_with_sections(), edits in prop::collection::vec(arb_edit_with_sections(), 1..6)) {
         let mut model = Model::new(scene.clone()).unwrap();
         let mut current = scene;
         for edit in &edits {
@@ -50,7 +50,7 @@ proptest! {
 
     /// The tiled, culled, parallel evaluation gives exactly what the literal method gives.
     #[test]
-    fn tiled_evaluation_equals_baseline(scene in arb_scene_with_faults()) {
+    fn tiled_evaluation_equals_baseline(scene in arb_scene_with_sections()) {
         let model = Model::new(scene.clone()).unwrap();
         let columns = baseline::evaluate(&scene).unwrap();
         let [nx, _] = scene.grid.columns;
@@ -63,7 +63,7 @@ proptest! {
     /// Every column is a valid stack: positive thicknesses, inside the box floor, and a
     /// volume that adds up.
     #[test]
-    fn columns_are_valid_stacks(scene in arb_scene_with_faults()) {
+    fn columns_are_valid_stacks(scene in arb_scene_with_sections()) {
         let model = Model::new(scene.clone()).unwrap();
         let [nx, ny] = scene.grid.columns;
         let mut total = 0.0f64;
@@ -83,7 +83,7 @@ proptest! {
     /// The model at event t is the model of the scene's first t events; the last t is the
     /// model itself.
     #[test]
-    fn state_at_event_is_the_prefix(scene in arb_scene_with_faults(), t in 0usize..10) {
+    fn state_at_event_is_the_prefix(scene in arb_scene_with_sections(), t in 0usize..10) {
         let model = Model::new(scene.clone()).unwrap();
         let t = t.min(scene.events.len());
         let at = model.at_event(t).unwrap();

@@ -9,20 +9,20 @@
 
 use geosketch_core::gsk::{scene_from_gsk, scene_to_gsk};
 use geosketch_core::json::{scene_from_json, scene_to_json};
-use geosketch_tests::arb_scene_with_faults;
+use geosketch_tests::arb_scene_with_sections;
 use proptest::prelude::*;
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 500, ..ProptestConfig::default() })]
 
     #[test]
-    fn json_round_trip(scene in arb_scene_with_faults()) {
+    fn json_round_trip(scene in arb_scene_with_sections()) {
         let text = scene_to_json(&scene);
         prop_assert_eq!(scene_from_json(&text).unwrap(), scene);
     }
 
     #[test]
-    fn gsk_round_trip(scene in arb_scene_with_faults()) {
+    fn gsk_round_trip(scene in arb_scene_with_sections()) {
         let bytes = scene_to_gsk(&scene).unwrap();
         let back = scene_from_gsk(&bytes).unwrap();
         prop_assert_eq!(back.scene, scene);
@@ -42,7 +42,7 @@ proptest! {
     /// intact (it cannot here), decodes to exactly the original scene.
     #[test]
     fn gsk_damage_never_changes_the_scene(
-        scene in arb_scene_with_faults(),
+        scene in arb_scene_with_sections(),
         flips in prop::collection::vec((any::<prop::sample::Index>(), 1u8..=255), 1..5),
         cut in prop::option::of(any::<prop::sample::Index>()),
     ) {
@@ -68,7 +68,7 @@ proptest! {
 
     /// Damaged scene JSON is refused or still a valid scene; never a panic.
     #[test]
-    fn json_damage_is_handled(scene in arb_scene_with_faults(), at in any::<prop::sample::Index>(), byte in any::<u8>()) {
+    fn json_damage_is_handled(scene in arb_scene_with_sections(), at in any::<prop::sample::Index>(), byte in any::<u8>()) {
         let mut text = scene_to_json(&scene).into_bytes();
         let k = at.index(text.len());
         text[k] = byte;

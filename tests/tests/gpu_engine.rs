@@ -151,3 +151,27 @@ fn burial_survives_erosion_on_the_gpu() {
         "irreversible {kept}, elastic {rebounded}"
     );
 }
+
+/// Horizons and folds drawn on sections are not on the GPU yet: the engine says so with the
+/// error the app falls back to the CPU engine on (never with wrong columns).
+#[test]
+fn events_on_sections_are_left_to_the_cpu() {
+    let g = gpu();
+    let scene = geosketch_core::json::scene_from_json(
+        r##"{"geosketch": 1, "grid": {"columns": [32, 32], "size": [1000.0, 1000.0, 300.0]},
+            "materials": [{"name": "sand", "color": "#e6c35c"}],
+            "events": [{"kind": "layer", "thickness": 50.0, "material": "sand"},
+                       {"kind": "fold", "sections": [{"from": [0, 500], "to": [1000, 500],
+                        "curve": [[0, 0], [500, 40], [1000, 0]]}]}]}"##,
+    )
+    .unwrap();
+    match GpuEngine::new(&g.device, &g.queue, scene) {
+        Err(geosketch_core::Error::Gpu(reason)) => {
+            assert!(reason.contains("CPU engine"), "{reason}")
+        }
+        other => panic!(
+            "expected the GPU engine to refuse, got {:?}",
+            other.map(|_| ())
+        ),
+    }
+}

@@ -1,7 +1,9 @@
 //! The side panels: the tool rail, the parameter strip, the layers panel and the view panel.
 
 use egui::{Color32, RichText, Ui, Vec2};
-use geosketch_core::event::{AreaParams, Fault, Layer, RiverParams, Sequence, SequenceTemplate};
+use geosketch_core::event::{
+    AreaParams, Fault, HorizonRule, Layer, RiverParams, Sequence, SequenceTemplate,
+};
 use geosketch_core::fault::FaultSurface;
 use geosketch_core::{Event, EventKind, EventUid, MaterialId, Scene};
 use geosketch_input::{AreaMode, KindOverride, Tool};
@@ -246,6 +248,19 @@ fn selected_parameters_ui(ui: &mut Ui, app: &mut App, event: &Event) {
                 .then_some("sea level")
         }
         EventKind::Fault(f) => fault_parameters_ui(ui, &scene, f),
+        EventKind::Fold(_) => None,
+        EventKind::Horizon(h) => {
+            ui.label(format!("rule: {}", h.rule.name()));
+            match h.rule {
+                HorizonRule::Erode => None,
+                HorizonRule::Deposit | HorizonRule::Both => {
+                    let mut m = h.material;
+                    let changed = material_combo_ui(ui, "Material", &scene, &mut m, "first");
+                    h.material = Some(m.unwrap_or(MaterialId(0)));
+                    changed.then_some("material")
+                }
+            }
+        }
     };
     if let Some(label) = label {
         let label = format!("{label} of {}", event_title(event));

@@ -712,6 +712,12 @@ impl SceneImprints {
         };
         for (index, event) in plan.prepared.iter().enumerate() {
             for (k, imprint) in event.imprints.iter().enumerate() {
+                if matches!(imprint.shape, Shape::Surface(_) | Shape::Shift(_)) {
+                    return Err(Error::Gpu(
+                        "horizons and folds drawn on sections are evaluated on the CPU engine for now"
+                            .into(),
+                    ));
+                }
                 let key = match imprint.layer {
                     Some(l) => layer_key(l.id, l.water).ok_or_else(|| too_large(l.id.event))?,
                     None => NO_LAYER,
@@ -748,6 +754,8 @@ impl SceneImprints {
         };
         match shape {
             Shape::Constant(v) => imprint(0, *v, 0.0, 0, 0),
+            // Refused by `SceneImprints::new` before any is flattened.
+            Shape::Surface(_) | Shape::Shift(_) => imprint(0, 0.0, 0.0, 0, 0),
             Shape::River(river) => {
                 let first = self.segments.len();
                 self.segments
