@@ -11,8 +11,10 @@
 use std::hint::black_box;
 
 use geosketch_core::event::{
-    Area, AreaParams, EventKind, Layer, River, RiverParams, Sequence, SequenceTemplate,
+    Area, AreaParams, EventKind, Fold, Horizon, HorizonRule, Layer, River, RiverParams, Sequence,
+    SequenceTemplate,
 };
+use geosketch_core::section::{Section, SectionCurve};
 use geosketch_core::stroke::{Stroke, StrokePoint};
 use geosketch_core::{
     Grid, Material, MaterialId, Model, Rgb, Scene, baseline, release_spare_memory,
@@ -239,6 +241,84 @@ fn main() {
         extend_tiles[extend_tiles.len() / 2]
     );
 
+    // Events on sections (Paper A), last among the 50: adding a horizon or a fold against a
+    // full evaluation, and a boundary being drawn (its curve grows by a point per update).
+    let section = Section {
+        from: [0.0, 500.0],
+        to: [1000.0, 500.0],
+    };
+    let horizon = |curve: Vec<[f64; 2]>| {
+        EventKind::Horizon(Horizon {
+            sections: vec![SectionCurve { section, curve }],
+            rule: HorizonRule::Deposit,
+            material: Some(MaterialId(1)),
+        })
+    };
+    let bump = |n: usize, amplitude: f64| -> Vec<[f64; 2]> {
+        (0..n)
+            .map(|k| {
+                let s = 1000.0 * k as f64 / (n - 1).max(1) as f64;
+                [s, amplitude * (std::f64::consts::PI * s / 1000.0).sin()]
+            })
+            .collect()
+    };
+    let mut section_figures = Vec::new();
+    for (name, kind) in [
+        (
+            "horizon",
+            horizon(bump(9, 60.0).iter().map(|p| [p[0], p[1] + 150.0]).collect()),
+        ),
+        (
+            "fold",
+            EventKind::Fold(Fold {
+                sections: vec![SectionCurve {
+                    section,
+                    curve: bump(9, 40.0),
+                }],
+            }),
+        ),
+    ] {
+        let mut with = base.clone();
+        with.push(None, kind);
+        let full_with = median(9, || {
+            black_box(Model::new(with.clone()).unwrap());
+        });
+        let mut model = Model::new(base.clone()).unwrap();
+        let mut flip = false;
+        let mut tiles = 0;
+        let added = median(9, || {
+            flip = !flip;
+            let stats = model
+                .update(if flip { with.clone() } else { base.clone() })
+                .unwrap();
+            if flip {
+                tiles = stats.evaluated_tiles;
+            }
+        });
+        println!(
+            "add a {name} drawn on a section last among 50 events: {:.2} ms ({tiles} of {} tiles) against {:.2} ms full",
+            ms(added),
+            base.grid.tile_count(),
+            ms(full_with)
+        );
+        section_figures.push((name, added, full_with));
+    }
+    let mut drawing = base.clone();
+    drawing.push(None, horizon(bump(2, 0.0)));
+    let last = drawing.events.len() - 1;
+    let mut model = Model::new(drawing.clone()).unwrap();
+    let mut n = 2;
+    let boundary = median(15, || {
+        n += 1;
+        drawing.events[last].kind =
+            horizon(bump(n, 60.0).iter().map(|p| [p[0], p[1] + 150.0]).collect());
+        black_box(model.update(drawing.clone()).unwrap());
+    });
+    println!(
+        "draw a boundary on a section (its curve one point longer per update): {:.2} ms",
+        ms(boundary)
+    );
+
     // Faults: 50 constant layers and one fault, its slip moved by 5 m per update (the slip
     // slider), against evaluating the faulted scene from scratch. Once with the fault after
     // all the layers, once with it in the middle of them (the layers after it are evaluated
@@ -350,6 +430,11 @@ fn main() {
         full.as_secs_f64() / incremental.as_secs_f64()
     );
     println!("extend_ms: {:.3}", ms(extend));
+    for (name, added, full_with) in &section_figures {
+        println!("{name}_add_ms: {:.2}", ms(*added));
+        println!("{name}_full_ms: {:.2}", ms(*full_with));
+    }
+    println!("boundary_preview_ms: {:.2}", ms(boundary));
     println!("peak_mem_mb: {:.1}", peak as f64 / 1e6);
     for (name, slip, full_fault) in fault_figures {
         println!("fault_{name}_full_ms: {:.2}", ms(full_fault));
