@@ -20,8 +20,10 @@
 //   2 storage  segments: array<GpuSegment>        (read) river centreline segments
 //   3 storage  edges: array<vec4f>                (read) area contour edges (a.xy, b.xy)
 //   4 storage  tile_jobs: array<TileJob>          (read) one per dispatched tile
-//   5 storage  jobs: array<GpuJob>                   (read) the imprints reaching each tile
-//   6 storage  candidates: array<u32>             (read) culled segment / edge indices
+//   5 storage  jobs: array<GpuJob>                (read) the imprints reaching each tile
+//   6 storage  candidates: array<u32>             (read) per job: culled segment / edge
+//                                                 indices, or a surface's values at the
+//                                                 tile's 32 x 32 columns (f32 bits)
 //   7 storage  starts: array<u32>                 (read) first interval slot of each column
 //   8 storage  counts: array<u32>                 (read_write) intervals of each column
 //   9 storage  intervals: array<Interval>         (read_write)
@@ -65,14 +67,25 @@ struct GpuAthy {
 }
 
 struct GpuImprint {
-    kind: u32,          // 0 constant, 1 river, 2 area
+    kind: u32,          // IMPRINT_*
     key: u32,           // layer key, or NO_LAYER
     value: f32,         // constant thickness, or area alpha
     radius: f32,        // river half width, or area d_max
     first: u32,         // first segment (river) or edge (area)
     count: u32,         // segments or edges
-    _pad: vec2u,
+    rule: u32,          // a surface's RULE_*
+    _pad: u32,
 }
+
+// geosketch_core::gpu::layout::IMPRINT_*: what an imprint is.
+const IMPRINT_CONSTANT: u32 = 0u;
+const IMPRINT_RIVER: u32 = 1u;
+const IMPRINT_AREA: u32 = 2u;
+const IMPRINT_SURFACE: u32 = 3u;
+const IMPRINT_SHIFT: u32 = 4u;
+// geosketch_core::event::HorizonRule, as geosketch_core::gpu::layout::RULE_*.
+const RULE_DEPOSIT: u32 = 0u;
+const RULE_ERODE: u32 = 1u;
 
 struct GpuSegment {
     a: vec2f,
@@ -91,7 +104,7 @@ struct TileJob {
 
 struct GpuJob {
     imprint: u32,
-    first: u32,         // into candidates
+    first: u32,         // into candidates: the job's data
     count: u32,
     _pad: u32,
 }
@@ -136,6 +149,50 @@ fn column_top(base: u32, n: u32) -> f32 {
         return 0.0;
     }
     return intervals[base + n - 1u].top;
+}
+
+// Column::sediment_top: the top of the highest interval that is not water.
+fn sediment_top(base: u32, n: u32) -> f32 {
+    var k = n;
+    while (k > 0u && is_water(intervals[base + k - 1u].key)) {
+        k -= 1u;
+    }
+    return column_top(base, k);
+}
+
+// HorizonRule::relative_value: what a surface at height h does to the column.
+fn surface_value(rule: u32, h: f32, base: u32, n: u32) -> f32 {
+    let fill = max(h - sediment_top(base, n), 0.0);
+    let cut = max(column_top(base, n) - h, 0.0);
+    if (rule == RULE_DEPOSIT) {
+        return fill;
+    }
+    if (rule == RULE_ERODE || !(fill > 0.0)) {
+        return -cut;
+    }
+    return fill;
+}
+
+// Column::shift: every interval moves up by dz; those that end at or below the floor are gone
+// (their burial with them).
+fn shift(base: u32, n: u32, dz: f32) -> u32 {
+    var gone = 0u;
+    for (var k = 0u; k < n; k += 1u) {
+        intervals[base + k].top += dz;
+        if (intervals[base + k].top <= 0.0) {
+            gone = k + 1u;
+        }
+    }
+    if (gone == 0u) {
+        return n;
+    }
+    for (var k = gone; k < n; k += 1u) {
+        intervals[base + k - gone] = intervals[base + k];
+        if (tracks_burial()) {
+            burial[base + k - gone] = burial[base + k];
+        }
+    }
+    return n - gone;
 }
 
 // Column::deposit: on top, or beneath the water at the top when the deposit is not water.
@@ -305,28 +362,42 @@ fn evaluate_tiles(
         let job = jobs[tj.first_job + q];
         let im = imprints[job.imprint];
         var r = 0.0;
-        if (im.kind == 0u) {
+        var fill = im.key;
+        if (im.kind == IMPRINT_CONSTANT) {
             r = im.value;
-        } else if (im.kind == 1u) {
+        } else if (im.kind == IMPRINT_RIVER) {
             r = river_value(im, job, p);
-        } else {
+        } else if (im.kind == IMPRINT_AREA) {
             r = area_value(im, job, p);
+        } else {
+            let v = bitcast<f32>(candidates[job.first + c.z]);
+            if (im.kind == IMPRINT_SHIFT) {
+                if (abs(v) >= MIN_EFFECT_M) {
+                    n = shift(base, n, v);
+                }
+                continue;
+            }
+            // A surface's erosion has no fill.
+            r = surface_value(im.rule, v, base, n);
+            if (r < 0.0) {
+                fill = NO_LAYER;
+            }
         }
         if (abs(r) < MIN_EFFECT_M) {
             continue;
         }
         if (r > 0.0) {
-            if (im.key != NO_LAYER) {
-                n = deposit(base, n, r, im.key, tj.capacity);
+            if (fill != NO_LAYER) {
+                n = deposit(base, n, r, fill, tj.capacity);
             }
         } else if (r < 0.0) {
-            if (record && im.kind != 0u) {
+            if (record && im.kind != IMPRINT_CONSTANT) {
                 record_burial(base, n);
             }
             let er = erode(base, n, -r);
             n = u32(er.x);
-            if (im.key != NO_LAYER && er.y > 0.0) {
-                n = deposit(base, n, er.y, im.key, tj.capacity);
+            if (fill != NO_LAYER && er.y > 0.0) {
+                n = deposit(base, n, er.y, fill, tj.capacity);
             }
         }
     }

@@ -148,8 +148,7 @@ pub fn arb_event_with_faults() -> impl Strategy<Value = EventSpec> {
     prop_oneof![4 => arb_event(), 1 => arb_fault()]
 }
 
-/// A random event, faults and horizons drawn on sections included (the CPU engine's events;
-/// the GPU engine leaves horizons to it).
+/// A random event, faults, horizons and folds drawn on sections included.
 pub fn arb_event_with_sections() -> impl Strategy<Value = EventSpec> {
     prop_oneof![4 => arb_event(), 1 => arb_fault(), 1 => arb_horizon(), 1 => arb_fold()]
 }

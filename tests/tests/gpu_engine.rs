@@ -1,5 +1,6 @@
 //! The GPU engine against the CPU reference: every column within 1e-4 of the box height, on
-//! the example scenes and on random scenes and edits (with faults and compaction too); and
+//! the example scenes and on random scenes and edits (with faults, horizons and folds drawn on
+//! sections, and compaction too); and
 //! only dirty tiles are dispatched.
 #![allow(
     clippy::unwrap_used,
@@ -11,7 +12,7 @@ use geosketch_core::file::load_scene;
 use geosketch_core::gpu::GpuEngine;
 use geosketch_core::{Model, Scene};
 use geosketch_tests::{
-    Edit, apply_edit, arb_edit, arb_edit_with_faults, arb_scene, arb_scene_with_faults,
+    Edit, apply_edit, arb_edit, arb_edit_with_sections, arb_scene, arb_scene_with_sections,
     columns_match, example_scenes, gpu,
 };
 use proptest::prelude::*;
@@ -95,12 +96,12 @@ proptest! {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
-    /// Random scenes with faults and compaction, and edits that add, replace and slide
-    /// faults.
+    /// Random scenes with faults, horizons and folds drawn on sections, and compaction, and
+    /// edits that add, replace and slide faults and add horizons and folds.
     #[test]
     fn random_faulted_scenes_and_edits_match_the_cpu(
-        scene in arb_scene_with_faults(),
-        edits in prop::collection::vec(arb_edit_with_faults(), 1..4),
+        scene in arb_scene_with_sections(),
+        edits in prop::collection::vec(arb_edit_with_sections(), 1..4),
     ) {
         edits_match(scene, &edits, false)?;
     }
@@ -152,26 +153,38 @@ fn burial_survives_erosion_on_the_gpu() {
     );
 }
 
-/// Horizons and folds drawn on sections are not on the GPU yet: the engine says so with the
-/// error the app falls back to the CPU engine on (never with wrong columns).
+/// Horizons with each rule and a fold, under water and with irreversible compaction: the GPU
+/// matches the CPU, and the fold moved the layers.
 #[test]
-fn events_on_sections_are_left_to_the_cpu() {
+fn sections_match_the_cpu() {
     let g = gpu();
-    let scene = geosketch_core::json::scene_from_json(
-        r##"{"geosketch": 1, "grid": {"columns": [32, 32], "size": [1000.0, 1000.0, 300.0]},
-            "materials": [{"name": "sand", "color": "#e6c35c"}],
-            "events": [{"kind": "layer", "thickness": 50.0, "material": "sand"},
-                       {"kind": "fold", "sections": [{"from": [0, 500], "to": [1000, 500],
-                        "curve": [[0, 0], [500, 40], [1000, 0]]}]}]}"##,
-    )
-    .unwrap();
-    match GpuEngine::new(&g.device, &g.queue, scene) {
-        Err(geosketch_core::Error::Gpu(reason)) => {
-            assert!(reason.contains("CPU engine"), "{reason}")
-        }
-        other => panic!(
-            "expected the GPU engine to refuse, got {:?}",
-            other.map(|_| ())
-        ),
+    let scene = |fold_m: f64| {
+        geosketch_core::json::scene_from_json(&format!(
+            r##"{{"geosketch": 1, "grid": {{"columns": [40, 36], "size": [1000.0, 900.0, 300.0]}},
+            "compaction": {{"strength": 1.0, "mode": "irreversible"}},
+            "materials": [{{"name": "sand", "color": "#e6c35c", "lithology": "sandstone"}},
+                          {{"name": "shale", "color": "#6b7a80", "lithology": "shale"}}],
+            "events": [{{"kind": "layer", "thickness": 50.0, "material": "sand"}},
+                       {{"kind": "sea", "level": 120.0}},
+                       {{"kind": "horizon", "sections": [{{"from": [0, 450], "to": [1000, 450],
+                        "curve": [[0, 60], [500, 110], [1000, 80]]}}], "rule": "deposit", "material": "shale"}},
+                       {{"kind": "fold", "sections": [{{"from": [0, 450], "to": [1000, 450],
+                        "curve": [[0, -30], [500, {fold_m}], [1000, -30]]}}]}},
+                       {{"kind": "horizon", "sections": [{{"from": [100, 0], "to": [100, 900],
+                        "curve": [[0, 90], [900, 140]]}}, {{"from": [900, 0], "to": [900, 900],
+                        "curve": [[0, 120], [900, 70]]}}], "rule": "erode"}},
+                       {{"kind": "horizon", "sections": [{{"from": [0, 0], "to": [1000, 900],
+                        "curve": [[0, 100], [1345, 130]]}}], "rule": "both", "material": "sand"}}]}}"##
+        ))
+        .unwrap()
+    };
+    let mut tops = Vec::new();
+    for fold_m in [0.0, 40.0] {
+        let scene = scene(fold_m);
+        let engine = GpuEngine::new(&g.device, &g.queue, scene.clone()).unwrap();
+        parity(&engine, &scene).unwrap();
+        let columns = engine.read_columns().unwrap();
+        tops.push(columns[18 * 40 + 20][0].top);
     }
+    assert!(tops[1] > tops[0] + 30.0, "the fold lifts the sand: {tops:?}");
 }

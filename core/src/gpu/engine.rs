@@ -7,16 +7,20 @@ use wgpu::util::DeviceExt as _;
 use crate::compaction::CompactionMode;
 use crate::error::Error;
 use crate::event::EventUid;
+use crate::event::HorizonRule;
 use crate::gpu::columns::{GpuColumns, imprint_needs, read_buffer};
 use crate::gpu::layout::{
     EVAL_BURIAL, EVAL_COMPACT, EVAL_DISPLACED, EVAL_ELASTIC, EvalParams, GpuAthy, GpuImprint,
-    GpuInterval, GpuJob, GpuSegment, GpuSource, NO_LAYER, TileJob, column_slot, layer_key, to_gpu,
+    GpuInterval, GpuJob, GpuSegment, GpuSource, IMPRINT_AREA, IMPRINT_CONSTANT, IMPRINT_RIVER,
+    IMPRINT_SHIFT, IMPRINT_SURFACE, NO_LAYER, RULE_BOTH, RULE_DEPOSIT, RULE_ERODE, TileJob,
+    column_slot, layer_key, to_gpu,
 };
 use crate::grid::{TILE_SIZE, TileId, TileSet};
-use crate::imprint::{PreparedFault, Shape};
+use crate::imprint::{PreparedFault, Shape, SurfaceShape};
 use crate::model::UpdateStats;
 use crate::plan::{Plan, Stage};
 use crate::scene::Scene;
+use crate::section::SectionSurface;
 
 /// Evaluates a scene's columns with compute shaders, tile by tile, incrementally.
 ///
@@ -422,41 +426,76 @@ impl GpuEngine {
         }
     }
 
-    /// The jobs of each of `tiles` over the stage's events, with the segments culled for it
-    /// on the CPU.
+    /// The jobs of each of `tiles` over the stage's events, with what the CPU prepares for
+    /// each (the segments culled for the tile, a surface's values at its columns), tiles in
+    /// parallel.
     fn tile_jobs(&self, scene: &SceneImprints, stage: &Stage, tiles: &[TileId]) -> StageJobs {
-        let grid = self.plan.scene.grid;
         let target = self.target(stage);
+        let per_tile: Vec<StageJobs> = tiles
+            .par_iter()
+            .map(|&tile| self.jobs_of_tile(scene, stage, tile, target.capacity(tile)))
+            .collect();
+        let mut out = StageJobs::default();
+        for mut t in per_tile {
+            let (first_job, first_word) = (out.jobs.len() as u32, out.candidates.len() as u32);
+            for job in &mut t.jobs {
+                job.first += first_word;
+            }
+            for tile in &mut t.tiles {
+                tile.first_job += first_job;
+            }
+            out.tiles.append(&mut t.tiles);
+            out.jobs.append(&mut t.jobs);
+            out.candidates.append(&mut t.candidates);
+        }
+        out
+    }
+
+    /// One tile's jobs (see [`GpuEngine::tile_jobs`]), numbered from zero.
+    fn jobs_of_tile(
+        &self,
+        scene: &SceneImprints,
+        stage: &Stage,
+        tile: TileId,
+        capacity: u32,
+    ) -> StageJobs {
+        let grid = self.plan.scene.grid;
+        let rect = grid.tile_rect(tile);
         let mut out = StageJobs::default();
         let mut scratch = Vec::new();
-        for &tile in tiles {
-            let rect = grid.tile_rect(tile);
-            let first_job = out.jobs.len() as u32;
-            for (index, &(event, k)) in scene.sources.iter().enumerate() {
-                let imprint = &self.plan.prepared[event].imprints[k];
-                if !stage.events.contains(&event) || !imprint.tiles.contains(tile) {
-                    continue;
-                }
-                scratch.clear();
-                imprint.tile_candidates(&rect, &mut scratch);
-                if !matches!(imprint.shape, Shape::Constant(_)) && scratch.is_empty() {
-                    continue;
-                }
-                out.jobs.push(GpuJob {
-                    imprint: index as u32,
-                    first: out.candidates.len() as u32,
-                    count: scratch.len() as u32,
-                    _pad: 0,
-                });
-                out.candidates.extend(scratch.iter().map(|&k| k as u32));
+        for (index, &(event, k)) in scene.sources.iter().enumerate() {
+            let imprint = &self.plan.prepared[event].imprints[k];
+            if !stage.events.contains(&event) || !imprint.tiles.contains(tile) {
+                continue;
             }
-            out.tiles.push(TileJob {
-                tile: tile.0,
-                first_job,
-                job_count: out.jobs.len() as u32 - first_job,
-                capacity: target.capacity(tile),
+            let first = out.candidates.len() as u32;
+            match &imprint.shape {
+                Shape::Surface(SurfaceShape { surface, .. }) | Shape::Shift(surface) => {
+                    surface_words(&grid, tile, surface, &mut out.candidates);
+                }
+                Shape::Constant(_) => {}
+                Shape::River(_) | Shape::Area(_) => {
+                    scratch.clear();
+                    imprint.tile_candidates(&rect, &mut scratch);
+                    if scratch.is_empty() {
+                        continue;
+                    }
+                    out.candidates.extend(scratch.iter().map(|&k| k as u32));
+                }
+            }
+            out.jobs.push(GpuJob {
+                imprint: index as u32,
+                first,
+                count: out.candidates.len() as u32 - first,
+                _pad: 0,
             });
         }
+        out.tiles.push(TileJob {
+            tile: tile.0,
+            first_job: 0,
+            job_count: out.jobs.len() as u32,
+            capacity,
+        });
         out
     }
 
@@ -712,12 +751,6 @@ impl SceneImprints {
         };
         for (index, event) in plan.prepared.iter().enumerate() {
             for (k, imprint) in event.imprints.iter().enumerate() {
-                if matches!(imprint.shape, Shape::Surface(_) | Shape::Shift(_)) {
-                    return Err(Error::Gpu(
-                        "horizons and folds drawn on sections are evaluated on the CPU engine for now"
-                            .into(),
-                    ));
-                }
                 let key = match imprint.layer {
                     Some(l) => layer_key(l.id, l.water).ok_or_else(|| too_large(l.id.event))?,
                     None => NO_LAYER,
@@ -750,12 +783,21 @@ impl SceneImprints {
             radius: to_gpu(radius),
             first: first as u32,
             count: count as u32,
-            _pad: [0; 2],
+            rule: 0,
+            _pad: 0,
         };
         match shape {
-            Shape::Constant(v) => imprint(0, *v, 0.0, 0, 0),
-            // Refused by `SceneImprints::new` before any is flattened.
-            Shape::Surface(_) | Shape::Shift(_) => imprint(0, 0.0, 0.0, 0, 0),
+            Shape::Constant(v) => imprint(IMPRINT_CONSTANT, *v, 0.0, 0, 0),
+            // The surface's values come with each job.
+            Shape::Surface(s) => GpuImprint {
+                rule: match s.rule {
+                    HorizonRule::Deposit => RULE_DEPOSIT,
+                    HorizonRule::Erode => RULE_ERODE,
+                    HorizonRule::Both => RULE_BOTH,
+                },
+                ..imprint(IMPRINT_SURFACE, 0.0, 0.0, 0, 0)
+            },
+            Shape::Shift(_) => imprint(IMPRINT_SHIFT, 0.0, 0.0, 0, 0),
             Shape::River(river) => {
                 let first = self.segments.len();
                 self.segments
@@ -766,7 +808,13 @@ impl SceneImprints {
                         path: s.path,
                         _pad: 0,
                     }));
-                imprint(1, 0.0, river.half_width, first, river.segments.len())
+                imprint(
+                    IMPRINT_RIVER,
+                    0.0,
+                    river.half_width,
+                    first,
+                    river.segments.len(),
+                )
             }
             Shape::Area(area) => {
                 let first = self.edges.len();
@@ -775,7 +823,13 @@ impl SceneImprints {
                         .iter()
                         .map(|(a, b)| [to_gpu(a[0]), to_gpu(a[1]), to_gpu(b[0]), to_gpu(b[1])]),
                 );
-                imprint(2, area.alpha, area.d_max, first, area.edges.len())
+                imprint(
+                    IMPRINT_AREA,
+                    area.alpha,
+                    area.d_max,
+                    first,
+                    area.edges.len(),
+                )
             }
         }
     }
@@ -820,6 +874,26 @@ fn fault_sources(f: &PreparedFault, grid: &crate::grid::Grid, tiles: &[TileId]) 
             }
         });
     out
+}
+
+/// A surface's values at the columns of `tile` (a height, or a fold's displacement), as the
+/// `f32` bits of a 32 x 32 block, appended to `out`; slots outside the grid hold zero.
+fn surface_words(
+    grid: &crate::grid::Grid,
+    tile: TileId,
+    surface: &SectionSurface,
+    out: &mut Vec<u32>,
+) {
+    let first = out.len();
+    out.resize(first + (TILE_SIZE * TILE_SIZE) as usize, 0);
+    let cols = grid.tile_columns(tile);
+    let centers = grid.centers();
+    for j in cols.j0..cols.j1 {
+        for i in cols.i0..cols.i1 {
+            let v = to_gpu(surface.height_at(centers.at(i, j)));
+            out[first + ((j - cols.j0) * TILE_SIZE + (i - cols.i0)) as usize] = v.to_bits();
+        }
+    }
 }
 
 fn too_large(uid: EventUid) -> Error {

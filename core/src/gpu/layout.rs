@@ -107,7 +107,8 @@ pub struct GpuAthy {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct GpuImprint {
-    /// 0 constant, 1 river, 2 area.
+    /// [`IMPRINT_CONSTANT`], [`IMPRINT_RIVER`], [`IMPRINT_AREA`], [`IMPRINT_SURFACE`] or
+    /// [`IMPRINT_SHIFT`].
     pub kind: u32,
     /// Layer key or [`NO_LAYER`].
     pub key: u32,
@@ -119,9 +120,30 @@ pub struct GpuImprint {
     pub first: u32,
     /// Number of segments or edges.
     pub count: u32,
+    /// A surface's rule: [`RULE_DEPOSIT`], [`RULE_ERODE`] or [`RULE_BOTH`].
+    pub rule: u32,
     /// Padding.
-    pub _pad: [u32; 2],
+    pub _pad: u32,
 }
+
+/// [`GpuImprint::kind`]: the same value everywhere.
+pub const IMPRINT_CONSTANT: u32 = 0;
+/// [`GpuImprint::kind`]: a river's channels along its segments.
+pub const IMPRINT_RIVER: u32 = 1;
+/// [`GpuImprint::kind`]: an area's contour edges.
+pub const IMPRINT_AREA: u32 = 2;
+/// [`GpuImprint::kind`]: a horizon's surface, its heights at a tile's columns in the job's
+/// data, turned into relative values by the imprint's rule.
+pub const IMPRINT_SURFACE: u32 = 3;
+/// [`GpuImprint::kind`]: a fold, its displacement at a tile's columns in the job's data.
+pub const IMPRINT_SHIFT: u32 = 4;
+
+/// [`GpuImprint::rule`] ([`crate::event::HorizonRule`]): fill up to the surface.
+pub const RULE_DEPOSIT: u32 = 0;
+/// [`GpuImprint::rule`]: remove everything above the surface.
+pub const RULE_ERODE: u32 = 1;
+/// [`GpuImprint::rule`]: the column's top becomes the surface.
+pub const RULE_BOTH: u32 = 2;
 
 /// A river centreline segment.
 #[repr(C)]
@@ -153,15 +175,16 @@ pub struct TileJob {
     pub capacity: u32,
 }
 
-/// One imprint reaching a tile, with the segments or edges culled for it.
+/// One imprint reaching a tile, with what the CPU prepared for it: the segments or edges
+/// culled for the tile, or a surface's values at the tile's 32 x 32 columns (as `f32` bits).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct GpuJob {
     /// The imprint.
     pub imprint: u32,
-    /// First candidate.
+    /// First word of its data.
     pub first: u32,
-    /// Number of candidates.
+    /// Number of words.
     pub count: u32,
     /// Padding.
     pub _pad: u32,
@@ -253,5 +276,17 @@ mod tests {
             geosketch_shaders::EVALUATE.contains(&min_effect),
             "{min_effect}"
         );
+        for (name, value) in [
+            ("IMPRINT_CONSTANT", IMPRINT_CONSTANT),
+            ("IMPRINT_RIVER", IMPRINT_RIVER),
+            ("IMPRINT_AREA", IMPRINT_AREA),
+            ("IMPRINT_SURFACE", IMPRINT_SURFACE),
+            ("IMPRINT_SHIFT", IMPRINT_SHIFT),
+            ("RULE_DEPOSIT", RULE_DEPOSIT),
+            ("RULE_ERODE", RULE_ERODE),
+        ] {
+            let line = format!("const {name}: u32 = {value}u;");
+            assert!(geosketch_shaders::EVALUATE.contains(&line), "{line}");
+        }
     }
 }
