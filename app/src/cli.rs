@@ -101,7 +101,9 @@ struct RenderArgs {
     /// Image size in pixels.
     #[arg(long, value_name = "WxH", default_value = "1200x800")]
     size: String,
-    /// Camera preset: oblique, map, south or east.
+    /// Camera preset: oblique, map, south or east; or a section seen face-on,
+    /// section:X0,Y0,X1,Y1 (map metres, the viewer on the right walking from X0,Y0 to X1,Y1),
+    /// with ,E after it for a vertical exaggeration E.
     #[arg(long, value_name = "VIEW")]
     view: Option<String>,
     /// Camera looking at the box centre from AZIMUTH (compass degrees), ELEVATION (degrees
@@ -365,6 +367,8 @@ struct RenderView {
     camera_angles: Option<(f64, f64, f64)>,
     /// `--time-mode state`: the true state at the time (else the final layers).
     state_mode: bool,
+    /// `--view section:...`: the section seen face-on.
+    section: Option<crate::section::SectionView>,
 }
 
 impl RenderView {
@@ -377,10 +381,17 @@ impl RenderView {
         if args.view.is_some() && args.camera.is_some() {
             bail!("use either --view or --camera, not both");
         }
+        let section = match args.view.as_deref().map(crate::section::SectionView::parse) {
+            Some(Some(parsed)) => Some(parsed.map_err(anyhow::Error::msg)?),
+            _ => None,
+        };
         let preset = match &args.view {
             None => Preset::Oblique,
+            Some(_) if section.is_some() => Preset::Oblique,
             Some(v) => Preset::from_name(v).with_context(|| {
-                format!("--view expects oblique, map, south or east; got {v:?}")
+                format!(
+                    "--view expects oblique, map, south, east or section:X0,Y0,X1,Y1; got {v:?}"
+                )
             })?,
         };
         let camera_angles = args.camera.as_deref().map(parse_camera).transpose()?;
@@ -413,6 +424,7 @@ impl RenderView {
             preset,
             camera_angles,
             state_mode,
+            section,
         })
     }
 
@@ -452,6 +464,7 @@ impl RenderView {
         if self.camera_angles.is_none() {
             settings.frame = Some(self.preset);
         }
+        settings.section = self.section;
         settings.supersample = args.supersample;
         settings.cut_x = cut_x;
         settings.cut_y = cut_y;

@@ -12,7 +12,7 @@
 //! - [`ui`]: the egui screens over the shell; [`window`]: winit, the surface and egui-wgpu.
 //! - [`render`]: the illustrative ray-casting renderer; [`camera`]: the camera the renderer,
 //!   picking and navigation share; [`engine`]: evaluation on the GPU engine, or on the CPU
-//!   where the GPU engine cannot run.
+//!   where the GPU engine cannot run; [`section`]: the section view, face-on and orthographic.
 //! - [`cli`]: the subcommands (`inspect`, `convert`, `render`, `replay`).
 
 pub mod camera;
@@ -22,6 +22,7 @@ pub mod editor;
 pub mod engine;
 pub mod frames;
 pub mod render;
+pub mod section;
 pub mod session;
 pub mod shell;
 pub mod ui;

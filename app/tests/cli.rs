@@ -251,8 +251,13 @@ fn render_refuses_bad_arguments() {
         (vec!["--size", "0x10"], "--size expects WxH"),
         (
             vec!["--view", "top"],
-            "--view expects oblique, map, south or east",
+            "--view expects oblique, map, south, east or section",
         ),
+        (
+            vec!["--view", "section:0,0,10"],
+            "is not section:X0,Y0,X1,Y1",
+        ),
+        (vec!["--view", "section:5,5,5,5"], "at least 1 mm long"),
         (
             vec!["--camera", "10,20"],
             "--camera expects AZIMUTH_DEG,ELEVATION_DEG,DISTANCE",

@@ -138,6 +138,63 @@ fn a_cut_through_the_lakes_shows_the_layers_in_order() {
     }
 }
 
+/// The section view shows the layers face-on where a horizon's curve put them: along a
+/// section parallel to the one the curve was drawn on and along a diagonal one (the surface is
+/// extruded), exaggerated, with nothing drawn above the model.
+#[test]
+fn a_section_shows_the_layers_where_the_curves_put_them() {
+    use geosketch::section::SectionView;
+    let scene = scene_from_json(
+        r##"{"geosketch": 1, "grid": {"columns": [64, 64], "size": [1000.0, 1000.0, 300.0]},
+            "materials": [{"name": "limestone", "color": "#9db8c8"}, {"name": "shale", "color": "#6f7d62"}],
+            "events": [{"kind": "layer", "thickness": 60.0, "material": "limestone"},
+                       {"kind": "horizon", "sections": [{"from": [0, 500], "to": [1000, 500],
+                        "curve": [[0, 100], [1000, 200]]}], "rule": "deposit", "material": "shale"}]}"##,
+    )
+    .unwrap();
+    let views = [
+        SectionView {
+            exaggeration: 2.0,
+            ..SectionView::across([0.0, 300.0], [1000.0, 300.0], scene.grid.size_m).unwrap()
+        },
+        SectionView::across([1000.0, 100.0], [100.0, 1000.0], scene.grid.size_m).unwrap(),
+    ];
+    for (k, section) in views.into_iter().enumerate() {
+        let mut settings = RenderSettings::new(
+            600,
+            300,
+            Camera::preset(Preset::Oblique, scene.grid.size_m, 2.0),
+        );
+        settings.section = Some(section);
+        let (frame, view) = render(&scene, &settings);
+        let n = section.viewer_side();
+        let face = |m: &str| {
+            geosketch::render::shaded_by(color(&scene, m), [n[0], n[1], 0.0], section.light())
+        };
+        let palette = [face("limestone"), face("shale"), BACKGROUND.0];
+        let len = section.section.length_m();
+        for f in [0.15, 0.5, 0.85] {
+            let p = section.section.point(len * f);
+            let top = 100.0 + 100.0 * p[0] / 1000.0;
+            for (expected, z) in [(0, 30.0), (1, top - 15.0), (2, top + 15.0)] {
+                let got = pixel_at(&frame, &view, [p[0], p[1], z]);
+                let nearest = (0..3)
+                    .min_by(|&a, &b| {
+                        distance(got, palette[a]).total_cmp(&distance(got, palette[b]))
+                    })
+                    .unwrap();
+                assert!(
+                    nearest == expected && distance(got, palette[expected]) < 12.0,
+                    "section {k}, x = {:.0}, z = {z}: {got:?}, expected {:?} ({})",
+                    p[0],
+                    palette[expected],
+                    keep(&frame, &format!("section-{k}"))
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn separator_lines_mark_boundaries_except_inside_a_group() {
     let scene = scene_from_json(

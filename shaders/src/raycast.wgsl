@@ -89,9 +89,32 @@ fn box_segment(r: Ray) -> Segment {
     return Segment(t0, t1, n, 1u);
 }
 
+// The t-range of the ray inside the half of the block the section view removes (the
+// viewer's side of the section), and the normal of the section face.
+fn section_removed(r: Ray) -> Segment {
+    let n = vec3f(view.section.xy, 0.0);
+    let f0 = dot(view.section.xy, r.o.xy) - view.section.z;
+    let fd = dot(view.section.xy, r.d.xy);
+    if (fd == 0.0) {
+        if (f0 > 0.0) {
+            return Segment(-BIG, BIG, n, 1u);
+        }
+        return Segment(BIG, -BIG, n, 1u);
+    }
+    let t = -f0 / fd;
+    if (fd < 0.0) {
+        return Segment(-BIG, t, n, 1u);
+    }
+    return Segment(t, BIG, vec3f(0.0), 1u);
+}
+
 // The t-range of the ray inside the removed corner (x > cut x, and y < cut y when both cuts
-// are on), and the normal of the cut face the ray leaves it through.
+// are on), and the normal of the cut face the ray leaves it through; in the section view,
+// the viewer's side of the section instead.
 fn removed_range(r: Ray) -> Segment {
+    if (view.section.w > 0.5) {
+        return section_removed(r);
+    }
     var lo = -BIG;
     var hi = BIG;
     var n = vec3f(0.0);

@@ -10,6 +10,7 @@ struct View {
     mip_levels: u32,
     cell: vec4f,                // dx, dy, 1/dx, 1/dy
     cut: vec4f,                 // x, y, has_x, has_y
+    section: vec4f,             // nx, ny, k, on: the section view removes nx x + ny y > k
     sea: vec4f,                 // level, visible (0/1), 0, 0
     image: vec4f,               // width, height, 1/width, 1/height (of the target)
     background: vec4f,          // linear rgb

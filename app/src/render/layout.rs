@@ -21,6 +21,8 @@ pub struct ViewUniform {
     pub cell: [f32; 4],
     /// `[cut x, cut y, has x, has y]`.
     pub cut: [f32; 4],
+    /// `[nx, ny, k, on]`: the section view removes the block where `nx x + ny y > k`.
+    pub section: [f32; 4],
     /// `[sea level, visible, 0, 0]`.
     pub sea: [f32; 4],
     /// `[width, height, 1/width, 1/height]` of the render target.

@@ -17,6 +17,7 @@ use wgpu::util::DeviceExt as _;
 
 use self::style::{StyleOptions, Styles, linear, styles};
 use crate::camera::{Camera, Preset, frame_position};
+use crate::section::SectionView;
 
 /// The background behind the block (sRGB).
 pub const BACKGROUND: Rgb = Rgb([0xee, 0xf0, 0xf3]);
@@ -37,8 +38,14 @@ pub const LINE_BRIGHTNESS: f64 = 0.18;
 /// The sRGB colour the renderer gives an opaque surface of `color` facing `normal`, away
 /// from separator lines (for tests and tools that check images).
 pub fn shaded(color: Rgb, normal: [f64; 3]) -> [u8; 3] {
+    shaded_by(color, normal, LIGHT)
+}
+
+/// [`shaded`] under a light from `light` (the section view lights its face from the
+/// viewer's side: [`SectionView::light`]).
+pub fn shaded_by(color: Rgb, normal: [f64; 3], light: [f64; 3]) -> [u8; 3] {
     let n = glam::DVec3::from(normal).normalize();
-    let k = AMBIENT + DIFFUSE * n.dot(glam::DVec3::from(LIGHT)).max(0.0);
+    let k = AMBIENT + DIFFUSE * n.dot(glam::DVec3::from(light).normalize()).max(0.0);
     linear(color).map(|c| {
         let l = (f64::from(c) * k).clamp(0.0, 1.0);
         let s = if l <= 0.003_130_8 {
@@ -69,6 +76,9 @@ pub struct RenderSettings {
     pub cut_x: Option<f64>,
     /// A vertical cut at this y: the block south of it is removed.
     pub cut_y: Option<f64>,
+    /// The section view: when set, it replaces the camera and the cuts (the block on the
+    /// viewer's side of the section is removed, the section seen face-on).
+    pub section: Option<SectionView>,
     /// Time slider, exploded and staircase views.
     pub style: StyleOptions,
     /// When set, the camera is replaced by this preset, framing what the model contains
@@ -88,6 +98,7 @@ impl RenderSettings {
             camera,
             cut_x: None,
             cut_y: None,
+            section: None,
             style: StyleOptions::default(),
             frame: None,
             background: BACKGROUND,
@@ -265,12 +276,27 @@ fn view_uniform(
     }
     let aspect = f64::from(settings.width) / f64::from(settings.height);
     let [lx, ly, lz] = grid.size_m;
-    let clip_to_world = settings.camera.box_clip_to_world(aspect, grid.size_m);
     let [dx, dy] = grid.cell_size_m();
     let bg = linear(settings.background);
-    let light = glam::DVec3::from(LIGHT).normalize();
-    let footprint = settings.camera.pixel_footprint(h);
     let flag = |on: bool| f32::from(u8::from(on));
+    let (clip_to_world, footprint, light, section) = match &settings.section {
+        None => (
+            settings.camera.box_clip_to_world(aspect, grid.size_m),
+            settings.camera.pixel_footprint(h),
+            glam::DVec3::from(LIGHT).normalize(),
+            [0.0; 4],
+        ),
+        Some(view) => {
+            let [nx, ny] = view.viewer_side();
+            let [fx, fy] = view.section.from;
+            (
+                view.clip_to_world(aspect, grid.size_m),
+                view.metres_per_pixel(aspect, grid.size_m, h),
+                glam::DVec3::from(view.light()).normalize(),
+                [nx as f32, ny as f32, (nx * fx + ny * fy) as f32, 1.0],
+            )
+        }
+    };
     ViewUniform {
         clip_to_world: clip_to_world.as_mat4().to_cols_array_2d(),
         box_size: [lx as f32, ly as f32, lz as f32, 0.0],
@@ -284,6 +310,7 @@ fn view_uniform(
             flag(settings.cut_x.is_some()),
             flag(settings.cut_y.is_some()),
         ],
+        section,
         sea: [
             table.sea_level_m.unwrap_or(0.0) as f32,
             flag(table.sea_level_m.is_some()),
@@ -296,7 +323,7 @@ fn view_uniform(
         shading: [AMBIENT as f32, DIFFUSE as f32, LINE_BRIGHTNESS as f32, 0.0],
         pixel: [
             footprint as f32,
-            flag(settings.camera.is_orthographic()),
+            flag(settings.camera.is_orthographic() || settings.section.is_some()),
             (LINE_WIDTH_PX * f64::from(factor)) as f32,
             MAX_STEPS as f32,
         ],
@@ -709,6 +736,9 @@ impl Renderer {
         let Some(preset) = drawing.settings.frame else {
             return Ok(());
         };
+        if drawing.settings.section.is_some() {
+            return Ok(());
+        }
         let grid = drawing.grid;
         let [lx, ly, lz] = grid.size_m;
         let top_offset = u64::from(drawing.levels[drawing.levels.len() - 1][0]) * 4;
