@@ -124,6 +124,7 @@ impl Frames {
         settings.supersample = 1;
         settings.cut_x = view.cut_x;
         settings.cut_y = view.cut_y;
+        settings.section = editor.section;
         settings.style.exploded_gap_m = view.exploded_gap_m;
         settings.style.staircase = view.staircase;
         if view.time_mode == TimeMode::Final {

@@ -123,6 +123,8 @@ fn recording() -> Recording {
             geosketch_recording: 1,
             viewport: [1000.0, 700.0],
             view: "oblique".into(),
+            section: None,
+            exaggeration: None,
             tool: Some(Tool::River),
             mode: None,
             label: None,

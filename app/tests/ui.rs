@@ -575,3 +575,94 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
     assert_eq!(h.state().editor.doc().undo_label(), Some("slip"));
     h.snapshot_options("fault", &tolerant());
 }
+
+/// Where a section point `[s, z]` is in the section view, as fractions of the view.
+fn on_section(h: &Harness<'static, App>, sz: [f64; 2]) -> [f32; 2] {
+    let editor = &h.state().editor;
+    let view = editor.section.expect("the section view is open");
+    let viewport = editor.viewport_pt;
+    let p = view.to_screen(sz, viewport, editor.scene().grid.size_m[2]);
+    [(p[0] / viewport[0]) as f32, (p[1] / viewport[1]) as f32]
+}
+
+/// Paper A in the app: open the south face, draw three boundaries bottom to top and a fold
+/// over the top one, go back to the block, and find the layers there.
+#[test]
+fn boundaries_and_a_fold_drawn_on_the_south_face_make_the_layers_of_the_block() {
+    let mut h = harness(app(empty_scene(), true));
+    settle(&mut h);
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("South face").click();
+    settle(&mut h);
+    let (origin, size) = view_origin(&mut h);
+    let len = h.state().editor.section.unwrap().section.length_m();
+    let boundary = |z0: f64, amplitude: f64| -> Vec<[f64; 2]> {
+        (0..=50)
+            .map(|k| {
+                let s = len * (0.02 + 0.96 * f64::from(k) / 50.0);
+                [s, z0 + amplitude * (s / len * std::f64::consts::TAU).sin()]
+            })
+            .collect()
+    };
+    for (k, (z0, amplitude)) in [(60.0, 10.0), (110.0, -15.0), (150.0, 8.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let points: Vec<[f32; 2]> = boundary(z0, amplitude)
+            .iter()
+            .map(|p| on_section(&h, *p))
+            .collect();
+        pen_stroke(&mut h, origin, size, &points);
+        h.run_steps(40);
+        let scene = h.state().editor.scene();
+        assert_eq!(scene.events.len(), k + 1, "{:?}", h.state().messages);
+        assert!(
+            matches!(&scene.events[k].kind, EventKind::Horizon(x) if x.rule == geosketch_core::event::HorizonRule::Deposit),
+            "{:?}",
+            scene.events[k].kind
+        );
+    }
+    settle(&mut h);
+    // The fold over the top boundary: up 40 m in the middle of s = 300..700.
+    h.get_by_label("Fold").click();
+    h.run_steps(2);
+    let (origin, size) = view_origin(&mut h);
+    let top = |s: f64| 150.0 + 8.0 * (s / len * std::f64::consts::TAU).sin();
+    let fold: Vec<[f32; 2]> = (0..=40)
+        .map(|k| {
+            let t = f64::from(k) / 40.0;
+            let s = 300.0 + 400.0 * t;
+            on_section(&h, [s, top(s) + 40.0 * (std::f64::consts::PI * t).sin()])
+        })
+        .collect();
+    pen_stroke(&mut h, origin, size, &fold);
+    let scene = h.state().editor.scene().clone();
+    assert!(
+        matches!(
+            scene.events.last().map(|e| &e.kind),
+            Some(EventKind::Fold(_))
+        ),
+        "{:?}",
+        scene.events.last()
+    );
+    settle(&mut h);
+    h.snapshot_options("section", &tolerant());
+    // The top boundary took the stroke's shape; the layers below moved with it.
+    let model = geosketch_core::Model::new(scene.clone()).unwrap();
+    let column = model.column_at(500.0, 10.0).unwrap();
+    let tops: Vec<f64> = column.iter().map(|iv| f64::from(iv.top)).collect();
+    assert_eq!(tops.len(), 3, "{tops:?}");
+    assert!((tops[2] - (top(500.0) + 40.0)).abs() < 4.0, "{tops:?}");
+    // Back to the block: the layers run through it.
+    h.get_by_label("Block").click();
+    settle(&mut h);
+    assert!(h.state().editor.section.is_none());
+    let far = model.column_at(500.0, 990.0).unwrap();
+    assert_eq!(
+        far.len(),
+        3,
+        "the section's layers are extruded across the block"
+    );
+    h.snapshot_options("section-block", &tolerant());
+}

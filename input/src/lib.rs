@@ -45,6 +45,7 @@ mod recognize;
 mod recording;
 mod router;
 mod sample;
+pub mod section;
 mod stroke;
 
 pub use classify::{KindOverride, Platform, RawPointer, classify};
@@ -58,4 +59,5 @@ pub use recognize::{Features, Gesture, Recognition, RecognizerSettings, features
 pub use recording::{Header, RECORDING_VERSION, Recording};
 pub use router::{Router, RouterEvent, RouterSettings, TouchPolicy};
 pub use sample::{Face, Hit, Phase, PointerKind, Sample};
+pub use section::{SectionFrame, infer_on_section};
 pub use stroke::{PenPoint, PenStroke, StrokeBuilder, StrokeSettings, Surface, simplify};

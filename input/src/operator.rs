@@ -1,7 +1,8 @@
 //! From a stroke to the geological operator it most likely means, with the runners-up, the
 //! way the thesis's sketching interface deduces "what shape to create from the sketch":
 //! a tap makes a layer, an open curve a river, a closed curve an area, a curve on a side face
-//! followed by a curve on top a fault.
+//! followed by a curve on top a fault. Strokes on a section have their own rules
+//! ([`crate::section`]).
 //!
 //! Pressure becomes scale in one documented way: an operator carries pressures in `0..=1`
 //! (per vertex along a river; the robust mean of the stroke for an area or a tap), and the
@@ -11,7 +12,9 @@
 //!
 //! [`PressureSettings`]: crate::filter::PressureSettings
 
+use geosketch_core::event::HorizonRule;
 use geosketch_core::geometry::{Face, chaikin};
+use geosketch_core::section::Section;
 use geosketch_core::stroke::StrokePoint;
 use serde::{Deserialize, Serialize};
 
@@ -35,19 +38,22 @@ pub enum Tool {
     Sequence,
     /// A profile on a side face, then a trace on top.
     Fault,
+    /// In the section view, every curve is a fold.
+    Fold,
     /// Strokes only move the camera.
     Navigate,
 }
 
 impl Tool {
     /// Every tool, in the order of the tool rail.
-    pub const ALL: [Tool; 7] = [
+    pub const ALL: [Tool; 8] = [
         Tool::Auto,
         Tool::Layer,
         Tool::River,
         Tool::Area,
         Tool::Sequence,
         Tool::Fault,
+        Tool::Fold,
         Tool::Navigate,
     ];
 }
@@ -81,6 +87,8 @@ pub struct Context {
     pub area_mode: AreaMode,
     /// A fault profile drawn on a side face, waiting for its trace on top.
     pub fault_profile: Option<(Face, Vec<[f64; 2]>)>,
+    /// A fault curve drawn on a section (`[s, z]` as drawn), waiting for its force arrow.
+    pub section_fault: Option<Vec<[f64; 2]>>,
 }
 
 impl Default for Context {
@@ -89,6 +97,7 @@ impl Default for Context {
             tool: Tool::Auto,
             area_mode: AreaMode::Deposit,
             fault_profile: None,
+            section_fault: None,
         }
     }
 }
@@ -152,8 +161,40 @@ pub enum Operator {
     },
     /// Select what is at a point (a long press).
     Select {
-        /// The point on the map.
+        /// The point on the map, or `[s, z]` on the section in the section view.
         at: [f64; 2],
+    },
+    /// A layer boundary drawn on a section.
+    Horizon {
+        /// The section.
+        section: Section,
+        /// `[s, z]` points, `s` increasing.
+        curve: Vec<[f64; 2]>,
+        /// What the surface does to the columns.
+        rule: HorizonRule,
+    },
+    /// A fold drawn on a section: the shape a boundary takes.
+    Fold {
+        /// The section.
+        section: Section,
+        /// `[s, z]` points, `s` increasing.
+        curve: Vec<[f64; 2]>,
+    },
+    /// A fault curve drawn on a section (its force arrow comes next).
+    SectionFaultCurve {
+        /// The section.
+        section: Section,
+        /// `[s, z]` points as drawn.
+        curve: Vec<[f64; 2]>,
+    },
+    /// A fault drawn on a section: its curve and the force arrow, start then end, `[s, z]`.
+    SectionFault {
+        /// The section.
+        section: Section,
+        /// The fault curve.
+        curve: Vec<[f64; 2]>,
+        /// The arrow: towards the fault pushes (reverse), away pulls (normal).
+        arrow: [[f64; 2]; 2],
     },
 }
 
@@ -178,6 +219,21 @@ impl Operator {
             Operator::Sea { .. } => "sea level",
             Operator::Delete { .. } => "delete",
             Operator::Select { .. } => "select",
+            Operator::Horizon {
+                rule: HorizonRule::Deposit,
+                ..
+            } => "horizon",
+            Operator::Horizon {
+                rule: HorizonRule::Erode,
+                ..
+            } => "erosion surface",
+            Operator::Horizon {
+                rule: HorizonRule::Both,
+                ..
+            } => "fill and cut to surface",
+            Operator::Fold { .. } => "fold",
+            Operator::SectionFaultCurve { .. } => "fault curve",
+            Operator::SectionFault { .. } => "fault",
         }
     }
 }
@@ -274,6 +330,8 @@ pub fn infer(stroke: &PenStroke, context: &Context, settings: &RecognizerSetting
     } else {
         match context.tool {
             Tool::Navigate => {}
+            // Folds are drawn on sections ([`crate::infer_on_section`]).
+            Tool::Fold => {}
             Tool::Layer | Tool::River | Tool::Area | Tool::Sequence => {
                 reading.with_tool(context, &mut candidates);
             }
@@ -438,7 +496,7 @@ impl<'a> Reading<'a> {
                     }
                 }
             }
-            Tool::Navigate | Tool::Fault | Tool::Auto => {}
+            Tool::Navigate | Tool::Fault | Tool::Fold | Tool::Auto => {}
         }
     }
 

@@ -11,8 +11,11 @@
 //! also name the `tool` (default `auto`), the area `mode` (`deposit` or `erode`) and a `label`
 //! (what the recording is meant to show, for the test corpus). In `map` view the box's top
 //! face fills the largest centred rectangle of the viewport with the box's aspect ratio,
-//! north up, orthographic (see [`crate::MapSurface`]); other views name a camera as the render
-//! command does.
+//! north up, orthographic (see [`crate::MapSurface`]). In `section` view the header also names
+//! the `section` (`{"from": [x0, y0], "to": [x1, y1]}`, map metres) and may give an
+//! `exaggeration` (default 1): the section, seen face-on with `s` left to right and `z` up,
+//! fills the largest centred rectangle of the viewport with its aspect ratio (length by box
+//! height times the exaggeration). Other views name a camera as the render command does.
 
 use serde::{Deserialize, Serialize};
 
@@ -31,9 +34,15 @@ pub struct Header {
     pub geosketch_recording: u32,
     /// Viewport size in points.
     pub viewport: [f64; 2],
-    /// `map`, or a camera as the render command names it (`oblique`, `south`, `east`, or
-    /// `AZIMUTH_DEG,ELEVATION_DEG,DISTANCE`).
+    /// `map`, `section`, or a camera as the render command names it (`oblique`, `south`,
+    /// `east`, or `AZIMUTH_DEG,ELEVATION_DEG,DISTANCE`).
     pub view: String,
+    /// The section of the `section` view.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub section: Option<geosketch_core::section::Section>,
+    /// The section view's vertical exaggeration (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exaggeration: Option<f64>,
     /// The active tool (default `auto`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tool: Option<Tool>,
@@ -113,6 +122,25 @@ impl Recording {
                 n,
                 "the viewport must be two positive sizes in points",
             ));
+        }
+        match (&header.view[..], &header.section) {
+            ("section", None) => {
+                return Err(error(
+                    n,
+                    "a section view needs its \"section\": {\"from\": [x0, y0], \"to\": [x1, y1]}",
+                ));
+            }
+            ("section", Some(section)) => {
+                section.check().map_err(|e| error(n, e))?;
+                if header
+                    .exaggeration
+                    .is_some_and(|e| !(e > 0.0 && e.is_finite()))
+                {
+                    return Err(error(n, "the exaggeration must be a positive number"));
+                }
+            }
+            (_, Some(_)) => return Err(error(n, "only the section view names a section")),
+            _ => {}
         }
         let mut samples = Vec::new();
         let mut last_t = f64::NEG_INFINITY;

@@ -98,7 +98,7 @@ proptest! {
             s.pressure = s.pressure.filter(|p| p.is_finite());
         }
         let r = Recording {
-            header: Header { geosketch_recording: 1, viewport: [800.0, 600.0], view: "map".into(), tool: None, mode: None, label: None },
+            header: Header { geosketch_recording: 1, viewport: [800.0, 600.0], view: "map".into(), section: None, exaggeration: None, tool: None, mode: None, label: None },
             samples,
         };
         prop_assert_eq!(Recording::parse(&r.to_jsonl()).unwrap(), r);

@@ -186,5 +186,8 @@ fn sections_match_the_cpu() {
         let columns = engine.read_columns().unwrap();
         tops.push(columns[18 * 40 + 20][0].top);
     }
-    assert!(tops[1] > tops[0] + 30.0, "the fold lifts the sand: {tops:?}");
+    assert!(
+        tops[1] > tops[0] + 30.0,
+        "the fold lifts the sand: {tops:?}"
+    );
 }

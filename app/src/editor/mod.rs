@@ -9,21 +9,24 @@
 //! - [`pick`]: where a point of the screen lands on the block.
 //! - [`navigate`]: camera moves from finger gestures.
 //! - [`replay`]: recordings through the same tools, headless (`geosketch replay`).
+//! - [`section`]: sketching on a section: its boundaries, horizons, folds, faults.
 
 pub mod navigate;
 pub mod pick;
 pub mod replay;
+pub mod section;
 pub mod tools;
 
 use std::sync::Arc;
 
 use geosketch_core::{EventKind, EventUid, Model, Scene};
 use geosketch_input::{
-    Candidate, Operator, PenPoint, Recording, RouterEvent, Sample, Surface, Tool,
+    Candidate, Operator, PenPoint, Recording, RouterEvent, Sample, SectionFrame, Surface, Tool,
 };
 
 use crate::camera::{Camera, Preset, Projection};
 use crate::document::{Document, LayerDisplay};
+use crate::section::SectionView;
 use navigate::navigate;
 use pick::CameraSurface;
 use tools::{Applied, Outcome, Sketcher};
@@ -138,6 +141,10 @@ pub struct Editor {
     pub camera: Camera,
     /// Cuts, exploded, staircase, time.
     pub view: ViewOptions,
+    /// The section view, when open: strokes are drawn on the section, the camera waits.
+    pub section: Option<SectionView>,
+    /// The next stroke on the map is a line to open a section along.
+    section_line: bool,
     /// The last stroke's operator and its alternatives.
     pub alternatives: Option<Alternatives>,
     /// The view's size, points.
@@ -160,6 +167,12 @@ fn camera_for(scene: &Scene, viewport_pt: [f64; 2]) -> Camera {
     )
 }
 
+/// The committed scene evaluated on the CPU: the picking model brought up to the document.
+fn committed_model<'a>(picking: &'a mut Option<Picking>, doc: &Document) -> Option<&'a Model> {
+    update_picking(picking, doc);
+    picking.as_ref().map(|p| &p.model)
+}
+
 /// Brings the picking model up to the document and the surface up to the camera.
 fn picking_surface<'a>(
     picking: &'a mut Option<Picking>,
@@ -167,6 +180,20 @@ fn picking_surface<'a>(
     camera: Camera,
     viewport: [f64; 2],
 ) -> Option<&'a CameraSurface> {
+    update_picking(picking, doc);
+    let p = picking.as_mut()?;
+    let fresh = p
+        .surface
+        .as_ref()
+        .is_some_and(|s| *s.camera() == camera && s.viewport_pt() == viewport);
+    if !fresh {
+        p.surface = Some(CameraSurface::new(camera, viewport, &p.model));
+    }
+    p.surface.as_ref()
+}
+
+/// Brings the picking model up to the document (its surface goes when the scene changed).
+fn update_picking(picking: &mut Option<Picking>, doc: &Document) {
     let revision = doc.revision();
     if picking.as_ref().is_none_or(|p| p.revision != revision) {
         let scene = doc.scene().clone();
@@ -182,15 +209,6 @@ fn picking_surface<'a>(
             surface: None,
         });
     }
-    let p = picking.as_mut()?;
-    let fresh = p
-        .surface
-        .as_ref()
-        .is_some_and(|s| *s.camera() == camera && s.viewport_pt() == viewport);
-    if !fresh {
-        p.surface = Some(CameraSurface::new(camera, viewport, &p.model));
-    }
-    p.surface.as_ref()
 }
 
 impl Editor {
@@ -203,6 +221,8 @@ impl Editor {
             sketcher: Sketcher::new(),
             camera,
             view: ViewOptions::default(),
+            section: None,
+            section_line: false,
             alternatives: None,
             viewport_pt,
             now: 0.0,
@@ -249,8 +269,12 @@ impl Editor {
         (self.interacting_until - self.now).max(0.0)
     }
 
-    /// Metres per point at the camera's target.
+    /// Metres per point at the camera's target (along the section in the section view).
     pub fn metres_per_point(&self) -> f64 {
+        if let Some(view) = &self.section {
+            let r = view.rect(self.viewport_pt, self.scene().grid.size_m[2]);
+            return view.section.length_m() / r.w.max(1.0);
+        }
         match self.camera.projection {
             Projection::Perspective { fov_y_deg } => {
                 2.0 * self.camera.distance_m * (fov_y_deg.to_radians() / 2.0).tan()
@@ -271,7 +295,10 @@ impl Editor {
         } else {
             Vec::new()
         };
-        let surface = picking_surface(&mut self.picking, &self.doc, self.camera, self.viewport_pt);
+        let surface = match self.section {
+            Some(_) => None,
+            None => picking_surface(&mut self.picking, &self.doc, self.camera, self.viewport_pt),
+        };
         let events = self
             .sketcher
             .route(sample, surface.map(|s| s as &dyn Surface));
@@ -281,19 +308,105 @@ impl Editor {
         let mut ink = Some(ink);
         for event in events {
             match event {
+                RouterEvent::StrokeFinished(stroke) if self.section_line => {
+                    self.section_line = false;
+                    self.open_section_along(&stroke);
+                }
                 RouterEvent::StrokeFinished(stroke) => {
                     // The scene is copied only when a stroke may change it.
                     let mut scene = self.doc.scene().clone();
-                    let outcome = self.sketcher.finish(&stroke, &mut scene);
+                    let outcome = match self.section {
+                        Some(view) => match committed_model(&mut self.picking, &self.doc) {
+                            Some(model) => section::finish_stroke(
+                                &mut self.sketcher,
+                                &view,
+                                self.viewport_pt,
+                                model,
+                                &stroke,
+                                &mut scene,
+                            ),
+                            None => self.sketcher.finish(&stroke, &mut scene),
+                        },
+                        None => self.sketcher.finish(&stroke, &mut scene),
+                    };
                     let ink = ink.take().unwrap_or_default();
                     self.stroke_done(outcome, scene, ink);
                 }
                 RouterEvent::Undo => self.undo(),
                 RouterEvent::Redo => self.redo(),
                 RouterEvent::NavigationCancelled => self.camera = self.gesture_camera,
+                // The section view is face-on: the camera does not move.
+                _ if self.section.is_some() => {}
                 nav => self.navigate(&nav),
             }
         }
+    }
+
+    /// Opens the section view on `view` (the camera of the block is kept for the way back).
+    pub fn open_section(&mut self, view: SectionView) {
+        self.section = Some(view);
+        self.section_line = false;
+        self.alternatives = None;
+        self.sketcher.section = Some(view.section);
+        if !matches!(self.sketcher.context.tool, Tool::Auto | Tool::Fold) {
+            self.set_tool(Tool::Auto);
+        }
+        self.prepare_section_tools();
+    }
+
+    /// Back from the section view to the block in 3D, as the camera left it.
+    pub fn back_to_block(&mut self) {
+        self.section = None;
+        self.alternatives = None;
+        self.sketcher.section = None;
+        self.sketcher.boundaries.clear();
+        self.sketcher.context.section_fault = None;
+        if self.sketcher.context.tool == Tool::Fold {
+            self.set_tool(Tool::Auto);
+        }
+    }
+
+    /// Takes the next stroke on the map for a line to open a section along (again: not).
+    pub fn draw_section_line(&mut self) {
+        self.section_line = !self.section_line;
+    }
+
+    /// True while the next stroke opens a section.
+    pub fn drawing_section_line(&self) -> bool {
+        self.section_line
+    }
+
+    /// Opens the section along a stroke drawn on the map, across the whole box.
+    fn open_section_along(&mut self, stroke: &geosketch_input::PenStroke) {
+        let on_top: Vec<[f64; 2]> = stroke
+            .points
+            .iter()
+            .filter_map(|p| p.hit.filter(|h| h.face == geosketch_input::Face::Top))
+            .map(|h| h.pos)
+            .collect();
+        let size = self.doc.scene().grid.size_m;
+        match (on_top.first(), on_top.last()) {
+            (Some(&a), Some(&b)) => match SectionView::across(a, b, size) {
+                Some(view) => self.open_section(view),
+                None => self.info("That line is too short to open a section along."),
+            },
+            _ => self.info("Draw the section's line on the top of the block."),
+        }
+    }
+
+    /// Gives the tools the boundaries the section shows now, from the committed scene.
+    fn prepare_section_tools(&mut self) {
+        let Some(view) = self.section else {
+            return;
+        };
+        if let Some(model) = committed_model(&mut self.picking, &self.doc) {
+            self.sketcher.boundaries = section::boundaries(model, &view.section);
+        }
+    }
+
+    /// The boundaries the section view shows (empty in the block view).
+    pub fn section_boundaries(&self) -> &[section::Boundary] {
+        &self.sketcher.boundaries
     }
 
     /// Moves the camera by a navigation gesture.
@@ -404,6 +517,7 @@ impl Editor {
     }
 
     fn after_change(&mut self) {
+        self.prepare_section_tools();
         // The selection and the time slider follow the scene.
         if let Some(uid) = self.sketcher.selected
             && !self.doc.scene().events.iter().any(|e| e.uid == uid)
@@ -533,8 +647,11 @@ impl Editor {
         self.change(label, scene);
     }
 
-    /// Puts the camera at a preset.
+    /// Puts the camera at a preset (leaving the section view).
     pub fn set_preset(&mut self, preset: Preset) {
+        if self.section.is_some() {
+            self.back_to_block();
+        }
         self.camera = Camera::preset(
             preset,
             self.doc.scene().grid.size_m,
@@ -550,10 +667,13 @@ impl Editor {
         if let Some(mode) = recording.header.mode {
             self.sketcher.set_area_mode(mode);
         }
-        if recording.header.view != "map"
+        if let Some(view) = section::recorded_view(&recording.header) {
+            self.open_section(view);
+        } else if recording.header.view != "map"
             && let Ok(c) =
                 replay::view_camera(&recording.header.view, self.doc.scene(), self.viewport_pt)
         {
+            self.back_to_block();
             self.camera = c;
         } else {
             self.set_preset(Preset::Map);
@@ -633,7 +753,22 @@ impl Editor {
     /// The scene the view shows: the document's, with the stroke being drawn previewed, cut
     /// to the time slider's moment in the true-state mode.
     pub fn shown_scene(&self) -> Arc<Scene> {
-        let preview = self.sketcher.preview(self.doc.scene());
+        let preview = match &self.section {
+            None => self.sketcher.preview(self.doc.scene()),
+            Some(view) => {
+                let (height, viewport) = (self.doc.scene().grid.size_m[2], self.viewport_pt);
+                let to_section = |p: [f64; 2]| view.to_section(p, viewport, height);
+                let boundaries: Vec<Vec<[f64; 2]>> = Vec::new();
+                let frame = SectionFrame {
+                    section: view.section,
+                    height_m: height,
+                    exaggeration: view.exaggeration,
+                    to_section: &to_section,
+                    boundaries: &boundaries,
+                };
+                self.sketcher.preview_on_section(self.doc.scene(), &frame)
+            }
+        };
         let truncate = match (self.view.time_mode, self.view.time) {
             (TimeMode::State, Some(t)) => Some(t),
             _ => None,
@@ -659,6 +794,7 @@ impl Editor {
         self.alternatives = None;
         self.select(None);
         self.view = ViewOptions::default();
+        self.back_to_block();
         if !same_box {
             self.set_preset(Preset::Oblique);
         }

@@ -44,6 +44,48 @@ pub fn view_camera(view: &str, scene: &Scene, viewport_pt: [f64; 2]) -> anyhow::
     }
 }
 
+/// Replays a recording drawn in the section view: every stroke on the section, the boundaries
+/// it shows evaluated after each change.
+fn replay_on_section(
+    recording: &Recording,
+    view: &crate::section::SectionView,
+    mut scene: Scene,
+    mut sketcher: Sketcher,
+) -> anyhow::Result<(Scene, ReplayLog)> {
+    let viewport = recording.header.viewport;
+    let mut log = ReplayLog::default();
+    let mut model = Model::new(scene.clone()).context("evaluating the scene")?;
+    let r = view.rect(viewport, scene.grid.size_m[2]);
+    sketcher.pick_margin_m = view.section.length_m() / r.w.max(1.0) * crate::editor::PICK_MARGIN_PT;
+    for sample in &recording.samples {
+        for event in sketcher.route(sample, None) {
+            match event {
+                RouterEvent::StrokeFinished(stroke) => {
+                    let before = scene.clone();
+                    let outcome = crate::editor::section::finish_stroke(
+                        &mut sketcher,
+                        view,
+                        viewport,
+                        &model,
+                        &stroke,
+                        &mut scene,
+                    );
+                    log.outcomes.push(outcome);
+                    if scene != before {
+                        model
+                            .update(scene.clone())
+                            .context("evaluating the scene")?;
+                    }
+                }
+                RouterEvent::Undo | RouterEvent::Redo => log.history += 1,
+                RouterEvent::Hover { .. } => {}
+                _ => log.navigation += 1,
+            }
+        }
+    }
+    Ok((scene, log))
+}
+
 /// Replays a recording onto `scene` with the tool its header names.
 pub fn replay(recording: &Recording, mut scene: Scene) -> anyhow::Result<(Scene, ReplayLog)> {
     let header = &recording.header;
@@ -54,6 +96,9 @@ pub fn replay(recording: &Recording, mut scene: Scene) -> anyhow::Result<(Scene,
         sketcher.set_area_mode(mode);
     }
     let mut log = ReplayLog::default();
+    if let Some(view) = crate::editor::section::recorded_view(header) {
+        return replay_on_section(recording, &view, scene, sketcher);
+    }
     let map = (header.view == "map").then_some(MapSurface {
         viewport_pt: viewport,
         box_m: [scene.grid.size_m[0], scene.grid.size_m[1]],

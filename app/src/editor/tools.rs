@@ -9,12 +9,15 @@
 use geosketch_core::event::{
     Area, AreaParams, EventKind, Layer, River, RiverParams, Sea, Sequence, SequenceTemplate,
 };
+use geosketch_core::section::Section;
 use geosketch_core::stroke::{Stroke as CoreStroke, StrokePoint};
 use geosketch_core::{EventUid, Lithology, MaterialId, Scene};
 use geosketch_input::{
     AreaMode, Context, Inference, Operator, PenStroke, RecognizerSettings, Router, RouterEvent,
-    RouterSettings, Sample, StrokeSettings, Surface, Tool, infer,
+    RouterSettings, Sample, SectionFrame, StrokeSettings, Surface, Tool, infer, infer_on_section,
 };
+
+use super::section::{self, Boundary};
 
 /// The parameters new events get (the app's parameter strip).
 #[derive(Clone, Debug, PartialEq)]
@@ -97,6 +100,11 @@ pub struct Sketcher {
     /// How near a tap or an over-sketch must come to a stroke, metres (the app sets it from
     /// the camera, to a finger's width on the screen).
     pub pick_margin_m: f64,
+    /// The section strokes are drawn on, in the section view (the editor sets it).
+    pub section: Option<Section>,
+    /// The layer boundaries the section view shows (the editor sets them before each stroke
+    /// there): what a fold is drawn over and a tap selects.
+    pub boundaries: Vec<Boundary>,
     keys: Vec<(CoreStroke, bool)>,
     events: Vec<RouterEvent>,
 }
@@ -115,6 +123,8 @@ impl Sketcher {
             params: ToolParams::default(),
             selected: None,
             pick_margin_m: 20.0,
+            section: None,
+            boundaries: Vec::new(),
             keys: Vec::new(),
             events: Vec::new(),
         }
@@ -202,6 +212,81 @@ impl Sketcher {
                 self.prefer_selection(stroke, &mut inference, scene);
                 self.apply(inference, scene)
             }
+        }
+    }
+
+    /// Acts on a stroke finished in the section view: over-sketches the selected horizon's
+    /// curve on this section, or applies the inferred operator.
+    pub fn finish_on_section(
+        &mut self,
+        stroke: &PenStroke,
+        frame: &SectionFrame<'_>,
+        scene: &mut Scene,
+    ) -> Outcome {
+        let inference = infer_on_section(stroke, frame, &self.context, &self.recognizer);
+        let redrawn = match (self.selected, inference.best()) {
+            (Some(uid), Some(Operator::Horizon { curve, .. } | Operator::Fold { curve, .. }))
+                if self.context.tool != Tool::Fold =>
+            {
+                section::oversketch(scene, uid, &frame.section, curve, self.pick_margin_m)
+            }
+            _ => None,
+        };
+        match redrawn {
+            Some(edited) => {
+                *scene = edited;
+                Outcome {
+                    inference,
+                    applied: None,
+                    added: None,
+                    deleted: None,
+                    selected: None,
+                    edited: self.selected,
+                }
+            }
+            None => self.apply(inference, scene),
+        }
+    }
+
+    /// The scene as it would be if the stroke being drawn on the section ended now: a
+    /// horizon or a fold previews; `None` when there is nothing to show.
+    pub fn preview_on_section(&self, scene: &Scene, frame: &SectionFrame<'_>) -> Option<Scene> {
+        let points = self.router.live_points();
+        if points.len() < 3 {
+            return None;
+        }
+        let stroke = geosketch_input::PenStroke {
+            pointer: 0,
+            kind: geosketch_input::PointerKind::Pen,
+            points: points.to_vec(),
+            measured_pressure: points.iter().any(|p| p.pressure.is_some()),
+        };
+        let inference = infer_on_section(&stroke, frame, &self.context, &self.recognizer);
+        let kind = self.section_event(inference.best()?, scene)?;
+        let mut preview = scene.clone();
+        preview.push(None, kind);
+        preview.validate().is_ok().then_some(preview)
+    }
+
+    /// The event a horizon or a fold operator makes (a fold over the boundary it is drawn
+    /// on).
+    fn section_event(&self, operator: &Operator, scene: &Scene) -> Option<EventKind> {
+        match operator {
+            Operator::Horizon {
+                section,
+                curve,
+                rule,
+            } => Some(section::horizon(
+                *section,
+                curve,
+                *rule,
+                Some(self.deposit_material(scene)),
+            )),
+            Operator::Fold { section, curve } => {
+                let reference = section::fold_reference(&self.boundaries, curve, self.selected)?;
+                section::fold_onto(*section, curve, reference)
+            }
+            _ => None,
         }
     }
 
@@ -340,6 +425,20 @@ impl Sketcher {
                 )
                 .map(EventKind::Fault)
             }
+            Operator::Horizon { .. } | Operator::Fold { .. } => self.section_event(operator, scene),
+            Operator::SectionFaultCurve { curve, .. } => {
+                self.context.section_fault = Some(curve.clone());
+                None
+            }
+            Operator::SectionFault {
+                section,
+                curve,
+                arrow,
+            } => {
+                self.context.section_fault = None;
+                section::section_fault(*section, curve, *arrow, scene.grid.size_m, p.fault_taper)
+                    .map(EventKind::Fault)
+            }
             Operator::Delete { outline } => {
                 return match target(scene, outline) {
                     Some(index) => {
@@ -351,7 +450,10 @@ impl Sketcher {
                 };
             }
             Operator::Select { at } => {
-                let uid = event_at(scene, *at, self.pick_margin_m).map(|i| scene.events[i].uid);
+                let uid = match self.section {
+                    Some(_) => section::event_under(&self.boundaries, *at),
+                    None => event_at(scene, *at, self.pick_margin_m).map(|i| scene.events[i].uid),
+                };
                 self.selected = uid;
                 return Applied::Selected(uid);
             }
@@ -517,6 +619,21 @@ pub fn fault_event(
     slip_m: f64,
     taper: bool,
 ) -> Option<geosketch_core::event::Fault> {
+    let profile: Vec<([f64; 2], f64)> = profile
+        .iter()
+        .map(|p| (face.map_point(p[0], size_m), p[1]))
+        .collect();
+    fault_from_profile(&profile, trace, slip_m, taper)
+}
+
+/// The fault a profile (map points with their elevations, drawn on a side face or a section)
+/// and a trace make: see [`fault_event`].
+pub fn fault_from_profile(
+    profile: &[([f64; 2], f64)],
+    trace: &[StrokePoint],
+    slip_m: f64,
+    taper: bool,
+) -> Option<geosketch_core::event::Fault> {
     use geosketch_core::fault::FaultSurface;
     let trace = core_stroke(trace);
     let mut fault = geosketch_core::event::Fault {
@@ -528,8 +645,8 @@ pub fn fault_event(
     let surface = FaultSurface::new(&fault);
     let mut points: Vec<[f64; 2]> = profile
         .iter()
-        .filter(|p| p[0].is_finite() && p[1].is_finite())
-        .map(|p| [surface.coordinates(face.map_point(p[0], size_m)).0, p[1]])
+        .filter(|(p, z)| p[0].is_finite() && p[1].is_finite() && z.is_finite())
+        .map(|(p, z)| [surface.coordinates(*p).0, *z])
         .collect();
     points.sort_by(|a, b| a[0].total_cmp(&b[0]));
     let mut kept: Vec<[f64; 2]> = Vec::with_capacity(points.len());

@@ -46,7 +46,7 @@ pub fn tool_rail_ui(ui: &mut Ui, app: &mut App) {
         ui.spacing_mut().item_spacing.y = 6.0;
         let tool = app.editor.sketcher.context.tool;
         let mode = app.editor.sketcher.context.area_mode;
-        let entries: [(&str, Tool, Option<AreaMode>); 8] = [
+        let block: &[(&str, Tool, Option<AreaMode>)] = &[
             ("Auto", Tool::Auto, None),
             ("Layer", Tool::Layer, None),
             ("River", Tool::River, None),
@@ -56,7 +56,11 @@ pub fn tool_rail_ui(ui: &mut Ui, app: &mut App) {
             ("Fault", Tool::Fault, None),
             ("Navigate", Tool::Navigate, None),
         ];
-        for (label, t, m) in entries {
+        let on_section: &[(&str, Tool, Option<AreaMode>)] =
+            &[("Auto", Tool::Auto, None), ("Fold", Tool::Fold, None)];
+        let in_section = app.editor.section.is_some();
+        let entries = if in_section { on_section } else { block };
+        for &(label, t, m) in entries {
             let selected = tool == t && m.is_none_or(|m| m == mode);
             let r = big_button_ui(ui, RichText::new(label).size(15.0), selected)
                 .on_hover_text(tool_help(t, m));
@@ -67,13 +71,31 @@ pub fn tool_rail_ui(ui: &mut Ui, app: &mut App) {
                 }
             }
         }
+        ui.separator();
+        if in_section {
+            if big_button_ui(ui, RichText::new("Block").size(15.0), false)
+                .on_hover_text("Back to the block in 3D")
+                .clicked()
+            {
+                app.editor.back_to_block();
+            }
+        } else if big_button_ui(
+            ui,
+            RichText::new("Section").size(15.0),
+            app.editor.drawing_section_line(),
+        )
+        .on_hover_text("Draw a line on the map to open the section along it")
+        .clicked()
+        {
+            app.editor.draw_section_line();
+        }
     });
 }
 
 fn tool_help(tool: Tool, mode: Option<AreaMode>) -> &'static str {
     match (tool, mode) {
         (Tool::Auto, _) => {
-            "Infer from the stroke: tap = layer, line = river, loop = area, scribble = delete"
+            "Infer from the stroke: tap = layer, line = river, loop = area, scribble = delete; on a section: line = boundary, steep line then arrow = fault, tap = sea level"
         }
         (Tool::Layer, _) => "Every stroke lays a layer over the whole block",
         (Tool::River, _) => "Every stroke cuts a river",
@@ -82,6 +104,7 @@ fn tool_help(tool: Tool, mode: Option<AreaMode>) -> &'static str {
         (Tool::Sequence, _) => "Draw key curves; a tap makes the sequence",
         (Tool::Navigate, _) => "Every stroke orbits the view",
         (Tool::Fault, _) => "Draw the fault's profile on a side face, then its trace on top",
+        (Tool::Fold, _) => "Draw over a boundary the shape it takes: the layers fold to it",
     }
 }
 
@@ -156,11 +179,27 @@ pub fn parameter_strip_ui(ui: &mut Ui, app: &mut App) {
         let scene = app.editor.shared_scene();
         let keys = app.editor.sketcher.sequence_keys();
         let waiting = app.editor.sketcher.context.fault_profile.is_some();
+        let in_section = app.editor.section.is_some();
         let p = &mut app.editor.sketcher.params;
         match (
             app.editor.sketcher.context.tool,
             app.editor.sketcher.context.area_mode,
         ) {
+            (Tool::Fold, _) => {
+                ui.label(
+                    RichText::new("Draw over a boundary the shape it takes: the layers fold to it.")
+                        .strong(),
+                );
+            }
+            (Tool::Auto, _) if in_section => {
+                ui.label(
+                    RichText::new(
+                        "Draw each boundary across the section, bottom to top. A steep line, then a short arrow, makes a fault; a tap sets the sea level.",
+                    )
+                    .strong(),
+                );
+                material_combo_ui(ui, "Material", &scene, &mut p.material, "next in turn");
+            }
             (Tool::Layer, _) => {
                 metres_ui(ui, "Thickness", &mut p.layer_thickness_m, 1.0..=200.0);
                 material_combo_ui(ui, "Material", &scene, &mut p.material, "next in turn");
@@ -612,6 +651,62 @@ fn layer_look_ui(ui: &mut Ui, app: &mut App, scene: &Scene, uid: EventUid, m: Ma
     });
 }
 
+/// The section view: which section to open, its vertical exaggeration, and the way back.
+fn section_panel_ui(ui: &mut Ui, app: &mut App) {
+    use crate::section::SectionView;
+    use geosketch_core::geometry::Face;
+    let size = app.editor.scene().grid.size_m;
+    ui.heading("Section");
+    ui.horizontal_wrapped(|ui| {
+        for (name, face) in [
+            ("South face", Face::South),
+            ("East face", Face::East),
+            ("North face", Face::North),
+            ("West face", Face::West),
+        ] {
+            let view = SectionView::face(face, size);
+            let open =
+                view.is_some_and(|v| app.editor.section.map(|s| s.section) == Some(v.section));
+            if big_button_ui(ui, name, open).clicked()
+                && let Some(v) = view
+            {
+                app.editor.open_section(v);
+            }
+        }
+        if let Some(x) = app.editor.view.cut_x
+            && big_button_ui(ui, "The x cut", false).clicked()
+        {
+            app.editor.open_section(SectionView::cut_x(x, size));
+        }
+        if let Some(y) = app.editor.view.cut_y
+            && big_button_ui(ui, "The y cut", false).clicked()
+        {
+            app.editor.open_section(SectionView::cut_y(y, size));
+        }
+        if big_button_ui(ui, "Draw a line", app.editor.drawing_section_line())
+            .on_hover_text("Draw a line on the map: the section along it opens")
+            .clicked()
+        {
+            app.editor.draw_section_line();
+        }
+    });
+    if let Some(view) = &mut app.editor.section {
+        let range = crate::section::EXAGGERATION_RANGE;
+        ui.add(
+            egui::Slider::new(&mut view.exaggeration, range)
+                .logarithmic(true)
+                .text("vertical exaggeration")
+                .max_decimals(1),
+        );
+        let [x0, y0] = view.section.from;
+        let [x1, y1] = view.section.to;
+        ui.label(RichText::new(format!("From ({x0:.0}, {y0:.0}) to ({x1:.0}, {y1:.0}) m")).weak());
+        if big_button_ui(ui, "Back to the block", false).clicked() {
+            app.editor.back_to_block();
+        }
+    }
+}
+
 /// The view panel: camera presets, cuts, exploded, staircase, time, presentation.
 pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
     let [lx, ly, lz] = app.editor.scene().grid.size_m;
@@ -628,6 +723,8 @@ pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
             }
         }
     });
+    ui.separator();
+    section_panel_ui(ui, app);
     ui.separator();
     ui.heading("Cuts");
     let mut cut_x = app.editor.view.cut_x.is_some();

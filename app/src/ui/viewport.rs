@@ -89,6 +89,7 @@ pub fn viewport_ui(ui: &mut Ui, app: &mut App) {
     let handles = cut_handles_ui(ui, app, rect, &mut input);
     feed_ui(ui, app, rect, &handles, &mut input);
     ui.data_mut(|d| d.insert_temp(id, input));
+    section_overlay(&painter, app, rect);
     draw_ink(&painter, app, rect);
     alternatives_ui(ui, app, rect);
     selection_note(&painter, app, rect);
@@ -116,6 +117,9 @@ fn handle_positions(app: &App, rect: Rect) -> Vec<(Handle, Pos2, Vec2)> {
     let Some(shown) = &app.frames.shown() else {
         return Vec::new();
     };
+    if app.editor.section.is_some() {
+        return Vec::new();
+    }
     let [lx, ly, lz] = app.editor.scene().grid.size_m;
     let top = lz * 0.5;
     let to_screen = |p: [f64; 3]| -> Option<Pos2> {
@@ -447,6 +451,118 @@ fn mouse(app: &App, phase: Phase, view: [f64; 2], t_ms: f64) -> Sample {
 }
 
 /// The ink of the stroke being drawn, its width following the pressure.
+/// A step for scale ticks: 1, 2 or 5 times a power of ten, about a fifth of `span`.
+fn tick_step(span: f64) -> f64 {
+    let raw = (span / 5.0).max(1e-9);
+    let p = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|k| k * p)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * p)
+}
+
+/// Over the section view: its frame with metres along and up, the selected event's
+/// boundaries, and a fault curve waiting for its force arrow.
+fn section_overlay(painter: &egui::Painter, app: &App, rect: Rect) {
+    let Some(view) = app.editor.section else {
+        return;
+    };
+    let viewport = app.editor.viewport_pt;
+    let height = app.editor.scene().grid.size_m[2];
+    let at = |sz: [f64; 2]| {
+        let p = view.to_screen(sz, viewport, height);
+        Pos2::new(rect.min.x + p[0] as f32, rect.min.y + p[1] as f32)
+    };
+    let len = view.section.length_m();
+    let ink = Color32::from_rgb(0x30, 0x38, 0x48);
+    let frame = Rect::from_two_pos(at([0.0, 0.0]), at([len, height]));
+    painter.rect_stroke(frame, 0.0, Stroke::new(1.0, ink), egui::StrokeKind::Outside);
+    let font = egui::FontId::proportional(12.0);
+    // Labels stay inside the view: those at its edges are aligned inwards.
+    let step = tick_step(len);
+    let mut s = 0.0;
+    while s <= len + 1e-6 {
+        let p = at([s, 0.0]);
+        painter.line_segment([p, p + Vec2::new(0.0, 5.0)], Stroke::new(1.0, ink));
+        let align = if p.x < rect.min.x + 20.0 {
+            egui::Align2::LEFT_TOP
+        } else if p.x > rect.max.x - 20.0 {
+            egui::Align2::RIGHT_TOP
+        } else {
+            egui::Align2::CENTER_TOP
+        };
+        painter.text(
+            p + Vec2::new(0.0, 7.0),
+            align,
+            format!("{s:.0} m"),
+            font.clone(),
+            ink,
+        );
+        s += step;
+    }
+    let step = tick_step(height);
+    let inside = frame.min.x < rect.min.x + 40.0;
+    let mut z = step;
+    while z <= height + 1e-6 {
+        let p = at([0.0, z]);
+        let (tick, align, offset) = if inside {
+            (
+                Vec2::new(5.0, 0.0),
+                egui::Align2::LEFT_CENTER,
+                Vec2::new(7.0, 0.0),
+            )
+        } else {
+            (
+                Vec2::new(-5.0, 0.0),
+                egui::Align2::RIGHT_CENTER,
+                Vec2::new(-7.0, 0.0),
+            )
+        };
+        painter.line_segment([p, p + tick], Stroke::new(1.0, ink));
+        painter.text(p + offset, align, format!("{z:.0} m"), font.clone(), ink);
+        z += step;
+    }
+    painter.text(
+        frame.left_bottom() + Vec2::new(0.0, 22.0),
+        egui::Align2::LEFT_TOP,
+        format!(
+            "distance along the section and elevation; vertical exaggeration {:.1} x",
+            view.exaggeration
+        ),
+        font,
+        ink,
+    );
+    let highlight = Color32::from_rgb(0xff, 0x8c, 0x1a);
+    if let Some(uid) = app.editor.selected() {
+        for b in app
+            .editor
+            .section_boundaries()
+            .iter()
+            .filter(|b| b.uid == uid)
+        {
+            let line: Vec<Pos2> = b.points.iter().map(|p| at(*p)).collect();
+            painter.add(egui::Shape::line(line, Stroke::new(3.0, highlight)));
+        }
+    }
+    if let Some(curve) = &app.editor.sketcher.context.section_fault {
+        let line: Vec<Pos2> = curve.iter().map(|p| at(*p)).collect();
+        painter.add(egui::Shape::dashed_line(
+            &line,
+            Stroke::new(3.0, Color32::from_rgb(0xc0, 0x20, 0x20)),
+            10.0,
+            6.0,
+        ));
+        painter.text(
+            rect.center_top() + Vec2::new(0.0, 12.0),
+            egui::Align2::CENTER_TOP,
+            "Now draw the force arrow: towards the fault pushes, away from it pulls",
+            egui::FontId::proportional(16.0),
+            Color32::from_rgb(0xc0, 0x20, 0x20),
+        );
+    }
+}
+
 fn draw_ink(painter: &egui::Painter, app: &App, rect: Rect) {
     let points = app.editor.ink_points();
     let color = Color32::from_rgb(0x1a, 0x2a, 0x6c);
