@@ -1,6 +1,7 @@
 //! The labelled recording corpus (tests/recordings, made by generate.py there) through the
-//! exact path the app uses: the router, the recogniser, the inference and the tools. Prints
-//! the accuracy per class and fails below the thresholds below.
+//! exact path the app uses: the router, the recogniser, the inference and the tools, in the
+//! map view and in the section view. Prints the accuracy per class and fails below the
+//! thresholds below.
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -29,7 +30,33 @@ const THRESHOLDS: &[(&str, f64)] = &[
     ("delete", 0.95),
     ("palm", 1.0),
     ("navigate", 1.0),
+    ("horizon", 0.95),
+    ("section-fault", 0.9),
+    ("sea", 1.0),
 ];
+
+/// The scene the section-view recordings are drawn over: three flat layers, on a coarse grid
+/// (the section's boundaries are all they need).
+fn layered() -> Scene {
+    let blank = Scene::blank();
+    let mut scene = Scene::new(
+        geosketch_core::Grid {
+            columns: [128, 128],
+            size_m: blank.grid.size_m,
+        },
+        blank.materials,
+    );
+    for m in 0..3 {
+        scene.push(
+            None,
+            EventKind::Layer(geosketch_core::event::Layer {
+                thickness_m: 50.0,
+                material: geosketch_core::MaterialId(m),
+            }),
+        );
+    }
+    scene
+}
 
 #[test]
 fn the_corpus_is_recognised() {
@@ -53,7 +80,7 @@ fn the_corpus_is_recognised() {
     let mut results: BTreeMap<String, (usize, usize, Vec<String>)> = BTreeMap::new();
     let mut files: Vec<PathBuf> = walk(&root);
     files.sort();
-    assert!(files.len() >= 200, "{} recordings", files.len());
+    assert!(files.len() >= 250, "{} recordings", files.len());
     for file in &files {
         let recording = Recording::parse(&std::fs::read_to_string(file).unwrap()).unwrap();
         let label = recording
@@ -63,10 +90,10 @@ fn the_corpus_is_recognised() {
             .expect("every corpus recording is labelled");
         // Taps go on the empty box: a tap on a stroke selects its event (tested in the tools'
         // tests), and the river is there only for the scribbles.
-        let start = if label == "layer" {
-            Scene::blank()
-        } else {
-            base.clone()
+        let start = match label.as_str() {
+            "layer" => Scene::blank(),
+            "horizon" | "section-fault" | "sea" => layered(),
+            _ => base.clone(),
         };
         let (scene, log) = replay(&recording, start).unwrap();
         let applied: Vec<&str> = log
@@ -79,6 +106,15 @@ fn the_corpus_is_recognised() {
             "delete" => applied == ["delete"] && scene.events.is_empty(),
             "palm" => applied == ["river"],
             "navigate" => applied.is_empty(),
+            "horizon" => applied == ["horizon"],
+            "sea" => applied == ["sea level"],
+            "section-fault" => {
+                applied == ["fault curve", "fault"]
+                    && matches!(
+                        scene.events.last().map(|e| &e.kind),
+                        Some(EventKind::Fault(_))
+                    )
+            }
             other => panic!("unknown label {other}"),
         };
         let entry = results.entry(label).or_default();
@@ -104,10 +140,10 @@ fn the_corpus_is_recognised() {
         }
     }
     let mut failed = Vec::new();
-    println!("class       recordings  recognised");
+    println!("class          recordings  recognised");
     for (label, (n, ok, misses)) in &results {
         let share = *ok as f64 / *n as f64;
-        println!("{label:<11} {n:>10}  {ok:>4} ({:.1} %)", share * 100.0);
+        println!("{label:<14} {n:>10}  {ok:>4} ({:.1} %)", share * 100.0);
         for m in misses {
             println!("    missed {m}");
         }

@@ -12,6 +12,13 @@ Each recording is a map-view session (viewport 1000 x 800 points, a 1 km box fil
   palm      a pen stroke (a river) with palm contacts before, during and after it
   navigate  finger gestures (drags, pinches, two- and three-finger taps) after the pen was seen
 
+and section-view sessions on the south face of the box (1000 m long, 300 m high, so the section
+fills the 1000 x 300 band in the middle of the viewport), over three flat layers:
+
+  horizon        layer boundaries drawn across most of the section, either way
+  section-fault  a steep curve through the layers, then a short force arrow towards or away
+  sea            taps on the section (the sea level at their height)
+
 Strokes are sampled like real devices (pen 240 or 120 Hz, mouse 125 Hz, finger 60 Hz), at slow,
 normal and fast speeds, with tremor and jitter, pressure ramps or no pressure at all.
 """
@@ -26,11 +33,19 @@ VIEWPORT = (1000.0, 800.0)
 rng = random.Random(20261213)
 
 
-def header(label, mode=None):
+def header(label, mode=None, section=False):
     h = {"geosketch_recording": 1, "viewport": list(VIEWPORT), "view": "map", "label": label}
+    if section:
+        h["view"] = "section"
+        h["section"] = {"from": [0.0, 0.0], "to": [1000.0, 0.0]}
     if mode:
         h["mode"] = mode
     return h
+
+
+# The south face in the section view: s = x, z = 300 m at y = 250, 0 m at y = 550.
+def on_section(s, z):
+    return (s, 550.0 - z)
 
 
 def resample(path, spacing):
@@ -313,6 +328,52 @@ def navigation(count):
         write("navigate", i, header("navigate"), samples)
 
 
+def horizons(count):
+    for i in range(count):
+        s0, s1 = rng.uniform(10, 250), rng.uniform(750, 990)
+        z0, amp, lam, ph = rng.uniform(60, 250), rng.uniform(0, 30), rng.uniform(200, 900), rng.uniform(0, 6.3)
+        tilt = rng.uniform(-0.08, 0.08)
+        pts = [on_section(s, z0 + amp * math.sin(2 * math.pi * s / lam + ph) + tilt * (s - 500))
+               for s in [s0 + (s1 - s0) * k / 60 for k in range(61)]]
+        if rng.random() < 0.5:
+            pts = pts[::-1]
+        kind, rate, pressure = device()
+        write("horizon", i, header("horizon", section=True),
+              stroke(pts, kind, speed(), rate, jitter=rng.choice([0.0, 0.5, 1.5]), pressure=pressure))
+
+
+def section_faults(count):
+    for i in range(count):
+        s_top, dip = rng.uniform(300, 700), rng.uniform(50, 80)
+        run = 260.0 / math.tan(math.radians(dip)) * rng.choice([1, -1])
+        curve = [on_section(s_top + run * k / 30 + rng.uniform(-1, 1), 280 - 260 * k / 30) for k in range(31)]
+        if rng.random() < 0.3:
+            curve = curve[::-1]
+        kind, rate, pressure = device()
+        first = stroke(curve, kind, speed(), rate, jitter=0.5, pressure=pressure)
+        # The arrow beside the fault, at mid height, pointing towards it or away.
+        side = rng.choice([1, -1])
+        z = rng.uniform(80, 200)
+        near, far = s_top + run * (280 - z) / 260 + side * 40, s_top + run * (280 - z) / 260 + side * rng.uniform(120, 220)
+        a, b = (on_section(far, z), on_section(near, z)) if rng.random() < 0.5 else (on_section(near, z), on_section(far, z))
+        t0 = first[-1]["t_ms"] + rng.uniform(300, 900)
+        second = stroke([a, b], kind, rng.uniform(300, 900), rate, jitter=0.3, pressure=pressure, t0=t0)
+        write("section-fault", i, header("section-fault", section=True), first + second)
+
+
+def section_taps(count):
+    for i in range(count):
+        kind = rng.choice(["pen", "pen", "mouse"])
+        x, y = on_section(rng.uniform(50, 950), rng.uniform(20, 280))
+        n = rng.randint(1, 5)
+        dur = rng.uniform(20, 200)
+        samples = [{"t_ms": round(dur * k / n, 2), "id": 1, "kind": kind,
+                    "phase": "down" if k == 0 else ("up" if k == n else "move"),
+                    "x": round(x + rng.gauss(0, 0.8), 2), "y": round(y + rng.gauss(0, 0.8), 2), "pressure": None}
+                   for k in range(n + 1)]
+        write("sea", i, header("sea", section=True), samples)
+
+
 taps(35)
 rivers(55)
 areas("deposit", 35)
@@ -320,3 +381,6 @@ areas("erode", 15, "erode")
 deletes(25)
 palms(20)
 navigation(20)
+horizons(25)
+section_faults(20)
+section_taps(10)
