@@ -300,10 +300,16 @@ impl Document {
             .find(|(tag, _)| *tag == DOCUMENT_SECTION)
             .and_then(|(_, payload)| postcard::from_bytes::<Saved>(payload).ok())
             .unwrap_or_default();
-        // Only histories of valid scenes are kept.
+        // Only histories of valid scenes are kept. The history leaves the photos out (one
+        // copy each is in the file): its steps get the scene's.
+        let backdrops = gsk.scene.backdrops.clone();
         let valid = |steps: Vec<Step>| -> Vec<Step> {
             steps
                 .into_iter()
+                .map(|mut s| {
+                    Arc::make_mut(&mut s.scene).backdrops = backdrops.clone();
+                    s
+                })
                 .filter(|s| s.scene.validate().is_ok())
                 .collect()
         };

@@ -12,9 +12,11 @@
 //! - [`ui`]: the egui screens over the shell; [`window`]: winit, the surface and egui-wgpu.
 //! - [`render`]: the illustrative ray-casting renderer; [`camera`]: the camera the renderer,
 //!   picking and navigation share; [`engine`]: evaluation on the GPU engine, or on the CPU
-//!   where the GPU engine cannot run; [`section`]: the section view, face-on and orthographic.
+//!   where the GPU engine cannot run; [`section`]: the section view, face-on and orthographic;
+//!   [`backdrop`]: photos of an outcrop behind a section, to trace over.
 //! - [`cli`]: the subcommands (`inspect`, `convert`, `render`, `replay`).
 
+pub mod backdrop;
 pub mod camera;
 pub mod cli;
 pub mod document;

@@ -666,3 +666,67 @@ fn boundaries_and_a_fold_drawn_on_the_south_face_make_the_layers_of_the_block() 
     );
     h.snapshot_options("section-block", &tolerant());
 }
+
+/// A photo of an outcrop behind the south face: imported through the dialog (a damaged one
+/// refused with the reason, the scene unchanged), drawn in the section, saved in `.gsk` and
+/// beside scene JSON, and placed by typing its extent.
+#[test]
+fn a_photo_behind_the_section_is_imported_placed_and_saved() {
+    let dir = temp_dir("photo");
+    // A "photo": bands of colour like beds, 300 x 90 pixels.
+    let photo = image::RgbImage::from_fn(300, 90, |_, y| {
+        let band = [[200, 170, 90], [120, 130, 100], [150, 180, 200]][(y / 30) as usize];
+        image::Rgb(band)
+    });
+    photo.save(dir.join("outcrop.jpg")).unwrap();
+    std::fs::write(
+        dir.join("broken.jpg"),
+        [0xFF, 0xD8, 0xFF, 0xE0, 0, 16, b'J'],
+    )
+    .unwrap();
+    let mut h = harness(app(empty_scene(), true));
+    settle(&mut h);
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("South face").click();
+    settle(&mut h);
+    through_dialog(&mut h, "Photo...", &dir, "broken.jpg", "Import photo");
+    match &h.state().dialog {
+        Some(Dialog::File(d)) => assert!(
+            d.error.as_deref().is_some_and(|e| e.contains("broken.jpg")),
+            "{:?}",
+            d.error
+        ),
+        other => panic!("the dialog should stay open with the error: {other:?}"),
+    }
+    assert!(h.state().editor.scene().backdrops.is_empty());
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+    through_dialog(&mut h, "Photo...", &dir, "outcrop.jpg", "Import photo");
+    assert!(h.state().dialog.is_none(), "{:?}", h.state().dialog);
+    let scene = h.state().editor.scene().clone();
+    assert_eq!(scene.backdrops.len(), 1);
+    // As wide as the section at the photo's aspect: 1000 m by 300 m.
+    assert_eq!(scene.backdrops[0].rect, [0.0, 0.0, 1000.0, 300.0]);
+    settle(&mut h);
+    h.snapshot_options("section-photo", &tolerant());
+    for name in ["traced.gsk", "traced.json"] {
+        h.state_mut().editor.save_as(&dir.join(name)).unwrap();
+        assert_eq!(
+            geosketch_core::file::load_scene(&dir.join(name)).unwrap(),
+            scene
+        );
+    }
+    // Placing it by its extent is one undo step.
+    h.state_mut()
+        .editor
+        .edit_backdrop(0, "place photo", |b| b.rect = [100.0, 20.0, 900.0, 260.0]);
+    h.state_mut().editor.end_merge();
+    assert_eq!(
+        h.state().editor.scene().backdrops[0].rect,
+        [100.0, 20.0, 900.0, 260.0]
+    );
+    h.state_mut().editor.undo();
+    assert_eq!(h.state().editor.scene(), &scene);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::Error;
 use crate::gsk::{scene_from_gsk, scene_to_gsk};
-use crate::json::{scene_from_json, scene_to_json};
+use crate::json::{scene_from_json_with_images, scene_to_json};
 use crate::scene::Scene;
 
 /// The two scene file formats.
@@ -57,7 +57,11 @@ pub fn load_scene(path: &Path) -> Result<Scene, Error> {
                     Error::NotAScene(format!("the file is not UTF-8 text ({e})")),
                 )
             })?;
-            scene_from_json(text)
+            let dir = path.parent().unwrap_or(Path::new("."));
+            scene_from_json_with_images(text, &mut |name| {
+                fs::read(dir.join(name))
+                    .map_err(|e| format!("the image {name:?} beside the scene cannot be read: {e}"))
+            })
         }
         SceneFormat::Gsk => scene_from_gsk(&bytes).map(|g| g.scene),
     };
@@ -66,9 +70,32 @@ pub fn load_scene(path: &Path) -> Result<Scene, Error> {
 
 /// Writes a scene file in the format its extension names, atomically: the old file stays
 /// intact until the new one is complete on disk.
+///
+/// Scene JSON refers to its backdrops' images by name: each is written beside the file unless
+/// the same image is there already; a different file of that name is an error (nothing is
+/// overwritten).
 pub fn save_scene(path: &Path, scene: &Scene) -> Result<(), Error> {
     let bytes = match SceneFormat::of_path(path)? {
-        SceneFormat::Json => scene_to_json(scene).into_bytes(),
+        SceneFormat::Json => {
+            let dir = path.parent().unwrap_or(Path::new("."));
+            for b in &scene.backdrops {
+                let image = dir.join(&b.name);
+                match fs::read(&image) {
+                    Ok(there) if there[..] == b.bytes[..] => {}
+                    Ok(_) => {
+                        return Err(in_file(
+                            &image,
+                            Error::Invalid {
+                                at: format!("backdrop {:?}", b.name),
+                                problem: "another image of that name is there already; save the scene elsewhere or as .gsk".into(),
+                            },
+                        ));
+                    }
+                    Err(_) => write_atomic(&image, &b.bytes)?,
+                }
+            }
+            scene_to_json(scene).into_bytes()
+        }
         SceneFormat::Gsk => scene_to_gsk(scene).map_err(|e| in_file(path, e))?,
     };
     write_atomic(path, &bytes)
@@ -138,6 +165,43 @@ mod tests {
         let _ = fs::remove_dir_all(&dir);
         fs::create_dir_all(&dir).unwrap();
         dir
+    }
+
+    /// Scene JSON keeps its photos beside it: saved there, read back from there; a missing
+    /// photo is a clear error, and another file of the same name is never overwritten.
+    #[test]
+    fn backdrops_are_files_beside_scene_json() {
+        let dir = temp_dir("backdrops");
+        let mut scene = Scene::blank();
+        scene.backdrops.push(crate::backdrop::tests::backdrop());
+        let path = dir.join("outcrop.json");
+        save_scene(&path, &scene).unwrap();
+        assert_eq!(
+            fs::read(dir.join("outcrop.png")).unwrap(),
+            crate::backdrop::tests::PNG_1X1
+        );
+        let text = fs::read_to_string(&path).unwrap();
+        assert!(text.contains(r#""image": "outcrop.png""#), "{text}");
+        assert_eq!(load_scene(&path).unwrap(), scene);
+        // Saving again finds the same image there.
+        save_scene(&path, &scene).unwrap();
+        fs::remove_file(dir.join("outcrop.png")).unwrap();
+        let e = load_scene(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("outcrop.png") && e.contains("cannot be read"),
+            "{e}"
+        );
+        fs::write(dir.join("outcrop.png"), b"\x89PNG something else").unwrap();
+        let e = save_scene(&path, &scene).unwrap_err().to_string();
+        assert!(e.contains("there already"), "{e}");
+        assert_eq!(
+            fs::read(dir.join("outcrop.png")).unwrap(),
+            b"\x89PNG something else"
+        );
+        // Text alone cannot give the image.
+        let e = crate::json::scene_from_json(&text).unwrap_err().to_string();
+        assert!(e.contains("open the scene from its file"), "{e}");
+        fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -19,10 +19,14 @@
 //! ```
 //!
 //! Sections: `SCEN` (the postcard-encoded grid, materials and events), `PHYS` (compaction
-//! and per-material compaction parameters, only when the scene has any) and `ENDS` (empty; a
-//! file without it was cut short). A file with horizons has read version 3; one with faults or
-//! a `PHYS` section read version 2, so that older readers refuse it clearly; any other file
-//! stays readable by version-1 readers.
+//! and per-material compaction parameters, only when the scene has any), `back` (the photos
+//! behind sections, their image bytes embedded; only when the scene has any) and `ENDS`
+//! (empty; a file without it was cut short). A file with horizons has read version 3; one with
+//! faults or a `PHYS` section read version 2, so that older readers refuse it clearly; any
+//! other file stays readable by version-1 readers. `back` is optional: a reader that does not
+//! know it still reads the geology right. The write version is the oldest that keeps all of
+//! the file when it saves it: 4 with backdrops (older builds open such a file read-only rather
+//! than drop its photos), 3 otherwise.
 
 use crate::error::Error;
 use crate::scene::Scene;
@@ -31,12 +35,13 @@ use crate::scene::Scene;
 pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
 
 /// The newest container version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 3;
+pub const FORMAT_VERSION: u16 = 4;
 
 const HEADER_LEN: usize = 20;
 const TAG_SCENE: [u8; 4] = *b"SCEN";
 const TAG_END: [u8; 4] = *b"ENDS";
 const TAG_PHYSICS: [u8; 4] = *b"PHYS";
+const TAG_BACKDROPS: [u8; 4] = *b"back";
 
 /// A material as `SCEN` holds it (version 1's fields).
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -135,16 +140,31 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
     } else {
         1
     };
+    let backdrops = (!scene.backdrops.is_empty())
+        .then(|| {
+            let wire: Vec<crate::backdrop::BackdropWire> = scene
+                .backdrops
+                .iter()
+                .map(crate::backdrop::BackdropWire::from_backdrop)
+                .collect();
+            postcard::to_stdvec(&wire)
+        })
+        .transpose()
+        .map_err(|e| Error::Damaged(format!("the backdrops cannot be encoded: {e}")))?;
+    let write_version: u16 = if backdrops.is_some() { 4 } else { 3 };
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + 24);
     out.extend_from_slice(&SIGNATURE);
     out.extend_from_slice(&read_version.to_le_bytes());
-    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&write_version.to_le_bytes());
     out.extend_from_slice(&0u32.to_le_bytes());
     let crc = crc32fast::hash(&out);
     out.extend_from_slice(&crc.to_le_bytes());
     push_section(&mut out, TAG_SCENE, &payload)?;
     if let Some(physics) = &physics {
         push_section(&mut out, TAG_PHYSICS, physics)?;
+    }
+    if let Some(backdrops) = &backdrops {
+        push_section(&mut out, TAG_BACKDROPS, backdrops)?;
     }
     for (tag, bytes) in extra {
         push_section(&mut out, *tag, bytes)?;
@@ -189,6 +209,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
     let mut at = HEADER_LEN;
     let mut scene: Option<SceneWire> = None;
     let mut physics: Option<PhysicsWire> = None;
+    let mut backdrops: Option<Vec<crate::backdrop::BackdropWire>> = None;
     let mut optional: Vec<Section> = Vec::new();
     loop {
         let (tag, payload, next) = section_at(bytes, at)?;
@@ -216,6 +237,14 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
                 }
                 physics = Some(decode_whole(payload, "the compaction settings", "do")?);
             }
+            TAG_BACKDROPS => {
+                if backdrops.is_some() {
+                    return Err(Error::Damaged(
+                        "the file holds two backdrop sections".into(),
+                    ));
+                }
+                backdrops = Some(decode_whole(payload, "the backdrops", "do")?);
+            }
             // An optional section: an app's own data, or a newer build's.
             _ if tag[0].is_ascii_lowercase() => optional.push((tag, payload.to_vec())),
             _ => {
@@ -226,7 +255,12 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
         }
     }
     let wire = scene.ok_or_else(|| Error::Damaged("the file holds no scene".into()))?;
-    let scene = assemble(wire, physics)?;
+    let mut scene = assemble(wire, physics)?;
+    scene.backdrops = backdrops
+        .unwrap_or_default()
+        .into_iter()
+        .map(crate::backdrop::BackdropWire::into_backdrop)
+        .collect();
     scene.validate()?;
     Ok((
         GskScene {
@@ -344,6 +378,7 @@ fn assemble(wire: SceneWire, physics: Option<PhysicsWire>) -> Result<Scene, Erro
             .collect(),
         events: wire.events,
         compaction: physics.and_then(|p| p.compaction),
+        backdrops: Vec::new(),
     })
 }
 
@@ -397,6 +432,29 @@ mod tests {
         let bytes = scene_to_gsk(&s).unwrap();
         assert_eq!(u16_at(&bytes, 8), 2);
         assert_eq!(scene_from_gsk(&bytes).unwrap().scene, s);
+    }
+
+    /// Backdrops travel embedded; they raise the write version (older builds open the file
+    /// read-only rather than drop the photo) but not the read version.
+    #[test]
+    fn backdrops_are_embedded_and_raise_only_the_write_version() {
+        let plain = scene_to_gsk(&scene()).unwrap();
+        assert_eq!(u16_at(&plain, 10), 3);
+        let mut s = scene();
+        s.backdrops.push(crate::backdrop::tests::backdrop());
+        let bytes = scene_to_gsk(&s).unwrap();
+        assert_eq!((u16_at(&bytes, 8), u16_at(&bytes, 10)), (1, 4));
+        let back = scene_from_gsk(&bytes).unwrap();
+        assert_eq!(back.scene, s);
+        assert_eq!(
+            &back.scene.backdrops[0].bytes[..],
+            &crate::backdrop::tests::PNG_1X1[..]
+        );
+        // Damage inside the photo is caught by its section's checksum.
+        let at = bytes.len() - 40;
+        let mut damaged = bytes.clone();
+        damaged[at] ^= 0x10;
+        assert!(scene_from_gsk(&damaged).is_err());
     }
 
     #[test]

@@ -33,6 +33,23 @@ struct SceneFile {
     materials: Vec<MaterialFile>,
     #[serde(default)]
     events: Vec<EventFile>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    backdrops: Vec<BackdropFile>,
+}
+
+/// A backdrop in scene JSON: the image by its file name beside the scene file.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BackdropFile {
+    section: crate::section::Section,
+    image: String,
+    rect: [f64; 4],
+    #[serde(default = "opaque")]
+    opacity: f64,
+}
+
+fn opaque() -> f64 {
+    1.0
 }
 
 #[derive(Serialize, Deserialize)]
@@ -185,8 +202,22 @@ fn json_error(e: &serde_json::Error) -> Error {
     }
 }
 
-/// Reads scene JSON and validates the scene.
+/// Reads scene JSON and validates the scene. A scene with backdrops needs their images: read
+/// it with [`scene_from_json_with_images`] (or from its file, [`crate::file::load_scene`]).
 pub fn scene_from_json(text: &str) -> Result<Scene, Error> {
+    scene_from_json_with_images(text, &mut |name| {
+        Err(format!(
+            "the image {name:?} is read from the scene file's folder: open the scene from its file"
+        ))
+    })
+}
+
+/// Reads scene JSON, each backdrop's image by its file name through `image`, and validates
+/// the scene.
+pub fn scene_from_json_with_images(
+    text: &str,
+    image: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
+) -> Result<Scene, Error> {
     let probe: VersionProbe = serde_json::from_str(text).map_err(|e| json_error(&e))?;
     match probe.geosketch {
         None => {
@@ -210,7 +241,7 @@ pub fn scene_from_json(text: &str) -> Result<Scene, Error> {
         },
     }
     let file: SceneFile = serde_json::from_str(text).map_err(|e| json_error(&e))?;
-    let scene = file.into_scene()?;
+    let scene = file.into_scene(image)?;
     scene.validate()?;
     Ok(scene)
 }
@@ -227,7 +258,24 @@ pub fn scene_to_json(scene: &Scene) -> String {
 }
 
 impl SceneFile {
-    fn into_scene(self) -> Result<Scene, Error> {
+    fn into_scene(
+        self,
+        image: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
+    ) -> Result<Scene, Error> {
+        let mut backdrops = Vec::with_capacity(self.backdrops.len());
+        for (i, b) in self.backdrops.into_iter().enumerate() {
+            let at = || format!("backdrops[{i}] ({:?})", b.image);
+            crate::backdrop::check_name(&b.image)
+                .map_err(|problem| Error::Invalid { at: at(), problem })?;
+            let bytes = image(&b.image).map_err(|problem| Error::Invalid { at: at(), problem })?;
+            backdrops.push(crate::backdrop::Backdrop {
+                section: b.section,
+                name: b.image,
+                bytes: bytes.into(),
+                rect: b.rect,
+                opacity: b.opacity,
+            });
+        }
         let materials = self
             .materials
             .into_iter()
@@ -297,6 +345,7 @@ impl SceneFile {
             materials,
             events,
             compaction,
+            backdrops,
         })
     }
 
@@ -393,6 +442,16 @@ impl SceneFile {
                 })
                 .collect(),
             events,
+            backdrops: scene
+                .backdrops
+                .iter()
+                .map(|b| BackdropFile {
+                    section: b.section,
+                    image: b.name.clone(),
+                    rect: b.rect,
+                    opacity: b.opacity,
+                })
+                .collect(),
         }
     }
 }

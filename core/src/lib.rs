@@ -39,6 +39,7 @@
 //! # Ok::<(), geosketch_core::Error>(())
 //! ```
 
+pub mod backdrop;
 pub mod baseline;
 pub mod column;
 pub mod compaction;

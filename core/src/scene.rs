@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::backdrop::Backdrop;
 use crate::column::LayerId;
 use crate::compaction::Compaction;
 use crate::error::Error;
@@ -25,6 +26,11 @@ pub struct Scene {
     pub events: Vec<Event>,
     /// Compaction of the sediments by burial (`None`: off).
     pub compaction: Option<Compaction>,
+    /// Photos behind sections, to trace over. Files hold them (scene JSON by name, `.gsk`
+    /// embedded); serde leaves them out, so that an undo history does not copy a photo per
+    /// step.
+    #[serde(skip)]
+    pub backdrops: Vec<Backdrop>,
 }
 
 /// What a layer is to the event that made it.
@@ -61,6 +67,7 @@ impl Scene {
             materials,
             events: Vec::new(),
             compaction: None,
+            backdrops: Vec::new(),
         }
     }
 
@@ -120,6 +127,7 @@ impl Scene {
             materials: self.materials.clone(),
             events: self.events[..t.min(self.events.len())].to_vec(),
             compaction: self.compaction,
+            backdrops: self.backdrops.clone(),
         }
     }
 
@@ -203,6 +211,10 @@ impl Scene {
                 "compaction",
                 format!("strength must be between 0 and 10, got {}", c.strength),
             ));
+        }
+        for (i, b) in self.backdrops.iter().enumerate() {
+            b.check()
+                .map_err(|problem| invalid(format!("backdrops[{i}] ({:?})", b.name), problem))?;
         }
         for (i, e) in self.events.iter().enumerate() {
             if self.events[..i].iter().any(|o| o.uid == e.uid) {

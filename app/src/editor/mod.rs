@@ -67,6 +67,9 @@ pub struct ViewOptions {
     pub time_mode: TimeMode,
     /// The time slider is playing: it last stepped at this time, seconds.
     pub playing: Option<f64>,
+    /// Photos behind sections are drawn in the 3D view too (they always are in the section
+    /// view).
+    pub photos_in_3d: bool,
 }
 
 impl Default for ViewOptions {
@@ -79,6 +82,7 @@ impl Default for ViewOptions {
             time: None,
             time_mode: TimeMode::Final,
             playing: None,
+            photos_in_3d: false,
         }
     }
 }
@@ -401,6 +405,49 @@ impl Editor {
         };
         if let Some(model) = committed_model(&mut self.picking, &self.doc) {
             self.sketcher.boundaries = section::boundaries(model, &view.section);
+        }
+    }
+
+    /// Imports a photo behind the open section, as wide as the section at the photo's aspect
+    /// (one undo step). A damaged or unsupported image is an error and changes nothing.
+    pub fn import_photo(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
+        let Some(view) = self.section else {
+            anyhow::bail!("open a section first: photos stand behind a section");
+        };
+        let photo = crate::backdrop::import(path)?;
+        let backdrop = crate::backdrop::placed(photo, &view, self.scene().grid.size_m[2]);
+        let name = backdrop.name.clone();
+        let mut scene = self.doc.scene().clone();
+        scene.backdrops.push(backdrop);
+        if self.change("photo", scene) {
+            self.info(format!(
+                "{name} is behind the section; drag its corners to place it."
+            ));
+        }
+        Ok(())
+    }
+
+    /// Changes the backdrop at `index` (its placement, its opacity), merged while a slider or
+    /// a corner is dragged.
+    pub fn edit_backdrop(
+        &mut self,
+        index: usize,
+        label: &str,
+        f: impl FnOnce(&mut geosketch_core::backdrop::Backdrop),
+    ) {
+        let mut scene = self.doc.scene().clone();
+        if let Some(b) = scene.backdrops.get_mut(index) {
+            f(b);
+            self.change_merged(label, scene);
+        }
+    }
+
+    /// Removes the backdrop at `index`.
+    pub fn remove_backdrop(&mut self, index: usize) {
+        let mut scene = self.doc.scene().clone();
+        if index < scene.backdrops.len() {
+            scene.backdrops.remove(index);
+            self.change("remove photo", scene);
         }
     }
 

@@ -34,6 +34,8 @@ pub enum FilePurpose {
     SaveAs,
     /// Export a PNG of the view.
     Export,
+    /// Import a photo of the outcrop behind the open section.
+    Photo,
 }
 
 /// The in-app file dialog: a folder listing and a name.
@@ -75,6 +77,7 @@ impl FileDialog {
     pub fn refresh(&mut self) {
         let wanted: &[&str] = match self.purpose {
             FilePurpose::Export => &["png"],
+            FilePurpose::Photo => &["jpg", "jpeg", "png"],
             _ => &["gsk", "json"],
         };
         let mut entries = Vec::new();

@@ -94,6 +94,8 @@ pub struct App {
     pub messages: Vec<Message>,
     /// Where the view is in the window, points.
     pub view_rect: Option<egui::Rect>,
+    /// The backdrop photos decoded for display, by their bytes.
+    pub photo_textures: crate::ui::viewport::PhotoTextures,
     /// Set when the app may close.
     pub quit: bool,
     /// Set when the user chose not to keep the sketch on quitting.
@@ -123,6 +125,7 @@ impl App {
             dialog: None,
             messages: Vec::new(),
             view_rect: None,
+            photo_textures: Default::default(),
             quit: false,
             discard_on_quit: false,
             session: None,
@@ -482,7 +485,7 @@ impl App {
             .and_then(|p| p.file_stem())
             .map_or("sketch".to_string(), |s| s.to_string_lossy().into_owned());
         let name = match purpose {
-            FilePurpose::Open => String::new(),
+            FilePurpose::Open | FilePurpose::Photo => String::new(),
             FilePurpose::SaveAs => format!("{stem}.gsk"),
             FilePurpose::Export => format!("{stem}.png"),
         };
@@ -504,6 +507,7 @@ impl App {
         let result = match dialog.purpose {
             FilePurpose::Open => self.open(&path),
             FilePurpose::SaveAs => self.save_as(&path),
+            FilePurpose::Photo => self.editor.import_photo(&path),
             FilePurpose::Export => {
                 if path
                     .extension()

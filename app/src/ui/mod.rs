@@ -339,6 +339,7 @@ fn file_dialog_ui(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel
         FilePurpose::Open => "Open a scene",
         FilePurpose::SaveAs => "Save the scene as",
         FilePurpose::Export => "Export the view as PNG",
+        FilePurpose::Photo => "Import a photo of the outcrop (JPEG or PNG)",
     });
     ui.label(RichText::new(d.dir.display().to_string()).small());
     let mut enter = None;
@@ -400,6 +401,7 @@ fn file_dialog_ui(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel
             FilePurpose::Open => "Open file",
             FilePurpose::SaveAs => "Save file",
             FilePurpose::Export => "Export image",
+            FilePurpose::Photo => "Import photo",
         };
         if big_button_ui(ui, verb, false).clicked() && !d.name.trim().is_empty() {
             *done = Some(());

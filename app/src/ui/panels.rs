@@ -701,9 +701,63 @@ fn section_panel_ui(ui: &mut Ui, app: &mut App) {
         let [x0, y0] = view.section.from;
         let [x1, y1] = view.section.to;
         ui.label(RichText::new(format!("From ({x0:.0}, {y0:.0}) to ({x1:.0}, {y1:.0}) m")).weak());
+    }
+    if let Some(view) = app.editor.section {
+        photos_panel_ui(ui, app, &view);
         if big_button_ui(ui, "Back to the block", false).clicked() {
             app.editor.back_to_block();
         }
+    }
+    ui.checkbox(
+        &mut app.editor.view.photos_in_3d,
+        "Show photos in the 3D view",
+    );
+}
+
+/// The photos behind the open section: import one, and each one's extent and opacity.
+fn photos_panel_ui(ui: &mut Ui, app: &mut App, view: &crate::section::SectionView) {
+    if big_button_ui(ui, "Photo...", false)
+        .on_hover_text("Import a photo of the outcrop (JPEG or PNG) to trace over")
+        .clicked()
+    {
+        app.file_dialog(crate::shell::FilePurpose::Photo);
+    }
+    let backdrops = app.editor.scene().backdrops.clone();
+    for (k, b) in backdrops.iter().enumerate() {
+        if !crate::backdrop::on_section(b, view) {
+            continue;
+        }
+        ui.group(|ui| {
+            ui.label(RichText::new(&b.name).strong());
+            let mut opacity = b.opacity;
+            let r = ui.add(egui::Slider::new(&mut opacity, 0.0..=1.0).text("opacity"));
+            if r.changed() {
+                app.editor
+                    .edit_backdrop(k, "photo opacity", |b| b.opacity = opacity);
+            }
+            if r.drag_stopped() {
+                app.editor.end_merge();
+            }
+            ui.label("Extent, metres along and up:");
+            let mut rect = b.rect;
+            let mut changed = false;
+            ui.horizontal(|ui| {
+                for (v, name) in rect.iter_mut().zip(["from s", "z", "to s", "z"]) {
+                    let label = ui.label(name);
+                    changed |= ui
+                        .add(egui::DragValue::new(v).speed(1.0).max_decimals(0))
+                        .labelled_by(label.id)
+                        .changed();
+                }
+            });
+            if changed && rect[0] < rect[2] && rect[1] < rect[3] {
+                app.editor
+                    .edit_backdrop(k, "place photo", |b| b.rect = rect);
+            }
+            if big_button_ui(ui, "Remove photo", false).clicked() {
+                app.editor.remove_backdrop(k);
+            }
+        });
     }
 }
 

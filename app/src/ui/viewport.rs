@@ -1,6 +1,8 @@
 //! The 3D view: the rendered frame, pen, touch and mouse input turned into samples, the ink
 //! under the pen, the cut handles and the inferred-operator choices.
 
+use std::sync::Arc;
+
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Ui, Vec2};
 use geosketch_input::{KindOverride, Phase, PointerKind, RouterEvent, Sample};
 
@@ -15,6 +17,41 @@ const WHEEL_ZOOM_PER_PT: f64 = 0.0025;
 
 /// Ink width at full pressure, points.
 const INK_WIDTH_PT: f32 = 5.0;
+
+/// The backdrop photos decoded into textures, each by the bytes it was decoded from (the
+/// bytes are shared with the scene, so a photo is decoded once however often it is drawn).
+#[derive(Default)]
+pub struct PhotoTextures(Vec<(Arc<[u8]>, Option<egui::TextureHandle>)>);
+
+impl std::fmt::Debug for PhotoTextures {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "PhotoTextures({} photos)", self.0.len())
+    }
+}
+
+impl PhotoTextures {
+    /// The texture of a photo (`None` when it does not decode), decoded on first use; photos
+    /// the scene no longer holds are forgotten.
+    fn get(
+        &mut self,
+        ctx: &egui::Context,
+        bytes: &Arc<[u8]>,
+        keep: &[Arc<[u8]>],
+    ) -> Option<egui::TextureHandle> {
+        self.0
+            .retain(|(b, _)| keep.iter().any(|k| Arc::ptr_eq(k, b)));
+        if let Some((_, t)) = self.0.iter().find(|(b, _)| Arc::ptr_eq(b, bytes)) {
+            return t.clone();
+        }
+        let texture = crate::backdrop::decode(bytes).ok().map(|img| {
+            let size = [img.width() as usize, img.height() as usize];
+            let color = egui::ColorImage::from_rgba_unmultiplied(size, img.as_raw());
+            ctx.load_texture("backdrop", color, egui::TextureOptions::LINEAR)
+        });
+        self.0.push((Arc::clone(bytes), texture.clone()));
+        texture
+    }
+}
 
 /// What the view remembers between frames.
 #[derive(Clone, Debug, Default)]
@@ -35,6 +72,8 @@ struct Input {
 enum Handle {
     X,
     Y,
+    /// A corner of backdrop `.0`: the top right one when `.1`, else the bottom left.
+    Photo(usize, bool),
 }
 
 fn touch_kind(app: &App, id: u64) -> PointerKind {
@@ -86,7 +125,8 @@ pub fn viewport_ui(ui: &mut Ui, app: &mut App) {
     }
     let id = ui.scope_id().with("view-input");
     let mut input: Input = ui.data(|d| d.get_temp(id)).unwrap_or_default();
-    let handles = cut_handles_ui(ui, app, rect, &mut input);
+    let mut handles = cut_handles_ui(ui, app, rect, &mut input);
+    handles.extend(photos_ui(ui, app, rect, &mut input));
     feed_ui(ui, app, rect, &handles, &mut input);
     ui.data_mut(|d| d.insert_temp(id, input));
     section_overlay(&painter, app, rect);
@@ -155,7 +195,7 @@ fn cut_handles_ui(ui: &mut Ui, app: &mut App, rect: Rect, input: &mut Input) -> 
         }
         let r = Rect::from_center_size(pos, Vec2::splat(crate::ui::panels::TARGET_PT));
         rects.push(r);
-        let id = ui.scope_id().with(("cut-handle", handle as u8));
+        let id = ui.scope_id().with(("cut-handle", handle == Handle::X));
         let response = ui.interact(r, id, Sense::drag());
         if response.drag_started() {
             input.handle = Some(handle);
@@ -177,6 +217,7 @@ fn cut_handles_ui(ui: &mut Ui, app: &mut App, rect: Rect, input: &mut Input) -> 
                             *y = (*y + metres).clamp(0.0, ly);
                         }
                     }
+                    Handle::Photo(..) => {}
                 }
             }
         }
@@ -202,6 +243,7 @@ fn cut_handles_ui(ui: &mut Ui, app: &mut App, rect: Rect, input: &mut Input) -> 
         let label = match handle {
             Handle::X => "x",
             Handle::Y => "y",
+            Handle::Photo(..) => "",
         };
         painter.text(
             pos,
@@ -451,6 +493,133 @@ fn mouse(app: &App, phase: Phase, view: [f64; 2], t_ms: f64) -> Sample {
 }
 
 /// The ink of the stroke being drawn, its width following the pressure.
+/// The backdrop photos: in the section view those behind its section, with a handle on two
+/// corners to place each; in the 3D view, when asked, every photo on its section's plane.
+/// Returns the handles' rectangles (strokes do not start there).
+fn photos_ui(ui: &mut Ui, app: &mut App, rect: Rect, input: &mut Input) -> Vec<Rect> {
+    let scene = app.editor.shared_scene();
+    if scene.backdrops.is_empty() {
+        return Vec::new();
+    }
+    let keep: Vec<Arc<[u8]>> = scene
+        .backdrops
+        .iter()
+        .map(|b| Arc::clone(&b.bytes))
+        .collect();
+    let ctx = ui.ctx().clone();
+    let painter = ui.painter_at(rect);
+    let height = scene.grid.size_m[2];
+    let viewport = app.editor.viewport_pt;
+    let section = app.editor.section;
+    let mut rects = Vec::new();
+    for (k, b) in scene.backdrops.iter().enumerate() {
+        // The photo's corners on the screen: top left, top right, bottom right, bottom left.
+        let [s0, z0, s1, z1] = b.rect;
+        let corners: Option<Vec<Pos2>> = match &section {
+            Some(view) if crate::backdrop::on_section(b, view) => Some(
+                [[s0, z1], [s1, z1], [s1, z0], [s0, z0]]
+                    .iter()
+                    .map(|sz| {
+                        let p = view.to_screen(*sz, viewport, height);
+                        Pos2::new(rect.min.x + p[0] as f32, rect.min.y + p[1] as f32)
+                    })
+                    .collect(),
+            ),
+            Some(_) => None,
+            None if app.editor.view.photos_in_3d => app.frames.shown().and_then(|shown| {
+                [[s0, z1], [s1, z1], [s1, z0], [s0, z0]]
+                    .iter()
+                    .map(|sz| {
+                        let m = b.section.point(sz[0]);
+                        let f = shown.project([m[0], m[1], sz[1]])?;
+                        Some(Pos2::new(
+                            rect.min.x + f[0] as f32 * rect.width(),
+                            rect.min.y + f[1] as f32 * rect.height(),
+                        ))
+                    })
+                    .collect()
+            }),
+            None => None,
+        };
+        let Some(corners) = corners else {
+            continue;
+        };
+        if let Some(texture) = app.photo_textures.get(&ctx, &b.bytes, &keep) {
+            let tint = Color32::from_white_alpha((b.opacity.clamp(0.0, 1.0) * 255.0) as u8);
+            let mut mesh = egui::Mesh::with_texture(texture.id());
+            for (p, uv) in corners
+                .iter()
+                .zip([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+            {
+                mesh.vertices.push(egui::epaint::Vertex {
+                    pos: *p,
+                    uv: Pos2::new(uv[0], uv[1]),
+                    color: tint,
+                });
+            }
+            mesh.indices.extend([0, 1, 2, 0, 2, 3]);
+            painter.add(egui::Shape::mesh(mesh));
+        }
+        let Some(view) = section else {
+            continue;
+        };
+        // Handles on the bottom-left and top-right corners.
+        for (upper, pos) in [(false, corners[3]), (true, corners[1])] {
+            let r = Rect::from_center_size(pos, Vec2::splat(crate::ui::panels::TARGET_PT));
+            rects.push(r);
+            let handle = Handle::Photo(k, upper);
+            let response = ui.interact(
+                r,
+                ui.scope_id().with(("photo-corner", k, upper)),
+                Sense::drag(),
+            );
+            if response.drag_started() {
+                input.handle = Some(handle);
+            }
+            if response.dragged()
+                && let Some(p) = response.interact_pointer_pos()
+            {
+                let sz = view.to_section(
+                    [f64::from(p.x - rect.min.x), f64::from(p.y - rect.min.y)],
+                    viewport,
+                    height,
+                );
+                app.editor.edit_backdrop(k, "place photo", |b| {
+                    let gap = 1.0;
+                    if upper {
+                        b.rect[2] = sz[0].max(b.rect[0] + gap);
+                        b.rect[3] = sz[1].max(b.rect[1] + gap);
+                    } else {
+                        b.rect[0] = sz[0].min(b.rect[2] - gap);
+                        b.rect[1] = sz[1].min(b.rect[3] - gap);
+                    }
+                });
+            }
+            if response.drag_stopped() {
+                input.handle = None;
+                app.editor.end_merge();
+            }
+            let active = response.dragged() || response.hovered();
+            painter.rect_filled(
+                Rect::from_center_size(pos, Vec2::splat(16.0)),
+                3.0,
+                if active {
+                    Color32::from_rgb(0xff, 0xa5, 0x30)
+                } else {
+                    Color32::WHITE
+                },
+            );
+            painter.rect_stroke(
+                Rect::from_center_size(pos, Vec2::splat(16.0)),
+                3.0,
+                Stroke::new(2.0, Color32::from_rgb(0x20, 0x40, 0x80)),
+                egui::StrokeKind::Middle,
+            );
+        }
+    }
+    rects
+}
+
 /// A step for scale ticks: 1, 2 or 5 times a power of ten, about a fifth of `span`.
 fn tick_step(span: f64) -> f64 {
     let raw = (span / 5.0).max(1e-9);
