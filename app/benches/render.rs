@@ -66,6 +66,27 @@ fn main() {
         slow_stats.max_steps
     );
 
+    // The same scene in the section view (the south-west to north-east diagonal, face-on),
+    // against the oblique frame above on the same adapter.
+    let mut section_settings = settings.clone();
+    section_settings.section =
+        geosketch::section::SectionView::across([0.0, 0.0], [1.0, 1.0], scene.grid.size_m);
+    let section_view = renderer
+        .prepare(engine.scene(), engine.columns(), &section_settings)
+        .unwrap();
+    let section_frame = median(3, || {
+        renderer.draw(&section_view, Traversal::MaxMip);
+        renderer.wait().unwrap();
+    });
+    let section_stats = renderer.read(&section_view).unwrap().stats;
+    println!(
+        "composite, 1200x600, section view along the diagonal: {:.1} ms ({:.1} mean, {} max steps per ray) against the oblique frame's {:.1} ms",
+        ms(section_frame),
+        section_stats.mean_steps,
+        section_stats.max_steps,
+        ms(fast)
+    );
+
     // GPU engine: move the present river by 30 m (dirty tiles only) against a full evaluation.
     let index = scene
         .events
@@ -180,6 +201,7 @@ fn main() {
 
     println!("frame_ms: {:.1}", ms(fast));
     println!("baseline_frame_ms: {:.1}", ms(slow));
+    println!("section_frame_ms: {:.1}", ms(section_frame));
     println!(
         "frame_ratio: {:.2}",
         slow.as_secs_f64() / fast.as_secs_f64()

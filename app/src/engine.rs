@@ -66,7 +66,9 @@ impl Engine {
                 Err(e) => return Err(e.into()),
             }
         }
-        let model = Model::new(scene)?;
+        let mut model = Model::new(scene)?;
+        // Live previews redraw the last event: only it is evaluated again.
+        model.keep_tail(true);
         let columns = GpuColumns::from_model(&gpu.device, &gpu.queue, &model)
             .context("uploading the columns")?;
         Ok(Engine::Cpu {

@@ -303,21 +303,37 @@ fn main() {
         );
         section_figures.push((name, added, full_with));
     }
-    let mut drawing = base.clone();
-    drawing.push(None, horizon(bump(2, 0.0)));
-    let last = drawing.events.len() - 1;
-    let mut model = Model::new(drawing.clone()).unwrap();
-    let mut n = 2;
-    let boundary = median(15, || {
-        n += 1;
-        drawing.events[last].kind =
-            horizon(bump(n, 60.0).iter().map(|p| [p[0], p[1] + 150.0]).collect());
-        black_box(model.update(drawing.clone()).unwrap());
-    });
-    println!(
-        "draw a boundary on a section (its curve one point longer per update): {:.2} ms",
-        ms(boundary)
-    );
+    // Once as any model evaluates it, once keeping the columns before the last event (what
+    // the app's live preview does): the redrawn boundary alone is evaluated.
+    let mut boundary_figures = Vec::new();
+    for keep in [false, true] {
+        let mut drawing = base.clone();
+        drawing.push(None, horizon(bump(2, 0.0)));
+        let last = drawing.events.len() - 1;
+        let mut model = Model::new(drawing.clone()).unwrap();
+        model.keep_tail(keep);
+        model.update(base.clone()).unwrap();
+        model.update(drawing.clone()).unwrap();
+        let mut n = 2;
+        let boundary = median(15, || {
+            n += 1;
+            drawing.events[last].kind =
+                horizon(bump(n, 60.0).iter().map(|p| [p[0], p[1] + 150.0]).collect());
+            black_box(model.update(drawing.clone()).unwrap());
+        });
+        println!(
+            "draw a boundary on a section (its curve one point longer per update), {}: {:.2} ms",
+            if keep {
+                "keeping the columns before it"
+            } else {
+                "every event evaluated"
+            },
+            ms(boundary)
+        );
+        boundary_figures.push(boundary);
+    }
+    let boundary = boundary_figures[0];
+    let boundary_tail = boundary_figures[1];
 
     // Faults: 50 constant layers and one fault, its slip moved by 5 m per update (the slip
     // slider), against evaluating the faulted scene from scratch. Once with the fault after
@@ -435,6 +451,7 @@ fn main() {
         println!("{name}_full_ms: {:.2}", ms(*full_with));
     }
     println!("boundary_preview_ms: {:.2}", ms(boundary));
+    println!("boundary_preview_tail_ms: {:.2}", ms(boundary_tail));
     println!("peak_mem_mb: {:.1}", peak as f64 / 1e6);
     for (name, slip, full_fault) in fault_figures {
         println!("fault_{name}_full_ms: {:.2}", ms(full_fault));

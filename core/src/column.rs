@@ -103,6 +103,61 @@ pub struct Column {
     slabs: Vec<Slab>,
 }
 
+/// A tile's columns kept in full precision (their burial is not kept: the model keeps these
+/// only while nothing compacts, when burial is never recorded): what the model keeps of every
+/// column just before the last event, so that redrawing that event evaluates only it
+/// ([`crate::Model::keep_tail`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct FullColumns {
+    offsets: Vec<u32>,
+    tops: Vec<f64>,
+    layers: Vec<ColumnLayer>,
+}
+
+impl FullColumns {
+    /// The columns as they are.
+    pub(crate) fn capture(columns: &[Column]) -> FullColumns {
+        let count = columns.iter().map(Column::len).sum();
+        let mut out = FullColumns {
+            offsets: Vec::with_capacity(columns.len() + 1),
+            tops: Vec::with_capacity(count),
+            layers: Vec::with_capacity(count),
+        };
+        out.offsets.push(0);
+        for c in columns {
+            debug_assert!(
+                c.slabs.iter().all(|s| s.burial == 0.0),
+                "burial is not kept"
+            );
+            out.tops.extend(c.slabs.iter().map(|s| s.top));
+            out.layers.extend(c.slabs.iter().map(|s| s.layer));
+            out.offsets.push(out.tops.len() as u32);
+        }
+        out
+    }
+
+    /// Puts the columns back, exactly as captured.
+    pub(crate) fn restore(&self, columns: &mut [Column]) {
+        for (k, c) in columns.iter_mut().enumerate() {
+            let range = self.offsets[k] as usize..self.offsets[k + 1] as usize;
+            c.slabs.clear();
+            c.slabs.extend(
+                self.tops[range.clone()]
+                    .iter()
+                    .zip(&self.layers[range])
+                    .map(|(&top, &layer)| Slab::new(top, layer)),
+            );
+        }
+    }
+
+    /// Bytes held.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.offsets.capacity() * size_of::<u32>()
+            + self.tops.capacity() * size_of::<f64>()
+            + self.layers.capacity() * size_of::<ColumnLayer>()
+    }
+}
+
 /// The thickness `t0` metres of sediment (as deposited at the surface) has with its top at
 /// `depth`, with the change scaled by `strength` (never below a hundredth of `t0`).
 fn compacted(t0: f64, athy: Option<Athy>, depth: f64, strength: f64) -> f64 {

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::column::{Column, Interval, LayerId, with_bottoms};
+use crate::column::{Column, FullColumns, Interval, LayerId, with_bottoms};
 use crate::compaction::{Athy, Compaction, CompactionMode};
 use crate::error::Error;
 use crate::event::EventUid;
@@ -137,6 +137,33 @@ pub struct Model {
     stages: Vec<(EventUid, Vec<TileData>)>,
     last: UpdateStats,
     last_dirty: TileSet,
+    /// Whether to keep the [`Tail`] (see [`Model::keep_tail`]).
+    keeps_tail: bool,
+    tail: Option<Tail>,
+}
+
+/// Every column just before the scene's last event, in full precision (for the tiles
+/// evaluated since the events before it last changed), and those events: redrawing the last
+/// event (a live preview) then evaluates only that event.
+#[derive(Clone, Debug)]
+struct Tail {
+    /// The events before the last one, as prepared (compared by pointer: unchanged events
+    /// keep theirs).
+    prefix: Vec<Arc<Prepared>>,
+    /// Per tile, its columns before the last event.
+    before: Vec<Option<Arc<FullColumns>>>,
+}
+
+impl Tail {
+    /// True when `events` are the events this tail was kept before.
+    fn is_before(&self, events: &[Arc<Prepared>]) -> bool {
+        self.prefix.len() == events.len()
+            && self
+                .prefix
+                .iter()
+                .zip(events)
+                .all(|(a, b)| Arc::ptr_eq(a, b))
+    }
 }
 
 thread_local! {
@@ -169,6 +196,8 @@ impl Model {
                 evaluated_tiles: 0,
                 total_tiles: count,
             },
+            keeps_tail: false,
+            tail: None,
         };
         let all = TileSet::all(&model.plan.scene.grid);
         model.evaluate(&all, &[]);
@@ -203,9 +232,95 @@ impl Model {
         if change.regrid {
             self.tiles = vec![TileData::default(); self.plan.scene.grid.tile_count()];
             self.stages.clear();
+            self.tail = None;
         }
-        self.evaluate(&change.dirty, &change.moved_faults);
+        if !self.restore_tail(&change.dirty) {
+            self.evaluate(&change.dirty, &change.moved_faults);
+        }
         Ok(self.last)
+    }
+
+    /// Keeps (or stops keeping) every column just before the scene's last event, so that
+    /// an update that only redraws the last event, as a live preview does with each pen
+    /// sample, evaluates that event alone, and one that takes it away evaluates nothing. The
+    /// result is the same as without; it costs memory (the columns in full precision) and is
+    /// skipped while the scene compacts or when its last event is a fault.
+    pub fn keep_tail(&mut self, keep: bool) {
+        self.keeps_tail = keep;
+        if !keep {
+            self.tail = None;
+        }
+    }
+
+    /// When the scene's events are those the tail was kept before (the last event was taken
+    /// away) and every dirty tile has its columns there, they become the model's. Returns
+    /// whether it did.
+    fn restore_tail(&mut self, dirty: &TileSet) -> bool {
+        let Some(tail) = &self.tail else {
+            return false;
+        };
+        let usable = self.plan.compaction.is_none()
+            && tail.is_before(&self.plan.prepared)
+            && dirty.iter().all(|t| tail.before[t.0 as usize].is_some());
+        if !usable {
+            return false;
+        }
+        let grid = self.plan.scene.grid;
+        let tiles: Vec<TileId> = dirty.iter().collect();
+        let results: Vec<(TileId, TileData)> = tiles
+            .par_iter()
+            .filter_map(|&tile| {
+                let full = tail.before[tile.0 as usize].as_deref()?;
+                let data = SCRATCH.with_borrow_mut(|w| {
+                    let n = grid.tile_columns(tile).count();
+                    if w.columns.len() < n {
+                        w.columns.resize_with(n, Column::new);
+                    }
+                    let columns = &mut w.columns[..n];
+                    full.restore(columns);
+                    let mut data =
+                        TileData::with_capacity(n, columns.iter().map(Column::len).sum());
+                    data.offsets.push(0);
+                    for c in columns.iter() {
+                        c.write_to(&mut data.intervals);
+                        data.offsets.push(data.intervals.len() as u32);
+                    }
+                    data
+                });
+                Some((tile, data))
+            })
+            .collect();
+        for (tile, data) in results {
+            self.tiles[tile.0 as usize] = data;
+        }
+        // The columns before the new last event are not kept.
+        self.tail = None;
+        self.last_dirty = dirty.clone();
+        self.last = UpdateStats {
+            evaluated_tiles: 0,
+            total_tiles: grid.tile_count(),
+        };
+        true
+    }
+
+    /// The tail to use and keep for this evaluation, if any: the kept one when the events
+    /// before the last are still those, else a fresh one.
+    fn take_tail(&mut self, moved_faults: &[(EventUid, [f64; 2])]) -> Option<Tail> {
+        let prepared = &self.plan.prepared;
+        let old = self.tail.take();
+        let last = prepared.last()?;
+        if !self.keeps_tail
+            || self.plan.compaction.is_some()
+            || !moved_faults.is_empty()
+            || last.fault.is_some()
+        {
+            return None;
+        }
+        let prefix = &prepared[..prepared.len() - 1];
+        Some(old.filter(|t| t.is_before(prefix)).unwrap_or_else(|| Tail {
+            prefix: prefix.to_vec(),
+            before: vec![None; self.plan.scene.grid.tile_count()],
+        }))
     }
 
     fn evaluate(&mut self, dirty: &TileSet, moved_faults: &[(EventUid, [f64; 2])]) {
@@ -223,7 +338,9 @@ impl Model {
                 .collect();
             dirty = TileSet::all(&grid);
         }
+        let mut tail = self.take_tail(moved_faults);
         let compaction = self.plan.compaction.as_ref();
+        let last_event = self.plan.prepared.len().saturating_sub(1);
         for stage in self.plan.stages() {
             let before = match (stage.after_fault, stage.before()) {
                 (Some(k), Some(s)) => {
@@ -240,20 +357,33 @@ impl Model {
             };
             let events = &self.plan.prepared[stage.events.clone()];
             let tiles: Vec<TileId> = dirty.iter().collect();
-            let results: Vec<(TileId, TileData)> = tiles
+            // In the last stage, the columns before the last event are kept or resumed from.
+            let tail_here = tail
+                .as_ref()
+                .filter(|_| stage.last && stage.events.contains(&last_event));
+            let results: Vec<(TileId, TileData, Option<FullColumns>)> = tiles
                 .par_iter()
                 .map(|&tile| {
-                    let data = SCRATCH.with_borrow_mut(|w| {
+                    let at = tail_here.map(|t| {
+                        let from = t.before[tile.0 as usize].as_deref();
+                        TailAt {
+                            split: last_event - stage.events.start,
+                            capture: from.is_none(),
+                            from,
+                        }
+                    });
+                    let (data, captured) = SCRATCH.with_borrow_mut(|w| {
                         let start = Start { before, tile };
                         evaluate_tile(
                             &grid,
                             events,
                             start,
                             stage.last.then_some(compaction).flatten(),
+                            at,
                             w,
                         )
                     });
-                    (tile, data)
+                    (tile, data, captured)
                 })
                 .collect();
             let target = if stage.last {
@@ -261,10 +391,14 @@ impl Model {
             } else {
                 &mut self.stages[stage.index].1
             };
-            for (tile, data) in results {
+            for (tile, data, captured) in results {
                 target[tile.0 as usize] = data;
+                if let (Some(t), Some(c)) = (tail.as_mut(), captured) {
+                    t.before[tile.0 as usize] = Some(Arc::new(c));
+                }
             }
         }
+        self.tail = tail;
         self.last_dirty = dirty.clone();
         self.last = UpdateStats {
             evaluated_tiles: dirty.count(),
@@ -328,6 +462,13 @@ impl Model {
 
     /// Bytes held by the evaluated columns.
     pub fn heap_bytes(&self) -> usize {
+        let tail: usize = self.tail.as_ref().map_or(0, |t| {
+            t.before.iter().flatten().map(|c| c.heap_bytes()).sum()
+        });
+        tail + self.heap_bytes_of_columns()
+    }
+
+    fn heap_bytes_of_columns(&self) -> usize {
         let stages: usize = self
             .stages
             .iter()
@@ -388,16 +529,29 @@ fn displaced(
     }
 }
 
+/// Where the tail of a tile's evaluation is: the columns just before the stage's event
+/// `split` are captured (`capture`), or the evaluation starts from such captured columns and
+/// applies only the events from `split` on (`from`).
+#[derive(Clone, Copy)]
+struct TailAt<'a> {
+    split: usize,
+    capture: bool,
+    from: Option<&'a FullColumns>,
+}
+
 /// Evaluates one tile over a run of events, imprint by imprint in time order: the imprint's
 /// relative values over the tile (Paper B's relative layer, restricted to the tile), then
-/// applied to each column; compacted at the end when asked.
+/// applied to each column; compacted at the end when asked. With a [`TailAt`], the columns
+/// before one event are captured, or the evaluation resumes from them; each column sees the
+/// same operations in the same order either way, so the result is the same.
 fn evaluate_tile(
     grid: &Grid,
     prepared: &[Arc<Prepared>],
     start: Start<'_>,
     compaction: Option<&(Compaction, HashMap<LayerId, Athy>)>,
+    tail: Option<TailAt<'_>>,
     w: &mut Scratch,
-) -> TileData {
+) -> (TileData, Option<FullColumns>) {
     let tile = start.tile;
     let cols = grid.tile_columns(tile);
     let tile_rect = grid.tile_rect(tile);
@@ -410,45 +564,69 @@ fn evaluate_tile(
     // Irreversible compaction records each column's burial before every erosion.
     let track = compaction.filter(|(c, _)| c.mode == CompactionMode::Irreversible);
     let athy = |id: LayerId| track.and_then(|(_, layers)| layers.get(&id).copied());
-    match start.before {
-        Some((fault, pre)) => displaced(grid, fault, pre, tile, columns),
-        None => {
+    let resume = tail.and_then(|t| t.from);
+    match (resume, start.before) {
+        (Some(full), _) => full.restore(columns),
+        (None, Some((fault, pre))) => displaced(grid, fault, pre, tile, columns),
+        (None, None) => {
             for c in columns.iter_mut() {
                 c.clear();
             }
         }
     }
+    let first_event = if resume.is_some() {
+        tail.map_or(0, |t| t.split)
+    } else {
+        0
+    };
     // What each imprint that reaches the tile needs there, once; then block by block, every
     // imprint in time order, so that the columns being built stay in the nearest cache.
     w.tables.clear();
-    let active: Vec<(&Imprint, TileImprint)> = prepared
+    let active: Vec<(usize, &Imprint, TileImprint)> = prepared
         .iter()
-        .flat_map(|event| &event.imprints)
-        .filter(|imprint| imprint.tiles.contains(tile))
-        .filter_map(|imprint| {
+        .enumerate()
+        .skip(first_event)
+        .flat_map(|(k, event)| event.imprints.iter().map(move |i| (k, i)))
+        .filter(|(_, imprint)| imprint.tiles.contains(tile))
+        .filter_map(|(k, imprint)| {
             let t = imprint.prepare_tile(grid, cols, &tile_rect, &mut w.tables)?;
-            Some((imprint, t))
+            Some((k, imprint, t))
         })
         .collect();
+    // Two passes when the columns before the tail are captured: every column sees its
+    // imprints in time order all the same.
+    let cut = match tail {
+        Some(t) if t.capture => active.partition_point(|(k, _, _)| *k < t.split),
+        _ => active.len(),
+    };
     let width = cols.width() as usize;
-    for (b, rect) in blocks(grid, cols) {
-        let bw = b.width() as usize;
-        let values = &mut w.values[..b.count()];
-        w.block.set_block(grid, b);
-        for (imprint, t) in &active {
-            if !imprint.block_values(cols, b, &rect, t, &w.tables, &mut w.block, values) {
-                continue;
-            }
-            for j in b.j0..b.j1 {
-                let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
-                let row = &mut columns[first..first + bw];
-                let row_values = &values[(j - b.j0) as usize * bw..][..bw];
-                for (c, &v) in row.iter_mut().zip(row_values) {
-                    imprint.apply_to(v, c, |c| {
-                        if let Some((setting, _)) = track {
-                            c.record_burial(&athy, setting);
-                        }
-                    });
+    let mut captured = None;
+    for (pass, run) in [&active[..cut], &active[cut..]].into_iter().enumerate() {
+        if pass == 1 && tail.is_some_and(|t| t.capture) {
+            captured = Some(FullColumns::capture(columns));
+        }
+        if run.is_empty() {
+            continue;
+        }
+        for (b, rect) in blocks(grid, cols) {
+            let bw = b.width() as usize;
+            let values = &mut w.values[..b.count()];
+            w.block.set_block(grid, b);
+            for (_, imprint, t) in run {
+                if !imprint.block_values(cols, b, &rect, t, &w.tables, &mut w.block, values) {
+                    continue;
+                }
+                for j in b.j0..b.j1 {
+                    let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
+                    let row = &mut columns[first..first + bw];
+                    let row_values = &values[(j - b.j0) as usize * bw..][..bw];
+                    for (c, &v) in row.iter_mut().zip(row_values) {
+                        imprint.apply_to(v, c, |c| {
+                            if let Some((setting, _)) = track {
+                                c.record_burial(&athy, setting);
+                            }
+                        });
+                    }
                 }
             }
         }
@@ -465,7 +643,7 @@ fn evaluate_tile(
         c.write_to(&mut data.intervals);
         data.offsets.push(data.intervals.len() as u32);
     }
-    data
+    (data, captured)
 }
 
 /// The highest column top of a stage.

@@ -9,7 +9,9 @@
 
 use geosketch_core::column::with_bottoms;
 use geosketch_core::{Interval, Model, Scene, baseline};
-use geosketch_tests::{apply_edit, arb_edit_with_sections, arb_scene_with_sections};
+use geosketch_tests::{
+    EventSpec, apply_edit, arb_edit_with_sections, arb_event_with_sections, arb_scene_with_sections,
+};
 use proptest::prelude::*;
 
 fn bits(columns: &[Interval]) -> Vec<(u32, u32, u16, u16)> {
@@ -40,6 +42,69 @@ proptest! {
             let diff = first_difference(&model, &full);
             prop_assert!(diff.is_none(), "after {:?} column {:?} differs:\n{:?}\n{:?}",
                 edit, diff, diff.map(|(i, j)| model.column(i, j).to_vec()),
+                diff.map(|(i, j)| full.column(i, j).to_vec()));
+        }
+    }
+}
+
+/// What a live preview does to the scene's last event.
+#[derive(Clone, Debug)]
+enum Redraw {
+    /// A new last event.
+    Append(EventSpec),
+    /// The last event drawn again (the same uid).
+    Replace(EventSpec),
+    /// The last event taken away.
+    Remove,
+    /// Any other edit.
+    Other(geosketch_tests::Edit),
+}
+
+fn arb_redraw() -> impl Strategy<Value = Redraw> {
+    prop_oneof![
+        2 => arb_event_with_sections().prop_map(Redraw::Append),
+        4 => arb_event_with_sections().prop_map(Redraw::Replace),
+        1 => Just(Redraw::Remove),
+        1 => arb_edit_with_sections().prop_map(Redraw::Other),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// A model that keeps the columns before the last event (a live preview's) holds exactly
+    /// the columns of a full evaluation after the last event is appended, redrawn, taken
+    /// away, and after any other edit.
+    #[test]
+    fn keeping_the_tail_equals_full(scene in arb_scene_with_sections(), redraws in prop::collection::vec(arb_redraw(), 1..8)) {
+        let mut model = Model::new(scene.clone()).unwrap();
+        model.keep_tail(true);
+        let mut current = scene;
+        for redraw in &redraws {
+            let grid = current.grid;
+            match redraw {
+                Redraw::Append(spec) => {
+                    if let Some(kind) = spec.build(&grid) {
+                        current.push(None, kind);
+                    }
+                }
+                Redraw::Replace(spec) => {
+                    if let (Some(kind), Some(last)) = (spec.build(&grid), current.events.last_mut()) {
+                        last.kind = kind;
+                    }
+                }
+                Redraw::Remove => {
+                    current.events.pop();
+                }
+                Redraw::Other(edit) => apply_edit(&mut current, edit),
+            }
+            if model.update(current.clone()).is_err() {
+                continue;
+            }
+            let full = Model::new(current.clone()).unwrap();
+            let diff = first_difference(&model, &full);
+            prop_assert!(diff.is_none(), "after {:?} column {:?} differs:\n{:?}\n{:?}",
+                redraw, diff, diff.map(|(i, j)| model.column(i, j).to_vec()),
                 diff.map(|(i, j)| full.column(i, j).to_vec()));
         }
     }
