@@ -361,6 +361,60 @@ mod tests {
         assert!((top.z_at(900.0).unwrap() - 190.0).abs() < 3.0);
     }
 
+    /// A pen stroke through section points, on the south face shown 1000 x 300 points.
+    fn pen_on_section(points: &[[f64; 2]]) -> PenStroke {
+        PenStroke {
+            pointer: 1,
+            kind: geosketch_input::PointerKind::Pen,
+            points: points
+                .iter()
+                .enumerate()
+                .map(|(k, p)| geosketch_input::PenPoint {
+                    pos: [p[0], 300.0 - p[1]],
+                    hit: None,
+                    pressure: Some(0.5),
+                    t_ms: 8.0 * k as f64,
+                })
+                .collect(),
+            measured_pressure: true,
+        }
+    }
+
+    /// With a layer selected, a curve from its boundary back to it in the auto tool is a
+    /// fold; the same curve with nothing selected is a horizon.
+    #[test]
+    fn a_curve_over_the_selected_boundary_folds_it() {
+        let scene = scene();
+        let model = Model::new(scene.clone()).unwrap();
+        let view = SectionView::new(SOUTH);
+        let stroke: Vec<[f64; 2]> = (0..=30)
+            .map(|k| {
+                let t = f64::from(k) / 30.0;
+                let s = 200.0 + 600.0 * t;
+                [
+                    s,
+                    100.0 + s / 10.0 + 50.0 * (std::f64::consts::PI * t).sin(),
+                ]
+            })
+            .collect();
+        for (selected, expected) in [(None, "horizon"), (Some(scene.events[1].uid), "fold")] {
+            let mut sketcher = Sketcher::new();
+            sketcher.selected = selected;
+            sketcher.pick_margin_m = 16.0;
+            let mut edited = scene.clone();
+            let outcome = finish_stroke(
+                &mut sketcher,
+                &view,
+                [1000.0, 300.0],
+                &model,
+                &pen_on_section(&stroke),
+                &mut edited,
+            );
+            assert_eq!(outcome.applied.as_ref().map(|o| o.name()), Some(expected));
+            assert_eq!(edited.events.len(), 3);
+        }
+    }
+
     #[test]
     fn an_arrow_towards_the_fault_makes_it_reverse() {
         let curve = [[520.0, 20.0], [500.0, 150.0], [480.0, 280.0]];

@@ -244,7 +244,44 @@ impl Sketcher {
                     edited: self.selected,
                 }
             }
-            None => self.apply(inference, scene),
+            None => {
+                let mut inference = inference;
+                self.prefer_fold_over_selection(&mut inference);
+                self.apply(inference, scene)
+            }
+        }
+    }
+
+    /// In the auto tool, a curve drawn on a section from the selected event's boundary back to
+    /// it is a fold that gives the boundary its shape (the horizon stays one tap away).
+    fn prefer_fold_over_selection(&self, inference: &mut Inference) {
+        let (Tool::Auto, Some(uid)) = (self.context.tool, self.selected) else {
+            return;
+        };
+        let Some(Operator::Horizon { section, curve, .. }) = inference.best() else {
+            return;
+        };
+        let (Some(first), Some(last)) = (curve.first(), curve.last()) else {
+            return;
+        };
+        let on = |p: &[f64; 2]| {
+            self.boundaries.iter().filter(|b| b.uid == uid).any(|b| {
+                b.z_at(p[0])
+                    .is_some_and(|z| (z - p[1]).abs() <= self.pick_margin_m)
+            })
+        };
+        if on(first) && on(last) {
+            let fold = geosketch_input::Candidate {
+                operator: Operator::Fold {
+                    section: *section,
+                    curve: curve.clone(),
+                },
+                confidence: inference.candidates[0].confidence,
+            };
+            inference
+                .candidates
+                .retain(|c| !matches!(c.operator, Operator::Fold { .. }));
+            inference.candidates.insert(0, fold);
         }
     }
 
