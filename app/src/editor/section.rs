@@ -260,26 +260,45 @@ pub fn section_fault(
 }
 
 /// Over-sketching on a section: a stroke whose ends lie on the selected horizon's curve on
-/// this section replaces the part between them. Returns the edited scene.
+/// this section replaces the part between them; over the selected fold, a stroke from a
+/// boundary back to it changes the fold's displacement between its ends by how far the stroke
+/// departs from the boundary (the boundary takes the stroke's shape there). Returns the
+/// edited scene.
 pub fn oversketch(
     scene: &Scene,
     selected: EventUid,
     section: &Section,
     new: &[[f64; 2]],
+    boundaries: &[Boundary],
     margin_m: f64,
 ) -> Option<Scene> {
     let index = scene.events.iter().position(|e| e.uid == selected)?;
     let mut edited = scene.clone();
-    let EventKind::Horizon(h) = &mut edited.events[index].kind else {
-        return None;
-    };
     let same = |s: &Section| {
         let close = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]) < 1e-3;
         close(s.from, section.from) && close(s.to, section.to)
     };
-    let curve = h.sections.iter_mut().find(|c| same(&c.section))?;
+    let (curve, replacement) = match &mut edited.events[index].kind {
+        EventKind::Horizon(h) => (
+            h.sections.iter_mut().find(|c| same(&c.section))?,
+            new.to_vec(),
+        ),
+        EventKind::Fold(f) => {
+            let curve = f.sections.iter_mut().find(|c| same(&c.section))?;
+            let reference = fold_reference(boundaries, new, None)?;
+            let dz: Vec<[f64; 2]> = new
+                .iter()
+                .filter_map(|p| Some([p[0], curve.z_at(p[0]) + p[1] - reference.z_at(p[0])?]))
+                .collect();
+            (curve, dz)
+        }
+        _ => return None,
+    };
     let mut line = geosketch_core::stroke::Stroke::from_xy(&curve.curve);
-    let stroke: Vec<StrokePoint> = new.iter().map(|p| StrokePoint::new(p[0], p[1])).collect();
+    let stroke: Vec<StrokePoint> = replacement
+        .iter()
+        .map(|p| StrokePoint::new(p[0], p[1]))
+        .collect();
     if !super::tools::redraw(&mut line, &stroke, false, margin_m) {
         return None;
     }
@@ -359,6 +378,43 @@ mod tests {
         );
         assert!((top.z_at(100.0).unwrap() - 110.0).abs() < 3.0);
         assert!((top.z_at(900.0).unwrap() - 190.0).abs() < 3.0);
+    }
+
+    /// With a fold selected, a stroke over the folded boundary reshapes the fold there: the
+    /// boundary then follows the new stroke.
+    #[test]
+    fn over_sketching_a_fold_reshapes_it() {
+        let mut scene = scene();
+        let model = Model::new(scene.clone()).unwrap();
+        let up = |lift: f64| -> Vec<[f64; 2]> {
+            (0..=20)
+                .map(|k| {
+                    let t = f64::from(k) / 20.0;
+                    let s = 300.0 + 400.0 * t;
+                    [
+                        s,
+                        100.0 + s / 10.0 + lift * (std::f64::consts::PI * t).sin(),
+                    ]
+                })
+                .collect()
+        };
+        let b = boundaries(&model, &SOUTH);
+        let fold = fold_onto(
+            SOUTH,
+            &up(30.0),
+            fold_reference(&b, &up(30.0), None).unwrap(),
+        );
+        let uid = scene.push(None, fold.unwrap());
+        let folded = Model::new(scene.clone()).unwrap();
+        let b = boundaries(&folded, &SOUTH);
+        let edited = oversketch(&scene, uid, &SOUTH, &up(60.0), &b, 10.0).unwrap();
+        let after = Model::new(edited.clone()).unwrap();
+        let top = boundaries(&after, &SOUTH)
+            .into_iter()
+            .find(|x| x.uid == scene.events[1].uid)
+            .unwrap();
+        let z = top.z_at(500.0).unwrap();
+        assert!((z - (150.0 + 60.0)).abs() < 4.0, "{z}");
     }
 
     /// A pen stroke through section points, on the south face shown 1000 x 300 points.
@@ -452,14 +508,14 @@ mod tests {
                 ]
             })
             .collect();
-        let edited = oversketch(&scene, uid, &section, &bump, 10.0).unwrap();
+        let edited = oversketch(&scene, uid, &section, &bump, &[], 10.0).unwrap();
         let EventKind::Horizon(h) = &edited.events[1].kind else {
             panic!()
         };
         let c = &h.sections[0].curve;
         assert!(c.iter().any(|p| p[1] > 180.0) && c[0] == [0.0, 100.0]);
         assert!(
-            oversketch(&scene, uid, &SOUTH, &bump, 10.0).is_none(),
+            oversketch(&scene, uid, &SOUTH, &bump, &[], 10.0).is_none(),
             "another section"
         );
     }

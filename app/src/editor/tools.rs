@@ -228,7 +228,14 @@ impl Sketcher {
             (Some(uid), Some(Operator::Horizon { curve, .. } | Operator::Fold { curve, .. }))
                 if self.context.tool != Tool::Fold =>
             {
-                section::oversketch(scene, uid, &frame.section, curve, self.pick_margin_m)
+                section::oversketch(
+                    scene,
+                    uid,
+                    &frame.section,
+                    curve,
+                    &self.boundaries,
+                    self.pick_margin_m,
+                )
             }
             _ => None,
         };
