@@ -221,23 +221,47 @@ pub fn fold_reference<'a>(
         .or_else(|| nearest(&mut boundaries.iter()))
 }
 
+/// The top of the sediment along a section: the highest boundary at `s`.
+pub fn surface_at(boundaries: &[Boundary], s: f64) -> Option<f64> {
+    boundaries
+        .iter()
+        .filter_map(|b| b.z_at(s))
+        .max_by(f64::total_cmp)
+}
+
+/// Where a curve drawn on a section meets the surface (`surface(s)`, the top of the model):
+/// the distance along the section of its first crossing, or of its highest point when it
+/// crosses nowhere.
+fn meets_surface(curve: &[[f64; 2]], surface: &dyn Fn(f64) -> Option<f64>) -> Option<f64> {
+    let above = |p: &[f64; 2]| surface(p[0]).map(|z| p[1] - z);
+    for w in curve.windows(2) {
+        if let (Some(a), Some(b)) = (above(&w[0]), above(&w[1]))
+            && (a >= 0.0) != (b >= 0.0)
+        {
+            let t = a / (a - b);
+            return Some(w[0][0] + (w[1][0] - w[0][0]) * t);
+        }
+    }
+    curve
+        .iter()
+        .filter(|p| p.iter().all(|v| v.is_finite()))
+        .max_by(|a, b| a[1].total_cmp(&b[1]))
+        .map(|p| p[0])
+}
+
 /// The fault a curve drawn on a section and a force arrow make: its trace perpendicular to the
-/// section through the curve's highest point, across the box; its profile from the curve; an
-/// arrow towards the fault pushes (a reverse fault), away from it pulls (a normal fault), its
-/// length the slip. `None` when the sketch gives no fault.
+/// section where the curve meets the surface (`surface(s)`), across the box; its profile from
+/// the curve; an arrow towards the fault pushes (a reverse fault), away from it pulls (a normal
+/// fault), its length the slip. `None` when the sketch gives no fault.
 pub fn section_fault(
     section: Section,
     curve: &[[f64; 2]],
     arrow: [[f64; 2]; 2],
     size_m: [f64; 3],
     taper: bool,
+    surface: &dyn Fn(f64) -> Option<f64>,
 ) -> Option<geosketch_core::event::Fault> {
-    let top = curve
-        .iter()
-        .copied()
-        .filter(|p| p.iter().all(|v| v.is_finite()))
-        .max_by(|a, b| a[1].total_cmp(&b[1]))?;
-    let at = section.point(top[0]);
+    let at = section.point(meets_surface(curve, surface)?);
     let n = SectionView::new(section).viewer_side();
     let across = SectionView::across(at, [at[0] + n[0], at[1] + n[1]], size_m)?.section;
     let trace = [
@@ -472,15 +496,25 @@ mod tests {
     }
 
     #[test]
-    fn an_arrow_towards_the_fault_makes_it_reverse() {
+    fn an_arrow_towards_the_fault_makes_it_reverse_and_its_trace_is_at_the_surface() {
         let curve = [[520.0, 20.0], [500.0, 150.0], [480.0, 280.0]];
         let size = [1000.0, 800.0, 300.0];
-        let push =
-            section_fault(SOUTH, &curve, [[700.0, 150.0], [600.0, 150.0]], size, false).unwrap();
-        let pull =
-            section_fault(SOUTH, &curve, [[600.0, 150.0], [700.0, 150.0]], size, false).unwrap();
-        // The trace runs across the box, perpendicular to the section at the curve's top.
-        assert!(push.trace.points.iter().all(|p| (p.x - 480.0).abs() < 1e-6));
+        let flat = |_: f64| Some(215.0);
+        let fault = |arrow: [[f64; 2]; 2], surface: &dyn Fn(f64) -> Option<f64>| {
+            section_fault(SOUTH, &curve, arrow, size, false, surface).unwrap()
+        };
+        let push = fault([[700.0, 150.0], [600.0, 150.0]], &flat);
+        let pull = fault([[600.0, 150.0], [700.0, 150.0]], &flat);
+        // The trace runs across the box, perpendicular to the section where the curve meets
+        // the surface (215 m: half way between its second and third points).
+        assert!(
+            push.trace.points.iter().all(|p| (p.x - 490.0).abs() < 1e-6),
+            "{:?}",
+            push.trace
+        );
+        // Where it meets nothing, at the curve's highest point.
+        let none = fault([[700.0, 150.0], [600.0, 150.0]], &|_| None);
+        assert!(none.trace.points.iter().all(|p| (p.x - 480.0).abs() < 1e-6));
         let slip = |f: &geosketch_core::event::Fault| f.slip_m[0].hypot(f.slip_m[1]);
         assert!((slip(&push) - 100.0).abs() < 1e-6 && (slip(&pull) - 100.0).abs() < 1e-6);
         let dip = geosketch_core::fault::FaultSurface::new(&pull).dip_direction();

@@ -480,8 +480,16 @@ impl Sketcher {
                 arrow,
             } => {
                 self.context.section_fault = None;
-                section::section_fault(*section, curve, *arrow, scene.grid.size_m, p.fault_taper)
-                    .map(EventKind::Fault)
+                let surface = |s: f64| section::surface_at(&self.boundaries, s);
+                section::section_fault(
+                    *section,
+                    curve,
+                    *arrow,
+                    scene.grid.size_m,
+                    p.fault_taper,
+                    &surface,
+                )
+                .map(EventKind::Fault)
             }
             Operator::Delete { outline } => {
                 return match target(scene, outline) {
