@@ -124,6 +124,9 @@ struct RenderArgs {
     /// Staircase view: each layer cut back further than the one below.
     #[arg(long)]
     staircase: bool,
+    /// Flat colours, without the rock patterns of each lithology.
+    #[arg(long)]
+    no_patterns: bool,
     /// Time slider: show the model at event T (the first T events).
     #[arg(long, value_name = "T")]
     time: Option<usize>,
@@ -470,6 +473,7 @@ impl RenderView {
         settings.cut_y = cut_y;
         settings.style.exploded_gap_m = args.exploded.unwrap_or(0.0);
         settings.style.staircase = args.staircase;
+        settings.style.patterns = !args.no_patterns;
         // The time slider: the true state evaluates the first T events; the final geometry
         // hides the layers of later events.
         let shown = match (args.time, self.state_mode) {

@@ -127,6 +127,7 @@ impl Frames {
         settings.section = editor.section;
         settings.style.exploded_gap_m = view.exploded_gap_m;
         settings.style.staircase = view.staircase;
+        settings.style.patterns = view.patterns;
         if view.time_mode == TimeMode::Final {
             settings.style.visible_events = view.time;
         }

@@ -195,6 +195,66 @@ fn a_section_shows_the_layers_where_the_curves_put_them() {
     }
 }
 
+/// Rock patterns darken a share of a layer's face (limestone's bricks); none where the view
+/// turns them off or the material has none.
+#[test]
+fn rock_patterns_ink_the_faces_unless_turned_off() {
+    use geosketch::section::SectionView;
+    let scene_with = |pattern: &str| {
+        scene_from_json(&format!(
+            r##"{{"geosketch": 1, "grid": {{"columns": [64, 64], "size": [1000.0, 1000.0, 300.0]}},
+            "materials": [{{"name": "limestone", "color": "#9db8c8", "lithology": "limestone"{pattern}}}],
+            "events": [{{"kind": "layer", "thickness": 200.0, "material": "limestone"}}]}}"##
+        ))
+        .unwrap()
+    };
+    let section =
+        SectionView::across([0.0, 500.0], [1000.0, 500.0], [1000.0, 1000.0, 300.0]).unwrap();
+    let inked = |scene: &Scene, patterns: bool| -> f64 {
+        let mut settings = RenderSettings::new(
+            600,
+            180,
+            Camera::preset(Preset::Oblique, scene.grid.size_m, 2.0),
+        );
+        settings.section = Some(section);
+        settings.style.patterns = patterns;
+        let (frame, view) = render(scene, &settings);
+        let n = section.viewer_side();
+        let plain = geosketch::render::shaded_by(
+            color(scene, "limestone"),
+            [n[0], n[1], 0.0],
+            section.light(),
+        );
+        let mut dark = 0;
+        let mut total = 0;
+        // Samples spread unevenly over the face, so that they do not fall in step with the
+        // pattern.
+        for k in 0..120 {
+            let p = section.section.point(50.0 + 7.31 * f64::from(k));
+            for m in 0..12 {
+                let z = 30.0 + 12.77 * f64::from(m) + 0.37 * f64::from(k % 7);
+                let got = pixel_at(&frame, &view, [p[0], p[1], z]);
+                total += 1;
+                if distance(got, plain) > 25.0 {
+                    dark += 1;
+                }
+            }
+        }
+        f64::from(dark) / f64::from(total)
+    };
+    let limestone = scene_with("");
+    let on = inked(&limestone, true);
+    assert!(
+        (0.05..0.6).contains(&on),
+        "share of inked samples with bricks: {on}"
+    );
+    assert_eq!(inked(&limestone, false), 0.0);
+    assert_eq!(inked(&scene_with(r#", "pattern": "none""#), true), 0.0);
+    // Twice the scale, half the courses: fewer inked samples.
+    let coarse = inked(&scene_with(r#", "pattern_scale": 2.0"#), true);
+    assert!(coarse < on, "{coarse} vs {on}");
+}
+
 #[test]
 fn separator_lines_mark_boundaries_except_inside_a_group() {
     let scene = scene_from_json(

@@ -21,12 +21,13 @@
 //! Sections: `SCEN` (the postcard-encoded grid, materials and events), `PHYS` (compaction
 //! and per-material compaction parameters, only when the scene has any), `back` (the photos
 //! behind sections, their image bytes embedded; only when the scene has any) and `ENDS`
-//! (empty; a file without it was cut short). A file with horizons has read version 3; one with
+//! (empty; a file without it was cut short), and `patt` (each material's rock pattern and
+//! its scale, only when one differs from its lithology's). A file with horizons has read version 3; one with
 //! faults or a `PHYS` section read version 2, so that older readers refuse it clearly; any
 //! other file stays readable by version-1 readers. `back` is optional: a reader that does not
-//! know it still reads the geology right. The write version is the oldest that keeps all of
-//! the file when it saves it: 4 with backdrops (older builds open such a file read-only rather
-//! than drop its photos), 3 otherwise.
+//! know it still reads the geology right, and so is `patt`. The write version is the oldest
+//! that keeps all of the file when it saves it: 5 with patterns of the materials' own, 4 with
+//! backdrops (older builds open such a file read-only rather than drop them), 3 otherwise.
 
 use crate::error::Error;
 use crate::scene::Scene;
@@ -35,13 +36,14 @@ use crate::scene::Scene;
 pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
 
 /// The newest container version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 4;
+pub const FORMAT_VERSION: u16 = 5;
 
 const HEADER_LEN: usize = 20;
 const TAG_SCENE: [u8; 4] = *b"SCEN";
 const TAG_END: [u8; 4] = *b"ENDS";
 const TAG_PHYSICS: [u8; 4] = *b"PHYS";
 const TAG_BACKDROPS: [u8; 4] = *b"back";
+const TAG_PATTERNS: [u8; 4] = *b"patt";
 
 /// A material as `SCEN` holds it (version 1's fields).
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -151,7 +153,28 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
         })
         .transpose()
         .map_err(|e| Error::Damaged(format!("the backdrops cannot be encoded: {e}")))?;
-    let write_version: u16 = if backdrops.is_some() { 4 } else { 3 };
+    let own_patterns = scene
+        .materials
+        .iter()
+        .any(|m| m.pattern.is_some() || m.pattern_scale != 1.0);
+    let patterns = own_patterns
+        .then(|| {
+            let wire: Vec<(Option<u16>, f64)> = scene
+                .materials
+                .iter()
+                .map(|m| (m.pattern, m.pattern_scale))
+                .collect();
+            postcard::to_stdvec(&wire)
+        })
+        .transpose()
+        .map_err(|e| Error::Damaged(format!("the patterns cannot be encoded: {e}")))?;
+    let write_version: u16 = if patterns.is_some() {
+        5
+    } else if backdrops.is_some() {
+        4
+    } else {
+        3
+    };
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + 24);
     out.extend_from_slice(&SIGNATURE);
     out.extend_from_slice(&read_version.to_le_bytes());
@@ -165,6 +188,9 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
     }
     if let Some(backdrops) = &backdrops {
         push_section(&mut out, TAG_BACKDROPS, backdrops)?;
+    }
+    if let Some(patterns) = &patterns {
+        push_section(&mut out, TAG_PATTERNS, patterns)?;
     }
     for (tag, bytes) in extra {
         push_section(&mut out, *tag, bytes)?;
@@ -210,6 +236,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
     let mut scene: Option<SceneWire> = None;
     let mut physics: Option<PhysicsWire> = None;
     let mut backdrops: Option<Vec<crate::backdrop::BackdropWire>> = None;
+    let mut patterns: Option<Vec<(Option<u16>, f64)>> = None;
     let mut optional: Vec<Section> = Vec::new();
     loop {
         let (tag, payload, next) = section_at(bytes, at)?;
@@ -245,6 +272,12 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
                 }
                 backdrops = Some(decode_whole(payload, "the backdrops", "do")?);
             }
+            TAG_PATTERNS => {
+                if patterns.is_some() {
+                    return Err(Error::Damaged("the file holds two pattern sections".into()));
+                }
+                patterns = Some(decode_whole(payload, "the patterns", "do")?);
+            }
             // An optional section: an app's own data, or a newer build's.
             _ if tag[0].is_ascii_lowercase() => optional.push((tag, payload.to_vec())),
             _ => {
@@ -256,6 +289,19 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
     }
     let wire = scene.ok_or_else(|| Error::Damaged("the file holds no scene".into()))?;
     let mut scene = assemble(wire, physics)?;
+    if let Some(p) = patterns {
+        if p.len() != scene.materials.len() {
+            return Err(Error::Damaged(format!(
+                "patt has patterns for {} materials; the scene has {}",
+                p.len(),
+                scene.materials.len()
+            )));
+        }
+        for (m, (pattern, scale)) in scene.materials.iter_mut().zip(p) {
+            m.pattern = pattern;
+            m.pattern_scale = scale;
+        }
+    }
     scene.backdrops = backdrops
         .unwrap_or_default()
         .into_iter()
@@ -374,6 +420,8 @@ fn assemble(wire: SceneWire, physics: Option<PhysicsWire>) -> Result<Scene, Erro
                 lithology: m.lithology,
                 group: m.group,
                 athy: athy.as_ref().and_then(|a| a[k]),
+                pattern: None,
+                pattern_scale: 1.0,
             })
             .collect(),
         events: wire.events,
@@ -455,6 +503,31 @@ mod tests {
         let mut damaged = bytes.clone();
         damaged[at] ^= 0x10;
         assert!(scene_from_gsk(&damaged).is_err());
+    }
+
+    /// A material's own pattern travels in `patt` and raises the write version to 5.
+    #[test]
+    fn patterns_round_trip() {
+        let mut s = scene();
+        s.materials[0].pattern = Some(608);
+        s.materials[0].pattern_scale = 2.0;
+        let bytes = scene_to_gsk(&s).unwrap();
+        assert_eq!(u16_at(&bytes, 10), 5);
+        assert_eq!(scene_from_gsk(&bytes).unwrap().scene, s);
+        let json = crate::json::scene_to_json(&s);
+        assert!(json.contains(r#""pattern": 608"#), "{json}");
+        assert_eq!(crate::json::scene_from_json(&json).unwrap(), s);
+        s.materials[0].pattern = Some(0);
+        let json = crate::json::scene_to_json(&s);
+        assert!(json.contains(r#""pattern": "none""#), "{json}");
+        assert_eq!(crate::json::scene_from_json(&json).unwrap(), s);
+        s.materials[0].pattern = Some(999);
+        assert!(
+            s.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("not one geosketch draws")
+        );
     }
 
     #[test]

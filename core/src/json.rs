@@ -84,6 +84,18 @@ struct MaterialFile {
     group: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     athy: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pattern: Option<PatternFile>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pattern_scale: Option<f64>,
+}
+
+/// A material's pattern: an FGDC number, or `"none"`.
+#[derive(Serialize, Deserialize)]
+#[serde(untagged)]
+enum PatternFile {
+    Number(u16),
+    Name(String),
 }
 
 type PointsFile = Vec<Vec<f64>>;
@@ -296,6 +308,19 @@ impl SceneFile {
                         ),
                     })?,
                 };
+                let pattern = match m.pattern {
+                    None => None,
+                    Some(PatternFile::Number(n)) => Some(n),
+                    Some(PatternFile::Name(name)) if name == "none" => Some(0),
+                    Some(PatternFile::Name(name)) => {
+                        return Err(Error::Invalid {
+                            at: at(),
+                            problem: format!(
+                                "pattern must be an FGDC pattern number or \"none\", got {name:?}"
+                            ),
+                        });
+                    }
+                };
                 Ok(Material {
                     name: m.name,
                     color,
@@ -303,6 +328,8 @@ impl SceneFile {
                     lithology,
                     group: m.group,
                     athy: m.athy,
+                    pattern,
+                    pattern_scale: m.pattern_scale.unwrap_or(1.0),
                 })
             })
             .collect::<Result<Vec<_>, Error>>()?;
@@ -439,6 +466,11 @@ impl SceneFile {
                     lithology: Some(m.lithology.name().to_string()),
                     group: m.group.clone(),
                     athy: m.athy,
+                    pattern: m.pattern.map(|p| match p {
+                        0 => PatternFile::Name("none".into()),
+                        n => PatternFile::Number(n),
+                    }),
+                    pattern_scale: (m.pattern_scale != 1.0).then_some(m.pattern_scale),
                 })
                 .collect(),
             events,

@@ -109,6 +109,23 @@ impl Lithology {
     pub fn from_name(name: &str) -> Option<Lithology> {
         Self::ALL.into_iter().find(|l| l.name() == name)
     }
+
+    /// Its rock pattern by default ([`PATTERNS`]; 0: none).
+    pub fn pattern(self) -> u16 {
+        match self {
+            Lithology::Sandstone => 607,
+            Lithology::Shale => 620,
+            Lithology::Siltstone => 616,
+            Lithology::Limestone => 627,
+            Lithology::Dolomite => 642,
+            Lithology::Chalk => 626,
+            Lithology::Conglomerate => 601,
+            Lithology::Coal => 658,
+            Lithology::Salt => 668,
+            Lithology::Crystalline => 718,
+            Lithology::Water | Lithology::Other => 0,
+        }
+    }
 }
 
 /// A material of the scene. Layers refer to materials by [`MaterialId`].
@@ -127,7 +144,32 @@ pub struct Material {
     /// Athy's compaction parameters `[phi0, c per km]`, instead of the lithology's defaults
     /// ([`crate::compaction::default_athy`]).
     pub athy: Option<[f64; 2]>,
+    /// The rock pattern drawn over the colour, an FGDC number of [`PATTERNS`], or 0 for none;
+    /// `None` takes the lithology's ([`Lithology::pattern`]).
+    pub pattern: Option<u16>,
+    /// The pattern's size, times its nominal one (1).
+    pub pattern_scale: f64,
 }
+
+/// The rock patterns geosketch draws, by their numbers in the FGDC Digital Cartographic
+/// Standard for Geologic Map Symbolization (FGDC-STD-013-2006, section 37), with their names.
+pub const PATTERNS: [(u16, &str); 12] = [
+    (601, "conglomerate"),
+    (607, "massive sandstone"),
+    (608, "bedded sandstone"),
+    (616, "siltstone"),
+    (620, "shale"),
+    (626, "chalk"),
+    (627, "limestone"),
+    (642, "dolomite"),
+    (658, "coal"),
+    (668, "salt"),
+    (705, "schist"),
+    (718, "granite"),
+];
+
+/// The range a pattern's scale may take.
+pub const PATTERN_SCALES: std::ops::RangeInclusive<f64> = 0.25..=8.0;
 
 impl Material {
     /// A material of `lithology` without a group or Athy parameters of its own.
@@ -139,7 +181,37 @@ impl Material {
             lithology,
             group: None,
             athy: None,
+            pattern: None,
+            pattern_scale: 1.0,
         }
+    }
+
+    /// The rock pattern drawn over it (an FGDC number of [`PATTERNS`], 0 for none).
+    pub fn pattern_code(&self) -> u16 {
+        self.pattern.unwrap_or(self.lithology.pattern())
+    }
+
+    /// Checks the pattern: a known number or 0, a scale in [`PATTERN_SCALES`].
+    pub fn check_pattern(&self) -> Result<(), String> {
+        if let Some(code) = self.pattern
+            && code != 0
+            && !PATTERNS.iter().any(|(c, _)| *c == code)
+        {
+            let known: Vec<String> = PATTERNS.iter().map(|(c, _)| c.to_string()).collect();
+            return Err(format!(
+                "pattern {code} is not one geosketch draws; known: {} (or \"none\")",
+                known.join(", ")
+            ));
+        }
+        if !(self.pattern_scale.is_finite() && PATTERN_SCALES.contains(&self.pattern_scale)) {
+            return Err(format!(
+                "pattern_scale must be between {} and {}, got {}",
+                PATTERN_SCALES.start(),
+                PATTERN_SCALES.end(),
+                self.pattern_scale
+            ));
+        }
+        Ok(())
     }
 
     /// True for water, which deposits sink beneath.

@@ -184,6 +184,8 @@ impl Scene {
             if self.materials[..i].iter().any(|o| o.name == m.name) {
                 return Err(invalid(at(), "another material has the same name"));
             }
+            m.check_pattern()
+                .map_err(|problem| invalid(at(), problem))?;
             if !(m.opacity.is_finite() && (0.0..=1.0).contains(&m.opacity)) {
                 return Err(invalid(
                     at(),
@@ -529,6 +531,8 @@ mod tests {
             opacity: 1.0,
             lithology: Lithology::Sandstone,
             group: None,
+            pattern: None,
+            pattern_scale: 1.0,
         }
     }
 

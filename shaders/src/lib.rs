@@ -5,7 +5,8 @@
 //!
 //! - [`EVALUATE`]: the GPU engine, evaluating the columns of dirty tiles.
 //! - [`BOUNDS`]: the max-mip pyramid the ray caster skips empty space with.
-//! - [`RAYCAST`]: the renderer (entry `raycast`) and its fixed-step baseline (entry `march`).
+//! - [`RAYCAST`]: the renderer (entry `raycast`) and its fixed-step baseline (entry `march`),
+//!   with the rock patterns of `patterns.wgsl`.
 //! - [`RESOLVE`]: supersampled linear colour to 8-bit sRGB.
 //!
 //! Each module documents its bind groups at its top. [`validate`] parses and validates a module
@@ -30,6 +31,7 @@ pub const BOUNDS: &str = concat!(
 pub const RAYCAST: &str = concat!(
     include_str!("common.wgsl"),
     include_str!("scene.wgsl"),
+    include_str!("patterns.wgsl"),
     include_str!("raycast.wgsl")
 );
 

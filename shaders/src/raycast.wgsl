@@ -590,6 +590,15 @@ fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
         let zb = bilinear(hit.bottom, f);
         let groups = neighbour_groups(qi, qj, f, hit.style);
         let mine = st.group;
+        // The rock pattern: along the face, and up from the layer's base (down from its top
+        // for the lowest layer, whose base is the floor of the box).
+        if (st.pattern != 0u && abs(n.z) < 0.5) {
+            let along = normalize(vec2f(-n.y, n.x));
+            let on_floor = max(max(hit.bottom.x, hit.bottom.y), max(hit.bottom.z, hit.bottom.w)) <= 1e-3;
+            let base = select(zb, zt, on_floor);
+            let uv = vec2f(dot(p.xy, along), p.z - base) / view.pattern.x;
+            color = color * (1.0 - view.pattern.y * pattern_ink(st.pattern, uv, st.pattern_scale));
+        }
         let line_below = p.z - zb < width && (mine == 0u || groups.x != mine);
         let line_above = zt - p.z < width && (mine == 0u || groups.y != mine);
         if (line_below || line_above) {

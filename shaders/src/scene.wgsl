@@ -17,6 +17,7 @@ struct View {
     light: vec4f,               // unit vector towards the light
     shading: vec4f,             // ambient, diffuse, separator line brightness, 0
     pixel: vec4f,               // footprint: angle per pixel (perspective) or size (ortho); is_ortho; line width in px; max steps
+    pattern: vec4f,             // metres per pattern pixel, ink strength, 0, 0
     mips: array<vec4u, 16>,     // per level: offset, width, height, 0
 }
 
@@ -28,9 +29,9 @@ struct LayerStyle {
     flags: u32,                 // 1 water, 2 visible
     stair_x: f32,               // staircase: the layer exists where x <= stair_x
     offset: f32,                // exploded view: raised by this much
-    _pad0: f32,
-    _pad1: f32,
-    _pad2: f32,
+    pattern: u32,               // FGDC rock pattern number (patterns.wgsl), 0 for none
+    pattern_scale: f32,         // times the pattern's nominal size
+    _pad: f32,
 }
 
 const STYLE_WATER: u32 = 1u;

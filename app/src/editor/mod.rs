@@ -70,6 +70,8 @@ pub struct ViewOptions {
     /// Photos behind sections are drawn in the 3D view too (they always are in the section
     /// view).
     pub photos_in_3d: bool,
+    /// Rock patterns over the layers' colours.
+    pub patterns: bool,
 }
 
 impl Default for ViewOptions {
@@ -83,6 +85,7 @@ impl Default for ViewOptions {
             time_mode: TimeMode::Final,
             playing: None,
             photos_in_3d: false,
+            patterns: true,
         }
     }
 }

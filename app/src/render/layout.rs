@@ -35,6 +35,8 @@ pub struct ViewUniform {
     pub shading: [f32; 4],
     /// `[footprint, orthographic, line width px, max steps]`.
     pub pixel: [f32; 4],
+    /// `[metres per pattern pixel, ink strength, 0, 0]`.
+    pub pattern: [f32; 4],
     /// Per pyramid level: offset, width, height, 0.
     pub mips: [[u32; 4]; 16],
 }
@@ -67,8 +69,12 @@ pub struct LayerStyle {
     pub stair_x: f32,
     /// Exploded view: raised by this much.
     pub offset: f32,
+    /// FGDC rock pattern number, 0 for none.
+    pub pattern: u32,
+    /// Times the pattern's nominal size.
+    pub pattern_scale: f32,
     /// Padding.
-    pub _pad: [f32; 3],
+    pub _pad: f32,
 }
 
 /// [`LayerStyle::flags`]: water, drawn translucent.

@@ -34,6 +34,8 @@ pub const AMBIENT: f64 = 0.42;
 pub const DIFFUSE: f64 = 0.62;
 /// Brightness of separator lines relative to the surface they are drawn on.
 pub const LINE_BRIGHTNESS: f64 = 0.18;
+/// How much a rock pattern's symbols darken the layer's colour (1: black).
+pub const PATTERN_INK: f64 = 0.55;
 
 /// The sRGB colour the renderer gives an opaque surface of `color` facing `normal`, away
 /// from separator lines (for tests and tools that check images).
@@ -259,6 +261,20 @@ struct BindGroups {
     resolve: wgpu::BindGroup,
 }
 
+/// Metres per pattern pixel: patterns keep their size on the screen, a pattern pixel being
+/// an output pixel where the camera looks (at its target in perspective).
+fn pattern_unit_m(settings: &RenderSettings, camera: &Camera, size_m: [f64; 3]) -> f64 {
+    let h = f64::from(settings.height.max(1));
+    let aspect = f64::from(settings.width) / h;
+    match (&settings.section, camera.projection) {
+        (Some(view), _) => view.metres_per_pixel(aspect, size_m, settings.height),
+        (None, crate::camera::Projection::Perspective { fov_y_deg }) => {
+            2.0 * camera.distance_m * (fov_y_deg.to_radians() / 2.0).tan() / h
+        }
+        (None, crate::camera::Projection::Orthographic { height_m }) => height_m / h,
+    }
+}
+
 /// The view uniform for `settings`: the camera's matrix, the box and its grid, the cuts, the
 /// sea, the image, the lighting and the pyramid's levels.
 fn view_uniform(
@@ -279,6 +295,7 @@ fn view_uniform(
     let [dx, dy] = grid.cell_size_m();
     let bg = linear(settings.background);
     let flag = |on: bool| f32::from(u8::from(on));
+    let pattern_unit_m = pattern_unit_m(settings, &settings.camera, grid.size_m);
     let (clip_to_world, footprint, light, section) = match &settings.section {
         None => (
             settings.camera.box_clip_to_world(aspect, grid.size_m),
@@ -327,6 +344,7 @@ fn view_uniform(
             (LINE_WIDTH_PX * f64::from(factor)) as f32,
             MAX_STEPS as f32,
         ],
+        pattern: [pattern_unit_m as f32, PATTERN_INK as f32, 0.0, 0.0],
         mips,
     }
 }
@@ -751,6 +769,7 @@ impl Renderer {
         let clip_to_world = camera.box_clip_to_world(aspect, grid.size_m);
         drawing.uniform.clip_to_world = clip_to_world.as_mat4().to_cols_array_2d();
         drawing.uniform.pixel[0] = camera.pixel_footprint(h) as f32;
+        drawing.uniform.pattern[0] = pattern_unit_m(settings, &camera, grid.size_m) as f32;
         drawing.uniform.pixel[1] = f32::from(u8::from(camera.is_orthographic()));
         drawing.settings.camera = camera;
         self.queue.write_buffer(

@@ -29,6 +29,8 @@ pub struct StyleOptions {
     pub hidden_events: Vec<EventUid>,
     /// Opacity the user gave an event's layers, instead of their material's.
     pub opacity: Vec<(EventUid, f64)>,
+    /// Rock patterns over the colours, on faces and sections.
+    pub patterns: bool,
 }
 
 /// The style table of a scene: one [`LayerStyle`] per layer (the sea last), and per event uid
@@ -126,7 +128,13 @@ pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
             flags,
             stair_x: stair_x(visible_rank[k]),
             offset: (visible_rank[k].unwrap_or(0) as f64 * options.exploded_gap_m) as f32,
-            _pad: [0.0; 3],
+            pattern: if options.patterns && !material.is_water() {
+                u32::from(material.pattern_code())
+            } else {
+                0
+            },
+            pattern_scale: material.pattern_scale as f32,
+            _pad: 0.0,
         });
     }
     // The sea, above everything.
@@ -154,7 +162,9 @@ pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
             },
         stair_x: f32::MAX,
         offset: (n_visible as f64 * options.exploded_gap_m) as f32,
-        _pad: [0.0; 3],
+        pattern: 0,
+        pattern_scale: 1.0,
+        _pad: 0.0,
     });
     let max_uid = scene
         .events

@@ -818,6 +818,8 @@ pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
         .max_decimals(0),
     );
     ui.checkbox(&mut app.editor.view.staircase, "Staircase");
+    ui.checkbox(&mut app.editor.view.patterns, "Rock patterns")
+        .on_hover_text("Each lithology's FGDC pattern over its colour, on faces and sections");
     ui.separator();
     ui.heading("Time");
     let n = app.editor.scene().events.len();
