@@ -66,6 +66,24 @@ fn main() {
         slow_stats.max_steps
     );
 
+    // The same frame with each lithology's rock pattern on the faces (the frames above have
+    // none).
+    let mut patterned = settings.clone();
+    patterned.style.patterns = true;
+    let mut patterned_view = renderer
+        .prepare(engine.scene(), engine.columns(), &patterned)
+        .unwrap();
+    renderer.frame_model(&mut patterned_view).unwrap();
+    let patterned_frame = median(3, || {
+        renderer.draw(&patterned_view, Traversal::MaxMip);
+        renderer.wait().unwrap();
+    });
+    println!(
+        "composite, 1200x600, with rock patterns: {:.1} ms against {:.1} ms without",
+        ms(patterned_frame),
+        ms(fast)
+    );
+
     // The same scene in the section view (the south-west to north-east diagonal, face-on),
     // against the oblique frame above on the same adapter.
     let mut section_settings = settings.clone();
@@ -202,6 +220,7 @@ fn main() {
     println!("frame_ms: {:.1}", ms(fast));
     println!("baseline_frame_ms: {:.1}", ms(slow));
     println!("section_frame_ms: {:.1}", ms(section_frame));
+    println!("patterned_frame_ms: {:.1}", ms(patterned_frame));
     println!(
         "frame_ratio: {:.2}",
         slow.as_secs_f64() / fast.as_secs_f64()

@@ -255,6 +255,82 @@ fn rock_patterns_ink_the_faces_unless_turned_off() {
     assert!(coarse < on, "{coarse} vs {on}");
 }
 
+/// The bedding of a pattern runs with the layer: on a layer dipping 20 degrees (a horizon
+/// drawn as a straight slope), the dominant direction of the pattern's lines (from the image's
+/// structure tensor inside the layer) is the dip within a few degrees.
+#[test]
+fn a_patterns_bedding_follows_the_dip() {
+    use geosketch::section::SectionView;
+    let dip = 20f64.to_radians();
+    let scene = scene_from_json(&format!(
+        r##"{{"geosketch": 1, "grid": {{"columns": [96, 16], "size": [1000.0, 200.0, 500.0]}},
+        "materials": [{{"name": "base", "color": "#9db8c8", "pattern": "none"}},
+                      {{"name": "beds", "color": "#d9b45e", "pattern": 608, "pattern_scale": 2.0}}],
+        "events": [{{"kind": "horizon", "sections": [{{"from": [0, 100], "to": [1000, 100],
+                     "curve": [[0, 20], [1000, {b}]]}}], "rule": "deposit", "material": "base"}},
+                   {{"kind": "horizon", "sections": [{{"from": [0, 100], "to": [1000, 100],
+                     "curve": [[0, 120], [1000, {t}]]}}], "rule": "deposit", "material": "beds"}}]}}"##,
+        b = 20.0 + 1000.0 * dip.tan(),
+        t = 120.0 + 1000.0 * dip.tan(),
+    ))
+    .unwrap();
+    let section = SectionView::across([0.0, 100.0], [1000.0, 100.0], scene.grid.size_m).unwrap();
+    let mut settings = RenderSettings::new(
+        1000,
+        500,
+        Camera::preset(Preset::Oblique, scene.grid.size_m, 2.0),
+    );
+    settings.section = Some(section);
+    settings.style.patterns = true;
+    settings.supersample = 1;
+    let (frame, view) = render(&scene, &settings);
+    // The inked pixels inside the patterned layer, away from its boundaries.
+    let plain = color(&scene, "beds");
+    let mut inked: Vec<[f64; 2]> = Vec::new();
+    for k in 0..300 {
+        let s = 200.0 + 2.0 * f64::from(k);
+        let z0 = 20.0 + s * dip.tan();
+        for m in 0..30 {
+            let z = z0 + 20.0 + 2.0 * f64::from(m);
+            let Some(p) = view.project([s, 100.0, z]) else {
+                continue;
+            };
+            for (dx, dy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+                let (x, y) = (p[0] + dx, p[1] + dy);
+                let px = frame.pixel(x as u32, y as u32);
+                if luminance([px[0], px[1], px[2]]) < 0.8 * luminance(plain.0) {
+                    inked.push([x.floor(), y.floor()]);
+                }
+            }
+        }
+    }
+    inked.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    inked.dedup();
+    // The direction along which the inked pixels stack into the fewest, fullest rows (a
+    // Hough transform over angles): the bedding lines'.
+    let score = |angle: f64| -> f64 {
+        let (sin, cos) = angle.sin_cos();
+        let mut bins = std::collections::HashMap::new();
+        for p in &inked {
+            // Distance across lines rising at `angle` (screen y grows downwards).
+            let d = (p[1] * cos + p[0] * sin).round() as i64;
+            *bins.entry(d).or_insert(0u32) += 1;
+        }
+        bins.values().map(|&c| f64::from(c * c)).sum()
+    };
+    let measured = (0..=90)
+        .map(|k| (f64::from(k) * 0.5).to_radians())
+        .max_by(|a, b| score(*a).total_cmp(&score(*b)))
+        .unwrap();
+    assert!(
+        (measured - dip).abs().to_degrees() < 4.0,
+        "bedding at {:.1} degrees, the layer dips {:.1} ({})",
+        measured.to_degrees(),
+        dip.to_degrees(),
+        keep(&frame, "dipping-pattern")
+    );
+}
+
 #[test]
 fn separator_lines_mark_boundaries_except_inside_a_group() {
     let scene = scene_from_json(
