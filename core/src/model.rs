@@ -56,6 +56,18 @@ impl TileData {
         }
     }
 
+    /// The columns in storage form.
+    fn of(columns: &[Column]) -> TileData {
+        let mut data =
+            TileData::with_capacity(columns.len(), columns.iter().map(Column::len).sum());
+        data.offsets.push(0);
+        for c in columns {
+            c.write_to(&mut data.intervals);
+            data.offsets.push(data.intervals.len() as u32);
+        }
+        data
+    }
+
     fn column(&self, local: usize) -> &[Interval] {
         &self.intervals[self.offsets[local] as usize..self.offsets[local + 1] as usize]
     }
@@ -278,14 +290,7 @@ impl Model {
                     }
                     let columns = &mut w.columns[..n];
                     full.restore(columns);
-                    let mut data =
-                        TileData::with_capacity(n, columns.iter().map(Column::len).sum());
-                    data.offsets.push(0);
-                    for c in columns.iter() {
-                        c.write_to(&mut data.intervals);
-                        data.offsets.push(data.intervals.len() as u32);
-                    }
-                    data
+                    TileData::of(columns)
                 });
                 Some((tile, data))
             })
@@ -637,13 +642,7 @@ fn evaluate_tile(
             c.compact(&athy, setting, &mut w.thickness);
         }
     }
-    let mut data = TileData::with_capacity(n, columns.iter().map(Column::len).sum());
-    data.offsets.push(0);
-    for c in columns.iter() {
-        c.write_to(&mut data.intervals);
-        data.offsets.push(data.intervals.len() as u32);
-    }
-    (data, captured)
+    (TileData::of(columns), captured)
 }
 
 /// The highest column top of a stage.

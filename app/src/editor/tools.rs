@@ -292,19 +292,21 @@ impl Sketcher {
         }
     }
 
-    /// The scene as it would be if the stroke being drawn on the section ended now: a
-    /// horizon or a fold previews; `None` when there is nothing to show.
-    pub fn preview_on_section(&self, scene: &Scene, frame: &SectionFrame<'_>) -> Option<Scene> {
+    /// The stroke being drawn, as if it ended now (`None` before it has three points).
+    fn live_stroke(&self) -> Option<PenStroke> {
         let points = self.router.live_points();
-        if points.len() < 3 {
-            return None;
-        }
-        let stroke = geosketch_input::PenStroke {
+        (points.len() >= 3).then(|| PenStroke {
             pointer: 0,
             kind: geosketch_input::PointerKind::Pen,
             points: points.to_vec(),
             measured_pressure: points.iter().any(|p| p.pressure.is_some()),
-        };
+        })
+    }
+
+    /// The scene as it would be if the stroke being drawn on the section ended now: a
+    /// horizon or a fold previews; `None` when there is nothing to show.
+    pub fn preview_on_section(&self, scene: &Scene, frame: &SectionFrame<'_>) -> Option<Scene> {
+        let stroke = self.live_stroke()?;
         let inference = infer_on_section(&stroke, frame, &self.context, &self.recognizer);
         let kind = self.section_event(inference.best()?, scene)?;
         let mut preview = scene.clone();
@@ -392,16 +394,7 @@ impl Sketcher {
     /// The scene as it would be if the stroke being drawn ended now (for the live preview):
     /// only rivers and areas preview; `None` when there is nothing to show.
     pub fn preview(&self, scene: &Scene) -> Option<Scene> {
-        let points = self.router.live_points();
-        if points.len() < 3 {
-            return None;
-        }
-        let stroke = geosketch_input::PenStroke {
-            pointer: 0,
-            kind: geosketch_input::PointerKind::Pen,
-            points: points.to_vec(),
-            measured_pressure: points.iter().any(|p| p.pressure.is_some()),
-        };
+        let stroke = self.live_stroke()?;
         let inference = infer(&stroke, &self.context, &self.recognizer);
         let operator = inference.best()?;
         if !matches!(operator, Operator::River { .. } | Operator::Area { .. }) {
