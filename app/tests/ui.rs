@@ -576,6 +576,17 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
     h.snapshot_options("fault", &tolerant());
 }
 
+/// The app on `scene` with the section view open on the south face, as a user opens it.
+fn on_the_south_face(scene: Scene) -> Harness<'static, App> {
+    let mut h = harness(app(scene, true));
+    settle(&mut h);
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    h.get_by_label("South face").click();
+    settle(&mut h);
+    h
+}
+
 /// Where a section point `[s, z]` is in the section view, as fractions of the view.
 fn on_section(h: &Harness<'static, App>, sz: [f64; 2]) -> [f32; 2] {
     let editor = &h.state().editor;
@@ -589,12 +600,7 @@ fn on_section(h: &Harness<'static, App>, sz: [f64; 2]) -> [f32; 2] {
 /// over the top one, go back to the block, and find the layers there.
 #[test]
 fn boundaries_and_a_fold_drawn_on_the_south_face_make_the_layers_of_the_block() {
-    let mut h = harness(app(empty_scene(), true));
-    settle(&mut h);
-    h.get_by_label("View").click();
-    h.run_steps(2);
-    h.get_by_label("South face").click();
-    settle(&mut h);
+    let mut h = on_the_south_face(empty_scene());
     let (origin, size) = view_origin(&mut h);
     let len = h.state().editor.section.unwrap().section.length_m();
     let boundary = |z0: f64, amplitude: f64| -> Vec<[f64; 2]> {
@@ -684,12 +690,7 @@ fn a_photo_behind_the_section_is_imported_placed_and_saved() {
         [0xFF, 0xD8, 0xFF, 0xE0, 0, 16, b'J'],
     )
     .unwrap();
-    let mut h = harness(app(empty_scene(), true));
-    settle(&mut h);
-    h.get_by_label("View").click();
-    h.run_steps(2);
-    h.get_by_label("South face").click();
-    settle(&mut h);
+    let mut h = on_the_south_face(empty_scene());
     through_dialog(&mut h, "Photo...", &dir, "broken.jpg", "Import photo");
     match &h.state().dialog {
         Some(Dialog::File(d)) => assert!(
