@@ -127,6 +127,9 @@ struct RenderArgs {
     /// Flat colours, without the rock patterns of each lithology.
     #[arg(long)]
     no_patterns: bool,
+    /// The rock patterns on the top surface too (in plan view).
+    #[arg(long)]
+    patterns_on_top: bool,
     /// Time slider: show the model at event T (the first T events).
     #[arg(long, value_name = "T")]
     time: Option<usize>,
@@ -474,6 +477,7 @@ impl RenderView {
         settings.style.exploded_gap_m = args.exploded.unwrap_or(0.0);
         settings.style.staircase = args.staircase;
         settings.style.patterns = !args.no_patterns;
+        settings.style.patterns_on_top = args.patterns_on_top;
         // The time slider: the true state evaluates the first T events; the final geometry
         // hides the layers of later events.
         let shown = match (args.time, self.state_mode) {

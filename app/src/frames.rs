@@ -128,6 +128,7 @@ impl Frames {
         settings.style.exploded_gap_m = view.exploded_gap_m;
         settings.style.staircase = view.staircase;
         settings.style.patterns = view.patterns;
+        settings.style.patterns_on_top = view.patterns_on_top;
         if view.time_mode == TimeMode::Final {
             settings.style.visible_events = view.time;
         }

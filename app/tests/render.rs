@@ -255,6 +255,44 @@ fn rock_patterns_ink_the_faces_unless_turned_off() {
     assert!(coarse < on, "{coarse} vs {on}");
 }
 
+/// The top surface carries the pattern only when asked.
+#[test]
+fn patterns_on_the_top_only_when_asked() {
+    let scene = scene_from_json(
+        r##"{"geosketch": 1, "grid": {"columns": [32, 32], "size": [1000.0, 1000.0, 300.0]},
+            "materials": [{"name": "limestone", "color": "#9db8c8", "lithology": "limestone"}],
+            "events": [{"kind": "layer", "thickness": 100.0, "material": "limestone"}]}"##,
+    )
+    .unwrap();
+    let spread = |on_top: bool| -> f64 {
+        let mut settings = RenderSettings::new(
+            300,
+            300,
+            Camera::preset(Preset::Map, scene.grid.size_m, 1.0),
+        );
+        settings.style.patterns = true;
+        settings.style.patterns_on_top = on_top;
+        let (frame, view) = render(&scene, &settings);
+        // The spread of luminance over the flat, evenly lit top.
+        let samples: Vec<f64> = (0..400)
+            .filter_map(|k| {
+                let p = [
+                    100.0 + 1.93 * f64::from(k),
+                    100.0 + 1.71 * f64::from(k * 7 % 400),
+                    100.0,
+                ];
+                view.project(p)
+                    .map(|_| luminance(pixel_at(&frame, &view, p)))
+            })
+            .collect();
+        let mean = samples.iter().sum::<f64>() / samples.len() as f64;
+        (samples.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / samples.len() as f64).sqrt()
+    };
+    let (plain, patterned) = (spread(false), spread(true));
+    assert!(plain < 1.0, "the plain top is even: {plain}");
+    assert!(patterned > 5.0, "the bricks show on the top: {patterned}");
+}
+
 /// The bedding of a pattern runs with the layer: on a layer dipping 20 degrees (a horizon
 /// drawn as a straight slope), the dominant direction of the pattern's lines (from the image's
 /// structure tensor inside the layer) is the dip within a few degrees.

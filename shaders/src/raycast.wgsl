@@ -579,6 +579,11 @@ fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
     }
     let diffuse = max(dot(n, view.light.xyz), 0.0);
     var color = st.color.rgb * (view.shading.x + view.shading.y * diffuse);
+    // The rock pattern on the top surface when asked, in map coordinates (a plan view of it).
+    if (hit.kind == KIND_TOP && st.pattern != 0u && view.pattern.z > 0.5) {
+        let ink = pattern_ink(st.pattern, p.xy / view.pattern.x, st.pattern_scale);
+        color = color * (1.0 - view.pattern.y * ink);
+    }
     // Separator lines on cut faces and box sides.
     if (hit.kind == KIND_START || hit.kind == KIND_STAIR) {
         var footprint = view.pixel.x;

@@ -72,6 +72,8 @@ pub struct ViewOptions {
     pub photos_in_3d: bool,
     /// Rock patterns over the layers' colours.
     pub patterns: bool,
+    /// The patterns on the top surface too.
+    pub patterns_on_top: bool,
 }
 
 impl Default for ViewOptions {
@@ -86,6 +88,7 @@ impl Default for ViewOptions {
             playing: None,
             photos_in_3d: false,
             patterns: true,
+            patterns_on_top: false,
         }
     }
 }

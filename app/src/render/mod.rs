@@ -344,7 +344,12 @@ fn view_uniform(
             (LINE_WIDTH_PX * f64::from(factor)) as f32,
             MAX_STEPS as f32,
         ],
-        pattern: [pattern_unit_m as f32, PATTERN_INK as f32, 0.0, 0.0],
+        pattern: [
+            pattern_unit_m as f32,
+            PATTERN_INK as f32,
+            flag(settings.style.patterns_on_top),
+            0.0,
+        ],
         mips,
     }
 }

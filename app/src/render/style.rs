@@ -31,6 +31,8 @@ pub struct StyleOptions {
     pub opacity: Vec<(EventUid, f64)>,
     /// Rock patterns over the colours, on faces and sections.
     pub patterns: bool,
+    /// With `patterns`, on the top surface too.
+    pub patterns_on_top: bool,
 }
 
 /// The style table of a scene: one [`LayerStyle`] per layer (the sea last), and per event uid

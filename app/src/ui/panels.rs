@@ -820,6 +820,12 @@ pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
     ui.checkbox(&mut app.editor.view.staircase, "Staircase");
     ui.checkbox(&mut app.editor.view.patterns, "Rock patterns")
         .on_hover_text("Each lithology's FGDC pattern over its colour, on faces and sections");
+    if app.editor.view.patterns {
+        ui.checkbox(
+            &mut app.editor.view.patterns_on_top,
+            "Patterns on the top too",
+        );
+    }
     ui.separator();
     ui.heading("Time");
     let n = app.editor.scene().events.len();
