@@ -130,6 +130,10 @@ struct RenderArgs {
     /// The rock patterns on the top surface too (in plan view).
     #[arg(long)]
     patterns_on_top: bool,
+    /// The top surface coloured by its height (hypsometric tints from the floor to the box's
+    /// height) instead of by its layer.
+    #[arg(long)]
+    height_colours: bool,
     /// Time slider: show the model at event T (the first T events).
     #[arg(long, value_name = "T")]
     time: Option<usize>,
@@ -478,6 +482,7 @@ impl RenderView {
         settings.style.staircase = args.staircase;
         settings.style.patterns = !args.no_patterns;
         settings.style.patterns_on_top = args.patterns_on_top;
+        settings.style.height_colours = args.height_colours;
         // The time slider: the true state evaluates the first T events; the final geometry
         // hides the layers of later events.
         let shown = match (args.time, self.state_mode) {

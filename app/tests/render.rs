@@ -255,6 +255,42 @@ fn rock_patterns_ink_the_faces_unless_turned_off() {
     assert!(coarse < on, "{coarse} vs {on}");
 }
 
+/// With height colours the top's colour follows its height: green low, brown high; without,
+/// the layer's own colour everywhere.
+#[test]
+fn the_top_is_coloured_by_height_when_asked() {
+    let scene = scene_from_json(
+        r##"{"geosketch": 1, "grid": {"columns": [32, 32], "size": [1000.0, 1000.0, 300.0]},
+            "materials": [{"name": "sand", "color": "#d9b45e", "pattern": "none"}],
+            "events": [{"kind": "horizon", "sections": [{"from": [0, 500], "to": [1000, 500],
+                        "curve": [[0, 10], [1000, 220]]}], "rule": "deposit", "material": "sand"}]}"##,
+    )
+    .unwrap();
+    let tops = |height_colours: bool| -> ([u8; 3], [u8; 3]) {
+        let mut settings = RenderSettings::new(
+            300,
+            300,
+            Camera::preset(Preset::Map, scene.grid.size_m, 1.0),
+        );
+        settings.style.height_colours = height_colours;
+        let (frame, view) = render(&scene, &settings);
+        let low = pixel_at(&frame, &view, [60.0, 500.0, 22.0]);
+        let high = pixel_at(&frame, &view, [940.0, 500.0, 207.0]);
+        (low, high)
+    };
+    let (low, high) = tops(false);
+    assert!(
+        distance(low, high) < 6.0,
+        "one colour without: {low:?} {high:?}"
+    );
+    let (low, high) = tops(true);
+    assert!(low[1] > low[0], "green low: {low:?}");
+    assert!(
+        high[0] > high[1] && high[1] > high[2],
+        "brown high: {high:?}"
+    );
+}
+
 /// The top surface carries the pattern only when asked.
 #[test]
 fn patterns_on_the_top_only_when_asked() {

@@ -551,6 +551,21 @@ fn neighbour_groups(qi: u32, qj: u32, f: vec2f, style: u32) -> vec2u {
     return vec2u(below, above);
 }
 
+// Hypsometric tints (linear RGB) from low (0) to high (1): green lowland, yellow, brown
+// upland, grey-white summits.
+fn height_tint(k: f32) -> vec3f {
+    let stops = array<vec3f, 5>(
+        vec3f(0.05, 0.25, 0.08),
+        vec3f(0.35, 0.50, 0.10),
+        vec3f(0.70, 0.55, 0.18),
+        vec3f(0.40, 0.22, 0.08),
+        vec3f(0.85, 0.85, 0.85),
+    );
+    let x = k * 4.0;
+    let i = u32(min(floor(x), 3.0));
+    return mix(stops[i], stops[i + 1u], x - f32(i));
+}
+
 fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
     let p = r.o + r.d * hit.t;
     let q = quad_space(p.xy);
@@ -579,10 +594,16 @@ fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
     }
     let diffuse = max(dot(n, view.light.xyz), 0.0);
     var color = st.color.rgb * (view.shading.x + view.shading.y * diffuse);
+    // The top coloured by its height when asked (hypsometric tints, 0 to the box's height),
+    // shaded as the layer would be.
+    if (hit.kind == KIND_TOP && view.look.w > 0.5 && (st.flags & STYLE_WATER) == 0u) {
+        let k = clamp(p.z / max(view.box_size.z, 1e-3), 0.0, 1.0);
+        color = height_tint(k) * (view.shading.x + view.shading.y * diffuse);
+    }
     // The rock pattern on the top surface when asked, in map coordinates (a plan view of it).
-    if (hit.kind == KIND_TOP && st.pattern != 0u && view.pattern.z > 0.5) {
-        let ink = pattern_ink(st.pattern, p.xy / view.pattern.x, st.pattern_scale);
-        color = color * (1.0 - view.pattern.y * ink);
+    if (hit.kind == KIND_TOP && st.pattern != 0u && view.look.z > 0.5) {
+        let ink = pattern_ink(st.pattern, p.xy / view.look.x, st.pattern_scale);
+        color = color * (1.0 - view.look.y * ink);
     }
     // Separator lines on cut faces and box sides.
     if (hit.kind == KIND_START || hit.kind == KIND_STAIR) {
@@ -601,8 +622,8 @@ fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
             let along = normalize(vec2f(-n.y, n.x));
             let on_floor = max(max(hit.bottom.x, hit.bottom.y), max(hit.bottom.z, hit.bottom.w)) <= 1e-3;
             let base = select(zb, zt, on_floor);
-            let uv = vec2f(dot(p.xy, along), p.z - base) / view.pattern.x;
-            color = color * (1.0 - view.pattern.y * pattern_ink(st.pattern, uv, st.pattern_scale));
+            let uv = vec2f(dot(p.xy, along), p.z - base) / view.look.x;
+            color = color * (1.0 - view.look.y * pattern_ink(st.pattern, uv, st.pattern_scale));
         }
         let line_below = p.z - zb < width && (mine == 0u || groups.x != mine);
         let line_above = zt - p.z < width && (mine == 0u || groups.y != mine);

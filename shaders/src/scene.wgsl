@@ -17,7 +17,7 @@ struct View {
     light: vec4f,               // unit vector towards the light
     shading: vec4f,             // ambient, diffuse, separator line brightness, 0
     pixel: vec4f,               // footprint: angle per pixel (perspective) or size (ortho); is_ortho; line width in px; max steps
-    pattern: vec4f,             // metres per pattern pixel, ink strength, on the top too (0/1), 0
+    look: vec4f,                // metres per pattern pixel, pattern ink strength, patterns on the top (0/1), top coloured by height (0/1)
     mips: array<vec4u, 16>,     // per level: offset, width, height, 0
 }
 

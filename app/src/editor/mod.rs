@@ -74,6 +74,8 @@ pub struct ViewOptions {
     pub patterns: bool,
     /// The patterns on the top surface too.
     pub patterns_on_top: bool,
+    /// The top surface coloured by its height.
+    pub height_colours: bool,
 }
 
 impl Default for ViewOptions {
@@ -89,6 +91,7 @@ impl Default for ViewOptions {
             photos_in_3d: false,
             patterns: true,
             patterns_on_top: false,
+            height_colours: false,
         }
     }
 }

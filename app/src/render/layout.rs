@@ -35,8 +35,9 @@ pub struct ViewUniform {
     pub shading: [f32; 4],
     /// `[footprint, orthographic, line width px, max steps]`.
     pub pixel: [f32; 4],
-    /// `[metres per pattern pixel, ink strength, on the top too (0/1), 0]`.
-    pub pattern: [f32; 4],
+    /// `[metres per pattern pixel, pattern ink strength, patterns on the top (0/1), top
+    /// coloured by height (0/1)]`.
+    pub look: [f32; 4],
     /// Per pyramid level: offset, width, height, 0.
     pub mips: [[u32; 4]; 16],
 }

@@ -344,11 +344,11 @@ fn view_uniform(
             (LINE_WIDTH_PX * f64::from(factor)) as f32,
             MAX_STEPS as f32,
         ],
-        pattern: [
+        look: [
             pattern_unit_m as f32,
             PATTERN_INK as f32,
             flag(settings.style.patterns_on_top),
-            0.0,
+            flag(settings.style.height_colours),
         ],
         mips,
     }
@@ -774,7 +774,7 @@ impl Renderer {
         let clip_to_world = camera.box_clip_to_world(aspect, grid.size_m);
         drawing.uniform.clip_to_world = clip_to_world.as_mat4().to_cols_array_2d();
         drawing.uniform.pixel[0] = camera.pixel_footprint(h) as f32;
-        drawing.uniform.pattern[0] = pattern_unit_m(settings, &camera, grid.size_m) as f32;
+        drawing.uniform.look[0] = pattern_unit_m(settings, &camera, grid.size_m) as f32;
         drawing.uniform.pixel[1] = f32::from(u8::from(camera.is_orthographic()));
         drawing.settings.camera = camera;
         self.queue.write_buffer(

@@ -33,6 +33,8 @@ pub struct StyleOptions {
     pub patterns: bool,
     /// With `patterns`, on the top surface too.
     pub patterns_on_top: bool,
+    /// The top surface coloured by its height (hypsometric tints), not by its layer.
+    pub height_colours: bool,
 }
 
 /// The style table of a scene: one [`LayerStyle`] per layer (the sea last), and per event uid
