@@ -763,7 +763,7 @@ fn photos_panel_ui(ui: &mut Ui, app: &mut App, view: &crate::section::SectionVie
 
 /// The view panel: camera presets, cuts, exploded, staircase, time, presentation.
 pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
-    let [lx, ly, lz] = app.editor.scene().grid.size_m;
+    let [lx, ly, _] = app.editor.scene().grid.size_m;
     ui.heading("Camera");
     ui.horizontal_wrapped(|ui| {
         for (name, preset) in [
@@ -806,6 +806,14 @@ pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
         );
     }
     ui.label(RichText::new("Drag the round handles on the block to move a cut.").weak());
+    look_panel_ui(ui, app);
+    time_panel_ui(ui, app);
+    presentation_panel_ui(ui, app);
+}
+
+/// How the block looks: exploded, staircase, patterns, height colours.
+fn look_panel_ui(ui: &mut Ui, app: &mut App) {
+    let lz = app.editor.scene().grid.size_m[2];
     ui.separator();
     ui.heading("Exploded and staircase");
     ui.add(
@@ -826,6 +834,10 @@ pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
             "Patterns on the top too",
         );
     }
+}
+
+/// The time slider and its playback.
+fn time_panel_ui(ui: &mut Ui, app: &mut App) {
     ui.separator();
     ui.heading("Time");
     let n = app.editor.scene().events.len();
@@ -868,6 +880,10 @@ pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
             app.editor.view.time_mode = TimeMode::State;
         }
     });
+}
+
+/// The UI scale, how touches are taken, and the adapter.
+fn presentation_panel_ui(ui: &mut Ui, app: &mut App) {
     ui.separator();
     ui.heading("Presentation");
     ui.horizontal_wrapped(|ui| {
