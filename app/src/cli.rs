@@ -1,4 +1,4 @@
-//! The command line: `inspect` and `convert` (more subcommands join as the app grows).
+//! The command line: `inspect`, `convert`, `render`, `replay` and `export`.
 //!
 //! Every failure exits with status 1 and one message that names the file and the problem.
 
@@ -89,6 +89,43 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Draw a vertical section of a scene as an SVG figure: the layers filled with their
+    /// colours and rock patterns, boundaries, faults, a legend and a scale bar.
+    Export(ExportArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct ExportArgs {
+    /// The scene file (.json or .gsk).
+    scene: PathBuf,
+    /// The SVG file to write; written atomically.
+    #[arg(long)]
+    out: PathBuf,
+    /// The section's ends, X0,Y0,X1,Y1 (map metres; seen with X0,Y0 on the left).
+    #[arg(long, value_name = "X0,Y0,X1,Y1", conflicts_with = "face")]
+    section: Option<String>,
+    /// A side face of the block instead, seen from outside: south, east, north or west.
+    #[arg(long)]
+    face: Option<String>,
+    /// Vertical exaggeration (0.1 to 20).
+    #[arg(long, default_value_t = 1.0)]
+    exaggeration: f64,
+    /// The section's width in the drawing, pixels.
+    #[arg(long, default_value_t = 1000.0)]
+    width: f64,
+    /// Flat colours, without rock patterns.
+    #[arg(long)]
+    no_patterns: bool,
+    /// Leave the legend out.
+    #[arg(long)]
+    no_legend: bool,
+    /// How patterns follow dipping and folded layers: turn (turned with the bedding, the
+    /// symbols keep their shape) or shear (moved up and down with the base).
+    #[arg(long, default_value = "turn", value_parser = ["turn", "shear"])]
+    patterns_follow: String,
+    /// The title over the section (default: its ends).
+    #[arg(long)]
+    title: Option<String>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -170,6 +207,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
             scene,
             out,
         }) => replay(&recording, scene.as_deref(), &out),
+        Some(Command::Export(args)) => export(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -362,6 +400,71 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         settings.height,
         gpu.describe(),
         engine.name(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn export(args: &ExportArgs) -> anyhow::Result<()> {
+    use geosketch_core::geometry::Face;
+    use geosketch_core::section::Section;
+    use geosketch_core::svg::{Follow, SvgOptions, section_svg};
+
+    if args.out.extension().and_then(|e| e.to_str()) != Some("svg") {
+        bail!("--out must name an .svg file, not {}", args.out.display());
+    }
+    let scene = load_scene(&args.scene)?;
+    let section = match (&args.section, &args.face) {
+        (Some(text), None) => {
+            let numbers: Vec<f64> = text
+                .split(',')
+                .map(|p| p.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .ok()
+                .filter(|n: &Vec<f64>| n.len() == 4)
+                .with_context(|| {
+                    format!("--section expects X0,Y0,X1,Y1 in metres, got {text:?}")
+                })?;
+            Section {
+                from: [numbers[0], numbers[1]],
+                to: [numbers[2], numbers[3]],
+            }
+        }
+        (None, Some(name)) => {
+            let face = match name.as_str() {
+                "south" => Face::South,
+                "east" => Face::East,
+                "north" => Face::North,
+                "west" => Face::West,
+                _ => bail!("--face expects south, east, north or west, got {name:?}"),
+            };
+            crate::section::SectionView::face(face, scene.grid.size_m)
+                .context("a side face")?
+                .section
+        }
+        _ => bail!("give the section with --section X0,Y0,X1,Y1 or --face NAME"),
+    };
+    let options = SvgOptions {
+        width_px: args.width,
+        exaggeration: args.exaggeration,
+        patterns: !args.no_patterns,
+        legend: !args.no_legend,
+        title: args.title.clone(),
+        follow: if args.patterns_follow == "shear" {
+            Follow::Shear
+        } else {
+            Follow::Turn
+        },
+    };
+    let started = std::time::Instant::now();
+    let model = Model::new(scene).with_context(|| format!("{}", args.scene.display()))?;
+    let svg = section_svg(&model, &section, &options).map_err(anyhow::Error::msg)?;
+    geosketch_core::file::write_atomic(&args.out, svg.as_bytes())
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    eprintln!(
+        "wrote {} ({} kB) in {:.2} s",
+        args.out.display(),
+        svg.len().div_ceil(1024),
         started.elapsed().as_secs_f64()
     );
     Ok(())

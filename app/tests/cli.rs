@@ -365,3 +365,90 @@ fn replay_refuses_bad_recordings() {
     assert!(e.contains("sideways"), "{e}");
     assert!(!out.exists());
 }
+
+#[test]
+fn export_draws_a_section_as_svg() {
+    let out = temp("reverse.svg");
+    let run = geosketch(&[
+        "export",
+        "assets/scenes/fault-reverse.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--section",
+        "0,500,1000,500",
+        "--exaggeration",
+        "2",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(svg.starts_with("<?xml") && svg.trim_end().ends_with("</svg>"));
+    // Three materials, each its own Inkscape layer, and the fault.
+    assert_eq!(svg.matches("id=\"material-").count(), 3);
+    assert!(svg.contains("id=\"faults\""));
+    // A face of the block, flat colours, no legend.
+    let face = temp("face.svg");
+    let run = geosketch(&[
+        "export",
+        "assets/scenes/lakes.json",
+        "--out",
+        face.to_str().unwrap(),
+        "--face",
+        "south",
+        "--no-patterns",
+        "--no-legend",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let svg = std::fs::read_to_string(&face).unwrap();
+    assert!(!svg.contains("<pattern") && !svg.contains("id=\"legend\""));
+}
+
+#[test]
+fn export_refuses_bad_arguments() {
+    let out = temp("bad.svg");
+    let out = out.to_str().unwrap();
+    let scene = "assets/scenes/lakes.json";
+    for (args, expected) in [
+        (vec!["export", scene, "--out", out], "--section"),
+        (
+            vec!["export", scene, "--out", out, "--section", "1,2,3"],
+            "X0,Y0,X1,Y1",
+        ),
+        (
+            vec!["export", scene, "--out", out, "--face", "top"],
+            "--face",
+        ),
+        (
+            vec!["export", scene, "--out", "x.png", "--face", "south"],
+            ".svg",
+        ),
+        (
+            vec!["export", scene, "--out", out, "--section", "5,5,5,5"],
+            "section",
+        ),
+        (
+            vec![
+                "export",
+                scene,
+                "--out",
+                out,
+                "--face",
+                "south",
+                "--exaggeration",
+                "0",
+            ],
+            "exaggeration",
+        ),
+    ] {
+        let message = failure(&args);
+        assert!(message.contains(expected), "{args:?}: {message}");
+    }
+    assert!(!Path::new(out).exists(), "nothing written");
+}

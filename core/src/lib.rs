@@ -54,12 +54,15 @@ pub mod grid;
 pub mod gsk;
 mod imprint;
 pub mod json;
+pub mod legend;
 pub mod material;
 mod model;
+pub mod pattern;
 mod plan;
 pub mod scene;
 pub mod section;
 pub mod stroke;
+pub mod svg;
 
 pub use column::{Interval, LayerId};
 pub use error::Error;

@@ -1,0 +1,1549 @@
+//! A vertical section of an evaluated model as an SVG drawing, for reports and lecture
+//! figures: each layer a closed path filled with its colour and its rock pattern, boundaries
+//! and faults as strokes, a legend beside the section (never over it), an elevation axis and a
+//! scale bar in metres. Every material is a group Inkscape shows as a layer.
+//!
+//! The section is sampled once per grid cell along its line. Between two samples the layers of
+//! both columns are merged in stacking order, as the renderer does between column centres: a
+//! layer missing on one side keeps zero thickness there, on the boundary below it, so the
+//! layers tile the section without gaps and pinch out where they end.
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+
+use crate::event::EventKind;
+use crate::fault::FaultSurface;
+use crate::legend;
+use crate::material::{MaterialId, Rgb};
+use crate::pattern::{self, Mark};
+use crate::scene::LayerInfo;
+use crate::section::Section;
+use crate::{LayerId, Model};
+
+/// How the drawing looks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SvgOptions {
+    /// The width of the section itself, pixels (the legend and the margins come on top).
+    pub width_px: f64,
+    /// Vertical exaggeration (1: true scale).
+    pub exaggeration: f64,
+    /// Rock patterns over the colours.
+    pub patterns: bool,
+    /// A legend of the materials beside the section.
+    pub legend: bool,
+    /// The title over the section; `None` names its ends.
+    pub title: Option<String>,
+    /// How patterns follow the layers.
+    pub follow: Follow,
+}
+
+/// How a pattern follows a dipping or folded layer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Follow {
+    /// Turned with the bedding: `u` is the length along the base, `v` the distance from it
+    /// along the base's normal. The coordinates are orthogonal, so the symbols keep their
+    /// angles (a brick's joints stay square to its courses, on any limb); where the bedding
+    /// bends, the spacing along it opens on the outer arc and closes on the inner one, as in
+    /// a concentric fold.
+    Turn,
+    /// Sheared: `u` is the distance across the drawing, `v` the height above the base beneath.
+    /// The renderer's way; on a steep limb the symbols lean (a brick's joints stay vertical).
+    Shear,
+}
+
+impl Default for SvgOptions {
+    fn default() -> Self {
+        SvgOptions {
+            width_px: 1000.0,
+            exaggeration: 1.0,
+            patterns: true,
+            legend: true,
+            title: None,
+            follow: Follow::Turn,
+        }
+    }
+}
+
+/// The most samples along a section.
+const MAX_SAMPLES: usize = 8192;
+/// Margins around the section, pixels: left (elevation labels), top (title), right of the
+/// legend, bottom (scale bar).
+const MARGIN: [f64; 4] = [70.0, 48.0, 24.0, 76.0];
+/// The gap between the section and the legend, and the legend's width.
+const LEGEND_GAP: f64 = 28.0;
+const LEGEND_WIDTH: f64 = 230.0;
+/// A legend row's height and its swatch.
+const ROW: f64 = 26.0;
+const SWATCH: [f64; 2] = [40.0, 20.0];
+/// The least distance either side over which a turned pattern's base is smoothed, pixels.
+const SMOOTH_PX: f64 = 8.0;
+/// The ink of patterns over the colour, as in the renderer.
+const INK: f64 = 0.55;
+const LINE: &str = "#2b2b2b";
+const FONT: &str = "font-family=\"DejaVu Sans, Helvetica, Arial, sans-serif\"";
+
+/// One layer's place in a column: how many times the column's stacking order started again
+/// below it (a reverse fault repeats the layers of its hanging wall over those of its foot
+/// wall), and its stacking rank. A column's places increase from bottom to top.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+struct Place {
+    pass: u32,
+    rank: u32,
+}
+
+/// One sampled column: its layers as (place, bottom, top), bottom to top, and its top.
+struct Sample {
+    s: f64,
+    layers: Vec<(Place, f64, f64)>,
+    top: f64,
+}
+
+impl Sample {
+    /// The layer at `place`'s bottom and top here: where it is missing, both on the top of
+    /// what lies below its place.
+    fn span(&self, place: Place) -> (f64, f64, bool) {
+        let mut below = 0.0;
+        for &(p, b, t) in &self.layers {
+            if p == place {
+                return (b, t, true);
+            }
+            if p > place {
+                break;
+            }
+            below = t;
+        }
+        (below, below, false)
+    }
+}
+
+/// The drawing of `model` along `section` as an SVG document.
+pub fn section_svg(
+    model: &Model,
+    section: &Section,
+    options: &SvgOptions,
+) -> Result<String, String> {
+    section.check()?;
+    if !(options.width_px.is_finite() && (100.0..=20000.0).contains(&options.width_px)) {
+        return Err(format!(
+            "the width must be 100 to 20000 pixels, not {}",
+            options.width_px
+        ));
+    }
+    if !(options.exaggeration.is_finite() && (0.1..=20.0).contains(&options.exaggeration)) {
+        return Err(format!(
+            "the vertical exaggeration must be 0.1 to 20, not {}",
+            options.exaggeration
+        ));
+    }
+    let scene = model.scene();
+    let layers = scene.layers();
+    let info: HashMap<LayerId, &LayerInfo> = layers.iter().map(|l| (l.id, l)).collect();
+    let drawn = section_layers(model, section);
+
+    // Geometry: metres to pixels.
+    let len = section.length_m();
+    // From the floor to a little above the highest ground (or the sea), at a round height.
+    let highest = drawn
+        .tops
+        .iter()
+        .copied()
+        .chain(scene.sea_level_m())
+        .fold(0.0, f64::max);
+    let z_max = round_up(1.1 * highest, nice_step(highest / 5.0)).max(1.0);
+    let sx = options.width_px / len;
+    let sz = sx * options.exaggeration;
+    let height = z_max * sz;
+    let (x0, y0) = (MARGIN[0], MARGIN[1]);
+    let px = |s: f64| x0 + s * sx;
+    let py = |z: f64| y0 + height - z * sz;
+
+    let legend = if options.legend {
+        legend::entries(scene)
+    } else {
+        Vec::new()
+    };
+    let legend_height = 30.0 + ROW * legend.len() as f64;
+    let right = x0
+        + options.width_px
+        + if legend.is_empty() {
+            0.0
+        } else {
+            LEGEND_GAP + LEGEND_WIDTH
+        }
+        + MARGIN[2];
+    let bottom = y0 + height.max(legend_height) + MARGIN[3];
+
+    let mut out = String::new();
+    let w = |out: &mut String, text: std::fmt::Arguments<'_>| {
+        let _ = out.write_fmt(text);
+    };
+    w(
+        &mut out,
+        format_args!(
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" \
+             xmlns:xlink=\"http://www.w3.org/1999/xlink\" \
+             xmlns:inkscape=\"http://www.inkscape.org/namespaces/inkscape\" version=\"1.1\" \
+             width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\">\n",
+            num(right),
+            num(bottom),
+            num(right),
+            num(bottom)
+        ),
+    );
+    let [ax, ay] = section.from;
+    let [bx, by] = section.to;
+    let title = options.title.clone().unwrap_or_else(|| {
+        format!(
+            "Section A\u{2013}A\u{2032}: ({}, {}) to ({}, {}) m",
+            num(ax),
+            num(ay),
+            num(bx),
+            num(by)
+        )
+    });
+    w(
+        &mut out,
+        format_args!("<title>{}</title>\n", escape(&title)),
+    );
+
+    // One pattern per (number, scale) used.
+    let mut patterns: Vec<(u16, f64)> = Vec::new();
+    if options.patterns {
+        for l in &layers {
+            let m = scene.material(l.material);
+            let p = (m.pattern_code(), m.pattern_scale);
+            if p.0 != 0 && !m.is_water() && !patterns.contains(&p) {
+                patterns.push(p);
+            }
+        }
+    }
+    w(&mut out, format_args!("<defs>\n"));
+    for &(code, scale) in &patterns {
+        write_pattern(&mut out, code, scale);
+    }
+    w(
+        &mut out,
+        format_args!(
+            "<clipPath id=\"section-clip\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath>\n</defs>\n",
+            num(x0),
+            num(y0),
+            num(options.width_px),
+            num(height)
+        ),
+    );
+    w(
+        &mut out,
+        format_args!(
+            "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n<text x=\"{}\" y=\"{}\" font-size=\"16\" {FONT} fill=\"{LINE}\">{}</text>\n",
+            num(x0),
+            num(y0 - 22.0),
+            escape(&title)
+        ),
+    );
+
+    // The layers, oldest first, grouped by material.
+    let mut by_material: Vec<(MaterialId, Vec<String>)> = Vec::new();
+    let mut lines: Vec<String> = Vec::new();
+    let mut strips = String::new();
+    for (index, path) in drawn.paths.iter().enumerate() {
+        let layer = info[&path.layer];
+        let material = scene.material(layer.material);
+        let pattern = (material.pattern_code(), material.pattern_scale);
+        let at = |k: usize| drawn.s[path.first + k];
+        let mut d = String::new();
+        for (k, [_, t]) in path.spans.iter().enumerate() {
+            let _ = write!(
+                d,
+                "{}{},{} ",
+                if k == 0 { 'M' } else { 'L' },
+                num(px(at(k))),
+                num(py(*t))
+            );
+        }
+        for (k, [b, _]) in path.spans.iter().enumerate().rev() {
+            let _ = write!(d, "L{},{} ", num(px(at(k))), num(py(*b)));
+        }
+        d.push('Z');
+        let mut paths = format!(
+            "<path d=\"{d}\" fill=\"{}\"{}/>\n",
+            layer.color,
+            if material.opacity < 1.0 {
+                format!(" fill-opacity=\"{}\"", num(material.opacity))
+            } else {
+                String::new()
+            }
+        );
+        if patterns.contains(&pattern) {
+            follow_the_base(
+                &mut paths,
+                &mut strips,
+                path,
+                index,
+                &d,
+                pattern,
+                options.follow,
+                &at,
+                &px,
+                &py,
+            );
+        }
+        match by_material.iter_mut().find(|(m, _)| *m == layer.material) {
+            Some((_, v)) => v.push(paths),
+            None => by_material.push((layer.material, vec![paths])),
+        }
+        if !material.is_water() {
+            lines.push(polyline(
+                path.spans
+                    .iter()
+                    .enumerate()
+                    .map(|(k, [_, t])| [px(at(k)), py(*t)]),
+            ));
+        }
+    }
+    w(&mut out, format_args!("<defs>\n{strips}</defs>\n"));
+    w(
+        &mut out,
+        format_args!("<g id=\"section\" clip-path=\"url(#section-clip)\">\n"),
+    );
+    for (id, paths) in &by_material {
+        let m = scene.material(*id);
+        let label = format!("{} ({})", m.name, m.lithology.name());
+        w(
+            &mut out,
+            format_args!(
+                "<g id=\"material-{}-{}\" inkscape:groupmode=\"layer\" inkscape:label=\"{}\">\n",
+                id.0,
+                xml_id(&m.name),
+                escape(&label)
+            ),
+        );
+        for p in paths {
+            out.push_str(p);
+        }
+        out.push_str("</g>\n");
+    }
+    // The sea over the columns below its level.
+    if let Some(level) = scene.sea_level_m() {
+        let sea = sea_paths(&drawn, level, &px, &py);
+        if !sea.is_empty() {
+            let water = scene.materials.iter().find(|m| m.is_water());
+            let color = water.map_or(Rgb([0x3d, 0x7f, 0xd9]), |m| m.color);
+            w(
+                &mut out,
+                format_args!(
+                    "<g id=\"sea\" inkscape:groupmode=\"layer\" inkscape:label=\"sea ({} m)\" fill=\"{color}\" fill-opacity=\"0.35\">\n",
+                    num(level)
+                ),
+            );
+            for d in sea {
+                w(&mut out, format_args!("<path d=\"{d}\"/>\n"));
+            }
+            out.push_str("</g>\n");
+        }
+    }
+    w(
+        &mut out,
+        format_args!(
+            "<g id=\"boundaries\" inkscape:groupmode=\"layer\" inkscape:label=\"boundaries\" fill=\"none\" stroke=\"{LINE}\" stroke-width=\"0.8\" stroke-linejoin=\"round\">\n"
+        ),
+    );
+    for l in &lines {
+        w(&mut out, format_args!("<path d=\"{l}\"/>\n"));
+    }
+    out.push_str("</g>\n");
+    let faults = fault_lines(model, section, &drawn, &px, &py);
+    if !faults.is_empty() {
+        w(
+            &mut out,
+            format_args!(
+                "<g id=\"faults\" inkscape:groupmode=\"layer\" inkscape:label=\"faults\" fill=\"none\" stroke=\"#b01010\" stroke-width=\"2.4\" stroke-linecap=\"round\">\n"
+            ),
+        );
+        for (name, d) in faults {
+            w(
+                &mut out,
+                format_args!("<path d=\"{d}\"><title>{}</title></path>\n", escape(&name)),
+            );
+        }
+        out.push_str("</g>\n");
+    }
+    out.push_str("</g>\n");
+    w(
+        &mut out,
+        format_args!(
+            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"{LINE}\" stroke-width=\"1\"/>\n",
+            num(x0),
+            num(y0),
+            num(options.width_px),
+            num(height)
+        ),
+    );
+    write_axes(&mut out, options, len, z_max, height, x0, y0);
+    if !legend.is_empty() {
+        write_legend(
+            &mut out,
+            &legend,
+            &patterns,
+            x0 + options.width_px + LEGEND_GAP,
+            y0,
+        );
+    }
+    out.push_str("</svg>\n");
+    Ok(out)
+}
+
+/// The layers of a model along a section, in metres: one sample per grid cell, and one path
+/// per stretch of a layer. At every sample the spans of the paths there tile the column from
+/// the floor of the box to its top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SectionLayers {
+    /// Each sample's distance along the section, increasing.
+    pub s: Vec<f64>,
+    /// The column's top at each sample.
+    pub tops: Vec<f64>,
+    /// The paths, in stacking order (those of a layer repeated by a reverse fault after the
+    /// layers below the repetition).
+    pub paths: Vec<LayerPath>,
+}
+
+/// One stretch of a layer in a section: its bottom and top at consecutive samples. Its ends
+/// have zero thickness where the layer pinches out between two samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LayerPath {
+    /// The layer.
+    pub layer: LayerId,
+    /// The sample its first span is at.
+    pub first: usize,
+    /// `[bottom, top]` at samples `first`, `first + 1`, ...
+    pub spans: Vec<[f64; 2]>,
+}
+
+/// The layers `model` shows along `section` (water included, the sea left out).
+pub fn section_layers(model: &Model, section: &Section) -> SectionLayers {
+    let scene = model.scene();
+    let rank = ranks(scene, &scene.layers());
+    let samples = sample(model, section, &rank);
+    let mut places: Vec<Place> = samples
+        .iter()
+        .flat_map(|s| s.layers.iter().map(|l| l.0))
+        .collect();
+    places.sort();
+    places.dedup();
+    let mut paths = Vec::new();
+    for &place in &places {
+        for run in runs(&samples, place) {
+            paths.push(LayerPath {
+                layer: rank.1[place.rank as usize],
+                first: run[0],
+                spans: run
+                    .iter()
+                    .map(|&i| {
+                        let (b, t, _) = samples[i].span(place);
+                        [b, t]
+                    })
+                    .collect(),
+            });
+        }
+    }
+    SectionLayers {
+        s: samples.iter().map(|s| s.s).collect(),
+        tops: samples.iter().map(|s| s.top).collect(),
+        paths,
+    }
+}
+
+/// Draws a layer's pattern over its path so that the pattern follows the layer's base (its top
+/// for a layer on the floor of the box), as the renderer's does: each mark of the pattern's
+/// tile is laid out in coordinates `(u, v)` of the base ([`Frame`]) and mapped, vertex by
+/// vertex, into the drawing; the marks are clipped to the path. The clip goes to `defs`, the
+/// marks to `out`.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the drawing's context, passed once"
+)]
+fn follow_the_base(
+    out: &mut String,
+    defs: &mut String,
+    path: &LayerPath,
+    index: usize,
+    d: &str,
+    pattern: (u16, f64),
+    follow: Follow,
+    at: &dyn Fn(usize) -> f64,
+    px: &dyn Fn(f64) -> f64,
+    py: &dyn Fn(f64) -> f64,
+) {
+    let Some(tile) = pattern::tile(pattern.0, pattern.1) else {
+        return;
+    };
+    let n = path.spans.len();
+    let on_floor = path.spans.iter().all(|[b, _]| *b <= 1e-3);
+    let xs: Vec<f64> = (0..n).map(|k| px(at(k))).collect();
+    // The layer's top and bottom in the drawing (y down: the top is the smaller y).
+    let tops: Vec<f64> = path.spans.iter().map(|[_, t]| py(*t)).collect();
+    let bottoms: Vec<f64> = path.spans.iter().map(|[b, _]| py(*b)).collect();
+    let base: Vec<[f64; 2]> = xs
+        .iter()
+        .zip(if on_floor { &tops } else { &bottoms })
+        .map(|(x, y)| [*x, *y])
+        .collect();
+    let thickest = tops
+        .iter()
+        .zip(&bottoms)
+        .map(|(t, b)| b - t)
+        .fold(0.0, f64::max);
+    let frame = Frame::new(&base, !on_floor, follow, thickest);
+
+    // Whether a drawing point lies within `margin` of the layer.
+    let near = |p: [f64; 2], margin: f64| {
+        let k = xs.partition_point(|x| *x < p[0]);
+        if k == 0 || k >= n {
+            return false;
+        }
+        let f = (p[0] - xs[k - 1]) / (xs[k] - xs[k - 1]).max(1e-9);
+        let top = tops[k - 1] + (tops[k] - tops[k - 1]) * f;
+        let bottom = bottoms[k - 1] + (bottoms[k] - bottoms[k - 1]) * f;
+        p[1] >= top - margin && p[1] <= bottom + margin
+    };
+    let [w, h] = tile.size;
+    let (mut filled, mut stroked) = (String::new(), String::new());
+    let margin = 0.5 * w.max(h);
+    // Beyond the base's ends the frame goes on straight, and a turned pattern reaches past
+    // them by as much as the layer is thick.
+    let beyond = ((thickest + margin) / w).ceil() as i64 + 1;
+    let columns = (frame.length() / w).ceil() as i64 + beyond;
+    let rows = ((thickest + margin) / h).ceil() as i64 + 1;
+    for j in -1..rows {
+        for i in -beyond..columns {
+            let (u0, v0) = (i as f64 * w, j as f64 * h);
+            let map = |p: [f64; 2]| frame.map(u0 + p[0], v0 + p[1]);
+            for mark in &tile.marks {
+                match mark {
+                    Mark::Dot { centre, radius } => {
+                        let c = map(*centre);
+                        if near(c, *radius + 1.0) {
+                            let _ = write!(filled, "{}", circle(c, *radius));
+                        }
+                    }
+                    Mark::Ring { centre, radius } => {
+                        let c = map(*centre);
+                        if near(c, *radius + 1.0) {
+                            let _ = write!(stroked, "{}", circle(c, *radius));
+                        }
+                    }
+                    Mark::Square { centre, half } => {
+                        let [x, y] = *centre;
+                        let corners = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]
+                            .map(|[a, b]| map([x + a * half, y + b * half]));
+                        if corners.iter().any(|c| near(*c, 1.0)) {
+                            let _ = write!(stroked, "{} Z ", polyline(corners.into_iter()));
+                        }
+                    }
+                    Mark::Line(points) => {
+                        let mapped: Vec<[f64; 2]> =
+                            subdivide(points, 3.0).into_iter().map(map).collect();
+                        if mapped.iter().any(|c| near(*c, 1.0)) {
+                            let _ = write!(stroked, "{} ", polyline(mapped.into_iter()));
+                        }
+                    }
+                    Mark::Wash(_) => {}
+                }
+            }
+        }
+    }
+    let _ = writeln!(
+        defs,
+        "<clipPath id=\"clip-{index}\"><path d=\"{d}\"/></clipPath>"
+    );
+    let _ = write!(
+        out,
+        "<g clip-path=\"url(#clip-{index})\" opacity=\"{INK}\">"
+    );
+    for mark in &tile.marks {
+        if let Mark::Wash(share) = mark {
+            let _ = write!(
+                out,
+                "<path d=\"{d}\" fill=\"#000000\" opacity=\"{}\"/>",
+                num(*share)
+            );
+        }
+    }
+    if !filled.is_empty() {
+        let _ = write!(out, "<path d=\"{}\" fill=\"#000000\"/>", filled.trim_end());
+    }
+    if !stroked.is_empty() {
+        let _ = write!(
+            out,
+            "<path d=\"{}\" fill=\"none\" stroke=\"#000000\" stroke-width=\"{}\" stroke-linecap=\"round\"/>",
+            stroked.trim_end(),
+            num(tile.line_width)
+        );
+    }
+    out.push_str("</g>\n");
+}
+
+/// A circle as path data.
+fn circle([x, y]: [f64; 2], r: f64) -> String {
+    format!(
+        "M{},{} a{},{} 0 1,0 {},0 a{},{} 0 1,0 {},0 ",
+        num(x - r),
+        num(y),
+        num(r),
+        num(r),
+        num(2.0 * r),
+        num(r),
+        num(r),
+        num(-2.0 * r)
+    )
+}
+
+/// A polyline with no piece longer than `step`.
+fn subdivide(points: &[[f64; 2]], step: f64) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    for w in points.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let pieces = ((b[0] - a[0]).hypot(b[1] - a[1]) / step).ceil().max(1.0) as usize;
+        for k in 0..pieces {
+            let t = k as f64 / pieces as f64;
+            out.push([a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t]);
+        }
+    }
+    out.extend(points.last());
+    out
+}
+
+/// Coordinates `(u, v)` that follow a layer's base, in drawing pixels: `u` along the base, `v`
+/// away from it into the layer ([`Follow`] says how).
+struct Frame {
+    points: Vec<[f64; 2]>,
+    /// `u` at each point.
+    along: Vec<f64>,
+    /// The unit direction `v` grows in at each point.
+    normals: Vec<[f64; 2]>,
+}
+
+impl Frame {
+    /// The frame of a base polyline (left to right), the layer above it (`up`) or below and
+    /// at most `reach` pixels from it.
+    fn new(points: &[[f64; 2]], up: bool, follow: Follow, reach: f64) -> Frame {
+        let side = if up { 1.0 } else { -1.0 };
+        let n = points.len();
+        let (mut along, mut normals) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        match follow {
+            Follow::Shear => {
+                for p in points {
+                    along.push(p[0] - points[0][0]);
+                    normals.push([0.0, -side]);
+                }
+            }
+            Follow::Turn => {
+                let mut u = 0.0;
+                for k in 0..n {
+                    if k > 0 {
+                        u += (points[k][0] - points[k - 1][0])
+                            .hypot(points[k][1] - points[k - 1][1]);
+                    }
+                    along.push(u);
+                }
+                // At each point, the normal of the chord over `window` either side: the sampled
+                // base wobbles from column to column, the pattern should not; and normals
+                // smoothed over the layer's thickness do not cross inside it (an offset of a
+                // curve folds over itself beyond its radius of curvature, as under an
+                // anticline's crest for a thick layer on the floor).
+                let window = reach.max(SMOOTH_PX);
+                let mut lo = 0;
+                let mut hi = 0;
+                for k in 0..n {
+                    while along[k] - along[lo] > window {
+                        lo += 1;
+                    }
+                    while hi + 1 < n && along[hi + 1] - along[k] <= window {
+                        hi += 1;
+                    }
+                    let (a, b) = (points[lo], points[hi.max(k)]);
+                    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                    let len = dx.hypot(dy);
+                    normals.push(if len > 1e-9 {
+                        [side * dy / len, -side * dx / len]
+                    } else {
+                        [0.0, -side]
+                    });
+                }
+            }
+        }
+        Frame {
+            points: points.to_vec(),
+            along,
+            normals,
+        }
+    }
+
+    /// The base's length in `u`.
+    fn length(&self) -> f64 {
+        self.along.last().copied().unwrap_or(0.0)
+    }
+
+    /// The drawing point at `(u, v)`; beyond the base's ends it goes on straight.
+    fn map(&self, u: f64, v: f64) -> [f64; 2] {
+        let n = self.points.len();
+        let k = self.along.partition_point(|a| *a < u).clamp(1, n - 1);
+        let (a0, a1) = (self.along[k - 1], self.along[k]);
+        let t = (u - a0) / (a1 - a0).max(1e-12);
+        let lerp = |p: [f64; 2], q: [f64; 2]| [p[0] + (q[0] - p[0]) * t, p[1] + (q[1] - p[1]) * t];
+        let p = lerp(self.points[k - 1], self.points[k]);
+        let tc = t.clamp(0.0, 1.0);
+        let (m0, m1) = (self.normals[k - 1], self.normals[k]);
+        let m = [m0[0] + (m1[0] - m0[0]) * tc, m0[1] + (m1[1] - m0[1]) * tc];
+        let len = m[0].hypot(m[1]).max(1e-12);
+        [p[0] + m[0] / len * v, p[1] + m[1] / len * v]
+    }
+}
+
+/// Stacking ranks: the sediments in time order, then the water (deposits sink beneath water,
+/// so every column stacks in this order); and the layer of each rank.
+fn ranks(scene: &crate::Scene, layers: &[LayerInfo]) -> (HashMap<LayerId, u32>, Vec<LayerId>) {
+    let water = |l: &&LayerInfo| scene.material(l.material).is_water();
+    let order: Vec<LayerId> = layers
+        .iter()
+        .filter(|l| !water(l))
+        .chain(layers.iter().filter(water))
+        .map(|l| l.id)
+        .collect();
+    let map = order
+        .iter()
+        .enumerate()
+        .map(|(k, id)| (*id, k as u32))
+        .collect();
+    (map, order)
+}
+
+/// The model's columns along the section, one sample per grid cell, and one at each end.
+fn sample(
+    model: &Model,
+    section: &Section,
+    rank: &(HashMap<LayerId, u32>, Vec<LayerId>),
+) -> Vec<Sample> {
+    let grid = &model.scene().grid;
+    let [lx, ly, _] = grid.size_m;
+    let [dx, dy] = grid.cell_size_m();
+    let len = section.length_m();
+    // The middles of cell-long pieces of the line (near the column centres it crosses), and
+    // its ends.
+    let n = ((len / dx.min(dy)).ceil() as usize).clamp(1, MAX_SAMPLES);
+    let along = std::iter::once(0.0)
+        .chain((0..n).map(|k| len * (k as f64 + 0.5) / n as f64))
+        .chain(std::iter::once(len));
+    along
+        .map(|s| {
+            let p = section.point(s);
+            let column = model
+                .column_at(
+                    p[0].clamp(0.0, lx * (1.0 - 1e-9)),
+                    p[1].clamp(0.0, ly * (1.0 - 1e-9)),
+                )
+                .unwrap_or(&[]);
+            let mut layers: Vec<(Place, f64, f64)> = Vec::with_capacity(column.len());
+            let mut bottom = 0.0;
+            let mut pass = 0;
+            for iv in column {
+                let top = f64::from(iv.top);
+                if let Some(&r) = rank.0.get(&iv.layer()) {
+                    if layers.last().is_some_and(|l| l.0.rank >= r) {
+                        pass += 1;
+                    }
+                    layers.push((Place { pass, rank: r }, bottom, top));
+                }
+                bottom = top;
+            }
+            Sample {
+                s,
+                layers,
+                top: bottom,
+            }
+        })
+        .collect()
+}
+
+/// The runs of samples a layer's path covers: where it is present, and one sample beyond
+/// each end, where it pinches out.
+fn runs(samples: &[Sample], place: Place) -> Vec<Vec<usize>> {
+    let present: Vec<bool> = samples.iter().map(|s| s.span(place).2).collect();
+    let n = samples.len();
+    let covered =
+        |i: usize| present[i] || (i > 0 && present[i - 1]) || (i + 1 < n && present[i + 1]);
+    let mut out = Vec::new();
+    let mut run = Vec::new();
+    for i in 0..n {
+        if covered(i) {
+            run.push(i);
+        } else if !run.is_empty() {
+            out.push(std::mem::take(&mut run));
+        }
+    }
+    if !run.is_empty() {
+        out.push(run);
+    }
+    out.retain(|r| r.len() >= 2);
+    out
+}
+
+/// The sea's paths: from the columns' tops up to the level, where they lie below it.
+fn sea_paths(
+    drawn: &SectionLayers,
+    level: f64,
+    px: &dyn Fn(f64) -> f64,
+    py: &dyn Fn(f64) -> f64,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut run: Vec<[f64; 2]> = Vec::new();
+    let flush = |run: &mut Vec<[f64; 2]>, out: &mut Vec<String>| {
+        if run.len() >= 2 {
+            let mut d = String::new();
+            for (k, [s, top]) in run.iter().enumerate() {
+                let _ = write!(
+                    d,
+                    "{}{},{} ",
+                    if k == 0 { 'M' } else { 'L' },
+                    num(px(*s)),
+                    num(py(*top))
+                );
+            }
+            let _ = write!(
+                d,
+                "L{},{} L{},{} Z",
+                num(px(run[run.len() - 1][0])),
+                num(py(level)),
+                num(px(run[0][0])),
+                num(py(level))
+            );
+            out.push(d);
+        }
+        run.clear();
+    };
+    for (&s, &top) in drawn.s.iter().zip(&drawn.tops) {
+        if top < level {
+            run.push([s, top]);
+        } else {
+            flush(&mut run, &mut out);
+        }
+    }
+    flush(&mut run, &mut out);
+    out
+}
+
+/// Each fault's trace in the section: its surface where it cuts the layers older than it,
+/// with the fault's name (or description) for a tooltip.
+fn fault_lines(
+    model: &Model,
+    section: &Section,
+    drawn: &SectionLayers,
+    px: &dyn Fn(f64) -> f64,
+    py: &dyn Fn(f64) -> f64,
+) -> Vec<(String, String)> {
+    let scene = model.scene();
+    let mut out = Vec::new();
+    for (index, event) in scene.events.iter().enumerate() {
+        let EventKind::Fault(fault) = &event.kind else {
+            continue;
+        };
+        let surface = FaultSurface::new(fault);
+        if surface.is_inactive() {
+            continue;
+        }
+        // The highest top of the layers older than the fault, at each sample.
+        let mut older = vec![0.0f64; drawn.s.len()];
+        for path in &drawn.paths {
+            if scene.index_of(path.layer.event).is_some_and(|i| i < index) {
+                for (k, [_, t]) in path.spans.iter().enumerate() {
+                    older[path.first + k] = older[path.first + k].max(*t);
+                }
+            }
+        }
+        // Where the fault reaches the surface, the surface is the fault's scarp, and the
+        // nearest column's top may lie below the fault by its slope over a cell: the cap is
+        // the highest top of a sample and its neighbours, and within a tolerance of it the
+        // line goes on.
+        let cap: Vec<f64> = (0..older.len())
+            .map(|k| {
+                older[k.saturating_sub(1)..(k + 2).min(older.len())]
+                    .iter()
+                    .fold(0.0, |a, b| b.max(a))
+            })
+            .collect();
+        let [dx, dy] = scene.grid.cell_size_m();
+        let tolerance = (surface.max_slope() * dx.max(dy)).min(0.05 * scene.grid.size_m[2]);
+        let points: Vec<(f64, f64, f64, f64)> = drawn
+            .s
+            .iter()
+            .zip(&cap)
+            .map(|(&s, &cap)| {
+                let p = section.point(s);
+                let (_, along) = surface.coordinates(p);
+                let z = if surface.taper_at(along) > 0.0 {
+                    surface.elevation(p)
+                } else {
+                    f64::NAN
+                };
+                (s, z, cap, 0.0)
+            })
+            .collect();
+        // Pieces of the line within the tolerance, then trimmed where they rise above the
+        // older layers.
+        let mut pieces: Vec<Vec<[f64; 3]>> = Vec::new();
+        let mut current: Vec<[f64; 3]> = Vec::new();
+        for w in points.windows(2) {
+            match clip_segment(w[0], w[1], tolerance) {
+                Some((p, q)) => {
+                    if current.last().is_none_or(|l| (l[0] - p[0]).abs() > 1e-9) {
+                        pieces.push(std::mem::take(&mut current));
+                        current.push(p);
+                    }
+                    current.push(q);
+                }
+                None => pieces.push(std::mem::take(&mut current)),
+            }
+        }
+        pieces.push(current);
+        let name = event
+            .name
+            .clone()
+            .unwrap_or_else(|| event.kind.description().to_string());
+        for mut piece in pieces {
+            trim_above(&mut piece);
+            piece.reverse();
+            trim_above(&mut piece);
+            if piece.len() >= 2 {
+                out.push((
+                    name.clone(),
+                    polyline(piece.iter().map(|p| [px(p[0]), py(p[1])])),
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// Removes the end of a piece of fault line `[s, z, cap]` that lies above its cap, cutting
+/// the last segment where it crosses the cap.
+fn trim_above(piece: &mut Vec<[f64; 3]>) {
+    while let [.., a, b] = piece[..] {
+        if b[1] <= b[2] {
+            return;
+        }
+        piece.pop();
+        let (fa, fb) = (a[1] - a[2], b[1] - b[2]);
+        if fa <= 0.0 {
+            let t = fa / (fa - fb);
+            piece.push([
+                a[0] + (b[0] - a[0]) * t,
+                a[1] + (b[1] - a[1]) * t,
+                a[2] + (b[2] - a[2]) * t,
+            ]);
+            return;
+        }
+    }
+}
+
+/// The part of the segment from `a` to `b` (each `(s, z, cap, floor)`) where the fault lies
+/// between the floor and the cap (plus `tolerance`), both linear along it, as `[s, z, cap]`.
+fn clip_segment(
+    a: (f64, f64, f64, f64),
+    b: (f64, f64, f64, f64),
+    tolerance: f64,
+) -> Option<([f64; 3], [f64; 3])> {
+    if !(a.1.is_finite() && b.1.is_finite()) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    // f(t) = f0 + (f1 - f0) t >= 0 for both z - floor and cap - z.
+    for (f0, f1) in [
+        (a.1 - a.3, b.1 - b.3),
+        (a.2 + tolerance - a.1, b.2 + tolerance - b.1),
+    ] {
+        if f0 < 0.0 && f1 < 0.0 {
+            return None;
+        }
+        if f0 < 0.0 {
+            lo = lo.max(f0 / (f0 - f1));
+        } else if f1 < 0.0 {
+            hi = hi.min(f0 / (f0 - f1));
+        }
+    }
+    if hi - lo <= 1e-9 {
+        return None;
+    }
+    let at = |t: f64| {
+        [
+            a.0 + (b.0 - a.0) * t,
+            a.1 + (b.1 - a.1) * t,
+            a.2 + (b.2 - a.2) * t,
+        ]
+    };
+    Some((at(lo), at(hi)))
+}
+fn polyline(points: impl Iterator<Item = [f64; 2]>) -> String {
+    let mut d = String::new();
+    for (k, [x, y]) in points.enumerate() {
+        let _ = write!(
+            d,
+            "{}{},{} ",
+            if k == 0 { 'M' } else { 'L' },
+            num(x),
+            num(y)
+        );
+    }
+    d.trim_end().to_string()
+}
+
+fn pattern_id((code, scale): (u16, f64)) -> String {
+    if scale == 1.0 {
+        format!("fgdc-{code}")
+    } else {
+        format!("fgdc-{code}-x{}", num(scale).replace('.', "_"))
+    }
+}
+
+/// A pattern tile as an SVG `<pattern>`, its ink at the renderer's strength.
+fn write_pattern(out: &mut String, code: u16, scale: f64) {
+    let Some(tile) = pattern::tile(code, scale) else {
+        return;
+    };
+    let name = crate::material::PATTERNS
+        .iter()
+        .find(|(c, _)| *c == code)
+        .map_or("", |(_, n)| n);
+    let [w, h] = tile.size;
+    let _ = writeln!(
+        out,
+        "<pattern id=\"{}\" patternUnits=\"userSpaceOnUse\" width=\"{}\" height=\"{}\"><title>FGDC {code} {name}</title><g opacity=\"{INK}\" fill=\"#000000\" stroke=\"#000000\" stroke-width=\"{}\">",
+        pattern_id((code, scale)),
+        num(w),
+        num(h),
+        num(tile.line_width)
+    );
+    for m in &tile.marks {
+        let _ = match m {
+            Mark::Dot { centre, radius } => writeln!(
+                out,
+                "<circle cx=\"{}\" cy=\"{}\" r=\"{}\" stroke=\"none\"/>",
+                num(centre[0]),
+                num(centre[1]),
+                num(*radius)
+            ),
+            Mark::Ring { centre, radius } => writeln!(
+                out,
+                "<circle cx=\"{}\" cy=\"{}\" r=\"{}\" fill=\"none\"/>",
+                num(centre[0]),
+                num(centre[1]),
+                num(*radius)
+            ),
+            Mark::Square { centre, half } => writeln!(
+                out,
+                "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\"/>",
+                num(centre[0] - half),
+                num(centre[1] - half),
+                num(2.0 * half),
+                num(2.0 * half)
+            ),
+            Mark::Line(points) => writeln!(
+                out,
+                "<path d=\"{}\" fill=\"none\"/>",
+                polyline(points.iter().copied())
+            ),
+            Mark::Wash(share) => writeln!(
+                out,
+                "<rect width=\"{}\" height=\"{}\" stroke=\"none\" opacity=\"{}\"/>",
+                num(w),
+                num(h),
+                num(*share)
+            ),
+        };
+    }
+    out.push_str("</g></pattern>\n");
+}
+
+/// The elevation axis on the left, the distance along the section and the scale bar below.
+fn write_axes(
+    out: &mut String,
+    options: &SvgOptions,
+    len: f64,
+    z_max: f64,
+    height: f64,
+    x0: f64,
+    y0: f64,
+) {
+    let sz = options.width_px / len * options.exaggeration;
+    let _ = writeln!(
+        out,
+        "<g id=\"axes\" inkscape:groupmode=\"layer\" inkscape:label=\"axes and scale\" {FONT} font-size=\"11\" fill=\"{LINE}\" stroke=\"{LINE}\" stroke-width=\"1\">"
+    );
+    let step = nice_step(z_max / 5.0);
+    let mut z = 0.0;
+    while z <= z_max + 1e-9 {
+        let y = y0 + height - z * sz;
+        let _ = writeln!(
+            out,
+            "<path d=\"M{},{} L{},{}\"/><text x=\"{}\" y=\"{}\" text-anchor=\"end\" stroke=\"none\">{} m</text>",
+            num(x0 - 6.0),
+            num(y),
+            num(x0),
+            num(y),
+            num(x0 - 9.0),
+            num(y + 4.0),
+            num(z)
+        );
+        z += step;
+    }
+    let _ = writeln!(
+        out,
+        "<text x=\"{}\" y=\"{}\" stroke=\"none\" font-size=\"14\" font-weight=\"bold\">A</text><text x=\"{}\" y=\"{}\" stroke=\"none\" font-size=\"14\" font-weight=\"bold\" text-anchor=\"end\">A\u{2032}</text>",
+        num(x0),
+        num(y0 - 6.0),
+        num(x0 + options.width_px),
+        num(y0 - 6.0)
+    );
+    // The scale bar: a round length near a fifth of the section, in four alternating parts.
+    let bar = nice_step(len / 5.0);
+    let bar_px = bar * options.width_px / len;
+    let by = y0 + height + 30.0;
+    for k in 0..4 {
+        let fill = if k % 2 == 0 { LINE } else { "#ffffff" };
+        let _ = writeln!(
+            out,
+            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"6\" fill=\"{fill}\"/>",
+            num(x0 + bar_px * f64::from(k) / 4.0),
+            num(by),
+            num(bar_px / 4.0)
+        );
+    }
+    let _ = writeln!(
+        out,
+        "<text x=\"{}\" y=\"{}\" stroke=\"none\" text-anchor=\"middle\">0</text><text x=\"{}\" y=\"{}\" stroke=\"none\" text-anchor=\"middle\">{} m</text>",
+        num(x0),
+        num(by + 20.0),
+        num(x0 + bar_px),
+        num(by + 20.0),
+        num(bar)
+    );
+    let note = if options.exaggeration == 1.0 {
+        "no vertical exaggeration".to_string()
+    } else {
+        format!("vertical exaggeration \u{d7}{}", num(options.exaggeration))
+    };
+    let _ = writeln!(
+        out,
+        "<text x=\"{}\" y=\"{}\" stroke=\"none\" text-anchor=\"end\">{note}</text>\n</g>",
+        num(x0 + options.width_px),
+        num(by + 20.0)
+    );
+}
+
+fn write_legend(
+    out: &mut String,
+    legend: &[legend::Entry],
+    patterns: &[(u16, f64)],
+    x: f64,
+    y: f64,
+) {
+    let _ = writeln!(
+        out,
+        "<g id=\"legend\" inkscape:groupmode=\"layer\" inkscape:label=\"legend\" {FONT} font-size=\"12\" fill=\"{LINE}\">\n<text x=\"{}\" y=\"{}\" font-size=\"14\" font-weight=\"bold\">Legend</text>",
+        num(x),
+        num(y + 14.0)
+    );
+    for (k, e) in legend.iter().enumerate() {
+        let top = y + 30.0 + ROW * k as f64;
+        let rect = format!(
+            "x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"",
+            num(x),
+            num(top),
+            num(SWATCH[0]),
+            num(SWATCH[1])
+        );
+        let _ = write!(out, "<rect {rect} fill=\"{}\"", e.color);
+        if e.opacity < 1.0 {
+            let _ = write!(out, " fill-opacity=\"{}\"", num(e.opacity));
+        }
+        out.push_str("/>");
+        if patterns.contains(&e.pattern) {
+            let _ = write!(
+                out,
+                "<rect {rect} fill=\"url(#{})\"/>",
+                pattern_id(e.pattern)
+            );
+        }
+        let _ = writeln!(
+            out,
+            "<rect {rect} fill=\"none\" stroke=\"{LINE}\" stroke-width=\"0.8\"/><text x=\"{}\" y=\"{}\">{} <tspan fill-opacity=\"0.65\">({})</tspan></text>",
+            num(x + SWATCH[0] + 10.0),
+            num(top + 14.5),
+            escape(&e.name),
+            e.lithology.name()
+        );
+    }
+    out.push_str("</g>\n");
+}
+
+/// A round step (1, 2 or 5 times a power of ten) near `v`.
+fn nice_step(v: f64) -> f64 {
+    if !(v.is_finite() && v > 0.0) {
+        return 1.0;
+    }
+    let p = 10f64.powf(v.log10().floor());
+    let m = v / p;
+    let k = if m < 1.5 {
+        1.0
+    } else if m < 3.5 {
+        2.0
+    } else if m < 7.5 {
+        5.0
+    } else {
+        10.0
+    };
+    k * p
+}
+
+/// `v` rounded up to a multiple of `step`.
+fn round_up(v: f64, step: f64) -> f64 {
+    (v / step).ceil() * step
+}
+
+/// A number with at most two decimals, without trailing zeros.
+fn num(v: f64) -> String {
+    let r = (v * 100.0).round() / 100.0;
+    let r = if r == 0.0 { 0.0 } else { r };
+    let mut s = format!("{r:.2}");
+    while s.ends_with('0') {
+        s.pop();
+    }
+    if s.ends_with('.') {
+        s.pop();
+    }
+    s
+}
+
+/// Text for an XML attribute or element.
+fn escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c if (c as u32) < 0x20 && c != '\t' && c != '\n' => out.push(' '),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A name as the tail of an XML id: letters, digits, `-` and `_`.
+fn xml_id(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::json::scene_from_json;
+
+    const SCENE: &str = r##"{"geosketch": 1,
+      "grid": {"columns": [40, 40], "size": [400.0, 400.0, 120.0]},
+      "materials": [
+        {"name": "lime", "color": "#9db8c8", "lithology": "limestone"},
+        {"name": "shale", "color": "#6f7d62", "lithology": "shale"},
+        {"name": "sand & grit", "color": "#d9b45e", "lithology": "sandstone"},
+        {"name": "unused", "color": "#000000", "lithology": "coal"},
+        {"name": "water", "color": "#3d7fd9", "opacity": 0.5, "lithology": "water"}],
+      "events": [
+        {"kind": "layer", "thickness": 30.0, "material": "lime"},
+        {"kind": "layer", "thickness": 20.0, "material": "shale"},
+        {"kind": "layer", "thickness": 20.0, "material": "sand & grit"},
+        {"kind": "fault", "name": "Main <fault>", "trace": [[0, 200], [400, 200]],
+         "profile": [[-400, 400], [400, -400]], "slip": [0.0, -30.0]},
+        {"kind": "river", "path": [[105, 0], [105, 400]], "width": 60.0, "depth": 25.0,
+         "fill": "water"}]}"##;
+
+    fn model() -> Model {
+        Model::new(scene_from_json(SCENE).unwrap()).unwrap()
+    }
+
+    fn across() -> Section {
+        // West to east, across the river and the fault.
+        Section {
+            from: [0.0, 120.0],
+            to: [400.0, 280.0],
+        }
+    }
+
+    #[test]
+    fn the_svg_parses_with_a_group_per_material_and_a_pattern_per_lithology() {
+        let svg = section_svg(&model(), &across(), &SvgOptions::default()).unwrap();
+        let doc = roxmltree::Document::parse(&svg).expect("well-formed XML");
+        let ink = "http://www.inkscape.org/namespaces/inkscape";
+        let layers: Vec<&str> = doc
+            .descendants()
+            .filter(|n| n.attribute((ink, "groupmode")) == Some("layer"))
+            .filter_map(|n| n.attribute("id"))
+            .filter(|id| id.starts_with("material-"))
+            .collect();
+        // lime, shale, sand, water; not the unused coal.
+        assert_eq!(layers.len(), 4, "{layers:?}");
+        // One tile per pattern, for the legend's swatches.
+        let patterns: Vec<&str> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("pattern"))
+            .filter_map(|n| n.attribute("id"))
+            .collect();
+        assert_eq!(patterns, ["fgdc-627", "fgdc-620", "fgdc-607"]);
+        // Every reference names something defined.
+        let ids: Vec<&str> = doc
+            .descendants()
+            .filter_map(|n| n.attribute("id"))
+            .collect();
+        for n in doc.descendants() {
+            for a in n.attributes() {
+                if let Some(rest) = a.value().strip_prefix("url(#") {
+                    let id = rest.trim_end_matches(')');
+                    assert!(ids.contains(&id), "{id} is not defined");
+                }
+            }
+        }
+        // The names came through escaped and back.
+        let texts: String = doc.descendants().filter_map(|n| n.text()).collect();
+        assert!(texts.contains("sand & grit") && texts.contains("Main <fault>"));
+        // Without patterns, no pattern at all.
+        let plain = SvgOptions {
+            patterns: false,
+            ..SvgOptions::default()
+        };
+        let svg = section_svg(&model(), &across(), &plain).unwrap();
+        assert!(!svg.contains("<pattern"));
+    }
+
+    #[test]
+    fn the_layers_tile_every_column_of_the_section() {
+        let m = model();
+        let drawn = section_layers(&m, &across());
+        for (k, &top) in drawn.tops.iter().enumerate() {
+            let mut spans: Vec<[f64; 2]> = drawn
+                .paths
+                .iter()
+                .filter(|p| (p.first..p.first + p.spans.len()).contains(&k))
+                .map(|p| p.spans[k - p.first])
+                .filter(|[b, t]| t > b)
+                .collect();
+            spans.sort_by(|a, b| a[0].total_cmp(&b[0]));
+            let mut z = 0.0;
+            for [b, t] in spans {
+                assert!(
+                    (b - z).abs() < 1e-4,
+                    "sample {k}: a gap or overlap at {z} m"
+                );
+                z = t;
+            }
+            assert!(
+                (z - top).abs() < 1e-4,
+                "sample {k}: the layers reach {z}, the top is {top}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_fault_is_drawn_where_it_cuts_the_older_layers() {
+        let m = model();
+        let svg = section_svg(&m, &across(), &SvgOptions::default()).unwrap();
+        let doc = roxmltree::Document::parse(&svg).unwrap();
+        let faults = doc
+            .descendants()
+            .find(|n| n.attribute("id") == Some("faults"))
+            .expect("a faults group");
+        let paths: Vec<&str> = faults
+            .descendants()
+            .filter(|n| n.has_tag_name("path"))
+            .filter_map(|n| n.attribute("d"))
+            .collect();
+        assert_eq!(paths.len(), 1, "one unbroken line: {paths:?}");
+        let d = paths[0];
+        // Back from pixels to metres: 1000 px for the section's length, and the section from
+        // the floor to 80 m (above the highest ground, 70 m).
+        let sx = 1000.0 / across().length_m();
+        let height = 80.0 * sx;
+        let points: Vec<[f64; 2]> = d
+            .split_whitespace()
+            .map(|p| {
+                let (x, y) = p[1..].split_once(',').unwrap();
+                let x: f64 = x.parse().unwrap();
+                let y: f64 = y.parse().unwrap();
+                [(x - MARGIN[0]) / sx, (MARGIN[1] + height - y) / sx]
+            })
+            .collect();
+        let fault = match &m.scene().events[3].kind {
+            EventKind::Fault(f) => FaultSurface::new(f),
+            _ => unreachable!(),
+        };
+        let (lo, hi) = points
+            .iter()
+            .fold((f64::MAX, f64::MIN), |a, p| (a.0.min(p[1]), a.1.max(p[1])));
+        // From the floor up to the top of the faulted layers (70 m), and no higher.
+        assert!(lo < 1.0 && (hi - 70.0).abs() < 2.5, "{lo}..{hi}");
+        for [s, z] in points {
+            let on = fault.elevation(across().point(s));
+            assert!((on - z).abs() < 0.5, "({s}, {z}) is off the fault ({on})");
+        }
+    }
+
+    /// The pieces of the stroked marks of a material's pattern in the middle 60 % of the
+    /// section: (direction in degrees, with y up, -90 to 90; length), pixels.
+    fn strokes(doc: &roxmltree::Document<'_>, group: &str) -> Vec<(f64, f64)> {
+        let g = doc
+            .descendants()
+            .find(|n| n.attribute("id").is_some_and(|id| id.starts_with(group)))
+            .expect("the material's group");
+        let mut out = Vec::new();
+        for path in g
+            .descendants()
+            .filter(|n| n.attribute("stroke") == Some("#000000"))
+        {
+            for sub in path
+                .attribute("d")
+                .unwrap()
+                .split('M')
+                .filter(|p| !p.trim().is_empty())
+            {
+                let points: Vec<[f64; 2]> = sub
+                    .split_whitespace()
+                    .filter(|t| t.contains(','))
+                    .map(|t| {
+                        let (x, y) = t.trim_start_matches('L').split_once(',').unwrap();
+                        [x.parse().unwrap(), y.parse().unwrap()]
+                    })
+                    .collect();
+                let (a, b) = (points[0], points[points.len() - 1]);
+                let (dx, dy) = (b[0] - a[0], a[1] - b[1]);
+                let mut angle = dy.atan2(dx).to_degrees();
+                if angle > 90.0 {
+                    angle -= 180.0;
+                } else if angle <= -90.0 {
+                    angle += 180.0;
+                }
+                let middle = 0.5 * (a[0] + b[0]) - MARGIN[0];
+                if (200.0..800.0).contains(&middle) {
+                    out.push((angle, dx.hypot(dy)));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn patterns_follow_a_dipping_layer_turned_or_sheared() {
+        // Sand up to a horizon rising 40 m over 400 m, limestone 10 m thick on it: seen at an
+        // exaggeration of 5, the limestone's base rises at 0.5 (26.6 degrees). Its bricks'
+        // courses follow that dip; their joints stand square to the courses when the
+        // pattern turns, and vertical when it shears. (Near the box's edges the columns
+        // hold their values, and the base bends.)
+        let scene = scene_from_json(
+            r##"{"geosketch": 1,
+              "grid": {"columns": [40, 40], "size": [400.0, 400.0, 120.0]},
+              "materials": [
+                {"name": "lime", "color": "#9db8c8", "lithology": "limestone"},
+                {"name": "sand", "color": "#d9b45e", "lithology": "sandstone"},
+                {"name": "upper", "color": "#9db8c8", "lithology": "limestone"}],
+              "events": [
+                {"kind": "layer", "thickness": 20.0, "material": "lime"},
+                {"kind": "horizon", "rule": "deposit", "material": "sand",
+                 "sections": [{"from": [0, 200], "to": [400, 200], "curve": [[0, 30], [400, 70]]}]},
+                {"kind": "layer", "thickness": 10.0, "material": "upper"}]}"##,
+        )
+        .unwrap();
+        let model = Model::new(scene).unwrap();
+        let section = Section {
+            from: [0.0, 200.0],
+            to: [400.0, 200.0],
+        };
+        let dip = 0.5f64.atan().to_degrees();
+        for (follow, joint) in [(Follow::Turn, dip - 90.0), (Follow::Shear, 90.0)] {
+            let options = SvgOptions {
+                exaggeration: 5.0,
+                follow,
+                ..SvgOptions::default()
+            };
+            let svg = section_svg(&model, &section, &options).unwrap();
+            let doc = roxmltree::Document::parse(&svg).unwrap();
+            let marks = strokes(&doc, "material-2-");
+            // Courses are long pieces, joints short ones (a brick is 18 by 8 pixels).
+            let mean = |pieces: Vec<f64>| {
+                assert!(pieces.len() > 20, "{follow:?}: {} pieces", pieces.len());
+                pieces.iter().sum::<f64>() / pieces.len() as f64
+            };
+            let courses = mean(marks.iter().filter(|m| m.1 > 15.0).map(|m| m.0).collect());
+            let joints = mean(
+                marks
+                    .iter()
+                    .filter(|m| m.1 > 6.0 && m.1 < 12.0)
+                    .map(|m| if m.0 < joint - 90.0 { m.0 + 180.0 } else { m.0 })
+                    .collect(),
+            );
+            assert!(
+                (courses - dip).abs() < 1.0,
+                "{follow:?}: courses at {courses}, the dip is {dip}"
+            );
+            assert!(
+                (joints - joint).abs() < 2.0,
+                "{follow:?}: joints at {joints}, not {joint}"
+            );
+            // The lowest limestone lies on the floor: its pattern follows its flat top.
+            let lowest = strokes(&doc, "material-0-");
+            let tilt = lowest
+                .iter()
+                .filter(|m| m.1 > 15.0)
+                .map(|m| m.0.abs())
+                .fold(0.0, f64::max);
+            assert!(tilt < 0.5, "{follow:?}: {tilt}");
+        }
+    }
+
+    #[test]
+    fn bad_sections_and_options_are_refused() {
+        let m = model();
+        let point = Section {
+            from: [10.0, 10.0],
+            to: [10.0, 10.0],
+        };
+        assert!(section_svg(&m, &point, &SvgOptions::default()).is_err());
+        for bad in [f64::NAN, 0.0, 50.0] {
+            let o = SvgOptions {
+                exaggeration: bad,
+                ..SvgOptions::default()
+            };
+            assert!(section_svg(&m, &across(), &o).is_err(), "{bad}");
+        }
+        let o = SvgOptions {
+            width_px: f64::INFINITY,
+            ..SvgOptions::default()
+        };
+        assert!(section_svg(&m, &across(), &o).is_err());
+    }
+
+    #[test]
+    fn round_numbers() {
+        assert_eq!(num(1.0), "1");
+        assert_eq!(num(-0.001), "0");
+        assert_eq!(num(2.345), "2.35");
+        assert_eq!(num(10.5), "10.5");
+        assert_eq!(nice_step(180.0), 200.0);
+        assert_eq!(nice_step(0.07), 0.05);
+        assert_eq!(nice_step(f64::NAN), 1.0);
+    }
+}
