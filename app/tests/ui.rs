@@ -400,6 +400,22 @@ fn save_as_open_and_export_through_the_dialogs() {
     }
     let image = image::open(&png).unwrap();
     assert_eq!((image.width(), image.height()), (320, 200));
+    // In the block view an SVG export draws a side face, the south one unless chosen.
+    through_dialog(&mut h, "Export SVG", &dir, "face.svg", "Export figure");
+    assert!(h.state().dialog.is_none(), "{:?}", h.state().dialog);
+    let svg = std::fs::read_to_string(dir.join("face.svg")).unwrap();
+    let lx = scene.grid.size_m[0];
+    assert!(
+        svg.contains(&format!("(0, 0) to ({lx}, 0) m")),
+        "the south face"
+    );
+    assert!(svg.contains("id=\"legend\""));
+    // A name that is not an SVG stays in the dialog with the reason.
+    through_dialog(&mut h, "Export SVG", &dir, "face.png", "Export figure");
+    match &h.state().dialog {
+        Some(Dialog::File(d)) => assert!(d.error.as_deref().is_some_and(|e| e.contains(".svg"))),
+        other => panic!("the dialog should stay open with the error: {other:?}"),
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -730,4 +746,36 @@ fn a_photo_behind_the_section_is_imported_placed_and_saved() {
     h.state_mut().editor.undo();
     assert_eq!(h.state().editor.scene(), &scene);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The legend tab: every material the layers use, youngest at the top, with its lithology and
+/// pattern; the bar of height colours when the top is coloured by height.
+#[test]
+fn the_legend_lists_the_materials_oldest_at_the_bottom() {
+    let scene = geosketch::shell::example_scene();
+    let mut h = harness(app(scene.clone(), true));
+    settle(&mut h);
+    h.get_by_label("Legend").click();
+    h.run_steps(2);
+    let entries = geosketch_core::legend::entries(&scene);
+    assert!(entries.len() >= 2);
+    // Each entry's name, in the legend's order from the top down (the legend is the
+    // rightmost place a material's name is shown).
+    let tops: Vec<f32> = entries
+        .iter()
+        .map(|e| {
+            let rows: Vec<egui::Rect> = h.get_all_by_label(&e.name).map(|n| n.rect()).collect();
+            let rightmost = rows
+                .iter()
+                .max_by(|a, b| a.left().total_cmp(&b.left()))
+                .unwrap();
+            rightmost.top()
+        })
+        .collect();
+    assert!(tops.windows(2).all(|w| w[0] < w[1]), "{tops:?}");
+    assert!(h.query_by_label("Height of the top").is_none());
+    h.state_mut().editor.view.height_colours = true;
+    settle(&mut h);
+    assert!(h.query_by_label("Height of the top").is_some());
+    h.snapshot_options("legend", &tolerant());
 }

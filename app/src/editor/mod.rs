@@ -417,6 +417,42 @@ impl Editor {
         }
     }
 
+    /// Writes the open section, or (in the block view) the side face `face`, as an SVG figure
+    /// of the committed scene: the section's vertical exaggeration, the view's patterns, a
+    /// legend. An existing file is replaced atomically.
+    pub fn export_svg(
+        &mut self,
+        path: &std::path::Path,
+        face: geosketch_core::geometry::Face,
+    ) -> anyhow::Result<()> {
+        use anyhow::Context as _;
+        use geosketch_core::svg::{SvgOptions, section_svg};
+        if path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+            != Some("svg")
+        {
+            anyhow::bail!("a vector figure is an SVG: give the name the .svg extension");
+        }
+        let size = self.doc.scene().grid.size_m;
+        let view = match self.section {
+            Some(view) => view,
+            None => SectionView::face(face, size).context("only a side face has a section")?,
+        };
+        let options = SvgOptions {
+            exaggeration: view.exaggeration,
+            patterns: self.view.patterns,
+            ..SvgOptions::default()
+        };
+        let model = committed_model(&mut self.picking, &self.doc)
+            .context("the scene cannot be evaluated")?;
+        let svg = section_svg(model, &view.section, &options).map_err(anyhow::Error::msg)?;
+        geosketch_core::file::write_atomic(path, svg.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))
+    }
+
     /// Imports a photo behind the open section, as wide as the section at the photo's aspect
     /// (one undo step). A damaged or unsupported image is an error and changes nothing.
     pub fn import_photo(&mut self, path: &std::path::Path) -> anyhow::Result<()> {

@@ -34,6 +34,8 @@ pub enum FilePurpose {
     SaveAs,
     /// Export a PNG of the view.
     Export,
+    /// Export the open section, or a side face of the block, as an SVG figure.
+    ExportSvg,
     /// Import a photo of the outcrop behind the open section.
     Photo,
 }
@@ -51,6 +53,8 @@ pub struct FileDialog {
     pub entries: Vec<(String, bool)>,
     /// Export size, pixels.
     pub size: [u32; 2],
+    /// The side face an SVG export draws when no section is open.
+    pub face: geosketch_core::geometry::Face,
     /// What went wrong last, if anything.
     pub error: Option<String>,
     /// After a save: quit or start anew.
@@ -66,6 +70,7 @@ impl FileDialog {
             name,
             entries: Vec::new(),
             size: [1920, 1080],
+            face: geosketch_core::geometry::Face::South,
             error: None,
             then: None,
         };
@@ -77,6 +82,7 @@ impl FileDialog {
     pub fn refresh(&mut self) {
         let wanted: &[&str] = match self.purpose {
             FilePurpose::Export => &["png"],
+            FilePurpose::ExportSvg => &["svg"],
             FilePurpose::Photo => &["jpg", "jpeg", "png"],
             _ => &["gsk", "json"],
         };

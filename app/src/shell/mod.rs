@@ -488,6 +488,7 @@ impl App {
             FilePurpose::Open | FilePurpose::Photo => String::new(),
             FilePurpose::SaveAs => format!("{stem}.gsk"),
             FilePurpose::Export => format!("{stem}.png"),
+            FilePurpose::ExportSvg => format!("{stem}-section.svg"),
         };
         let mut dialog = FileDialog::new(purpose, dir, name);
         if purpose == FilePurpose::Export {
@@ -508,6 +509,9 @@ impl App {
             FilePurpose::Open => self.open(&path),
             FilePurpose::SaveAs => self.save_as(&path),
             FilePurpose::Photo => self.editor.import_photo(&path),
+            FilePurpose::ExportSvg => self.editor.export_svg(&path, dialog.face).map(|()| {
+                self.info(format!("Exported {}", path.display()));
+            }),
             FilePurpose::Export => {
                 if path
                     .extension()

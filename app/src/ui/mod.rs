@@ -3,6 +3,7 @@
 //! middle, and the dialogs. Everything is a tap target of 44 points or more; nothing needs
 //! hover or a right click.
 
+pub mod legend;
 pub mod panels;
 pub mod viewport;
 
@@ -19,6 +20,8 @@ pub enum Side {
     Layers,
     /// The view panel.
     View,
+    /// The legend.
+    Legend,
 }
 
 /// Sets egui up for the app: fonts, a light theme, large text and spacing.
@@ -82,6 +85,9 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
                 if big_button_ui(ui, "View", side == Side::View).clicked() {
                     side = Side::View;
                 }
+                if big_button_ui(ui, "Legend", side == Side::Legend).clicked() {
+                    side = Side::Legend;
+                }
             });
             ui.separator();
             ui.data_mut(|d| d.insert_temp(id, side));
@@ -90,6 +96,7 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
                 Side::View => {
                     egui::ScrollArea::vertical().show(ui, |ui| panels::view_panel_ui(ui, app));
                 }
+                Side::Legend => legend::legend_panel_ui(ui, app),
             }
         });
     egui::CentralPanel::no_frame().show(ui, |ui| {
@@ -163,6 +170,12 @@ fn top_bar_ui(ui: &mut Ui, app: &mut App) {
         }
         if big_button_ui(ui, "Export PNG", false).clicked() {
             app.file_dialog(FilePurpose::Export);
+        }
+        if big_button_ui(ui, "Export SVG", false)
+            .on_hover_text("The open section, or a side face of the block, as a vector figure")
+            .clicked()
+        {
+            app.file_dialog(FilePurpose::ExportSvg);
         }
         ui.separator();
         let undo = app.editor.doc().undo_label().map(|l| format!("Undo {l}"));
@@ -320,8 +333,9 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
         Dialog::File(mut d) => {
             let mut done = None;
             let mut cancel = false;
+            let section_open = app.editor.section.is_some();
             modal("file", &mut |ui| {
-                file_dialog_ui(ui, &mut d, &mut done, &mut cancel)
+                file_dialog_ui(ui, &mut d, section_open, &mut done, &mut cancel)
             });
             if cancel {
                 return;
@@ -334,11 +348,38 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
     }
 }
 
-fn file_dialog_ui(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel: &mut bool) {
+/// What an SVG export draws: the open section, or the side face chosen here.
+fn svg_choice_ui(ui: &mut Ui, d: &mut FileDialog, section_open: bool) {
+    use geosketch_core::geometry::Face;
+    if section_open {
+        ui.label(RichText::new("The open section, at its vertical exaggeration.").weak());
+        return;
+    }
+    ui.horizontal(|ui| {
+        ui.label("Face");
+        for (face, name) in [
+            (Face::South, "South"),
+            (Face::East, "East"),
+            (Face::North, "North"),
+            (Face::West, "West"),
+        ] {
+            ui.selectable_value(&mut d.face, face, name);
+        }
+    });
+}
+
+fn file_dialog_ui(
+    ui: &mut Ui,
+    d: &mut FileDialog,
+    section_open: bool,
+    done: &mut Option<()>,
+    cancel: &mut bool,
+) {
     ui.heading(match d.purpose {
         FilePurpose::Open => "Open a scene",
         FilePurpose::SaveAs => "Save the scene as",
         FilePurpose::Export => "Export the view as PNG",
+        FilePurpose::ExportSvg => "Export a section as SVG",
         FilePurpose::Photo => "Import a photo of the outcrop (JPEG or PNG)",
     });
     ui.label(RichText::new(d.dir.display().to_string()).small());
@@ -393,6 +434,9 @@ fn file_dialog_ui(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel
             .labelled_by(h.id);
         });
     }
+    if d.purpose == FilePurpose::ExportSvg {
+        svg_choice_ui(ui, d, section_open);
+    }
     if let Some(e) = &d.error {
         ui.label(RichText::new(e).color(egui::Color32::from_rgb(0xa0, 0x10, 0x10)));
     }
@@ -401,6 +445,7 @@ fn file_dialog_ui(ui: &mut Ui, d: &mut FileDialog, done: &mut Option<()>, cancel
             FilePurpose::Open => "Open file",
             FilePurpose::SaveAs => "Save file",
             FilePurpose::Export => "Export image",
+            FilePurpose::ExportSvg => "Export figure",
             FilePurpose::Photo => "Import photo",
         };
         if big_button_ui(ui, verb, false).clicked() && !d.name.trim().is_empty() {
