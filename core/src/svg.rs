@@ -1514,6 +1514,143 @@ mod tests {
         }
     }
 
+    /// The centres of the dots of a material's pattern, pixels.
+    fn dots(doc: &roxmltree::Document<'_>, group: &str) -> Vec<[f64; 2]> {
+        let g = doc
+            .descendants()
+            .find(|n| n.attribute("id").is_some_and(|id| id.starts_with(group)))
+            .expect("the material's group");
+        let mut out = Vec::new();
+        for path in g
+            .descendants()
+            .filter(|n| n.attribute("fill") == Some("#000000") && n.attribute("stroke").is_none())
+        {
+            let d = path.attribute("d").unwrap();
+            // Each dot is "M{x - r},{y} a{r},{r} ...".
+            let tokens: Vec<&str> = d.split_whitespace().collect();
+            for w in tokens.windows(2) {
+                if let (Some(m), Some(a)) = (w[0].strip_prefix('M'), w[1].strip_prefix('a')) {
+                    let (x, y) = m.split_once(',').unwrap();
+                    let r: f64 = a.split_once(',').unwrap().0.parse().unwrap();
+                    out.push([x.parse::<f64>().unwrap() + r, y.parse().unwrap()]);
+                }
+            }
+        }
+        out
+    }
+
+    /// The distance of `v` from the nearest multiple of `period`.
+    fn off_lattice(v: f64, period: f64) -> f64 {
+        let r = v.rem_euclid(period);
+        r.min(period - r)
+    }
+
+    #[test]
+    fn a_channel_cuts_the_pattern_and_a_fault_offsets_it() {
+        // Limestone 30 m, sand 20 m, shale 20 m; a river cuts 30 m deep at x = 100 (10 m into
+        // the sand); a fault at x = 300 lifts the east side 4 m. At 2.5 px per metre the
+        // sand's dots lie in rows 7 px apart, a row every 14 px the same.
+        let scene = scene_from_json(
+            r##"{"geosketch": 1,
+              "grid": {"columns": [80, 80], "size": [400.0, 400.0, 100.0]},
+              "materials": [
+                {"name": "lime", "color": "#9db8c8", "lithology": "limestone"},
+                {"name": "sand", "color": "#d9b45e", "lithology": "sandstone"},
+                {"name": "shale", "color": "#6f7d62", "lithology": "shale"},
+                {"name": "water", "color": "#3d7fd9", "opacity": 0.5, "lithology": "water"}],
+              "events": [
+                {"kind": "layer", "thickness": 30.0, "material": "lime"},
+                {"kind": "layer", "thickness": 20.0, "material": "sand"},
+                {"kind": "layer", "thickness": 20.0, "material": "shale"},
+                {"kind": "river", "path": [[100, 0], [100, 400]], "width": 60.0, "depth": 30.0,
+                 "fill": "water"},
+                {"kind": "fault", "trace": [[300, 0], [300, 400]],
+                 "profile": [[-400, 400], [400, -400]], "slip": [-4.0, 0.0]}]}"##,
+        )
+        .unwrap();
+        let model = Model::new(scene).unwrap();
+        let section = Section {
+            from: [0.0, 200.0],
+            to: [400.0, 200.0],
+        };
+        let scale = 1000.0 / 400.0;
+        let y_of = |z: f64, height: f64| MARGIN[1] + height - z * scale;
+        for follow in [Follow::Turn, Follow::Shear] {
+            let options = SvgOptions {
+                follow,
+                ..SvgOptions::default()
+            };
+            let svg = section_svg(&model, &section, &options).unwrap();
+            let doc = roxmltree::Document::parse(&svg).unwrap();
+            // The section's height in the drawing, from its clip.
+            let height: f64 = doc
+                .descendants()
+                .find(|n| n.attribute("id") == Some("section-clip"))
+                .and_then(|n| n.first_element_child())
+                .and_then(|r| r.attribute("height"))
+                .unwrap()
+                .parse()
+                .unwrap();
+            let x_of = |m: f64| MARGIN[0] + m * scale;
+            let sand = dots(&doc, "material-1-");
+            // Beside the channel and under it (40 to 160 m), west of the fault: the rows stand
+            // at the same heights above the sand's base (30 m) as anywhere else. The channel
+            // took the upper rows away; it did not squeeze the rest.
+            let base_west = y_of(30.0, height);
+            let near_channel: Vec<&[f64; 2]> = sand
+                .iter()
+                .filter(|p| (x_of(40.0)..x_of(160.0)).contains(&p[0]))
+                .collect();
+            let under: Vec<&&[f64; 2]> = near_channel
+                .iter()
+                .filter(|p| (x_of(95.0)..x_of(105.0)).contains(&p[0]))
+                .collect();
+            let beside: Vec<&&[f64; 2]> = near_channel
+                .iter()
+                .filter(|p| (x_of(40.0)..x_of(60.0)).contains(&p[0]))
+                .collect();
+            assert!(
+                !under.is_empty() && under.len() < beside.len(),
+                "{follow:?}: the channel removes dots"
+            );
+            for p in &near_channel {
+                // Rows at 3.5 + 7 k px from the base.
+                let off = off_lattice(base_west - p[1] - 3.5, 7.0);
+                assert!(
+                    off < 0.01,
+                    "{follow:?}: a dot at {p:?} is {off} px off its row"
+                );
+            }
+            // East of the fault the sand and its base rose 4 m (10 px): the rows rose with
+            // them, a whole 10 px (not a multiple of the rows' 7 or 14 px). (The fault, at
+            // 45 degrees, crosses the sand between 250 and 270 m.)
+            let base_east = y_of(34.0, height);
+            let west: Vec<&[f64; 2]> = sand
+                .iter()
+                .filter(|p| (x_of(150.0)..x_of(230.0)).contains(&p[0]))
+                .collect();
+            let east: Vec<&[f64; 2]> = sand
+                .iter()
+                .filter(|p| (x_of(340.0)..x_of(395.0)).contains(&p[0]))
+                .collect();
+            assert!(west.len() > 20 && east.len() > 20);
+            for p in &west {
+                let off = off_lattice(base_west - p[1] - 3.5, 7.0);
+                assert!(
+                    off < 0.01,
+                    "{follow:?}: a dot at {p:?} west of the fault is {off} px off"
+                );
+            }
+            for p in &east {
+                let off = off_lattice(base_east - p[1] - 3.5, 7.0);
+                assert!(
+                    off < 0.01,
+                    "{follow:?}: a dot at {p:?} east of the fault is {off} px off"
+                );
+            }
+        }
+    }
+
     #[test]
     fn bad_sections_and_options_are_refused() {
         let m = model();
