@@ -33,7 +33,14 @@ pub struct Camera {
     pub target: [f64; 3],
     /// Perspective or orthographic.
     pub projection: Projection,
+    /// Vertical exaggeration (1: true scale; the view offers 1 to 10): heights are drawn this
+    /// many times taller. The camera orbits the exaggerated box; its matrices take model
+    /// coordinates, so that the renderer, picking and navigation agree.
+    pub exaggeration: f64,
 }
+
+/// The vertical exaggerations the block view offers.
+pub const EXAGGERATION_RANGE: std::ops::RangeInclusive<f64> = 1.0..=10.0;
 
 /// The named camera presets of the command line and the app.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -68,6 +75,21 @@ impl Camera {
     /// A preset framing a box of `size_m` (`[Lx, Ly, Lz]`; pass the height the model
     /// actually reaches as Lz) in an image of `aspect` (width / height).
     pub fn preset(preset: Preset, size_m: [f64; 3], aspect: f64) -> Camera {
+        Camera::preset_exaggerated(preset, size_m, aspect, 1.0)
+    }
+
+    /// [`Camera::preset`] with a vertical exaggeration (clamped to [`EXAGGERATION_RANGE`]).
+    pub fn preset_exaggerated(
+        preset: Preset,
+        size_m: [f64; 3],
+        aspect: f64,
+        exaggeration: f64,
+    ) -> Camera {
+        let exaggeration = if exaggeration.is_finite() {
+            exaggeration.clamp(*EXAGGERATION_RANGE.start(), *EXAGGERATION_RANGE.end())
+        } else {
+            1.0
+        };
         let [lx, ly, lz] = size_m;
         let target = [lx / 2.0, ly / 2.0, lz * 0.5];
         let (azimuth_deg, elevation_deg) = match preset {
@@ -81,9 +103,10 @@ impl Camera {
             return Camera {
                 azimuth_deg,
                 elevation_deg,
-                distance_m: 2.0 * (lx + ly + lz),
+                distance_m: 2.0 * (lx + ly + lz * exaggeration),
                 target: [lx / 2.0, ly / 2.0, 0.0],
                 projection: Projection::Orthographic { height_m },
+                exaggeration,
             };
         }
         let mut camera = Camera {
@@ -94,6 +117,7 @@ impl Camera {
             projection: Projection::Perspective {
                 fov_y_deg: FOV_Y_DEG,
             },
+            exaggeration,
         };
         camera.distance_m = camera.fit_distance(size_m, aspect);
         camera
@@ -102,7 +126,11 @@ impl Camera {
     /// The smallest distance at which every corner of the box `size_m` falls inside the
     /// central 90 % of the image (found by bisection; the fit only improves with distance).
     pub fn fit_distance(&self, size_m: [f64; 3], aspect: f64) -> f64 {
-        let radius = 0.5 * DVec3::from(size_m).length().max(1e-9);
+        let [lx, ly, lz] = size_m;
+        let radius = 0.5
+            * DVec3::new(lx, ly, lz * self.exaggeration())
+                .length()
+                .max(1e-9);
         let fits = |distance_m: f64| {
             let camera = Camera {
                 distance_m,
@@ -136,16 +164,33 @@ impl Camera {
         DVec3::new(az.sin() * el.cos(), az.cos() * el.cos(), el.sin())
     }
 
-    /// Where the camera is.
-    pub fn eye(&self) -> DVec3 {
-        DVec3::from(self.target) + self.direction() * self.distance_m
+    /// The exaggeration in force (1 for a value that is not a positive number).
+    pub fn exaggeration(&self) -> f64 {
+        if self.exaggeration.is_finite() && self.exaggeration > 0.0 {
+            self.exaggeration
+        } else {
+            1.0
+        }
     }
 
-    /// The matrix from clip space (wgpu: depth 0..1) to world coordinates, for an image of
-    /// `aspect`, framing things up to `scene_radius_m` from the target.
+    /// The target in the exaggerated space the camera moves in.
+    fn shown_target(&self) -> DVec3 {
+        let [x, y, z] = self.target;
+        DVec3::new(x, y, z * self.exaggeration())
+    }
+
+    /// Where the camera is, in model coordinates.
+    pub fn eye(&self) -> DVec3 {
+        let e = self.shown_target() + self.direction() * self.distance_m;
+        DVec3::new(e.x, e.y, e.z / self.exaggeration())
+    }
+
+    /// The matrix from clip space (wgpu: depth 0..1) to world (model) coordinates, for an
+    /// image of `aspect`, framing things up to `scene_radius_m` from the target: the camera
+    /// looks at the exaggerated world, and the last step shrinks heights back.
     pub fn clip_to_world(&self, aspect: f64, scene_radius_m: f64) -> DMat4 {
-        let eye = self.eye();
-        let target = DVec3::from(self.target);
+        let target = self.shown_target();
+        let eye = target + self.direction() * self.distance_m;
         // Looking straight down, "up" on screen is north.
         let up = if self.elevation_deg.abs() > 89.0 {
             let az = self.azimuth_deg.to_radians();
@@ -165,14 +210,15 @@ impl Camera {
                 DMat4::orthographic_rh(-w, w, -h, h, near, far)
             }
         };
-        (projection * view).inverse()
+        let unexaggerate = DMat4::from_scale(DVec3::new(1.0, 1.0, 1.0 / self.exaggeration()));
+        unexaggerate * (projection * view).inverse()
     }
 
     /// [`Camera::clip_to_world`] for a box of `size_m`: the near and far planes keep the whole
     /// box in view, its height counted three times over for exaggerated and exploded views.
     pub fn box_clip_to_world(&self, aspect: f64, size_m: [f64; 3]) -> DMat4 {
         let [lx, ly, lz] = size_m;
-        let radius = 0.5 * (lx * lx + ly * ly + (lz * 3.0).powi(2)).sqrt();
+        let radius = 0.5 * (lx * lx + ly * ly + (lz * 3.0 * self.exaggeration()).powi(2)).sqrt();
         self.clip_to_world(aspect, radius.max(self.distance_m * 0.5))
     }
 
@@ -252,5 +298,46 @@ mod tests {
         let se = project(&c, DVec3::new(size[0], 0.0, 0.0), 2.0);
         let nw = project(&c, DVec3::new(0.0, size[1], 0.0), 2.0);
         assert!(se.z < nw.z);
+    }
+
+    #[test]
+    fn an_exaggerated_camera_shows_heights_taller() {
+        // Exaggerated E times, a point at height z lands where a true-scale camera looking at
+        // the target raised E times shows the point at E z; the eye agrees.
+        let size = [1000.0, 800.0, 300.0];
+        for e in [1.0, 2.5, 10.0] {
+            let tall = Camera::preset_exaggerated(Preset::Oblique, size, 1.5, e);
+            let plain = Camera {
+                exaggeration: 1.0,
+                target: [tall.target[0], tall.target[1], tall.target[2] * e],
+                ..tall
+            };
+            for p in [[0.0, 0.0, 0.0], [1000.0, 0.0, 300.0], [500.0, 800.0, 120.0]] {
+                let a = project(&tall, DVec3::from(p), 1.5);
+                let b = project(&plain, DVec3::new(p[0], p[1], p[2] * e), 1.5);
+                assert!((a - b).length() < 1e-9, "{e}: {p:?}: {a:?} != {b:?}");
+            }
+            let eye = plain.eye();
+            assert!((tall.eye() - DVec3::new(eye.x, eye.y, eye.z / e)).length() < 1e-6);
+            // The exaggerated box still fits the view.
+            for k in 0..8 {
+                let corner = DVec3::new(
+                    if k & 1 == 0 { 0.0 } else { size[0] },
+                    if k & 2 == 0 { 0.0 } else { size[1] },
+                    if k & 4 == 0 { 0.0 } else { size[2] },
+                );
+                let ndc = project(&tall, corner, 1.5);
+                assert!(
+                    ndc.x.abs() < 1.0 && ndc.y.abs() < 1.0,
+                    "{e}: {corner}: {ndc:?}"
+                );
+            }
+        }
+        // Bad values count as true scale.
+        let c = Camera {
+            exaggeration: f64::NAN,
+            ..Camera::preset(Preset::South, size, 1.0)
+        };
+        assert_eq!(c.exaggeration(), 1.0);
     }
 }

@@ -158,6 +158,10 @@ struct RenderArgs {
     /// Exploded view: the gap between consecutive layers, metres.
     #[arg(long, value_name = "GAP_M", allow_negative_numbers = true)]
     exploded: Option<f64>,
+    /// Vertical exaggeration of the block, 1 to 10 (a section view takes its own, from
+    /// --view section:...,E).
+    #[arg(long, value_name = "E", allow_negative_numbers = true)]
+    exaggeration: Option<f64>,
     /// Staircase view: each layer cut back further than the one below.
     #[arg(long)]
     staircase: bool,
@@ -171,6 +175,10 @@ struct RenderArgs {
     /// height) instead of by its layer.
     #[arg(long)]
     height_colours: bool,
+    /// The legend of the materials beside the block, on the right of the image (the block
+    /// takes the rest of its width).
+    #[arg(long)]
+    legend: bool,
     /// Time slider: show the model at event T (the first T events).
     #[arg(long, value_name = "T")]
     time: Option<usize>,
@@ -381,7 +389,21 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     // Everything about the arguments is checked before any work is done.
     let view = RenderView::from_args(args)?;
     let scene = load_scene(&args.scene)?;
-    let (settings, shown) = view.settings(scene, args)?;
+    let (mut settings, shown) = view.settings(scene, args)?;
+    let legend = args
+        .legend
+        .then(|| crate::render::legend::Legend::of(&shown, !args.no_patterns, args.height_colours));
+    if legend.is_some() {
+        let panel = crate::render::legend::panel_width(settings.height);
+        if settings.width < 2 * panel {
+            bail!(
+                "an image {} pixels wide is too narrow for the legend; give --size at least {} wide",
+                settings.width,
+                2 * panel
+            );
+        }
+        settings.width -= panel;
+    }
     let started = std::time::Instant::now();
     let gpu = geosketch_platform::Gpu::headless()?;
     let engine = Engine::new(&gpu, shown, view.engine)?;
@@ -392,12 +414,16 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         &settings,
         Traversal::MaxMip,
     )?;
+    let frame = match &legend {
+        Some(l) => crate::render::legend::compose(&frame, l),
+        None => frame,
+    };
     frame.save_png(&args.out)?;
     eprintln!(
         "wrote {} ({} x {}) on {}, {} engine, in {:.2} s",
         args.out.display(),
-        settings.width,
-        settings.height,
+        frame.width,
+        frame.height,
         gpu.describe(),
         engine.name(),
         started.elapsed().as_secs_f64()
@@ -478,6 +504,8 @@ struct RenderView {
     preset: crate::camera::Preset,
     /// `--camera`: azimuth, elevation (degrees) and distance (metres).
     camera_angles: Option<(f64, f64, f64)>,
+    /// `--exaggeration`: the block's vertical exaggeration.
+    exaggeration: f64,
     /// `--time-mode state`: the true state at the time (else the final layers).
     state_mode: bool,
     /// `--view section:...`: the section seen face-on.
@@ -531,11 +559,19 @@ impl RenderView {
         {
             bail!("--out must name a .png file; got {}", args.out.display());
         }
+        let exaggeration = args.exaggeration.unwrap_or(1.0);
+        if !crate::camera::EXAGGERATION_RANGE.contains(&exaggeration) {
+            bail!("--exaggeration must be 1 to 10, got {exaggeration}");
+        }
+        if args.exaggeration.is_some() && section.is_some() {
+            bail!("a section view takes its exaggeration from --view section:X0,Y0,X1,Y1,E");
+        }
         Ok(RenderView {
             size,
             engine,
             preset,
             camera_angles,
+            exaggeration,
             state_mode,
             section,
         })
@@ -570,8 +606,14 @@ impl RenderView {
                 projection: Projection::Perspective {
                     fov_y_deg: crate::camera::FOV_Y_DEG,
                 },
+                exaggeration: self.exaggeration,
             },
-            None => Camera::preset(self.preset, scene.grid.size_m, aspect),
+            None => Camera::preset_exaggerated(
+                self.preset,
+                scene.grid.size_m,
+                aspect,
+                self.exaggeration,
+            ),
         };
         let mut settings = crate::render::RenderSettings::new(width, height, camera);
         if self.camera_angles.is_none() {

@@ -248,17 +248,43 @@ impl Frames {
         }
     }
 
-    /// Exports the editor's view as a PNG of `size` pixels.
-    pub fn export(&mut self, editor: &Editor, path: PathBuf, size: [u32; 2]) -> Result<(), Note> {
+    /// Exports the editor's view as a PNG of `size` pixels; with `legend`, the block takes the
+    /// left of the image and the legend the right.
+    pub fn export(
+        &mut self,
+        editor: &Editor,
+        path: PathBuf,
+        size: [u32; 2],
+        legend: bool,
+    ) -> Result<(), Note> {
         let Some(worker) = &self.worker else {
             return Err(Note::Error("Export needs a GPU; none was found.".into()));
         };
+        let panel = if legend {
+            crate::render::legend::panel_width(size[1].max(1))
+        } else {
+            0
+        };
+        if size[0] < 2 * panel {
+            return Err(Note::Error(format!(
+                "An image {} pixels wide is too narrow for the legend; make it at least {} wide or leave the legend out.",
+                size[0],
+                2 * panel
+            )));
+        }
         let mut settings = self.render_settings(editor, 1.0);
-        settings.width = size[0].max(1);
+        settings.width = (size[0] - panel).max(1);
         settings.height = size[1].max(1);
         settings.supersample = 2;
         self.next_id += 1;
         self.exporting += 1;
+        let legend = legend.then(|| {
+            crate::render::legend::Legend::of(
+                &editor.shown_scene(),
+                editor.view.patterns,
+                editor.view.height_colours,
+            )
+        });
         worker.export(
             FrameRequest {
                 scene: editor.shown_scene(),
@@ -266,6 +292,7 @@ impl Frames {
                 id: self.next_id,
             },
             path,
+            legend,
         );
         Ok(())
     }

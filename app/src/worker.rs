@@ -11,6 +11,7 @@ use geosketch_core::Scene;
 use geosketch_platform::Gpu;
 
 use crate::engine::{Engine, EngineChoice};
+use crate::render::legend::Legend;
 use crate::render::{Frame, RenderSettings, Renderer, Traversal};
 
 /// What to draw.
@@ -45,6 +46,9 @@ pub enum Reply {
     },
 }
 
+/// An export waiting: the frame, the file, and the legend to put beside the block.
+type Export = (FrameRequest, PathBuf, Option<Legend>);
+
 /// A drawn frame.
 #[derive(Debug)]
 pub struct Drawn {
@@ -62,7 +66,7 @@ pub struct Drawn {
 #[derive(Debug)]
 pub struct RenderWorker {
     pending: Arc<Mutex<Option<FrameRequest>>>,
-    exports: Arc<Mutex<Vec<(FrameRequest, PathBuf)>>>,
+    exports: Arc<Mutex<Vec<Export>>>,
     wake: Sender<()>,
     replies: Receiver<Reply>,
     thread: Option<JoinHandle<()>>,
@@ -76,7 +80,7 @@ impl RenderWorker {
     pub fn start(gpu: Arc<Gpu>, notify: Box<dyn Fn() + Send>) -> anyhow::Result<RenderWorker> {
         let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
         let pending: Arc<Mutex<Option<FrameRequest>>> = Arc::new(Mutex::new(None));
-        let exports: Arc<Mutex<Vec<(FrameRequest, PathBuf)>>> = Arc::new(Mutex::new(Vec::new()));
+        let exports: Arc<Mutex<Vec<Export>>> = Arc::new(Mutex::new(Vec::new()));
         let (wake, woken) = channel::<()>();
         let (send, replies) = channel();
         let engine_name = Arc::new(Mutex::new("none"));
@@ -88,10 +92,13 @@ impl RenderWorker {
                 let mut engine: Option<Engine> = None;
                 while woken.recv().is_ok() {
                     let export = exports_w.lock().ok().and_then(|mut e| e.pop());
-                    let reply = if let Some((job, path)) = export {
+                    let reply = if let Some((job, path, legend)) = export {
                         let result = match draw(&gpu, &renderer, &mut engine, &job) {
                             Reply::Frame(drawn) => {
-                                let frame = &drawn.frame;
+                                let frame = match &legend {
+                                    Some(l) => crate::render::legend::compose(&drawn.frame, l),
+                                    None => drawn.frame,
+                                };
                                 frame.save_png(&path).map_err(|e| format!("{e:#}"))
                             }
                             Reply::Failed { message, .. } => Err(message),
@@ -131,9 +138,9 @@ impl RenderWorker {
     }
 
     /// Asks for an image of `job` written to `path` as PNG (done before pending frames).
-    pub fn export(&self, job: FrameRequest, path: PathBuf) {
+    pub fn export(&self, job: FrameRequest, path: PathBuf, legend: Option<Legend>) {
         if let Ok(mut e) = self.exports.lock() {
-            e.insert(0, (job, path));
+            e.insert(0, (job, path, legend));
         }
         let _ = self.wake.send(());
     }

@@ -239,6 +239,28 @@ fn render_writes_a_png() {
     // 160 x 100, read from the IHDR chunk.
     assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), 160);
     assert_eq!(u32::from_be_bytes(bytes[20..24].try_into().unwrap()), 100);
+    // With the legend and an exaggeration: the size asked for, the legend on the right.
+    let run = geosketch(&[
+        "render",
+        "assets/scenes/lakes.json",
+        "--out",
+        out.to_str().unwrap(),
+        "--size",
+        "400x240",
+        "--legend",
+        "--exaggeration",
+        "3",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let image = image::open(&out).unwrap().to_rgb8();
+    assert_eq!(image.dimensions(), (400, 240));
+    // The panel is white but for swatches and text; the block's background is not white.
+    let right = image.get_pixel(399, 239);
+    assert_eq!(right.0, [255, 255, 255]);
 }
 
 #[test]
@@ -281,6 +303,18 @@ fn render_refuses_bad_arguments() {
             "--engine expects auto, gpu or cpu",
         ),
         (vec!["--supersample", "9"], "--supersample expects 1 to 4"),
+        (
+            vec!["--exaggeration", "0.5"],
+            "--exaggeration must be 1 to 10",
+        ),
+        (
+            vec!["--exaggeration", "2", "--view", "section:0,0,1000,0"],
+            "takes its exaggeration",
+        ),
+        (
+            vec!["--legend", "--size", "200x400"],
+            "too narrow for the legend",
+        ),
     ] {
         let mut full = vec!["render", lakes, "--out", out];
         full.extend(args.iter().copied());

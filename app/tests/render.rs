@@ -96,6 +96,7 @@ fn level_from_south(scene: &Scene, height_m: f64) -> Camera {
         projection: Projection::Orthographic {
             height_m: height_m * 1.3,
         },
+        exaggeration: 1.0,
     }
 }
 
@@ -495,6 +496,60 @@ fn water_is_translucent() {
 }
 
 #[test]
+fn the_vertical_exaggeration_draws_heights_taller() {
+    // The lakes' limestone, 0 to 80 m, seen level from the south with the same view height
+    // (in exaggerated metres): three times exaggerated, it is three times as many rows tall,
+    // in its own colour, the boxes equally wide.
+    let scene = example("lakes");
+    let lime = shaded(color(&scene, "limestone"), [0.0, -1.0, 0.0]);
+    let background = [BACKGROUND.0[0], BACKGROUND.0[1], BACKGROUND.0[2]];
+    let mut rows = Vec::new();
+    let mut widths = Vec::new();
+    for e in [1.0, 3.0] {
+        let mut camera = level_from_south(&scene, 330.0 * 3.0);
+        camera.target[2] = 330.0 * 3.0 / 2.0 / e;
+        camera.exaggeration = e;
+        let settings = RenderSettings::new(400, 400, camera);
+        let (frame, view) = render(&scene, &settings);
+        let image = keep(&frame, &format!("exaggeration-{e}"));
+        let got = pixel_at(&frame, &view, [500.0, 0.0, 40.0]);
+        assert!(
+            distance(got, lime) < 12.0,
+            "{e}: {got:?} vs {lime:?} ({image})"
+        );
+        let x = frame.width / 2;
+        rows.push(
+            (0..frame.height)
+                .filter(|&y| {
+                    let p = frame.pixel(x, y);
+                    distance([p[0], p[1], p[2]], lime) < 12.0
+                })
+                .count() as f64,
+        );
+        let y = view.project([500.0, 0.0, 40.0]).unwrap()[1] as u32;
+        widths.push(
+            (0..frame.width)
+                .filter(|&x| {
+                    let p = frame.pixel(x, y);
+                    distance([p[0], p[1], p[2]], background) > 4.0
+                })
+                .count(),
+        );
+    }
+    // 80 m of the 1287 m the view shows, over 400 rows, less the separator lines at the
+    // layer's top and bottom (the same few rows at any exaggeration): the difference is two
+    // true heights.
+    let true_rows = 80.0 / (330.0 * 3.0 * 1.3) * 400.0;
+    let grown = (rows[1] - rows[0]) / 2.0;
+    assert!(
+        (grown - true_rows).abs() < 1.5,
+        "{rows:?}: {grown} rows, not {true_rows}"
+    );
+    assert!((rows[0] - true_rows).abs() < 6.0, "{rows:?}");
+    assert!(widths[0].abs_diff(widths[1]) <= 1, "{widths:?}");
+}
+
+#[test]
 fn the_exploded_view_has_gaps_of_background() {
     let scene = example("lakes");
     let mut settings = RenderSettings::new(400, 300, level_from_south(&scene, 330.0));
@@ -647,6 +702,7 @@ fn gallery_of_the_example_scenes() {
     let dir = root().join("target/gallery");
     std::fs::create_dir_all(&dir).unwrap();
     let mut checked_scenes = 0;
+    let mut differences = Vec::new();
     for path in std::fs::read_dir(root().join("assets/scenes")).unwrap() {
         let path = path.unwrap().path();
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
@@ -657,8 +713,10 @@ fn gallery_of_the_example_scenes() {
             Camera::preset(Preset::Oblique, scene.grid.size_m, 1.5),
         );
         settings.frame = Some(Preset::Oblique);
+        settings.style.patterns = true;
         let (frame, view) = render(&scene, &settings);
         frame.save_png(&dir.join(format!("{name}.png"))).unwrap();
+        compare_with_reference(&frame, &name, &mut differences);
         let model = geosketch_core::Model::new(scene.clone()).unwrap();
         let layers = scene.layers();
         let sea = view.sea_level_m().unwrap_or(f64::NEG_INFINITY);
@@ -699,7 +757,17 @@ fn gallery_of_the_example_scenes() {
                 .find(|l| l.id == layer)
                 .map(|l| l.color)
                 .unwrap();
-            let got = pixel_at(&frame, &view, [x, 0.0, mid]);
+            // The pattern's ink only darkens: the brightest pixel near the point shows the
+            // layer's own colour.
+            let p = view.project([x, 0.0, mid]).unwrap();
+            let got = (-2i32..=2)
+                .flat_map(|dy| (-2i32..=2).map(move |dx| (dx, dy)))
+                .map(|(dx, dy)| {
+                    let q = frame.pixel((p[0] as i32 + dx) as u32, (p[1] as i32 + dy) as u32);
+                    [q[0], q[1], q[2]]
+                })
+                .max_by(|a, b| luminance(*a).total_cmp(&luminance(*b)))
+                .unwrap();
             let want = shaded(color, [0.0, -1.0, 0.0]);
             assert!(
                 distance(got, want) < 16.0,
@@ -715,6 +783,50 @@ fn gallery_of_the_example_scenes() {
         checked_scenes >= 8,
         "only {checked_scenes} scenes were checked"
     );
+    assert!(
+        differences.is_empty(),
+        "pictures that changed (look at them; UPDATE_GALLERY=1 makes them the references):\n{}",
+        differences.join("\n")
+    );
+}
+
+/// Compares a gallery picture with its reference in `app/tests/gallery` (with `UPDATE_GALLERY=1`,
+/// writes the reference instead). Software and hardware rasterisers round a little
+/// differently, so a picture matches when its pixels differ from the reference's by 3 levels
+/// on average and at most 0.5 % of them by more than 48 (an edge moved by a pixel).
+fn compare_with_reference(frame: &Frame, name: &str, differences: &mut Vec<String>) {
+    let path = root().join(format!("app/tests/gallery/{name}.png"));
+    if std::env::var_os("UPDATE_GALLERY").is_some() {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        frame.save_png(&path).unwrap();
+        return;
+    }
+    let Ok(reference) = image::open(&path) else {
+        differences.push(format!("{name}: no reference at {}", path.display()));
+        return;
+    };
+    let reference = reference.to_rgba8();
+    if reference.dimensions() != (frame.width, frame.height) {
+        differences.push(format!(
+            "{name}: the reference is {:?}",
+            reference.dimensions()
+        ));
+        return;
+    }
+    let (mut sum, mut far) = (0u64, 0usize);
+    for (a, b) in reference.as_raw().chunks(4).zip(frame.rgba.chunks(4)) {
+        let d = (0..3).map(|k| a[k].abs_diff(b[k])).max().unwrap_or(0);
+        sum += u64::from(d);
+        far += usize::from(d > 48);
+    }
+    let n = (frame.width * frame.height) as usize;
+    let mean = sum as f64 / n as f64;
+    if mean > 3.0 || far * 200 > n {
+        differences.push(format!(
+            "{name}: mean difference {mean:.2}, {far} of {n} pixels far off ({})",
+            keep(frame, &format!("gallery-{name}"))
+        ));
+    }
 }
 
 /// Every pipeline of the engine and the renderer is created on this adapter inside a

@@ -566,8 +566,16 @@ fn height_tint(k: f32) -> vec3f {
     return mix(stops[i], stops[i + 1u], x - f32(i));
 }
 
+// The vertical exaggeration the view draws heights with (1 when not set).
+fn exaggeration() -> f32 {
+    return select(view.box_size.w, 1.0, view.box_size.w <= 0.0);
+}
+
+// Lighting, lines and patterns are as the exaggerated world is seen: a surface's slope is
+// steeper by the exaggeration, and a line or a pattern pixel covers fewer metres of height.
 fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
     let p = r.o + r.d * hit.t;
+    let ex = exaggeration();
     let q = quad_space(p.xy);
     let qi = u32(clamp(floor(q.x), 0.0, f32(view.columns.x)));
     let qj = u32(clamp(floor(q.y), 0.0, f32(view.columns.y)));
@@ -585,8 +593,8 @@ fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
         let b = h.y - h.x;
         let c = h.z - h.x;
         let e = h.x - h.y - h.z + h.w;
-        let gx = (b + e * f.y) * view.cell.z;
-        let gy = (c + e * f.x) * view.cell.w;
+        let gx = (b + e * f.y) * view.cell.z * ex;
+        let gy = (c + e * f.x) * view.cell.w * ex;
         n = normalize(vec3f(-gx, -gy, 1.0));
         if (hit.kind == KIND_BOTTOM) {
             n = -n;
@@ -611,7 +619,7 @@ fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
         if (view.pixel.y < 0.5) {
             footprint = view.pixel.x * hit.t;
         }
-        let width = view.pixel.z * footprint;
+        let width = view.pixel.z * footprint / ex;
         let zt = bilinear(hit.top, f);
         let zb = bilinear(hit.bottom, f);
         let groups = neighbour_groups(qi, qj, f, hit.style);
@@ -622,7 +630,7 @@ fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
             let along = normalize(vec2f(-n.y, n.x));
             let on_floor = max(max(hit.bottom.x, hit.bottom.y), max(hit.bottom.z, hit.bottom.w)) <= 1e-3;
             let base = select(zb, zt, on_floor);
-            let uv = vec2f(dot(p.xy, along), p.z - base) / view.look.x;
+            let uv = vec2f(dot(p.xy, along), (p.z - base) * ex) / view.look.x;
             color = color * (1.0 - view.look.y * pattern_ink(st.pattern, uv, st.pattern_scale));
         }
         let line_below = p.z - zb < width && (mine == 0u || groups.x != mine);

@@ -4,7 +4,7 @@
 // Per-frame (and per-view-setting) uniform.
 struct View {
     clip_to_world: mat4x4f,
-    box_size: vec4f,            // Lx, Ly, Lz, 0
+    box_size: vec4f,            // Lx, Ly, Lz, vertical exaggeration (heights drawn this many times taller)
     columns: vec2u,             // nx, ny
     layer_count: u32,           // layers in the style table (the sea is the last one)
     mip_levels: u32,

@@ -356,7 +356,12 @@ impl Editor {
     }
 
     /// Opens the section view on `view` (the camera of the block is kept for the way back).
-    pub fn open_section(&mut self, view: SectionView) {
+    pub fn open_section(&mut self, mut view: SectionView) {
+        // A section at true scale opened from an exaggerated block keeps the block's
+        // exaggeration.
+        if view.exaggeration == 1.0 {
+            view.exaggeration = self.camera.exaggeration();
+        }
         self.section = Some(view);
         self.section_line = false;
         self.alternatives = None;
@@ -744,10 +749,11 @@ impl Editor {
         if self.section.is_some() {
             self.back_to_block();
         }
-        self.camera = Camera::preset(
+        self.camera = Camera::preset_exaggerated(
             preset,
             self.doc.scene().grid.size_m,
             self.viewport_pt[0] / self.viewport_pt[1].max(1.0),
+            self.camera.exaggeration,
         );
     }
 

@@ -133,32 +133,37 @@ mod tests {
             }),
         );
         let model = Model::new(scene).unwrap();
-        let camera = Camera::preset(Preset::Oblique, [1000.0, 1000.0, 100.0], 1.5);
-        let surface = CameraSurface::new(camera, [900.0, 600.0], &model);
-        let world_to_clip = surface.clip_to_world.inverse();
-        let screen_of = |p: glam::DVec3| {
-            let ndc = world_to_clip.project_point3(p);
-            [(ndc.x + 1.0) / 2.0 * 900.0, (1.0 - ndc.y) / 2.0 * 600.0]
-        };
-        // A point on the top, projected into the screen, picks the top back.
-        let hit = surface
-            .hit(screen_of(glam::DVec3::new(300.0, 600.0, 100.0)))
-            .unwrap();
-        assert_eq!(hit.face, Face::Top);
-        assert!(
-            (hit.pos[0] - 300.0).abs() < 0.5 && (hit.pos[1] - 600.0).abs() < 0.5,
-            "{hit:?}"
-        );
-        // A point on the south face picks the south face: distance along it and height.
-        let hit = surface
-            .hit(screen_of(glam::DVec3::new(400.0, 0.0, 40.0)))
-            .unwrap();
-        assert_eq!(hit.face, Face::South);
-        assert!(
-            (hit.pos[0] - 400.0).abs() < 1.0 && (hit.pos[1] - 40.0).abs() < 1.0,
-            "{hit:?}"
-        );
-        // Far off to the side there is nothing.
-        assert_eq!(surface.hit([2.0, 2.0]), None);
+        // At true scale and exaggerated (the camera's matrices stretch heights; the rays
+        // come back in model coordinates).
+        for e in [1.0, 4.0] {
+            let camera =
+                Camera::preset_exaggerated(Preset::Oblique, [1000.0, 1000.0, 100.0], 1.5, e);
+            let surface = CameraSurface::new(camera, [900.0, 600.0], &model);
+            let world_to_clip = surface.clip_to_world.inverse();
+            let screen_of = |p: glam::DVec3| {
+                let ndc = world_to_clip.project_point3(p);
+                [(ndc.x + 1.0) / 2.0 * 900.0, (1.0 - ndc.y) / 2.0 * 600.0]
+            };
+            // A point on the top, projected into the screen, picks the top back.
+            let hit = surface
+                .hit(screen_of(glam::DVec3::new(300.0, 600.0, 100.0)))
+                .unwrap();
+            assert_eq!(hit.face, Face::Top);
+            assert!(
+                (hit.pos[0] - 300.0).abs() < 0.5 && (hit.pos[1] - 600.0).abs() < 0.5,
+                "{hit:?}"
+            );
+            // A point on the south face picks the south face: distance along it and height.
+            let hit = surface
+                .hit(screen_of(glam::DVec3::new(400.0, 0.0, 40.0)))
+                .unwrap();
+            assert_eq!(hit.face, Face::South);
+            assert!(
+                (hit.pos[0] - 400.0).abs() < 1.0 && (hit.pos[1] - 40.0).abs() < 1.0,
+                "{hit:?}"
+            );
+            // Far off to the side there is nothing.
+            assert_eq!(surface.hit([2.0, 2.0]), None);
+        }
     }
 }

@@ -37,6 +37,7 @@ pub fn view_camera(view: &str, scene: &Scene, viewport_pt: [f64; 2]) -> anyhow::
             projection: Projection::Perspective {
                 fov_y_deg: FOV_Y_DEG,
             },
+            exaggeration: 1.0,
         }),
         _ => bail!(
             "the view {view:?} is not map, oblique, south, east or AZIMUTH_DEG,ELEVATION_DEG,DISTANCE"

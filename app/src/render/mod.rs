@@ -7,6 +7,7 @@
 //! image back. [`Renderer::render`] does all three.
 
 pub mod layout;
+pub mod legend;
 pub mod style;
 
 use self::layout::{BoundsPass, ViewUniform};
@@ -262,12 +263,15 @@ struct BindGroups {
 }
 
 /// Metres per pattern pixel: patterns keep their size on the screen, a pattern pixel being
-/// an output pixel where the camera looks (at its target in perspective).
+/// an output pixel where the camera looks (at its target in perspective). Metres across the
+/// view: heights take the vertical exaggeration on top.
 fn pattern_unit_m(settings: &RenderSettings, camera: &Camera, size_m: [f64; 3]) -> f64 {
     let h = f64::from(settings.height.max(1));
     let aspect = f64::from(settings.width) / h;
     match (&settings.section, camera.projection) {
-        (Some(view), _) => view.metres_per_pixel(aspect, size_m, settings.height),
+        (Some(view), _) => {
+            view.metres_per_pixel(aspect, size_m, settings.height) * view.exaggeration
+        }
         (None, crate::camera::Projection::Perspective { fov_y_deg }) => {
             2.0 * camera.distance_m * (fov_y_deg.to_radians() / 2.0).tan() / h
         }
@@ -296,27 +300,30 @@ fn view_uniform(
     let bg = linear(settings.background);
     let flag = |on: bool| f32::from(u8::from(on));
     let pattern_unit_m = pattern_unit_m(settings, &settings.camera, grid.size_m);
-    let (clip_to_world, footprint, light, section) = match &settings.section {
+    // The pixel footprint is in metres across the view, as the exaggerated world is seen.
+    let (clip_to_world, footprint, light, section, exaggeration) = match &settings.section {
         None => (
             settings.camera.box_clip_to_world(aspect, grid.size_m),
             settings.camera.pixel_footprint(h),
             glam::DVec3::from(LIGHT).normalize(),
             [0.0; 4],
+            settings.camera.exaggeration(),
         ),
         Some(view) => {
             let [nx, ny] = view.viewer_side();
             let [fx, fy] = view.section.from;
             (
                 view.clip_to_world(aspect, grid.size_m),
-                view.metres_per_pixel(aspect, grid.size_m, h),
+                view.metres_per_pixel(aspect, grid.size_m, h) * view.exaggeration,
                 glam::DVec3::from(view.light()).normalize(),
                 [nx as f32, ny as f32, (nx * fx + ny * fy) as f32, 1.0],
+                view.exaggeration,
             )
         }
     };
     ViewUniform {
         clip_to_world: clip_to_world.as_mat4().to_cols_array_2d(),
-        box_size: [lx as f32, ly as f32, lz as f32, 0.0],
+        box_size: [lx as f32, ly as f32, lz as f32, exaggeration as f32],
         columns: grid.columns,
         layer_count: table.styles.len() as u32,
         mip_levels: levels.len() as u32,
@@ -770,7 +777,12 @@ impl Renderer {
         let settings = &drawing.settings;
         let aspect = f64::from(settings.width) / f64::from(settings.height);
         let h = settings.height * settings.supersample.clamp(1, 4);
-        let camera = Camera::preset(preset, [lx, ly, height], aspect);
+        let camera = Camera::preset_exaggerated(
+            preset,
+            [lx, ly, height],
+            aspect,
+            settings.camera.exaggeration(),
+        );
         let clip_to_world = camera.box_clip_to_world(aspect, grid.size_m);
         drawing.uniform.clip_to_world = clip_to_world.as_mat4().to_cols_array_2d();
         drawing.uniform.pixel[0] = camera.pixel_footprint(h) as f32;

@@ -53,6 +53,8 @@ pub struct FileDialog {
     pub entries: Vec<(String, bool)>,
     /// Export size, pixels.
     pub size: [u32; 2],
+    /// A PNG export has the legend beside the block.
+    pub legend: bool,
     /// The side face an SVG export draws when no section is open.
     pub face: geosketch_core::geometry::Face,
     /// What went wrong last, if anything.
@@ -70,6 +72,7 @@ impl FileDialog {
             name,
             entries: Vec::new(),
             size: [1920, 1080],
+            legend: true,
             face: geosketch_core::geometry::Face::South,
             error: None,
             then: None,

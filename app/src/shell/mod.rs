@@ -376,8 +376,10 @@ impl App {
     }
 
     /// Exports the view as a PNG of `size` pixels.
-    pub fn export(&mut self, path: PathBuf, size: [u32; 2]) {
-        if let Err(Note::Error(e) | Note::Info(e)) = self.frames.export(&self.editor, path, size) {
+    pub fn export(&mut self, path: PathBuf, size: [u32; 2], legend: bool) {
+        if let Err(Note::Error(e) | Note::Info(e)) =
+            self.frames.export(&self.editor, path, size, legend)
+        {
             self.error(e);
         }
     }
@@ -530,7 +532,7 @@ impl App {
                         "the size must be between 16 and 8192 pixels a side"
                     ))
                 } else {
-                    self.export(path, dialog.size);
+                    self.export(path, dialog.size, dialog.legend);
                     Ok(())
                 }
             }

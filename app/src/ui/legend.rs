@@ -147,7 +147,7 @@ fn height_bar_ui(ui: &mut Ui, box_height_m: f64) {
 }
 
 /// The height colour at `t` (0 the floor, 1 the box's height), as the renderer mixes it.
-fn tint(t: f32) -> Color32 {
+pub fn tint(t: f32) -> Color32 {
     let x = t.clamp(0.0, 1.0) * 4.0;
     let i = (x.floor() as usize).min(3);
     let f = x - i as f32;

@@ -433,6 +433,7 @@ fn file_dialog_ui(
             )
             .labelled_by(h.id);
         });
+        ui.checkbox(&mut d.legend, "Legend beside the block");
     }
     if d.purpose == FilePurpose::ExportSvg {
         svg_choice_ui(ui, d, section_open);

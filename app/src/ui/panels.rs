@@ -811,7 +811,7 @@ pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
     presentation_panel_ui(ui, app);
 }
 
-/// How the block looks: exploded, staircase, patterns, height colours.
+/// How the block looks: exploded, staircase, vertical exaggeration, patterns, height colours.
 fn look_panel_ui(ui: &mut Ui, app: &mut App) {
     let lz = app.editor.scene().grid.size_m[2];
     ui.separator();
@@ -826,6 +826,16 @@ fn look_panel_ui(ui: &mut Ui, app: &mut App) {
         .max_decimals(0),
     );
     ui.checkbox(&mut app.editor.view.staircase, "Staircase");
+    ui.add(
+        egui::Slider::new(
+            &mut app.editor.camera.exaggeration,
+            crate::camera::EXAGGERATION_RANGE,
+        )
+        .text("vertical exaggeration")
+        .suffix(" x")
+        .max_decimals(1),
+    )
+    .on_hover_text("Heights drawn this many times taller, for thin layers in a wide block");
     ui.checkbox(&mut app.editor.view.patterns, "Rock patterns")
         .on_hover_text("Each lithology's FGDC pattern over its colour, on faces and sections");
     if app.editor.view.patterns {
