@@ -91,10 +91,12 @@ struct Place {
     rank: u32,
 }
 
-/// One sampled column: its layers as (place, bottom, top), bottom to top, and its top.
+/// One sampled column: its layers as (place, bottom, top), bottom to top, how much
+/// compaction thinned each (its thickness over the thickness sketched), and its top.
 struct Sample {
     s: f64,
     layers: Vec<(Place, f64, f64)>,
+    squeeze: Vec<f64>,
     top: f64,
 }
 
@@ -113,6 +115,12 @@ impl Sample {
             below = t;
         }
         (below, below, false)
+    }
+
+    /// How much compaction thinned the layer at `place` here, if it is here.
+    fn squeeze_of(&self, place: Place) -> Option<f64> {
+        let k = self.layers.iter().position(|l| l.0 == place)?;
+        Some(self.squeeze[k])
     }
 }
 
@@ -416,13 +424,28 @@ pub struct LayerPath {
     pub first: usize,
     /// `[bottom, top]` at samples `first`, `first + 1`, ...
     pub spans: Vec<[f64; 2]>,
+    /// How much compaction thinned the layer at those samples: its thickness over the
+    /// thickness the events sketched (1 without compaction; where the layer pinches out, as
+    /// at its nearest sample).
+    pub squeeze: Vec<f64>,
 }
 
 /// The layers `model` shows along `section` (water included, the sea left out).
 pub fn section_layers(model: &Model, section: &Section) -> SectionLayers {
     let scene = model.scene();
     let rank = ranks(scene, &scene.layers());
-    let samples = sample(model, section, &rank);
+    // The same scene without compaction: the thicknesses as sketched.
+    let sketched = scene
+        .compaction
+        .filter(|c| c.strength != 0.0)
+        .and_then(|_| {
+            Model::new(crate::Scene {
+                compaction: None,
+                ..scene.clone()
+            })
+            .ok()
+        });
+    let samples = sample(model, sketched.as_ref(), section, &rank);
     let mut places: Vec<Place> = samples
         .iter()
         .flat_map(|s| s.layers.iter().map(|l| l.0))
@@ -432,6 +455,14 @@ pub fn section_layers(model: &Model, section: &Section) -> SectionLayers {
     let mut paths = Vec::new();
     for &place in &places {
         for run in runs(&samples, place) {
+            let here: Vec<Option<f64>> =
+                run.iter().map(|&i| samples[i].squeeze_of(place)).collect();
+            let nearest = |k: usize| {
+                (0..run.len())
+                    .filter_map(|j| here[j].map(|q| (j.abs_diff(k), q)))
+                    .min_by_key(|(d, _)| *d)
+                    .map_or(1.0, |(_, q)| q)
+            };
             paths.push(LayerPath {
                 layer: rank.1[place.rank as usize],
                 first: run[0],
@@ -441,6 +472,9 @@ pub fn section_layers(model: &Model, section: &Section) -> SectionLayers {
                         let (b, t, _) = samples[i].span(place);
                         [b, t]
                     })
+                    .collect(),
+                squeeze: (0..run.len())
+                    .map(|k| here[k].unwrap_or_else(|| nearest(k)))
                     .collect(),
             });
         }
@@ -492,7 +526,7 @@ fn follow_the_base(
         .zip(&bottoms)
         .map(|(t, b)| b - t)
         .fold(0.0, f64::max);
-    let frame = Frame::new(&base, !on_floor, follow, thickest);
+    let frame = Frame::new(&base, &path.squeeze, !on_floor, follow, thickest);
 
     // Whether a drawing point lies within `margin` of the layer.
     let near = |p: [f64; 2], margin: f64| {
@@ -512,7 +546,8 @@ fn follow_the_base(
     // them by as much as the layer is thick.
     let beyond = ((thickest + margin) / w).ceil() as i64 + 1;
     let columns = (frame.length() / w).ceil() as i64 + beyond;
-    let rows = ((thickest + margin) / h).ceil() as i64 + 1;
+    let tightest = path.squeeze.iter().copied().fold(1.0, f64::min).max(0.01);
+    let rows = ((thickest / tightest + margin) / h).ceil() as i64 + 1;
     for j in -1..rows {
         for i in -beyond..columns {
             let (u0, v0) = (i as f64 * w, j as f64 * h);
@@ -620,12 +655,15 @@ struct Frame {
     along: Vec<f64>,
     /// The unit direction `v` grows in at each point.
     normals: Vec<[f64; 2]>,
+    /// How much compaction thinned the layer at each point: `v` shrinks by as much, so that
+    /// the pattern is squeezed with the layer.
+    squeeze: Vec<f64>,
 }
 
 impl Frame {
     /// The frame of a base polyline (left to right), the layer above it (`up`) or below and
-    /// at most `reach` pixels from it.
-    fn new(points: &[[f64; 2]], up: bool, follow: Follow, reach: f64) -> Frame {
+    /// at most `reach` pixels from it, thinned by `squeeze` at each point.
+    fn new(points: &[[f64; 2]], squeeze: &[f64], up: bool, follow: Follow, reach: f64) -> Frame {
         let side = if up { 1.0 } else { -1.0 };
         let n = points.len();
         let (mut along, mut normals) = (Vec::with_capacity(n), Vec::with_capacity(n));
@@ -675,6 +713,7 @@ impl Frame {
             points: points.to_vec(),
             along,
             normals,
+            squeeze: squeeze.to_vec(),
         }
     }
 
@@ -695,6 +734,7 @@ impl Frame {
         let (m0, m1) = (self.normals[k - 1], self.normals[k]);
         let m = [m0[0] + (m1[0] - m0[0]) * tc, m0[1] + (m1[1] - m0[1]) * tc];
         let len = m[0].hypot(m[1]).max(1e-12);
+        let v = v * (self.squeeze[k - 1] + (self.squeeze[k] - self.squeeze[k - 1]) * tc);
         [p[0] + m[0] / len * v, p[1] + m[1] / len * v]
     }
 }
@@ -720,6 +760,7 @@ fn ranks(scene: &crate::Scene, layers: &[LayerInfo]) -> (HashMap<LayerId, u32>, 
 /// The model's columns along the section, one sample per grid cell, and one at each end.
 fn sample(
     model: &Model,
+    sketched: Option<&Model>,
     section: &Section,
     rank: &(HashMap<LayerId, u32>, Vec<LayerId>),
 ) -> Vec<Sample> {
@@ -736,28 +777,43 @@ fn sample(
     along
         .map(|s| {
             let p = section.point(s);
-            let column = model
-                .column_at(
-                    p[0].clamp(0.0, lx * (1.0 - 1e-9)),
-                    p[1].clamp(0.0, ly * (1.0 - 1e-9)),
-                )
-                .unwrap_or(&[]);
+            let q = [
+                p[0].clamp(0.0, lx * (1.0 - 1e-9)),
+                p[1].clamp(0.0, ly * (1.0 - 1e-9)),
+            ];
+            let column = model.column_at(q[0], q[1]).unwrap_or(&[]);
+            // The column as sketched, when it has the same intervals (compaction changes
+            // only their thicknesses).
+            let plain = sketched.and_then(|m| m.column_at(q[0], q[1])).filter(|c| {
+                c.len() == column.len() && c.iter().zip(column).all(|(a, b)| a.layer() == b.layer())
+            });
             let mut layers: Vec<(Place, f64, f64)> = Vec::with_capacity(column.len());
+            let mut squeeze = Vec::with_capacity(column.len());
             let mut bottom = 0.0;
+            let mut plain_bottom = 0.0;
             let mut pass = 0;
-            for iv in column {
+            for (k, iv) in column.iter().enumerate() {
                 let top = f64::from(iv.top);
+                let plain_top = plain.map_or(top, |c| f64::from(c[k].top));
                 if let Some(&r) = rank.0.get(&iv.layer()) {
                     if layers.last().is_some_and(|l| l.0.rank >= r) {
                         pass += 1;
                     }
                     layers.push((Place { pass, rank: r }, bottom, top));
+                    let sketched = plain_top - plain_bottom;
+                    squeeze.push(if sketched > 1e-6 {
+                        ((top - bottom) / sketched).max(0.01)
+                    } else {
+                        1.0
+                    });
                 }
                 bottom = top;
+                plain_bottom = plain_top;
             }
             Sample {
                 s,
                 layers,
+                squeeze,
                 top: bottom,
             }
         })
@@ -1648,6 +1704,77 @@ mod tests {
                     "{follow:?}: a dot at {p:?} east of the fault is {off} px off"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn compaction_squeezes_the_pattern_with_the_layer() {
+        // Sand 40 m thick under 300 m of shale, compacted: its dots' rows, 7 px apart as
+        // sketched (2.5 px per metre), come closer by the sand's compaction ratio, and still
+        // stand on its base.
+        let scene = scene_from_json(
+            r##"{"geosketch": 1,
+              "grid": {"columns": [40, 40], "size": [400.0, 400.0, 400.0]},
+              "compaction": {"strength": 1.0, "mode": "irreversible"},
+              "materials": [
+                {"name": "mud", "color": "#a3927a", "lithology": "shale"},
+                {"name": "sand", "color": "#d9b45e", "lithology": "sandstone"},
+                {"name": "shale", "color": "#6f7d62", "lithology": "shale"}],
+              "events": [
+                {"kind": "layer", "thickness": 20.0, "material": "mud"},
+                {"kind": "layer", "thickness": 40.0, "material": "sand"},
+                {"kind": "layer", "thickness": 300.0, "material": "shale"}]}"##,
+        )
+        .unwrap();
+        let model = Model::new(scene).unwrap();
+        let column = model.column_at(200.0, 200.0).unwrap();
+        let (base, top) = (f64::from(column[0].top), f64::from(column[1].top));
+        let ratio = (top - base) / 40.0;
+        assert!(ratio < 0.95, "the sand compacted: {ratio}");
+        let section = Section {
+            from: [0.0, 200.0],
+            to: [400.0, 200.0],
+        };
+        for follow in [Follow::Turn, Follow::Shear] {
+            let options = SvgOptions {
+                follow,
+                ..SvgOptions::default()
+            };
+            let svg = section_svg(&model, &section, &options).unwrap();
+            let doc = roxmltree::Document::parse(&svg).unwrap();
+            let height: f64 = doc
+                .descendants()
+                .find(|n| n.attribute("id") == Some("section-clip"))
+                .and_then(|n| n.first_element_child())
+                .and_then(|r| r.attribute("height"))
+                .unwrap()
+                .parse()
+                .unwrap();
+            let base_y = MARGIN[1] + height - base * 2.5;
+            let middle = |p: &&[f64; 2]| (MARGIN[0] + 300.0..MARGIN[0] + 700.0).contains(&p[0]);
+            let sand = dots(&doc, "material-1-");
+            let rows: Vec<f64> = sand.iter().filter(middle).map(|p| base_y - p[1]).collect();
+            assert!(rows.len() > 30, "{follow:?}: {} dots", rows.len());
+            let (pitch, first) = (7.0 * ratio, 3.5 * ratio);
+            for r in &rows {
+                let off = off_lattice(r - first, pitch);
+                assert!(
+                    off < 0.02,
+                    "{follow:?}: a dot {r} px over the base is {off} px off its row"
+                );
+            }
+            // Rows at every pitch from the base to the top: as many as the squeezed spacing
+            // fits into the compacted layer (the drawing keeps dots a little past the top for
+            // the clip to cut).
+            let thick = (top - base) * 2.5;
+            let inside = rows.iter().filter(|r| **r < thick);
+            let highest = inside.fold(0.0f64, |a, r| a.max(*r));
+            let count = ((highest - first) / pitch).round() as usize + 1;
+            assert_eq!(
+                count,
+                ((thick - first) / pitch).floor() as usize + 1,
+                "{follow:?}"
+            );
         }
     }
 
