@@ -171,6 +171,10 @@ struct RenderArgs {
     /// The rock patterns on the top surface too (in plan view).
     #[arg(long)]
     patterns_on_top: bool,
+    /// How patterns follow dipping layers: turn (a brick's joints square to the bedding) or
+    /// shear (joints vertical).
+    #[arg(long, default_value = "turn", value_parser = ["turn", "shear"])]
+    patterns_follow: String,
     /// The top surface coloured by its height (hypsometric tints from the floor to the box's
     /// height) instead of by its layer.
     #[arg(long)]
@@ -627,6 +631,7 @@ impl RenderView {
         settings.style.staircase = args.staircase;
         settings.style.patterns = !args.no_patterns;
         settings.style.patterns_on_top = args.patterns_on_top;
+        settings.style.patterns_turn = args.patterns_follow == "turn";
         settings.style.height_colours = args.height_colours;
         // The time slider: the true state evaluates the first T events; the final geometry
         // hides the layers of later events.

@@ -129,6 +129,7 @@ impl Frames {
         settings.style.staircase = view.staircase;
         settings.style.patterns = view.patterns;
         settings.style.patterns_on_top = view.patterns_on_top;
+        settings.style.patterns_turn = view.patterns_turn;
         settings.style.height_colours = view.height_colours;
         if view.time_mode == TimeMode::Final {
             settings.style.visible_events = view.time;

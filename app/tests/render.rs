@@ -333,6 +333,107 @@ fn patterns_on_the_top_only_when_asked() {
 /// The bedding of a pattern runs with the layer: on a layer dipping 20 degrees (a horizon
 /// drawn as a straight slope), the dominant direction of the pattern's lines (from the image's
 /// structure tensor inside the layer) is the dip within a few degrees.
+/// How well the inked pixels stack into lines rising at `angle` (radians from the screen's x
+/// axis): the sum of squares of their counts across such lines (a Hough transform's score).
+fn line_score(inked: &[[f64; 2]], angle: f64) -> f64 {
+    let (sin, cos) = angle.sin_cos();
+    let mut bins = std::collections::HashMap::new();
+    for p in inked {
+        // Distance across lines rising at `angle` (screen y grows downwards).
+        let d = (p[1] * cos + p[0] * sin).round() as i64;
+        *bins.entry(d).or_insert(0u32) += 1;
+    }
+    bins.values().map(|&c| f64::from(c * c)).sum()
+}
+
+/// The direction within `range` (half degrees) along which the inked pixels stack into the
+/// fewest, fullest lines.
+fn dominant_direction(inked: &[[f64; 2]], range: std::ops::RangeInclusive<u32>) -> f64 {
+    range
+        .map(|k| (f64::from(k) * 0.5).to_radians())
+        .max_by(|a, b| line_score(inked, *a).total_cmp(&line_score(inked, *b)))
+        .unwrap()
+}
+
+/// Limestone dipping 30 degrees in a section: its bricks' joints stand square to the bedding
+/// when patterns turn, and vertical when they shear (the courses follow the dip either way).
+#[test]
+fn a_bricks_joints_turn_square_to_a_dipping_bed() {
+    use geosketch::section::SectionView;
+    let dip = 30f64.to_radians();
+    let scene = scene_from_json(&format!(
+        r##"{{"geosketch": 1, "grid": {{"columns": [96, 16], "size": [1000.0, 200.0, 800.0]}},
+        "materials": [{{"name": "base", "color": "#9db8c8", "pattern": "none"}},
+                      {{"name": "lime", "color": "#d9d4c0", "lithology": "limestone", "pattern_scale": 2.0}}],
+        "events": [{{"kind": "horizon", "sections": [{{"from": [0, 100], "to": [1000, 100],
+                     "curve": [[0, 20], [1000, {b}]]}}], "rule": "deposit", "material": "base"}},
+                   {{"kind": "horizon", "sections": [{{"from": [0, 100], "to": [1000, 100],
+                     "curve": [[0, 140], [1000, {t}]]}}], "rule": "deposit", "material": "lime"}}]}}"##,
+        b = 20.0 + 1000.0 * dip.tan(),
+        t = 140.0 + 1000.0 * dip.tan(),
+    ))
+    .unwrap();
+    let section = SectionView::across([0.0, 100.0], [1000.0, 100.0], scene.grid.size_m).unwrap();
+    let square = dip + std::f64::consts::FRAC_PI_2;
+    let vertical = std::f64::consts::FRAC_PI_2;
+    for (turn, joints, not) in [(true, square, vertical), (false, vertical, square)] {
+        let mut settings = RenderSettings::new(
+            1000,
+            800,
+            Camera::preset(Preset::Oblique, scene.grid.size_m, 1.25),
+        );
+        settings.section = Some(section);
+        settings.style.patterns = true;
+        settings.style.patterns_turn = turn;
+        settings.supersample = 1;
+        let (frame, view) = render(&scene, &settings);
+        let plain = color(&scene, "lime");
+        let mut inked: Vec<[f64; 2]> = Vec::new();
+        for k in 0..250 {
+            let s = 250.0 + 2.0 * f64::from(k);
+            let z0 = 20.0 + s * dip.tan();
+            for m in 0..40 {
+                let z = z0 + 20.0 + 2.0 * f64::from(m);
+                let Some(p) = view.project([s, 100.0, z]) else {
+                    continue;
+                };
+                for (dx, dy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+                    let (x, y) = (p[0] + dx, p[1] + dy);
+                    let px = frame.pixel(x as u32, y as u32);
+                    if luminance([px[0], px[1], px[2]]) < 0.8 * luminance(plain.0) {
+                        inked.push([x.floor(), y.floor()]);
+                    }
+                }
+            }
+        }
+        inked.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+        inked.dedup();
+        let image = keep(
+            &frame,
+            if turn {
+                "joints-turned"
+            } else {
+                "joints-sheared"
+            },
+        );
+        let courses = dominant_direction(&inked, 0..=90);
+        assert!(
+            (courses - dip).abs().to_degrees() < 3.0,
+            "turn {turn}: courses at {:.1} degrees ({image})",
+            courses.to_degrees()
+        );
+        // The joints line up square to the bedding, or vertically: the one direction gathers
+        // the inked pixels into lines better than the other.
+        let (want, other) = (line_score(&inked, joints), line_score(&inked, not));
+        assert!(
+            want > 1.1 * other,
+            "turn {turn}: lines at {:.0} degrees score {want}, at {:.0} {other} ({image})",
+            joints.to_degrees(),
+            not.to_degrees()
+        );
+    }
+}
+
 #[test]
 fn a_patterns_bedding_follows_the_dip() {
     use geosketch::section::SectionView;
@@ -381,22 +482,9 @@ fn a_patterns_bedding_follows_the_dip() {
     }
     inked.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     inked.dedup();
-    // The direction along which the inked pixels stack into the fewest, fullest rows (a
-    // Hough transform over angles): the bedding lines'.
-    let score = |angle: f64| -> f64 {
-        let (sin, cos) = angle.sin_cos();
-        let mut bins = std::collections::HashMap::new();
-        for p in &inked {
-            // Distance across lines rising at `angle` (screen y grows downwards).
-            let d = (p[1] * cos + p[0] * sin).round() as i64;
-            *bins.entry(d).or_insert(0u32) += 1;
-        }
-        bins.values().map(|&c| f64::from(c * c)).sum()
-    };
-    let measured = (0..=90)
-        .map(|k| (f64::from(k) * 0.5).to_radians())
-        .max_by(|a, b| score(*a).total_cmp(&score(*b)))
-        .unwrap();
+    // The direction along which the inked pixels stack into the fewest, fullest rows: the
+    // bedding lines'.
+    let measured = dominant_direction(&inked, 0..=90);
     assert!(
         (measured - dip).abs().to_degrees() < 4.0,
         "bedding at {:.1} degrees, the layer dips {:.1} ({})",

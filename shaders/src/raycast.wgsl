@@ -630,7 +630,22 @@ fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
             let along = normalize(vec2f(-n.y, n.x));
             let on_floor = max(max(hit.bottom.x, hit.bottom.y), max(hit.bottom.z, hit.bottom.w)) <= 1e-3;
             let base = select(zb, zt, on_floor);
-            let uv = vec2f(dot(p.xy, along), (p.z - base) * ex) / view.look.x;
+            var uv = vec2f(dot(p.xy, along), (p.z - base) * ex) / view.look.x;
+            if (view.shading.w > 0.5) {
+                // Turned with the bedding: the base rises m pixels per pixel along the face;
+                // u + v m / (1 + m^2) is constant on lines square to the bedding, so a brick's
+                // joints stand square to its courses (the courses stay where they were).
+                var hb = hit.bottom;
+                if (on_floor) {
+                    hb = hit.top;
+                }
+                let gb = hb.y - hb.x;
+                let gc = hb.z - hb.x;
+                let ge = hb.x - hb.y - hb.z + hb.w;
+                let g = vec2f((gb + ge * f.y) * view.cell.z, (gc + ge * f.x) * view.cell.w);
+                let m = dot(g, along) * ex;
+                uv.x = uv.x + uv.y * m / (1.0 + m * m);
+            }
             color = color * (1.0 - view.look.y * pattern_ink(st.pattern, uv, st.pattern_scale));
         }
         let line_below = p.z - zb < width && (mine == 0u || groups.x != mine);

@@ -15,7 +15,7 @@ struct View {
     image: vec4f,               // width, height, 1/width, 1/height (of the target)
     background: vec4f,          // linear rgb
     light: vec4f,               // unit vector towards the light
-    shading: vec4f,             // ambient, diffuse, separator line brightness, 0
+    shading: vec4f,             // ambient, diffuse, separator line brightness, patterns turn with the bedding (0/1)
     pixel: vec4f,               // footprint: angle per pixel (perspective) or size (ortho); is_ortho; line width in px; max steps
     look: vec4f,                // metres per pattern pixel, pattern ink strength, patterns on the top (0/1), top coloured by height (0/1)
     mips: array<vec4u, 16>,     // per level: offset, width, height, 0

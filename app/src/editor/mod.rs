@@ -74,6 +74,8 @@ pub struct ViewOptions {
     pub patterns: bool,
     /// The patterns on the top surface too.
     pub patterns_on_top: bool,
+    /// The patterns' joints turned square to dipping beds (else vertical).
+    pub patterns_turn: bool,
     /// The top surface coloured by its height.
     pub height_colours: bool,
 }
@@ -91,6 +93,7 @@ impl Default for ViewOptions {
             photos_in_3d: false,
             patterns: true,
             patterns_on_top: false,
+            patterns_turn: true,
             height_colours: false,
         }
     }

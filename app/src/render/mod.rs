@@ -344,7 +344,12 @@ fn view_uniform(
         image: [w as f32, h as f32, 1.0 / w as f32, 1.0 / h as f32],
         background: [bg[0], bg[1], bg[2], 1.0],
         light: [light.x as f32, light.y as f32, light.z as f32, 0.0],
-        shading: [AMBIENT as f32, DIFFUSE as f32, LINE_BRIGHTNESS as f32, 0.0],
+        shading: [
+            AMBIENT as f32,
+            DIFFUSE as f32,
+            LINE_BRIGHTNESS as f32,
+            flag(settings.style.patterns_turn),
+        ],
         pixel: [
             footprint as f32,
             flag(settings.camera.is_orthographic() || settings.section.is_some()),

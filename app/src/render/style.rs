@@ -33,6 +33,9 @@ pub struct StyleOptions {
     pub patterns: bool,
     /// With `patterns`, on the top surface too.
     pub patterns_on_top: bool,
+    /// Patterns turn their cross-bedding marks (a brick's joints) square to the bedding on
+    /// dipping layers, instead of keeping them vertical.
+    pub patterns_turn: bool,
     /// The top surface coloured by its height (hypsometric tints), not by its layer.
     pub height_colours: bool,
 }

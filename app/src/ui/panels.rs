@@ -843,6 +843,11 @@ fn look_panel_ui(ui: &mut Ui, app: &mut App) {
             &mut app.editor.view.patterns_on_top,
             "Patterns on the top too",
         );
+        ui.checkbox(
+            &mut app.editor.view.patterns_turn,
+            "Turn patterns with the bedding",
+        )
+        .on_hover_text("On dipping beds, joints square to the bedding; off, they stay vertical");
     }
 }
 
