@@ -333,6 +333,41 @@ fn patterns_on_the_top_only_when_asked() {
 /// The bedding of a pattern runs with the layer: on a layer dipping 20 degrees (a horizon
 /// drawn as a straight slope), the dominant direction of the pattern's lines (from the image's
 /// structure tensor inside the layer) is the dip within a few degrees.
+/// The pixels of a section along y = 100 darkened by a pattern (below 80 % of the layer's
+/// `plain` colour's luminance), over `along` metres and `depth` metres of a layer whose base
+/// rises from 20 m at `dip`, starting 20 m above the base: sampled every 2 m.
+fn inked_in_dipping_layer(
+    frame: &Frame,
+    view: &Drawing,
+    plain: Rgb,
+    dip: f64,
+    along: std::ops::Range<f64>,
+    depth: f64,
+) -> Vec<[f64; 2]> {
+    let mut inked: Vec<[f64; 2]> = Vec::new();
+    let mut s = along.start;
+    while s < along.end {
+        let z0 = 20.0 + s * dip.tan();
+        let mut z = z0 + 20.0;
+        while z < z0 + 20.0 + depth {
+            if let Some(p) = view.project([s, 100.0, z]) {
+                for (dx, dy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
+                    let (x, y) = (p[0] + dx, p[1] + dy);
+                    let px = frame.pixel(x as u32, y as u32);
+                    if luminance([px[0], px[1], px[2]]) < 0.8 * luminance(plain.0) {
+                        inked.push([x.floor(), y.floor()]);
+                    }
+                }
+            }
+            z += 2.0;
+        }
+        s += 2.0;
+    }
+    inked.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    inked.dedup();
+    inked
+}
+
 /// How well the inked pixels stack into lines rising at `angle` (radians from the screen's x
 /// axis): the sum of squares of their counts across such lines (a Hough transform's score).
 fn line_score(inked: &[[f64; 2]], angle: f64) -> f64 {
@@ -387,27 +422,14 @@ fn a_bricks_joints_turn_square_to_a_dipping_bed() {
         settings.style.patterns_turn = turn;
         settings.supersample = 1;
         let (frame, view) = render(&scene, &settings);
-        let plain = color(&scene, "lime");
-        let mut inked: Vec<[f64; 2]> = Vec::new();
-        for k in 0..250 {
-            let s = 250.0 + 2.0 * f64::from(k);
-            let z0 = 20.0 + s * dip.tan();
-            for m in 0..40 {
-                let z = z0 + 20.0 + 2.0 * f64::from(m);
-                let Some(p) = view.project([s, 100.0, z]) else {
-                    continue;
-                };
-                for (dx, dy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
-                    let (x, y) = (p[0] + dx, p[1] + dy);
-                    let px = frame.pixel(x as u32, y as u32);
-                    if luminance([px[0], px[1], px[2]]) < 0.8 * luminance(plain.0) {
-                        inked.push([x.floor(), y.floor()]);
-                    }
-                }
-            }
-        }
-        inked.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
-        inked.dedup();
+        let inked = inked_in_dipping_layer(
+            &frame,
+            &view,
+            color(&scene, "lime"),
+            dip,
+            250.0..750.0,
+            80.0,
+        );
         let image = keep(
             &frame,
             if turn {
@@ -461,27 +483,14 @@ fn a_patterns_bedding_follows_the_dip() {
     settings.supersample = 1;
     let (frame, view) = render(&scene, &settings);
     // The inked pixels inside the patterned layer, away from its boundaries.
-    let plain = color(&scene, "beds");
-    let mut inked: Vec<[f64; 2]> = Vec::new();
-    for k in 0..300 {
-        let s = 200.0 + 2.0 * f64::from(k);
-        let z0 = 20.0 + s * dip.tan();
-        for m in 0..30 {
-            let z = z0 + 20.0 + 2.0 * f64::from(m);
-            let Some(p) = view.project([s, 100.0, z]) else {
-                continue;
-            };
-            for (dx, dy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
-                let (x, y) = (p[0] + dx, p[1] + dy);
-                let px = frame.pixel(x as u32, y as u32);
-                if luminance([px[0], px[1], px[2]]) < 0.8 * luminance(plain.0) {
-                    inked.push([x.floor(), y.floor()]);
-                }
-            }
-        }
-    }
-    inked.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
-    inked.dedup();
+    let inked = inked_in_dipping_layer(
+        &frame,
+        &view,
+        color(&scene, "beds"),
+        dip,
+        200.0..800.0,
+        60.0,
+    );
     // The direction along which the inked pixels stack into the fewest, fullest rows: the
     // bedding lines'.
     let measured = dominant_direction(&inked, 0..=90);

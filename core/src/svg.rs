@@ -130,6 +130,69 @@ pub fn section_svg(
     section: &Section,
     options: &SvgOptions,
 ) -> Result<String, String> {
+    check(section, options)?;
+    let scene = model.scene();
+    let drawn = section_layers(model, section);
+    let page = Page::new(section, options, &drawn, scene);
+    let legend = if options.legend {
+        legend::entries(scene)
+    } else {
+        Vec::new()
+    };
+    let patterns = used_patterns(scene, options);
+    let [ax, ay] = section.from;
+    let [bx, by] = section.to;
+    let title = options.title.clone().unwrap_or_else(|| {
+        format!(
+            "Section A\u{2013}A\u{2032}: ({}, {}) to ({}, {}) m",
+            num(ax),
+            num(ay),
+            num(bx),
+            num(by)
+        )
+    });
+
+    let mut out = String::new();
+    write_head(&mut out, &page, legend.len(), &title, &patterns);
+    let layers = LayerDrawing::new(scene, &drawn, &page, &patterns, options.follow);
+    let _ = writeln!(out, "<defs>\n{}</defs>", layers.clips);
+    out.push_str("<g id=\"section\" clip-path=\"url(#section-clip)\">\n");
+    layers.write_groups(&mut out, scene);
+    write_sea(&mut out, scene, &drawn, &page);
+    let _ = writeln!(
+        out,
+        "<g id=\"boundaries\" inkscape:groupmode=\"layer\" inkscape:label=\"boundaries\" fill=\"none\" stroke=\"{LINE}\" stroke-width=\"0.8\" stroke-linejoin=\"round\">"
+    );
+    for l in &layers.lines {
+        let _ = writeln!(out, "<path d=\"{l}\"/>");
+    }
+    out.push_str("</g>\n");
+    write_faults(&mut out, model, section, &drawn, &page);
+    out.push_str("</g>\n");
+    let _ = writeln!(
+        out,
+        "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"{LINE}\" stroke-width=\"1\"/>",
+        num(page.x0),
+        num(page.y0),
+        num(options.width_px),
+        num(page.height)
+    );
+    write_axes(&mut out, options, &page);
+    if !legend.is_empty() {
+        write_legend(
+            &mut out,
+            &legend,
+            &patterns,
+            page.x0 + options.width_px + LEGEND_GAP,
+            page.y0,
+        );
+    }
+    out.push_str("</svg>\n");
+    Ok(out)
+}
+
+/// Checks the section and the options.
+fn check(section: &Section, options: &SvgOptions) -> Result<(), String> {
     section.check()?;
     if !(options.width_px.is_finite() && (100.0..=20000.0).contains(&options.width_px)) {
         return Err(format!(
@@ -143,81 +206,68 @@ pub fn section_svg(
             options.exaggeration
         ));
     }
-    let scene = model.scene();
-    let layers = scene.layers();
-    let info: HashMap<LayerId, &LayerInfo> = layers.iter().map(|l| (l.id, l)).collect();
-    let drawn = section_layers(model, section);
+    Ok(())
+}
 
-    // Geometry: metres to pixels.
-    let len = section.length_m();
-    // From the floor to a little above the highest ground (or the sea), at a round height.
-    let highest = drawn
-        .tops
-        .iter()
-        .copied()
-        .chain(scene.sea_level_m())
-        .fold(0.0, f64::max);
-    let z_max = round_up(1.1 * highest, nice_step(highest / 5.0)).max(1.0);
-    let sx = options.width_px / len;
-    let sz = sx * options.exaggeration;
-    let height = z_max * sz;
-    let (x0, y0) = (MARGIN[0], MARGIN[1]);
-    let px = |s: f64| x0 + s * sx;
-    let py = |z: f64| y0 + height - z * sz;
+/// Where the section lies on the page: metres to pixels.
+struct Page {
+    /// The section's top left corner.
+    x0: f64,
+    y0: f64,
+    /// Pixels per metre along and up (the exaggeration included).
+    sx: f64,
+    sz: f64,
+    /// The section's width and height in pixels, its length and its height in metres.
+    width: f64,
+    height: f64,
+    length_m: f64,
+    z_max: f64,
+}
 
-    let legend = if options.legend {
-        legend::entries(scene)
-    } else {
-        Vec::new()
-    };
-    let legend_height = 30.0 + ROW * legend.len() as f64;
-    let right = x0
-        + options.width_px
-        + if legend.is_empty() {
-            0.0
-        } else {
-            LEGEND_GAP + LEGEND_WIDTH
+impl Page {
+    fn new(
+        section: &Section,
+        options: &SvgOptions,
+        drawn: &SectionLayers,
+        scene: &crate::Scene,
+    ) -> Page {
+        let length_m = section.length_m();
+        // From the floor to a little above the highest ground (or the sea), at a round height.
+        let highest = drawn
+            .tops
+            .iter()
+            .copied()
+            .chain(scene.sea_level_m())
+            .fold(0.0, f64::max);
+        let z_max = round_up(1.1 * highest, nice_step(highest / 5.0)).max(1.0);
+        let sx = options.width_px / length_m;
+        let sz = sx * options.exaggeration;
+        Page {
+            x0: MARGIN[0],
+            y0: MARGIN[1],
+            sx,
+            sz,
+            width: options.width_px,
+            height: z_max * sz,
+            length_m,
+            z_max,
         }
-        + MARGIN[2];
-    let bottom = y0 + height.max(legend_height) + MARGIN[3];
+    }
 
-    let mut out = String::new();
-    let w = |out: &mut String, text: std::fmt::Arguments<'_>| {
-        let _ = out.write_fmt(text);
-    };
-    w(
-        &mut out,
-        format_args!(
-            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" \
-             xmlns:xlink=\"http://www.w3.org/1999/xlink\" \
-             xmlns:inkscape=\"http://www.inkscape.org/namespaces/inkscape\" version=\"1.1\" \
-             width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\">\n",
-            num(right),
-            num(bottom),
-            num(right),
-            num(bottom)
-        ),
-    );
-    let [ax, ay] = section.from;
-    let [bx, by] = section.to;
-    let title = options.title.clone().unwrap_or_else(|| {
-        format!(
-            "Section A\u{2013}A\u{2032}: ({}, {}) to ({}, {}) m",
-            num(ax),
-            num(ay),
-            num(bx),
-            num(by)
-        )
-    });
-    w(
-        &mut out,
-        format_args!("<title>{}</title>\n", escape(&title)),
-    );
+    fn px(&self, s: f64) -> f64 {
+        self.x0 + s * self.sx
+    }
 
-    // One pattern per (number, scale) used.
+    fn py(&self, z: f64) -> f64 {
+        self.y0 + self.height - z * self.sz
+    }
+}
+
+/// The patterns the layers use, one per (number, scale).
+fn used_patterns(scene: &crate::Scene, options: &SvgOptions) -> Vec<(u16, f64)> {
     let mut patterns: Vec<(u16, f64)> = Vec::new();
     if options.patterns {
-        for l in &layers {
+        for l in &scene.layers() {
             let m = scene.material(l.material);
             let p = (m.pattern_code(), m.pattern_scale);
             if p.0 != 0 && !m.is_water() && !patterns.contains(&p) {
@@ -225,179 +275,207 @@ pub fn section_svg(
             }
         }
     }
-    w(&mut out, format_args!("<defs>\n"));
-    for &(code, scale) in &patterns {
-        write_pattern(&mut out, code, scale);
-    }
-    w(
-        &mut out,
-        format_args!(
-            "<clipPath id=\"section-clip\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath>\n</defs>\n",
-            num(x0),
-            num(y0),
-            num(options.width_px),
-            num(height)
-        ),
-    );
-    w(
-        &mut out,
-        format_args!(
-            "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n<text x=\"{}\" y=\"{}\" font-size=\"16\" {FONT} fill=\"{LINE}\">{}</text>\n",
-            num(x0),
-            num(y0 - 22.0),
-            escape(&title)
-        ),
-    );
+    patterns
+}
 
-    // The layers, oldest first, grouped by material.
-    let mut by_material: Vec<(MaterialId, Vec<String>)> = Vec::new();
-    let mut lines: Vec<String> = Vec::new();
-    let mut strips = String::new();
-    for (index, path) in drawn.paths.iter().enumerate() {
-        let layer = info[&path.layer];
-        let material = scene.material(layer.material);
-        let pattern = (material.pattern_code(), material.pattern_scale);
-        let at = |k: usize| drawn.s[path.first + k];
-        let mut d = String::new();
-        for (k, [_, t]) in path.spans.iter().enumerate() {
-            let _ = write!(
-                d,
-                "{}{},{} ",
-                if k == 0 { 'M' } else { 'L' },
-                num(px(at(k))),
-                num(py(*t))
-            );
-        }
-        for (k, [b, _]) in path.spans.iter().enumerate().rev() {
-            let _ = write!(d, "L{},{} ", num(px(at(k))), num(py(*b)));
-        }
-        d.push('Z');
-        let mut paths = format!(
-            "<path d=\"{d}\" fill=\"{}\"{}/>\n",
-            layer.color,
-            if material.opacity < 1.0 {
-                format!(" fill-opacity=\"{}\"", num(material.opacity))
-            } else {
-                String::new()
-            }
-        );
-        if patterns.contains(&pattern) {
-            follow_the_base(
-                &mut paths,
-                &mut strips,
-                path,
-                index,
-                &d,
-                pattern,
-                options.follow,
-                &at,
-                &px,
-                &py,
-            );
-        }
-        match by_material.iter_mut().find(|(m, _)| *m == layer.material) {
-            Some((_, v)) => v.push(paths),
-            None => by_material.push((layer.material, vec![paths])),
-        }
-        if !material.is_water() {
-            lines.push(polyline(
-                path.spans
-                    .iter()
-                    .enumerate()
-                    .map(|(k, [_, t])| [px(at(k)), py(*t)]),
-            ));
-        }
-    }
-    w(&mut out, format_args!("<defs>\n{strips}</defs>\n"));
-    w(
-        &mut out,
-        format_args!("<g id=\"section\" clip-path=\"url(#section-clip)\">\n"),
+/// The document's head: its size (the section, the legend beside it, the margins), title,
+/// pattern tiles, the section's clip, a white page and the title written over the section.
+fn write_head(
+    out: &mut String,
+    page: &Page,
+    legend_rows: usize,
+    title: &str,
+    patterns: &[(u16, f64)],
+) {
+    let legend_height = 30.0 + ROW * legend_rows as f64;
+    let legend_width = if legend_rows == 0 {
+        0.0
+    } else {
+        LEGEND_GAP + LEGEND_WIDTH
+    };
+    let right = page.x0 + page.width + legend_width + MARGIN[2];
+    let bottom = page.y0 + page.height.max(legend_height) + MARGIN[3];
+    let _ = writeln!(
+        out,
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" \
+         xmlns:xlink=\"http://www.w3.org/1999/xlink\" \
+         xmlns:inkscape=\"http://www.inkscape.org/namespaces/inkscape\" version=\"1.1\" \
+         width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\">",
+        num(right),
+        num(bottom),
+        num(right),
+        num(bottom)
     );
-    for (id, paths) in &by_material {
-        let m = scene.material(*id);
-        let label = format!("{} ({})", m.name, m.lithology.name());
-        w(
-            &mut out,
-            format_args!(
-                "<g id=\"material-{}-{}\" inkscape:groupmode=\"layer\" inkscape:label=\"{}\">\n",
+    let _ = writeln!(out, "<title>{}</title>\n<defs>", escape(title));
+    for &(code, scale) in patterns {
+        write_pattern(out, code, scale);
+    }
+    let _ = writeln!(
+        out,
+        "<clipPath id=\"section-clip\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath>\n</defs>",
+        num(page.x0),
+        num(page.y0),
+        num(page.width),
+        num(page.height)
+    );
+    let _ = writeln!(
+        out,
+        "<rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>\n<text x=\"{}\" y=\"{}\" font-size=\"16\" {FONT} fill=\"{LINE}\">{}</text>",
+        num(page.x0),
+        num(page.y0 - 22.0),
+        escape(title)
+    );
+}
+
+/// The layers' paths grouped by material (oldest first), the clips of their patterns, and
+/// their tops as boundary lines.
+struct LayerDrawing {
+    groups: Vec<(MaterialId, Vec<String>)>,
+    clips: String,
+    lines: Vec<String>,
+}
+
+impl LayerDrawing {
+    fn new(
+        scene: &crate::Scene,
+        drawn: &SectionLayers,
+        page: &Page,
+        patterns: &[(u16, f64)],
+        follow: Follow,
+    ) -> LayerDrawing {
+        let layers = scene.layers();
+        let info: HashMap<LayerId, &LayerInfo> = layers.iter().map(|l| (l.id, l)).collect();
+        let px = |s: f64| page.px(s);
+        let py = |z: f64| page.py(z);
+        let mut out = LayerDrawing {
+            groups: Vec::new(),
+            clips: String::new(),
+            lines: Vec::new(),
+        };
+        for (index, path) in drawn.paths.iter().enumerate() {
+            let layer = info[&path.layer];
+            let material = scene.material(layer.material);
+            let pattern = (material.pattern_code(), material.pattern_scale);
+            let at = |k: usize| drawn.s[path.first + k];
+            let mut d = String::new();
+            for (k, [_, t]) in path.spans.iter().enumerate() {
+                let _ = write!(
+                    d,
+                    "{}{},{} ",
+                    if k == 0 { 'M' } else { 'L' },
+                    num(px(at(k))),
+                    num(py(*t))
+                );
+            }
+            for (k, [b, _]) in path.spans.iter().enumerate().rev() {
+                let _ = write!(d, "L{},{} ", num(px(at(k))), num(py(*b)));
+            }
+            d.push('Z');
+            let mut paths = format!(
+                "<path d=\"{d}\" fill=\"{}\"{}/>\n",
+                layer.color,
+                if material.opacity < 1.0 {
+                    format!(" fill-opacity=\"{}\"", num(material.opacity))
+                } else {
+                    String::new()
+                }
+            );
+            if patterns.contains(&pattern) {
+                follow_the_base(
+                    &mut paths,
+                    &mut out.clips,
+                    path,
+                    index,
+                    &d,
+                    pattern,
+                    follow,
+                    &at,
+                    &px,
+                    &py,
+                );
+            }
+            match out.groups.iter_mut().find(|(m, _)| *m == layer.material) {
+                Some((_, v)) => v.push(paths),
+                None => out.groups.push((layer.material, vec![paths])),
+            }
+            if !material.is_water() {
+                out.lines.push(polyline(
+                    path.spans
+                        .iter()
+                        .enumerate()
+                        .map(|(k, [_, t])| [px(at(k)), py(*t)]),
+                ));
+            }
+        }
+        out
+    }
+
+    /// One group per material, named for Inkscape's layers.
+    fn write_groups(&self, out: &mut String, scene: &crate::Scene) {
+        for (id, paths) in &self.groups {
+            let m = scene.material(*id);
+            let label = format!("{} ({})", m.name, m.lithology.name());
+            let _ = writeln!(
+                out,
+                "<g id=\"material-{}-{}\" inkscape:groupmode=\"layer\" inkscape:label=\"{}\">",
                 id.0,
                 xml_id(&m.name),
                 escape(&label)
-            ),
-        );
-        for p in paths {
-            out.push_str(p);
-        }
-        out.push_str("</g>\n");
-    }
-    // The sea over the columns below its level.
-    if let Some(level) = scene.sea_level_m() {
-        let sea = sea_paths(&drawn, level, &px, &py);
-        if !sea.is_empty() {
-            let water = scene.materials.iter().find(|m| m.is_water());
-            let color = water.map_or(Rgb([0x3d, 0x7f, 0xd9]), |m| m.color);
-            w(
-                &mut out,
-                format_args!(
-                    "<g id=\"sea\" inkscape:groupmode=\"layer\" inkscape:label=\"sea ({} m)\" fill=\"{color}\" fill-opacity=\"0.35\">\n",
-                    num(level)
-                ),
             );
-            for d in sea {
-                w(&mut out, format_args!("<path d=\"{d}\"/>\n"));
+            for p in paths {
+                out.push_str(p);
             }
             out.push_str("</g>\n");
         }
     }
-    w(
-        &mut out,
-        format_args!(
-            "<g id=\"boundaries\" inkscape:groupmode=\"layer\" inkscape:label=\"boundaries\" fill=\"none\" stroke=\"{LINE}\" stroke-width=\"0.8\" stroke-linejoin=\"round\">\n"
-        ),
+}
+
+/// The sea over the columns below its level, if the scene has a sea.
+fn write_sea(out: &mut String, scene: &crate::Scene, drawn: &SectionLayers, page: &Page) {
+    let Some(level) = scene.sea_level_m() else {
+        return;
+    };
+    let sea = sea_paths(drawn, level, &|s| page.px(s), &|z| page.py(z));
+    if sea.is_empty() {
+        return;
+    }
+    let water = scene.materials.iter().find(|m| m.is_water());
+    let color = water.map_or(Rgb([0x3d, 0x7f, 0xd9]), |m| m.color);
+    let _ = writeln!(
+        out,
+        "<g id=\"sea\" inkscape:groupmode=\"layer\" inkscape:label=\"sea ({} m)\" fill=\"{color}\" fill-opacity=\"0.35\">",
+        num(level)
     );
-    for l in &lines {
-        w(&mut out, format_args!("<path d=\"{l}\"/>\n"));
+    for d in sea {
+        let _ = writeln!(out, "<path d=\"{d}\"/>");
     }
     out.push_str("</g>\n");
-    let faults = fault_lines(model, section, &drawn, &px, &py);
-    if !faults.is_empty() {
-        w(
-            &mut out,
-            format_args!(
-                "<g id=\"faults\" inkscape:groupmode=\"layer\" inkscape:label=\"faults\" fill=\"none\" stroke=\"#b01010\" stroke-width=\"2.4\" stroke-linecap=\"round\">\n"
-            ),
+}
+
+/// The faults, heavier strokes, each with its name for a tooltip.
+fn write_faults(
+    out: &mut String,
+    model: &Model,
+    section: &Section,
+    drawn: &SectionLayers,
+    page: &Page,
+) {
+    let faults = fault_lines(model, section, drawn, &|s| page.px(s), &|z| page.py(z));
+    if faults.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "<g id=\"faults\" inkscape:groupmode=\"layer\" inkscape:label=\"faults\" fill=\"none\" stroke=\"#b01010\" stroke-width=\"2.4\" stroke-linecap=\"round\">"
+    );
+    for (name, d) in faults {
+        let _ = writeln!(
+            out,
+            "<path d=\"{d}\"><title>{}</title></path>",
+            escape(&name)
         );
-        for (name, d) in faults {
-            w(
-                &mut out,
-                format_args!("<path d=\"{d}\"><title>{}</title></path>\n", escape(&name)),
-            );
-        }
-        out.push_str("</g>\n");
     }
     out.push_str("</g>\n");
-    w(
-        &mut out,
-        format_args!(
-            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"{LINE}\" stroke-width=\"1\"/>\n",
-            num(x0),
-            num(y0),
-            num(options.width_px),
-            num(height)
-        ),
-    );
-    write_axes(&mut out, options, len, z_max, height, x0, y0);
-    if !legend.is_empty() {
-        write_legend(
-            &mut out,
-            &legend,
-            &patterns,
-            x0 + options.width_px + LEGEND_GAP,
-            y0,
-        );
-    }
-    out.push_str("</svg>\n");
-    Ok(out)
 }
 
 /// The layers of a model along a section, in metres: one sample per grid cell, and one path
@@ -1119,16 +1197,15 @@ fn write_pattern(out: &mut String, code: u16, scale: f64) {
 }
 
 /// The elevation axis on the left, the distance along the section and the scale bar below.
-fn write_axes(
-    out: &mut String,
-    options: &SvgOptions,
-    len: f64,
-    z_max: f64,
-    height: f64,
-    x0: f64,
-    y0: f64,
-) {
-    let sz = options.width_px / len * options.exaggeration;
+fn write_axes(out: &mut String, options: &SvgOptions, page: &Page) {
+    let (len, z_max, height, x0, y0, sz) = (
+        page.length_m,
+        page.z_max,
+        page.height,
+        page.x0,
+        page.y0,
+        page.sz,
+    );
     let _ = writeln!(
         out,
         "<g id=\"axes\" inkscape:groupmode=\"layer\" inkscape:label=\"axes and scale\" {FONT} font-size=\"11\" fill=\"{LINE}\" stroke=\"{LINE}\" stroke-width=\"1\">"
@@ -1595,6 +1672,17 @@ mod tests {
         out
     }
 
+    /// The section's height in the drawing, from its clip.
+    fn section_height(doc: &roxmltree::Document<'_>) -> f64 {
+        doc.descendants()
+            .find(|n| n.attribute("id") == Some("section-clip"))
+            .and_then(|n| n.first_element_child())
+            .and_then(|r| r.attribute("height"))
+            .unwrap()
+            .parse()
+            .unwrap()
+    }
+
     /// The distance of `v` from the nearest multiple of `period`.
     fn off_lattice(v: f64, period: f64) -> f64 {
         let r = v.rem_euclid(period);
@@ -1638,15 +1726,7 @@ mod tests {
             };
             let svg = section_svg(&model, &section, &options).unwrap();
             let doc = roxmltree::Document::parse(&svg).unwrap();
-            // The section's height in the drawing, from its clip.
-            let height: f64 = doc
-                .descendants()
-                .find(|n| n.attribute("id") == Some("section-clip"))
-                .and_then(|n| n.first_element_child())
-                .and_then(|r| r.attribute("height"))
-                .unwrap()
-                .parse()
-                .unwrap();
+            let height = section_height(&doc);
             let x_of = |m: f64| MARGIN[0] + m * scale;
             let sand = dots(&doc, "material-1-");
             // Beside the channel and under it (40 to 160 m), west of the fault: the rows stand
@@ -1742,14 +1822,7 @@ mod tests {
             };
             let svg = section_svg(&model, &section, &options).unwrap();
             let doc = roxmltree::Document::parse(&svg).unwrap();
-            let height: f64 = doc
-                .descendants()
-                .find(|n| n.attribute("id") == Some("section-clip"))
-                .and_then(|n| n.first_element_child())
-                .and_then(|r| r.attribute("height"))
-                .unwrap()
-                .parse()
-                .unwrap();
+            let height = section_height(&doc);
             let base_y = MARGIN[1] + height - base * 2.5;
             let middle = |p: &&[f64; 2]| (MARGIN[0] + 300.0..MARGIN[0] + 700.0).contains(&p[0]);
             let sand = dots(&doc, "material-1-");
