@@ -193,6 +193,11 @@ struct RenderArgs {
     /// Rays per pixel along each axis (1 to 4); 2 gives 4 samples per pixel.
     #[arg(long, value_name = "N", default_value_t = 2)]
     supersample: u32,
+    /// Lines and rock patterns this many times their screen size (0.25 to 64); auto sizes
+    /// them for the image's height as the default 800 pixels tall image has them, so a print
+    /// of 6000x4000 looks like the default image, only sharper.
+    #[arg(long, value_name = "S", default_value = "auto")]
+    ink_scale: String,
     /// Evaluation engine: auto (the GPU engine, else the CPU), gpu or cpu.
     #[arg(long, value_name = "ENGINE", default_value = "auto")]
     engine: String,
@@ -386,6 +391,17 @@ fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
     }
 }
 
+/// `--ink-scale` for an image `height` pixels tall.
+fn ink_scale(args: &RenderArgs, height: u32) -> anyhow::Result<f64> {
+    match args.ink_scale.trim() {
+        "auto" => Ok((f64::from(height) / 800.0).max(1.0)),
+        text => match text.parse::<f64>() {
+            Ok(s) if (0.25..=64.0).contains(&s) => Ok(s),
+            _ => bail!("--ink-scale expects auto or a number from 0.25 to 64; got {text:?}"),
+        },
+    }
+}
+
 fn render(args: &RenderArgs) -> anyhow::Result<()> {
     use crate::engine::Engine;
     use crate::render::{Renderer, Traversal};
@@ -412,12 +428,21 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let gpu = geosketch_platform::Gpu::headless()?;
     let engine = Engine::new(&gpu, shown, view.engine)?;
     let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
-    let frame = renderer.render(
+    let mut drawing = renderer.prepare_in_tiles(
         engine.scene(),
         engine.columns(),
         &settings,
-        Traversal::MaxMip,
+        crate::render::TILE_PX,
     )?;
+    renderer.frame_model(&mut drawing)?;
+    let frame = renderer.render_in_tiles(&mut drawing, Traversal::MaxMip, &mut |done, total| {
+        if total > 1 {
+            eprint!("\rdrawing tile {done} of {total}");
+            if done == total {
+                eprintln!();
+            }
+        }
+    })?;
     let frame = match &legend {
         Some(l) => crate::render::legend::compose(&frame, l),
         None => frame,
@@ -553,6 +578,7 @@ impl RenderView {
         if !(1..=4).contains(&args.supersample) {
             bail!("--supersample expects 1 to 4; got {}", args.supersample);
         }
+        ink_scale(args, 800)?;
         if args
             .out
             .extension()
@@ -625,6 +651,7 @@ impl RenderView {
         }
         settings.section = self.section;
         settings.supersample = args.supersample;
+        settings.ink_scale = ink_scale(args, height)?;
         settings.cut_x = cut_x;
         settings.cut_y = cut_y;
         settings.style.exploded_gap_m = args.exploded.unwrap_or(0.0);

@@ -52,6 +52,8 @@ pub struct Frames {
     last_request: Option<(Arc<Scene>, RenderSettings)>,
     shown: Option<Shown>,
     exporting: usize,
+    /// The tiles the export in progress has drawn, and its tiles in all.
+    export_progress: Option<(usize, usize)>,
     notes: Vec<Note>,
     /// Pixels per point of the screen.
     pub pixels_per_point: f32,
@@ -73,6 +75,7 @@ impl Frames {
             last_request: None,
             shown: None,
             exporting: 0,
+            export_progress: None,
             notes: Vec::new(),
             pixels_per_point: 1.0,
         }
@@ -103,6 +106,15 @@ impl Frames {
     /// PNG exports not finished yet.
     pub fn exporting(&self) -> usize {
         self.exporting
+    }
+
+    /// How far the export being drawn is, 0 to 1 (0 until its first tile is drawn), while
+    /// one is under way.
+    pub fn export_progress(&self) -> Option<f32> {
+        (self.exporting > 0).then(|| match self.export_progress {
+            Some((done, total)) if total > 0 => done as f32 / total as f32,
+            _ => 0.0,
+        })
     }
 
     /// The render settings for the editor's view at `scale` of the screen's resolution.
@@ -165,8 +177,13 @@ impl Frames {
                 Reply::Failed { message, .. } => self.notes.push(Note::Error(format!(
                     "The view could not be drawn: {message}"
                 ))),
+                Reply::Progress { done, total, .. } => {
+                    self.export_progress = Some((done, total));
+                    ctx.request_repaint();
+                }
                 Reply::Exported { path, result } => {
                     self.exporting = self.exporting.saturating_sub(1);
+                    self.export_progress = None;
                     self.notes.push(match result {
                         Ok(()) => Note::Info(format!("Exported {}", path.display())),
                         Err(e) => Note::Error(format!("Export to {} failed: {e}", path.display())),
@@ -274,6 +291,8 @@ impl Frames {
             )));
         }
         let mut settings = self.render_settings(editor, 1.0);
+        // Lines and patterns as large against the image as they are against the view.
+        settings.ink_scale = f64::from(size[1].max(1)) / f64::from(settings.height.max(1));
         settings.width = (size[0] - panel).max(1);
         settings.height = size[1].max(1);
         settings.supersample = 2;

@@ -7,6 +7,7 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
+use anyhow::Context as _;
 use geosketch_core::Scene;
 use geosketch_platform::Gpu;
 
@@ -30,6 +31,15 @@ pub struct FrameRequest {
 pub enum Reply {
     /// A drawn frame.
     Frame(Box<Drawn>),
+    /// An export drew `done` of its `total` tiles.
+    Progress {
+        /// The file.
+        path: PathBuf,
+        /// Tiles drawn.
+        done: usize,
+        /// Tiles in all.
+        total: usize,
+    },
     /// An export finished.
     Exported {
         /// The file.
@@ -93,17 +103,21 @@ impl RenderWorker {
                 while woken.recv().is_ok() {
                     let export = exports_w.lock().ok().and_then(|mut e| e.pop());
                     let reply = if let Some((job, path, legend)) = export {
-                        let result = match draw(&gpu, &renderer, &mut engine, &job) {
-                            Reply::Frame(drawn) => {
-                                let frame = match &legend {
-                                    Some(l) => crate::render::legend::compose(&drawn.frame, l),
-                                    None => drawn.frame,
-                                };
-                                frame.save_png(&path).map_err(|e| format!("{e:#}"))
+                        let mut progress = |done, total| {
+                            let path = path.clone();
+                            if send.send(Reply::Progress { path, done, total }).is_ok() {
+                                notify();
                             }
-                            Reply::Failed { message, .. } => Err(message),
-                            Reply::Exported { .. } => Err("unexpected reply".into()),
                         };
+                        let result = export_png(&gpu, &renderer, &mut engine, &job, &mut progress)
+                            .and_then(|frame| {
+                                let frame = match &legend {
+                                    Some(l) => crate::render::legend::compose(&frame, l),
+                                    None => frame,
+                                };
+                                frame.save_png(&path)
+                            })
+                            .map_err(|e| format!("{e:#}"));
                         Reply::Exported { path, result }
                     } else {
                         let job = pending_w.lock().ok().and_then(|mut p| p.take());
@@ -167,23 +181,43 @@ impl Drop for RenderWorker {
     }
 }
 
+/// The engine with `scene` evaluated: updated where it changed, or made for a new grid.
+fn evaluated<'a>(
+    gpu: &Gpu,
+    engine: &'a mut Option<Engine>,
+    scene: &Scene,
+) -> anyhow::Result<&'a Engine> {
+    match engine {
+        Some(e) if e.scene().grid == scene.grid => {
+            e.update(gpu, scene.clone())?;
+        }
+        _ => *engine = Some(Engine::new(gpu, scene.clone(), EngineChoice::Auto)?),
+    }
+    engine.as_ref().context("no engine")
+}
+
+/// Draws an export, in tiles when it is large (`progress(done, total)` after each).
+fn export_png(
+    gpu: &Gpu,
+    renderer: &Renderer,
+    engine: &mut Option<Engine>,
+    job: &FrameRequest,
+    progress: &mut dyn FnMut(usize, usize),
+) -> anyhow::Result<Frame> {
+    let e = evaluated(gpu, engine, &job.scene)?;
+    let mut drawing = renderer.prepare_in_tiles(
+        e.scene(),
+        e.columns(),
+        &job.settings,
+        crate::render::TILE_PX,
+    )?;
+    renderer.frame_model(&mut drawing)?;
+    renderer.render_in_tiles(&mut drawing, Traversal::MaxMip, progress)
+}
+
 fn draw(gpu: &Gpu, renderer: &Renderer, engine: &mut Option<Engine>, job: &FrameRequest) -> Reply {
     let result = (|| -> anyhow::Result<(Frame, RenderSettings, glam::DMat4)> {
-        match engine {
-            Some(e) if e.scene().grid == job.scene.grid => {
-                e.update(gpu, Scene::clone(&job.scene))?;
-            }
-            _ => {
-                *engine = Some(Engine::new(
-                    gpu,
-                    Scene::clone(&job.scene),
-                    EngineChoice::Auto,
-                )?)
-            }
-        }
-        let Some(e) = engine.as_ref() else {
-            anyhow::bail!("no engine");
-        };
+        let e = evaluated(gpu, engine, &job.scene)?;
         let view = renderer.prepare(e.scene(), e.columns(), &job.settings)?;
         renderer.draw(&view, Traversal::MaxMip);
         let frame = renderer.read(&view)?;

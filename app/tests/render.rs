@@ -790,6 +790,166 @@ fn the_fixed_step_baseline_draws_the_same_picture() {
     );
 }
 
+#[test]
+fn an_image_drawn_in_tiles_is_the_image_drawn_whole() {
+    // Tiles that do not divide the image, a cut, patterns and supersampling: each tile's
+    // rays are the whole image's rays, so the joined tiles are the same picture.
+    let scene = example("fault-reverse");
+    let mut settings = RenderSettings::new(
+        230,
+        150,
+        Camera::preset(Preset::Oblique, [1000.0, 1000.0, 330.0], 230.0 / 150.0),
+    );
+    settings.cut_x = Some(600.0);
+    settings.style.patterns = true;
+    let (gpu, renderer) = gpu();
+    let engine = Engine::new(gpu, scene, EngineChoice::Auto).unwrap();
+    let mut whole_view = renderer
+        .prepare(engine.scene(), engine.columns(), &settings)
+        .unwrap();
+    let whole = renderer
+        .render_in_tiles(&mut whole_view, Traversal::MaxMip, &mut |_, _| {})
+        .unwrap();
+    let mut tiled_view = renderer
+        .prepare_in_tiles(engine.scene(), engine.columns(), &settings, 64)
+        .unwrap();
+    assert_eq!(tiled_view.tiles().len(), 4 * 3);
+    let mut seen = Vec::new();
+    let tiled = renderer
+        .render_in_tiles(&mut tiled_view, Traversal::MaxMip, &mut |done, total| {
+            seen.push((done, total));
+        })
+        .unwrap();
+    assert_eq!(seen.last(), Some(&(12, 12)));
+    assert_eq!((tiled.width, tiled.height), (230, 150));
+    assert_eq!(tiled.stats.rays, whole.stats.rays, "every ray cast once");
+    // The tiles' matrices differ from the whole's by rounding, which may move a grazing
+    // contact or a line's edge by a fraction of a ray.
+    let differing = whole
+        .rgba
+        .chunks(4)
+        .zip(tiled.rgba.chunks(4))
+        .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 8))
+        .count();
+    assert!(
+        differing * 200 < whole.rgba.len() / 4,
+        "{differing} pixels differ ({}, {})",
+        keep(&whole, "whole"),
+        keep(&tiled, "tiled")
+    );
+    let background = whole
+        .rgba
+        .chunks(4)
+        .filter(|p| p[..3] == tiled.rgba[..3])
+        .count();
+    assert!(
+        background > 0 && background < whole.rgba.len() / 4,
+        "the block is in the image"
+    );
+}
+
+#[test]
+fn a_large_export_reports_each_tile_and_writes_the_whole_image() {
+    use geosketch::worker::{FrameRequest, RenderWorker, Reply};
+    let gpu = std::sync::Arc::new(Gpu::headless().unwrap());
+    let worker = RenderWorker::start(gpu, Box::new(|| {})).unwrap();
+    let scene = std::sync::Arc::new(example("lakes"));
+    let width = 2 * geosketch::render::TILE_PX + 40;
+    let mut settings = RenderSettings::new(
+        width,
+        90,
+        Camera::preset(Preset::Oblique, scene.grid.size_m, f64::from(width) / 90.0),
+    );
+    settings.supersample = 1;
+    let path = std::env::temp_dir().join(format!("geosketch-tiles-{}.png", std::process::id()));
+    worker.export(
+        FrameRequest {
+            scene,
+            settings,
+            id: 1,
+        },
+        path.clone(),
+        None,
+    );
+    let mut progress = Vec::new();
+    loop {
+        match worker.wait(std::time::Duration::from_secs(300)) {
+            Some(Reply::Progress { done, total, .. }) => progress.push((done, total)),
+            Some(Reply::Exported { result, .. }) => {
+                result.unwrap();
+                break;
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    assert_eq!(progress, vec![(1, 3), (2, 3), (3, 3)]);
+    let image = image::open(&path).unwrap();
+    assert_eq!((image.width(), image.height()), (width, 90));
+    let _ = std::fs::remove_file(&path);
+}
+
+#[test]
+fn a_larger_image_with_its_ink_scaled_looks_like_the_smaller_one() {
+    // Lines and patterns scaled with the image: the large image shrunk to the small one's
+    // size is the small image, and far closer to it than the large one without the scale.
+    let scene = example("composite");
+    let camera = |w: u32, h: u32| {
+        Camera::preset(
+            Preset::Oblique,
+            [1000.0, 1000.0, 330.0],
+            f64::from(w) / f64::from(h),
+        )
+    };
+    let settings = |w: u32, h: u32, ink: f64| {
+        let mut s = RenderSettings::new(w, h, camera(w, h));
+        s.style.patterns = true;
+        s.ink_scale = ink;
+        s
+    };
+    let (small, _) = render(&scene, &settings(160, 110, 1.0));
+    let shrunk = |big: &Frame| -> Vec<f64> {
+        let mut out = Vec::new();
+        for y in 0..small.height {
+            for x in 0..small.width {
+                for c in 0..3 {
+                    let sum: f64 = [(0, 0), (1, 0), (0, 1), (1, 1)]
+                        .iter()
+                        .map(|(dx, dy)| f64::from(big.pixel(2 * x + dx, 2 * y + dy)[c]))
+                        .sum();
+                    out.push(sum / 4.0);
+                }
+            }
+        }
+        out
+    };
+    let difference = |big: &Frame| {
+        let reference: Vec<f64> = small
+            .rgba
+            .chunks(4)
+            .flat_map(|p| p[..3].iter().map(|v| f64::from(*v)).collect::<Vec<_>>())
+            .collect();
+        let s = shrunk(big);
+        s.iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).abs())
+            .sum::<f64>()
+            / s.len() as f64
+    };
+    let (scaled, _) = render(&scene, &settings(320, 220, 2.0));
+    let (unscaled, _) = render(&scene, &settings(320, 220, 1.0));
+    let (with, without) = (difference(&scaled), difference(&unscaled));
+    eprintln!(
+        "mean difference from the small image: {with:.2} with the ink scaled, {without:.2} without"
+    );
+    assert!(
+        with * 1.5 < without,
+        "mean difference {with:.2} with the ink scaled, {without:.2} without ({}, {}, {})",
+        keep(&small, "ink-small"),
+        keep(&scaled, "ink-scaled"),
+        keep(&unscaled, "ink-unscaled")
+    );
+}
+
 /// Renders every example scene into target/gallery, and checks that each shows its layers
 /// where the CPU model has them: on the south face, in the middle of the thickest sediment
 /// opaque interval of columns along it, the picture has that layer's colour as lit from the

@@ -63,6 +63,10 @@ pub fn shaded_by(color: Rgb, normal: [f64; 3], light: [f64; 3]) -> [u8; 3] {
 /// The most traversal steps a ray may take (a safety net; rays need a few dozen).
 const MAX_STEPS: u32 = 4096;
 
+/// The side of the tiles a large image is drawn in, output pixels: with 4x supersampling a
+/// tile's linear colour stays within every GPU's 4096-pixel textures.
+pub const TILE_PX: u32 = 1024;
+
 /// What to draw and how.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RenderSettings {
@@ -89,6 +93,10 @@ pub struct RenderSettings {
     pub frame: Option<Preset>,
     /// Background colour.
     pub background: Rgb,
+    /// Output pixels per pixel of the view the image stands for: lines and rock patterns
+    /// are drawn this many times larger, so that an export larger than the screen looks
+    /// like the screen. 1 for the view itself.
+    pub ink_scale: f64,
 }
 
 impl RenderSettings {
@@ -105,6 +113,7 @@ impl RenderSettings {
             style: StyleOptions::default(),
             frame: None,
             background: BACKGROUND,
+            ink_scale: 1.0,
         }
     }
 }
@@ -203,6 +212,8 @@ pub struct Drawing {
     grid: geosketch_core::Grid,
     settings: RenderSettings,
     sea_level_m: Option<f64>,
+    /// The output pixels drawn at once (the whole image unless it is drawn in tiles).
+    tile: [u32; 2],
 }
 
 impl Drawing {
@@ -214,6 +225,48 @@ impl Drawing {
     /// The sea level shown, if any.
     pub fn sea_level_m(&self) -> Option<f64> {
         self.sea_level_m
+    }
+
+    /// The image's tiles, each `[x, y, width, height]` in output pixels, row by row; one
+    /// tile covering the whole image unless it was prepared in tiles.
+    pub fn tiles(&self) -> Vec<[u32; 4]> {
+        let (w, h) = (self.settings.width, self.settings.height);
+        let [tw, th] = self.tile;
+        let mut tiles = Vec::new();
+        for y in (0..h).step_by(th as usize) {
+            for x in (0..w).step_by(tw as usize) {
+                tiles.push([x, y, tw.min(w - x), th.min(h - y)]);
+            }
+        }
+        tiles
+    }
+
+    /// The view uniform of a tile `[x, y, width, height]` (output pixels): the whole
+    /// image's camera narrowed to the tile, pixel for pixel. Rays are cast for the tile's
+    /// pixels only (an edge tile is smaller than the images drawn into).
+    fn tile_uniform(&self, tile: [u32; 4]) -> ViewUniform {
+        let mut uniform = self.uniform;
+        let [w, h] = [self.settings.width, self.settings.height].map(f64::from);
+        let [ox, oy, tw, th] = tile.map(f64::from);
+        // The tile's normalised device coordinates to the image's.
+        let narrow = glam::DMat4::from_cols(
+            glam::DVec4::new(tw / w, 0.0, 0.0, 0.0),
+            glam::DVec4::new(0.0, th / h, 0.0, 0.0),
+            glam::DVec4::Z,
+            glam::DVec4::new(
+                (2.0 * ox + tw) / w - 1.0,
+                1.0 - (2.0 * oy + th) / h,
+                0.0,
+                1.0,
+            ),
+        );
+        let whole =
+            glam::DMat4::from_cols_array_2d(&self.uniform.clip_to_world.map(|c| c.map(f64::from)));
+        uniform.clip_to_world = (whole * narrow).as_mat4().to_cols_array_2d();
+        let factor = self.uniform.image[0] / self.settings.width as f32;
+        let [sw, sh] = [tile[2], tile[3]].map(|t| t as f32 * factor);
+        uniform.image = [sw, sh, 1.0 / sw, 1.0 / sh];
+        uniform
     }
 
     /// The matrix from world coordinates to clip space of this view.
@@ -264,18 +317,28 @@ struct BindGroups {
 
 /// Metres per pattern pixel: patterns keep their size on the screen, a pattern pixel being
 /// an output pixel where the camera looks (at its target in perspective). Metres across the
-/// view: heights take the vertical exaggeration on top.
+/// view: heights take the vertical exaggeration on top. Times the ink scale.
 fn pattern_unit_m(settings: &RenderSettings, camera: &Camera, size_m: [f64; 3]) -> f64 {
     let h = f64::from(settings.height.max(1));
     let aspect = f64::from(settings.width) / h;
-    match (&settings.section, camera.projection) {
-        (Some(view), _) => {
-            view.metres_per_pixel(aspect, size_m, settings.height) * view.exaggeration
+    ink_scale(settings)
+        * match (&settings.section, camera.projection) {
+            (Some(view), _) => {
+                view.metres_per_pixel(aspect, size_m, settings.height) * view.exaggeration
+            }
+            (None, crate::camera::Projection::Perspective { fov_y_deg }) => {
+                2.0 * camera.distance_m * (fov_y_deg.to_radians() / 2.0).tan() / h
+            }
+            (None, crate::camera::Projection::Orthographic { height_m }) => height_m / h,
         }
-        (None, crate::camera::Projection::Perspective { fov_y_deg }) => {
-            2.0 * camera.distance_m * (fov_y_deg.to_radians() / 2.0).tan() / h
-        }
-        (None, crate::camera::Projection::Orthographic { height_m }) => height_m / h,
+}
+
+/// [`RenderSettings::ink_scale`], 1 unless it is a positive number (at most 64).
+fn ink_scale(settings: &RenderSettings) -> f64 {
+    if settings.ink_scale.is_finite() && settings.ink_scale > 0.0 {
+        settings.ink_scale.min(64.0)
+    } else {
+        1.0
     }
 }
 
@@ -353,7 +416,7 @@ fn view_uniform(
         pixel: [
             footprint as f32,
             flag(settings.camera.is_orthographic() || settings.section.is_some()),
-            (LINE_WIDTH_PX * f64::from(factor)) as f32,
+            (LINE_WIDTH_PX * ink_scale(settings) * f64::from(factor)) as f32,
             MAX_STEPS as f32,
         ],
         look: [
@@ -539,12 +602,29 @@ impl Renderer {
         columns: &GpuColumns,
         settings: &RenderSettings,
     ) -> anyhow::Result<Drawing> {
-        let factor = self.check_sizes(scene, columns, settings)?;
+        self.prepare_in_tiles(scene, columns, settings, u32::MAX)
+    }
+
+    /// [`Renderer::prepare`] for an image drawn `tile` output pixels a side at a time at
+    /// most (see [`Renderer::render_in_tiles`]), so that an image far larger than the GPU's
+    /// largest texture can be drawn.
+    pub fn prepare_in_tiles(
+        &self,
+        scene: &Scene,
+        columns: &GpuColumns,
+        settings: &RenderSettings,
+        tile: u32,
+    ) -> anyhow::Result<Drawing> {
+        let tile = [
+            settings.width.min(tile.max(1)),
+            settings.height.min(tile.max(1)),
+        ];
+        let factor = self.check_sizes(scene, columns, settings, tile)?;
         let table = styles(scene, &settings.style);
         let levels = pyramid(scene.grid.columns);
         let uniform = view_uniform(scene, &table, &levels, settings, factor);
         let buffers = self.scene_buffers(scene, columns, &table, &levels, &uniform);
-        let targets = self.targets(settings, factor);
+        let targets = self.targets(tile, factor);
         let groups = self.bind_groups(&buffers, &targets, factor);
         let drawing = Drawing {
             uniform,
@@ -559,7 +639,15 @@ impl Renderer {
             grid: scene.grid,
             settings: settings.clone(),
             sea_level_m: table.sea_level_m,
+            tile,
         };
+        if drawing.tile != [settings.width, settings.height] {
+            self.queue.write_buffer(
+                &drawing.view_buffer,
+                0,
+                bytemuck::bytes_of(&drawing.tile_uniform(drawing.tiles()[0])),
+            );
+        }
         self.rebuild_bounds(
             &drawing,
             [0, 0, scene.grid.columns[0], scene.grid.columns[1]],
@@ -567,24 +655,26 @@ impl Renderer {
         Ok(drawing)
     }
 
-    /// The supersampling factor, once the image fits this GPU and the columns fit the scene.
+    /// The supersampling factor, once a tile of the image fits this GPU and the columns fit
+    /// the scene.
     fn check_sizes(
         &self,
         scene: &Scene,
         columns: &GpuColumns,
         settings: &RenderSettings,
+        tile: [u32; 2],
     ) -> anyhow::Result<u32> {
         if settings.width == 0 || settings.height == 0 {
             bail!("the image size must not be 0");
         }
         let limit = self.device.limits().max_texture_dimension_2d;
         let factor = settings.supersample.clamp(1, 4);
-        let (w, h) = (settings.width * factor, settings.height * factor);
+        let (w, h) = (tile[0] * factor, tile[1] * factor);
         if w > limit || h > limit {
             bail!(
                 "{} x {} with {factor}x supersampling exceeds this GPU's largest image ({limit} pixels a side)",
-                settings.width,
-                settings.height
+                tile[0],
+                tile[1]
             );
         }
         if columns.grid() != &scene.grid {
@@ -654,7 +744,7 @@ impl Renderer {
 
     /// The images the passes write: the supersampled linear colour, the output and the ray
     /// statistics.
-    fn targets(&self, settings: &RenderSettings, factor: u32) -> Targets {
+    fn targets(&self, tile: [u32; 2], factor: u32) -> Targets {
         let device = &self.device;
         let texture = |label: &str, size: [u32; 2], format, usage| {
             device.create_texture(&wgpu::TextureDescriptor {
@@ -672,7 +762,7 @@ impl Renderer {
                 view_formats: &[],
             })
         };
-        let (w, h) = (settings.width * factor, settings.height * factor);
+        let (w, h) = (tile[0] * factor, tile[1] * factor);
         Targets {
             hdr: texture(
                 "linear colour",
@@ -682,7 +772,7 @@ impl Renderer {
             ),
             output: texture(
                 "image",
-                [settings.width, settings.height],
+                tile,
                 wgpu::TextureFormat::Rgba8Unorm,
                 wgpu::TextureUsages::STORAGE_BINDING
                     | wgpu::TextureUsages::COPY_SRC
@@ -797,7 +887,7 @@ impl Renderer {
         self.queue.write_buffer(
             &drawing.view_buffer,
             0,
-            bytemuck::bytes_of(&drawing.uniform),
+            bytemuck::bytes_of(&drawing.tile_uniform(drawing.tiles()[0])),
         );
         Ok(())
     }
@@ -894,7 +984,8 @@ impl Renderer {
     }
 
     /// Ray casts the view and resolves it into the output image (on the GPU; see
-    /// [`Renderer::read`]).
+    /// [`Renderer::read`]). A view prepared in tiles draws the tile last chosen by
+    /// [`Renderer::render_in_tiles`] (the first tile before that).
     pub fn draw(&self, view: &Drawing, traversal: Traversal) {
         self.queue.write_buffer(&view.stats, 0, &[0u8; 16]);
         let mut encoder = self
@@ -916,11 +1007,7 @@ impl Renderer {
             pass.dispatch_workgroups(w.div_ceil(8), h.div_ceil(8), 1);
             pass.set_pipeline(&self.resolve);
             pass.set_bind_group(0, &view.resolve_group, &[]);
-            pass.dispatch_workgroups(
-                view.settings.width.div_ceil(8),
-                view.settings.height.div_ceil(8),
-                1,
-            );
+            pass.dispatch_workgroups(view.tile[0].div_ceil(8), view.tile[1].div_ceil(8), 1);
         }
         self.queue.submit([encoder.finish()]);
     }
@@ -937,8 +1024,9 @@ impl Renderer {
     }
 
     /// Reads the drawn image and its ray statistics back.
+    /// (A view prepared in tiles reads its current tile.)
     pub fn read(&self, view: &Drawing) -> anyhow::Result<Frame> {
-        let (width, height) = (view.settings.width, view.settings.height);
+        let [width, height] = view.tile;
         let row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let pixels = self.device.create_buffer(&wgpu::BufferDescriptor {
@@ -1011,7 +1099,7 @@ impl Renderer {
         })
     }
 
-    /// Prepares, draws and reads back in one go.
+    /// Prepares, draws and reads back in one go (in tiles of [`TILE_PX`] for a large image).
     pub fn render(
         &self,
         scene: &Scene,
@@ -1019,10 +1107,64 @@ impl Renderer {
         settings: &RenderSettings,
         traversal: Traversal,
     ) -> anyhow::Result<Frame> {
-        let mut drawing = self.prepare(scene, columns, settings)?;
+        let mut drawing = self.prepare_in_tiles(scene, columns, settings, TILE_PX)?;
         self.frame_model(&mut drawing)?;
-        self.draw(&drawing, traversal);
-        self.read(&drawing)
+        self.render_in_tiles(&mut drawing, traversal, &mut |_, _| {})
+    }
+
+    /// Draws a view prepared with [`Renderer::prepare_in_tiles`] tile by tile and joins the
+    /// tiles into the whole image; `progress(done, total)` is called after each tile. The
+    /// image is the one a single pass would draw: each tile's rays are the image's rays.
+    pub fn render_in_tiles(
+        &self,
+        drawing: &mut Drawing,
+        traversal: Traversal,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> anyhow::Result<Frame> {
+        let tiles = drawing.tiles();
+        if let [one] = tiles[..]
+            && one[2..] == [drawing.settings.width, drawing.settings.height]
+        {
+            self.draw(drawing, traversal);
+            let frame = self.read(drawing)?;
+            progress(1, 1);
+            return Ok(frame);
+        }
+        let (width, height) = (drawing.settings.width, drawing.settings.height);
+        let mut rgba = vec![0u8; width as usize * height as usize * 4];
+        let (mut rays, mut steps, mut max_steps) = (0u64, 0.0f64, 0u32);
+        for (k, &[x, y, w, h]) in tiles.iter().enumerate() {
+            let uniform = drawing.tile_uniform([x, y, w, h]);
+            self.queue
+                .write_buffer(&drawing.view_buffer, 0, bytemuck::bytes_of(&uniform));
+            self.draw(drawing, traversal);
+            let part = self.read(drawing)?;
+            for row in 0..h as usize {
+                let from = row * part.width as usize * 4;
+                let to = ((y as usize + row) * width as usize + x as usize) * 4;
+                rgba[to..to + w as usize * 4]
+                    .copy_from_slice(&part.rgba[from..from + w as usize * 4]);
+            }
+            rays += part.stats.rays;
+            steps += part.stats.mean_steps * part.stats.rays as f64;
+            max_steps = max_steps.max(part.stats.max_steps);
+            progress(k + 1, tiles.len());
+        }
+        self.queue.write_buffer(
+            &drawing.view_buffer,
+            0,
+            bytemuck::bytes_of(&drawing.tile_uniform(drawing.tiles()[0])),
+        );
+        Ok(Frame {
+            width,
+            height,
+            rgba,
+            stats: RayStats {
+                rays,
+                mean_steps: if rays > 0 { steps / rays as f64 } else { 0.0 },
+                max_steps,
+            },
+        })
     }
 }
 

@@ -215,6 +215,14 @@ fn top_bar_ui(ui: &mut Ui, app: &mut App) {
             ""
         };
         ui.label(RichText::new(format!("{name}{mark}")).strong());
+        if let Some(done) = app.frames.export_progress() {
+            ui.separator();
+            ui.add(
+                egui::ProgressBar::new(done)
+                    .desired_width(160.0)
+                    .text(format!("Exporting PNG {:.0} %", done * 100.0)),
+            );
+        }
     });
     ui.add_space(4.0);
 }
