@@ -22,12 +22,14 @@
 //! and per-material compaction parameters, only when the scene has any), `back` (the photos
 //! behind sections, their image bytes embedded; only when the scene has any) and `ENDS`
 //! (empty; a file without it was cut short), and `patt` (each material's rock pattern and
-//! its scale, only when one differs from its lithology's). A file with horizons has read version 3; one with
+//! its scale, only when one differs from its lithology's), and `note` (the arrows, curves and
+//! labels drawn on the model, only when there are any). A file with horizons has read version 3; one with
 //! faults or a `PHYS` section read version 2, so that older readers refuse it clearly; any
 //! other file stays readable by version-1 readers. `back` is optional: a reader that does not
-//! know it still reads the geology right, and so is `patt`. The write version is the oldest
-//! that keeps all of the file when it saves it: 5 with patterns of the materials' own, 4 with
-//! backdrops (older builds open such a file read-only rather than drop them), 3 otherwise.
+//! know it still reads the geology right, and so are `patt` and `note`. The write version is
+//! the oldest that keeps all of the file when it saves it: 6 with annotations, 5 with
+//! patterns of the materials' own, 4 with backdrops (older builds open such a file read-only
+//! rather than drop them), 3 otherwise.
 
 use crate::error::Error;
 use crate::scene::Scene;
@@ -36,7 +38,7 @@ use crate::scene::Scene;
 pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
 
 /// The newest container version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 5;
+pub const FORMAT_VERSION: u16 = 6;
 
 const HEADER_LEN: usize = 20;
 const TAG_SCENE: [u8; 4] = *b"SCEN";
@@ -44,6 +46,7 @@ const TAG_END: [u8; 4] = *b"ENDS";
 const TAG_PHYSICS: [u8; 4] = *b"PHYS";
 const TAG_BACKDROPS: [u8; 4] = *b"back";
 const TAG_PATTERNS: [u8; 4] = *b"patt";
+const TAG_ANNOTATIONS: [u8; 4] = *b"note";
 
 /// A material as `SCEN` holds it (version 1's fields).
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -168,7 +171,13 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
         })
         .transpose()
         .map_err(|e| Error::Damaged(format!("the patterns cannot be encoded: {e}")))?;
-    let write_version: u16 = if patterns.is_some() {
+    let annotations = (!scene.annotations.is_empty())
+        .then(|| postcard::to_stdvec(&scene.annotations))
+        .transpose()
+        .map_err(|e| Error::Damaged(format!("the annotations cannot be encoded: {e}")))?;
+    let write_version: u16 = if annotations.is_some() {
+        6
+    } else if patterns.is_some() {
         5
     } else if backdrops.is_some() {
         4
@@ -191,6 +200,9 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
     }
     if let Some(patterns) = &patterns {
         push_section(&mut out, TAG_PATTERNS, patterns)?;
+    }
+    if let Some(annotations) = &annotations {
+        push_section(&mut out, TAG_ANNOTATIONS, annotations)?;
     }
     for (tag, bytes) in extra {
         push_section(&mut out, *tag, bytes)?;
@@ -237,6 +249,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
     let mut physics: Option<PhysicsWire> = None;
     let mut backdrops: Option<Vec<crate::backdrop::BackdropWire>> = None;
     let mut patterns: Option<Vec<(Option<u16>, f64)>> = None;
+    let mut annotations: Option<Vec<crate::annotation::Annotation>> = None;
     let mut optional: Vec<Section> = Vec::new();
     loop {
         let (tag, payload, next) = section_at(bytes, at)?;
@@ -278,6 +291,14 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
                 }
                 patterns = Some(decode_whole(payload, "the patterns", "do")?);
             }
+            TAG_ANNOTATIONS => {
+                if annotations.is_some() {
+                    return Err(Error::Damaged(
+                        "the file holds two annotation sections".into(),
+                    ));
+                }
+                annotations = Some(decode_whole(payload, "the annotations", "do")?);
+            }
             // An optional section: an app's own data, or a newer build's.
             _ if tag[0].is_ascii_lowercase() => optional.push((tag, payload.to_vec())),
             _ => {
@@ -302,6 +323,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
             m.pattern_scale = scale;
         }
     }
+    scene.annotations = annotations.unwrap_or_default();
     scene.backdrops = backdrops
         .unwrap_or_default()
         .into_iter()
@@ -427,6 +449,7 @@ fn assemble(wire: SceneWire, physics: Option<PhysicsWire>) -> Result<Scene, Erro
         events: wire.events,
         compaction: physics.and_then(|p| p.compaction),
         backdrops: Vec::new(),
+        annotations: Vec::new(),
     })
 }
 
@@ -528,6 +551,37 @@ mod tests {
                 .to_string()
                 .contains("not one geosketch draws")
         );
+    }
+
+    /// Annotations travel in `note`, raise the write version to 6 and not the read version,
+    /// and come back exactly from `.gsk` and JSON.
+    #[test]
+    fn annotations_round_trip() {
+        use crate::annotation::{Annotation, AnnotationKind};
+        let mut s = scene();
+        let read_before = u16_at(&scene_to_gsk(&s).unwrap(), 8);
+        let mut arrow = Annotation::new(
+            AnnotationKind::Arrow,
+            vec![[10.0, 20.0, 5.5], [40.25, 60.0, 3.0]],
+        );
+        arrow.text = "flow \u{2192} north, \"quoted\"".into();
+        let mut label = Annotation::new(AnnotationKind::Label, vec![[50.0, 0.0, 12.0]]);
+        label.color = crate::material::Rgb([1, 2, 3]);
+        s.annotations = vec![arrow, label];
+        let bytes = scene_to_gsk(&s).unwrap();
+        assert_eq!(u16_at(&bytes, 10), 6);
+        assert_eq!(u16_at(&bytes, 8), read_before);
+        assert_eq!(scene_from_gsk(&bytes).unwrap().scene, s);
+        let json = crate::json::scene_to_json(&s);
+        assert!(json.contains(r#""kind": "arrow""#), "{json}");
+        assert_eq!(crate::json::scene_from_json(&json).unwrap(), s);
+        // A damaged annotation is refused with where and why.
+        let bad = json.replace(r#""kind": "label""#, r#""kind": "note""#);
+        let e = crate::json::scene_from_json(&bad).unwrap_err().to_string();
+        assert!(e.contains("annotations[1]") && e.contains("kind"), "{e}");
+        s.annotations[0].points.truncate(1);
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("annotations[0] (arrow)"), "{e}");
     }
 
     #[test]

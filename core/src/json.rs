@@ -7,6 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::annotation::{Annotation, AnnotationKind};
 use crate::compaction::{Compaction, CompactionMode};
 use crate::error::Error;
 use crate::event::{
@@ -35,6 +36,55 @@ struct SceneFile {
     events: Vec<EventFile>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     backdrops: Vec<BackdropFile>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    annotations: Vec<AnnotationFile>,
+}
+
+/// An arrow, curve or label drawn on the model: world points `[x, y, z]`, metres.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AnnotationFile {
+    kind: String,
+    points: Vec<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    text: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    color: Option<String>,
+}
+
+impl AnnotationFile {
+    fn into_annotation(self, i: usize) -> Result<Annotation, Error> {
+        let at = || format!("annotations[{i}]");
+        let kind = AnnotationKind::from_name(&self.kind).ok_or_else(|| Error::Invalid {
+            at: at(),
+            problem: format!(
+                "kind must be \"arrow\", \"curve\" or \"label\", got {:?}",
+                self.kind
+            ),
+        })?;
+        let color = match &self.color {
+            None => crate::annotation::DEFAULT_COLOR,
+            Some(c) => Rgb::parse_hex(c).ok_or_else(|| Error::Invalid {
+                at: at(),
+                problem: format!("color must be \"#rrggbb\", got {c:?}"),
+            })?,
+        };
+        Ok(Annotation {
+            kind,
+            points: self.points,
+            text: self.text,
+            color,
+        })
+    }
+
+    fn from_annotation(a: &Annotation) -> AnnotationFile {
+        AnnotationFile {
+            kind: a.kind.name().to_string(),
+            points: a.points.clone(),
+            text: a.text.clone(),
+            color: (a.color != crate::annotation::DEFAULT_COLOR).then(|| a.color.to_string()),
+        }
+    }
 }
 
 /// A backdrop in scene JSON: the image by its file name beside the scene file.
@@ -274,6 +324,12 @@ impl SceneFile {
         self,
         image: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
     ) -> Result<Scene, Error> {
+        let annotations = self
+            .annotations
+            .into_iter()
+            .enumerate()
+            .map(|(i, a)| a.into_annotation(i))
+            .collect::<Result<Vec<_>, _>>()?;
         let mut backdrops = Vec::with_capacity(self.backdrops.len());
         for (i, b) in self.backdrops.into_iter().enumerate() {
             let at = || format!("backdrops[{i}] ({:?})", b.image);
@@ -373,6 +429,7 @@ impl SceneFile {
             events,
             compaction,
             backdrops,
+            annotations,
         })
     }
 
@@ -483,6 +540,11 @@ impl SceneFile {
                     rect: b.rect,
                     opacity: b.opacity,
                 })
+                .collect(),
+            annotations: scene
+                .annotations
+                .iter()
+                .map(AnnotationFile::from_annotation)
                 .collect(),
         }
     }

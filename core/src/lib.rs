@@ -39,6 +39,7 @@
 //! # Ok::<(), geosketch_core::Error>(())
 //! ```
 
+pub mod annotation;
 pub mod backdrop;
 pub mod baseline;
 pub mod column;

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::annotation::Annotation;
 use crate::backdrop::Backdrop;
 use crate::column::LayerId;
 use crate::compaction::Compaction;
@@ -31,7 +32,12 @@ pub struct Scene {
     /// step.
     #[serde(skip)]
     pub backdrops: Vec<Backdrop>,
+    /// Arrows, curves and labels drawn on the model, oldest first.
+    pub annotations: Vec<Annotation>,
 }
+
+/// The most annotations a scene holds.
+pub const MAX_ANNOTATIONS: usize = 1000;
 
 /// What a layer is to the event that made it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -68,6 +74,7 @@ impl Scene {
             events: Vec::new(),
             compaction: None,
             backdrops: Vec::new(),
+            annotations: Vec::new(),
         }
     }
 
@@ -128,6 +135,7 @@ impl Scene {
             events: self.events[..t.min(self.events.len())].to_vec(),
             compaction: self.compaction,
             backdrops: self.backdrops.clone(),
+            annotations: self.annotations.clone(),
         }
     }
 
@@ -217,6 +225,20 @@ impl Scene {
         for (i, b) in self.backdrops.iter().enumerate() {
             b.check()
                 .map_err(|problem| invalid(format!("backdrops[{i}] ({:?})", b.name), problem))?;
+        }
+        if self.annotations.len() > MAX_ANNOTATIONS {
+            return Err(invalid(
+                "annotations",
+                format!(
+                    "{} annotations; a scene holds at most {MAX_ANNOTATIONS}",
+                    self.annotations.len()
+                ),
+            ));
+        }
+        for (i, a) in self.annotations.iter().enumerate() {
+            a.check(&self.grid).map_err(|problem| {
+                invalid(format!("annotations[{i}] ({})", a.kind.name()), problem)
+            })?;
         }
         for (i, e) in self.events.iter().enumerate() {
             if self.events[..i].iter().any(|o| o.uid == e.uid) {

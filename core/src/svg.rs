@@ -11,6 +11,7 @@
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
+use crate::annotation::{AnnotationKind, arrow_head};
 use crate::event::EventKind;
 use crate::fault::FaultSurface;
 use crate::legend;
@@ -177,6 +178,7 @@ pub fn section_svg(
         num(options.width_px),
         num(page.height)
     );
+    write_annotations(&mut out, scene, section, &page);
     write_axes(&mut out, options, &page);
     if !legend.is_empty() {
         write_legend(
@@ -449,6 +451,96 @@ fn write_sea(out: &mut String, scene: &crate::Scene, drawn: &SectionLayers, page
     for d in sea {
         let _ = writeln!(out, "<path d=\"{d}\"/>");
     }
+    out.push_str("</g>\n");
+}
+
+/// The annotations drawn on the section's plane (on a side face for a face's section): the
+/// stretches of their lines whose points lie within a cell and a half of it, arrow heads,
+/// label dots and texts. Annotations elsewhere on the model are not in this figure.
+fn write_annotations(out: &mut String, scene: &crate::Scene, section: &Section, page: &Page) {
+    let [dx, dy] = scene.grid.cell_size_m();
+    let near = 1.5 * dx.max(dy);
+    let [ux, uy] = section.direction();
+    let [ax, ay] = section.from;
+    let length = section.length_m();
+    // A point's place on the page, when it lies on the section.
+    let on_page = |p: &[f64; 3]| -> Option<[f64; 2]> {
+        let (rx, ry) = (p[0] - ax, p[1] - ay);
+        let s = rx * ux + ry * uy;
+        let off = (ry * ux - rx * uy).abs();
+        (off <= near && (-near..=length + near).contains(&s))
+            .then(|| [page.px(s.clamp(0.0, length)), page.py(p[2])])
+    };
+    let mut body = String::new();
+    for (k, a) in scene.annotations.iter().enumerate() {
+        let placed: Vec<Option<[f64; 2]>> = a.points.iter().map(on_page).collect();
+        if placed.iter().all(Option::is_none) {
+            continue;
+        }
+        let _ = writeln!(
+            body,
+            "<g id=\"annotation-{k}\" stroke=\"{}\" fill=\"{}\">",
+            a.color, a.color
+        );
+        for run in placed.split(|p| p.is_none()).filter(|r| r.len() >= 2) {
+            let d: Vec<String> = run
+                .iter()
+                .flatten()
+                .map(|[x, y]| format!("{},{}", num(*x), num(*y)))
+                .collect();
+            let _ = writeln!(
+                body,
+                "<polyline points=\"{}\" fill=\"none\" stroke-width=\"2\" stroke-linejoin=\"round\" stroke-linecap=\"round\"/>",
+                d.join(" ")
+            );
+        }
+        let n = placed.len();
+        if a.kind == AnnotationKind::Arrow
+            && let (Some(Some(tip)), Some(Some(from))) = (placed.last(), placed.get(n - 2))
+        {
+            let head = arrow_head(*from, *tip, 12.0);
+            let d: Vec<String> = head
+                .iter()
+                .map(|[x, y]| format!("{},{}", num(*x), num(*y)))
+                .collect();
+            let _ = writeln!(
+                body,
+                "<polygon points=\"{}\" stroke=\"none\"/>",
+                d.join(" ")
+            );
+        }
+        if a.kind == AnnotationKind::Label
+            && n > 1
+            && let Some(Some([x, y])) = placed.first()
+        {
+            let _ = writeln!(
+                body,
+                "<circle cx=\"{}\" cy=\"{}\" r=\"3.5\" stroke=\"none\"/>",
+                num(*x),
+                num(*y)
+            );
+        }
+        if !a.text.trim().is_empty()
+            && let Some([x, y]) = a.text_anchor().as_ref().and_then(on_page)
+        {
+            let _ = writeln!(
+                body,
+                "<text x=\"{}\" y=\"{}\" font-family=\"sans-serif\" font-size=\"14\" stroke=\"#ffffff\" stroke-width=\"3\" paint-order=\"stroke\" stroke-linejoin=\"round\">{}</text>",
+                num(x + 6.0),
+                num(y - 6.0),
+                escape(a.text.trim())
+            );
+        }
+        body.push_str("</g>\n");
+    }
+    if body.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "<g id=\"annotations\" inkscape:groupmode=\"layer\" inkscape:label=\"annotations\">"
+    );
+    out.push_str(&body);
     out.push_str("</g>\n");
 }
 
@@ -1462,6 +1554,56 @@ mod tests {
         };
         let svg = section_svg(&model(), &across(), &plain).unwrap();
         assert!(!svg.contains("<pattern"));
+    }
+
+    #[test]
+    fn annotations_on_the_section_are_drawn_and_others_left_out() {
+        use crate::annotation::{Annotation, AnnotationKind};
+        let mut scene = scene_from_json(SCENE).unwrap();
+        let section = across();
+        let on = |s: f64, z: f64| {
+            let [ux, uy] = section.direction();
+            [section.from[0] + s * ux, section.from[1] + s * uy, z]
+        };
+        let mut arrow = Annotation::new(
+            AnnotationKind::Arrow,
+            vec![on(50.0, 60.0), on(120.0, 40.0), on(200.0, 30.0)],
+        );
+        arrow.text = "uplift <north>".into();
+        // A label on the top far from the section is not in this figure.
+        let mut away = Annotation::new(AnnotationKind::Label, vec![[50.0, 380.0, 40.0]]);
+        away.text = "elsewhere".into();
+        scene.annotations = vec![arrow, away];
+        let svg = section_svg(
+            &Model::new(scene).unwrap(),
+            &section,
+            &SvgOptions::default(),
+        )
+        .unwrap();
+        let doc = roxmltree::Document::parse(&svg).expect("well-formed XML");
+        let group = doc
+            .descendants()
+            .find(|n| n.attribute("id") == Some("annotations"))
+            .expect("an annotations layer");
+        let drawn: Vec<&str> = group
+            .children()
+            .filter_map(|n| n.attribute("id"))
+            .collect();
+        assert_eq!(drawn, ["annotation-0"]);
+        let line = group
+            .descendants()
+            .find(|n| n.has_tag_name("polyline"))
+            .and_then(|n| n.attribute("points"))
+            .unwrap();
+        assert_eq!(line.split(' ').count(), 3, "{line}");
+        assert!(group.descendants().any(|n| n.has_tag_name("polygon")), "a head");
+        let text: Vec<&str> = group
+            .descendants()
+            .filter(|n| n.has_tag_name("text"))
+            .filter_map(|n| n.text())
+            .collect();
+        assert_eq!(text, ["uplift <north>"]);
+        assert!(!svg.contains("elsewhere"));
     }
 
     #[test]
