@@ -443,6 +443,26 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
             }
         }
     })?;
+    let drawn = engine.scene();
+    let frame = if drawn.annotations.is_empty()
+        || settings.style.exploded_gap_m > 0.0
+        || settings.style.staircase
+    {
+        frame
+    } else {
+        // The annotations where the camera sees their points, as the app draws them.
+        let model = geosketch_core::Model::new(drawn.clone())?;
+        let overlay = crate::render::overlay::Overlay {
+            annotations: drawn.annotations.clone(),
+            visible: crate::editor::annotate::visibility(drawn, &model, drawing.settings()),
+        };
+        crate::render::overlay::draw(
+            frame,
+            &overlay,
+            &drawing.world_to_clip(),
+            settings.ink_scale as f32,
+        )
+    };
     let frame = match &legend {
         Some(l) => crate::render::legend::compose(&frame, l),
         None => frame,

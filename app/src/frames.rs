@@ -270,7 +270,7 @@ impl Frames {
     /// left of the image and the legend the right.
     pub fn export(
         &mut self,
-        editor: &Editor,
+        editor: &mut Editor,
         path: PathBuf,
         size: [u32; 2],
         legend: bool,
@@ -305,15 +305,25 @@ impl Frames {
                 editor.view.height_colours,
             )
         });
-        worker.export(
-            FrameRequest {
-                scene: editor.shown_scene(),
+        let scene = editor.shown_scene();
+        let overlay = (!scene.annotations.is_empty()
+            && editor.view.exploded_gap_m == 0.0
+            && !editor.view.staircase)
+            .then(|| crate::render::overlay::Overlay {
+                annotations: scene.annotations.clone(),
+                visible: editor.annotation_visibility(),
+            })
+            .filter(|o| o.visible.len() == o.annotations.len());
+        worker.export(crate::worker::Export {
+            job: FrameRequest {
+                scene,
                 settings,
                 id: self.next_id,
             },
             path,
             legend,
-        );
+            overlay,
+        });
         Ok(())
     }
 }

@@ -13,6 +13,7 @@ use geosketch_platform::Gpu;
 
 use crate::engine::{Engine, EngineChoice};
 use crate::render::legend::Legend;
+use crate::render::overlay::Overlay;
 use crate::render::{Frame, RenderSettings, Renderer, Traversal};
 
 /// What to draw.
@@ -56,8 +57,18 @@ pub enum Reply {
     },
 }
 
-/// An export waiting: the frame, the file, and the legend to put beside the block.
-type Export = (FrameRequest, PathBuf, Option<Legend>);
+/// An export waiting.
+#[derive(Clone, Debug)]
+pub struct Export {
+    /// The frame.
+    pub job: FrameRequest,
+    /// The PNG file.
+    pub path: PathBuf,
+    /// The legend to put beside the block.
+    pub legend: Option<Legend>,
+    /// The annotations to draw over the block.
+    pub overlay: Option<Overlay>,
+}
 
 /// A drawn frame.
 #[derive(Debug)]
@@ -102,7 +113,13 @@ impl RenderWorker {
                 let mut engine: Option<Engine> = None;
                 while woken.recv().is_ok() {
                     let export = exports_w.lock().ok().and_then(|mut e| e.pop());
-                    let reply = if let Some((job, path, legend)) = export {
+                    let reply = if let Some(Export {
+                        job,
+                        path,
+                        legend,
+                        overlay,
+                    }) = export
+                    {
                         let mut progress = |done, total| {
                             let path = path.clone();
                             if send.send(Reply::Progress { path, done, total }).is_ok() {
@@ -110,6 +127,15 @@ impl RenderWorker {
                             }
                         };
                         let result = export_png(&gpu, &renderer, &mut engine, &job, &mut progress)
+                            .map(|(frame, world_to_clip)| match &overlay {
+                                Some(o) => crate::render::overlay::draw(
+                                    frame,
+                                    o,
+                                    &world_to_clip,
+                                    job.settings.ink_scale as f32,
+                                ),
+                                None => frame,
+                            })
                             .and_then(|frame| {
                                 let frame = match &legend {
                                     Some(l) => crate::render::legend::compose(&frame, l),
@@ -151,10 +177,10 @@ impl RenderWorker {
         let _ = self.wake.send(());
     }
 
-    /// Asks for an image of `job` written to `path` as PNG (done before pending frames).
-    pub fn export(&self, job: FrameRequest, path: PathBuf, legend: Option<Legend>) {
+    /// Asks for an image written as PNG (done before pending frames).
+    pub fn export(&self, export: Export) {
         if let Ok(mut e) = self.exports.lock() {
-            e.insert(0, (job, path, legend));
+            e.insert(0, export);
         }
         let _ = self.wake.send(());
     }
@@ -203,7 +229,7 @@ fn export_png(
     engine: &mut Option<Engine>,
     job: &FrameRequest,
     progress: &mut dyn FnMut(usize, usize),
-) -> anyhow::Result<Frame> {
+) -> anyhow::Result<(Frame, glam::DMat4)> {
     let e = evaluated(gpu, engine, &job.scene)?;
     let mut drawing = renderer.prepare_in_tiles(
         e.scene(),
@@ -212,7 +238,8 @@ fn export_png(
         crate::render::TILE_PX,
     )?;
     renderer.frame_model(&mut drawing)?;
-    renderer.render_in_tiles(&mut drawing, Traversal::MaxMip, progress)
+    let frame = renderer.render_in_tiles(&mut drawing, Traversal::MaxMip, progress)?;
+    Ok((frame, drawing.world_to_clip()))
 }
 
 fn draw(gpu: &Gpu, renderer: &Renderer, engine: &mut Option<Engine>, job: &FrameRequest) -> Reply {

@@ -264,6 +264,55 @@ fn render_writes_a_png() {
 }
 
 #[test]
+fn render_draws_the_annotations_the_camera_sees() {
+    // An arrow on the top of a 60 m layer, and one on the north face, which the oblique view
+    // from the south-east does not see.
+    let scene = |annotations: &str| {
+        format!(
+            r##"{{"geosketch": 1, "grid": {{"columns": [32, 32], "size": [1000.0, 1000.0, 200.0]}},
+              "materials": [{{"name": "sand", "color": "#d9b45e", "lithology": "sandstone"}}],
+              "events": [{{"kind": "layer", "thickness": 60.0, "material": "sand"}}],
+              "annotations": [{annotations}]}}"##
+        )
+    };
+    let on_top =
+        r##"{"kind": "arrow", "points": [[200, 500, 60], [800, 500, 60]], "color": "#1c4eb0"}"##;
+    let behind =
+        r##"{"kind": "arrow", "points": [[200, 1000, 30], [800, 1000, 30]], "color": "#1c4eb0"}"##;
+    let blue = |annotations: &str, name: &str| {
+        let file = temp(name);
+        std::fs::write(&file, scene(annotations)).unwrap();
+        let out = file.with_extension("png");
+        let run = geosketch(&[
+            "render",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--size",
+            "240x160",
+            "--supersample",
+            "1",
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let image = image::open(&out).unwrap().to_rgb8();
+        image.pixels().filter(|p| p.0 == [0x1c, 0x4e, 0xb0]).count()
+    };
+    assert!(
+        blue(on_top, "top.json") > 100,
+        "the arrow on the top is drawn"
+    );
+    assert_eq!(
+        blue(behind, "behind.json"),
+        0,
+        "the arrow behind the block is not"
+    );
+}
+
+#[test]
 fn render_refuses_bad_arguments() {
     let out = temp("never.png");
     let out = out.to_str().unwrap();

@@ -850,7 +850,7 @@ fn an_image_drawn_in_tiles_is_the_image_drawn_whole() {
 
 #[test]
 fn a_large_export_reports_each_tile_and_writes_the_whole_image() {
-    use geosketch::worker::{FrameRequest, RenderWorker, Reply};
+    use geosketch::worker::{Export, FrameRequest, RenderWorker, Reply};
     let gpu = std::sync::Arc::new(Gpu::headless().unwrap());
     let worker = RenderWorker::start(gpu, Box::new(|| {})).unwrap();
     let scene = std::sync::Arc::new(example("lakes"));
@@ -862,15 +862,16 @@ fn a_large_export_reports_each_tile_and_writes_the_whole_image() {
     );
     settings.supersample = 1;
     let path = std::env::temp_dir().join(format!("geosketch-tiles-{}.png", std::process::id()));
-    worker.export(
-        FrameRequest {
+    worker.export(Export {
+        job: FrameRequest {
             scene,
             settings,
             id: 1,
         },
-        path.clone(),
-        None,
-    );
+        path: path.clone(),
+        legend: None,
+        overlay: None,
+    });
     let mut progress = Vec::new();
     loop {
         match worker.wait(std::time::Duration::from_secs(300)) {

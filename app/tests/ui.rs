@@ -319,6 +319,68 @@ fn snapshots_of_the_main_screens() {
     h.snapshot_options("after-stroke", &tolerant());
 }
 
+#[test]
+fn annotations_drawn_with_the_pen_stick_to_the_model() {
+    use geosketch_core::annotation::AnnotationKind;
+    let scene = geosketch::shell::example_scene();
+    let mut h = harness(app(scene.clone(), true));
+    settle(&mut h);
+    h.get_by_label("Annotate").click();
+    h.run_steps(2);
+    let (origin, size) = view_origin(&mut h);
+    // An arrow across the top of the block: every point on the model's surface.
+    let line: Vec<[f32; 2]> = (0..30)
+        .map(|k| [0.35 + 0.25 * k as f32 / 29.0, 0.45 - 0.05 * k as f32 / 29.0])
+        .collect();
+    pen_stroke(&mut h, origin, size, &line);
+    let drawn = h.state().editor.scene().annotations.clone();
+    assert_eq!(drawn.len(), 1, "one arrow");
+    assert_eq!(drawn[0].kind, AnnotationKind::Arrow);
+    assert!(drawn[0].points.len() >= 2);
+    assert_eq!(
+        h.state().editor.scene().events,
+        scene.events,
+        "no geology changed"
+    );
+    let model = geosketch_core::Model::new(scene.clone()).unwrap();
+    let heights = model.surface_heights();
+    for p in &drawn[0].points {
+        let ground = scene.grid.bilinear_clamped(&heights, [p[0], p[1]]);
+        assert!(
+            (p[2] - ground).abs() < 0.5,
+            "{p:?} on the ground at {ground}"
+        );
+    }
+    assert_eq!(h.state_mut().editor.selected_annotation(), Some(0));
+    // A label: a tap on the model, then its text from the keyboard.
+    h.get_by_label("Label").click();
+    h.run_steps(2);
+    pen_stroke(&mut h, origin, size, &[[0.45, 0.6], [0.45, 0.6]]);
+    assert_eq!(h.state().editor.scene().annotations.len(), 2);
+    h.run_steps(2);
+    h.event(Event::Text("Fan delta".into()));
+    h.run_steps(3);
+    assert_eq!(h.state().editor.scene().annotations[1].text, "Fan delta");
+    settle(&mut h);
+    h.snapshot_options("annotations", &tolerant());
+    // A tap on the arrow selects it again; undo takes the text, then the label.
+    let middle = line[15];
+    pen_stroke(&mut h, origin, size, &[middle, middle]);
+    assert_eq!(h.state_mut().editor.selected_annotation(), Some(0));
+    h.state_mut().editor.undo();
+    assert_eq!(h.state().editor.scene().annotations[1].text, "");
+    h.state_mut().editor.undo();
+    assert_eq!(h.state().editor.scene().annotations.len(), 1);
+    // Seen from the other side the arrow is hidden behind the block, not drawn through it.
+    let placed = h.state_mut().editor.placed_annotations();
+    assert!(placed[0].iter().all(Option::is_some), "{placed:?}");
+    let mut camera = h.state().editor.camera;
+    camera.elevation_deg = -30.0;
+    h.state_mut().editor.camera = camera;
+    let placed = h.state_mut().editor.placed_annotations();
+    assert!(placed[0].iter().all(Option::is_none), "{placed:?}");
+}
+
 fn temp_dir(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("geosketch-ui-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::grid::Grid;
 use crate::material::Rgb;
+use crate::section::Section;
 
 /// The most points an annotation keeps (a drawn stroke is simplified to fit).
 pub const MAX_POINTS: usize = 256;
@@ -123,6 +124,23 @@ impl Annotation {
         }
         Ok(())
     }
+}
+
+/// Points within this many cells of a section's plane lie on the section.
+pub const ON_SECTION_CELLS: f64 = 1.5;
+
+/// Where a point of the model is on a section, `[s, z]` (distance along it and height),
+/// when it lies on the section's plane (within a cell and a half) between its ends.
+pub fn on_section(section: &Section, grid: &Grid, p: [f64; 3]) -> Option<[f64; 2]> {
+    let [dx, dy] = grid.cell_size_m();
+    let near = ON_SECTION_CELLS * dx.max(dy);
+    let [ux, uy] = section.direction();
+    let [ax, ay] = section.from;
+    let length = section.length_m();
+    let (rx, ry) = (p[0] - ax, p[1] - ay);
+    let s = rx * ux + ry * uy;
+    let off = (ry * ux - rx * uy).abs();
+    (off <= near && (-near..=length + near).contains(&s)).then_some([s.clamp(0.0, length), p[2]])
 }
 
 /// The three corners of an arrow head `size` long at `tip`, pointing from `from`

@@ -11,7 +11,7 @@
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
-use crate::annotation::{AnnotationKind, arrow_head};
+use crate::annotation::{AnnotationKind, arrow_head, on_section};
 use crate::event::EventKind;
 use crate::fault::FaultSurface;
 use crate::legend;
@@ -458,18 +458,9 @@ fn write_sea(out: &mut String, scene: &crate::Scene, drawn: &SectionLayers, page
 /// stretches of their lines whose points lie within a cell and a half of it, arrow heads,
 /// label dots and texts. Annotations elsewhere on the model are not in this figure.
 fn write_annotations(out: &mut String, scene: &crate::Scene, section: &Section, page: &Page) {
-    let [dx, dy] = scene.grid.cell_size_m();
-    let near = 1.5 * dx.max(dy);
-    let [ux, uy] = section.direction();
-    let [ax, ay] = section.from;
-    let length = section.length_m();
     // A point's place on the page, when it lies on the section.
     let on_page = |p: &[f64; 3]| -> Option<[f64; 2]> {
-        let (rx, ry) = (p[0] - ax, p[1] - ay);
-        let s = rx * ux + ry * uy;
-        let off = (ry * ux - rx * uy).abs();
-        (off <= near && (-near..=length + near).contains(&s))
-            .then(|| [page.px(s.clamp(0.0, length)), page.py(p[2])])
+        on_section(section, &scene.grid, *p).map(|[s, z]| [page.px(s), page.py(z)])
     };
     let mut body = String::new();
     for (k, a) in scene.annotations.iter().enumerate() {
@@ -1585,10 +1576,7 @@ mod tests {
             .descendants()
             .find(|n| n.attribute("id") == Some("annotations"))
             .expect("an annotations layer");
-        let drawn: Vec<&str> = group
-            .children()
-            .filter_map(|n| n.attribute("id"))
-            .collect();
+        let drawn: Vec<&str> = group.children().filter_map(|n| n.attribute("id")).collect();
         assert_eq!(drawn, ["annotation-0"]);
         let line = group
             .descendants()
@@ -1596,7 +1584,10 @@ mod tests {
             .and_then(|n| n.attribute("points"))
             .unwrap();
         assert_eq!(line.split(' ').count(), 3, "{line}");
-        assert!(group.descendants().any(|n| n.has_tag_name("polygon")), "a head");
+        assert!(
+            group.descendants().any(|n| n.has_tag_name("polygon")),
+            "a head"
+        );
         let text: Vec<&str> = group
             .descendants()
             .filter(|n| n.has_tag_name("text"))

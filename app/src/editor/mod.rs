@@ -11,6 +11,7 @@
 //! - [`replay`]: recordings through the same tools, headless (`geosketch replay`).
 //! - [`section`]: sketching on a section: its boundaries, horizons, folds, faults.
 
+pub mod annotate;
 pub mod navigate;
 pub mod pick;
 pub mod replay;
@@ -173,7 +174,18 @@ pub struct Editor {
     gesture_camera: Camera,
     interacting_until: f64,
     player: Option<Player>,
+    /// The annotation tool, when it is on (strokes draw on the model instead of making events).
+    annotating: Option<annotate::Annotating>,
+    selected_annotation: Option<usize>,
+    /// A label was just placed and waits for its text.
+    wants_text: bool,
+    /// The annotations' places in the view, with what they were computed for.
+    placed: Option<(PlacedKey, Vec<annotate::Placed>)>,
 }
+
+/// What the annotations' places in the view depend on: the scene's revision, the camera, the
+/// viewport, the section view and the cuts.
+type PlacedKey = (u64, Camera, [f64; 2], Option<SectionView>, annotate::Cuts);
 
 fn camera_for(scene: &Scene, viewport_pt: [f64; 2]) -> Camera {
     Camera::preset(
@@ -248,6 +260,10 @@ impl Editor {
             gesture_camera: camera,
             interacting_until: f64::NEG_INFINITY,
             player: None,
+            annotating: None,
+            selected_annotation: None,
+            wants_text: false,
+            placed: None,
         }
     }
 
@@ -327,6 +343,11 @@ impl Editor {
                 RouterEvent::StrokeFinished(stroke) if self.section_line => {
                     self.section_line = false;
                     self.open_section_along(&stroke);
+                }
+                RouterEvent::StrokeFinished(stroke) if self.annotating.is_some() => {
+                    // The overlay draws the result at once: no ink waits for a frame.
+                    self.annotate_stroke(&stroke);
+                    self.ink = None;
                 }
                 RouterEvent::StrokeFinished(stroke) => {
                     // The scene is copied only when a stroke may change it.
@@ -692,6 +713,8 @@ impl Editor {
     pub fn set_tool(&mut self, tool: Tool) {
         self.sketcher.set_tool(tool);
         self.alternatives = None;
+        self.annotating = None;
+        self.selected_annotation = None;
     }
 
     /// Moves the event at `from` (index in time order) to `to`: a change of geological
@@ -855,6 +878,7 @@ impl Editor {
     /// to the time slider's moment in the true-state mode.
     pub fn shown_scene(&self) -> Arc<Scene> {
         let preview = match &self.section {
+            _ if self.annotating.is_some() => None,
             None => self.sketcher.preview(self.doc.scene()),
             Some(view) => {
                 let (height, viewport) = (self.doc.scene().grid.size_m[2], self.viewport_pt);

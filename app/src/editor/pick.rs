@@ -4,6 +4,7 @@
 use geosketch_core::{Grid, Model};
 use geosketch_input::{Face, Hit, Surface};
 
+use super::annotate::Cuts;
 use crate::camera::Camera;
 
 /// The block's surface as the camera sees it.
@@ -54,6 +55,108 @@ impl CameraSurface {
         let a = self.clip_to_world.project_point3(ndc.extend(0.0));
         let b = self.clip_to_world.project_point3(ndc.extend(1.0));
         (a, (b - a).normalize())
+    }
+}
+
+impl CameraSurface {
+    /// Whether a point is inside the solid the camera sees: in the box, under the surface,
+    /// not removed by the cuts.
+    fn solid(&self, p: glam::DVec3, cuts: &Cuts) -> bool {
+        let [lx, ly, _] = self.grid.size_m;
+        (0.0..=lx).contains(&p.x)
+            && (0.0..=ly).contains(&p.y)
+            && p.z >= 0.0
+            && p.z <= self.height_at(p.x, p.y)
+            && !cuts.removes([p.x, p.y])
+    }
+
+    /// Where the ray from `o` along the unit `d` first enters the solid, as a distance from
+    /// `o` (half-cell steps, then bisection), if it does before `limit`.
+    fn first_contact(
+        &self,
+        o: glam::DVec3,
+        d: glam::DVec3,
+        cuts: &Cuts,
+        limit: f64,
+    ) -> Option<f64> {
+        let [lx, ly, lz] = self.grid.size_m;
+        let top = self.heights.iter().copied().fold(0.0f32, f32::max) as f64;
+        let hi = glam::DVec3::new(lx, ly, lz.max(top) + 1.0);
+        let inv = d.recip();
+        let ta = (glam::DVec3::ZERO - o) * inv;
+        let tb = (hi - o) * inv;
+        let (lo3, hi3) = (ta.min(tb), ta.max(tb));
+        let t0 = lo3.x.max(lo3.y).max(lo3.z).max(0.0);
+        let t1 = hi3.x.min(hi3.y).min(hi3.z).min(limit);
+        if t0.is_nan() || t1.is_nan() || t0 >= t1 {
+            return None;
+        }
+        if self.solid(o + d * t0, cuts) {
+            return Some(t0);
+        }
+        let [dx, dy] = self.grid.cell_size_m();
+        let step = 0.5 * dx.min(dy);
+        let mut t = t0;
+        while t < t1 {
+            let next = (t + step).min(t1);
+            if self.solid(o + d * next, cuts) {
+                let (mut a, mut b) = (t, next);
+                for _ in 0..30 {
+                    let m = 0.5 * (a + b);
+                    if self.solid(o + d * m, cuts) {
+                        b = m
+                    } else {
+                        a = m
+                    }
+                }
+                return Some(b);
+            }
+            t = next;
+        }
+        None
+    }
+
+    /// The point of the model under a point of the screen: where its ray first meets the
+    /// solid the camera sees (the top, a side face or a cut face), world metres.
+    pub fn model_point(&self, screen: [f64; 2], cuts: &Cuts) -> Option<[f64; 3]> {
+        let (o, d) = self.ray(screen);
+        let t = self.first_contact(o, d, cuts, f64::INFINITY)?;
+        Some((o + d * t).to_array())
+    }
+
+    /// Where a point of the model is on the screen, points, when the camera sees it: in the
+    /// view, and nothing of the solid in front of it (a tolerance of a cell and a half lets a
+    /// point on a surface see itself).
+    pub fn place(&self, point: [f64; 3], cuts: &Cuts) -> Option<[f64; 2]> {
+        let p = glam::DVec3::from(point);
+        let ndc = self.clip_to_world.inverse().project_point3(p);
+        if !(ndc.is_finite()
+            && ndc.x.abs() <= 1.0
+            && ndc.y.abs() <= 1.0
+            && (0.0..=1.0).contains(&ndc.z))
+        {
+            return None;
+        }
+        let o = self
+            .clip_to_world
+            .project_point3(ndc.truncate().extend(0.0));
+        let along = p - o;
+        let distance = along.length();
+        let [dx, dy] = self.grid.cell_size_m();
+        let tolerance = 1.5 * dx.max(dy);
+        if distance > tolerance {
+            let d = along / distance;
+            if self
+                .first_contact(o, d, cuts, distance - tolerance)
+                .is_some()
+            {
+                return None;
+            }
+        }
+        Some([
+            (ndc.x + 1.0) / 2.0 * self.viewport_pt[0],
+            (1.0 - ndc.y) / 2.0 * self.viewport_pt[1],
+        ])
     }
 }
 

@@ -3,13 +3,12 @@
 //! name and lithology, oldest at the bottom; and the height colours' bar when the top is
 //! coloured by height. Text is laid out by egui's fonts and copied from their glyph atlas.
 
-use egui::epaint::text::{FontDefinitions, Fonts, TextOptions};
-use egui::{Color32, FontId};
 use geosketch_core::Scene;
 use geosketch_core::legend::Entry;
 use geosketch_core::pattern::{self, Mark};
 
 use super::Frame;
+use super::canvas::{Canvas, TextPainter};
 
 /// What the legend shows.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,7 +98,7 @@ pub fn compose(block: &Frame, legend: &Legend) -> Frame {
         let rect = [left, y, left + swatch[0], y + swatch[1]];
         canvas.fill(rect, e.color.0, e.opacity as f32);
         if legend.patterns {
-            canvas.pattern(rect, e.pattern);
+            ink_pattern(&mut canvas, rect, e.pattern);
         }
         canvas.frame(rect, TEXT, s.max(1.0));
         let tx = left + swatch[0] + 12.0 * s;
@@ -138,69 +137,25 @@ pub fn compose(block: &Frame, legend: &Legend) -> Frame {
     }
 }
 
-/// An sRGB RGBA image being drawn on.
-struct Canvas {
-    width: u32,
-    height: u32,
-    rgba: Vec<u8>,
-}
-
-impl Canvas {
-    /// Blends `color` over the pixel with `alpha` (0 to 1).
-    fn blend(&mut self, x: i64, y: i64, color: [u8; 3], alpha: f32) {
-        if x < 0 || y < 0 || x >= i64::from(self.width) || y >= i64::from(self.height) {
-            return;
-        }
-        let a = alpha.clamp(0.0, 1.0);
-        let k = ((y as u64 * u64::from(self.width) + x as u64) * 4) as usize;
-        for (px, c) in self.rgba[k..k + 3].iter_mut().zip(color) {
-            let old = f32::from(*px);
-            *px = (old + (f32::from(c) - old) * a).round() as u8;
-        }
-    }
-
-    /// The pixels a rectangle `[x0, y0, x1, y1]` covers.
-    fn pixels(r: [f32; 4]) -> impl Iterator<Item = (i64, i64)> {
-        let (x0, y0) = (r[0].round() as i64, r[1].round() as i64);
-        let (x1, y1) = (r[2].round() as i64, r[3].round() as i64);
-        (y0..y1).flat_map(move |y| (x0..x1).map(move |x| (x, y)))
-    }
-
-    fn fill(&mut self, r: [f32; 4], color: [u8; 3], alpha: f32) {
-        for (x, y) in Self::pixels(r) {
-            self.blend(x, y, color, alpha);
-        }
-    }
-
-    /// A rectangle's outline, `width` pixels wide inside it.
-    fn frame(&mut self, r: [f32; 4], color: [u8; 3], width: f32) {
-        let w = width.round().max(1.0);
-        self.fill([r[0], r[1], r[2], r[1] + w], color, 1.0);
-        self.fill([r[0], r[3] - w, r[2], r[3]], color, 1.0);
-        self.fill([r[0], r[1], r[0] + w, r[3]], color, 1.0);
-        self.fill([r[2] - w, r[1], r[2], r[3]], color, 1.0);
-    }
-
-    /// Inks a rock pattern over a rectangle, one pattern pixel an image pixel (as the
-    /// renderer draws the block in an export), antialiased over a pixel like the renderer's.
-    fn pattern(&mut self, r: [f32; 4], (code, scale): (u16, f64)) {
-        let Some(tile) = pattern::tile(code, scale) else {
-            return;
-        };
-        let [w, h] = tile.size;
-        let lw = tile.line_width;
-        for (x, y) in Self::pixels(r) {
-            // The pixel's centre in the tile.
-            let u = (f64::from(x as i32) + 0.5 - f64::from(r[0])).rem_euclid(w);
-            let v = (f64::from(y as i32) + 0.5 - f64::from(r[1])).rem_euclid(h);
-            let ink = tile
-                .marks
-                .iter()
-                .map(|m| mark_ink(m, [u, v], lw, [w, h]))
-                .fold(0.0, f64::max);
-            if ink > 0.0 {
-                self.blend(x, y, [0, 0, 0], INK * ink as f32);
-            }
+/// Inks a rock pattern over a rectangle, one pattern pixel an image pixel (as the
+/// renderer draws the block in an export), antialiased over a pixel like the renderer's.
+fn ink_pattern(canvas: &mut Canvas, r: [f32; 4], (code, scale): (u16, f64)) {
+    let Some(tile) = pattern::tile(code, scale) else {
+        return;
+    };
+    let [w, h] = tile.size;
+    let lw = tile.line_width;
+    for (x, y) in Canvas::pixels(r) {
+        // The pixel's centre in the tile.
+        let u = (f64::from(x as i32) + 0.5 - f64::from(r[0])).rem_euclid(w);
+        let v = (f64::from(y as i32) + 0.5 - f64::from(r[1])).rem_euclid(h);
+        let ink = tile
+            .marks
+            .iter()
+            .map(|m| mark_ink(m, [u, v], lw, [w, h]))
+            .fold(0.0, f64::max);
+        if ink > 0.0 {
+            canvas.blend(x, y, [0, 0, 0], INK * ink as f32);
         }
     }
 }
@@ -245,69 +200,6 @@ fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
         0.0
     };
     (ap[0] - ab[0] * t).hypot(ap[1] - ab[1] * t)
-}
-
-/// Text in egui's default font, copied glyph by glyph from the font atlas.
-struct TextPainter {
-    fonts: Fonts,
-}
-
-impl TextPainter {
-    fn new() -> TextPainter {
-        TextPainter {
-            fonts: Fonts::new(TextOptions::default(), FontDefinitions::default()),
-        }
-    }
-
-    /// The width of `text` at `size` pixels.
-    fn width(&mut self, text: &str, size: f32) -> f32 {
-        let galley = self.fonts.with_pixels_per_point(1.0).layout_no_wrap(
-            text.to_string(),
-            FontId::proportional(size),
-            Color32::WHITE,
-        );
-        galley.size().x
-    }
-
-    /// Draws `text` with its top left at `at`; returns its height.
-    fn draw(
-        &mut self,
-        canvas: &mut Canvas,
-        text: &str,
-        at: [f32; 2],
-        size: f32,
-        color: [u8; 3],
-    ) -> f32 {
-        let galley = self.fonts.with_pixels_per_point(1.0).layout_no_wrap(
-            text.to_string(),
-            FontId::proportional(size),
-            Color32::WHITE,
-        );
-        let atlas = self.fonts.image();
-        let [aw, _] = atlas.size;
-        for row in &galley.rows {
-            for glyph in &row.row.glyphs {
-                let uv = glyph.uv_rect;
-                if uv.is_nothing() {
-                    continue;
-                }
-                let left = (at[0] + row.pos.x + glyph.pos.x + uv.offset.x).round() as i64;
-                let top = (at[1] + row.pos.y + glyph.pos.y + uv.offset.y).round() as i64;
-                for ty in uv.min[1]..uv.max[1] {
-                    for tx in uv.min[0]..uv.max[0] {
-                        let texel = atlas.pixels[usize::from(ty) * aw + usize::from(tx)];
-                        let alpha = f32::from(texel.a()) / 255.0;
-                        if alpha > 0.0 {
-                            let x = left + i64::from(tx - uv.min[0]);
-                            let y = top + i64::from(ty - uv.min[1]);
-                            canvas.blend(x, y, color, alpha);
-                        }
-                    }
-                }
-            }
-        }
-        galley.size().y
-    }
 }
 
 #[cfg(test)]

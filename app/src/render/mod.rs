@@ -6,8 +6,10 @@
 //! pyramid, render targets); [`Renderer::draw`] ray casts it; [`Renderer::read`] brings the
 //! image back. [`Renderer::render`] does all three.
 
+pub mod canvas;
 pub mod layout;
 pub mod legend;
+pub mod overlay;
 pub mod style;
 
 use self::layout::{BoundsPass, ViewUniform};

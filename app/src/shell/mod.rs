@@ -378,7 +378,7 @@ impl App {
     /// Exports the view as a PNG of `size` pixels.
     pub fn export(&mut self, path: PathBuf, size: [u32; 2], legend: bool) {
         if let Err(Note::Error(e) | Note::Info(e)) =
-            self.frames.export(&self.editor, path, size, legend)
+            self.frames.export(&mut self.editor, path, size, legend)
         {
             self.error(e);
         }

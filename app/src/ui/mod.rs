@@ -3,6 +3,7 @@
 //! middle, and the dialogs. Everything is a tap target of 44 points or more; nothing needs
 //! hover or a right click.
 
+pub mod annotations;
 pub mod legend;
 pub mod panels;
 pub mod viewport;
@@ -149,7 +150,16 @@ fn shortcuts(ctx: &egui::Context, app: &mut App) {
     }
     if ctx.input_mut(|i| i.consume_key(Modifiers::NONE, Key::Escape)) {
         app.editor.select(None);
+        app.editor.select_annotation(None);
         app.editor.alternatives = None;
+    }
+    if let Some(k) = app.editor.selected_annotation()
+        && ctx.input_mut(|i| {
+            i.consume_key(Modifiers::NONE, Key::Delete)
+                || i.consume_key(Modifiers::NONE, Key::Backspace)
+        })
+    {
+        app.editor.delete_annotation(k);
     }
 }
 

@@ -60,8 +60,9 @@ pub fn tool_rail_ui(ui: &mut Ui, app: &mut App) {
             &[("Auto", Tool::Auto, None), ("Fold", Tool::Fold, None)];
         let in_section = app.editor.section.is_some();
         let entries = if in_section { on_section } else { block };
+        let annotating = app.editor.annotating().is_some();
         for &(label, t, m) in entries {
-            let selected = tool == t && m.is_none_or(|m| m == mode);
+            let selected = !annotating && tool == t && m.is_none_or(|m| m == mode);
             let r = big_button_ui(ui, RichText::new(label).size(15.0), selected)
                 .on_hover_text(tool_help(t, m));
             if r.clicked() {
@@ -70,6 +71,14 @@ pub fn tool_rail_ui(ui: &mut Ui, app: &mut App) {
                     app.editor.sketcher.set_area_mode(m);
                 }
             }
+        }
+        if big_button_ui(ui, RichText::new("Annotate").size(15.0), annotating)
+            .on_hover_text("Draw arrows, lines and labels on the model")
+            .clicked()
+            && !annotating
+        {
+            app.editor
+                .annotate(geosketch_core::annotation::AnnotationKind::Arrow);
         }
         ui.separator();
         if in_section {
@@ -157,6 +166,10 @@ fn material_combo_ui(
 pub fn parameter_strip_ui(ui: &mut Ui, app: &mut App) {
     ui.horizontal_wrapped(|ui| {
         ui.spacing_mut().slider_width = 120.0;
+        if app.editor.annotating().is_some() {
+            super::annotations::annotation_strip_ui(ui, app);
+            return;
+        }
         if let Some(uid) = app.editor.selected()
             && let Some(event) = app
                 .editor

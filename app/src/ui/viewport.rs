@@ -130,6 +130,7 @@ pub fn viewport_ui(ui: &mut Ui, app: &mut App) {
     feed_ui(ui, app, rect, &handles, &mut input);
     ui.data_mut(|d| d.insert_temp(id, input));
     section_overlay(&painter, app, rect);
+    super::annotations::draw_annotations(&painter, app, rect);
     draw_ink(&painter, app, rect);
     alternatives_ui(ui, app, rect);
     selection_note(&painter, app, rect);
