@@ -428,12 +428,26 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let gpu = geosketch_platform::Gpu::headless()?;
     let engine = Engine::new(&gpu, shown, view.engine)?;
     let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
-    let mut drawing = renderer.prepare_in_tiles(
-        engine.scene(),
-        engine.columns(),
-        &settings,
-        crate::render::TILE_PX,
-    )?;
+    // A compacted scene's patterns are drawn in the sketched thicknesses.
+    let sketched = match crate::engine::sketched_scene(engine.scene()) {
+        Some(s) if settings.style.patterns => Some(Engine::new(&gpu, s, view.engine)?),
+        _ => None,
+    };
+    let mut drawing = match &sketched {
+        Some(twin) => renderer.prepare_compacted(
+            engine.scene(),
+            engine.columns(),
+            twin.columns(),
+            &settings,
+            crate::render::TILE_PX,
+        )?,
+        None => renderer.prepare_in_tiles(
+            engine.scene(),
+            engine.columns(),
+            &settings,
+            crate::render::TILE_PX,
+        )?,
+    };
     renderer.frame_model(&mut drawing)?;
     let frame = renderer.render_in_tiles(&mut drawing, Traversal::MaxMip, &mut |done, total| {
         if total > 1 {

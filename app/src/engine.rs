@@ -32,6 +32,16 @@ impl EngineChoice {
     }
 }
 
+/// The scene without its compaction, when compaction changes it: the sketched thicknesses,
+/// which the rock patterns are drawn in (see [`crate::render::Renderer::prepare_compacted`]).
+pub fn sketched_scene(scene: &Scene) -> Option<Scene> {
+    scene.compaction.filter(|c| c.strength > 0.0).map(|_| {
+        let mut sketched = scene.clone();
+        sketched.compaction = None;
+        sketched
+    })
+}
+
 /// An evaluated scene whose columns are in GPU buffers.
 #[derive(Debug)]
 pub enum Engine {

@@ -110,7 +110,7 @@ impl RenderWorker {
         let thread = std::thread::Builder::new()
             .name("geosketch render".into())
             .spawn(move || {
-                let mut engine: Option<Engine> = None;
+                let mut engine = Engines::default();
                 while woken.recv().is_ok() {
                     let export = exports_w.lock().ok().and_then(|mut e| e.pop());
                     let reply = if let Some(Export {
@@ -150,8 +150,8 @@ impl RenderWorker {
                         let Some(job) = job else { continue };
                         draw(&gpu, &renderer, &mut engine, &job)
                     };
-                    if let (Some(e), Ok(mut name)) = (&engine, name_w.lock()) {
-                        *name = e.name();
+                    if let (Some(e), Ok(mut name)) = (engine.name(), name_w.lock()) {
+                        *name = e;
                     }
                     if send.send(reply).is_err() {
                         break;
@@ -207,6 +207,49 @@ impl Drop for RenderWorker {
     }
 }
 
+/// The engines of the worker: the scene's, and for a compacted scene with patterns its
+/// sketched twin's (see [`crate::render::Renderer::prepare_compacted`]).
+#[derive(Default)]
+struct Engines {
+    scene: Option<Engine>,
+    sketched: Option<Engine>,
+}
+
+impl Engines {
+    /// `job` evaluated and prepared for drawing in tiles of `tile` pixels.
+    fn prepare(
+        &mut self,
+        gpu: &Gpu,
+        renderer: &Renderer,
+        job: &FrameRequest,
+        tile: u32,
+    ) -> anyhow::Result<crate::render::Drawing> {
+        let sketched =
+            crate::engine::sketched_scene(&job.scene).filter(|_| job.settings.style.patterns);
+        if sketched.is_none() {
+            self.sketched = None;
+        }
+        let e = evaluated(gpu, &mut self.scene, &job.scene)?;
+        match sketched {
+            Some(s) => {
+                let twin = evaluated(gpu, &mut self.sketched, &s)?;
+                renderer.prepare_compacted(
+                    e.scene(),
+                    e.columns(),
+                    twin.columns(),
+                    &job.settings,
+                    tile,
+                )
+            }
+            None => renderer.prepare_in_tiles(e.scene(), e.columns(), &job.settings, tile),
+        }
+    }
+
+    fn name(&self) -> Option<&'static str> {
+        self.scene.as_ref().map(Engine::name)
+    }
+}
+
 /// The engine with `scene` evaluated: updated where it changed, or made for a new grid.
 fn evaluated<'a>(
     gpu: &Gpu,
@@ -226,26 +269,19 @@ fn evaluated<'a>(
 fn export_png(
     gpu: &Gpu,
     renderer: &Renderer,
-    engine: &mut Option<Engine>,
+    engine: &mut Engines,
     job: &FrameRequest,
     progress: &mut dyn FnMut(usize, usize),
 ) -> anyhow::Result<(Frame, glam::DMat4)> {
-    let e = evaluated(gpu, engine, &job.scene)?;
-    let mut drawing = renderer.prepare_in_tiles(
-        e.scene(),
-        e.columns(),
-        &job.settings,
-        crate::render::TILE_PX,
-    )?;
+    let mut drawing = engine.prepare(gpu, renderer, job, crate::render::TILE_PX)?;
     renderer.frame_model(&mut drawing)?;
     let frame = renderer.render_in_tiles(&mut drawing, Traversal::MaxMip, progress)?;
     Ok((frame, drawing.world_to_clip()))
 }
 
-fn draw(gpu: &Gpu, renderer: &Renderer, engine: &mut Option<Engine>, job: &FrameRequest) -> Reply {
+fn draw(gpu: &Gpu, renderer: &Renderer, engine: &mut Engines, job: &FrameRequest) -> Reply {
     let result = (|| -> anyhow::Result<(Frame, RenderSettings, glam::DMat4)> {
-        let e = evaluated(gpu, engine, &job.scene)?;
-        let view = renderer.prepare(e.scene(), e.columns(), &job.settings)?;
+        let view = engine.prepare(gpu, renderer, job, u32::MAX)?;
         renderer.draw(&view, Traversal::MaxMip);
         let frame = renderer.read(&view)?;
         Ok((frame, view.settings().clone(), view.world_to_clip()))

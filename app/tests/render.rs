@@ -647,6 +647,94 @@ fn the_vertical_exaggeration_draws_heights_taller() {
 }
 
 #[test]
+fn compaction_compresses_the_pattern_with_the_layer() {
+    // Shale 200 m (drawn with limestone's bricks, whose courses are easy to count) under
+    // 150 m of sand, compacted at twice the physical strength: on the south face the courses
+    // lie closer by the shale's compaction ratio (its thickness over its sketched thickness),
+    // as the layer does.
+    let scene = scene_from_json(
+        r##"{"geosketch": 1, "grid": {"columns": [32, 32], "size": [1000.0, 1000.0, 400.0]},
+          "compaction": {"strength": 2.0},
+          "materials": [{"name": "lime", "color": "#9db8c8", "lithology": "shale", "pattern": 627},
+                        {"name": "shale", "color": "#d9b45e", "lithology": "sandstone"}],
+          "events": [{"kind": "layer", "thickness": 200.0, "material": "lime"},
+                     {"kind": "layer", "thickness": 150.0, "material": "shale"}]}"##,
+    )
+    .unwrap();
+    let model = geosketch_core::Model::new(scene.clone()).unwrap();
+    let lime_top = f64::from(model.column_at(500.0, 500.0).unwrap()[0].top);
+    let ratio = lime_top / 200.0;
+    assert!(ratio < 0.9, "compaction squeezes the limestone: {ratio}");
+    let lime = shaded(color(&scene, "lime"), [0.0, -1.0, 0.0]);
+    let (gpu, renderer) = gpu();
+    // Courses crossed per pixel of height in the shale.
+    let courses_per_px = |scene: &Scene, top: f64, squeezed: bool| -> f64 {
+        let mut settings = RenderSettings::new(300, 400, level_from_south(scene, 400.0));
+        settings.style.patterns = true;
+        let engine = Engine::new(gpu, scene.clone(), EngineChoice::Auto).unwrap();
+        let twin = geosketch::engine::sketched_scene(scene)
+            .map(|s| Engine::new(gpu, s, EngineChoice::Auto).unwrap());
+        assert_eq!(twin.is_some(), squeezed);
+        let view = match &twin {
+            Some(t) => renderer
+                .prepare_compacted(
+                    engine.scene(),
+                    engine.columns(),
+                    t.columns(),
+                    &settings,
+                    u32::MAX,
+                )
+                .unwrap(),
+            None => renderer
+                .prepare(engine.scene(), engine.columns(), &settings)
+                .unwrap(),
+        };
+        renderer.draw(&view, Traversal::MaxMip);
+        let frame = renderer.read(&view).unwrap();
+        keep(
+            &frame,
+            if squeezed {
+                "compaction-on"
+            } else {
+                "compaction-off"
+            },
+        );
+        let y0 = view.project([500.0, 0.0, top]).unwrap()[1] as u32 + 4;
+        let y1 = view.project([500.0, 0.0, 0.5]).unwrap()[1] as u32 - 4;
+        // Each row's ink across the face: the courses are dark rows, the joints add little.
+        let ink: Vec<f64> = (y0..y1)
+            .map(|y| {
+                (50..250)
+                    .map(|x| {
+                        let p = frame.pixel(x, y);
+                        (luminance(lime) - luminance([p[0], p[1], p[2]])).max(0.0)
+                    })
+                    .sum::<f64>()
+                    / 200.0
+            })
+            .collect();
+        let most = ink.iter().copied().fold(0.0, f64::max);
+        let runs = ink
+            .windows(2)
+            .filter(|w| w[1] > 0.5 * most && w[0] <= 0.5 * most)
+            .count();
+        runs as f64 / f64::from(y1 - y0)
+    };
+    let squeezed = courses_per_px(&scene, lime_top, true);
+    let mut sketched = scene.clone();
+    sketched.compaction = None;
+    let plain = courses_per_px(&sketched, 200.0, false);
+    let measured = plain / squeezed;
+    eprintln!(
+        "courses per pixel {squeezed:.4} compacted, {plain:.4} without: ratio {measured:.3}, compaction ratio {ratio:.3}"
+    );
+    assert!(
+        (measured - ratio).abs() < 0.12 * ratio,
+        "the courses close up by {measured:.3}, the layer by {ratio:.3}"
+    );
+}
+
+#[test]
 fn the_exploded_view_has_gaps_of_background() {
     let scene = example("lakes");
     let mut settings = RenderSettings::new(400, 300, level_from_south(&scene, 330.0));

@@ -8,6 +8,7 @@
 //! - [`RAYCAST`]: the renderer (entry `raycast`) and its fixed-step baseline (entry `march`),
 //!   with the rock patterns of `patterns.wgsl`.
 //! - [`RESOLVE`]: supersampled linear colour to 8-bit sRGB.
+//! - [`SQUEEZE`]: how much compaction squeezed each interval, for the rock patterns.
 //!
 //! Each module documents its bind groups at its top. [`validate`] parses and validates a module
 //! with naga, as a driver will, and the tests hold every module to it; [`struct_size`] reads a
@@ -38,12 +39,16 @@ pub const RAYCAST: &str = concat!(
 /// The resolve pass: anti-aliasing and sRGB encoding.
 pub const RESOLVE: &str = include_str!("resolve.wgsl");
 
+/// Each interval's compaction squeeze, from the columns with and without compaction.
+pub const SQUEEZE: &str = concat!(include_str!("common.wgsl"), include_str!("squeeze.wgsl"));
+
 /// Every module with its name, for validation.
 pub const ALL: &[(&str, &str)] = &[
     ("evaluate", EVALUATE),
     ("bounds", BOUNDS),
     ("raycast", RAYCAST),
     ("resolve", RESOLVE),
+    ("squeeze", SQUEEZE),
 ];
 
 /// Parses and validates a WGSL module with naga, as the GPU driver will: the message names the
@@ -89,7 +94,7 @@ mod tests {
 
     #[test]
     fn every_module_validates() {
-        assert_eq!(ALL.len(), 4);
+        assert_eq!(ALL.len(), 5);
         for (name, source) in ALL {
             if let Err(e) = validate(name, source) {
                 panic!("{e}");

@@ -40,6 +40,7 @@ struct Hit {
     found: bool,
     top: vec4f,         // corner values of the layer's top, with its offset
     bottom: vec4f,      // and of its bottom
+    squeeze: vec4f,     // corner values of its compaction squeeze (0 where it is absent)
 }
 
 struct Segment {
@@ -50,7 +51,7 @@ struct Segment {
 }
 
 fn no_hit() -> Hit {
-    return Hit(BIG, NO_LAYER, 0u, false, vec4f(0.0), vec4f(0.0));
+    return Hit(BIG, NO_LAYER, 0u, false, vec4f(0.0), vec4f(0.0), vec4f(0.0));
 }
 
 fn make_ray(px: vec2f) -> Ray {
@@ -215,6 +216,17 @@ struct Merge {
     slot: vec4u,        // stacking rank of each corner's current interval (NO_LAYER when done)
     style: vec4u,
     prev: vec4f,        // corner values of the boundary below the current layer
+    squeeze: vec4f,     // the compaction squeeze of the layer merge_next returned, 0 where absent
+}
+
+// How much compaction squeezed interval slot i (1 without squeezes; see squeeze.wgsl): kept
+// in the mips buffer from view.mips[0].w on.
+fn squeeze_of(i: u32) -> f32 {
+    let offset = view.mips[0].w;
+    if (offset == 0u) {
+        return 1.0;
+    }
+    return mips[offset + i];
 }
 
 fn merge_read(m: ptr<function, Merge>, k: u32) {
@@ -253,10 +265,12 @@ fn merge_next(m: ptr<function, Merge>, top: ptr<function, vec4f>) -> u32 {
     }
     var style = NO_LAYER;
     var t = (*m).prev;
+    (*m).squeeze = vec4f(0.0);
     for (var k = 0u; k < 4u; k += 1u) {
         if ((*m).slot[k] == lowest) {
             style = (*m).style[k];
             t[k] = intervals[(*m).base[k] + (*m).at[k]].top;
+            (*m).squeeze[k] = squeeze_of((*m).base[k] + (*m).at[k]);
             (*m).at[k] += 1u;
             merge_read(m, k);
         }
@@ -370,7 +384,7 @@ fn leaf(r: Ray, qi: u32, qj: u32, ta: f32, tb: f32, seg: Segment, skip_water: bo
             p0.z, r.d.z, f0, fd, t4, b4, lo, hi, lo_kind, eps, thinnest, &kind,
         );
         if (tau < BIG && ta + tau < hit.t) {
-            hit = Hit(ta + tau, style, kind, true, t4, b4);
+            hit = Hit(ta + tau, style, kind, true, t4, b4, m.squeeze);
         }
     }
     // The sea: from the columns' tops up to the sea level.
@@ -385,7 +399,7 @@ fn leaf(r: Ray, qi: u32, qj: u32, ta: f32, tb: f32, seg: Segment, skip_water: bo
                 p0.z, r.d.z, f0, fd, top4, bottom, 0.0, len, start_kind, eps, 0.0, &kind,
             );
             if (tau < BIG && ta + tau < hit.t) {
-                hit = Hit(ta + tau, sea, kind, true, top4, bottom);
+                hit = Hit(ta + tau, sea, kind, true, top4, bottom, vec4f(1.0));
             }
         }
     }
@@ -573,6 +587,19 @@ fn exaggeration() -> f32 {
 
 // Lighting, lines and patterns are as the exaggerated world is seen: a surface's slope is
 // steeper by the exaggeration, and a line or a pattern pixel covers fewer metres of height.
+// The squeeze at local quad coordinates f: the bilinear mean over the corners where the layer
+// is present.
+fn squeeze_at(s: vec4f, f: vec2f) -> f32 {
+    let w = vec4f((1.0 - f.x) * (1.0 - f.y), f.x * (1.0 - f.y), (1.0 - f.x) * f.y, f.x * f.y);
+    let present = select(vec4f(0.0), vec4f(1.0), s > vec4f(0.0));
+    let weight = dot(w, present);
+    if (weight <= 1e-6) {
+        let n = dot(present, vec4f(1.0));
+        return select(1.0, dot(s, vec4f(1.0)) / n, n > 0.0);
+    }
+    return dot(w * present, s) / weight;
+}
+
 fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
     let p = r.o + r.d * hit.t;
     let ex = exaggeration();
@@ -630,7 +657,9 @@ fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
             let along = normalize(vec2f(-n.y, n.x));
             let on_floor = max(max(hit.bottom.x, hit.bottom.y), max(hit.bottom.z, hit.bottom.w)) <= 1e-3;
             let base = select(zb, zt, on_floor);
-            var uv = vec2f(dot(p.xy, along), (p.z - base) * ex) / view.look.x;
+            // Heights in the material's own (sketched) thickness: compaction compresses the
+            // pattern with the layer.
+            var uv = vec2f(dot(p.xy, along), (p.z - base) * ex / squeeze_at(hit.squeeze, f)) / view.look.x;
             if (view.shading.w > 0.5) {
                 // Turned with the bedding: the base rises m pixels per pixel along the face;
                 // u + v m / (1 + m^2) is constant on lines square to the bedding, so a brick's

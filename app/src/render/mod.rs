@@ -197,6 +197,8 @@ pub struct Renderer {
     raycast: wgpu::ComputePipeline,
     march: wgpu::ComputePipeline,
     resolve: wgpu::ComputePipeline,
+    squeeze_layout: wgpu::BindGroupLayout,
+    squeeze_pipeline: wgpu::ComputePipeline,
 }
 
 /// A scene prepared for drawing with particular settings.
@@ -548,6 +550,15 @@ impl Renderer {
                 let bounds_module = module("bounds.wgsl", geosketch_shaders::BOUNDS);
                 let ray_module = module("raycast.wgsl", geosketch_shaders::RAYCAST);
                 let resolve_module = module("resolve.wgsl", geosketch_shaders::RESOLVE);
+                let squeeze_module = module("squeeze.wgsl", geosketch_shaders::SQUEEZE);
+                let mut squeeze_entries = vec![buffer_entry(0, uniform)];
+                squeeze_entries.extend((1..7).map(|b| buffer_entry(b, storage(true))));
+                squeeze_entries.push(buffer_entry(7, storage(false)));
+                let squeeze_layout =
+                    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                        label: Some("squeeze"),
+                        entries: &squeeze_entries,
+                    });
                 let pipeline = |label: &str,
                                 layouts: &[Option<&wgpu::BindGroupLayout>],
                                 m: &wgpu::ShaderModule,
@@ -584,6 +595,13 @@ impl Renderer {
                         &resolve_module,
                         "resolve",
                     ),
+                    squeeze_pipeline: pipeline(
+                        "squeeze",
+                        &[Some(&squeeze_layout)],
+                        &squeeze_module,
+                        "squeeze",
+                    ),
+                    squeeze_layout,
                     device: device.clone(),
                     queue: queue.clone(),
                     bounds_layout,
@@ -617,6 +635,34 @@ impl Renderer {
         settings: &RenderSettings,
         tile: u32,
     ) -> anyhow::Result<Drawing> {
+        self.prepare_with(scene, columns, None, settings, tile)
+    }
+
+    /// [`Renderer::prepare_in_tiles`] for a compacted scene, with `sketched`, its columns
+    /// evaluated without compaction: the rock patterns are drawn in each interval's sketched
+    /// thickness, so that compaction compresses them with the layers (thesis figure 3.3).
+    pub fn prepare_compacted(
+        &self,
+        scene: &Scene,
+        columns: &GpuColumns,
+        sketched: &GpuColumns,
+        settings: &RenderSettings,
+        tile: u32,
+    ) -> anyhow::Result<Drawing> {
+        if sketched.grid() != &scene.grid {
+            bail!("the sketched columns were evaluated for another grid");
+        }
+        self.prepare_with(scene, columns, Some(sketched), settings, tile)
+    }
+
+    fn prepare_with(
+        &self,
+        scene: &Scene,
+        columns: &GpuColumns,
+        sketched: Option<&GpuColumns>,
+        settings: &RenderSettings,
+        tile: u32,
+    ) -> anyhow::Result<Drawing> {
         let tile = [
             settings.width.min(tile.max(1)),
             settings.height.min(tile.max(1)),
@@ -624,8 +670,22 @@ impl Renderer {
         let factor = self.check_sizes(scene, columns, settings, tile)?;
         let table = styles(scene, &settings.style);
         let levels = pyramid(scene.grid.columns);
-        let uniform = view_uniform(scene, &table, &levels, settings, factor);
-        let buffers = self.scene_buffers(scene, columns, &table, &levels, &uniform);
+        let mut uniform = view_uniform(scene, &table, &levels, settings, factor);
+        // The squeezes follow the pyramid in its buffer.
+        let squeeze_at = sketched.map(|_| levels[levels.len() - 1][0] + 1);
+        let slots = (columns.intervals().size() / 8) as u32;
+        uniform.mips[0][3] = squeeze_at.unwrap_or(0);
+        let buffers = self.scene_buffers(
+            scene,
+            columns,
+            &table,
+            &levels,
+            &uniform,
+            squeeze_at.map_or(0, |_| slots),
+        );
+        if let (Some(sketched), Some(offset)) = (sketched, squeeze_at) {
+            self.squeeze(&scene.grid, columns, sketched, &buffers.mips, offset);
+        }
         let targets = self.targets(tile, factor);
         let groups = self.bind_groups(&buffers, &targets, factor);
         let drawing = Drawing {
@@ -694,6 +754,7 @@ impl Renderer {
         table: &Styles,
         levels: &[[u32; 4]],
         uniform: &ViewUniform,
+        squeeze_slots: u32,
     ) -> SceneBuffers {
         let device = &self.device;
         let init = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| {
@@ -738,7 +799,7 @@ impl Renderer {
             ),
             mips: storage(
                 "max mips",
-                (u64::from(last[0]) + 1) * 4,
+                (u64::from(last[0]) + 1 + u64::from(squeeze_slots)) * 4,
                 wgpu::BufferUsages::COPY_SRC,
             ),
         }
@@ -892,6 +953,55 @@ impl Renderer {
             bytemuck::bytes_of(&drawing.tile_uniform(drawing.tiles()[0])),
         );
         Ok(())
+    }
+
+    /// Writes each interval's compaction squeeze into `out` from `offset` on (squeeze.wgsl).
+    fn squeeze(
+        &self,
+        grid: &geosketch_core::Grid,
+        columns: &GpuColumns,
+        sketched: &GpuColumns,
+        out: &wgpu::Buffer,
+        offset: u32,
+    ) {
+        let n = grid.column_count() as u32;
+        let info = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("squeeze"),
+                contents: bytemuck::cast_slice(&[n, offset, 0, 0]),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let buffers = [
+            &info,
+            columns.starts(),
+            columns.counts(),
+            columns.intervals(),
+            sketched.starts(),
+            sketched.counts(),
+            sketched.intervals(),
+            out,
+        ];
+        let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("squeeze"),
+            layout: &self.squeeze_layout,
+            entries: &geosketch_core::gpu::buffer_entries(&buffers),
+        });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("squeeze"),
+            });
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("squeeze"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.squeeze_pipeline);
+            pass.set_bind_group(0, &group, &[]);
+            pass.dispatch_workgroups(n.div_ceil(256), 1, 1);
+        }
+        self.queue.submit([encoder.finish()]);
     }
 
     /// Reads one `f32` from a buffer.
