@@ -468,9 +468,10 @@ fn write_annotations(out: &mut String, scene: &crate::Scene, section: &Section, 
         if placed.iter().all(Option::is_none) {
             continue;
         }
+        // The lines stay inside the section's frame; the text may stand beside it.
         let _ = writeln!(
             body,
-            "<g id=\"annotation-{k}\" stroke=\"{}\" fill=\"{}\">",
+            "<g id=\"annotation-{k}\">\n<g clip-path=\"url(#section-clip)\" stroke=\"{}\" fill=\"{}\">",
             a.color, a.color
         );
         for run in placed.split(|p| p.is_none()).filter(|r| r.len() >= 2) {
@@ -511,14 +512,26 @@ fn write_annotations(out: &mut String, scene: &crate::Scene, section: &Section, 
                 num(*y)
             );
         }
+        body.push_str("</g>\n");
+        let inside = |[x, y]: &[f64; 2]| {
+            (page.x0..=page.x0 + page.width).contains(x)
+                && (page.y0..=page.y0 + page.height).contains(y)
+        };
         if !a.text.trim().is_empty()
-            && let Some([x, y]) = a.text_anchor().as_ref().and_then(on_page)
+            && let Some(at) = a.text_anchor().as_ref().and_then(on_page).filter(inside)
         {
+            // A label's only point is the middle of its text; otherwise the text stands
+            // beside the point, as on screen.
+            let (x, y, anchor) = if a.kind == AnnotationKind::Label && a.points.len() == 1 {
+                (at[0], at[1] + 5.0, "middle")
+            } else {
+                (at[0] + 6.0, at[1] - 6.0, "start")
+            };
             let _ = writeln!(
                 body,
-                "<text x=\"{}\" y=\"{}\" font-family=\"sans-serif\" font-size=\"14\" stroke=\"#ffffff\" stroke-width=\"3\" paint-order=\"stroke\" stroke-linejoin=\"round\">{}</text>",
-                num(x + 6.0),
-                num(y - 6.0),
+                "<text x=\"{}\" y=\"{}\" text-anchor=\"{anchor}\" font-family=\"sans-serif\" font-size=\"14\" fill=\"#101010\" stroke=\"#ffffff\" stroke-width=\"3\" paint-order=\"stroke\" stroke-linejoin=\"round\">{}</text>",
+                num(x),
+                num(y),
                 escape(a.text.trim())
             );
         }
