@@ -1725,6 +1725,73 @@ mod tests {
         out
     }
 
+    /// How far each way of following a fold is from a conformal (angle-preserving) map, over
+    /// a layer 40 px thick on a sine-folded base whose limbs dip up to 45 degrees: at a grid of
+    /// points, the angle between the map's directions along and across the bedding (90
+    /// degrees for a conformal map) and the ratio of its two stretches (1 for a conformal
+    /// map; a turned frame stretches along the bedding by 1 / (1 - curvature * v), and the
+    /// distance across it not at all).
+    #[test]
+    fn a_turned_frame_is_nearly_conformal_on_a_fold_and_a_sheared_one_is_not() {
+        let wavelength = 400.0;
+        // y grows down the page: the slope dy/dx = a k cos(kx) peaks at 1 (45 degrees).
+        let k = std::f64::consts::TAU / wavelength;
+        let a = 1.0 / k;
+        let base: Vec<[f64; 2]> = (0..=800)
+            .map(|i| {
+                let x = f64::from(i);
+                [x, 300.0 + a * (k * x).sin()]
+            })
+            .collect();
+        let squeeze = vec![1.0; base.len()];
+        let reach = 40.0;
+        let measure = |follow: Follow| {
+            let frame = Frame::new(&base, &squeeze, true, follow, reach);
+            let (mut angles, mut stretches) = (Vec::new(), Vec::new());
+            let h = 0.5;
+            let mut u = 100.0;
+            while u < frame.length() - 100.0 {
+                for v in [5.0, 20.0, 35.0] {
+                    let d = |du: f64, dv: f64| {
+                        let p = frame.map(u + du, v + dv);
+                        let q = frame.map(u - du, v - dv);
+                        [(p[0] - q[0]) / (2.0 * h), (p[1] - q[1]) / (2.0 * h)]
+                    };
+                    let (eu, ev) = (d(h, 0.0), d(0.0, h));
+                    let (lu, lv) = (eu[0].hypot(eu[1]), ev[0].hypot(ev[1]));
+                    let cos = (eu[0] * ev[0] + eu[1] * ev[1]) / (lu * lv);
+                    angles.push((cos.clamp(-1.0, 1.0).acos().to_degrees() - 90.0).abs());
+                    // The singular values' ratio of the Jacobian [eu ev].
+                    let det = (eu[0] * ev[1] - eu[1] * ev[0]).abs();
+                    let sum = lu * lu + lv * lv;
+                    let root = (sum * sum - 4.0 * det * det).max(0.0).sqrt();
+                    stretches.push(((sum + root) / (sum - root).max(1e-12)).sqrt());
+                }
+                u += 7.0;
+            }
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+            let most = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+            (mean(&angles), most(&angles), mean(&stretches), most(&stretches))
+        };
+        let turn = measure(Follow::Turn);
+        let shear = measure(Follow::Shear);
+        eprintln!(
+            "turned: angle off 90 degrees mean {:.2} most {:.2}, stretch ratio mean {:.3} most {:.3}",
+            turn.0, turn.1, turn.2, turn.3
+        );
+        eprintln!(
+            "sheared: angle off 90 degrees mean {:.2} most {:.2}, stretch ratio mean {:.3} most {:.3}",
+            shear.0, shear.1, shear.2, shear.3
+        );
+        // Seen: turned 1.9 degrees off on average (5.4 at most), stretch ratio 1.17 on
+        // average but 2.07 at the inner arc of the hinges (radius 64 px, the layer 40 px
+        // thick: the turned frame's one distortion); sheared 31 degrees off on average (45
+        // on the limbs), stretch ratio 1.93.
+        assert!(turn.0 < 2.5 && turn.1 < 8.0, "{turn:?}");
+        assert!(turn.2 < 1.25, "{turn:?}");
+        assert!(shear.0 > 20.0 && shear.1 > 40.0 && shear.2 > 1.5, "{shear:?}");
+    }
+
     #[test]
     fn patterns_follow_a_dipping_layer_turned_or_sheared() {
         // Sand up to a horizon rising 40 m over 400 m, limestone 10 m thick on it: seen at an
