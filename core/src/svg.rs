@@ -1771,7 +1771,12 @@ mod tests {
             }
             let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
             let most = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
-            (mean(&angles), most(&angles), mean(&stretches), most(&stretches))
+            (
+                mean(&angles),
+                most(&angles),
+                mean(&stretches),
+                most(&stretches),
+            )
         };
         let turn = measure(Follow::Turn);
         let shear = measure(Follow::Shear);
@@ -1789,7 +1794,10 @@ mod tests {
         // on the limbs), stretch ratio 1.93.
         assert!(turn.0 < 2.5 && turn.1 < 8.0, "{turn:?}");
         assert!(turn.2 < 1.25, "{turn:?}");
-        assert!(shear.0 > 20.0 && shear.1 > 40.0 && shear.2 > 1.5, "{shear:?}");
+        assert!(
+            shear.0 > 20.0 && shear.1 > 40.0 && shear.2 > 1.5,
+            "{shear:?}"
+        );
     }
 
     #[test]

@@ -5,6 +5,7 @@
 
 use geosketch_core::Rgb;
 use geosketch_core::annotation::{Annotation, AnnotationKind, on_section, simplify};
+use geosketch_core::geometry::segment_distance;
 use geosketch_input::PenStroke;
 
 use super::{Editor, PICK_MARGIN_PT, committed_model, picking_surface};
@@ -285,18 +286,6 @@ impl Editor {
         }
         best.map(|(k, _)| k)
     }
-}
-
-/// The distance from `p` to the segment `a`-`b` in the plane.
-fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let (vx, vy) = (b[0] - a[0], b[1] - a[1]);
-    let len2 = vx * vx + vy * vy;
-    let t = if len2 > 0.0 {
-        (((p[0] - a[0]) * vx + (p[1] - a[1]) * vy) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p[0] - a[0] - t * vx).hypot(p[1] - a[1] - t * vy)
 }
 
 /// Which points of `scene`'s annotations an image drawn with `settings` shows (the command

@@ -59,6 +59,21 @@ impl CameraSurface {
 }
 
 impl CameraSurface {
+    /// Where the ray from `o` along `d` enters and leaves the box (up to the surface's
+    /// highest point), and the entry distances of the three slabs (which side it enters by).
+    fn through_box(&self, o: glam::DVec3, d: glam::DVec3) -> Option<(f64, f64, glam::DVec3)> {
+        let [lx, ly, lz] = self.grid.size_m;
+        let top = self.heights.iter().copied().fold(0.0f32, f32::max) as f64;
+        let hi = glam::DVec3::new(lx, ly, lz.max(top) + 1.0);
+        let inv = d.recip();
+        let ta = (glam::DVec3::ZERO - o) * inv;
+        let tb = (hi - o) * inv;
+        let (lo3, hi3) = (ta.min(tb), ta.max(tb));
+        let t0 = lo3.x.max(lo3.y).max(lo3.z).max(0.0);
+        let t1 = hi3.x.min(hi3.y).min(hi3.z);
+        (!t0.is_nan() && !t1.is_nan() && t0 < t1).then_some((t0, t1, lo3))
+    }
+
     /// Whether a point is inside the solid the camera sees: in the box, under the surface,
     /// not removed by the cuts.
     fn solid(&self, p: glam::DVec3, cuts: &Cuts) -> bool {
@@ -79,16 +94,9 @@ impl CameraSurface {
         cuts: &Cuts,
         limit: f64,
     ) -> Option<f64> {
-        let [lx, ly, lz] = self.grid.size_m;
-        let top = self.heights.iter().copied().fold(0.0f32, f32::max) as f64;
-        let hi = glam::DVec3::new(lx, ly, lz.max(top) + 1.0);
-        let inv = d.recip();
-        let ta = (glam::DVec3::ZERO - o) * inv;
-        let tb = (hi - o) * inv;
-        let (lo3, hi3) = (ta.min(tb), ta.max(tb));
-        let t0 = lo3.x.max(lo3.y).max(lo3.z).max(0.0);
-        let t1 = hi3.x.min(hi3.y).min(hi3.z).min(limit);
-        if t0.is_nan() || t1.is_nan() || t0 >= t1 {
+        let (t0, t1, _) = self.through_box(o, d)?;
+        let t1 = t1.min(limit);
+        if t0 >= t1 {
             return None;
         }
         if self.solid(o + d * t0, cuts) {
@@ -163,18 +171,8 @@ impl CameraSurface {
 impl Surface for CameraSurface {
     fn hit(&self, screen: [f64; 2]) -> Option<Hit> {
         let (o, d) = self.ray(screen);
-        let [lx, ly, lz] = self.grid.size_m;
-        let top = self.heights.iter().copied().fold(0.0f32, f32::max) as f64;
-        let hi = glam::DVec3::new(lx, ly, lz.max(top) + 1.0);
-        let inv = d.recip();
-        let ta = (glam::DVec3::ZERO - o) * inv;
-        let tb = (hi - o) * inv;
-        let (lo3, hi3) = (ta.min(tb), ta.max(tb));
-        let t0 = lo3.x.max(lo3.y).max(lo3.z).max(0.0);
-        let t1 = hi3.x.min(hi3.y).min(hi3.z);
-        if t0.is_nan() || t1.is_nan() || t0 >= t1 {
-            return None;
-        }
+        let [lx, ly, _] = self.grid.size_m;
+        let (t0, t1, lo3) = self.through_box(o, d)?;
         let p0 = o + d * t0;
         // Entering through a side below the surface: a side face.
         let side = if lo3.x >= lo3.y && lo3.x >= lo3.z {

@@ -7,6 +7,8 @@ use std::collections::HashMap;
 use egui::epaint::text::{FontDefinitions, Fonts, TextOptions};
 use egui::{Color32, FontId};
 
+use geosketch_core::geometry::segment_distance;
+
 use super::Frame;
 
 /// An sRGB RGBA image being drawn on.
@@ -97,7 +99,11 @@ impl Canvas {
             );
             for y in y0..=y1 {
                 for x in x0..=x1 {
-                    let d = segment_distance([x as f32 + 0.5, y as f32 + 0.5], a, b);
+                    let d = segment_distance(
+                        [x as f64 + 0.5, y as f64 + 0.5],
+                        a.map(f64::from),
+                        b.map(f64::from),
+                    ) as f32;
                     let c = (half + 0.5 - d).clamp(0.0, 1.0);
                     if c > 0.0 {
                         let e = cover.entry((x, y)).or_insert(0.0);
@@ -164,18 +170,6 @@ impl Canvas {
             }
         }
     }
-}
-
-/// The distance from `p` to the segment `a`-`b`.
-fn segment_distance(p: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
-    let (vx, vy) = (b[0] - a[0], b[1] - a[1]);
-    let len2 = vx * vx + vy * vy;
-    let t = if len2 > 0.0 {
-        (((p[0] - a[0]) * vx + (p[1] - a[1]) * vy) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (p[0] - a[0] - t * vx).hypot(p[1] - a[1] - t * vy)
 }
 
 /// Text in egui's default font, copied glyph by glyph from the font atlas.

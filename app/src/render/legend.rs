@@ -7,6 +7,8 @@ use geosketch_core::Scene;
 use geosketch_core::legend::Entry;
 use geosketch_core::pattern::{self, Mark};
 
+use geosketch_core::geometry::segment_distance;
+
 use super::Frame;
 use super::canvas::{Canvas, TextPainter};
 
@@ -188,18 +190,6 @@ fn mark_ink(mark: &Mark, p: [f64; 2], line: f64, size: [f64; 2]) -> f64 {
             .fold(0.0, f64::max),
         Mark::Wash(share) => *share,
     }
-}
-
-fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
-    let ab = [b[0] - a[0], b[1] - a[1]];
-    let ap = [p[0] - a[0], p[1] - a[1]];
-    let len2 = ab[0] * ab[0] + ab[1] * ab[1];
-    let t = if len2 > 0.0 {
-        ((ap[0] * ab[0] + ap[1] * ab[1]) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (ap[0] - ab[0] * t).hypot(ap[1] - ab[1] * t)
 }
 
 #[cfg(test)]

@@ -140,6 +140,17 @@ pub struct RayStats {
     pub max_steps: u32,
 }
 
+impl RayStats {
+    /// The statistics of `rays` rays that took `steps` steps in all, `max_steps` at most.
+    fn of_sums(steps: f64, max_steps: u32, rays: u64) -> RayStats {
+        RayStats {
+            rays,
+            mean_steps: if rays > 0 { steps / rays as f64 } else { 0.0 },
+            max_steps,
+        }
+    }
+}
+
 /// A rendered image, sRGB RGBA 8-bit, rows from the top.
 #[derive(Clone, Debug)]
 pub struct Frame {
@@ -704,11 +715,7 @@ impl Renderer {
             tile,
         };
         if drawing.tile != [settings.width, settings.height] {
-            self.queue.write_buffer(
-                &drawing.view_buffer,
-                0,
-                bytemuck::bytes_of(&drawing.tile_uniform(drawing.tiles()[0])),
-            );
+            self.write_first_tile(&drawing);
         }
         self.rebuild_bounds(
             &drawing,
@@ -947,11 +954,7 @@ impl Renderer {
         drawing.uniform.look[0] = pattern_unit_m(settings, &camera, grid.size_m) as f32;
         drawing.uniform.pixel[1] = f32::from(u8::from(camera.is_orthographic()));
         drawing.settings.camera = camera;
-        self.queue.write_buffer(
-            &drawing.view_buffer,
-            0,
-            bytemuck::bytes_of(&drawing.tile_uniform(drawing.tiles()[0])),
-        );
+        self.write_first_tile(drawing);
         Ok(())
     }
 
@@ -1002,6 +1005,14 @@ impl Renderer {
             pass.dispatch_workgroups(n.div_ceil(256), 1, 1);
         }
         self.queue.submit([encoder.finish()]);
+    }
+
+    /// Gives the view buffer the uniform of the drawing's first tile (of the whole image when
+    /// it is one tile), the one [`Renderer::draw`] draws.
+    fn write_first_tile(&self, drawing: &Drawing) {
+        let uniform = drawing.tile_uniform(drawing.tiles()[0]);
+        self.queue
+            .write_buffer(&drawing.view_buffer, 0, bytemuck::bytes_of(&uniform));
     }
 
     /// Reads one `f32` from a buffer.
@@ -1194,20 +1205,11 @@ impl Renderer {
                 .context("reading the statistics")?;
             bytemuck::cast_slice(&data).to_vec()
         };
-        let rays = u64::from(counts[2]);
         Ok(Frame {
             width,
             height,
             rgba,
-            stats: RayStats {
-                rays,
-                mean_steps: if rays > 0 {
-                    f64::from(counts[0]) / rays as f64
-                } else {
-                    0.0
-                },
-                max_steps: counts[1],
-            },
+            stats: RayStats::of_sums(f64::from(counts[0]), counts[1], u64::from(counts[2])),
         })
     }
 
@@ -1262,20 +1264,12 @@ impl Renderer {
             max_steps = max_steps.max(part.stats.max_steps);
             progress(k + 1, tiles.len());
         }
-        self.queue.write_buffer(
-            &drawing.view_buffer,
-            0,
-            bytemuck::bytes_of(&drawing.tile_uniform(drawing.tiles()[0])),
-        );
+        self.write_first_tile(drawing);
         Ok(Frame {
             width,
             height,
             rgba,
-            stats: RayStats {
-                rays,
-                mean_steps: if rays > 0 { steps / rays as f64 } else { 0.0 },
-                max_steps,
-            },
+            stats: RayStats::of_sums(steps, max_steps, rays),
         })
     }
 }
