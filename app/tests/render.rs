@@ -196,6 +196,69 @@ fn a_section_shows_the_layers_where_the_curves_put_them() {
     }
 }
 
+#[test]
+fn a_section_through_a_reverse_fault_shows_the_layers_the_model_has() {
+    // Between column centres the renderer merges the four columns' layers in stacking order;
+    // where a reverse fault repeats layers, the hanging wall's copy merges with the same copy
+    // next door. The SVG export merges the same way on the CPU: half way between its samples
+    // (column centres along a row), in the middle of every layer at least 6 m thick, the
+    // section view shows that layer's colour.
+    use geosketch::section::SectionView;
+    let scene = example("fault-reverse");
+    let model = geosketch_core::Model::new(scene.clone()).unwrap();
+    let y = 128.5 * scene.grid.cell_size_m()[1];
+    let section = SectionView {
+        exaggeration: 2.0,
+        ..SectionView::across([0.0, y], [1000.0, y], scene.grid.size_m).unwrap()
+    };
+    let mut settings = RenderSettings::new(
+        900,
+        500,
+        Camera::preset(Preset::Oblique, scene.grid.size_m, 1.8),
+    );
+    settings.section = Some(section);
+    let (frame, view) = render(&scene, &settings);
+    let n = section.viewer_side();
+    let face = |c: Rgb| geosketch::render::shaded_by(c, [n[0], n[1], 0.0], section.light());
+    let drawn = geosketch_core::svg::section_layers(&model, &section.section);
+    let colours: Vec<[u8; 3]> = scene.materials.iter().map(|m| face(m.color)).collect();
+    let (mut checked, mut wrong) = (0, Vec::new());
+    for path in &drawn.paths {
+        let material = scene
+            .layers()
+            .iter()
+            .find(|l| l.id == path.layer)
+            .unwrap()
+            .material;
+        let expected = colours[material.0 as usize];
+        for (k, w) in path.spans.windows(2).enumerate() {
+            let i = path.first + k;
+            let (b, t) = ((w[0][0] + w[1][0]) / 2.0, (w[0][1] + w[1][1]) / 2.0);
+            if t - b < 6.0 || w.iter().any(|[b, t]| t - b < 6.0) {
+                continue;
+            }
+            let s = (drawn.s[i] + drawn.s[i + 1]) / 2.0;
+            let p = section.section.point(s);
+            let got = pixel_at(&frame, &view, [p[0], p[1], (b + t) / 2.0]);
+            let nearest = (0..colours.len())
+                .min_by(|&a, &c| distance(got, colours[a]).total_cmp(&distance(got, colours[c])))
+                .unwrap();
+            checked += 1;
+            if colours[nearest] != expected {
+                wrong.push((s.round(), ((b + t) / 2.0).round()));
+            }
+        }
+    }
+    assert!(checked > 500, "{checked} points checked");
+    assert!(
+        wrong.is_empty(),
+        "{} of {checked} points show another layer, at (s, z) {:?} ({})",
+        wrong.len(),
+        &wrong[..wrong.len().min(12)],
+        keep(&frame, "section-reverse-fault")
+    );
+}
+
 /// Rock patterns darken a share of a layer's face (limestone's bricks); none where the view
 /// turns them off or the material has none.
 #[test]

@@ -23,6 +23,8 @@
 @group(0) @binding(9) var<storage, read_write> stats: array<atomic<u32>, 4>;
 
 const BIG: f32 = 3.0e38;
+// Stacking orders of one round of a column lie below this (a scene has fewer layers).
+const ROUND_STRIDE: u32 = 65536u;
 const KIND_START: u32 = 0u;     // the ray starts inside the layer (a box side or cut face)
 const KIND_TOP: u32 = 1u;       // through the layer's top surface
 const KIND_BOTTOM: u32 = 2u;    // through its bottom surface (looking up at a raised layer)
@@ -213,7 +215,12 @@ struct Merge {
     base: vec4u,
     count: vec4u,
     at: vec4u,
-    slot: vec4u,        // stacking rank of each corner's current interval (NO_LAYER when done)
+    slot: vec4u,        // stacking order of each corner's current interval (NO_LAYER when done):
+                        // its round times ROUND_STRIDE plus its layer's stacking rank
+    raw: vec4u,         // the stacking rank alone
+    round: vec4u,       // how many times the column started the stacking order again below it
+                        // (a reverse fault repeats layers: the hanging wall's copy is a round
+                        // of its own, merged with the same round of the neighbours)
     style: vec4u,
     prev: vec4f,        // corner values of the boundary below the current layer
     squeeze: vec4f,     // the compaction squeeze of the layer merge_next returned, 0 where absent
@@ -236,7 +243,12 @@ fn merge_read(m: ptr<function, Merge>, k: u32) {
         if (s == NO_LAYER) {
             (*m).slot[k] = NO_LAYER - 1u;
         } else {
-            (*m).slot[k] = styles[s].slot;
+            let rank = styles[s].slot;
+            if ((*m).at[k] > 0u && rank <= (*m).raw[k]) {
+                (*m).round[k] += 1u;
+            }
+            (*m).raw[k] = rank;
+            (*m).slot[k] = (*m).round[k] * ROUND_STRIDE + rank;
         }
     } else {
         (*m).slot[k] = NO_LAYER;
@@ -250,6 +262,8 @@ fn merge_start(c: vec4u) -> Merge {
         m.base[k] = starts[c[k]];
         m.count[k] = counts[c[k]];
         m.at[k] = 0u;
+        m.raw[k] = 0u;
+        m.round[k] = 0u;
         merge_read(&m, k);
     }
     m.prev = vec4f(0.0);
