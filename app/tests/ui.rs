@@ -674,6 +674,38 @@ fn on_section(h: &Harness<'static, App>, sz: [f64; 2]) -> [f32; 2] {
     [(p[0] / viewport[0]) as f32, (p[1] / viewport[1]) as f32]
 }
 
+#[test]
+fn an_arrow_drawn_on_the_south_face_lies_on_it_and_shows_in_the_block_too() {
+    let scene = geosketch::shell::example_scene();
+    let mut h = on_the_south_face(scene.clone());
+    h.get_by_label("Annotate").click();
+    h.run_steps(2);
+    let (origin, size) = view_origin(&mut h);
+    let [lx, _, _] = scene.grid.size_m;
+    let line: Vec<[f32; 2]> = (0..20)
+        .map(|k| on_section(&h, [lx * (0.2 + 0.5 * f64::from(k) / 19.0), 15.0]))
+        .collect();
+    pen_stroke(&mut h, origin, size, &line);
+    let drawn = &h.state().editor.scene().annotations;
+    assert_eq!(drawn.len(), 1);
+    for p in &drawn[0].points {
+        assert!(
+            p[1].abs() < 1e-6 && (p[2] - 15.0).abs() < 1.0,
+            "on the south face: {p:?}"
+        );
+    }
+    let placed = h.state_mut().editor.placed_annotations();
+    assert!(placed[0].iter().all(Option::is_some), "seen in the section");
+    // Back in the block, seen from the south-east: on the south face, in view.
+    h.get_by_label("Block").click();
+    h.run_steps(2);
+    let placed = h.state_mut().editor.placed_annotations();
+    assert!(
+        placed[0].iter().all(Option::is_some),
+        "seen on the block: {placed:?}"
+    );
+}
+
 /// Paper A in the app: open the south face, draw three boundaries bottom to top and a fold
 /// over the top one, go back to the block, and find the layers there.
 #[test]
