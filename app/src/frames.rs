@@ -311,7 +311,7 @@ impl Frames {
             && !editor.view.staircase)
             .then(|| crate::render::overlay::Overlay {
                 annotations: scene.annotations.clone(),
-                visible: editor.annotation_visibility(),
+                visible: editor.annotation_visibility(&settings),
             })
             .filter(|o| o.visible.len() == o.annotations.len());
         worker.export(crate::worker::Export {

@@ -363,6 +363,25 @@ fn annotations_drawn_with_the_pen_stick_to_the_model() {
     assert_eq!(h.state().editor.scene().annotations[1].text, "Fan delta");
     settle(&mut h);
     h.snapshot_options("annotations", &tolerant());
+    // An export, wider than the view, draws them too.
+    let png = std::env::temp_dir().join(format!("geosketch-annotated-{}.png", std::process::id()));
+    let _ = std::fs::remove_file(&png);
+    h.state_mut().export(png.clone(), [640, 240], false);
+    for _ in 0..600 {
+        if png.exists() {
+            break;
+        }
+        h.run_steps(1);
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let image = image::open(&png).unwrap().to_rgb8();
+    let red = geosketch_core::annotation::DEFAULT_COLOR.0;
+    let inked = image.pixels().filter(|p| p.0 == red).count();
+    assert!(
+        inked > 50,
+        "{inked} pixels of the annotations' red in the export"
+    );
+    let _ = std::fs::remove_file(&png);
     // A tap on the arrow selects it again; undo takes the text, then the label.
     let middle = line[15];
     pen_stroke(&mut h, origin, size, &[middle, middle]);

@@ -257,13 +257,17 @@ impl Editor {
         placed
     }
 
-    /// Whether each point of each annotation is seen in the view (for exports, which draw
-    /// the view's camera at another size).
-    pub fn annotation_visibility(&mut self) -> Vec<Vec<bool>> {
-        self.placed_annotations()
-            .iter()
-            .map(|p| p.iter().map(Option::is_some).collect())
-            .collect()
+    /// Whether each point of each annotation is seen in an image drawn with `settings` (an
+    /// export: the view's camera at another size and shape), against the committed model.
+    pub fn annotation_visibility(
+        &mut self,
+        settings: &crate::render::RenderSettings,
+    ) -> Vec<Vec<bool>> {
+        let scene = self.doc.shared_scene();
+        match committed_model(&mut self.picking, &self.doc) {
+            Some(model) => visibility(&scene, model, settings),
+            None => Vec::new(),
+        }
     }
 
     /// The annotation drawn nearest a point of the view, within a finger's width.
