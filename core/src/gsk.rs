@@ -22,12 +22,14 @@
 //! and per-material compaction parameters, only when the scene has any), `back` (the photos
 //! behind sections, their image bytes embedded; only when the scene has any) and `ENDS`
 //! (empty; a file without it was cut short), and `patt` (each material's rock pattern and
-//! its scale, only when one differs from its lithology's), and `note` (the arrows, curves and
-//! labels drawn on the model, only when there are any). A file with horizons has read version 3; one with
+//! its scale, only when one differs from its lithology's), `note` (the arrows, curves and
+//! labels drawn on the model, only when there are any) and `guid` (the events' pattern
+//! guides, only when there are any). A file with horizons has read version 3; one with
 //! faults or a `PHYS` section read version 2, so that older readers refuse it clearly; any
 //! other file stays readable by version-1 readers. `back` is optional: a reader that does not
-//! know it still reads the geology right, and so are `patt` and `note`. The write version is
-//! the oldest that keeps all of the file when it saves it: 6 with annotations, 5 with
+//! know it still reads the geology right, and so are `patt`, `note` and `guid`. The write
+//! version is the oldest that keeps all of the file when it saves it: 7 with pattern guides,
+//! 6 with annotations, 5 with
 //! patterns of the materials' own, 4 with backdrops (older builds open such a file read-only
 //! rather than drop them), 3 otherwise.
 
@@ -38,7 +40,7 @@ use crate::scene::Scene;
 pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
 
 /// The newest container version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 6;
+pub const FORMAT_VERSION: u16 = 7;
 
 const HEADER_LEN: usize = 20;
 const TAG_SCENE: [u8; 4] = *b"SCEN";
@@ -47,6 +49,7 @@ const TAG_PHYSICS: [u8; 4] = *b"PHYS";
 const TAG_BACKDROPS: [u8; 4] = *b"back";
 const TAG_PATTERNS: [u8; 4] = *b"patt";
 const TAG_ANNOTATIONS: [u8; 4] = *b"note";
+const TAG_GUIDES: [u8; 4] = *b"guid";
 
 /// A material as `SCEN` holds it (version 1's fields).
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -175,7 +178,19 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
         .then(|| postcard::to_stdvec(&scene.annotations))
         .transpose()
         .map_err(|e| Error::Damaged(format!("the annotations cannot be encoded: {e}")))?;
-    let write_version: u16 = if annotations.is_some() {
+    // Guides of events the scene has (one cut short in time keeps those of later events).
+    let guides: Vec<&crate::guide::PatternGuide> = scene
+        .guides
+        .iter()
+        .filter(|g| scene.index_of(g.event).is_some())
+        .collect();
+    let guides = (!guides.is_empty())
+        .then(|| postcard::to_stdvec(&guides))
+        .transpose()
+        .map_err(|e| Error::Damaged(format!("the pattern guides cannot be encoded: {e}")))?;
+    let write_version: u16 = if guides.is_some() {
+        7
+    } else if annotations.is_some() {
         6
     } else if patterns.is_some() {
         5
@@ -203,6 +218,9 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
     }
     if let Some(annotations) = &annotations {
         push_section(&mut out, TAG_ANNOTATIONS, annotations)?;
+    }
+    if let Some(guides) = &guides {
+        push_section(&mut out, TAG_GUIDES, guides)?;
     }
     for (tag, bytes) in extra {
         push_section(&mut out, *tag, bytes)?;
@@ -250,6 +268,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
     let mut backdrops: Option<Vec<crate::backdrop::BackdropWire>> = None;
     let mut patterns: Option<Vec<(Option<u16>, f64)>> = None;
     let mut annotations: Option<Vec<crate::annotation::Annotation>> = None;
+    let mut guides: Option<Vec<crate::guide::PatternGuide>> = None;
     let mut optional: Vec<Section> = Vec::new();
     loop {
         let (tag, payload, next) = section_at(bytes, at)?;
@@ -299,6 +318,14 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
                 }
                 annotations = Some(decode_whole(payload, "the annotations", "do")?);
             }
+            TAG_GUIDES => {
+                if guides.is_some() {
+                    return Err(Error::Damaged(
+                        "the file holds two pattern guide sections".into(),
+                    ));
+                }
+                guides = Some(decode_whole(payload, "the pattern guides", "do")?);
+            }
             // An optional section: an app's own data, or a newer build's.
             _ if tag[0].is_ascii_lowercase() => optional.push((tag, payload.to_vec())),
             _ => {
@@ -324,6 +351,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
         }
     }
     scene.annotations = annotations.unwrap_or_default();
+    scene.guides = guides.unwrap_or_default();
     scene.backdrops = backdrops
         .unwrap_or_default()
         .into_iter()
@@ -450,6 +478,7 @@ fn assemble(wire: SceneWire, physics: Option<PhysicsWire>) -> Result<Scene, Erro
         compaction: physics.and_then(|p| p.compaction),
         backdrops: Vec::new(),
         annotations: Vec::new(),
+        guides: Vec::new(),
     })
 }
 
@@ -582,6 +611,57 @@ mod tests {
         s.annotations[0].points.truncate(1);
         let e = s.validate().unwrap_err().to_string();
         assert!(e.contains("annotations[0] (arrow)"), "{e}");
+    }
+
+    /// Pattern guides travel in `guid` and raise the write version to 7; JSON names the event
+    /// by its place in `events`; a guide of an event the scene lacks is not written.
+    #[test]
+    fn pattern_guides_round_trip() {
+        use crate::guide::PatternGuide;
+        use crate::section::Section;
+        let mut s = scene();
+        let section = Section {
+            from: [0.0, 50.0],
+            to: [100.0, 50.0],
+        };
+        let top = vec![[0.0, 4.0], [50.5, 4.5], [100.0, 3.0]];
+        let bottom = vec![[10.0, 1.0], [90.0, 0.5]];
+        s.guides = vec![PatternGuide::new(
+            s.events[0].uid,
+            section,
+            vec![top, bottom],
+        )];
+        let bytes = scene_to_gsk(&s).unwrap();
+        assert_eq!(u16_at(&bytes, 10), 7);
+        assert_eq!(scene_from_gsk(&bytes).unwrap().scene, s);
+        let json = crate::json::scene_to_json(&s);
+        assert!(json.contains(r#""guides""#), "{json}");
+        assert_eq!(crate::json::scene_from_json(&json).unwrap(), s);
+        // An event that is not there is refused in JSON with where and why.
+        let bad = json.replace(r#""event": 0"#, r#""event": 7"#);
+        let e = crate::json::scene_from_json(&bad).unwrap_err().to_string();
+        assert!(e.contains("guides[0]") && e.contains("event 7"), "{e}");
+        // A damaged curve is refused.
+        let mut damaged = s.clone();
+        damaged.guides[0].curves[1].truncate(1);
+        let e = damaged.validate().unwrap_err().to_string();
+        assert!(e.contains("guides[0]"), "{e}");
+        // Two guides for one event are refused.
+        let mut twice = s.clone();
+        twice.guides.push(twice.guides[0].clone());
+        assert!(
+            twice
+                .validate()
+                .unwrap_err()
+                .to_string()
+                .contains("another")
+        );
+        // The guide of an event cut away in time is neither an error nor written.
+        let cut = s.truncated(0);
+        assert!(cut.validate().is_ok());
+        let back = scene_from_gsk(&scene_to_gsk(&cut).unwrap()).unwrap().scene;
+        assert!(back.guides.is_empty());
+        assert!(!crate::json::scene_to_json(&cut).contains("guides"));
     }
 
     #[test]

@@ -15,6 +15,7 @@ use crate::event::{
     RiverParams, Sea, Sequence, SequenceTemplate,
 };
 use crate::grid::Grid;
+use crate::guide::PatternGuide;
 use crate::material::{Lithology, Material, MaterialId, Rgb};
 use crate::scene::Scene;
 use crate::section::{Section, SectionCurve};
@@ -38,6 +39,19 @@ struct SceneFile {
     backdrops: Vec<BackdropFile>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     annotations: Vec<AnnotationFile>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    guides: Vec<GuideFile>,
+}
+
+/// A pattern guide: the event by its index in `events`, the section's ends, one curve (the
+/// direction) or two (the top and the bottom guide).
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GuideFile {
+    event: usize,
+    from: [f64; 2],
+    to: [f64; 2],
+    curves: Vec<Vec<[f64; 2]>>,
 }
 
 /// An arrow, curve or label drawn on the model: world points `[x, y, z]`, metres.
@@ -403,6 +417,25 @@ impl SceneFile {
                 kind,
             });
         }
+        let mut guides = Vec::with_capacity(self.guides.len());
+        for (i, g) in self.guides.into_iter().enumerate() {
+            let event = events.get(g.event).ok_or_else(|| Error::Invalid {
+                at: format!("guides[{i}]"),
+                problem: format!(
+                    "event {} is not in the scene, which has {} events",
+                    g.event,
+                    events.len()
+                ),
+            })?;
+            guides.push(PatternGuide::new(
+                event.uid,
+                Section {
+                    from: g.from,
+                    to: g.to,
+                },
+                g.curves,
+            ));
+        }
         let compaction = match self.compaction {
             None => None,
             Some(c) => Some(Compaction {
@@ -430,6 +463,7 @@ impl SceneFile {
             compaction,
             backdrops,
             annotations,
+            guides,
         })
     }
 
@@ -545,6 +579,18 @@ impl SceneFile {
                 .annotations
                 .iter()
                 .map(AnnotationFile::from_annotation)
+                .collect(),
+            guides: scene
+                .guides
+                .iter()
+                .filter_map(|g| {
+                    Some(GuideFile {
+                        event: scene.index_of(g.event)?,
+                        from: g.section.from,
+                        to: g.section.to,
+                        curves: g.curves.clone(),
+                    })
+                })
                 .collect(),
         }
     }

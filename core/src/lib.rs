@@ -53,6 +53,7 @@ pub mod geometry;
 pub mod gpu;
 pub mod grid;
 pub mod gsk;
+pub mod guide;
 mod imprint;
 pub mod json;
 pub mod legend;

@@ -10,6 +10,7 @@ use crate::compaction::Compaction;
 use crate::error::Error;
 use crate::event::{AreaParams, Event, EventKind, EventUid, Fault, RiverParams, SequenceTemplate};
 use crate::grid::{Grid, MAX_COLUMNS};
+use crate::guide::PatternGuide;
 use crate::material::{Material, MaterialId, Rgb};
 use crate::stroke::Stroke;
 
@@ -34,6 +35,9 @@ pub struct Scene {
     pub backdrops: Vec<Backdrop>,
     /// Arrows, curves and labels drawn on the model, oldest first.
     pub annotations: Vec<Annotation>,
+    /// Guides of events' rock patterns, at most one per event ([`crate::guide`]). A guide
+    /// whose event the scene does not have (as in a scene cut short in time) is ignored.
+    pub guides: Vec<PatternGuide>,
 }
 
 /// The most annotations a scene holds.
@@ -75,6 +79,7 @@ impl Scene {
             compaction: None,
             backdrops: Vec::new(),
             annotations: Vec::new(),
+            guides: Vec::new(),
         }
     }
 
@@ -92,7 +97,20 @@ impl Scene {
 
     /// A uid no event of the scene has.
     pub fn fresh_uid(&self) -> EventUid {
-        EventUid(self.events.iter().map(|e| e.uid.0 + 1).max().unwrap_or(0))
+        // Nor a guide left by an event cut away: a new event does not take up its guide.
+        let taken = self
+            .events
+            .iter()
+            .map(|e| e.uid)
+            .chain(self.guides.iter().map(|g| g.event));
+        EventUid(taken.map(|uid| uid.0 + 1).max().unwrap_or(0))
+    }
+
+    /// Removes the event at `index` and its pattern guide.
+    pub fn remove_event(&mut self, index: usize) -> Event {
+        let event = self.events.remove(index);
+        self.guides.retain(|g| g.event != event.uid);
+        event
     }
 
     /// Appends an event as the youngest and returns its uid.
@@ -107,6 +125,11 @@ impl Scene {
         self.events
             .insert(index.min(self.events.len()), Event { uid, name, kind });
         uid
+    }
+
+    /// The pattern guide of the event with `uid`, if it has one.
+    pub fn guide_of(&self, uid: EventUid) -> Option<&PatternGuide> {
+        self.guides.iter().find(|g| g.event == uid)
     }
 
     /// The index of the event with `uid`.
@@ -136,6 +159,7 @@ impl Scene {
             compaction: self.compaction,
             backdrops: self.backdrops.clone(),
             annotations: self.annotations.clone(),
+            guides: self.guides.clone(),
         }
     }
 
@@ -239,6 +263,13 @@ impl Scene {
             a.check(&self.grid).map_err(|problem| {
                 invalid(format!("annotations[{i}] ({})", a.kind.name()), problem)
             })?;
+        }
+        for (i, g) in self.guides.iter().enumerate() {
+            let at = || format!("guides[{i}] (event {})", g.event.0);
+            g.check().map_err(|problem| invalid(at(), problem))?;
+            if self.guides[..i].iter().any(|o| o.event == g.event) {
+                return Err(invalid(at(), "the event has another pattern guide"));
+            }
         }
         for (i, e) in self.events.iter().enumerate() {
             if self.events[..i].iter().any(|o| o.uid == e.uid) {

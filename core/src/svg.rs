@@ -14,6 +14,7 @@ use std::fmt::Write as _;
 use crate::annotation::{AnnotationKind, arrow_head, on_section};
 use crate::event::EventKind;
 use crate::fault::FaultSurface;
+use crate::guide::PatternGuide;
 use crate::legend;
 use crate::material::{MaterialId, Rgb};
 use crate::pattern::{self, Mark};
@@ -154,8 +155,8 @@ pub fn section_svg(
     });
 
     let mut out = String::new();
-    write_head(&mut out, &page, legend.len(), &title, &patterns);
-    let layers = LayerDrawing::new(scene, &drawn, &page, &patterns, options.follow);
+    write_head(&mut out, &page, &legend, &title, &patterns);
+    let layers = LayerDrawing::new(scene, section, &drawn, &page, &patterns, options.follow);
     let _ = writeln!(out, "<defs>\n{}</defs>", layers.clips);
     out.push_str("<g id=\"section\" clip-path=\"url(#section-clip)\">\n");
     layers.write_groups(&mut out, scene);
@@ -285,15 +286,22 @@ fn used_patterns(scene: &crate::Scene, options: &SvgOptions) -> Vec<(u16, f64)> 
 fn write_head(
     out: &mut String,
     page: &Page,
-    legend_rows: usize,
+    legend: &[legend::Entry],
     title: &str,
     patterns: &[(u16, f64)],
 ) {
-    let legend_height = 30.0 + ROW * legend_rows as f64;
-    let legend_width = if legend_rows == 0 {
+    let legend_height = 30.0 + ROW * legend.len() as f64;
+    // Wide enough for the longest entry, at about 0.6 em a character of the 12 px text.
+    let widest = legend
+        .iter()
+        .map(|e| {
+            SWATCH[0] + 10.0 + 7.2 * (e.name.chars().count() + e.lithology.name().len() + 3) as f64
+        })
+        .fold(LEGEND_WIDTH, f64::max);
+    let legend_width = if legend.is_empty() {
         0.0
     } else {
-        LEGEND_GAP + LEGEND_WIDTH
+        LEGEND_GAP + widest
     };
     let right = page.x0 + page.width + legend_width + MARGIN[2];
     let bottom = page.y0 + page.height.max(legend_height) + MARGIN[3];
@@ -340,6 +348,7 @@ struct LayerDrawing {
 impl LayerDrawing {
     fn new(
         scene: &crate::Scene,
+        section: &Section,
         drawn: &SectionLayers,
         page: &Page,
         patterns: &[(u16, f64)],
@@ -383,6 +392,11 @@ impl LayerDrawing {
                 }
             );
             if patterns.contains(&pattern) {
+                let guide = scene.guide_of(scene.events[layer.event].uid);
+                let base = match guide {
+                    Some(g) => Base::Guide(g, &|k| section.point(at(k))),
+                    None => Base::Layer,
+                };
                 follow_the_base(
                     &mut paths,
                     &mut out.clips,
@@ -390,7 +404,7 @@ impl LayerDrawing {
                     index,
                     &d,
                     pattern,
-                    follow,
+                    (follow, base),
                     &at,
                     &px,
                     &py,
@@ -660,11 +674,19 @@ pub fn section_layers(model: &Model, section: &Section) -> SectionLayers {
     }
 }
 
+/// What a layer's pattern is laid out from.
+enum Base<'a> {
+    /// The layer's base (its top for a layer on the floor of the box).
+    Layer,
+    /// The event's pattern guide; the map point of each of the path's samples.
+    Guide(&'a PatternGuide, &'a dyn Fn(usize) -> [f64; 2]),
+}
+
 /// Draws a layer's pattern over its path so that the pattern follows the layer's base (its top
-/// for a layer on the floor of the box), as the renderer's does: each mark of the pattern's
-/// tile is laid out in coordinates `(u, v)` of the base ([`Frame`]) and mapped, vertex by
-/// vertex, into the drawing; the marks are clipped to the path. The clip goes to `defs`, the
-/// marks to `out`.
+/// for a layer on the floor of the box) or its event's guide, as the renderer's does: each
+/// mark of the pattern's tile is laid out in coordinates `(u, v)` of the base ([`Frame`]) and
+/// mapped, vertex by vertex, into the drawing; the marks are clipped to the path. The clip
+/// goes to `defs`, the marks to `out`.
 #[allow(
     clippy::too_many_arguments,
     reason = "the drawing's context, passed once"
@@ -676,7 +698,7 @@ fn follow_the_base(
     index: usize,
     d: &str,
     pattern: (u16, f64),
-    follow: Follow,
+    (follow, from): (Follow, Base<'_>),
     at: &dyn Fn(usize) -> f64,
     px: &dyn Fn(f64) -> f64,
     py: &dyn Fn(f64) -> f64,
@@ -690,17 +712,47 @@ fn follow_the_base(
     // The layer's top and bottom in the drawing (y down: the top is the smaller y).
     let tops: Vec<f64> = path.spans.iter().map(|[_, t]| py(*t)).collect();
     let bottoms: Vec<f64> = path.spans.iter().map(|[b, _]| py(*b)).collect();
-    let base: Vec<[f64; 2]> = xs
-        .iter()
-        .zip(if on_floor { &tops } else { &bottoms })
-        .map(|(x, y)| [*x, *y])
-        .collect();
-    let thickest = tops
-        .iter()
-        .zip(&bottoms)
-        .map(|(t, b)| b - t)
-        .fold(0.0, f64::max);
-    let frame = Frame::new(&base, &path.squeeze, !on_floor, follow, thickest);
+    // The base in the drawing, the squeeze along it, and which way the layer lies from it.
+    let (base, squeeze, up): (Vec<[f64; 2]>, Vec<f64>, bool) = match from {
+        Base::Layer => (
+            xs.iter()
+                .zip(if on_floor { &tops } else { &bottoms })
+                .map(|(x, y)| [*x, *y])
+                .collect(),
+            path.squeeze.clone(),
+            !on_floor,
+        ),
+        Base::Guide(guide, point) => {
+            let gap = guide.widest_gap();
+            let frames: Vec<_> = (0..n).map(|k| guide.frame_at(point(k), gap)).collect();
+            (
+                xs.iter()
+                    .zip(&frames)
+                    .map(|(x, f)| [*x, py(f.base)])
+                    .collect(),
+                // A pair of guides sets the squeeze; a direction guide leaves compaction's.
+                if guide.is_pair() {
+                    frames.iter().map(|f| f.squeeze).collect()
+                } else {
+                    path.squeeze.clone()
+                },
+                true,
+            )
+        }
+    };
+    // How far the layer reaches from the base, in the drawing and in the pattern's `v`.
+    let side = if up { 1.0 } else { -1.0 };
+    let (mut reach, mut v_lo, mut v_hi) = (0.0f64, f64::INFINITY, f64::NEG_INFINITY);
+    for k in 0..n {
+        for y in [tops[k], bottoms[k]] {
+            let d = side * (base[k][1] - y);
+            reach = reach.max(d.abs());
+            let v = d / squeeze[k].max(0.01);
+            v_lo = v_lo.min(v);
+            v_hi = v_hi.max(v);
+        }
+    }
+    let frame = Frame::new(&base, &squeeze, up, follow, reach);
 
     // Whether a drawing point lies within `margin` of the layer.
     let near = |p: [f64; 2], margin: f64| {
@@ -717,12 +769,11 @@ fn follow_the_base(
     let (mut filled, mut stroked) = (String::new(), String::new());
     let margin = 0.5 * w.max(h);
     // Beyond the base's ends the frame goes on straight, and a turned pattern reaches past
-    // them by as much as the layer is thick.
-    let beyond = ((thickest + margin) / w).ceil() as i64 + 1;
+    // them by as much as the layer lies from the base.
+    let beyond = ((reach + margin) / w).ceil() as i64 + 1;
     let columns = (frame.length() / w).ceil() as i64 + beyond;
-    let tightest = path.squeeze.iter().copied().fold(1.0, f64::min).max(0.01);
-    let rows = ((thickest / tightest + margin) / h).ceil() as i64 + 1;
-    for j in -1..rows {
+    let rows = ((v_lo - margin) / h).floor() as i64 - 1..((v_hi + margin) / h).ceil() as i64 + 1;
+    for j in rows {
         for i in -beyond..columns {
             let (u0, v0) = (i as f64 * w, j as f64 * h);
             let map = |p: [f64; 2]| frame.map(u0 + p[0], v0 + p[1]);
@@ -2069,6 +2120,111 @@ mod tests {
                 ((thick - first) / pitch).floor() as usize + 1,
                 "{follow:?}"
             );
+        }
+    }
+
+    /// A flat scene: limestone 20 m on the floor, then 60 m of `upper` (pattern given).
+    fn flat_under_a_guide(lithology: &str, guide: &str) -> Model {
+        let json = format!(
+            r##"{{"geosketch": 1,
+              "grid": {{"columns": [40, 40], "size": [400.0, 400.0, 120.0]}},
+              "materials": [
+                {{"name": "lime", "color": "#9db8c8", "lithology": "limestone"}},
+                {{"name": "upper", "color": "#d9b45e", "lithology": "{lithology}"}}],
+              "events": [
+                {{"kind": "layer", "thickness": 20.0, "material": "lime"}},
+                {{"kind": "layer", "thickness": 60.0, "material": "upper"}}],
+              "guides": [{{"event": 1, "from": [0, 200], "to": [400, 200], "curves": {guide}}}]}}"##
+        );
+        Model::new(scene_from_json(&json).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn a_direction_guide_leans_the_bedding_of_a_flat_layer() {
+        // A stroke rising 0.5 from s = 150 to 250 (26.6 degrees) on a flat limestone: its
+        // bricks' courses lean with the stroke across the whole section, the joints square to
+        // them when the pattern turns and vertical when it shears.
+        let model = flat_under_a_guide("limestone", "[[[150, 40], [250, 90]]]");
+        let section = Section {
+            from: [0.0, 200.0],
+            to: [400.0, 200.0],
+        };
+        let dip = 0.5f64.atan().to_degrees();
+        for (follow, joint) in [(Follow::Turn, dip - 90.0), (Follow::Shear, 90.0)] {
+            let options = SvgOptions {
+                follow,
+                ..SvgOptions::default()
+            };
+            let svg = section_svg(&model, &section, &options).unwrap();
+            let doc = roxmltree::Document::parse(&svg).unwrap();
+            let marks = strokes(&doc, "material-1-");
+            let mean = |pieces: Vec<f64>| {
+                assert!(pieces.len() > 20, "{follow:?}: {} pieces", pieces.len());
+                pieces.iter().sum::<f64>() / pieces.len() as f64
+            };
+            let courses = mean(marks.iter().filter(|m| m.1 > 15.0).map(|m| m.0).collect());
+            let joints = mean(
+                marks
+                    .iter()
+                    .filter(|m| m.1 > 6.0 && m.1 < 12.0)
+                    .map(|m| if m.0 < joint - 90.0 { m.0 + 180.0 } else { m.0 })
+                    .collect(),
+            );
+            assert!(
+                (courses - dip).abs() < 1.0,
+                "{follow:?}: courses at {courses}"
+            );
+            assert!(
+                (joints - joint).abs() < 2.0,
+                "{follow:?}: joints at {joints}"
+            );
+            // The limestone below has no guide: its courses stay flat.
+            let below = strokes(&doc, "material-0-");
+            let tilt = below
+                .iter()
+                .filter(|m| m.1 > 15.0)
+                .map(|m| m.0.abs())
+                .fold(0.0, f64::max);
+            assert!(tilt < 0.5, "{follow:?}: {tilt}");
+        }
+    }
+
+    #[test]
+    fn two_guides_close_up_the_rows_where_they_converge() {
+        // Sandstone between a flat bottom guide at 25 m and a top guide falling from 75 m to
+        // 45 m: 50 m apart at s = 0, 20 m at s = 400. Each dot lies on its row (7 px apart as
+        // drawn at s = 0) once its height over the bottom guide is divided by the guides' gap
+        // there over 50 m.
+        let model = flat_under_a_guide("sandstone", "[[[0, 75], [400, 45]], [[0, 25], [400, 25]]]");
+        let section = Section {
+            from: [0.0, 200.0],
+            to: [400.0, 200.0],
+        };
+        for follow in [Follow::Turn, Follow::Shear] {
+            let options = SvgOptions {
+                follow,
+                ..SvgOptions::default()
+            };
+            let svg = section_svg(&model, &section, &options).unwrap();
+            let doc = roxmltree::Document::parse(&svg).unwrap();
+            let base_y = MARGIN[1] + section_height(&doc) - 25.0 * 2.5;
+            let sand = dots(&doc, "material-1-");
+            let mut pitches = Vec::new();
+            for p in sand.iter().filter(|p| p[0] > MARGIN[0] + 50.0) {
+                let s = (p[0] - MARGIN[0]) / 2.5;
+                let squeeze = (50.0 - 30.0 * s / 400.0) / 50.0;
+                let v = (base_y - p[1]) / squeeze;
+                let off = off_lattice(v - 3.5, 7.0);
+                assert!(
+                    off < 0.05,
+                    "{follow:?}: a dot at s = {s} is {off} px off its row"
+                );
+                pitches.push(7.0 * squeeze);
+            }
+            assert!(sand.len() > 100, "{follow:?}: {} dots", sand.len());
+            // Near the narrow end the rows are 0.4 of their spacing at the wide end apart.
+            let tightest = pitches.iter().copied().fold(f64::INFINITY, f64::min);
+            assert!(tightest < 0.45 * 7.0, "{tightest}");
         }
     }
 
