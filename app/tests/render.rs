@@ -566,6 +566,117 @@ fn a_patterns_bedding_follows_the_dip() {
     );
 }
 
+/// A flat layer whose pattern follows a direction guide drawn rising 20 degrees in the
+/// section: its bedding leans with the guide across the whole section, not with its flat base.
+#[test]
+fn a_direction_guide_leans_a_flat_layers_bedding() {
+    use geosketch::section::SectionView;
+    let rise = 20f64.to_radians().tan();
+    let scene = scene_from_json(&format!(
+        r##"{{"geosketch": 1, "grid": {{"columns": [96, 16], "size": [1000.0, 200.0, 300.0]}},
+        "materials": [{{"name": "base", "color": "#9db8c8", "pattern": "none"}},
+                      {{"name": "beds", "color": "#d9b45e", "pattern": 608, "pattern_scale": 2.0}}],
+        "events": [{{"kind": "layer", "thickness": 20, "material": "base"}},
+                   {{"kind": "layer", "thickness": 120, "material": "beds"}}],
+        "guides": [{{"event": 1, "from": [0, 100], "to": [1000, 100],
+                     "curves": [[[400, 60], [600, {z}]]]}}]}}"##,
+        z = 60.0 + 200.0 * rise,
+    ))
+    .unwrap();
+    let section = SectionView::across([0.0, 100.0], [1000.0, 100.0], scene.grid.size_m).unwrap();
+    let mut settings = RenderSettings::new(
+        1000,
+        300,
+        Camera::preset(Preset::Oblique, scene.grid.size_m, 2.0),
+    );
+    settings.section = Some(section);
+    settings.style.patterns = true;
+    settings.supersample = 1;
+    let (frame, view) = render(&scene, &settings);
+    let inked = inked_in_dipping_layer(
+        &frame,
+        &view,
+        color(&scene, "beds"),
+        0.0,
+        100.0..900.0,
+        80.0,
+    );
+    let measured = dominant_direction(&inked, 0..=90);
+    assert!(
+        (measured - rise.atan()).abs().to_degrees() < 4.0,
+        "bedding at {:.1} degrees, the guide rises 20 ({})",
+        measured.to_degrees(),
+        keep(&frame, "guide-direction")
+    );
+}
+
+/// Limestone between a flat bottom guide and a top guide that comes down to half the gap:
+/// between the two guides the face shows as many courses where they are close as where they
+/// are far apart (the courses close up), where without guides it shows half as many.
+#[test]
+fn two_guides_close_up_a_layers_courses() {
+    let scene_with = |guides: &str| {
+        scene_from_json(&format!(
+            r##"{{"geosketch": 1, "grid": {{"columns": [32, 32], "size": [400.0, 400.0, 200.0]}},
+            "materials": [{{"name": "base", "color": "#9db8c8", "pattern": "none"}},
+                          {{"name": "lime", "color": "#d9d4c0", "lithology": "limestone", "pattern_scale": 2.0}}],
+            "events": [{{"kind": "layer", "thickness": 20, "material": "base"}},
+                       {{"kind": "layer", "thickness": 170, "material": "lime"}}]{guides}}}"##
+        ))
+        .unwrap()
+    };
+    let guided = scene_with(
+        r#", "guides": [{"event": 1, "from": [0, 0], "to": [400, 0],
+             "curves": [[[0, 150], [400, 90]], [[0, 30], [400, 30]]]}]"#,
+    );
+    let lime = shaded(color(&guided, "lime"), [0.0, -1.0, 0.0]);
+    // The courses crossed going up the south face at x from 30 m below the top guide to 10 m
+    // over the bottom one.
+    let courses = |scene: &Scene, x: f64, name: &str| -> usize {
+        let mut settings = RenderSettings::new(600, 300, level_from_south(scene, 200.0));
+        settings.style.patterns = true;
+        settings.supersample = 1;
+        let (frame, view) = render(scene, &settings);
+        let top = 150.0 - 60.0 * x / 400.0;
+        let y0 = view.project([x, 0.0, top]).unwrap()[1] as u32;
+        let y1 = view.project([x, 0.0, 40.0]).unwrap()[1] as u32;
+        let x0 = view.project([x, 0.0, 100.0]).unwrap()[0] as u32;
+        keep(&frame, name);
+        let ink: Vec<f64> = (y0..y1)
+            .map(|y| {
+                (x0 - 8..x0 + 8)
+                    .map(|x| {
+                        let p = frame.pixel(x, y);
+                        (luminance(lime) - luminance([p[0], p[1], p[2]])).max(0.0)
+                    })
+                    .sum::<f64>()
+                    / 16.0
+            })
+            .collect();
+        let most = ink.iter().copied().fold(0.0, f64::max);
+        ink.windows(2)
+            .filter(|w| w[1] > 0.5 * most && w[0] <= 0.5 * most)
+            .count()
+    };
+    let (wide, narrow) = (
+        courses(&guided, 40.0, "guides-pair"),
+        courses(&guided, 360.0, "guides-pair"),
+    );
+    assert!(
+        wide >= 5 && wide.abs_diff(narrow) <= 1,
+        "guided: {wide} and {narrow} courses"
+    );
+    let plain = scene_with("");
+    let (wide, narrow) = (
+        courses(&plain, 40.0, "guides-none"),
+        courses(&plain, 360.0, "guides-none"),
+    );
+    assert!(
+        narrow + 2 <= wide,
+        "without guides: {wide} and {narrow} courses"
+    );
+}
+
 #[test]
 fn separator_lines_mark_boundaries_except_inside_a_group() {
     let scene = scene_from_json(

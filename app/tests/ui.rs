@@ -725,6 +725,76 @@ fn an_arrow_drawn_on_the_south_face_lies_on_it_and_shows_in_the_block_too() {
     );
 }
 
+/// Guided texturing in the app: on the south face, a stroke with the Guide tool on the
+/// limestone leans its pattern; a second one makes top and bottom guides; undo takes the pair
+/// back to the direction, and *Remove guide* takes the guide away.
+#[test]
+fn guides_drawn_on_a_layer_in_the_section_steer_its_pattern() {
+    let scene = geosketch_core::json::scene_from_json(
+        r##"{"geosketch": 1, "grid": {"columns": [64, 64], "size": [1000.0, 1000.0, 200.0]},
+          "materials": [{"name": "sand", "color": "#d9b45e", "lithology": "sandstone"},
+                        {"name": "lime", "color": "#d9d4c0", "lithology": "limestone", "pattern_scale": 1.5}],
+          "events": [{"kind": "layer", "thickness": 60, "material": "sand"},
+                     {"kind": "layer", "thickness": 90, "material": "lime"}]}"##,
+    )
+    .unwrap();
+    let mut h = on_the_south_face(scene);
+    h.get_by_label("Guide").click();
+    h.run_steps(2);
+    let (origin, size) = view_origin(&mut h);
+    let line = |h: &Harness<'static, App>, a: [f64; 2], b: [f64; 2]| -> Vec<[f32; 2]> {
+        (0..=20)
+            .map(|k| {
+                let t = f64::from(k) / 20.0;
+                on_section(h, [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t])
+            })
+            .collect()
+    };
+    let stroke = line(&h, [200.0, 70.0], [800.0, 110.0]);
+    pen_stroke(&mut h, origin, size, &stroke);
+    let lime = h.state().editor.scene().events[1].uid;
+    let guides = h.state().editor.scene().guides.clone();
+    assert_eq!(guides.len(), 1, "{:?}", h.state().messages);
+    assert_eq!(guides[0].event, lime);
+    assert_eq!(guides[0].curves.len(), 1);
+    let c = &guides[0].curves[0];
+    assert!(
+        (c[0][0] - 200.0).abs() < 5.0 && (c[c.len() - 1][1] - 110.0).abs() < 3.0,
+        "{c:?}"
+    );
+    h.run_steps(2);
+    h.get_by_label_contains("runs along the stroke");
+    // The second stroke, near the layer's top: the pair.
+    let stroke = line(&h, [150.0, 140.0], [850.0, 135.0]);
+    pen_stroke(&mut h, origin, size, &stroke);
+    let guides = h.state().editor.scene().guides.clone();
+    assert_eq!(guides.len(), 1);
+    assert!(guides[0].is_pair());
+    assert!(
+        guides[0].curves[0][0][1] > 130.0,
+        "the top first: {:?}",
+        guides[0].curves
+    );
+    assert_eq!(
+        h.state().editor.doc().undo_label(),
+        Some("pattern top and bottom guides")
+    );
+    settle(&mut h);
+    h.snapshot_options("guides", &tolerant());
+    h.state_mut().editor.undo();
+    assert_eq!(h.state().editor.scene().guides[0].curves.len(), 1);
+    h.state_mut().editor.redo();
+    assert!(h.state().editor.scene().guides[0].is_pair());
+    h.run_steps(2);
+    h.get_by_label("Remove guide").click();
+    h.run_steps(2);
+    assert!(h.state().editor.scene().guides.is_empty());
+    // A stroke in the air above the ground guides nothing and says why.
+    let stroke = line(&h, [200.0, 180.0], [800.0, 190.0]);
+    pen_stroke(&mut h, origin, size, &stroke);
+    assert!(h.state().editor.scene().guides.is_empty());
+}
+
 /// Paper A in the app: open the south face, draw three boundaries bottom to top and a fold
 /// over the top one, go back to the block, and find the layers there.
 #[test]

@@ -614,6 +614,70 @@ fn squeeze_at(s: vec4f, f: vec2f) -> f32 {
     return dot(w * present, s) / weight;
 }
 
+// The smallest share of its size two pattern guides squeeze a pattern to
+// (geosketch_core::guide::MIN_SQUEEZE).
+const GUIDE_MIN_SQUEEZE: f32 = 0.05;
+
+// A pattern guide's curve of n [s, z] points from mips[at] at distance s along its section:
+// its height and slope, linear between its points and along its chord beyond its ends
+// (geosketch_core::guide::curve_at).
+fn guide_curve(at: u32, n: u32, s: f32) -> vec2f {
+    let first = vec2f(mips[at], mips[at + 1u]);
+    let last = vec2f(mips[at + 2u * (n - 1u)], mips[at + 2u * (n - 1u) + 1u]);
+    let chord = select(0.0, (last.y - first.y) / (last.x - first.x), last.x > first.x);
+    if (s <= first.x) {
+        return vec2f(first.y + chord * (s - first.x), chord);
+    }
+    if (s >= last.x) {
+        return vec2f(last.y + chord * (s - last.x), chord);
+    }
+    var a = first;
+    for (var k = 1u; k < n; k += 1u) {
+        let b = vec2f(mips[at + 2u * k], mips[at + 2u * k + 1u]);
+        if (s <= b.x) {
+            let m = (b.y - a.y) / max(b.x - a.x, 1e-6);
+            return vec2f(a.y + m * (s - a.x), m);
+        }
+        a = b;
+    }
+    return vec2f(last.y, chord);
+}
+
+// Where a pattern guide puts a point's pattern: the height it is measured from, the squeeze
+// (0 where the guide leaves compaction's), and the map gradient of the bedding through it.
+struct GuideAt {
+    base: f32,
+    squeeze: f32,
+    gradient: vec2f,
+}
+
+// The guide whose record starts at mips[g] (render/style.rs, guide_record) at map point xy and
+// height z (geosketch_core::guide::PatternGuide::frame_at and bedding_slope).
+fn guide_at(g: u32, xy: vec2f, z: f32) -> GuideAt {
+    let origin = vec2f(mips[g], mips[g + 1u]);
+    let d = vec2f(mips[g + 2u], mips[g + 3u]);
+    let n_top = u32(mips[g + 4u]);
+    let n_bottom = u32(mips[g + 5u]);
+    let gap = mips[g + 6u];
+    let s = dot(xy - origin, d);
+    let top = guide_curve(g + 8u, n_top, s);
+    if (n_bottom == 0u || gap <= 0.0) {
+        return GuideAt(top.x, 0.0, d * top.y);
+    }
+    let b = g + 8u + 2u * n_top;
+    let bottom = guide_curve(b, n_bottom, s);
+    // Where both were drawn; beyond, the squeeze holds and the bedding runs with the bottom.
+    let lo = max(mips[g + 8u], mips[b]);
+    let hi = min(mips[g + 8u + 2u * (n_top - 1u)], mips[b + 2u * (n_bottom - 1u)]);
+    let at = clamp(s, min(lo, hi), max(lo, hi));
+    let squeeze = max((guide_curve(g + 8u, n_top, at).x - guide_curve(b, n_bottom, at).x) / gap, GUIDE_MIN_SQUEEZE);
+    if (s != at) {
+        return GuideAt(bottom.x, squeeze, d * bottom.y);
+    }
+    let f = clamp((z - bottom.x) / (squeeze * gap), 0.0, 1.0);
+    return GuideAt(bottom.x, squeeze, d * mix(bottom.y, top.y, f));
+}
+
 fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
     let p = r.o + r.d * hit.t;
     let ex = exaggeration();
@@ -670,24 +734,38 @@ fn shade(r: Ray, hit: Hit, seg: Segment) -> vec3f {
         if (st.pattern != 0u && abs(n.z) < 0.5) {
             let along = normalize(vec2f(-n.y, n.x));
             let on_floor = max(max(hit.bottom.x, hit.bottom.y), max(hit.bottom.z, hit.bottom.w)) <= 1e-3;
-            let base = select(zb, zt, on_floor);
+            var base = select(zb, zt, on_floor);
             // Heights in the material's own (sketched) thickness: compaction compresses the
             // pattern with the layer.
-            var uv = vec2f(dot(p.xy, along), (p.z - base) * ex / squeeze_at(hit.squeeze, f)) / view.look.x;
-            if (view.shading.w > 0.5) {
-                // Turned with the bedding: the base rises m pixels per pixel along the face;
-                // u + v m / (1 + m^2) is constant on lines square to the bedding, so a brick's
-                // joints stand square to its courses (the courses stay where they were).
-                var hb = hit.bottom;
-                if (on_floor) {
-                    hb = hit.top;
+            var squeeze = squeeze_at(hit.squeeze, f);
+            // The map gradient of the bedding: the base's (bilinear over the quad).
+            var hb = hit.bottom;
+            if (on_floor) {
+                hb = hit.top;
+            }
+            let gb = hb.y - hb.x;
+            let gc = hb.z - hb.x;
+            let ge = hb.x - hb.y - hb.z + hb.w;
+            var g = vec2f((gb + ge * f.y) * view.cell.z, (gc + ge * f.x) * view.cell.w);
+            // Or the event's pattern guide's, in the layer's own place (an exploded view
+            // raises it by its offset).
+            if (st.guide != 0u) {
+                let guide = guide_at(st.guide, p.xy, p.z - st.offset);
+                base = guide.base + st.offset;
+                g = guide.gradient;
+                if (guide.squeeze > 0.0) {
+                    squeeze = guide.squeeze;
                 }
-                let gb = hb.y - hb.x;
-                let gc = hb.z - hb.x;
-                let ge = hb.x - hb.y - hb.z + hb.w;
-                let g = vec2f((gb + ge * f.y) * view.cell.z, (gc + ge * f.x) * view.cell.w);
+            }
+            let h = (p.z - base) * ex / view.look.x;
+            var uv = vec2f(dot(p.xy, along) / view.look.x, h / squeeze);
+            if (view.shading.w > 0.5) {
+                // Turned with the bedding: the bedding rises m pixels per pixel along the
+                // face; u + h m / (1 + m^2), h the height on the screen above the base, is
+                // constant on lines square to the bedding, so a brick's joints stand square
+                // to its courses (the courses stay where they were).
                 let m = dot(g, along) * ex;
-                uv.x = uv.x + uv.y * m / (1.0 + m * m);
+                uv.x = uv.x + h * m / (1.0 + m * m);
             }
             color = color * (1.0 - view.look.y * pattern_ink(st.pattern, uv, st.pattern_scale));
         }

@@ -31,7 +31,7 @@ struct LayerStyle {
     offset: f32,                // exploded view: raised by this much
     pattern: u32,               // FGDC rock pattern number (patterns.wgsl), 0 for none
     pattern_scale: f32,         // times the pattern's nominal size
-    _pad: f32,
+    guide: u32,                 // where its event's pattern guide is in the mips buffer, 0 for none
 }
 
 const STYLE_WATER: u32 = 1u;

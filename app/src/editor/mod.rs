@@ -12,6 +12,7 @@
 //! - [`section`]: sketching on a section: its boundaries, horizons, folds, faults.
 
 pub mod annotate;
+pub mod guide;
 pub mod navigate;
 pub mod pick;
 pub mod replay;
@@ -181,6 +182,8 @@ pub struct Editor {
     wants_text: bool,
     /// The annotations' places in the view, with what they were computed for.
     placed: Option<(PlacedKey, Vec<annotate::Placed>)>,
+    /// The section view's Guide tool, when it is on (strokes guide layers' patterns).
+    guiding: Option<guide::Guiding>,
 }
 
 /// What the annotations' places in the view depend on: the scene's revision, the camera, the
@@ -264,6 +267,7 @@ impl Editor {
             selected_annotation: None,
             wants_text: false,
             placed: None,
+            guiding: None,
         }
     }
 
@@ -344,6 +348,11 @@ impl Editor {
                     self.section_line = false;
                     self.open_section_along(&stroke);
                 }
+                RouterEvent::StrokeFinished(stroke) if self.guiding.is_some() => {
+                    // The guides are drawn over the section at once: no ink waits.
+                    self.guide_stroke(&stroke);
+                    self.ink = None;
+                }
                 RouterEvent::StrokeFinished(stroke) if self.annotating.is_some() => {
                     // The overlay draws the result at once: no ink waits for a frame.
                     self.annotate_stroke(&stroke);
@@ -400,6 +409,7 @@ impl Editor {
     pub fn back_to_block(&mut self) {
         self.section = None;
         self.alternatives = None;
+        self.guiding = None;
         self.sketcher.section = None;
         self.sketcher.boundaries.clear();
         self.sketcher.context.section_fault = None;
@@ -715,6 +725,7 @@ impl Editor {
         self.alternatives = None;
         self.annotating = None;
         self.selected_annotation = None;
+        self.guiding = None;
     }
 
     /// Moves the event at `from` (index in time order) to `to`: a change of geological
@@ -738,7 +749,10 @@ impl Editor {
     /// Deletes an event.
     pub fn delete(&mut self, uid: EventUid) {
         let mut scene = self.doc.scene().clone();
-        scene.events.retain(|e| e.uid != uid);
+        let Some(index) = scene.index_of(uid) else {
+            return;
+        };
+        scene.remove_event(index);
         if self.change("delete", scene) && self.selected() == Some(uid) {
             self.select(None);
         }
@@ -878,7 +892,7 @@ impl Editor {
     /// to the time slider's moment in the true-state mode.
     pub fn shown_scene(&self) -> Arc<Scene> {
         let preview = match &self.section {
-            _ if self.annotating.is_some() => None,
+            _ if self.annotating.is_some() || self.guiding.is_some() => None,
             None => self.sketcher.preview(self.doc.scene()),
             Some(view) => {
                 let (height, viewport) = (self.doc.scene().grid.size_m[2], self.viewport_pt);

@@ -486,11 +486,7 @@ impl Sketcher {
             }
             Operator::Delete { outline } => {
                 return match target(scene, outline) {
-                    Some(index) => {
-                        let uid = scene.events[index].uid;
-                        scene.events.remove(index);
-                        Applied::Deleted(uid)
-                    }
+                    Some(index) => Applied::Deleted(scene.remove_event(index).uid),
                     None => Applied::Nothing,
                 };
             }

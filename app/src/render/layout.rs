@@ -74,8 +74,9 @@ pub struct LayerStyle {
     pub pattern: u32,
     /// Times the pattern's nominal size.
     pub pattern_scale: f32,
-    /// Padding.
-    pub _pad: f32,
+    /// Where its event's pattern guide is in the mips buffer ([`super::style::Styles::guides`]),
+    /// 0 for none.
+    pub guide: u32,
 }
 
 /// [`LayerStyle::flags`]: water, drawn translucent.

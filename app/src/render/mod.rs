@@ -679,23 +679,38 @@ impl Renderer {
             settings.height.min(tile.max(1)),
         ];
         let factor = self.check_sizes(scene, columns, settings, tile)?;
-        let table = styles(scene, &settings.style);
+        let mut table = styles(scene, &settings.style);
         let levels = pyramid(scene.grid.columns);
         let mut uniform = view_uniform(scene, &table, &levels, settings, factor);
         // The squeezes follow the pyramid in its buffer.
         let squeeze_at = sketched.map(|_| levels[levels.len() - 1][0] + 1);
         let slots = (columns.intervals().size() / 8) as u32;
         uniform.mips[0][3] = squeeze_at.unwrap_or(0);
+        let squeeze_slots = squeeze_at.map_or(0, |_| slots);
+        // The pattern guides follow the squeezes; the styles learn where.
+        let guides_at = levels[levels.len() - 1][0] + 1 + squeeze_slots;
+        for st in &mut table.styles {
+            if st.guide != 0 {
+                st.guide += guides_at - 1;
+            }
+        }
         let buffers = self.scene_buffers(
             scene,
             columns,
             &table,
             &levels,
             &uniform,
-            squeeze_at.map_or(0, |_| slots),
+            squeeze_slots + table.guides.len() as u32,
         );
         if let (Some(sketched), Some(offset)) = (sketched, squeeze_at) {
             self.squeeze(&scene.grid, columns, sketched, &buffers.mips, offset);
+        }
+        if !table.guides.is_empty() {
+            self.queue.write_buffer(
+                &buffers.mips,
+                u64::from(guides_at) * 4,
+                bytemuck::cast_slice(&table.guides),
+            );
         }
         let targets = self.targets(tile, factor);
         let groups = self.bind_groups(&buffers, &targets, factor);
@@ -753,7 +768,8 @@ impl Renderer {
     }
 
     /// The buffers the passes read: the view uniform, the evaluated columns, the layer
-    /// styles, the column bounds and the max-mip pyramid.
+    /// styles, the column bounds and the max-mip pyramid, followed in its buffer by
+    /// `extra_slots` values (the squeezes and the pattern guides).
     fn scene_buffers(
         &self,
         scene: &Scene,
@@ -761,7 +777,7 @@ impl Renderer {
         table: &Styles,
         levels: &[[u32; 4]],
         uniform: &ViewUniform,
-        squeeze_slots: u32,
+        extra_slots: u32,
     ) -> SceneBuffers {
         let device = &self.device;
         let init = |label: &str, contents: &[u8], usage: wgpu::BufferUsages| {
@@ -806,8 +822,8 @@ impl Renderer {
             ),
             mips: storage(
                 "max mips",
-                (u64::from(last[0]) + 1 + u64::from(squeeze_slots)) * 4,
-                wgpu::BufferUsages::COPY_SRC,
+                (u64::from(last[0]) + 1 + u64::from(extra_slots)) * 4,
+                wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
             ),
         }
     }

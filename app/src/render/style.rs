@@ -6,6 +6,7 @@ use std::collections::HashMap;
 use geosketch_core::gpu::layout::NO_LAYER;
 
 use super::layout::{LayerStyle, STYLE_VISIBLE, STYLE_WATER};
+use geosketch_core::guide::PatternGuide;
 use geosketch_core::{EventKind, EventUid, Rgb, Scene};
 
 /// The sea's look where the scene has no water material to take it from.
@@ -50,6 +51,10 @@ pub struct Styles {
     pub styles: Vec<LayerStyle>,
     /// The sea level shown, if any.
     pub sea_level_m: Option<f64>,
+    /// The pattern guides of the events that have one, one record after another
+    /// ([`guide_record`]); a style's `guide` is 1 + where its record starts, 0 for none, until
+    /// the renderer places the records in its buffer.
+    pub guides: Vec<f32>,
 }
 
 /// sRGB (0-255) to linear light.
@@ -102,6 +107,19 @@ pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
             _ => f32::MAX,
         }
     };
+    // Each guided event's guide, written once; its layers' styles point at it.
+    let mut guides = Vec::new();
+    let mut guide_at: HashMap<EventUid, u32> = HashMap::new();
+    let mut guide_of = |uid: EventUid| -> u32 {
+        let Some(g) = scene.guide_of(uid) else {
+            return 0;
+        };
+        *guide_at.entry(uid).or_insert_with(|| {
+            let at = guides.len() as u32 + 1;
+            guides.extend(guide_record(g));
+            at
+        })
+    };
     let mut groups: HashMap<&str, u32> = HashMap::new();
     let mut styles = Vec::with_capacity(layers.len() + 1);
     for (k, layer) in layers.iter().enumerate() {
@@ -141,7 +159,7 @@ pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
                 0
             },
             pattern_scale: material.pattern_scale as f32,
-            _pad: 0.0,
+            guide: guide_of(uid),
         });
     }
     // The sea, above everything.
@@ -171,7 +189,7 @@ pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
         offset: (n_visible as f64 * options.exploded_gap_m) as f32,
         pattern: 0,
         pattern_scale: 1.0,
-        _pad: 0.0,
+        guide: 0,
     });
     let max_uid = scene
         .events
@@ -190,7 +208,28 @@ pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
         uid_first,
         styles,
         sea_level_m,
+        guides,
     }
+}
+
+/// A pattern guide as `raycast.wgsl`'s `guide_at` reads it: the section's start and unit
+/// direction, the top (or only) curve's point count, the bottom's (0 for a direction guide),
+/// the widest gap between them, a pad, then the curves' `[s, z]` points.
+fn guide_record(g: &PatternGuide) -> Vec<f32> {
+    let [dx, dy] = g.section.direction();
+    let count = |k: usize| g.curves.get(k).map_or(0, Vec::len) as f32;
+    let mut record = vec![
+        g.section.from[0] as f32,
+        g.section.from[1] as f32,
+        dx as f32,
+        dy as f32,
+        count(0),
+        count(1),
+        g.widest_gap() as f32,
+        0.0,
+    ];
+    record.extend(g.curves.iter().flatten().flatten().map(|v| *v as f32));
+    record
 }
 
 #[cfg(test)]

@@ -61,8 +61,9 @@ pub fn tool_rail_ui(ui: &mut Ui, app: &mut App) {
         let in_section = app.editor.section.is_some();
         let entries = if in_section { on_section } else { block };
         let annotating = app.editor.annotating().is_some();
+        let guiding = app.editor.guiding().is_some();
         for &(label, t, m) in entries {
-            let selected = !annotating && tool == t && m.is_none_or(|m| m == mode);
+            let selected = !annotating && !guiding && tool == t && m.is_none_or(|m| m == mode);
             let r = big_button_ui(ui, RichText::new(label).size(15.0), selected)
                 .on_hover_text(tool_help(t, m));
             if r.clicked() {
@@ -71,6 +72,15 @@ pub fn tool_rail_ui(ui: &mut Ui, app: &mut App) {
                     app.editor.sketcher.set_area_mode(m);
                 }
             }
+        }
+        if in_section
+            && big_button_ui(ui, RichText::new("Guide").size(15.0), guiding)
+                .on_hover_text(
+                    "Draw on a layer the way its pattern runs; a second stroke sets its top and bottom guides",
+                )
+                .clicked()
+        {
+            app.editor.set_guiding(true);
         }
         if big_button_ui(ui, RichText::new("Annotate").size(15.0), annotating)
             .on_hover_text("Draw arrows, lines and labels on the model")
@@ -114,6 +124,39 @@ fn tool_help(tool: Tool, mode: Option<AreaMode>) -> &'static str {
         (Tool::Navigate, _) => "Every stroke orbits the view",
         (Tool::Fault, _) => "Draw the fault's profile on a side face, then its trace on top",
         (Tool::Fold, _) => "Draw over a boundary the shape it takes: the layers fold to it",
+    }
+}
+
+/// The Guide tool's strip: what the last stroke did, and how to take it back.
+fn guide_strip_ui(ui: &mut Ui, app: &mut App) {
+    let last = app.editor.guiding().and_then(|g| g.last);
+    let scene = app.editor.shared_scene();
+    let name = |uid| {
+        scene
+            .index_of(uid)
+            .map(|i| event_title(&scene.events[i]))
+            .unwrap_or_default()
+    };
+    let text = match last {
+        None => "Draw on a layer the way its pattern should run (bedding a glacier planed off, cross-bedding).".to_string(),
+        Some((uid, false)) => format!(
+            "{}: its pattern runs along the stroke. A second stroke on it sets top and bottom guides.",
+            name(uid)
+        ),
+        Some((uid, true)) => format!(
+            "{}: its pattern is spread between the two guides. Another stroke starts again.",
+            name(uid)
+        ),
+    };
+    ui.label(RichText::new(text).strong());
+    if let Some((uid, _)) = last
+        && scene.guide_of(uid).is_some()
+        && big_button_ui(ui, "Remove guide", false).clicked()
+    {
+        app.editor.remove_guide(uid);
+    }
+    if big_button_ui(ui, "Done", false).clicked() {
+        app.editor.set_guiding(false);
     }
 }
 
@@ -170,6 +213,10 @@ pub fn parameter_strip_ui(ui: &mut Ui, app: &mut App) {
             super::annotations::annotation_strip_ui(ui, app);
             return;
         }
+        if app.editor.guiding().is_some() {
+            guide_strip_ui(ui, app);
+            return;
+        }
         if let Some(uid) = app.editor.selected()
             && let Some(event) = app
                 .editor
@@ -181,6 +228,19 @@ pub fn parameter_strip_ui(ui: &mut Ui, app: &mut App) {
         {
             ui.label(RichText::new(event_title(&event)).strong());
             selected_parameters_ui(ui, app, &event);
+            if let Some(g) = app.editor.scene().guide_of(uid) {
+                let what = if g.is_pair() {
+                    "Remove top and bottom guides"
+                } else {
+                    "Remove pattern guide"
+                };
+                if big_button_ui(ui, what, false)
+                    .on_hover_text("The pattern follows the layer's base again")
+                    .clicked()
+                {
+                    app.editor.remove_guide(uid);
+                }
+            }
             if big_button_ui(ui, "Delete event", false).clicked() {
                 app.editor.delete(uid);
             }

@@ -715,6 +715,9 @@ fn section_overlay(painter: &egui::Painter, app: &App, rect: Rect) {
             painter.add(egui::Shape::line(line, Stroke::new(3.0, highlight)));
         }
     }
+    if app.editor.guiding().is_some() {
+        draw_guides(painter, app, &view.section, &at);
+    }
     if let Some(curve) = &app.editor.sketcher.context.section_fault {
         let line: Vec<Pos2> = curve.iter().map(|p| at(*p)).collect();
         painter.add(egui::Shape::dashed_line(
@@ -730,6 +733,34 @@ fn section_overlay(painter: &egui::Painter, app: &App, rect: Rect) {
             egui::FontId::proportional(16.0),
             Color32::from_rgb(0xc0, 0x20, 0x20),
         );
+    }
+}
+
+/// The pattern guides drawn on this section, dashed, each over a light halo.
+fn draw_guides(
+    painter: &egui::Painter,
+    app: &App,
+    section: &geosketch_core::section::Section,
+    at: &dyn Fn([f64; 2]) -> Pos2,
+) {
+    let scene = app.editor.scene();
+    let guide = Color32::from_rgb(0x0b, 0x6e, 0x69);
+    let halo = Color32::from_rgba_unmultiplied(255, 255, 255, 170);
+    for g in scene
+        .guides
+        .iter()
+        .filter(|g| g.section == *section && scene.index_of(g.event).is_some())
+    {
+        for curve in &g.curves {
+            let line: Vec<Pos2> = curve.iter().map(|p| at(*p)).collect();
+            painter.add(egui::Shape::line(line.clone(), Stroke::new(5.0, halo)));
+            painter.add(egui::Shape::dashed_line(
+                &line,
+                Stroke::new(2.5, guide),
+                9.0,
+                5.0,
+            ));
+        }
     }
 }
 
