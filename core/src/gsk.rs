@@ -18,13 +18,16 @@
 //!        crc u32  CRC-32 of tag, len and payload
 //! ```
 //!
-//! Sections: `SCEN` (the postcard-encoded grid, materials and events), `PHYS` (compaction
+//! Sections: `SCEN` (the postcard-encoded grid, materials and events; without their drawn
+//! points when `PNTS` holds them), `PNTS` (every drawn point, in [`crate::compact`]'s
+//! encoding, deflated when that pays; version 8), `PHYS` (compaction
 //! and per-material compaction parameters, only when the scene has any), `back` (the photos
 //! behind sections, their image bytes embedded; only when the scene has any) and `ENDS`
 //! (empty; a file without it was cut short), and `patt` (each material's rock pattern and
 //! its scale, only when one differs from its lithology's), `note` (the arrows, curves and
 //! labels drawn on the model, only when there are any) and `guid` (the events' pattern
-//! guides, only when there are any). A file with horizons has read version 3; one with
+//! guides, only when there are any). A file with `PNTS` has read version 8 (older builds
+//! cannot rebuild its strokes); one with horizons written without it read version 3; one with
 //! faults or a `PHYS` section read version 2, so that older readers refuse it clearly; any
 //! other file stays readable by version-1 readers. `back` is optional: a reader that does not
 //! know it still reads the geology right, and so are `patt`, `note` and `guid`. The write
@@ -40,7 +43,7 @@ use crate::scene::Scene;
 pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
 
 /// The newest container version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 7;
+pub const FORMAT_VERSION: u16 = 8;
 
 const HEADER_LEN: usize = 20;
 const TAG_SCENE: [u8; 4] = *b"SCEN";
@@ -50,6 +53,7 @@ const TAG_BACKDROPS: [u8; 4] = *b"back";
 const TAG_PATTERNS: [u8; 4] = *b"patt";
 const TAG_ANNOTATIONS: [u8; 4] = *b"note";
 const TAG_GUIDES: [u8; 4] = *b"guid";
+const TAG_POINTS: [u8; 4] = *b"PNTS";
 
 /// A material as `SCEN` holds it (version 1's fields).
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -100,6 +104,28 @@ fn split(scene: &Scene) -> (SceneWire, Option<PhysicsWire>) {
     (wire, physics)
 }
 
+/// Takes the drawn points out of `wire` into their compact encoding (`PNTS`), or leaves them
+/// where they are (written exactly, as before version 4) when quantising them would make the
+/// scene invalid (points closer than the quantum along a section, say) or there are none.
+fn compact_points(scene: &Scene, wire: &mut SceneWire) -> Result<Option<Vec<u8>>, Error> {
+    let mut events = wire.events.clone();
+    if crate::compact::point_lists(&mut events).is_empty() {
+        return Ok(None);
+    }
+    let bytes = crate::compact::take_points(&mut events)?;
+    let mut back = events.clone();
+    crate::compact::restore_points(&mut back, &bytes)?;
+    let quantised = Scene {
+        events: back,
+        ..scene.clone()
+    };
+    if quantised.validate().is_err() {
+        return Ok(None);
+    }
+    wire.events = events;
+    Ok(Some(crate::compact::pack(&bytes)))
+}
+
 /// A decoded `.gsk` file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GskScene {
@@ -118,13 +144,24 @@ pub fn scene_to_gsk(scene: &Scene) -> Result<Vec<u8>, Error> {
 /// Encodes a scene as `.gsk` bytes with extra optional sections (tags with a lower-case
 /// first letter, which readers that do not know them skip), e.g. an app's undo history.
 pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Vec<u8>, Error> {
+    encode(scene, extra, true)
+}
+
+/// The file, its drawn points in `PNTS` when `compact` (as version 8 writes them) or in
+/// `SCEN` (as every version before did).
+fn encode(scene: &Scene, extra: &[([u8; 4], &[u8])], compact: bool) -> Result<Vec<u8>, Error> {
     if let Some((tag, _)) = extra.iter().find(|(t, _)| !t[0].is_ascii_lowercase()) {
         return Err(Error::Damaged(format!(
             "extra section {:?} must be optional (a lower-case first letter)",
             String::from_utf8_lossy(tag)
         )));
     }
-    let (wire, physics) = split(scene);
+    let (mut wire, physics) = split(scene);
+    let points = if compact {
+        compact_points(scene, &mut wire)?
+    } else {
+        None
+    };
     let payload = postcard::to_stdvec(&wire)
         .map_err(|e| Error::Damaged(format!("the scene cannot be encoded: {e}")))?;
     let physics = physics
@@ -141,7 +178,9 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
         )
     });
     // The oldest version that reads the file right: readers before 3 do not know horizons.
-    let read_version: u16 = if horizons {
+    let read_version: u16 = if points.is_some() {
+        8
+    } else if horizons {
         3
     } else if faults || physics.is_some() {
         2
@@ -199,6 +238,8 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
     } else {
         3
     };
+    // A reader that cannot read the file cannot keep it either.
+    let write_version = write_version.max(read_version);
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len() + 24);
     out.extend_from_slice(&SIGNATURE);
     out.extend_from_slice(&read_version.to_le_bytes());
@@ -207,6 +248,9 @@ pub fn scene_to_gsk_with(scene: &Scene, extra: &[([u8; 4], &[u8])]) -> Result<Ve
     let crc = crc32fast::hash(&out);
     out.extend_from_slice(&crc.to_le_bytes());
     push_section(&mut out, TAG_SCENE, &payload)?;
+    if let Some(points) = &points {
+        push_section(&mut out, TAG_POINTS, points)?;
+    }
     if let Some(physics) = &physics {
         push_section(&mut out, TAG_PHYSICS, physics)?;
     }
@@ -269,6 +313,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
     let mut patterns: Option<Vec<(Option<u16>, f64)>> = None;
     let mut annotations: Option<Vec<crate::annotation::Annotation>> = None;
     let mut guides: Option<Vec<crate::guide::PatternGuide>> = None;
+    let mut points: Option<&[u8]> = None;
     let mut optional: Vec<Section> = Vec::new();
     loop {
         let (tag, payload, next) = section_at(bytes, at)?;
@@ -289,6 +334,12 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
                     return Err(Error::Damaged("the file holds two scenes".into()));
                 }
                 scene = Some(decode_whole(payload, "the scene", "does")?);
+            }
+            TAG_POINTS => {
+                if points.is_some() {
+                    return Err(Error::Damaged("the file holds two PNTS sections".into()));
+                }
+                points = Some(payload);
             }
             TAG_PHYSICS => {
                 if physics.is_some() {
@@ -335,7 +386,10 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
             }
         }
     }
-    let wire = scene.ok_or_else(|| Error::Damaged("the file holds no scene".into()))?;
+    let mut wire = scene.ok_or_else(|| Error::Damaged("the file holds no scene".into()))?;
+    if let Some(points) = points {
+        crate::compact::restore_points(&mut wire.events, &crate::compact::unpack(points)?)?;
+    }
     let mut scene = assemble(wire, physics)?;
     if let Some(p) = patterns {
         if p.len() != scene.materials.len() {
@@ -492,7 +546,17 @@ mod tests {
             r##"{"geosketch": 1, "grid": {"columns": [8, 8], "size": [100, 100, 50]},
             "materials": [{"name": "sand", "color": "#e6c35c"}],
             "events": [{"kind": "layer", "thickness": 5, "material": "sand"},
-                       {"kind": "river", "path": [[0, 50], [100, 50, 0.8]], "width": 20, "depth": 3}]}"##,
+                       {"kind": "river", "path": [[0, 50], [100, 50, 0.75]], "width": 20, "depth": 3}]}"##,
+        )
+        .unwrap()
+    }
+
+    /// A scene with no drawn points.
+    fn layers() -> Scene {
+        scene_from_json(
+            r##"{"geosketch": 1, "grid": {"columns": [8, 8], "size": [100, 100, 50]},
+            "materials": [{"name": "sand", "color": "#e6c35c"}],
+            "events": [{"kind": "layer", "thickness": 5, "material": "sand"}]}"##,
         )
         .unwrap()
     }
@@ -508,7 +572,7 @@ mod tests {
 
     #[test]
     fn faults_and_compaction_round_trip_and_raise_the_read_version() {
-        let plain = scene_to_gsk(&scene()).unwrap();
+        let plain = scene_to_gsk(&layers()).unwrap();
         assert_eq!(
             u16_at(&plain, 8),
             1,
@@ -530,17 +594,21 @@ mod tests {
             }),
         );
         let bytes = scene_to_gsk(&s).unwrap();
-        assert_eq!(u16_at(&bytes, 8), 2);
+        // Drawn points in PNTS: version 8.
+        assert_eq!(u16_at(&bytes, 8), 8);
         assert_eq!(scene_from_gsk(&bytes).unwrap().scene, s);
+        let mut physics_only = layers();
+        physics_only.compaction = s.compaction;
+        assert_eq!(u16_at(&scene_to_gsk(&physics_only).unwrap(), 8), 2);
     }
 
     /// Backdrops travel embedded; they raise the write version (older builds open the file
     /// read-only rather than drop the photo) but not the read version.
     #[test]
     fn backdrops_are_embedded_and_raise_only_the_write_version() {
-        let plain = scene_to_gsk(&scene()).unwrap();
+        let plain = scene_to_gsk(&layers()).unwrap();
         assert_eq!(u16_at(&plain, 10), 3);
-        let mut s = scene();
+        let mut s = layers();
         s.backdrops.push(crate::backdrop::tests::backdrop());
         let bytes = scene_to_gsk(&s).unwrap();
         assert_eq!((u16_at(&bytes, 8), u16_at(&bytes, 10)), (1, 4));
@@ -560,7 +628,7 @@ mod tests {
     /// A material's own pattern travels in `patt` and raises the write version to 5.
     #[test]
     fn patterns_round_trip() {
-        let mut s = scene();
+        let mut s = layers();
         s.materials[0].pattern = Some(608);
         s.materials[0].pattern_scale = 2.0;
         let bytes = scene_to_gsk(&s).unwrap();
@@ -587,7 +655,7 @@ mod tests {
     #[test]
     fn annotations_round_trip() {
         use crate::annotation::{Annotation, AnnotationKind};
-        let mut s = scene();
+        let mut s = layers();
         let read_before = u16_at(&scene_to_gsk(&s).unwrap(), 8);
         let mut arrow = Annotation::new(
             AnnotationKind::Arrow,
@@ -619,7 +687,7 @@ mod tests {
     fn pattern_guides_round_trip() {
         use crate::guide::PatternGuide;
         use crate::section::Section;
-        let mut s = scene();
+        let mut s = layers();
         let section = Section {
             from: [0.0, 50.0],
             to: [100.0, 50.0],
@@ -664,6 +732,54 @@ mod tests {
         assert!(!crate::json::scene_to_json(&cut).contains("guides"));
     }
 
+    /// Files as versions before 8 wrote them, the points inside `SCEN` at full precision,
+    /// open as they were; the same scene written now comes back within the quanta and writes
+    /// back to the same bytes.
+    #[test]
+    fn files_from_before_the_compact_points_still_open() {
+        let mut s = scene();
+        if let crate::event::EventKind::River(r) = &mut s.events[1].kind {
+            r.paths[0].points[1].pressure = Some(0.8);
+            r.paths[0].points[0].x = 0.123_456_789;
+        }
+        let old = encode(&s, &[], false).unwrap();
+        assert_eq!(u16_at(&old, 8), 1);
+        assert_eq!(scene_from_gsk(&old).unwrap().scene, s);
+        let new = scene_to_gsk(&s).unwrap();
+        assert_eq!(u16_at(&new, 8), 8);
+        let back = scene_from_gsk(&new).unwrap().scene;
+        let crate::event::EventKind::River(r) = &back.events[1].kind else {
+            panic!("{:?}", back.events[1]);
+        };
+        assert_eq!(r.paths[0].points[0].x, 0.123);
+        assert_eq!(r.paths[0].points[1].pressure, Some(819.0 / 1024.0));
+        assert_eq!(scene_to_gsk(&back).unwrap(), new);
+        assert!(new.len() < old.len());
+    }
+
+    /// Points that rounding would make invalid (a section curve's points closer than the
+    /// quantum along it) are written as before, at full precision.
+    #[test]
+    fn points_rounding_would_spoil_are_kept_whole() {
+        let mut s = layers();
+        s.push(
+            None,
+            crate::event::EventKind::Fold(crate::event::Fold {
+                sections: vec![crate::section::SectionCurve {
+                    section: crate::section::Section {
+                        from: [0.0, 50.0],
+                        to: [100.0, 50.0],
+                    },
+                    curve: vec![[10.0, 1.0], [10.0002, 2.0], [60.0, 0.0]],
+                }],
+            }),
+        );
+        assert!(s.validate().is_ok());
+        let bytes = scene_to_gsk(&s).unwrap();
+        assert!(u16_at(&bytes, 8) < 8);
+        assert_eq!(scene_from_gsk(&bytes).unwrap().scene, s);
+    }
+
     #[test]
     fn every_truncation_is_an_error() {
         let bytes = scene_to_gsk(&scene()).unwrap();
@@ -691,8 +807,9 @@ mod tests {
         let fault = r#"{"kind": "fault", "trace": [[0, 50], [100, 50]], "profile": [[-10, 40], [10, 0]], "slip": [0, 5]}"#;
         let fold = r#"{"kind": "fold", "sections": [{"from": [0, 50], "to": [100, 50], "curve": [[0, 0], [50, 4], [100, 0]]}]}"#;
         assert_eq!(read_version(&with(layer)), 1);
-        assert_eq!(read_version(&with(&format!("{layer}, {fault}"))), 2);
-        assert_eq!(read_version(&with(&format!("{layer}, {fold}"))), 3);
+        // Faults and folds have drawn points, which version 8 keeps compactly.
+        assert_eq!(read_version(&with(&format!("{layer}, {fault}"))), 8);
+        assert_eq!(read_version(&with(&format!("{layer}, {fold}"))), 8);
     }
 
     #[test]

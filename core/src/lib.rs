@@ -43,6 +43,7 @@ pub mod annotation;
 pub mod backdrop;
 pub mod baseline;
 pub mod column;
+pub mod compact;
 pub mod compaction;
 mod error;
 pub mod event;
