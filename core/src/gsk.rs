@@ -780,6 +780,80 @@ mod tests {
         assert_eq!(scene_from_gsk(&bytes).unwrap().scene, s);
     }
 
+    /// A file with every kind of section: drawn points, physics, patterns, annotations,
+    /// guides.
+    fn full() -> Scene {
+        let mut s = scene();
+        s.compaction = Some(crate::compaction::Compaction {
+            strength: 1.0,
+            mode: crate::compaction::CompactionMode::Irreversible,
+        });
+        s.materials[0].pattern = Some(608);
+        s.annotations = vec![crate::annotation::Annotation::new(
+            crate::annotation::AnnotationKind::Label,
+            vec![[10.0, 20.0, 3.0]],
+        )];
+        s.guides = vec![crate::guide::PatternGuide::new(
+            s.events[0].uid,
+            crate::section::Section {
+                from: [0.0, 50.0],
+                to: [100.0, 50.0],
+            },
+            vec![vec![[0.0, 2.0], [100.0, 4.0]]],
+        )];
+        s
+    }
+
+    /// The sections of a file: (start, payload start, payload end).
+    fn sections(bytes: &[u8]) -> Vec<(usize, usize, usize)> {
+        let mut out = Vec::new();
+        let mut at = HEADER_LEN;
+        while at < bytes.len() {
+            let len = u32_at(bytes, at + 4) as usize;
+            out.push((at, at + 8, at + 8 + len));
+            at += 12 + len;
+        }
+        out
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+        /// Bytes damaged at random are refused: the checksums catch them.
+        #[test]
+        fn damaged_files_are_refused(
+            flips in proptest::collection::vec((proptest::prelude::any::<proptest::sample::Index>(), 1u8..=255), 1..4),
+        ) {
+            let mut bytes = scene_to_gsk(&full()).unwrap();
+            for (at, v) in flips {
+                let k = at.index(bytes.len());
+                bytes[k] ^= v;
+            }
+            proptest::prop_assert!(scene_from_gsk(&bytes).is_err());
+        }
+
+        /// Damage inside a section whose checksum is made to match (what no random damage
+        /// does) reaches the decoders: they refuse it or give a valid scene, never panic.
+        #[test]
+        fn damage_past_the_checksums_never_panics(
+            section in proptest::prelude::any::<proptest::sample::Index>(),
+            flips in proptest::collection::vec((proptest::prelude::any::<proptest::sample::Index>(), 1u8..=255), 1..4),
+        ) {
+            let mut bytes = scene_to_gsk(&full()).unwrap();
+            let all = sections(&bytes);
+            let (start, from, to) = all[section.index(all.len() - 1)];
+            for (at, v) in flips {
+                let k = from + at.index(to - from);
+                bytes[k] ^= v;
+            }
+            let crc = crc32fast::hash(&bytes[start..to]);
+            bytes[to..to + 4].copy_from_slice(&crc.to_le_bytes());
+            if let Ok(back) = scene_from_gsk(&bytes) {
+                proptest::prop_assert!(back.scene.validate().is_ok());
+            }
+        }
+    }
+
     #[test]
     fn every_truncation_is_an_error() {
         let bytes = scene_to_gsk(&scene()).unwrap();
