@@ -521,7 +521,6 @@ fn a_bricks_joints_turn_square_to_a_dipping_bed() {
 
 #[test]
 fn a_patterns_bedding_follows_the_dip() {
-    use geosketch::section::SectionView;
     let dip = 20f64.to_radians();
     let scene = scene_from_json(&format!(
         r##"{{"geosketch": 1, "grid": {{"columns": [96, 16], "size": [1000.0, 200.0, 500.0]}},
@@ -535,16 +534,7 @@ fn a_patterns_bedding_follows_the_dip() {
         t = 120.0 + 1000.0 * dip.tan(),
     ))
     .unwrap();
-    let section = SectionView::across([0.0, 100.0], [1000.0, 100.0], scene.grid.size_m).unwrap();
-    let mut settings = RenderSettings::new(
-        1000,
-        500,
-        Camera::preset(Preset::Oblique, scene.grid.size_m, 2.0),
-    );
-    settings.section = Some(section);
-    settings.style.patterns = true;
-    settings.supersample = 1;
-    let (frame, view) = render(&scene, &settings);
+    let (frame, view) = section_along_y100(&scene, 1000, 500);
     // The inked pixels inside the patterned layer, away from its boundaries.
     let inked = inked_in_dipping_layer(
         &frame,
@@ -566,11 +556,53 @@ fn a_patterns_bedding_follows_the_dip() {
     );
 }
 
+/// The dark rows crossed going down `ys` through the columns `xs`: each row's ink (how much
+/// darker than `plain` it is, averaged across `xs`), and a row counted where the ink rises
+/// past half its most. Courses of bricks are dark rows; their joints add little.
+fn dark_rows(
+    frame: &Frame,
+    plain: [u8; 3],
+    xs: std::ops::Range<u32>,
+    ys: std::ops::Range<u32>,
+) -> usize {
+    let width = f64::from(xs.end - xs.start);
+    let ink: Vec<f64> = ys
+        .map(|y| {
+            xs.clone()
+                .map(|x| {
+                    let p = frame.pixel(x, y);
+                    (luminance(plain) - luminance([p[0], p[1], p[2]])).max(0.0)
+                })
+                .sum::<f64>()
+                / width
+        })
+        .collect();
+    let most = ink.iter().copied().fold(0.0, f64::max);
+    ink.windows(2)
+        .filter(|w| w[1] > 0.5 * most && w[0] <= 0.5 * most)
+        .count()
+}
+
+/// A section view face-on along y = 100 of a box 1000 m long, `width` x `height` pixels, with
+/// the patterns, one ray a pixel.
+fn section_along_y100(scene: &Scene, width: u32, height: u32) -> (Frame, Drawing) {
+    use geosketch::section::SectionView;
+    let section = SectionView::across([0.0, 100.0], [1000.0, 100.0], scene.grid.size_m).unwrap();
+    let mut settings = RenderSettings::new(
+        width,
+        height,
+        Camera::preset(Preset::Oblique, scene.grid.size_m, 2.0),
+    );
+    settings.section = Some(section);
+    settings.style.patterns = true;
+    settings.supersample = 1;
+    render(scene, &settings)
+}
+
 /// A flat layer whose pattern follows a direction guide drawn rising 20 degrees in the
 /// section: its bedding leans with the guide across the whole section, not with its flat base.
 #[test]
 fn a_direction_guide_leans_a_flat_layers_bedding() {
-    use geosketch::section::SectionView;
     let rise = 20f64.to_radians().tan();
     let scene = scene_from_json(&format!(
         r##"{{"geosketch": 1, "grid": {{"columns": [96, 16], "size": [1000.0, 200.0, 300.0]}},
@@ -583,16 +615,7 @@ fn a_direction_guide_leans_a_flat_layers_bedding() {
         z = 60.0 + 200.0 * rise,
     ))
     .unwrap();
-    let section = SectionView::across([0.0, 100.0], [1000.0, 100.0], scene.grid.size_m).unwrap();
-    let mut settings = RenderSettings::new(
-        1000,
-        300,
-        Camera::preset(Preset::Oblique, scene.grid.size_m, 2.0),
-    );
-    settings.section = Some(section);
-    settings.style.patterns = true;
-    settings.supersample = 1;
-    let (frame, view) = render(&scene, &settings);
+    let (frame, view) = section_along_y100(&scene, 1000, 300);
     let inked = inked_in_dipping_layer(
         &frame,
         &view,
@@ -642,21 +665,7 @@ fn two_guides_close_up_a_layers_courses() {
         let y1 = view.project([x, 0.0, 40.0]).unwrap()[1] as u32;
         let x0 = view.project([x, 0.0, 100.0]).unwrap()[0] as u32;
         keep(&frame, name);
-        let ink: Vec<f64> = (y0..y1)
-            .map(|y| {
-                (x0 - 8..x0 + 8)
-                    .map(|x| {
-                        let p = frame.pixel(x, y);
-                        (luminance(lime) - luminance([p[0], p[1], p[2]])).max(0.0)
-                    })
-                    .sum::<f64>()
-                    / 16.0
-            })
-            .collect();
-        let most = ink.iter().copied().fold(0.0, f64::max);
-        ink.windows(2)
-            .filter(|w| w[1] > 0.5 * most && w[0] <= 0.5 * most)
-            .count()
+        dark_rows(&frame, lime, x0 - 8..x0 + 8, y0..y1)
     };
     let (wide, narrow) = (
         courses(&guided, 40.0, "guides-pair"),
@@ -875,24 +884,7 @@ fn compaction_compresses_the_pattern_with_the_layer() {
         );
         let y0 = view.project([500.0, 0.0, top]).unwrap()[1] as u32 + 4;
         let y1 = view.project([500.0, 0.0, 0.5]).unwrap()[1] as u32 - 4;
-        // Each row's ink across the face: the courses are dark rows, the joints add little.
-        let ink: Vec<f64> = (y0..y1)
-            .map(|y| {
-                (50..250)
-                    .map(|x| {
-                        let p = frame.pixel(x, y);
-                        (luminance(lime) - luminance([p[0], p[1], p[2]])).max(0.0)
-                    })
-                    .sum::<f64>()
-                    / 200.0
-            })
-            .collect();
-        let most = ink.iter().copied().fold(0.0, f64::max);
-        let runs = ink
-            .windows(2)
-            .filter(|w| w[1] > 0.5 * most && w[0] <= 0.5 * most)
-            .count();
-        runs as f64 / f64::from(y1 - y0)
+        dark_rows(&frame, lime, 50..250, y0..y1) as f64 / f64::from(y1 - y0)
     };
     let squeezed = courses_per_px(&scene, lime_top, true);
     let mut sketched = scene.clone();

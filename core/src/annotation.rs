@@ -166,54 +166,7 @@ pub fn arrow_head(from: [f64; 2], tip: [f64; 2], size: f64) -> [[f64; 2]; 3] {
 /// `tolerance_m` off the line the kept points make (Douglas and Peucker's simplification)
 /// and both ends.
 pub fn simplify(points: &[[f64; 3]], tolerance_m: f64) -> Vec<[f64; 3]> {
-    if points.len() <= 2 {
-        return points.to_vec();
-    }
-    let mut tolerance = tolerance_m.max(0.0);
-    loop {
-        let mut keep = vec![false; points.len()];
-        keep[0] = true;
-        keep[points.len() - 1] = true;
-        let mut spans = vec![(0, points.len() - 1)];
-        while let Some((a, b)) = spans.pop() {
-            let far = (a + 1..b)
-                .map(|k| (k, off_segment(points[k], points[a], points[b])))
-                .max_by(|x, y| x.1.total_cmp(&y.1));
-            if let Some((k, d)) = far
-                && d > tolerance
-            {
-                keep[k] = true;
-                spans.push((a, k));
-                spans.push((k, b));
-            }
-        }
-        let kept: Vec<[f64; 3]> = points
-            .iter()
-            .zip(&keep)
-            .filter(|(_, k)| **k)
-            .map(|(p, _)| *p)
-            .collect();
-        if kept.len() <= MAX_POINTS {
-            return kept;
-        }
-        tolerance = (tolerance * 2.0).max(1e-3);
-    }
-}
-
-/// The distance from `p` to the segment `a`-`b`.
-fn off_segment(p: [f64; 3], a: [f64; 3], b: [f64; 3]) -> f64 {
-    let ab: [f64; 3] = std::array::from_fn(|i| b[i] - a[i]);
-    let ap: [f64; 3] = std::array::from_fn(|i| p[i] - a[i]);
-    let len2: f64 = ab.iter().map(|v| v * v).sum();
-    let t = if len2 > 0.0 {
-        (ab.iter().zip(&ap).map(|(u, v)| u * v).sum::<f64>() / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (0..3)
-        .map(|i| (ap[i] - t * ab[i]).powi(2))
-        .sum::<f64>()
-        .sqrt()
+    crate::geometry::simplify_polyline(points, tolerance_m, MAX_POINTS)
 }
 
 #[cfg(test)]
@@ -282,7 +235,7 @@ mod tests {
                 for p in &points {
                     let d = kept
                         .windows(2)
-                        .map(|w| off_segment(*p, w[0], w[1]))
+                        .map(|w| crate::geometry::segment_distance_n(*p, w[0], w[1]))
                         .fold(f64::INFINITY, f64::min);
                     prop_assert!(d <= tolerance + 1e-9, "{d} > {tolerance}");
                 }

@@ -218,6 +218,65 @@ pub fn segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     point_segment_sq(p, a, b).0.sqrt()
 }
 
+/// Distance from `p` to the segment `a`-`b`, in any number of dimensions.
+pub fn segment_distance_n<const N: usize>(p: [f64; N], a: [f64; N], b: [f64; N]) -> f64 {
+    let ab: [f64; N] = std::array::from_fn(|i| b[i] - a[i]);
+    let ap: [f64; N] = std::array::from_fn(|i| p[i] - a[i]);
+    let len2: f64 = ab.iter().map(|v| v * v).sum();
+    let t = if len2 > 0.0 {
+        (ab.iter().zip(&ap).map(|(u, v)| u * v).sum::<f64>() / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (0..N)
+        .map(|i| (ap[i] - t * ab[i]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// `points` thinned to at most `max_points` (at least 2), keeping both ends and every point
+/// more than `tolerance` off the line the kept points make (Douglas and Peucker's
+/// simplification); the tolerance doubles until the result fits.
+pub fn simplify_polyline<const N: usize>(
+    points: &[[f64; N]],
+    tolerance: f64,
+    max_points: usize,
+) -> Vec<[f64; N]> {
+    let n = points.len();
+    if n <= 2 {
+        return points.to_vec();
+    }
+    let mut tolerance = tolerance.max(0.0);
+    loop {
+        let mut keep = vec![false; n];
+        keep[0] = true;
+        keep[n - 1] = true;
+        let mut spans = vec![(0, n - 1)];
+        while let Some((a, b)) = spans.pop() {
+            let far = (a + 1..b)
+                .map(|k| (k, segment_distance_n(points[k], points[a], points[b])))
+                .max_by(|x, y| x.1.total_cmp(&y.1));
+            if let Some((k, d)) = far
+                && d > tolerance
+            {
+                keep[k] = true;
+                spans.push((a, k));
+                spans.push((k, b));
+            }
+        }
+        let kept: Vec<[f64; N]> = points
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(p, _)| *p)
+            .collect();
+        if kept.len() <= max_points.max(2) {
+            return kept;
+        }
+        tolerance = (tolerance * 2.0).max(1e-3);
+    }
+}
+
 /// A point that can be interpolated along a segment (a map point with its pressure, say).
 pub trait Lerp: Copy {
     /// The point at `t` (0 at `a`, 1 at `b`) of the segment from `a` to `b`.

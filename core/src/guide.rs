@@ -230,7 +230,7 @@ fn mean_height(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
 /// Makes a stroke drawn on a section into a guide's curve: `[s, z]` points in the order drawn,
 /// either way along the section. They are put in increasing `s`, points that do not move on
 /// along the section are dropped, and the curve is thinned to at most [`MAX_GUIDE_POINTS`]
-/// points (Douglas–Peucker at `tolerance` metres, raised until it fits). `None` when fewer
+/// points ([`crate::geometry::simplify_polyline`] at `tolerance` metres). `None` when fewer
 /// than two points remain or the curve spans less than `tolerance` along the section.
 pub fn curve_from_stroke(points: &[[f64; 2]], tolerance: f64) -> Option<Vec<[f64; 2]>> {
     let mut pts: Vec<[f64; 2]> = points
@@ -251,47 +251,11 @@ pub fn curve_from_stroke(points: &[[f64; 2]], tolerance: f64) -> Option<Vec<[f64
     if curve.len() < 2 || span < tolerance.max(1e-9) {
         return None;
     }
-    let mut tol = tolerance.max(1e-9);
-    loop {
-        let thinned = douglas_peucker(&curve, tol);
-        if thinned.len() <= MAX_GUIDE_POINTS {
-            return Some(thinned);
-        }
-        tol *= 2.0;
-    }
-}
-
-/// Douglas–Peucker on `[s, z]` points: the end points and those farther than `tolerance` from
-/// the chord of what is left around them.
-fn douglas_peucker(points: &[[f64; 2]], tolerance: f64) -> Vec<[f64; 2]> {
-    let n = points.len();
-    if n <= 2 {
-        return points.to_vec();
-    }
-    let mut keep = vec![false; n];
-    keep[0] = true;
-    keep[n - 1] = true;
-    let mut stack = vec![(0, n - 1)];
-    while let Some((a, b)) = stack.pop() {
-        let (far, d) = (a + 1..b)
-            .map(|k| {
-                (
-                    k,
-                    crate::geometry::segment_distance(points[k], points[a], points[b]),
-                )
-            })
-            .fold((a, 0.0), |best, c| if c.1 > best.1 { c } else { best });
-        if d > tolerance {
-            keep[far] = true;
-            stack.push((a, far));
-            stack.push((far, b));
-        }
-    }
-    points
-        .iter()
-        .zip(keep)
-        .filter_map(|(p, k)| k.then_some(*p))
-        .collect()
+    Some(crate::geometry::simplify_polyline(
+        &curve,
+        tolerance,
+        MAX_GUIDE_POINTS,
+    ))
 }
 
 #[cfg(test)]

@@ -1877,16 +1877,38 @@ mod tests {
             from: [0.0, 200.0],
             to: [400.0, 200.0],
         };
-        let dip = 0.5f64.atan().to_degrees();
+        // The lowest limestone lies on the floor: its pattern follows its flat top.
+        bricks_follow(
+            &model,
+            &section,
+            5.0,
+            "material-2-",
+            0.5f64.atan(),
+            "material-0-",
+        );
+    }
+
+    /// On `section` at `exaggeration`, the bricks of group `leaning` run at `dip` (radians
+    /// in the drawing), their joints square to them when the pattern turns and vertical when
+    /// it shears, within a degree and two; those of group `flat` lie flat.
+    fn bricks_follow(
+        model: &Model,
+        section: &Section,
+        exaggeration: f64,
+        leaning: &str,
+        dip: f64,
+        flat: &str,
+    ) {
+        let dip = dip.to_degrees();
         for (follow, joint) in [(Follow::Turn, dip - 90.0), (Follow::Shear, 90.0)] {
             let options = SvgOptions {
-                exaggeration: 5.0,
+                exaggeration,
                 follow,
                 ..SvgOptions::default()
             };
-            let svg = section_svg(&model, &section, &options).unwrap();
+            let svg = section_svg(model, section, &options).unwrap();
             let doc = roxmltree::Document::parse(&svg).unwrap();
-            let marks = strokes(&doc, "material-2-");
+            let marks = strokes(&doc, leaning);
             // Courses are long pieces, joints short ones (a brick is 18 by 8 pixels).
             let mean = |pieces: Vec<f64>| {
                 assert!(pieces.len() > 20, "{follow:?}: {} pieces", pieces.len());
@@ -1908,9 +1930,7 @@ mod tests {
                 (joints - joint).abs() < 2.0,
                 "{follow:?}: joints at {joints}, not {joint}"
             );
-            // The lowest limestone lies on the floor: its pattern follows its flat top.
-            let lowest = strokes(&doc, "material-0-");
-            let tilt = lowest
+            let tilt = strokes(&doc, flat)
                 .iter()
                 .filter(|m| m.1 > 15.0)
                 .map(|m| m.0.abs())
@@ -2149,44 +2169,15 @@ mod tests {
             from: [0.0, 200.0],
             to: [400.0, 200.0],
         };
-        let dip = 0.5f64.atan().to_degrees();
-        for (follow, joint) in [(Follow::Turn, dip - 90.0), (Follow::Shear, 90.0)] {
-            let options = SvgOptions {
-                follow,
-                ..SvgOptions::default()
-            };
-            let svg = section_svg(&model, &section, &options).unwrap();
-            let doc = roxmltree::Document::parse(&svg).unwrap();
-            let marks = strokes(&doc, "material-1-");
-            let mean = |pieces: Vec<f64>| {
-                assert!(pieces.len() > 20, "{follow:?}: {} pieces", pieces.len());
-                pieces.iter().sum::<f64>() / pieces.len() as f64
-            };
-            let courses = mean(marks.iter().filter(|m| m.1 > 15.0).map(|m| m.0).collect());
-            let joints = mean(
-                marks
-                    .iter()
-                    .filter(|m| m.1 > 6.0 && m.1 < 12.0)
-                    .map(|m| if m.0 < joint - 90.0 { m.0 + 180.0 } else { m.0 })
-                    .collect(),
-            );
-            assert!(
-                (courses - dip).abs() < 1.0,
-                "{follow:?}: courses at {courses}"
-            );
-            assert!(
-                (joints - joint).abs() < 2.0,
-                "{follow:?}: joints at {joints}"
-            );
-            // The limestone below has no guide: its courses stay flat.
-            let below = strokes(&doc, "material-0-");
-            let tilt = below
-                .iter()
-                .filter(|m| m.1 > 15.0)
-                .map(|m| m.0.abs())
-                .fold(0.0, f64::max);
-            assert!(tilt < 0.5, "{follow:?}: {tilt}");
-        }
+        // The limestone below has no guide: its courses stay flat.
+        bricks_follow(
+            &model,
+            &section,
+            1.0,
+            "material-1-",
+            0.5f64.atan(),
+            "material-0-",
+        );
     }
 
     #[test]
