@@ -390,6 +390,26 @@ fn annotations_drawn_with_the_pen_stick_to_the_model() {
     assert_eq!(h.state().editor.scene().annotations[1].text, "");
     h.state_mut().editor.undo();
     assert_eq!(h.state().editor.scene().annotations.len(), 1);
+    // A stroke that starts on the selected arrow moves it down the view, across the top;
+    // its points stay on the ground; undo puts it back.
+    let before = h.state().editor.scene().annotations[0].points.clone();
+    let drag: Vec<[f32; 2]> = (0..10)
+        .map(|k| [middle[0], middle[1] + 0.1 * k as f32 / 9.0])
+        .collect();
+    pen_stroke(&mut h, origin, size, &drag);
+    let moved = h.state().editor.scene().annotations.clone();
+    assert_eq!(moved.len(), 1, "moved, not drawn anew");
+    assert_ne!(moved[0].points, before);
+    for p in &moved[0].points {
+        let ground = scene.grid.bilinear_clamped(&heights, [p[0], p[1]]);
+        assert!(
+            (p[2] - ground).abs() < 0.5,
+            "{p:?} on the ground at {ground}"
+        );
+    }
+    assert_eq!(h.state().editor.doc().undo_label(), Some("move annotation"));
+    h.state_mut().editor.undo();
+    assert_eq!(h.state().editor.scene().annotations[0].points, before);
     // Seen from the other side the arrow is hidden behind the block, not drawn through it.
     let placed = h.state_mut().editor.placed_annotations();
     assert!(placed[0].iter().all(Option::is_some), "{placed:?}");

@@ -1,7 +1,8 @@
 //! The *Annotate* tool: arrows, curves and labels drawn with the pen on the model's surfaces
 //! (the top, the side faces, the cuts, an open section). Each pen sample is picked to the
 //! point of the model under it, so a drawing sticks to the model; a tap near a drawing selects
-//! it, elsewhere a tap places a label. Every change is one undo step.
+//! it, elsewhere a tap places a label; a stroke that starts on the selected drawing moves it
+//! across the model. Every change is one undo step.
 
 use geosketch_core::Rgb;
 use geosketch_core::annotation::{Annotation, AnnotationKind, on_section, simplify};
@@ -133,6 +134,14 @@ impl Editor {
             .iter()
             .map(|p| (p[0] - first[0]).hypot(p[1] - first[1]))
             .fold(0.0, f64::max);
+        // A stroke that starts on the selected drawing moves it.
+        if extent >= TAP_PT
+            && let Some(k) = self.selected_annotation()
+            && self.annotation_near(*first) == Some(k)
+        {
+            self.move_annotation(k, [last[0] - first[0], last[1] - first[1]]);
+            return;
+        }
         if extent < TAP_PT {
             if let Some(k) = self.annotation_near(*last) {
                 self.selected_annotation = Some(k);
@@ -168,6 +177,23 @@ impl Editor {
         if self.change(&format!("draw {}", tool.kind.name()), scene) {
             self.selected_annotation = Some(k);
             self.wants_text = tool.kind == AnnotationKind::Label;
+        }
+    }
+
+    /// Moves annotation `k` by `delta` points on the screen: each of its points goes to the
+    /// point of the model under where it is seen, moved (one undo step). A move that would
+    /// take a point off the model, or a hidden one, changes nothing and says so.
+    fn move_annotation(&mut self, k: usize, delta: [f64; 2]) {
+        let Some(placed) = self.placed_annotations().get(k).cloned() else {
+            return;
+        };
+        let moved: Option<Vec<[f64; 3]>> = placed
+            .iter()
+            .map(|p| p.and_then(|[x, y]| self.model_point([x + delta[0], y + delta[1]])))
+            .collect();
+        match moved {
+            Some(points) => self.edit_annotation(k, "move annotation", |a| a.points = points),
+            None => self.info("A drawing moves only where all of it stays on the model."),
         }
     }
 
