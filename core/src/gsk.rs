@@ -105,7 +105,7 @@ fn split(scene: &Scene) -> (SceneWire, Option<PhysicsWire>) {
 }
 
 /// Takes the drawn points out of `wire` into their compact encoding (`PNTS`), or leaves them
-/// where they are (written exactly, as before version 4) when quantising them would make the
+/// where they are (written exactly, as before version 8) when quantising them would make the
 /// scene invalid (points closer than the quantum along a section, say) or there are none.
 fn compact_points(scene: &Scene, wire: &mut SceneWire) -> Result<Option<Vec<u8>>, Error> {
     let mut events = wire.events.clone();
