@@ -24,6 +24,49 @@ pub fn repo_root() -> PathBuf {
         .unwrap_or_default()
 }
 
+/// Whether `back` is `original` as `.gsk` stores it: the same in everything but the drawn
+/// points, which are rounded to the millimetre and to a 1024th of pressure
+/// ([`geosketch_core::compact`]); `Err` says what differs.
+pub fn stored_as(original: &Scene, back: &Scene) -> Result<(), String> {
+    use geosketch_core::compact::{POSITION_QUANTUM_M, PRESSURE_STEPS, PointList, point_lists};
+    let (mut a, mut b) = (original.clone(), back.clone());
+    let flat = |events: &mut [geosketch_core::Event]| -> Vec<[f64; 3]> {
+        let mut out = Vec::new();
+        for list in point_lists(events) {
+            match list {
+                PointList::Stroke(p) => {
+                    out.extend(p.iter().map(|p| [p.x, p.y, p.pressure.unwrap_or(-1.0)]));
+                    p.clear();
+                }
+                PointList::Curve(p) => {
+                    out.extend(p.iter().map(|p| [p[0], p[1], -1.0]));
+                    p.clear();
+                }
+            }
+        }
+        out
+    };
+    let (pa, pb) = (flat(&mut a.events), flat(&mut b.events));
+    if a != b {
+        return Err(format!("not only the points differ:\n{a:?}\n{b:?}"));
+    }
+    if pa.len() != pb.len() {
+        return Err(format!("{} points, read back {}", pa.len(), pb.len()));
+    }
+    for (p, q) in pa.iter().zip(&pb) {
+        let position = 0.5 * POSITION_QUANTUM_M + 1e-9;
+        let pressure_ok = if p[2] < 0.0 {
+            q[2] < 0.0
+        } else {
+            (p[2] - q[2]).abs() <= 0.5 / PRESSURE_STEPS + 1e-12
+        };
+        if (p[0] - q[0]).abs() > position || (p[1] - q[1]).abs() > position || !pressure_ok {
+            return Err(format!("{p:?} read back as {q:?}"));
+        }
+    }
+    Ok(())
+}
+
 /// Every example scene in `assets/scenes`, sorted by name.
 pub fn example_scenes() -> Vec<PathBuf> {
     let mut out: Vec<PathBuf> = std::fs::read_dir(repo_root().join("assets/scenes"))

@@ -9,7 +9,7 @@
 
 use geosketch_core::gsk::{scene_from_gsk, scene_to_gsk};
 use geosketch_core::json::{scene_from_json, scene_to_json};
-use geosketch_tests::arb_scene_with_sections;
+use geosketch_tests::{arb_scene_with_sections, stored_as};
 use proptest::prelude::*;
 
 proptest! {
@@ -23,10 +23,15 @@ proptest! {
 
     #[test]
     fn gsk_round_trip(scene in arb_scene_with_sections()) {
+        // Everything comes back, the drawn points within their quanta, and writes back to
+        // the same bytes.
         let bytes = scene_to_gsk(&scene).unwrap();
         let back = scene_from_gsk(&bytes).unwrap();
-        prop_assert_eq!(back.scene, scene);
         prop_assert!(!back.read_only);
+        if let Err(e) = stored_as(&scene, &back.scene) {
+            prop_assert!(false, "{}", e);
+        }
+        prop_assert_eq!(scene_to_gsk(&back.scene).unwrap(), bytes);
     }
 
     /// Random bytes, with or without a valid signature, never panic and never decode.
@@ -39,7 +44,7 @@ proptest! {
     }
 
     /// A damaged file is either refused or, if the damage happens to leave every checksum
-    /// intact (it cannot here), decodes to exactly the original scene.
+    /// intact (it cannot here), decodes to exactly the scene the undamaged file holds.
     #[test]
     fn gsk_damage_never_changes_the_scene(
         scene in arb_scene_with_sections(),
@@ -54,9 +59,10 @@ proptest! {
         if let Some(cut) = cut {
             bytes.truncate(cut.index(bytes.len()));
         }
+        let stored = scene_from_gsk(&scene_to_gsk(&scene).unwrap()).unwrap().scene;
         match scene_from_gsk(&bytes) {
             Err(e) => prop_assert!(!e.to_string().is_empty()),
-            Ok(decoded) => prop_assert_eq!(decoded.scene, scene),
+            Ok(decoded) => prop_assert_eq!(decoded.scene, stored),
         }
     }
 

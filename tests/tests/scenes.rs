@@ -66,12 +66,12 @@ fn every_example_loads_evaluates_and_round_trips() {
             path.display()
         );
         assert_eq!(scene_from_json(&scene_to_json(&scene)).unwrap(), scene);
-        assert_eq!(
-            scene_from_gsk(&scene_to_gsk(&scene).unwrap())
-                .unwrap()
-                .scene,
-            scene
-        );
+        let back = scene_from_gsk(&scene_to_gsk(&scene).unwrap())
+            .unwrap()
+            .scene;
+        if let Err(e) = geosketch_tests::stored_as(&scene, &back) {
+            panic!("{}: {e}", path.display());
+        }
     }
 }
 
