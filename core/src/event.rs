@@ -101,6 +101,28 @@ impl EventKind {
         self.layer().map(|(_, m)| m)
     }
 
+    /// Every material the event refers to, to renumber them (as a merge does when the two
+    /// scenes list their materials in different orders).
+    pub fn materials_mut(&mut self) -> Vec<&mut MaterialId> {
+        fn river(p: &mut RiverParams) -> Vec<&mut MaterialId> {
+            p.fill.iter_mut().collect()
+        }
+        fn area(p: &mut AreaParams) -> Vec<&mut MaterialId> {
+            p.material.iter_mut().chain(p.fill.iter_mut()).collect()
+        }
+        match self {
+            EventKind::Layer(l) => vec![&mut l.material],
+            EventKind::River(r) => river(&mut r.params),
+            EventKind::Area(a) => area(&mut a.params),
+            EventKind::Sequence(s) => match &mut s.template {
+                SequenceTemplate::River(p) => river(p),
+                SequenceTemplate::Area(p) => area(p),
+            },
+            EventKind::Horizon(h) => h.material.iter_mut().collect(),
+            EventKind::Sea(_) | EventKind::Fault(_) | EventKind::Fold(_) => Vec::new(),
+        }
+    }
+
     /// The layer the event (each step of a sequence) makes, if any, and what it is to it.
     pub fn layer(&self) -> Option<(LayerRole, MaterialId)> {
         match self {

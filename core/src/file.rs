@@ -6,8 +6,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::Error;
-use crate::gsk::{scene_from_gsk, scene_to_gsk};
+use crate::gsk::{scene_from_gsk_with, scene_to_gsk, scene_to_gsk_with};
 use crate::json::{scene_from_json_with_images, scene_to_json};
+use crate::merge::{self, Mergeable, ReplicaId};
 use crate::scene::Scene;
 
 /// The two scene file formats.
@@ -47,6 +48,12 @@ fn in_file(path: &Path, error: Error) -> Error {
 
 /// Reads a scene file (`.json` or `.gsk`). Every error names the file.
 pub fn load_scene(path: &Path) -> Result<Scene, Error> {
+    read_scene(path).map(|(scene, _)| scene)
+}
+
+/// A scene file and, for a `.gsk`, the merge registers it holds (the payload of its
+/// [`merge::SECTION`] section), if any.
+fn read_scene(path: &Path) -> Result<(Scene, Option<Vec<u8>>), Error> {
     let format = SceneFormat::of_path(path)?;
     let bytes = fs::read(path).map_err(|e| in_file(path, e.into()))?;
     let scene = match format {
@@ -62,10 +69,46 @@ pub fn load_scene(path: &Path) -> Result<Scene, Error> {
                 fs::read(dir.join(name))
                     .map_err(|e| format!("the image {name:?} beside the scene cannot be read: {e}"))
             })
+            .map(|scene| (scene, None))
         }
-        SceneFormat::Gsk => scene_from_gsk(&bytes).map(|g| g.scene),
+        SceneFormat::Gsk => scene_from_gsk_with(&bytes).map(|(g, sections)| {
+            let registers = sections
+                .into_iter()
+                .find(|(tag, _)| *tag == merge::SECTION)
+                .map(|(_, payload)| payload);
+            (g.scene, registers)
+        }),
     };
     scene.map_err(|e| in_file(path, e))
+}
+
+/// Reads a scene file as a copy that merges: a `.gsk` with its merge registers, or, for
+/// scene JSON and a `.gsk` without them, the scene as the edits of the replica its content
+/// names ([`ReplicaId::of_content`]). `replica` writes the edits to come.
+pub fn load_mergeable(path: &Path, replica: ReplicaId) -> Result<Mergeable, Error> {
+    let (scene, registers) = read_scene(path)?;
+    match registers {
+        Some(r) => Mergeable::from_section(&scene, &r, replica).map_err(|e| in_file(path, e)),
+        None => Ok(Mergeable::from_scene(
+            &scene,
+            ReplicaId::of_content(&scene),
+            replica,
+        )),
+    }
+}
+
+/// Writes a copy that merges in the format its extension names, atomically: a `.gsk` keeps
+/// the merge registers beside the scene; scene JSON holds the scene alone.
+pub fn save_mergeable(path: &Path, copy: &Mergeable) -> Result<(), Error> {
+    match SceneFormat::of_path(path)? {
+        SceneFormat::Json => save_scene(path, copy.scene()),
+        SceneFormat::Gsk => {
+            let registers = copy.to_section();
+            let bytes = scene_to_gsk_with(copy.scene(), &[(merge::SECTION, &registers)])
+                .map_err(|e| in_file(path, e))?;
+            write_atomic(path, &bytes)
+        }
+    }
 }
 
 /// Writes a scene file in the format its extension names, atomically: the old file stays

@@ -59,6 +59,7 @@ mod imprint;
 pub mod json;
 pub mod legend;
 pub mod material;
+pub mod merge;
 mod model;
 pub mod pattern;
 mod plan;

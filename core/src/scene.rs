@@ -284,7 +284,7 @@ impl Scene {
         Ok(())
     }
 
-    fn validate_event(&self, e: &Event) -> Result<(), String> {
+    pub(crate) fn validate_event(&self, e: &Event) -> Result<(), String> {
         match &e.kind {
             EventKind::Layer(l) => {
                 positive("thickness", l.thickness_m)?;
