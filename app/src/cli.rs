@@ -1,4 +1,4 @@
-//! The command line: `inspect`, `convert`, `render`, `replay` and `export`.
+//! The command line: `inspect`, `convert`, `merge`, `render`, `replay` and `export`.
 //!
 //! Every failure exits with status 1 and one message that names the file and the problem.
 
@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use anyhow::{Context as _, bail};
 use clap::{Parser, Subcommand};
 use geosketch_core::column::with_bottoms;
-use geosketch_core::file::{load_scene, save_scene};
+use geosketch_core::file::{load_mergeable, load_scene, save_mergeable};
 use geosketch_core::scene::LayerRole;
 use geosketch_core::{Model, Scene};
 use serde_json::{Value, json};
@@ -75,6 +75,16 @@ enum Command {
         input: PathBuf,
         /// The file to write; written atomically, an existing file is replaced.
         output: PathBuf,
+    },
+    /// Merge copies of one scene edited apart (on a tablet and a laptop, say) into one that
+    /// has the edits of every copy. Copies that share no history are joined side by side.
+    Merge {
+        /// The copies (.gsk, which keep their merge history, or .json), two or more.
+        #[arg(required = true, num_args = 2..)]
+        scenes: Vec<PathBuf>,
+        /// The merged scene to write (.gsk or .json); written atomically.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Render a scene to a PNG image, with any GPU adapter (the software one included).
     Render(RenderArgs),
@@ -218,6 +228,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
         None => open_window(cli.window),
         Some(Command::Inspect { scene, column }) => inspect(&scene, column.as_deref()),
         Some(Command::Convert { input, output }) => convert(&input, &output),
+        Some(Command::Merge { scenes, out }) => merge(&scenes, &out),
         Some(Command::Render(args)) => render(&args),
         Some(Command::Replay {
             recording,
@@ -756,13 +767,22 @@ fn replay(recording: &Path, base: Option<&Path>, out: &Path) -> anyhow::Result<(
         std::fs::read_to_string(recording).with_context(|| recording.display().to_string())?;
     let recording_data = geosketch_input::Recording::parse(&text)
         .with_context(|| recording.display().to_string())?;
-    let scene = match base {
-        Some(path) => load_scene(path)?,
-        None => Scene::blank(),
+    let replica = crate::document::fresh_replica();
+    let mut copy = match base {
+        Some(path) => load_mergeable(path, replica)?,
+        None => {
+            let blank = Scene::blank();
+            geosketch_core::merge::Mergeable::from_scene(
+                &blank,
+                geosketch_core::merge::ReplicaId::of_content(&blank),
+                replica,
+            )
+        }
     };
-    let (scene, log) = crate::editor::replay::replay(&recording_data, scene)
+    let (scene, log) = crate::editor::replay::replay(&recording_data, copy.scene().clone())
         .with_context(|| recording.display().to_string())?;
-    save_scene(out, &scene)?;
+    copy.commit(&scene);
+    save_mergeable(out, &copy)?;
     let strokes: Vec<&str> = log
         .outcomes
         .iter()
@@ -780,7 +800,42 @@ fn replay(recording: &Path, base: Option<&Path>, out: &Path) -> anyhow::Result<(
 }
 
 fn convert(input: &Path, output: &Path) -> anyhow::Result<()> {
-    let scene = load_scene(input)?;
-    save_scene(output, &scene)?;
+    // Through the merge registers, so that a .gsk to .gsk conversion keeps its history.
+    let copy = load_mergeable(input, crate::document::fresh_replica())?;
+    save_mergeable(output, &copy)?;
+    Ok(())
+}
+
+fn merge(scenes: &[PathBuf], out: &Path) -> anyhow::Result<()> {
+    geosketch_core::file::SceneFormat::of_path(out)?;
+    let replica = crate::document::fresh_replica();
+    let mut copies = Vec::new();
+    for path in scenes {
+        copies.push((path, load_mergeable(path, replica)?));
+    }
+    let (first, mut merged) = copies.remove(0);
+    for (path, copy) in &copies {
+        if !merged.shares_history(copy) {
+            eprintln!(
+                "note: {} shares no history with {}: their events are joined side by side",
+                path.display(),
+                first.display()
+            );
+        }
+        merged.merge(copy);
+    }
+    for problem in merged.hidden() {
+        eprintln!("warning: left out of the merged scene: {problem}");
+    }
+    save_mergeable(out, &merged)?;
+    let scene = merged.scene();
+    eprintln!(
+        "merged {} copies: {} events, {} materials, {} annotations; wrote {}",
+        scenes.len(),
+        scene.events.len(),
+        scene.materials.len(),
+        scene.annotations.len(),
+        out.display()
+    );
     Ok(())
 }

@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::Context as _;
-use geosketch_core::file::{SceneFormat, save_scene};
+use geosketch_core::file::{SceneFormat, load_mergeable, save_mergeable};
 use geosketch_core::gsk::{scene_from_gsk_with, scene_to_gsk_with};
+use geosketch_core::merge::{self, Change, Mergeable, ReplicaId};
 use geosketch_core::{EventUid, Scene};
 use serde::{Deserialize, Serialize};
 
@@ -20,7 +21,8 @@ const DOCUMENT_SECTION: [u8; 4] = *b"docu";
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct Step {
     label: String,
-    scene: Arc<Scene>,
+    /// What the change wrote; undo writes back what it can ([`Mergeable::revert`]).
+    change: Change,
 }
 
 /// How the user sees each event's layers (not part of the scene file).
@@ -71,10 +73,25 @@ struct Saved {
     view: LayerDisplay,
 }
 
+/// A replica id no other run is likely to have: the standard library's random hasher keys
+/// (seeded by the system), the time and the process.
+pub fn fresh_replica() -> ReplicaId {
+    use std::hash::{BuildHasher as _, Hasher as _};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    h.write_u128(now);
+    h.write_u32(std::process::id());
+    ReplicaId(h.finish())
+}
+
 /// The scene being sketched, with its history.
 #[derive(Clone, Debug)]
 pub struct Document {
     scene: Arc<Scene>,
+    /// The scene with the registers that let it merge with other copies of it.
+    copy: Mergeable,
     path: Option<PathBuf>,
     undo: Vec<Step>,
     redo: Vec<Step>,
@@ -90,8 +107,20 @@ pub struct Document {
 impl Document {
     /// A document for `scene`, unsaved, with no history.
     pub fn new(scene: Scene, path: Option<PathBuf>) -> Self {
+        let origin = ReplicaId::of_content(&scene);
+        Self::of_copy(Mergeable::from_scene(&scene, origin, fresh_replica()), path)
+    }
+
+    /// Opens a scene file (with its merge history, if it has one).
+    pub fn open(path: &Path) -> anyhow::Result<Self> {
+        let copy = load_mergeable(path, fresh_replica())?;
+        Ok(Self::of_copy(copy, Some(path.to_path_buf())))
+    }
+
+    fn of_copy(copy: Mergeable, path: Option<PathBuf>) -> Self {
         Self {
-            scene: Arc::new(scene),
+            scene: Arc::new(copy.scene().clone()),
+            copy,
             path,
             undo: Vec::new(),
             redo: Vec::new(),
@@ -142,6 +171,31 @@ impl Document {
         self.revision
     }
 
+    /// The scene with its merge registers.
+    pub fn copy(&self) -> &Mergeable {
+        &self.copy
+    }
+
+    /// Joins another copy of the scene into this one: afterwards the document has the edits
+    /// of both. Not an undo step: undo goes on undoing this device's own changes (and never
+    /// the other copy's). Returns whether anything changed.
+    pub fn merge(&mut self, other: &Mergeable) -> bool {
+        self.merging = None;
+        if !self.copy.merge(other) {
+            return false;
+        }
+        self.scene = Arc::new(self.copy.scene().clone());
+        self.touched();
+        true
+    }
+
+    /// Records `scene` in the copy and shows what the copy makes of it.
+    fn commit(&mut self, scene: &Scene) -> Change {
+        let change = self.copy.commit(scene);
+        self.scene = Arc::new(self.copy.scene().clone());
+        change
+    }
+
     /// Replaces the scene by an edited one as one undoable step. An invalid scene is refused
     /// (and nothing changes); returns whether the scene changed.
     pub fn change(&mut self, label: impl Into<String>, scene: Scene) -> anyhow::Result<bool> {
@@ -150,10 +204,10 @@ impl Document {
             return Ok(false);
         }
         scene.validate()?;
-        let before = std::mem::replace(&mut self.scene, Arc::new(scene));
+        let change = self.commit(&scene);
         self.undo.push(Step {
             label: label.into(),
-            scene: before,
+            change,
         });
         if self.undo.len() > HISTORY_LIMIT {
             self.undo.remove(0);
@@ -177,7 +231,10 @@ impl Document {
                 return Ok(false);
             }
             scene.validate()?;
-            self.scene = Arc::new(scene);
+            let change = self.commit(&scene);
+            if let Some(step) = self.undo.last_mut() {
+                step.change.then(change);
+            }
             self.redo.clear();
             self.touched();
             return Ok(true);
@@ -226,10 +283,11 @@ impl Document {
         let Some(step) = self.undo.pop() else {
             return false;
         };
-        let after = std::mem::replace(&mut self.scene, step.scene);
+        let change = self.copy.revert(&step.change);
+        self.scene = Arc::new(self.copy.scene().clone());
         self.redo.push(Step {
             label: step.label,
-            scene: after,
+            change,
         });
         self.touched();
         true
@@ -241,10 +299,11 @@ impl Document {
         let Some(step) = self.redo.pop() else {
             return false;
         };
-        let before = std::mem::replace(&mut self.scene, step.scene);
+        let change = self.copy.revert(&step.change);
+        self.scene = Arc::new(self.copy.scene().clone());
         self.undo.push(Step {
             label: step.label,
-            scene: before,
+            change,
         });
         self.touched();
         true
@@ -259,7 +318,7 @@ impl Document {
     /// document's file.
     pub fn save_as(&mut self, path: &Path) -> anyhow::Result<()> {
         SceneFormat::of_path(path)?;
-        save_scene(path, &self.scene)?;
+        save_mergeable(path, &self.copy)?;
         self.path = Some(path.to_path_buf());
         self.unsaved = false;
         self.revision += 1;
@@ -285,14 +344,15 @@ impl Document {
             view: self.view.clone(),
         };
         let extra = postcard::to_stdvec(&saved).context("encoding the history")?;
+        let registers = self.copy.to_section();
         Ok(scene_to_gsk_with(
             &self.scene,
-            &[(DOCUMENT_SECTION, &extra)],
+            &[(DOCUMENT_SECTION, &extra), (merge::SECTION, &registers)],
         )?)
     }
 
     /// A document from autosave bytes. A history that does not decode (a newer build's, say)
-    /// is dropped; the scene is kept.
+    /// is dropped; the scene is kept. The edits to come are written by a fresh replica.
     pub fn from_autosave(bytes: &[u8]) -> anyhow::Result<Document> {
         let (gsk, sections) = scene_from_gsk_with(bytes)?;
         let saved = sections
@@ -300,29 +360,29 @@ impl Document {
             .find(|(tag, _)| *tag == DOCUMENT_SECTION)
             .and_then(|(_, payload)| postcard::from_bytes::<Saved>(payload).ok())
             .unwrap_or_default();
-        // Only histories of valid scenes are kept. The history leaves the photos out (one
-        // copy each is in the file): its steps get the scene's.
-        let backdrops = gsk.scene.backdrops.clone();
-        let valid = |steps: Vec<Step>| -> Vec<Step> {
-            steps
-                .into_iter()
-                .map(|mut s| {
-                    Arc::make_mut(&mut s.scene).backdrops = backdrops.clone();
-                    s
-                })
-                .filter(|s| s.scene.validate().is_ok())
-                .collect()
+        let registers = sections.iter().find(|(tag, _)| *tag == merge::SECTION);
+        let copy = registers
+            .and_then(|(_, r)| Mergeable::from_section(&gsk.scene, r, fresh_replica()).ok());
+        // Without its registers the history means nothing: the scene starts afresh.
+        let (copy, saved) = match copy {
+            Some(copy) => (copy, saved),
+            None => {
+                let origin = ReplicaId::of_content(&gsk.scene);
+                let copy = Mergeable::from_scene(&gsk.scene, origin, fresh_replica());
+                let saved = Saved {
+                    undo: Vec::new(),
+                    redo: Vec::new(),
+                    ..saved
+                };
+                (copy, saved)
+            }
         };
-        Ok(Document {
-            scene: Arc::new(gsk.scene),
-            path: saved.path.map(PathBuf::from),
-            undo: valid(saved.undo),
-            redo: valid(saved.redo),
-            unsaved: saved.unsaved,
-            view: saved.view,
-            revision: 0,
-            merging: None,
-        })
+        let mut doc = Document::of_copy(copy, saved.path.map(PathBuf::from));
+        doc.undo = saved.undo;
+        doc.redo = saved.redo;
+        doc.unsaved = saved.unsaved;
+        doc.view = saved.view;
+        Ok(doc)
     }
 }
 
@@ -427,5 +487,63 @@ mod tests {
         }
         assert!(back.scene().events.is_empty());
         assert!(back.redo());
+        // The restored document is the same copy: it merges with the one saved.
+        assert!(back.copy().shares_history(d.copy()));
+    }
+
+    fn thickness(d: &Document, k: usize) -> f64 {
+        match &d.scene().events[k].kind {
+            EventKind::Layer(l) => l.thickness_m,
+            _ => f64::NAN,
+        }
+    }
+
+    #[test]
+    fn undo_after_a_merge_never_reverts_a_colleagues_edit() {
+        let mut tablet = Document::new(Scene::blank(), None);
+        tablet
+            .edit("layer", |s| {
+                s.push(None, layer(10.0));
+            })
+            .unwrap();
+        // The laptop gets the tablet's layer, then the tablet thickens it and names it...
+        let mut laptop = Document::of_copy(tablet.copy().clone(), None);
+        laptop.copy.set_replica(fresh_replica());
+        tablet
+            .edit("thicker", |s| {
+                if let EventKind::Layer(l) = &mut s.events[0].kind {
+                    l.thickness_m = 20.0;
+                }
+                s.events[0].name = Some("sand".into());
+            })
+            .unwrap();
+        // ... while the laptop, having seen that, makes it thicker still and adds a layer.
+        assert!(laptop.merge(tablet.copy()));
+        laptop
+            .edit("thickest", |s| {
+                if let EventKind::Layer(l) = &mut s.events[0].kind {
+                    l.thickness_m = 30.0;
+                }
+                s.push(None, layer(5.0));
+            })
+            .unwrap();
+        assert!(tablet.merge(laptop.copy()));
+        assert_eq!(tablet.scene(), laptop.scene());
+        // Undo on the tablet takes back its own name, not the laptop's thickness.
+        assert!(tablet.undo());
+        assert_eq!(thickness(&tablet, 0), 30.0);
+        assert_eq!(tablet.scene().events[0].name, None);
+        assert_eq!(tablet.scene().events.len(), 2);
+        // Undoing the first layer deletes nothing the laptop edited since.
+        assert!(tablet.undo());
+        assert_eq!(tablet.scene().events.len(), 2);
+        // The laptop's undo takes back its own edit: the tablet's 20 m come back.
+        assert!(laptop.merge(tablet.copy()));
+        assert!(laptop.undo());
+        assert_eq!(thickness(&laptop, 0), 20.0);
+        assert_eq!(laptop.scene().events.len(), 1);
+        // Merging again brings nothing new.
+        let same = laptop.copy().clone();
+        assert!(!laptop.merge(&same));
     }
 }

@@ -535,3 +535,121 @@ fn export_refuses_bad_arguments() {
     }
     assert!(!Path::new(out).exists(), "nothing written");
 }
+
+fn succeeds(args: &[&str]) -> String {
+    let out = geosketch(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stderr).unwrap()
+}
+
+#[test]
+fn merge_joins_copies_edited_apart_with_every_edit() {
+    let path = |name: &str| temp(name).to_str().unwrap().to_string();
+    let (base, tablet, laptop) = (path("base.gsk"), path("tablet.gsk"), path("laptop.gsk"));
+    succeeds(&["convert", "assets/scenes/lakes.json", &base]);
+    // The tablet draws a river, the laptop a layer, each on its own copy of the base.
+    succeeds(&[
+        "replay",
+        "tests/recordings/river/river-000.jsonl",
+        "--scene",
+        &base,
+        "--out",
+        &tablet,
+    ]);
+    succeeds(&[
+        "replay",
+        "tests/recordings/layer/layer-000.jsonl",
+        "--scene",
+        &base,
+        "--out",
+        &laptop,
+    ]);
+    let (one, other) = (path("merged-1.gsk"), path("merged-2.gsk"));
+    let said = succeeds(&["merge", &tablet, &laptop, "--out", &one]);
+    assert!(said.contains("7 events"), "{said}");
+    succeeds(&["merge", &laptop, &tablet, "--out", &other]);
+    // In either order, the same file; merging a copy in again changes nothing.
+    assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&other).unwrap());
+    succeeds(&["merge", &one, &tablet, &base, "--out", &other]);
+    assert_eq!(std::fs::read(&one).unwrap(), std::fs::read(&other).unwrap());
+    let json = path("merged.json");
+    succeeds(&["convert", &one, &json]);
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let kinds: Vec<&str> = v["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["kind"].as_str().unwrap())
+        .collect();
+    // The lakes' five events, then the river and the layer (in an order both agree on).
+    assert_eq!(kinds.len(), 7, "{kinds:?}");
+    assert!(
+        kinds[5..].contains(&"river") && kinds[5..].contains(&"layer"),
+        "{kinds:?}"
+    );
+    // JSON copies of one scene share its history: merged, they are the scene.
+    succeeds(&[
+        "merge",
+        "assets/scenes/lakes.json",
+        "assets/scenes/lakes.json",
+        "--out",
+        &json,
+    ]);
+    let a: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let b: Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("assets/scenes/lakes.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(a["events"], b["events"]);
+    // Scenes that share nothing are joined, with a note.
+    let said = succeeds(&["merge", &base, "assets/scenes/delta.json", "--out", &json]);
+    assert!(said.contains("shares no history"), "{said}");
+}
+
+#[test]
+fn merge_refuses_bad_input() {
+    let out = temp("never.gsk");
+    let out = out.to_str().unwrap();
+    let said = failure(&["merge", "assets/scenes/lakes.json", "--out", out]);
+    assert!(said.contains("2"), "{said}");
+    let said = failure(&[
+        "merge",
+        "assets/scenes/lakes.json",
+        "missing.gsk",
+        "--out",
+        out,
+    ]);
+    assert!(said.contains("missing.gsk"), "{said}");
+    let said = failure(&[
+        "merge",
+        "assets/scenes/lakes.json",
+        "assets/scenes/lakes.json",
+        "--out",
+        "merged.txt",
+    ]);
+    assert!(said.contains(".json or .gsk"), "{said}");
+    // A damaged copy is refused, naming it, and nothing is written.
+    let damaged = temp("damaged.gsk");
+    succeeds(&[
+        "convert",
+        "assets/scenes/lakes.json",
+        damaged.to_str().unwrap(),
+    ]);
+    let mut bytes = std::fs::read(&damaged).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x40;
+    std::fs::write(&damaged, bytes).unwrap();
+    let said = failure(&[
+        "merge",
+        "assets/scenes/lakes.json",
+        damaged.to_str().unwrap(),
+        "--out",
+        out,
+    ]);
+    assert!(said.contains("damaged.gsk"), "{said}");
+    assert!(!Path::new(out).exists());
+}

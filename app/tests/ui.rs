@@ -982,3 +982,84 @@ fn the_legend_lists_the_materials_oldest_at_the_bottom() {
     assert!(h.query_by_label("Height of the top").is_some());
     h.snapshot_options("legend", &tolerant());
 }
+
+#[test]
+fn a_copy_edited_elsewhere_merges_through_open_or_import_and_merge() {
+    use geosketch_core::file::{load_mergeable, save_mergeable};
+    use geosketch_core::merge::ReplicaId;
+    let dir = temp_dir("merge");
+    let mut h = harness(app(geosketch::shell::example_scene(), false));
+    h.run_steps(2);
+    through_dialog(&mut h, "Save as", &dir, "sketch.gsk", "Save file");
+    // The tablet takes a copy to the outcrop and adds a layer there.
+    let mut tablet = load_mergeable(&dir.join("sketch.gsk"), ReplicaId(77)).unwrap();
+    let mut s = tablet.scene().clone();
+    let top = s.events.len();
+    s.insert(
+        top,
+        Some("seen at the outcrop".into()),
+        s.events[0].kind.clone(),
+    );
+    tablet.commit(&s);
+    save_mergeable(&dir.join("tablet.gsk"), &tablet).unwrap();
+    // Meanwhile the laptop renames the oldest event.
+    h.state_mut().editor.edit_scene("rename", |s| {
+        s.events[0].name = Some("basement".into());
+    });
+    // Opening the tablet's file asks; merging keeps both edits.
+    through_dialog(&mut h, "Open", &dir, "tablet.gsk", "Open file");
+    assert!(
+        matches!(h.state().dialog, Some(Dialog::OpenCopy(..))),
+        "{:?}",
+        h.state().dialog
+    );
+    h.run_steps(2);
+    h.get_by_label("Merge into this scene").click();
+    h.run_steps(2);
+    let names = event_names(h.state().editor.scene());
+    assert!(
+        names.contains(&"seen at the outcrop".to_string()),
+        "{names:?}"
+    );
+    assert_eq!(
+        h.state().editor.scene().events[0].name.as_deref(),
+        Some("basement")
+    );
+    assert!(h.state().editor.doc().is_unsaved());
+    let said = h.state().messages.last().map(|m| m.text.clone());
+    assert!(
+        said.as_deref().is_some_and(|t| t.contains("Merged")),
+        "{said:?}"
+    );
+    // Undo takes back the laptop's own rename, not the tablet's layer.
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    let scene = h.state().editor.scene().clone();
+    assert_ne!(scene.events[0].name.as_deref(), Some("basement"));
+    assert!(event_names(&scene).contains(&"seen at the outcrop".to_string()));
+    // Import and merge of the same copy again brings nothing new.
+    through_dialog(&mut h, "Import and merge", &dir, "tablet.gsk", "Merge file");
+    assert!(h.state().dialog.is_none(), "{:?}", h.state().dialog);
+    assert_eq!(h.state().editor.scene(), &scene);
+    let said = h.state().messages.last().map(|m| m.text.clone());
+    assert!(
+        said.as_deref()
+            .is_some_and(|t| t.contains("nothing to merge")),
+        "{said:?}"
+    );
+    // The file as saved before brings nothing new: it just opens.
+    through_dialog(&mut h, "Open", &dir, "sketch.gsk", "Open file");
+    assert!(h.state().dialog.is_none(), "{:?}", h.state().dialog);
+    assert!(!event_names(h.state().editor.scene()).contains(&"seen at the outcrop".to_string()));
+    // A copy with new edits may also open on its own.
+    through_dialog(&mut h, "Open", &dir, "tablet.gsk", "Open file");
+    h.run_steps(2);
+    h.get_by_label("Open on its own").click();
+    h.run_steps(2);
+    assert_eq!(
+        h.state().editor.doc().path(),
+        Some(dir.join("tablet.gsk").as_path())
+    );
+    assert_eq!(h.state().editor.scene(), tablet.scene());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -663,9 +663,24 @@ impl Editor {
         }
     }
 
+    /// Merges another copy of the scene into the one being edited
+    /// ([`Document::merge`]); returns whether the scene changed.
+    pub fn merge_copy(&mut self, other: &geosketch_core::merge::Mergeable) -> bool {
+        let changed = self.doc.merge(other);
+        if changed {
+            self.alternatives = None;
+            self.after_change();
+        }
+        changed
+    }
+
     /// Undoes the last change.
     pub fn undo(&mut self) {
+        let before = self.doc.shared_scene();
         if self.doc.undo() {
+            if *self.doc.scene() == *before {
+                self.info("Nothing of that change is left to undo: another copy changed it since.");
+            }
             self.alternatives = None;
             self.after_change();
         } else {

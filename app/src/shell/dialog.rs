@@ -14,6 +14,8 @@ pub enum Dialog {
     File(FileDialog),
     /// Closing (or starting anew) with changes not saved to a file.
     Unsaved(AfterUnsaved),
+    /// Opening a file that is another copy of the open scene: merge it in, or open it.
+    OpenCopy(std::path::PathBuf, Box<crate::document::Document>),
 }
 
 /// What to do once unsaved changes are dealt with.
@@ -38,6 +40,8 @@ pub enum FilePurpose {
     ExportSvg,
     /// Import a photo of the outcrop behind the open section.
     Photo,
+    /// Merge another copy of the scene into the open one.
+    Merge,
 }
 
 /// The in-app file dialog: a folder listing and a name.

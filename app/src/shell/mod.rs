@@ -11,7 +11,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use geosketch_core::Scene;
-use geosketch_core::file::load_scene;
 use geosketch_input::{KindOverride, PointerKind, Recording, Sample};
 use geosketch_platform::Gpu;
 
@@ -165,9 +164,9 @@ impl App {
         let mut doc = None;
         let mut dialog = None;
         if let Some(path) = &options.open {
-            match load_scene(path) {
-                Ok(scene) => doc = Some(Document::new(scene, Some(path.clone()))),
-                Err(e) => messages.push((format!("{e}"), true)),
+            match Document::open(path) {
+                Ok(opened) => doc = Some(opened),
+                Err(e) => messages.push((format!("{e:#}"), true)),
             }
         }
         if !crashed.is_empty() {
@@ -401,12 +400,70 @@ impl App {
         self.autosaved_at = f64::NEG_INFINITY;
     }
 
-    /// Opens a scene file; a damaged file changes nothing.
+    /// Opens a scene file; a damaged file changes nothing. A file that is another copy of
+    /// the open scene, with edits this one lacks, asks whether to merge it in instead (a
+    /// copy with nothing new, such as the file as last saved, just opens).
     pub fn open(&mut self, path: &Path) -> anyhow::Result<()> {
-        let scene = load_scene(path)?;
-        self.replace_document(Document::new(scene, Some(path.to_path_buf())));
-        self.info(format!("Opened {}", path.display()));
+        let doc = Document::open(path)?;
+        let open = self.editor.doc();
+        let brings_edits = || {
+            let mut trial = open.copy().clone();
+            trial.merge(doc.copy()) && trial.scene() != open.scene()
+        };
+        if doc.copy().shares_history(open.copy()) && brings_edits() {
+            self.dialog = Some(Dialog::OpenCopy(path.to_path_buf(), Box::new(doc)));
+            return Ok(());
+        }
+        self.open_document(doc);
         Ok(())
+    }
+
+    /// Opens a document read from a file.
+    pub fn open_document(&mut self, doc: Document) {
+        let name = doc
+            .path()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
+        self.replace_document(doc);
+        self.info(format!("Opened {name}"));
+    }
+
+    /// Merges a scene file into the open scene (*Import and merge*): afterwards the scene
+    /// has the edits of both. A damaged file changes nothing.
+    pub fn merge_file(&mut self, path: &Path) -> anyhow::Result<()> {
+        let replica = self.editor.doc().copy().replica();
+        let copy = geosketch_core::file::load_mergeable(path, replica)?;
+        self.merge_copy(path, &copy);
+        Ok(())
+    }
+
+    /// Merges another copy of the scene into the open one and says what came of it.
+    pub fn merge_copy(&mut self, path: &Path, copy: &geosketch_core::merge::Mergeable) {
+        let shared = self.editor.doc().copy().shares_history(copy);
+        let before = self.editor.scene().events.len();
+        if !self.editor.merge_copy(copy) {
+            self.info(format!(
+                "{} has no edit this scene lacks: nothing to merge",
+                path.display()
+            ));
+            return;
+        }
+        let after = self.editor.scene().events.len();
+        let mut text = format!(
+            "Merged {}: {after} events ({:+}).",
+            path.display(),
+            after as i64 - before as i64
+        );
+        if !shared {
+            text.push_str(" The two shared no history: their events are side by side.");
+        }
+        self.info(text);
+        let hidden = self.editor.doc().copy().hidden().to_vec();
+        for h in hidden {
+            self.error(format!(
+                "Left out of the merged scene until one of its parts is edited again: {h}"
+            ));
+        }
     }
 
     /// Saves to the document's file, or asks for one (the file dialog opens).
@@ -487,7 +544,7 @@ impl App {
             .and_then(|p| p.file_stem())
             .map_or("sketch".to_string(), |s| s.to_string_lossy().into_owned());
         let name = match purpose {
-            FilePurpose::Open | FilePurpose::Photo => String::new(),
+            FilePurpose::Open | FilePurpose::Photo | FilePurpose::Merge => String::new(),
             FilePurpose::SaveAs => format!("{stem}.gsk"),
             FilePurpose::Export => format!("{stem}.png"),
             FilePurpose::ExportSvg => format!("{stem}-section.svg"),
@@ -509,6 +566,7 @@ impl App {
         let path = dialog.path();
         let result = match dialog.purpose {
             FilePurpose::Open => self.open(&path),
+            FilePurpose::Merge => self.merge_file(&path),
             FilePurpose::SaveAs => self.save_as(&path),
             FilePurpose::Photo => self.editor.import_photo(&path),
             FilePurpose::ExportSvg => self.editor.export_svg(&path, dialog.face).map(|()| {

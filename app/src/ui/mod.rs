@@ -172,6 +172,14 @@ fn top_bar_ui(ui: &mut Ui, app: &mut App) {
         if big_button_ui(ui, "Open", false).clicked() {
             app.file_dialog(FilePurpose::Open);
         }
+        if big_button_ui(ui, "Import and merge", false)
+            .on_hover_text(
+                "Bring in the edits of another copy of this scene (from a tablet, a colleague), keeping every edit of both",
+            )
+            .clicked()
+        {
+            app.file_dialog(FilePurpose::Merge);
+        }
         if big_button_ui(ui, "Save", false).clicked() {
             app.save();
         }
@@ -348,6 +356,36 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
                 None => app.dialog = Some(Dialog::Unsaved(after)),
             }
         }
+        Dialog::OpenCopy(path, doc) => {
+            let mut choice = None;
+            modal("open-copy", &mut |ui| {
+                ui.heading("Merge this copy?");
+                ui.label(format!(
+                    "{} is another copy of the open scene, with edits of its own. Merge it into the open scene, keeping the edits of both, or open it on its own?",
+                    path.display()
+                ));
+                ui.horizontal(|ui| {
+                    if big_button_ui(ui, "Merge into this scene", false).clicked() {
+                        choice = Some(0);
+                    }
+                    if big_button_ui(ui, "Open on its own", false).clicked() {
+                        choice = Some(1);
+                    }
+                    if big_button_ui(ui, "Cancel", false).clicked() {
+                        choice = Some(2);
+                    }
+                });
+            });
+            match choice {
+                Some(0) => {
+                    let copy = doc.copy().clone();
+                    app.merge_copy(&path, &copy);
+                }
+                Some(1) => app.open_document(*doc),
+                Some(_) => {}
+                None => app.dialog = Some(Dialog::OpenCopy(path, doc)),
+            }
+        }
         Dialog::File(mut d) => {
             let mut done = None;
             let mut cancel = false;
@@ -399,6 +437,7 @@ fn file_dialog_ui(
         FilePurpose::Export => "Export the view as PNG",
         FilePurpose::ExportSvg => "Export a section as SVG",
         FilePurpose::Photo => "Import a photo of the outcrop (JPEG or PNG)",
+        FilePurpose::Merge => "Merge another copy of this scene into it",
     });
     ui.label(RichText::new(d.dir.display().to_string()).small());
     let mut enter = None;
@@ -466,6 +505,7 @@ fn file_dialog_ui(
             FilePurpose::Export => "Export image",
             FilePurpose::ExportSvg => "Export figure",
             FilePurpose::Photo => "Import photo",
+            FilePurpose::Merge => "Merge file",
         };
         if big_button_ui(ui, verb, false).clicked() && !d.name.trim().is_empty() {
             *done = Some(());
