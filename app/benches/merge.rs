@@ -128,6 +128,81 @@ fn main() {
         ms(clone_a)
     );
     figures.push(("merge_500_events_ms", ms(merge)));
+
+    // What one new stroke costs to send: a 400-point river drawn on one copy, as the edits
+    // the other lacks, against the same event alone in a .gsk.
+    let mut tablet = Mergeable::from_scene(&scene, ReplicaId::of_content(&scene), ReplicaId(20));
+    let laptop = tablet.clone();
+    let path: Vec<geosketch_core::stroke::StrokePoint> = (0..400)
+        .map(|i| {
+            let t = f64::from(i) / 399.0;
+            geosketch_core::stroke::StrokePoint {
+                x: 1000.0 * t,
+                y: 500.0 + 120.0 * (6.0 * t).sin(),
+                pressure: Some(0.4 + 0.3 * (9.0 * t).cos()),
+            }
+        })
+        .collect();
+    let mut s = tablet.scene().clone();
+    let river = EventKind::River(geosketch_core::event::River {
+        paths: vec![geosketch_core::stroke::Stroke::new(path)],
+        params: geosketch_core::event::RiverParams {
+            width_m: 60.0,
+            depth_m: 12.0,
+            fill: None,
+        },
+    });
+    s.push(None, river.clone());
+    tablet.commit(&s);
+    let stroke = tablet.delta_since(&laptop.versions());
+    let mut alone = Scene::new(scene.grid, scene.materials.clone());
+    alone.push(None, river);
+    let alone = gsk::scene_to_gsk(&alone).unwrap().len()
+        - gsk::scene_to_gsk(&Scene::new(scene.grid, scene.materials.clone()))
+            .unwrap()
+            .len();
+    println!(
+        "one 400-point stroke: {} bytes to send ({} bytes for the same event in a .gsk)",
+        stroke.len(),
+        alone
+    );
+    figures.push(("stroke_delta_bytes", stroke.len() as f64));
+
+    // Catching up after 1,000 edits made offline (thickness and depth changes, new layers).
+    let mut offline = laptop.clone();
+    offline.set_replica(ReplicaId(21));
+    for i in 0..1000 {
+        let s = if i % 10 == 0 {
+            let mut s = offline.scene().clone();
+            s.push(None, s.events[0].kind.clone());
+            s
+        } else {
+            edited(offline.scene(), i, 0.5)
+        };
+        s.validate().unwrap();
+        offline.commit(&s);
+    }
+    let seen = laptop.versions();
+    let delta = offline.delta_since(&seen);
+    let make_delta = median(runs, || {
+        std::hint::black_box(offline.delta_since(&seen));
+    });
+    let fresh = std::cell::RefCell::new(laptop.clone());
+    let apply = median_after(
+        runs,
+        || *fresh.borrow_mut() = laptop.clone(),
+        || {
+            std::hint::black_box(fresh.borrow_mut().apply_delta(&delta).unwrap());
+        },
+    );
+    println!(
+        "catching up on 1,000 offline edits: {} bytes, made in {:.1} ms, applied in {:.1} ms",
+        delta.len(),
+        ms(make_delta),
+        ms(apply)
+    );
+    figures.push(("catch_up_1000_bytes", delta.len() as f64));
+    figures.push(("catch_up_1000_ms", ms(make_delta) + ms(apply)));
     for (name, value) in figures {
         println!("{name}: {value:.3}");
     }

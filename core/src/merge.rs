@@ -387,6 +387,22 @@ fn kind_from(item: &Item, variant: &str) -> Option<EventKind> {
     serde_json::from_value(Value::Object(top)).ok()
 }
 
+/// `e` with its drawn points as a `.gsk` stores them (to a millimetre and a 1024th of
+/// pressure), unless rounding them would make it invalid: the registers hold what every copy,
+/// in memory or read from a file, has alike.
+fn stored_points(e: &Event, scene: &Scene) -> Event {
+    let mut one = [e.clone()];
+    let rounded = crate::compact::take_points(&mut one)
+        .and_then(|bytes| crate::compact::restore_points(&mut one, &bytes));
+    match rounded {
+        Ok(()) if scene.validate_event(&one[0]).is_ok() => {
+            let [e] = one;
+            e
+        }
+        _ => e.clone(),
+    }
+}
+
 /// A material's fields: all but its name, which names the item.
 fn material_fields(m: &Material) -> Vec<(String, Value)> {
     match json(m) {
@@ -775,7 +791,7 @@ impl Mergeable {
             }
             self.write(change, stamp, &at, NAME, json(&e.name));
             self.write(change, stamp, &at, GUIDE, json(&guide));
-            let kind = self.interned(&e.kind, &scene.materials);
+            let kind = self.interned(&stored_points(e, scene).kind, &scene.materials);
             let (variant, fields) = kind_fields(&kind);
             let item = &self.events[&id];
             let old_variant = item.get(KIND).and_then(Value::as_str).map(str::to_string);
@@ -1180,8 +1196,41 @@ enum StoredValue<T> {
 struct StoredItem<K, T> {
     id: K,
     regs: Vec<StoredReg>,
+    /// A CRC-32 of the values left out, so that a scene changed since is noticed.
+    same: u32,
     tomb: Option<Tomb>,
     value: StoredValue<T>,
+}
+
+/// `item` as stored beside `value`, whose fields are `fields`.
+fn stored_item<K, T>(
+    id: K,
+    item: &Item,
+    fields: &HashMap<String, Value>,
+    value: StoredValue<T>,
+) -> StoredItem<K, T> {
+    let regs = stored_regs(item, fields);
+    StoredItem {
+        id,
+        same: omitted_check(&regs, fields),
+        regs,
+        tomb: item.tomb.clone(),
+        value,
+    }
+}
+
+/// A CRC-32 of the values `regs` leave out, as `fields` has them.
+fn omitted_check(regs: &[StoredReg], fields: &HashMap<String, Value>) -> u32 {
+    let mut h = crc32fast::Hasher::new();
+    for r in regs.iter().filter(|r| r.value.is_none()) {
+        h.update(r.key.as_bytes());
+        h.update(&[0]);
+        if let Some(v) = fields.get(&r.key) {
+            h.update(v.to_string().as_bytes());
+        }
+        h.update(&[0]);
+    }
+    h.finalize()
 }
 
 /// The registers as the `.gsk` section [`SECTION`] holds them (deflated postcard). Materials
@@ -1237,6 +1286,56 @@ fn loaded_regs(
         );
     }
     Ok(item)
+}
+
+/// The items of one collection as stored, the values they leave out taken from the scene's
+/// list (`check` says whether a stored item is the scene's next one) or their own value.
+fn load_items<K: Ord + Clone + std::fmt::Debug, T, S>(
+    stored: Vec<StoredItem<K, T>>,
+    rewrite: Stamp,
+    scene: &[S],
+    check: impl Fn(&K, &S) -> Result<(), String>,
+    scene_fields: impl Fn(&S) -> HashMap<String, Value>,
+    own_fields: impl Fn(&T) -> HashMap<String, Value>,
+    what: &str,
+) -> Result<BTreeMap<K, Item>, Error> {
+    let mut from_scene = scene.iter();
+    let mut out = BTreeMap::new();
+    for item in stored {
+        let fields = match &item.value {
+            StoredValue::Scene => {
+                let s = from_scene
+                    .next()
+                    .ok_or_else(|| damaged(format!("more {what} than the scene has")))?;
+                check(&item.id, s).map_err(damaged)?;
+                scene_fields(s)
+            }
+            StoredValue::Own(own) => own_fields(own),
+            StoredValue::None => HashMap::new(),
+        };
+        // Values left out that the scene no longer has as written (a program changed the
+        // scene and kept the registers) are the scene's now, as a new write.
+        let changed = omitted_check(&item.regs, &fields) != item.same;
+        let omitted: Vec<String> = item
+            .regs
+            .iter()
+            .filter(|r| r.value.is_none())
+            .map(|r| r.key.clone())
+            .collect();
+        let mut loaded = loaded_regs(item.regs, item.tomb, &fields)?;
+        if changed {
+            for k in omitted {
+                if let Some(r) = loaded.regs.get_mut(&k) {
+                    r.stamp = rewrite;
+                }
+            }
+        }
+        if out.insert(item.id.clone(), loaded).is_some() {
+            return Err(damaged(format!("{what}: {:?} is there twice", item.id)));
+        }
+    }
+    // Should the scene have more, the copy takes them as a new edit (`from_section`).
+    Ok(out)
 }
 
 fn damaged(problem: String) -> Error {
@@ -1307,12 +1406,7 @@ impl Mergeable {
                         None => (StoredValue::None, Vec::new()),
                     },
                 };
-                StoredItem {
-                    id: name.to_string(),
-                    regs: stored_regs(item, &fields.into_iter().collect()),
-                    tomb: item.tomb.clone(),
-                    value,
-                }
+                stored_item(name.to_string(), item, &fields.into_iter().collect(), value)
             })
             .collect();
         // Events: the scene's in its order, then the others by id.
@@ -1325,12 +1419,7 @@ impl Mergeable {
                 *m = MaterialId(self.names.iter().position(|n| n == name).unwrap_or(0) as u32);
             }
             let fields = event_field_map(&interned, self.scene.guide_of(e.uid));
-            events.push(StoredItem {
-                id: *id,
-                regs: stored_regs(item, &fields),
-                tomb: item.tomb.clone(),
-                value: StoredValue::Scene,
-            });
+            events.push(stored_item(*id, item, &fields, StoredValue::Scene));
         }
         let shown: BTreeSet<&ItemId> = self.event_ids.iter().collect();
         for (id, item) in self.events.iter().filter(|(id, _)| !shown.contains(id)) {
@@ -1365,23 +1454,13 @@ impl Mergeable {
                 }
                 None => (StoredValue::None, HashMap::new()),
             };
-            events.push(StoredItem {
-                id: *id,
-                regs: stored_regs(item, &fields),
-                tomb: item.tomb.clone(),
-                value,
-            });
+            events.push(stored_item(*id, item, &fields, value));
         }
         let mut annotations = Vec::new();
         for (a, id) in self.scene.annotations.iter().zip(&self.annotation_ids) {
             let item = &self.annotations[id];
             let fields = HashMap::from([(VALUE.to_string(), json(a))]);
-            annotations.push(StoredItem {
-                id: *id,
-                regs: stored_regs(item, &fields),
-                tomb: item.tomb.clone(),
-                value: StoredValue::Scene,
-            });
+            annotations.push(stored_item(*id, item, &fields, StoredValue::Scene));
         }
         let shown: BTreeSet<&ItemId> = self.annotation_ids.iter().collect();
         for (id, item) in self
@@ -1389,12 +1468,7 @@ impl Mergeable {
             .iter()
             .filter(|(id, _)| !shown.contains(id))
         {
-            annotations.push(StoredItem {
-                id: *id,
-                regs: stored_regs(item, &HashMap::new()),
-                tomb: item.tomb.clone(),
-                value: StoredValue::None,
-            });
+            annotations.push(stored_item(*id, item, &HashMap::new(), StoredValue::None));
         }
         let stored = Stored {
             version: SECTION_VERSION,
@@ -1441,63 +1515,44 @@ impl Mergeable {
             annotation_ids: Vec::new(),
             hidden: Vec::new(),
         };
-        let mut from_scene = scene.materials.iter();
-        for item in stored.materials {
-            let fields: HashMap<String, Value> = match &item.value {
-                StoredValue::Scene => {
-                    let s = from_scene
-                        .next()
-                        .ok_or_else(|| damaged("more materials than the scene has".into()))?;
-                    if s.name != item.id {
-                        return Err(damaged(format!(
-                            "material {:?} is not the scene's {:?}",
-                            item.id, s.name
-                        )));
-                    }
-                    material_fields(s).into_iter().collect()
-                }
-                StoredValue::Own(own) => material_fields(own).into_iter().collect(),
-                StoredValue::None => HashMap::new(),
-            };
-            let loaded = loaded_regs(item.regs, item.tomb, &fields)?;
-            if m.materials.insert(item.id.clone(), loaded).is_some() {
-                return Err(damaged(format!("material {:?} is there twice", item.id)));
-            }
-        }
-        let mut from_scene = scene.events.iter();
-        for item in stored.events {
-            let fields = match &item.value {
-                StoredValue::Scene => {
-                    let e = from_scene
-                        .next()
-                        .ok_or_else(|| damaged("more events than the scene has".into()))?;
-                    event_field_map(e, scene.guide_of(e.uid))
-                }
-                StoredValue::Own((e, guide)) => event_field_map(e, guide.as_ref()),
-                StoredValue::None => HashMap::new(),
-            };
-            let loaded = loaded_regs(item.regs, item.tomb, &fields)?;
-            if m.events.insert(item.id, loaded).is_some() {
-                return Err(damaged(format!("event {:?} is there twice", item.id)));
-            }
-        }
-        let mut from_scene = scene.annotations.iter();
-        for item in stored.annotations {
-            let fields = match &item.value {
-                StoredValue::Scene => {
-                    let a = from_scene
-                        .next()
-                        .ok_or_else(|| damaged("more annotations than the scene has".into()))?;
-                    HashMap::from([(VALUE.to_string(), json(a))])
-                }
-                StoredValue::Own(a) => HashMap::from([(VALUE.to_string(), json(a))]),
-                StoredValue::None => HashMap::new(),
-            };
-            let loaded = loaded_regs(item.regs, item.tomb, &fields)?;
-            if m.annotations.insert(item.id, loaded).is_some() {
-                return Err(damaged(format!("annotation {:?} is there twice", item.id)));
-            }
-        }
+        let rewrite = Stamp {
+            clock: stored.clock + 1,
+            replica,
+        };
+        let named = |name: &String, m: &Material| {
+            (m.name == *name)
+                .then_some(())
+                .ok_or_else(|| format!("material {name:?} is not the scene's {:?}", m.name))
+        };
+        let material = |m: &Material| material_fields(m).into_iter().collect();
+        m.materials = load_items(
+            stored.materials,
+            rewrite,
+            &scene.materials,
+            named,
+            material,
+            material,
+            "materials",
+        )?;
+        m.events = load_items(
+            stored.events,
+            rewrite,
+            &scene.events,
+            |_, _| Ok(()),
+            |e| event_field_map(e, scene.guide_of(e.uid)),
+            |(e, g)| event_field_map(e, g.as_ref()),
+            "events",
+        )?;
+        let annotation = |a: &Annotation| HashMap::from([(VALUE.to_string(), json(a))]);
+        m.annotations = load_items(
+            stored.annotations,
+            rewrite,
+            &scene.annotations,
+            |_, _| Ok(()),
+            annotation,
+            annotation,
+            "annotations",
+        )?;
         let newest = m
             .settings
             .regs
@@ -1514,6 +1569,261 @@ impl Mergeable {
             m.commit(scene);
         }
         Ok(m)
+    }
+}
+
+/// How far a copy has seen each replica's edits: the greatest clock of its writes seen.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Versions(pub BTreeMap<ReplicaId, u64>);
+
+impl Versions {
+    fn saw(&mut self, stamp: Stamp) {
+        let c = self.0.entry(stamp.replica).or_insert(0);
+        *c = (*c).max(stamp.clock);
+    }
+
+    /// Whether a write with `stamp` is news to a copy that has seen this far.
+    fn is_new(&self, stamp: Stamp) -> bool {
+        self.0.get(&stamp.replica).is_none_or(|&c| stamp.clock > c)
+    }
+}
+
+/// The edits a copy has beyond some versions ([`Mergeable::delta_since`]), every value
+/// spelled out.
+#[derive(Serialize, Deserialize)]
+struct Delta {
+    version: u32,
+    clock: u64,
+    /// The sender's numbering of materials, which the event values use.
+    names: Vec<String>,
+    settings: Vec<StoredReg>,
+    materials: Vec<StoredItem<String, ()>>,
+    /// Events whose drawn curves changed carry the event, its points in `points`.
+    events: Vec<StoredItem<ItemId, (Event, Option<PatternGuide>)>>,
+    annotations: Vec<StoredItem<ItemId, ()>>,
+    /// The drawn points of the events carried, compact as in a `.gsk` (`PNTS`).
+    points: Vec<u8>,
+}
+
+/// The news of an event item beyond `seen`; where fields of its kind changed, the event goes
+/// along whole and its fields leave their values to it (its points travel compact).
+fn event_news(
+    id: &ItemId,
+    item: &Item,
+    seen: &Versions,
+) -> Option<StoredItem<ItemId, (Event, Option<PatternGuide>)>> {
+    let plain = news(id, item, seen)?;
+    let kind_changed = plain.regs.iter().any(|r| r.key.contains('.'));
+    let variant = item.get(KIND).and_then(Value::as_str).unwrap_or_default();
+    let event = kind_from(item, variant)
+        .filter(|_| kind_changed)
+        .map(|kind| Event {
+            uid: EventUid(0),
+            name: item.read(NAME).unwrap_or(None),
+            kind,
+        });
+    // Only an event whose points a `.gsk` keeps exactly (as the registers hold them).
+    let exact = event.filter(|e| {
+        let mut one = [e.clone()];
+        crate::compact::take_points(&mut one)
+            .and_then(|b| crate::compact::restore_points(&mut one, &b))
+            .is_ok_and(|()| one[0] == *e)
+    });
+    let Some(e) = exact else {
+        return Some(StoredItem {
+            id: plain.id,
+            same: plain.same,
+            regs: plain.regs,
+            tomb: plain.tomb,
+            value: StoredValue::None,
+        });
+    };
+    let guide: Option<PatternGuide> = item.read(GUIDE).unwrap_or(None);
+    let fields = event_field_map(&e, guide.as_ref());
+    let regs: Vec<StoredReg> = plain
+        .regs
+        .into_iter()
+        .map(|r| StoredReg {
+            value: r.value.filter(|_| fields.get(&r.key) != item.get(&r.key)),
+            ..r
+        })
+        .collect();
+    Some(StoredItem {
+        id: plain.id,
+        same: omitted_check(&regs, &fields),
+        regs,
+        tomb: plain.tomb,
+        value: StoredValue::Own((e, guide)),
+    })
+}
+
+/// The part of `item` that is news beyond `seen`, if any.
+fn news<K: Clone>(id: &K, item: &Item, seen: &Versions) -> Option<StoredItem<K, ()>> {
+    let regs: Vec<StoredReg> = item
+        .regs
+        .iter()
+        .filter(|(_, r)| seen.is_new(r.stamp))
+        .map(|(k, r)| StoredReg {
+            key: k.clone(),
+            stamp: r.stamp,
+            value: Some(r.value.to_string()),
+        })
+        .collect();
+    let tomb = item.tomb.clone().filter(|t| seen.is_new(t.stamp));
+    (!regs.is_empty() || tomb.is_some()).then(|| StoredItem {
+        id: id.clone(),
+        same: 0,
+        regs,
+        tomb,
+        value: StoredValue::None,
+    })
+}
+
+impl Mergeable {
+    /// How far this copy has seen each replica's edits.
+    pub fn versions(&self) -> Versions {
+        let mut v = Versions::default();
+        let items = std::iter::once(&self.settings)
+            .chain(self.materials.values())
+            .chain(self.events.values())
+            .chain(self.annotations.values());
+        for item in items {
+            for r in item.regs.values() {
+                v.saw(r.stamp);
+            }
+            if let Some(t) = &item.tomb {
+                v.saw(t.stamp);
+            }
+        }
+        v
+    }
+
+    /// The edits this copy has that a copy which has seen `seen` lacks, as bytes for
+    /// [`Mergeable::apply_delta`]: after it, that copy is as if it had merged this one (photos
+    /// excepted: they travel with whole copies). Empty edits make a short message all the
+    /// same.
+    pub fn delta_since(&self, seen: &Versions) -> Vec<u8> {
+        let mut delta = Delta {
+            version: SECTION_VERSION,
+            clock: self.clock,
+            names: self.names.clone(),
+            settings: news(&(), &self.settings, seen)
+                .map(|i| i.regs)
+                .unwrap_or_default(),
+            materials: self
+                .materials
+                .iter()
+                .filter_map(|(k, i)| news(k, i, seen))
+                .collect(),
+            events: self
+                .events
+                .iter()
+                .filter_map(|(k, i)| event_news(k, i, seen))
+                .collect(),
+            annotations: self
+                .annotations
+                .iter()
+                .filter_map(|(k, i)| news(k, i, seen))
+                .collect(),
+            points: Vec::new(),
+        };
+        // The events carried go without their points, which follow compact.
+        let mut carried: Vec<Event> = delta
+            .events
+            .iter()
+            .filter_map(|i| match &i.value {
+                StoredValue::Own((e, _)) => Some(e.clone()),
+                _ => None,
+            })
+            .collect();
+        delta.points = crate::compact::take_points(&mut carried).unwrap_or_default();
+        let mut carried = carried.into_iter();
+        for i in &mut delta.events {
+            if let StoredValue::Own((e, _)) = &mut i.value
+                && let Some(c) = carried.next()
+            {
+                *e = c;
+            }
+        }
+        crate::compact::pack(&postcard::to_stdvec(&delta).unwrap_or_default())
+    }
+
+    /// Merges the edits `bytes` carry ([`Mergeable::delta_since`]); returns whether anything
+    /// changed. Bytes that do not decode are an error and change nothing.
+    pub fn apply_delta(&mut self, bytes: &[u8]) -> Result<bool, Error> {
+        let raw = crate::compact::unpack(bytes)?;
+        let delta: Delta = postcard::from_bytes(&raw)
+            .map_err(|e| damaged(format!("the edits do not decode ({e})")))?;
+        if delta.version != SECTION_VERSION {
+            return Err(damaged(format!(
+                "the edits have layout {}, this build reads {SECTION_VERSION}",
+                delta.version
+            )));
+        }
+        let Delta {
+            clock,
+            names,
+            settings,
+            materials,
+            events,
+            annotations,
+            points,
+            ..
+        } = delta;
+        let none = HashMap::new();
+        let mut other = Mergeable {
+            replica: self.replica,
+            clock,
+            counter: 0,
+            settings: loaded_regs(settings, None, &none)?,
+            materials: BTreeMap::new(),
+            events: BTreeMap::new(),
+            annotations: BTreeMap::new(),
+            backdrops: Vec::new(),
+            names,
+            scene: Scene::new(self.scene.grid, Vec::new()),
+            event_ids: Vec::new(),
+            annotation_ids: Vec::new(),
+            hidden: Vec::new(),
+        };
+        for i in materials {
+            other
+                .materials
+                .insert(i.id, loaded_regs(i.regs, i.tomb, &none)?);
+        }
+        // The events carried, with their points put back.
+        let mut carried: Vec<Event> = events
+            .iter()
+            .filter_map(|i| match &i.value {
+                StoredValue::Own((e, _)) => Some(e.clone()),
+                _ => None,
+            })
+            .collect();
+        crate::compact::restore_points(&mut carried, &points)?;
+        let mut carried = carried.into_iter();
+        for i in events {
+            let fields = match (&i.value, carried.len()) {
+                (StoredValue::Own((_, guide)), 1..) => {
+                    let e = carried.next().unwrap_or_else(|| unreachable!("counted"));
+                    event_field_map(&e, guide.as_ref())
+                }
+                _ => HashMap::new(),
+            };
+            if omitted_check(&i.regs, &fields) != i.same {
+                return Err(damaged("an event's values do not match the event".into()));
+            }
+            other
+                .events
+                .insert(i.id, loaded_regs(i.regs, i.tomb, &fields)?);
+        }
+        for i in annotations {
+            other
+                .annotations
+                .insert(i.id, loaded_regs(i.regs, i.tomb, &none)?);
+        }
+        let newest = other.versions().0.values().copied().max().unwrap_or(0);
+        other.clock = other.clock.max(newest);
+        Ok(self.merge(&other))
     }
 }
 

@@ -502,6 +502,21 @@ proptest! {
             prop_assert_eq!(r.to_section(), reps[0].to_section());
         }
         reps[0].scene().validate().map_err(|e| TestCaseError::fail(e.to_string()))?;
+        // The edits one copy lacks, sent alone, do what the whole copy does.
+        for (i, j) in [(0, n - 1), (n - 1, 0)] {
+            let mut by_delta = finals[i].clone();
+            let delta = finals[j].delta_since(&by_delta.versions());
+            by_delta.apply_delta(&delta).map_err(|e| TestCaseError::fail(e.to_string()))?;
+            let mut by_state = finals[i].clone();
+            by_state.merge(&finals[j]);
+            prop_assert_eq!(by_delta.scene().events.len(), by_state.scene().events.len());
+            prop_assert_eq!(by_delta.scene(), by_state.scene());
+            prop_assert_eq!(by_delta.versions(), by_state.versions());
+            // Nothing is news to a copy that has it all.
+            let mut again = by_state.clone();
+            let nothing = by_state.delta_since(&again.versions());
+            prop_assert!(!again.apply_delta(&nothing).map_err(|e| TestCaseError::fail(e.to_string()))?);
+        }
         // And the registers survive a file.
         let back = Mergeable::from_section(reps[0].scene(), &reps[0].to_section(), C)
             .map_err(|e| TestCaseError::fail(e.to_string()))?;
@@ -550,4 +565,79 @@ proptest! {
         let short = &bytes[..cut.index(bytes.len())];
         prop_assert!(Mergeable::from_section(m.scene(), short, B).is_err() || short.len() == bytes.len());
     }
+}
+
+#[test]
+fn an_edit_travels_as_a_small_delta_and_garbage_is_refused() {
+    let s = base();
+    let (mut a, mut b) = (copy(&s, A), copy(&s, B));
+    edit(&mut a, |s| {
+        if let EventKind::Layer(l) = &mut s.events[0].kind {
+            l.thickness_m = 44.0;
+        }
+    });
+    let delta = a.delta_since(&b.versions());
+    let whole = a.to_section();
+    assert!(delta.len() < 200, "{} bytes", delta.len());
+    assert!(b.apply_delta(&delta).expect("decodes"));
+    assert_eq!(b.scene(), a.scene());
+    for bad in [&b"nonsense"[..], &[], &delta[..delta.len() / 2], &whole] {
+        let before = b.scene().clone();
+        assert!(b.apply_delta(bad).is_err());
+        assert_eq!(b.scene(), &before);
+    }
+}
+
+#[test]
+fn registers_beside_a_scene_changed_by_another_program_take_the_scene_as_it_is() {
+    let s = base();
+    let m = copy(&s, A);
+    let registers = m.to_section();
+    // A program added a layer and changed the base's thickness but kept the section.
+    let mut changed = s.clone();
+    changed.push(Some("added".into()), layer(4.0, 2));
+    if let EventKind::Layer(l) = &mut changed.events[0].kind {
+        l.thickness_m = 33.0;
+    }
+    let back = Mergeable::from_section(&changed, &registers, B).expect("opens");
+    assert_eq!(back.scene(), &changed);
+    // And what it shows merges with the copy it came from as that copy's edit.
+    let mut merged = m.clone();
+    merged.merge(&back);
+    assert_eq!(merged.scene(), &changed);
+}
+
+#[test]
+fn a_copy_read_from_its_file_is_the_copy_in_memory() {
+    // Pen points are not whole millimetres; the registers hold them as the file does.
+    let s = base();
+    let mut m = copy(&s, A);
+    edit(&mut m, |s| {
+        let pen: Vec<[f64; 2]> = (0..50)
+            .map(|i| {
+                let t = f64::from(i) / 49.0;
+                [1000.0 * t + 0.123_456, 300.0 + 80.0 * (5.0 * t).sin()]
+            })
+            .collect();
+        if let EventKind::River(r) = &mut s.events[1].kind {
+            r.paths = vec![Stroke::from_xy(&pen)];
+        }
+    });
+    let registers = m.to_section();
+    let bytes =
+        crate::gsk::scene_to_gsk_with(m.scene(), &[(SECTION, &registers)]).expect("encodes");
+    let (read, sections) = crate::gsk::scene_from_gsk_with(&bytes).expect("decodes");
+    assert_eq!(
+        &read.scene,
+        m.scene(),
+        "the scene in memory is the scene stored"
+    );
+    let section = sections.iter().find(|(t, _)| *t == SECTION).expect("kept");
+    let back = Mergeable::from_section(&read.scene, &section.1, B).expect("opens");
+    assert_eq!(back.scene(), m.scene());
+    assert_eq!(
+        back.to_section(),
+        registers,
+        "nothing was taken as a new edit"
+    );
 }
