@@ -46,7 +46,8 @@ fn main() {
     let clone = median(runs, || {
         std::hint::black_box(scene.clone());
     });
-    let one = edited(&scene, 5, 1.0);
+    // An edit of the copy's own scene (whose drawn points are rounded as a file has them).
+    let one = edited(copy.scene(), 5, 1.0);
     let fresh = std::cell::RefCell::new(copy.clone());
     let commit = median_after(
         runs,

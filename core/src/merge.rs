@@ -347,23 +347,45 @@ fn kind_fields(kind: &EventKind) -> (String, Vec<(String, Value)>) {
     let mut variant = String::new();
     if let Value::Object(top) = json(kind) {
         for (v, body) in top {
+            let together = TOGETHER
+                .iter()
+                .find(|(k, _)| *k == v)
+                .map_or(&[][..], |t| t.1);
+            let mut group = serde_json::Map::new();
             if let Value::Object(fields) = body {
                 for (k, value) in fields {
                     match value {
-                        Value::Object(params) if k == "params" => {
+                        Value::Object(params)
+                            if k == "params" && PARAMS_APART.contains(&v.as_str()) =>
+                        {
                             for (p, value) in params {
                                 out.push((format!("{v}.params.{p}"), value));
                             }
                         }
+                        value if together.contains(&k.as_str()) => {
+                            group.insert(k, value);
+                        }
                         value => out.push((format!("{v}.{k}"), value)),
                     }
                 }
+            }
+            if !group.is_empty() {
+                out.push((format!("{v}.{}", together.join("+")), Value::Object(group)));
             }
             variant = v;
         }
     }
     (variant, out)
 }
+
+/// Kinds whose parameters merge one by one, being independent (a river's width, depth and
+/// fill). Other kinds' parameters merge whole: an area's height, material and fill only make
+/// sense together (a deposit takes a material, an erosion a fill).
+const PARAMS_APART: &[&str] = &["River"];
+
+/// Fields of a kind that only make sense together, merged as one: a horizon's rule and
+/// material (an erosion surface takes none).
+const TOGETHER: &[(&str, &[&str])] = &[("Horizon", &["rule", "material"])];
 
 /// The event kind the fields of `variant` in `item` make, if they make one.
 fn kind_from(item: &Item, variant: &str) -> Option<EventKind> {
@@ -374,10 +396,17 @@ fn kind_from(item: &Item, variant: &str) -> Option<EventKind> {
         let Some(field) = k.strip_prefix(&prefix) else {
             break;
         };
-        match field.strip_prefix("params.") {
-            Some(p) => params.insert(p.to_string(), r.value.clone()),
-            None => body.insert(field.to_string(), r.value.clone()),
-        };
+        match (field.strip_prefix("params."), &r.value) {
+            (Some(p), _) => {
+                params.insert(p.to_string(), r.value.clone());
+            }
+            (None, Value::Object(group)) if field.contains('+') => {
+                body.extend(group.clone());
+            }
+            (None, _) => {
+                body.insert(field.to_string(), r.value.clone());
+            }
+        }
     }
     if !params.is_empty() {
         body.insert("params".into(), Value::Object(params));
@@ -1613,7 +1642,14 @@ fn event_news(
     seen: &Versions,
 ) -> Option<StoredItem<ItemId, (Event, Option<PatternGuide>)>> {
     let plain = news(id, item, seen)?;
-    let kind_changed = plain.regs.iter().any(|r| r.key.contains('.'));
+    // Drawn curves are long as JSON text: where they changed, the event goes whole.
+    let kind_text: usize = plain
+        .regs
+        .iter()
+        .filter(|r| r.key.contains('.'))
+        .map(|r| r.value.as_ref().map_or(0, String::len))
+        .sum();
+    let kind_changed = kind_text > 256;
     let variant = item.get(KIND).and_then(Value::as_str).unwrap_or_default();
     let event = kind_from(item, variant)
         .filter(|_| kind_changed)

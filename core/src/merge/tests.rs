@@ -641,3 +641,51 @@ fn a_copy_read_from_its_file_is_the_copy_in_memory() {
         "nothing was taken as a new edit"
     );
 }
+
+#[test]
+fn parameters_that_only_make_sense_together_merge_whole() {
+    use crate::event::{Area, AreaParams};
+    let mut s = base();
+    s.push(
+        Some("delta".into()),
+        EventKind::Area(Area {
+            contour: Stroke::from_xy(&[[300.0, 300.0], [700.0, 300.0], [500.0, 700.0]]),
+            params: AreaParams {
+                height_m: 20.0,
+                material: Some(MaterialId(0)),
+                fill: None,
+            },
+        }),
+    );
+    let (mut a, mut b) = (copy(&s, A), copy(&s, B));
+    // The tablet turns the deposit into a lake; the laptop, later, gives the deposit another
+    // material. Merged field by field, that would be a lake with a material.
+    edit(&mut a, |s| {
+        if let EventKind::Area(x) = &mut s.events[2].kind {
+            x.params = AreaParams {
+                height_m: -15.0,
+                material: None,
+                fill: Some(MaterialId(3)),
+            };
+        }
+    });
+    for name in ["one", "two"] {
+        edit(&mut b, |s| s.events[0].name = Some(name.into()));
+    }
+    edit(&mut b, |s| {
+        if let EventKind::Area(x) = &mut s.events[2].kind {
+            x.params.material = Some(MaterialId(2));
+        }
+    });
+    a.merge(&b);
+    assert!(a.hidden().is_empty(), "{:?}", a.hidden());
+    a.scene().validate().expect("valid");
+    match &a.scene().events[2].kind {
+        EventKind::Area(x) => assert_eq!(
+            x.params.material,
+            Some(MaterialId(2)),
+            "the later edit wins whole"
+        ),
+        other => panic!("{other:?}"),
+    }
+}
