@@ -27,6 +27,7 @@ pub mod render;
 pub mod section;
 pub mod session;
 pub mod shell;
+pub mod sync;
 pub mod synthetic;
 pub mod ui;
 pub mod window;
