@@ -360,9 +360,12 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
             let mut choice = None;
             modal("open-copy", &mut |ui| {
                 ui.heading("Merge this copy?");
+                let name = path.file_name().map_or_else(
+                    || path.display().to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                );
                 ui.label(format!(
-                    "{} is another copy of the open scene, with edits of its own. Merge it into the open scene, keeping the edits of both, or open it on its own?",
-                    path.display()
+                    "{name} is another copy of the open scene, with edits of its own. Merge it into the open scene, keeping the edits of both, or open it on its own?"
                 ));
                 ui.horizontal(|ui| {
                     if big_button_ui(ui, "Merge into this scene", false).clicked() {
