@@ -538,8 +538,18 @@ impl Mergeable {
     /// the edits to come. Two copies made from the same scene with the same origin share
     /// their history ([`ReplicaId::of_content`] gives one).
     pub fn from_scene(scene: &Scene, origin: ReplicaId, replica: ReplicaId) -> Mergeable {
-        let mut m = Mergeable {
-            replica: origin,
+        let mut m = Mergeable::empty(origin, scene.grid);
+        // The settings start empty, so that the first commit writes every part.
+        m.commit(scene);
+        m.replica = replica;
+        m.counter = 0;
+        m
+    }
+
+    /// A copy with no registers yet, written by `replica`, on `grid` until its settings say.
+    fn empty(replica: ReplicaId, grid: crate::grid::Grid) -> Mergeable {
+        Mergeable {
+            replica,
             clock: 0,
             counter: 0,
             settings: Item::default(),
@@ -548,16 +558,11 @@ impl Mergeable {
             annotations: BTreeMap::new(),
             backdrops: Vec::new(),
             names: Vec::new(),
-            scene: Scene::new(scene.grid, Vec::new()),
+            scene: Scene::new(grid, Vec::new()),
             event_ids: Vec::new(),
             annotation_ids: Vec::new(),
             hidden: Vec::new(),
-        };
-        // The settings start empty, so that the first commit writes every part.
-        m.commit(scene);
-        m.replica = replica;
-        m.counter = 0;
-        m
+        }
     }
 
     /// Who writes this copy's edits from now on (a fresh id per run of the app).
@@ -1101,25 +1106,10 @@ impl Mergeable {
             .collect();
         let mut scene = Scene::new(grid, materials.iter().map(|m| m.2.clone()).collect());
         scene.compaction = compaction;
-        // Uids: each event keeps the one it was made with unless an event with a smaller id
-        // has it; the others get fresh ones, in the order of their ids.
-        let mut order: Vec<usize> = (0..events.len()).collect();
-        order.sort_by_key(|&i| events[i].0);
-        let mut taken = BTreeSet::new();
-        let mut uids = vec![None; events.len()];
-        for &i in &order {
-            if taken.insert(events[i].1.uid) {
-                uids[i] = Some(events[i].1.uid);
-            }
-        }
-        let mut next = taken.last().map_or(0, |m| m + 1);
+        let uids = resolve_uids(&events);
         let mut event_ids = Vec::new();
-        for (i, (id, c, mut kind)) in events.into_iter().enumerate() {
+        for ((id, c, mut kind), uid) in events.into_iter().zip(uids) {
             let name = c.name.clone();
-            let uid = EventUid(uids[i].unwrap_or_else(|| {
-                next += 1;
-                next - 1
-            }));
             let mut whole = true;
             for m in kind.materials_mut() {
                 let name = self.names.get(m.0 as usize).map(String::as_str);
@@ -1151,7 +1141,20 @@ impl Mergeable {
             scene.events.push(event);
             event_ids.push(id);
         }
-        // Annotations, in the order of their keys; a scene holds a bounded number.
+        scene.annotations = self.rebuilt_annotations(&grid, &mut hidden);
+        scene.backdrops = self.sorted_backdrops();
+        self.scene = scene;
+        self.event_ids = event_ids;
+        self.hidden = hidden;
+    }
+
+    /// The live annotations in the order of their keys (a scene holds a bounded number; the
+    /// others wait, named in `hidden`).
+    fn rebuilt_annotations(
+        &mut self,
+        grid: &crate::grid::Grid,
+        hidden: &mut Vec<String>,
+    ) -> Vec<Annotation> {
         let mut annotations: Vec<(Vec<u8>, ItemId, Annotation)> = Vec::new();
         for (id, item) in &self.annotations {
             if !item.live() {
@@ -1159,7 +1162,7 @@ impl Mergeable {
             }
             let key = item.read(POS).unwrap_or_default();
             let a: Option<Annotation> = item.read(VALUE);
-            if let Some(a) = a.filter(|a| a.check(&grid).is_ok()) {
+            if let Some(a) = a.filter(|a| a.check(grid).is_ok()) {
                 annotations.push((key, *id, a));
             }
         }
@@ -1172,696 +1175,56 @@ impl Mergeable {
             annotations.truncate(MAX_ANNOTATIONS);
         }
         self.annotation_ids = annotations.iter().map(|a| a.1).collect();
-        scene.annotations = annotations.into_iter().map(|a| a.2).collect();
-        // Photos in one order whatever the order they arrived in.
-        self.backdrops.sort_by(|a, b| {
+        annotations.into_iter().map(|a| a.2).collect()
+    }
+
+    /// The photos, in one order whatever the order they arrived in.
+    fn sorted_backdrops(&mut self) -> Vec<Backdrop> {
+        let order = |b: &Backdrop| {
             (
-                &a.name,
-                &a.bytes[..],
-                a.rect.map(f64::to_bits),
-                a.opacity.to_bits(),
+                b.name.clone(),
+                b.bytes.clone(),
+                b.rect.map(f64::to_bits),
+                b.opacity.to_bits(),
             )
-                .cmp(&(
-                    &b.name,
-                    &b.bytes[..],
-                    b.rect.map(f64::to_bits),
-                    b.opacity.to_bits(),
-                ))
-        });
+        };
+        self.backdrops.sort_by_key(order);
         self.backdrops.dedup();
-        scene.backdrops = self
-            .backdrops
+        self.backdrops
             .iter()
             .filter(|b| b.check().is_ok())
             .cloned()
-            .collect();
-        self.scene = scene;
-        self.event_ids = event_ids;
-        self.hidden = hidden;
+            .collect()
     }
 }
 
-/// A register as stored: its value as JSON text, or `None` where the value is the one the
-/// item's stored value has for that field.
-#[derive(Serialize, Deserialize)]
-struct StoredReg {
-    key: String,
-    stamp: Stamp,
-    value: Option<String>,
-}
-
-/// Where a stored item's value is.
-#[derive(Serialize, Deserialize)]
-enum StoredValue<T> {
-    /// The next one of the scene's (its events, materials or annotations, in order).
-    Scene,
-    /// Here (an item the scene does not show).
-    Own(T),
-    /// Nowhere: every register holds its own value.
-    None,
-}
-
-#[derive(Serialize, Deserialize)]
-struct StoredItem<K, T> {
-    id: K,
-    regs: Vec<StoredReg>,
-    /// A CRC-32 of the values left out, so that a scene changed since is noticed.
-    same: u32,
-    tomb: Option<Tomb>,
-    value: StoredValue<T>,
-}
-
-/// `item` as stored beside `value`, whose fields are `fields`.
-fn stored_item<K, T>(
-    id: K,
-    item: &Item,
-    fields: &HashMap<String, Value>,
-    value: StoredValue<T>,
-) -> StoredItem<K, T> {
-    let regs = stored_regs(item, fields);
-    StoredItem {
-        id,
-        same: omitted_check(&regs, fields),
-        regs,
-        tomb: item.tomb.clone(),
-        value,
-    }
-}
-
-/// A CRC-32 of the values `regs` leave out, as `fields` has them.
-fn omitted_check(regs: &[StoredReg], fields: &HashMap<String, Value>) -> u32 {
-    let mut h = crc32fast::Hasher::new();
-    for r in regs.iter().filter(|r| r.value.is_none()) {
-        h.update(r.key.as_bytes());
-        h.update(&[0]);
-        if let Some(v) = fields.get(&r.key) {
-            h.update(v.to_string().as_bytes());
+/// The uids of `events`: each keeps the one it was made with unless an event with a smaller
+/// id has it; the others get fresh ones, in time order.
+fn resolve_uids(events: &[(ItemId, std::sync::Arc<Composed>, EventKind)]) -> Vec<EventUid> {
+    let mut order: Vec<usize> = (0..events.len()).collect();
+    order.sort_by_key(|&i| events[i].0);
+    let mut taken = BTreeSet::new();
+    let mut uids = vec![None; events.len()];
+    for &i in &order {
+        if taken.insert(events[i].1.uid) {
+            uids[i] = Some(events[i].1.uid);
         }
-        h.update(&[0]);
     }
-    h.finalize()
-}
-
-/// The registers as the `.gsk` section [`SECTION`] holds them (deflated postcard). Materials
-/// are numbered by their place in `materials` here, the scene's first.
-#[derive(Serialize, Deserialize)]
-struct Stored {
-    version: u32,
-    clock: u64,
-    settings: Vec<StoredReg>,
-    materials: Vec<StoredItem<String, Material>>,
-    events: Vec<StoredItem<ItemId, (Event, Option<PatternGuide>)>>,
-    annotations: Vec<StoredItem<ItemId, Annotation>>,
-}
-
-/// The registers of an item with the value of each field that `fields` gives, as stored.
-fn stored_regs(item: &Item, fields: &HashMap<String, Value>) -> Vec<StoredReg> {
-    item.regs
-        .iter()
-        .map(|(k, r)| StoredReg {
-            key: k.clone(),
-            stamp: r.stamp,
-            value: (fields.get(k) != Some(&r.value)).then(|| r.value.to_string()),
+    let mut next = taken.last().map_or(0, |m| m + 1);
+    uids.into_iter()
+        .map(|u| {
+            EventUid(u.unwrap_or_else(|| {
+                next += 1;
+                next - 1
+            }))
         })
         .collect()
 }
 
-/// The registers of a stored item, the values left out taken from `fields`.
-fn loaded_regs(
-    regs: Vec<StoredReg>,
-    tomb: Option<Tomb>,
-    fields: &HashMap<String, Value>,
-) -> Result<Item, Error> {
-    let mut item = Item {
-        regs: BTreeMap::new(),
-        tomb,
-        cache: Cache::default(),
-    };
-    for r in regs {
-        let value = match r.value {
-            Some(text) => serde_json::from_str(&text)
-                .map_err(|e| damaged(format!("the field {:?} does not read ({e})", r.key)))?,
-            None => fields
-                .get(&r.key)
-                .cloned()
-                .ok_or_else(|| damaged(format!("the field {:?} has no value", r.key)))?,
-        };
-        item.regs.insert(
-            r.key,
-            Reg {
-                stamp: r.stamp,
-                value,
-            },
-        );
-    }
-    Ok(item)
-}
+mod delta;
+mod stored;
 
-/// The items of one collection as stored, the values they leave out taken from the scene's
-/// list (`check` says whether a stored item is the scene's next one) or their own value.
-fn load_items<K: Ord + Clone + std::fmt::Debug, T, S>(
-    stored: Vec<StoredItem<K, T>>,
-    rewrite: Stamp,
-    scene: &[S],
-    check: impl Fn(&K, &S) -> Result<(), String>,
-    scene_fields: impl Fn(&S) -> HashMap<String, Value>,
-    own_fields: impl Fn(&T) -> HashMap<String, Value>,
-    what: &str,
-) -> Result<BTreeMap<K, Item>, Error> {
-    let mut from_scene = scene.iter();
-    let mut out = BTreeMap::new();
-    for item in stored {
-        let fields = match &item.value {
-            StoredValue::Scene => {
-                let s = from_scene
-                    .next()
-                    .ok_or_else(|| damaged(format!("more {what} than the scene has")))?;
-                check(&item.id, s).map_err(damaged)?;
-                scene_fields(s)
-            }
-            StoredValue::Own(own) => own_fields(own),
-            StoredValue::None => HashMap::new(),
-        };
-        // Values left out that the scene no longer has as written (a program changed the
-        // scene and kept the registers) are the scene's now, as a new write.
-        let changed = omitted_check(&item.regs, &fields) != item.same;
-        let omitted: Vec<String> = item
-            .regs
-            .iter()
-            .filter(|r| r.value.is_none())
-            .map(|r| r.key.clone())
-            .collect();
-        let mut loaded = loaded_regs(item.regs, item.tomb, &fields)?;
-        if changed {
-            for k in omitted {
-                if let Some(r) = loaded.regs.get_mut(&k) {
-                    r.stamp = rewrite;
-                }
-            }
-        }
-        if out.insert(item.id.clone(), loaded).is_some() {
-            return Err(damaged(format!("{what}: {:?} is there twice", item.id)));
-        }
-    }
-    // Should the scene have more, the copy takes them as a new edit (`from_section`).
-    Ok(out)
-}
-
-fn damaged(problem: String) -> Error {
-    Error::Damaged(format!("the merge registers: {problem}"))
-}
-
-/// The fields of an event (its kind's materials in the numbering the registers use).
-fn event_field_map(e: &Event, guide: Option<&PatternGuide>) -> HashMap<String, Value> {
-    let (variant, fields) = kind_fields(&e.kind);
-    let guide = guide.map(|g| PatternGuide {
-        event: EventUid(0),
-        ..g.clone()
-    });
-    let mut map: HashMap<String, Value> = fields.into_iter().collect();
-    map.insert(NAME.into(), json(&e.name));
-    map.insert(KIND.into(), Value::String(variant));
-    map.insert(GUIDE.into(), json(&guide));
-    map
-}
-
-impl Mergeable {
-    /// The registers as the payload of the `.gsk` section [`SECTION`], beside the scene
-    /// (which holds the values of everything it shows).
-    pub fn to_section(&self) -> Vec<u8> {
-        // Materials: the scene's first, then the others by name.
-        let mut order: Vec<&str> = self
-            .scene
-            .materials
-            .iter()
-            .map(|m| m.name.as_str())
-            .collect();
-        order.extend(
-            self.materials
-                .keys()
-                .map(String::as_str)
-                .filter(|n| self.scene.material_named(n).is_none()),
-        );
-        let number: HashMap<&str, u32> = order
-            .iter()
-            .enumerate()
-            .map(|(i, n)| (*n, i as u32))
-            .collect();
-        let to_file = |kind: &mut EventKind| -> bool {
-            let mut whole = true;
-            for m in kind.materials_mut() {
-                match self
-                    .names
-                    .get(m.0 as usize)
-                    .and_then(|n| number.get(n.as_str()))
-                {
-                    Some(&i) => *m = MaterialId(i),
-                    None => whole = false,
-                }
-            }
-            whole
-        };
-        let materials = order
-            .iter()
-            .map(|name| {
-                let item = &self.materials[*name];
-                let (value, fields) = match self.scene.material_named(name) {
-                    Some(i) => (StoredValue::Scene, material_fields(self.scene.material(i))),
-                    None => match material_from(name, item) {
-                        Some(m) => {
-                            let f = material_fields(&m);
-                            (StoredValue::Own(m), f)
-                        }
-                        None => (StoredValue::None, Vec::new()),
-                    },
-                };
-                stored_item(name.to_string(), item, &fields.into_iter().collect(), value)
-            })
-            .collect();
-        // Events: the scene's in its order, then the others by id.
-        let mut events = Vec::new();
-        for (e, id) in self.scene.events.iter().zip(&self.event_ids) {
-            let item = &self.events[id];
-            let mut interned = e.clone();
-            for m in interned.kind.materials_mut() {
-                let name = &self.scene.materials[m.0 as usize].name;
-                *m = MaterialId(self.names.iter().position(|n| n == name).unwrap_or(0) as u32);
-            }
-            let fields = event_field_map(&interned, self.scene.guide_of(e.uid));
-            events.push(stored_item(*id, item, &fields, StoredValue::Scene));
-        }
-        let shown: BTreeSet<&ItemId> = self.event_ids.iter().collect();
-        for (id, item) in self.events.iter().filter(|(id, _)| !shown.contains(id)) {
-            let variant = item.get(KIND).and_then(Value::as_str).unwrap_or_default();
-            let composed = kind_from(item, variant).map(|kind| {
-                let name = item
-                    .get(NAME)
-                    .and_then(|v| serde_json::from_value(v.clone()).ok())
-                    .unwrap_or(None);
-                let guide: Option<PatternGuide> = item
-                    .get(GUIDE)
-                    .and_then(|v| serde_json::from_value(v.clone()).ok())
-                    .unwrap_or(None);
-                (
-                    Event {
-                        uid: EventUid(0),
-                        name,
-                        kind,
-                    },
-                    guide,
-                )
-            });
-            let (value, fields) = match composed {
-                Some((e, guide)) => {
-                    let fields = event_field_map(&e, guide.as_ref());
-                    let mut own = e.clone();
-                    if to_file(&mut own.kind) {
-                        (StoredValue::Own((own, guide)), fields)
-                    } else {
-                        (StoredValue::None, HashMap::new())
-                    }
-                }
-                None => (StoredValue::None, HashMap::new()),
-            };
-            events.push(stored_item(*id, item, &fields, value));
-        }
-        let mut annotations = Vec::new();
-        for (a, id) in self.scene.annotations.iter().zip(&self.annotation_ids) {
-            let item = &self.annotations[id];
-            let fields = HashMap::from([(VALUE.to_string(), json(a))]);
-            annotations.push(stored_item(*id, item, &fields, StoredValue::Scene));
-        }
-        let shown: BTreeSet<&ItemId> = self.annotation_ids.iter().collect();
-        for (id, item) in self
-            .annotations
-            .iter()
-            .filter(|(id, _)| !shown.contains(id))
-        {
-            annotations.push(stored_item(*id, item, &HashMap::new(), StoredValue::None));
-        }
-        let stored = Stored {
-            version: SECTION_VERSION,
-            clock: self.clock,
-            settings: stored_regs(&self.settings, &HashMap::new()),
-            materials,
-            events,
-            annotations,
-        };
-        crate::compact::pack(&postcard::to_stdvec(&stored).unwrap_or_default())
-    }
-
-    /// The copy of `scene` whose registers `section` holds (as [`Mergeable::to_section`]
-    /// wrote them); `replica` writes the edits to come. Damaged registers are an error that
-    /// says so. Should the registers make another scene than `scene` (a file edited by a
-    /// program that kept the section but changed the scene), `scene` is taken as an edit by
-    /// `replica`, so that what the file shows is what opens.
-    pub fn from_section(
-        scene: &Scene,
-        section: &[u8],
-        replica: ReplicaId,
-    ) -> Result<Mergeable, Error> {
-        let raw = crate::compact::unpack(section)?;
-        let stored: Stored =
-            postcard::from_bytes(&raw).map_err(|e| damaged(format!("they do not decode ({e})")))?;
-        if stored.version != SECTION_VERSION {
-            return Err(Error::Damaged(format!(
-                "the merge registers have layout {}, this build reads {SECTION_VERSION}",
-                stored.version
-            )));
-        }
-        let mut m = Mergeable {
-            replica,
-            clock: stored.clock,
-            counter: 0,
-            settings: loaded_regs(stored.settings, None, &HashMap::new())?,
-            materials: BTreeMap::new(),
-            events: BTreeMap::new(),
-            annotations: BTreeMap::new(),
-            backdrops: scene.backdrops.clone(),
-            names: stored.materials.iter().map(|m| m.id.clone()).collect(),
-            scene: Scene::new(scene.grid, Vec::new()),
-            event_ids: Vec::new(),
-            annotation_ids: Vec::new(),
-            hidden: Vec::new(),
-        };
-        let rewrite = Stamp {
-            clock: stored.clock + 1,
-            replica,
-        };
-        let named = |name: &String, m: &Material| {
-            (m.name == *name)
-                .then_some(())
-                .ok_or_else(|| format!("material {name:?} is not the scene's {:?}", m.name))
-        };
-        let material = |m: &Material| material_fields(m).into_iter().collect();
-        m.materials = load_items(
-            stored.materials,
-            rewrite,
-            &scene.materials,
-            named,
-            material,
-            material,
-            "materials",
-        )?;
-        m.events = load_items(
-            stored.events,
-            rewrite,
-            &scene.events,
-            |_, _| Ok(()),
-            |e| event_field_map(e, scene.guide_of(e.uid)),
-            |(e, g)| event_field_map(e, g.as_ref()),
-            "events",
-        )?;
-        let annotation = |a: &Annotation| HashMap::from([(VALUE.to_string(), json(a))]);
-        m.annotations = load_items(
-            stored.annotations,
-            rewrite,
-            &scene.annotations,
-            |_, _| Ok(()),
-            annotation,
-            annotation,
-            "annotations",
-        )?;
-        let newest = m
-            .settings
-            .regs
-            .values()
-            .chain(m.materials.values().flat_map(|i| i.regs.values()))
-            .chain(m.events.values().flat_map(|i| i.regs.values()))
-            .chain(m.annotations.values().flat_map(|i| i.regs.values()))
-            .map(|r| r.stamp.clock)
-            .max()
-            .unwrap_or(0);
-        m.clock = m.clock.max(newest);
-        m.rebuild();
-        if m.scene != *scene {
-            m.commit(scene);
-        }
-        Ok(m)
-    }
-}
-
-/// How far a copy has seen each replica's edits: the greatest clock of its writes seen.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Versions(pub BTreeMap<ReplicaId, u64>);
-
-impl Versions {
-    fn saw(&mut self, stamp: Stamp) {
-        let c = self.0.entry(stamp.replica).or_insert(0);
-        *c = (*c).max(stamp.clock);
-    }
-
-    /// Whether a write with `stamp` is news to a copy that has seen this far.
-    fn is_new(&self, stamp: Stamp) -> bool {
-        self.0.get(&stamp.replica).is_none_or(|&c| stamp.clock > c)
-    }
-}
-
-/// The edits a copy has beyond some versions ([`Mergeable::delta_since`]), every value
-/// spelled out.
-#[derive(Serialize, Deserialize)]
-struct Delta {
-    version: u32,
-    clock: u64,
-    /// The sender's numbering of materials, which the event values use.
-    names: Vec<String>,
-    settings: Vec<StoredReg>,
-    materials: Vec<StoredItem<String, ()>>,
-    /// Events whose drawn curves changed carry the event, its points in `points`.
-    events: Vec<StoredItem<ItemId, (Event, Option<PatternGuide>)>>,
-    annotations: Vec<StoredItem<ItemId, ()>>,
-    /// The drawn points of the events carried, compact as in a `.gsk` (`PNTS`).
-    points: Vec<u8>,
-}
-
-/// The news of an event item beyond `seen`; where fields of its kind changed, the event goes
-/// along whole and its fields leave their values to it (its points travel compact).
-fn event_news(
-    id: &ItemId,
-    item: &Item,
-    seen: &Versions,
-) -> Option<StoredItem<ItemId, (Event, Option<PatternGuide>)>> {
-    let plain = news(id, item, seen)?;
-    // Drawn curves are long as JSON text: where they changed, the event goes whole.
-    let kind_text: usize = plain
-        .regs
-        .iter()
-        .filter(|r| r.key.contains('.'))
-        .map(|r| r.value.as_ref().map_or(0, String::len))
-        .sum();
-    let kind_changed = kind_text > 256;
-    let variant = item.get(KIND).and_then(Value::as_str).unwrap_or_default();
-    let event = kind_from(item, variant)
-        .filter(|_| kind_changed)
-        .map(|kind| Event {
-            uid: EventUid(0),
-            name: item.read(NAME).unwrap_or(None),
-            kind,
-        });
-    // Only an event whose points a `.gsk` keeps exactly (as the registers hold them).
-    let exact = event.filter(|e| {
-        let mut one = [e.clone()];
-        crate::compact::take_points(&mut one)
-            .and_then(|b| crate::compact::restore_points(&mut one, &b))
-            .is_ok_and(|()| one[0] == *e)
-    });
-    let Some(e) = exact else {
-        return Some(StoredItem {
-            id: plain.id,
-            same: plain.same,
-            regs: plain.regs,
-            tomb: plain.tomb,
-            value: StoredValue::None,
-        });
-    };
-    let guide: Option<PatternGuide> = item.read(GUIDE).unwrap_or(None);
-    let fields = event_field_map(&e, guide.as_ref());
-    let regs: Vec<StoredReg> = plain
-        .regs
-        .into_iter()
-        .map(|r| StoredReg {
-            value: r.value.filter(|_| fields.get(&r.key) != item.get(&r.key)),
-            ..r
-        })
-        .collect();
-    Some(StoredItem {
-        id: plain.id,
-        same: omitted_check(&regs, &fields),
-        regs,
-        tomb: plain.tomb,
-        value: StoredValue::Own((e, guide)),
-    })
-}
-
-/// The part of `item` that is news beyond `seen`, if any.
-fn news<K: Clone>(id: &K, item: &Item, seen: &Versions) -> Option<StoredItem<K, ()>> {
-    let regs: Vec<StoredReg> = item
-        .regs
-        .iter()
-        .filter(|(_, r)| seen.is_new(r.stamp))
-        .map(|(k, r)| StoredReg {
-            key: k.clone(),
-            stamp: r.stamp,
-            value: Some(r.value.to_string()),
-        })
-        .collect();
-    let tomb = item.tomb.clone().filter(|t| seen.is_new(t.stamp));
-    (!regs.is_empty() || tomb.is_some()).then(|| StoredItem {
-        id: id.clone(),
-        same: 0,
-        regs,
-        tomb,
-        value: StoredValue::None,
-    })
-}
-
-impl Mergeable {
-    /// How far this copy has seen each replica's edits.
-    pub fn versions(&self) -> Versions {
-        let mut v = Versions::default();
-        let items = std::iter::once(&self.settings)
-            .chain(self.materials.values())
-            .chain(self.events.values())
-            .chain(self.annotations.values());
-        for item in items {
-            for r in item.regs.values() {
-                v.saw(r.stamp);
-            }
-            if let Some(t) = &item.tomb {
-                v.saw(t.stamp);
-            }
-        }
-        v
-    }
-
-    /// The edits this copy has that a copy which has seen `seen` lacks, as bytes for
-    /// [`Mergeable::apply_delta`]: after it, that copy is as if it had merged this one (photos
-    /// excepted: they travel with whole copies). Empty edits make a short message all the
-    /// same.
-    pub fn delta_since(&self, seen: &Versions) -> Vec<u8> {
-        let mut delta = Delta {
-            version: SECTION_VERSION,
-            clock: self.clock,
-            names: self.names.clone(),
-            settings: news(&(), &self.settings, seen)
-                .map(|i| i.regs)
-                .unwrap_or_default(),
-            materials: self
-                .materials
-                .iter()
-                .filter_map(|(k, i)| news(k, i, seen))
-                .collect(),
-            events: self
-                .events
-                .iter()
-                .filter_map(|(k, i)| event_news(k, i, seen))
-                .collect(),
-            annotations: self
-                .annotations
-                .iter()
-                .filter_map(|(k, i)| news(k, i, seen))
-                .collect(),
-            points: Vec::new(),
-        };
-        // The events carried go without their points, which follow compact.
-        let mut carried: Vec<Event> = delta
-            .events
-            .iter()
-            .filter_map(|i| match &i.value {
-                StoredValue::Own((e, _)) => Some(e.clone()),
-                _ => None,
-            })
-            .collect();
-        delta.points = crate::compact::take_points(&mut carried).unwrap_or_default();
-        let mut carried = carried.into_iter();
-        for i in &mut delta.events {
-            if let StoredValue::Own((e, _)) = &mut i.value
-                && let Some(c) = carried.next()
-            {
-                *e = c;
-            }
-        }
-        crate::compact::pack(&postcard::to_stdvec(&delta).unwrap_or_default())
-    }
-
-    /// Merges the edits `bytes` carry ([`Mergeable::delta_since`]); returns whether anything
-    /// changed. Bytes that do not decode are an error and change nothing.
-    pub fn apply_delta(&mut self, bytes: &[u8]) -> Result<bool, Error> {
-        let raw = crate::compact::unpack(bytes)?;
-        let delta: Delta = postcard::from_bytes(&raw)
-            .map_err(|e| damaged(format!("the edits do not decode ({e})")))?;
-        if delta.version != SECTION_VERSION {
-            return Err(damaged(format!(
-                "the edits have layout {}, this build reads {SECTION_VERSION}",
-                delta.version
-            )));
-        }
-        let Delta {
-            clock,
-            names,
-            settings,
-            materials,
-            events,
-            annotations,
-            points,
-            ..
-        } = delta;
-        let none = HashMap::new();
-        let mut other = Mergeable {
-            replica: self.replica,
-            clock,
-            counter: 0,
-            settings: loaded_regs(settings, None, &none)?,
-            materials: BTreeMap::new(),
-            events: BTreeMap::new(),
-            annotations: BTreeMap::new(),
-            backdrops: Vec::new(),
-            names,
-            scene: Scene::new(self.scene.grid, Vec::new()),
-            event_ids: Vec::new(),
-            annotation_ids: Vec::new(),
-            hidden: Vec::new(),
-        };
-        for i in materials {
-            other
-                .materials
-                .insert(i.id, loaded_regs(i.regs, i.tomb, &none)?);
-        }
-        // The events carried, with their points put back.
-        let mut carried: Vec<Event> = events
-            .iter()
-            .filter_map(|i| match &i.value {
-                StoredValue::Own((e, _)) => Some(e.clone()),
-                _ => None,
-            })
-            .collect();
-        crate::compact::restore_points(&mut carried, &points)?;
-        let mut carried = carried.into_iter();
-        for i in events {
-            let fields = match (&i.value, carried.len()) {
-                (StoredValue::Own((_, guide)), 1..) => {
-                    let e = carried.next().unwrap_or_else(|| unreachable!("counted"));
-                    event_field_map(&e, guide.as_ref())
-                }
-                _ => HashMap::new(),
-            };
-            if omitted_check(&i.regs, &fields) != i.same {
-                return Err(damaged("an event's values do not match the event".into()));
-            }
-            other
-                .events
-                .insert(i.id, loaded_regs(i.regs, i.tomb, &fields)?);
-        }
-        for i in annotations {
-            other
-                .annotations
-                .insert(i.id, loaded_regs(i.regs, i.tomb, &none)?);
-        }
-        let newest = other.versions().0.values().copied().max().unwrap_or(0);
-        other.clock = other.clock.max(newest);
-        Ok(self.merge(&other))
-    }
-}
+pub use delta::Versions;
 
 #[cfg(test)]
 mod tests;
