@@ -115,7 +115,9 @@ pub(super) fn news<K: Clone>(id: &K, item: &Item, seen: &Versions) -> Option<Sto
             value: Some(r.value.to_string()),
         })
         .collect();
-    let tomb = item.tomb.clone().filter(|t| seen.is_new(t.stamp));
+    // Every deletion goes along: a deletion joined from two copies keeps only the newer
+    // stamp, so the stamp alone cannot tell whether the other copy has seen all it holds.
+    let tomb = item.tomb.clone();
     (!regs.is_empty() || tomb.is_some()).then(|| StoredItem {
         id: id.clone(),
         same: 0,
