@@ -104,6 +104,19 @@ impl Journal {
     }
 }
 
+impl Journal {
+    /// Drops every record (once what they hold is safe elsewhere, in a saved scene), leaving
+    /// an empty journal.
+    pub fn clear(&mut self) -> Result<(), Error> {
+        let io = |e: std::io::Error| Error::InFile {
+            path: self.path.clone(),
+            error: Box::new(e.into()),
+        };
+        self.file.set_len(SIGNATURE.len() as u64).map_err(io)?;
+        self.file.sync_all().map_err(io)
+    }
+}
+
 /// The records of a journal's bytes (signature included) and the length of its good part.
 fn read_records(bytes: &[u8]) -> Result<(Vec<Vec<u8>>, usize), String> {
     let mut records = Vec::new();
@@ -162,6 +175,19 @@ mod tests {
         let (_, back) = Journal::open(&path).unwrap();
         assert_eq!(back.len(), 6);
         assert_eq!(back[5], b"more");
+    }
+
+    #[test]
+    fn a_cleared_journal_holds_nothing_and_takes_new_records() {
+        let path = temp("cleared.journal");
+        let (mut j, _) = Journal::open(&path).unwrap();
+        for r in records(3) {
+            j.append(&r).unwrap();
+        }
+        j.clear().unwrap();
+        j.append(b"after").unwrap();
+        drop(j);
+        assert_eq!(Journal::open(&path).unwrap().1, vec![b"after".to_vec()]);
     }
 
     #[test]

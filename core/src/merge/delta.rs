@@ -25,6 +25,20 @@ impl Versions {
     fn is_new(&self, stamp: Stamp) -> bool {
         self.0.get(&stamp.replica).is_none_or(|&c| stamp.clock > c)
     }
+
+    /// Whether a copy that has seen this far has edits that one which saw `seen` lacks.
+    pub fn is_ahead_of(&self, seen: &Versions) -> bool {
+        self.0
+            .iter()
+            .any(|(&replica, &clock)| seen.is_new(Stamp { clock, replica }))
+    }
+
+    /// Takes in what `other` has seen too.
+    pub fn join(&mut self, other: &Versions) {
+        for (&replica, &clock) in &other.0 {
+            self.saw(Stamp { clock, replica });
+        }
+    }
 }
 
 /// The edits a copy has beyond some versions ([`Mergeable::delta_since`]), every value

@@ -565,6 +565,16 @@ impl Mergeable {
         }
     }
 
+    /// A copy with nothing in it yet, for a device joining a shared scene: the first edits it
+    /// takes in (the shared copy's) give it the scene, its box and settings included.
+    pub fn blank(replica: ReplicaId) -> Mergeable {
+        let grid = crate::grid::Grid {
+            columns: [1, 1],
+            size_m: [1.0, 1.0, 1.0],
+        };
+        Mergeable::empty(replica, grid)
+    }
+
     /// Who writes this copy's edits from now on (a fresh id per run of the app).
     pub fn set_replica(&mut self, replica: ReplicaId) {
         self.replica = replica;

@@ -209,6 +209,23 @@ impl Mergeable {
                 .map(String::as_str)
                 .filter(|n| self.scene.material_named(n).is_none()),
         );
+        // The registers go in the file's numbering, so that copies holding the same edits
+        // write the same bytes however each numbered its materials.
+        if !self
+            .names
+            .starts_with(&order.iter().map(|n| n.to_string()).collect::<Vec<_>>())
+        {
+            let mut filed = Mergeable {
+                names: order.iter().map(|n| n.to_string()).collect(),
+                events: BTreeMap::new(),
+                ..self.clone()
+            };
+            for (id, item) in &self.events {
+                let item = filed.renumbered(self, item);
+                filed.events.insert(*id, item);
+            }
+            return filed.to_section();
+        }
         let number: HashMap<&str, u32> = order
             .iter()
             .enumerate()
@@ -308,7 +325,10 @@ impl Mergeable {
         }
         let stored = Stored {
             version: SECTION_VERSION,
-            clock: self.clock,
+            // The newest stamp, not this copy's clock (which a load or a merge may have moved
+            // past it): copies holding the same registers then write the same bytes, and a
+            // write after loading still stamps past everything stored.
+            clock: self.versions().0.values().copied().max().unwrap_or(0),
             settings: stored_regs(&self.settings, &HashMap::new()),
             materials,
             events,

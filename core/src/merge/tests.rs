@@ -522,6 +522,17 @@ proptest! {
             .map_err(|e| TestCaseError::fail(e.to_string()))?;
         prop_assert_eq!(back.scene(), reps[0].scene());
         prop_assert_eq!(back.to_section(), reps[0].to_section());
+        // A device joining with nothing takes it all from one delta (numbering the materials
+        // in the order they arrive, its own) and stores the same registers.
+        let mut joined = Mergeable::blank(C);
+        joined
+            .apply_delta(&reps[0].delta_since(&Versions::default()))
+            .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        prop_assert_eq!(joined.scene(), reps[0].scene());
+        prop_assert_eq!(joined.to_section(), reps[0].to_section());
+        let back = Mergeable::from_section(joined.scene(), &joined.to_section(), C)
+            .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        prop_assert_eq!(back.to_section(), reps[0].to_section());
     }
 
     /// On one replica, undo gives back the scene before the edit, and redo the scene after.
