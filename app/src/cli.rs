@@ -1,4 +1,4 @@
-//! The command line: `inspect`, `convert`, `merge`, `render`, `replay` and `export`.
+//! The command line: `inspect`, `convert`, `merge`, `sync`, `render`, `replay` and `export`.
 //!
 //! Every failure exits with status 1 and one message that names the file and the problem.
 
@@ -14,6 +14,8 @@ use geosketch_core::file::{load_mergeable, load_scene, save_mergeable};
 use geosketch_core::scene::LayerRole;
 use geosketch_core::{Model, Scene};
 use serde_json::{Value, json};
+
+mod share;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -86,6 +88,10 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Keep copies of a scene on devices of the local network in sync, live: one device
+    /// serves, the others join.
+    #[command(subcommand)]
+    Sync(share::SyncCommand),
     /// Render a scene to a PNG image, with any GPU adapter (the software one included).
     Render(RenderArgs),
     /// Replay a pen recording through the sketching tools and write the resulting scene.
@@ -229,6 +235,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
         Some(Command::Inspect { scene, column }) => inspect(&scene, column.as_deref()),
         Some(Command::Convert { input, output }) => convert(&input, &output),
         Some(Command::Merge { scenes, out }) => merge(&scenes, &out),
+        Some(Command::Sync(command)) => share::run(command),
         Some(Command::Render(args)) => render(&args),
         Some(Command::Replay {
             recording,
@@ -263,7 +270,7 @@ fn open_window(args: WindowArgs) -> anyhow::Result<()> {
         && !scene.exists()
     {
         bail!(
-            "{}: no such scene file (the subcommands are inspect, convert, render and replay; see --help)",
+            "{}: no such scene file (the subcommands are inspect, convert, merge, sync, render, replay and export; see --help)",
             scene.display()
         );
     }

@@ -117,6 +117,15 @@ impl Document {
         Ok(Self::of_copy(copy, Some(path.to_path_buf())))
     }
 
+    /// A document on a copy shared by another device (*Join*): not saved to a file yet, with
+    /// no history of its own, written by a fresh replica.
+    pub fn joined(mut copy: Mergeable) -> Self {
+        copy.set_replica(fresh_replica());
+        let mut doc = Self::of_copy(copy, None);
+        doc.unsaved = true;
+        doc
+    }
+
     fn of_copy(copy: Mergeable, path: Option<PathBuf>) -> Self {
         Self {
             scene: Arc::new(copy.scene().clone()),

@@ -66,12 +66,25 @@ fn settle(h: &mut Harness<'static, App>) {
 
 /// A pen stroke through `points` (fractions of the view), one touch event per frame.
 fn pen_stroke(h: &mut Harness<'static, App>, origin: Pos2, size: egui::Vec2, points: &[[f32; 2]]) {
+    pen_part(h, origin, size, points, true, true);
+}
+
+/// Part of a pen stroke: it starts (the pen comes down) or ends (it lifts) with `points` if
+/// told.
+fn pen_part(
+    h: &mut Harness<'static, App>,
+    origin: Pos2,
+    size: egui::Vec2,
+    points: &[[f32; 2]],
+    starts: bool,
+    ends: bool,
+) {
     let at = |p: [f32; 2]| origin + egui::vec2(p[0] * size.x, p[1] * size.y);
     let n = points.len();
     for (k, p) in points.iter().enumerate() {
-        let phase = if k == 0 {
+        let phase = if k == 0 && starts {
             TouchPhase::Start
-        } else if k + 1 == n {
+        } else if k + 1 == n && ends {
             TouchPhase::End
         } else {
             TouchPhase::Move
@@ -1062,4 +1075,134 @@ fn a_copy_edited_elsewhere_merges_through_open_or_import_and_merge() {
     );
     assert_eq!(h.state().editor.scene(), tablet.scene());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Runs frames of both apps until `done` holds for them (or 20 s pass).
+fn run_both_until(
+    a: &mut Harness<'static, App>,
+    b: &mut Harness<'static, App>,
+    what: &str,
+    done: impl Fn(&App, &App) -> bool,
+) {
+    let start = std::time::Instant::now();
+    while !done(a.state(), b.state()) {
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(20),
+            "never: {what}; {:?} / {:?}",
+            a.state().live.as_ref().map(|l| l.log()),
+            b.state().live.as_ref().map(|l| l.log())
+        );
+        a.run_steps(1);
+        b.run_steps(1);
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn a_scene_shared_from_one_app_is_joined_by_another_and_edits_go_both_ways() {
+    use geosketch::sync::live::Role;
+    let mut teacher = harness(app(geosketch::shell::example_scene(), false));
+    let mut student = harness(app(empty_scene(), false));
+    teacher.state_mut().share.listen = Some("127.0.0.1:0".into());
+    teacher.run_steps(2);
+    teacher.get_by_label("Share").click();
+    teacher.run_steps(2);
+    teacher.get_by_label("Start sharing").click();
+    teacher.run_steps(2);
+    let Some(Role::Host { address, code }) = teacher.state().live.as_ref().map(|l| l.role.clone())
+    else {
+        panic!("not sharing: {:?}", teacher.state().share.error)
+    };
+    assert!(address.starts_with("ws://127.0.0.1:"), "{address}");
+    assert!(teacher.query_by_label(&code).is_some(), "the code is shown");
+    // A wrong code is refused, and the student's scene stays.
+    student.get_by_label("Share").click();
+    student.run_steps(2);
+    student.state_mut().share.address = address.trim_start_matches("ws://").into();
+    student.state_mut().share.code = "0000-0000".into();
+    student.get_by_label("Join").click();
+    run_both_until(&mut teacher, &mut student, "the refusal", |_, s| {
+        s.share.error.is_some()
+    });
+    let refused = student.state().share.error.clone().unwrap();
+    assert!(refused.contains("pairing code"), "{refused}");
+    assert!(student.state().live.is_none());
+    assert_eq!(student.state().editor.scene(), &empty_scene());
+    // The right code: the student gets the teacher's scene.
+    student.state_mut().share.code = code.clone();
+    student.run_steps(2);
+    student.get_by_label("Join").click();
+    run_both_until(&mut teacher, &mut student, "the joined scene", |t, s| {
+        !s.share.waiting && s.editor.scene() == t.editor.scene()
+    });
+    run_both_until(&mut teacher, &mut student, "two devices listed", |t, s| {
+        t.live.as_ref().is_some_and(|l| l.devices().len() == 2)
+            && s.live.as_ref().is_some_and(|l| l.devices().len() == 2)
+    });
+    // The teacher renames a layer; the student adds one: both see both.
+    teacher.state_mut().editor.edit_scene("rename", |s| {
+        s.events[0].name = Some("basement".into());
+    });
+    student.state_mut().editor.edit_scene("add", |s| {
+        let kind = s.events[0].kind.clone();
+        s.insert(s.events.len(), Some("student's layer".into()), kind);
+    });
+    run_both_until(
+        &mut teacher,
+        &mut student,
+        "both edits everywhere",
+        |t, s| {
+            let names = event_names(t.editor.scene());
+            names.contains(&"basement".to_string())
+                && names.contains(&"student's layer".to_string())
+                && s.editor.scene() == t.editor.scene()
+        },
+    );
+    // Undo on the student takes back the student's own layer only, everywhere.
+    student.get_by_label("Undo").click();
+    run_both_until(&mut teacher, &mut student, "the undo everywhere", |t, s| {
+        let names = event_names(t.editor.scene());
+        !names.contains(&"student's layer".to_string())
+            && names.contains(&"basement".to_string())
+            && s.editor.scene() == t.editor.scene()
+    });
+    // A river the student is drawing shows on the teacher's screen before the pen lifts;
+    // once it lifts, the river is in both scenes and the drawing is gone.
+    student.state_mut().share.open = false;
+    student.get_by_label("River").click();
+    student.run_steps(2);
+    let (origin, size) = view_origin(&mut student);
+    let line = wavy_line();
+    let n = teacher.state().editor.scene().events.len();
+    pen_part(&mut student, origin, size, &line[..40], true, false);
+    run_both_until(
+        &mut teacher,
+        &mut student,
+        "the stroke in progress shown",
+        |t, _| {
+            let shown = t.editor.shown_scene();
+            shown.events.len() == n + 1 && matches!(shown.events[n].kind, EventKind::River(_))
+        },
+    );
+    assert_eq!(
+        teacher.state().editor.scene().events.len(),
+        n,
+        "not committed yet"
+    );
+    pen_part(&mut student, origin, size, &line[40..], false, true);
+    run_both_until(&mut teacher, &mut student, "the river committed", |t, s| {
+        t.editor.scene().events.len() == n + 1
+            && t.editor.remote_drawings.is_empty()
+            && s.editor.scene() == t.editor.scene()
+    });
+    // Leaving keeps the scene open on the student's side.
+    student.get_by_label("Sharing").click();
+    student.run_steps(2);
+    student.get_by_label("Leave").click();
+    student.run_steps(2);
+    assert!(student.state().live.is_none());
+    assert!(event_names(student.state().editor.scene()).contains(&"basement".to_string()));
+    teacher.get_by_label("Stop sharing").click();
+    teacher.run_steps(2);
+    assert!(teacher.state().live.is_none());
 }

@@ -155,6 +155,9 @@ pub struct Editor {
     doc: Document,
     /// The sketching tools.
     pub sketcher: Sketcher,
+    /// What other devices sharing the scene are drawing now: shown like this device's own
+    /// stroke in progress.
+    pub remote_drawings: Vec<EventKind>,
     /// The camera.
     pub camera: Camera,
     /// Cuts, exploded, staircase, time.
@@ -255,6 +258,7 @@ impl Editor {
             section: None,
             section_line: false,
             alternatives: None,
+            remote_drawings: Vec::new(),
             viewport_pt,
             now: 0.0,
             notes: Vec::new(),
@@ -906,7 +910,45 @@ impl Editor {
     /// The scene the view shows: the document's, with the stroke being drawn previewed, cut
     /// to the time slider's moment in the true-state mode.
     pub fn shown_scene(&self) -> Arc<Scene> {
-        let preview = match &self.section {
+        let mut preview = self.own_preview();
+        if !self.remote_drawings.is_empty() {
+            let mut scene = preview.unwrap_or_else(|| self.doc.scene().clone());
+            for kind in &self.remote_drawings {
+                scene.push(None, kind.clone());
+                if scene.validate().is_err() {
+                    scene.events.pop();
+                }
+            }
+            preview = Some(scene);
+        }
+        let truncate = match (self.view.time_mode, self.view.time) {
+            (TimeMode::State, Some(t)) => Some(t),
+            _ => None,
+        };
+        match (preview, truncate) {
+            (None, None) => self.doc.shared_scene(),
+            (Some(mut scene), t) => {
+                if let Some(t) = t {
+                    scene.events.truncate(t);
+                }
+                Arc::new(scene)
+            }
+            (None, Some(t)) => Arc::new(self.doc.scene().truncated(t)),
+        }
+    }
+
+    /// The event the stroke being drawn would make were the pen lifted now, if it previews
+    /// one (for the other devices sharing the scene).
+    pub fn preview_event(&self) -> Option<EventKind> {
+        let preview = self.own_preview()?;
+        (preview.events.len() > self.doc.scene().events.len())
+            .then(|| preview.events.last().map(|e| e.kind.clone()))
+            .flatten()
+    }
+
+    /// The scene with this device's stroke in progress previewed, if it previews anything.
+    fn own_preview(&self) -> Option<Scene> {
+        match &self.section {
             _ if self.annotating.is_some() || self.guiding.is_some() => None,
             None => self.sketcher.preview(self.doc.scene()),
             Some(view) => {
@@ -922,20 +964,6 @@ impl Editor {
                 };
                 self.sketcher.preview_on_section(self.doc.scene(), &frame)
             }
-        };
-        let truncate = match (self.view.time_mode, self.view.time) {
-            (TimeMode::State, Some(t)) => Some(t),
-            _ => None,
-        };
-        match (preview, truncate) {
-            (None, None) => self.doc.shared_scene(),
-            (Some(mut scene), t) => {
-                if let Some(t) = t {
-                    scene.events.truncate(t);
-                }
-                Arc::new(scene)
-            }
-            (None, Some(t)) => Arc::new(self.doc.scene().truncated(t)),
         }
     }
 

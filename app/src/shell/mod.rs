@@ -5,6 +5,9 @@
 //! Tests drive it through the same screens.
 
 pub mod dialog;
+mod live;
+
+pub use live::ShareWindow;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -104,6 +107,10 @@ pub struct App {
     autosave_error: bool,
     pending_save_as: Option<PathBuf>,
     quit_when_done: bool,
+    /// The scene shared with other devices, or joined, if it is.
+    pub live: Option<crate::sync::live::Live>,
+    /// The *Share* window.
+    pub share: ShareWindow,
 }
 
 /// The example scene (a test holds it valid; were it not, an empty box).
@@ -132,6 +139,8 @@ impl App {
             autosave_error: false,
             pending_save_as: None,
             quit_when_done: false,
+            live: None,
+            share: ShareWindow::default(),
         }
     }
 
@@ -285,6 +294,7 @@ impl App {
             // A full-resolution frame once the interaction settles.
             soon(self.editor.settles_in().max(0.02));
         }
+        self.live_update();
         if let Some(s) = self.autosave() {
             soon(s);
         }

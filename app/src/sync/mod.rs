@@ -1,5 +1,18 @@
-//! Sync between devices on the local network (issue 14's live part). Built so far: the
-//! channel two devices talk over ([`channel`]); the transport, the protocol and the app's
-//! *Share* and *Join* come next. See `docs/design.md`, "Merging and sync".
+//! Sync between devices on the local network: a copy of a scene shared by one device and
+//! joined by others, every edit merged both ways as it is made.
+//!
+//! - [`channel`]: the pairing exchange and the sealed channel.
+//! - [`protocol`]: the messages and their order.
+//! - [`link`]: one connection, a WebSocket carrying sealed messages.
+//! - [`copy`]: the copy connections merge into, its file and its journal.
+//! - [`session`]: sharing, joining, reconnecting.
+//! - [`live`]: *Share* and *Join* in the app.
+//!
+//! See `docs/design.md`, "Merging and sync", for the design and the threat model.
 
 pub mod channel;
+pub mod copy;
+pub mod link;
+pub mod live;
+pub mod protocol;
+pub mod session;

@@ -6,6 +6,7 @@
 pub mod annotations;
 pub mod legend;
 pub mod panels;
+pub mod share;
 pub mod viewport;
 
 use egui::{Key, KeyboardShortcut, Modifiers, RichText, Ui};
@@ -105,6 +106,7 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
         viewport::viewport_ui(ui, app);
         messages_ui(ui, app, rect);
     });
+    share::share_window(&ctx, app);
     dialogs(&ctx, app);
     if let Some(after) = app.update(&ctx, now) {
         ctx.request_repaint_after(std::time::Duration::from_secs_f64(after.max(0.0)));
@@ -179,6 +181,15 @@ fn top_bar_ui(ui: &mut Ui, app: &mut App) {
             .clicked()
         {
             app.file_dialog(FilePurpose::Merge);
+        }
+        let sharing = app.live.is_some();
+        if big_button_ui(ui, if sharing { "Sharing" } else { "Share" }, sharing)
+            .on_hover_text(
+                "Share this scene with devices on this network, or join one they share: every edit reaches all",
+            )
+            .clicked()
+        {
+            app.share.open = !app.share.open;
         }
         if big_button_ui(ui, "Save", false).clicked() {
             app.save();

@@ -1,0 +1,451 @@
+//! *Share* and *Join* in the app: the document's copy synced live with other devices.
+//!
+//! The app keeps a [`SharedCopy`] in its data folder (`sync/shared.gsk` when sharing,
+//! `sync/joined.gsk` when joined), with its journal; connections merge into it on their own
+//! threads. Once per frame the shell calls [`Live::sync`]: the document's new edits go into
+//! the shared copy (and so out to the other devices), and the shared copy's new edits come
+//! into the document (a merge, not an undo step).
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use anyhow::Context as _;
+use geosketch_core::file::save_mergeable;
+use geosketch_core::merge::Mergeable;
+
+use super::channel::pairing_code;
+use super::copy::{SharedCopy, journal_path};
+use super::protocol::Preview;
+use super::session::{self, Until};
+
+/// The port the app shares on (the command line's default too).
+pub const PORT: u16 = 47_600;
+
+/// Which side of the sharing this device is.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// This device shares: the others join at `address` with `code`.
+    Host {
+        /// `ws://ADDRESS:PORT` as the others reach it.
+        address: String,
+        /// The pairing code.
+        code: String,
+    },
+    /// This device joined the scene shared at `url`.
+    Guest {
+        /// The host's address.
+        url: String,
+    },
+}
+
+/// What a device joins with: an address and a code, typed, or read from a QR code's text.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Invitation {
+    /// `ws://ADDRESS:PORT`.
+    pub url: String,
+    /// The pairing code.
+    pub code: String,
+}
+
+impl Invitation {
+    /// The text a QR code holds: `geosketch://join?url=ws://ADDRESS:PORT&code=CODE`.
+    pub fn to_text(&self) -> String {
+        format!("geosketch://join?url={}&code={}", self.url, self.code)
+    }
+
+    /// An invitation from what was typed: the QR code's text, or an address (`ws://` and the
+    /// port may be left out) with a code typed apart.
+    pub fn parse(address: &str, code: &str) -> Result<Invitation, String> {
+        let address = address.trim();
+        if let Some(query) = address.strip_prefix("geosketch://join?") {
+            let mut url = None;
+            let mut code = None;
+            for pair in query.split('&') {
+                match pair.split_once('=') {
+                    Some(("url", v)) => url = Some(v.to_string()),
+                    Some(("code", v)) => code = Some(v.to_string()),
+                    _ => {}
+                }
+            }
+            return match (url, code) {
+                (Some(url), Some(code)) => Invitation::parse(&url, &code),
+                _ => Err("that invitation lacks its address or its code".into()),
+            };
+        }
+        if address.is_empty() {
+            return Err("type the address the sharing device shows".into());
+        }
+        let code = code.trim();
+        if code.chars().filter(char::is_ascii_alphanumeric).count() == 0 {
+            return Err("type the pairing code the sharing device shows".into());
+        }
+        let bare = address.strip_prefix("ws://").unwrap_or(address);
+        let bare = bare.trim_end_matches('/');
+        if bare.is_empty() || bare.contains(char::is_whitespace) || bare.contains('/') {
+            return Err(format!("{address:?} is not an address"));
+        }
+        // A port given, or the default (an IPv6 address in brackets may hold colons).
+        let has_port = bare
+            .rsplit_once(':')
+            .is_some_and(|(host, port)| !host.ends_with(':') && port.parse::<u16>().is_ok());
+        let url = if has_port {
+            format!("ws://{bare}")
+        } else {
+            format!("ws://{bare}:{PORT}")
+        };
+        Ok(Invitation {
+            url,
+            code: code.to_string(),
+        })
+    }
+}
+
+/// This device's name as the others see it.
+pub fn device_name() -> String {
+    std::env::var("HOSTNAME")
+        .ok()
+        .or_else(|| std::env::var("COMPUTERNAME").ok())
+        .or_else(|| {
+            std::fs::read_to_string("/etc/hostname")
+                .ok()
+                .map(|s| s.trim().to_string())
+        })
+        .filter(|n| !n.is_empty())
+        .unwrap_or_else(|| "geosketch".into())
+}
+
+/// This device's address on the local network, as the others would reach it: the one its
+/// route to the outside goes through (found without sending anything), or loopback.
+pub fn local_address() -> std::net::IpAddr {
+    let routed = std::net::UdpSocket::bind("0.0.0.0:0").and_then(|s| {
+        // A UDP "connection" only picks the route; nothing is sent. 192.0.2.1 is an address
+        // reserved for documentation, never a real host.
+        s.connect("192.0.2.1:9")?;
+        s.local_addr()
+    });
+    match routed {
+        Ok(a) if !a.ip().is_unspecified() => a.ip(),
+        _ => std::net::IpAddr::from([127, 0, 0, 1]),
+    }
+}
+
+/// A live sharing or joining.
+pub struct Live {
+    /// Which side this device is.
+    pub role: Role,
+    copy: Arc<SharedCopy>,
+    stop: Arc<AtomicBool>,
+    threads: Vec<JoinHandle<()>>,
+    /// What happened, newest last (a few lines).
+    log: Arc<Mutex<Vec<String>>>,
+    /// Why joining stopped for good (a wrong code), if it did.
+    failed: Arc<Mutex<Option<String>>>,
+    /// The shared copy's generation the document has, and the document revision the shared
+    /// copy has.
+    pulled: u64,
+    pushed: Option<u64>,
+    /// The name this device's drawings go by (its name and replica, unique).
+    drawing_key: String,
+    /// The drawings' generation last handed out.
+    drawings_seen: u64,
+}
+
+fn sync_path(dir: &Path, name: &str) -> anyhow::Result<PathBuf> {
+    let dir = dir.join("sync");
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("could not make the folder {}", dir.display()))?;
+    Ok(dir.join(name))
+}
+
+fn logger(
+    log: &Arc<Mutex<Vec<String>>>,
+    wake: Arc<dyn Fn() + Send + Sync>,
+) -> Box<dyn Fn(&str) + Send + Sync> {
+    let log = log.clone();
+    Box::new(move |line: &str| {
+        let mut l = log.lock().unwrap_or_else(|p| p.into_inner());
+        l.push(line.to_string());
+        let n = l.len();
+        if n > 8 {
+            l.drain(..n - 8);
+        }
+        drop(l);
+        wake();
+    })
+}
+
+/// Calls `keep` on the copy every so often until `stop`.
+fn keeper(copy: Arc<SharedCopy>, stop: Arc<AtomicBool>) -> JoinHandle<()> {
+    std::thread::spawn(move || {
+        while !stop.load(Ordering::Relaxed) {
+            if let Err(e) = copy.keep() {
+                (copy.say)(&format!("could not write the shared copy: {e:#}"));
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    })
+}
+
+impl Live {
+    /// Shares `doc` (the document's copy) on `listen` (`0.0.0.0:47600`, say), as the device
+    /// named `me`. `wake` is called from other threads when something changed.
+    pub fn share(
+        doc: &Mergeable,
+        data_dir: &Path,
+        listen: &str,
+        me: &str,
+        wake: Arc<dyn Fn() + Send + Sync>,
+    ) -> anyhow::Result<Live> {
+        let path = sync_path(data_dir, "shared.gsk")?;
+        // A shared copy left by an earlier sharing of another scene is not this one's.
+        let _ = std::fs::remove_file(&path);
+        let _ = std::fs::remove_file(journal_path(&path));
+        save_mergeable(&path, doc)?;
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let mut copy = SharedCopy::open(
+            &path,
+            doc.replica(),
+            false,
+            Duration::from_millis(200),
+            logger(&log, wake.clone()),
+        )?;
+        copy.notify = Box::new(move || wake());
+        let copy = Arc::new(copy);
+        let listener = std::net::TcpListener::bind(listen)
+            .with_context(|| format!("could not listen on {listen}"))?;
+        let port = listener.local_addr()?.port();
+        let ip = listener.local_addr()?.ip();
+        let shown = if ip.is_unspecified() {
+            local_address()
+        } else {
+            ip
+        };
+        let address = format!("ws://{}", std::net::SocketAddr::new(shown, port));
+        let code = pairing_code();
+        anyhow::ensure!(
+            !code.is_empty(),
+            "this system gives no randomness for a pairing code"
+        );
+        let stop = Arc::new(AtomicBool::new(false));
+        let serving = {
+            let (copy, code, me, stop) = (copy.clone(), code.clone(), me.to_string(), stop.clone());
+            std::thread::spawn(move || {
+                if let Err(e) = session::serve(listener, copy.clone(), code, me, stop) {
+                    (copy.say)(&format!("sharing stopped: {e}"));
+                }
+            })
+        };
+        let threads = vec![serving, keeper(copy.clone(), stop.clone())];
+        Ok(Live {
+            role: Role::Host { address, code },
+            copy,
+            stop,
+            threads,
+            log,
+            failed: Arc::new(Mutex::new(None)),
+            pulled: 0,
+            pushed: None,
+            drawing_key: format!("{me}#{:016x}", doc.replica().0),
+            drawings_seen: 0,
+        })
+    }
+
+    /// Joins the scene `invitation` names, as the device named `me`; the shared scene comes
+    /// with the first edits.
+    pub fn join(
+        invitation: &Invitation,
+        data_dir: &Path,
+        me: &str,
+        wake: Arc<dyn Fn() + Send + Sync>,
+    ) -> anyhow::Result<Live> {
+        let path = sync_path(data_dir, "joined.gsk")?;
+        let _ = std::fs::remove_file(&path);
+        let _ = std::fs::remove_file(journal_path(&path));
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let mut copy = SharedCopy::open(
+            &path,
+            crate::document::fresh_replica(),
+            true,
+            Duration::from_millis(200),
+            logger(&log, wake.clone()),
+        )?;
+        let notify = wake.clone();
+        copy.notify = Box::new(move || notify());
+        let drawing_key = format!("{me}#{:016x}", copy.lock().copy.replica().0);
+        let copy = Arc::new(copy);
+        let stop = Arc::new(AtomicBool::new(false));
+        let failed = Arc::new(Mutex::new(None));
+        let joining = {
+            let (copy, stop, failed) = (copy.clone(), stop.clone(), failed.clone());
+            let (url, code, me) = (
+                invitation.url.clone(),
+                invitation.code.clone(),
+                me.to_string(),
+            );
+            std::thread::spawn(move || {
+                let result = session::join(
+                    &url,
+                    &copy,
+                    &code,
+                    &me,
+                    Until::Stopped,
+                    Duration::MAX,
+                    &stop,
+                );
+                if let Err(e) = result {
+                    *failed.lock().unwrap_or_else(|p| p.into_inner()) = Some(e.to_string());
+                    wake();
+                }
+            })
+        };
+        let threads = vec![joining, keeper(copy.clone(), stop.clone())];
+        Ok(Live {
+            role: Role::Guest {
+                url: invitation.url.clone(),
+            },
+            copy,
+            stop,
+            threads,
+            log,
+            failed,
+            pulled: 0,
+            pushed: None,
+            drawing_key,
+            drawings_seen: 0,
+        })
+    }
+
+    /// Takes the document's edits since the last call to the other devices, and returns the
+    /// shared copy when it has edits the document lacks (to merge into it). `revision` is the
+    /// document's ([`crate::document::Document::revision`]).
+    pub fn sync(&mut self, doc: &Mergeable, revision: u64) -> Option<Mergeable> {
+        if self.pushed != Some(revision) && self.has_scene() {
+            if let Err(e) = self.copy.merge_in(doc) {
+                (self.copy.say)(&format!("could not share an edit: {e:#}"));
+            }
+            self.pushed = Some(revision);
+        }
+        let s = self.copy.lock();
+        if s.generation == self.pulled || !s.has_scene {
+            return None;
+        }
+        self.pulled = s.generation;
+        Some(s.copy.clone())
+    }
+
+    /// Says what this device draws now (the event its stroke would make; `None` when not
+    /// drawing), for the other devices to show.
+    pub fn set_drawing(&self, preview: Option<Preview>) {
+        let changed = self
+            .copy
+            .lock()
+            .set_drawing(&self.drawing_key, preview, None);
+        if changed {
+            (self.copy.notify)();
+        }
+    }
+
+    /// What the other devices draw now, when it changed since the last call.
+    pub fn other_drawings(&mut self) -> Option<Vec<Preview>> {
+        let s = self.copy.lock();
+        if s.drawings_generation == self.drawings_seen {
+            return None;
+        }
+        self.drawings_seen = s.drawings_generation;
+        Some(
+            s.drawings
+                .values()
+                .filter(|(_, from)| from.is_some())
+                .map(|(p, _)| p.clone())
+                .collect(),
+        )
+    }
+
+    /// Whether the shared copy holds a scene yet (a joining device waits for the first
+    /// edits).
+    pub fn has_scene(&self) -> bool {
+        self.copy.lock().has_scene
+    }
+
+    /// The devices sharing the scene, the sharing one first.
+    pub fn devices(&self) -> Vec<String> {
+        self.copy.lock().devices.clone()
+    }
+
+    /// What happened lately, newest last.
+    pub fn log(&self) -> Vec<String> {
+        self.log.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
+
+    /// Why joining stopped for good, if it did.
+    pub fn failed(&self) -> Option<String> {
+        self.failed
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone()
+    }
+
+    /// Stops sharing or leaves, saying goodbye, and writes the shared copy.
+    pub fn stop(mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+        let _ = self.copy.finish();
+    }
+}
+
+impl std::fmt::Debug for Live {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Live")
+            .field("role", &self.role)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Drop for Live {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invitations_read_from_a_qr_code_or_typed() {
+        let i = Invitation {
+            url: "ws://192.168.1.20:47600".into(),
+            code: "4821-0937".into(),
+        };
+        assert_eq!(Invitation::parse(&i.to_text(), ""), Ok(i.clone()));
+        assert_eq!(
+            Invitation::parse("192.168.1.20", "4821-0937"),
+            Ok(i.clone())
+        );
+        assert_eq!(
+            Invitation::parse(" ws://192.168.1.20:47600/ ", "4821-0937"),
+            Ok(i)
+        );
+        assert_eq!(
+            Invitation::parse("laptop.local:5000", "1").map(|i| i.url),
+            Ok("ws://laptop.local:5000".to_string())
+        );
+        assert_eq!(
+            Invitation::parse("[::1]:5000", "1").map(|i| i.url),
+            Ok("ws://[::1]:5000".to_string())
+        );
+        for (address, code) in [
+            ("", "1234"),
+            ("192.168.1.20", " - "),
+            ("two words", "1234"),
+            ("geosketch://join?url=ws://a:1", ""),
+        ] {
+            assert!(Invitation::parse(address, code).is_err(), "{address:?}");
+        }
+    }
+}
