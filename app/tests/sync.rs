@@ -371,6 +371,23 @@ fn malformed_or_oversized_messages_close_that_connection_only() {
     let (mut ws, _) = tungstenite::client(&url, TcpStream::connect(&address).unwrap()).unwrap();
     let _ = ws.send(tungstenite::Message::Binary(vec![7; 1 << 20].into()));
     assert!(closes(&mut ws), "an oversized hello");
+    // A device of another protocol version is told which side to update.
+    let (mut ws, _) = tungstenite::client(&url, TcpStream::connect(&address).unwrap()).unwrap();
+    let newer = Hello {
+        version: geosketch::sync::protocol::VERSION + 1,
+        ..Hello::new("future", b"x")
+    };
+    ws.send(tungstenite::Message::Binary(encode(&newer).into()))
+        .unwrap();
+    let answer = loop {
+        if let tungstenite::Message::Binary(b) = ws.read().unwrap() {
+            break decode::<Answer>(&b).unwrap();
+        }
+    };
+    assert!(
+        matches!(&answer, Answer::Refused(why) if why.contains("update the older one")),
+        "{answer:?}"
+    );
     // Paired, then bytes that do not open, and a sealed message that does not decode.
     let (mut ws, _channel) = paired(&url);
     ws.send(tungstenite::Message::Binary(vec![1; 64].into()))
