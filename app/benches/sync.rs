@@ -120,18 +120,22 @@ fn main() {
     // Baseline: a connection with nothing to exchange (pairing, versions, empty edits, acks).
     let tablet = shared(&dir.join("tablet.gsk"), &base, 20);
     let never = AtomicBool::new(false);
-    let start = Instant::now();
-    session::join(
-        &url,
-        &tablet,
-        CODE,
-        "tablet",
-        Until::Exchanged,
-        Duration::from_secs(5),
-        &never,
-    )
-    .unwrap();
-    let pairing_ms = start.elapsed().as_secs_f64() * 1e3;
+    // Joins once, exchanging what each side lacks; returns the milliseconds it took.
+    let exchange = || {
+        let start = Instant::now();
+        session::join(
+            &url,
+            &tablet,
+            CODE,
+            "tablet",
+            Until::Exchanged,
+            Duration::from_secs(5),
+            &never,
+        )
+        .unwrap();
+        start.elapsed().as_secs_f64() * 1e3
+    };
+    let pairing_ms = exchange();
     println!(
         "a connection with nothing to send: {} bytes, {pairing_ms:.1} ms",
         total()
@@ -181,7 +185,13 @@ fn main() {
     );
     let seen = drawn.versions();
     drawn.commit(&s);
-    let delta_alone = drawn.delta_since(&seen).len();
+    let delta = drawn.delta_since(&seen);
+    let delta_alone = delta.len();
+    // Baseline: merging those edits into a copy, without the network or the journal.
+    let mut trial = host.lock().copy.clone();
+    let t = Instant::now();
+    trial.apply_delta(&delta).unwrap();
+    let apply_ms = t.elapsed().as_secs_f64() * 1e3;
     let n = host.lock().copy.scene().events.len();
     reset();
     let start = Instant::now();
@@ -190,6 +200,12 @@ fn main() {
         host.lock().copy.scene().events.len() == n + 1
     });
     let stroke_ms = start.elapsed().as_secs_f64() * 1e3;
+    let tablet_ms = {
+        // How long the tablet's own merge took (the edit is in; this merges nothing new).
+        let t = Instant::now();
+        tablet.merge_in(&drawn).unwrap();
+        t.elapsed().as_secs_f64() * 1e3
+    };
     // The acknowledgement follows.
     std::thread::sleep(Duration::from_millis(50));
     println!(
@@ -199,7 +215,11 @@ fn main() {
     );
     figures.push(("stroke_wire_bytes", total() as f64));
     figures.push(("stroke_delta_bytes", delta_alone as f64));
+    println!(
+        "  of which merging the edits into a copy takes {apply_ms:.2} ms (twice on the way: the tablet's copy, then the host's); a merge with nothing new {tablet_ms:.2} ms"
+    );
     figures.push(("stroke_ms", stroke_ms));
+    figures.push(("stroke_apply_ms", apply_ms));
     live_stop.store(true, Ordering::Relaxed);
     live.join().unwrap().unwrap();
 
@@ -221,18 +241,7 @@ fn main() {
     }
     tablet.merge_in(&offline).unwrap();
     reset();
-    let start = Instant::now();
-    session::join(
-        &url,
-        &tablet,
-        CODE,
-        "tablet",
-        Until::Exchanged,
-        Duration::from_secs(5),
-        &never,
-    )
-    .unwrap();
-    let catch_up_ms = start.elapsed().as_secs_f64() * 1e3;
+    let catch_up_ms = exchange();
     assert_eq!(
         host.lock().copy.scene(),
         tablet.lock().copy.scene(),

@@ -48,7 +48,6 @@ pub struct State {
     /// Counts changes of `drawings`.
     pub drawings_generation: u64,
     path: PathBuf,
-    journal: Journal,
     changed_since: Option<Instant>,
     seen: Option<Seen>,
 }
@@ -56,6 +55,9 @@ pub struct State {
 /// A copy that connections share.
 pub struct SharedCopy {
     state: Mutex<State>,
+    /// Apart from the state, so that connections go on forwarding while a record is flushed.
+    /// Taken after the state's lock or alone, never the other way round.
+    journal: Mutex<Journal>,
     /// How long after a change the file is written.
     pub save_delay: Duration,
     /// What this device prints: one line per thing worth saying.
@@ -110,7 +112,6 @@ impl SharedCopy {
             drawings: BTreeMap::new(),
             drawings_generation: 0,
             path: path.to_path_buf(),
-            journal,
             changed_since: None,
             seen: seen(path),
         };
@@ -129,6 +130,7 @@ impl SharedCopy {
         }
         let shared = SharedCopy {
             state: Mutex::new(state),
+            journal: Mutex::new(journal),
             save_delay,
             say,
             notify: Box::new(|| {}),
@@ -162,11 +164,16 @@ impl SharedCopy {
         let mut s = self.lock();
         let changed = s.copy.apply_delta(delta)?;
         if changed {
-            s.journal.append(delta)?;
             s.has_scene = true;
             s.changed();
             drop(s);
             (self.notify)();
+            // A save between the merge and this append wrote the edits already; one after
+            // it clears them with the rest (it holds the state's lock while it clears).
+            self.journal
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .append(delta)?;
         }
         Ok(changed)
     }
@@ -206,7 +213,10 @@ impl SharedCopy {
         save_mergeable(&s.path, &s.copy)?;
         s.seen = seen(&s.path);
         s.changed_since = None;
-        s.journal.clear()?;
+        self.journal
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clear()?;
         Ok(())
     }
 }

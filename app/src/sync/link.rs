@@ -128,16 +128,7 @@ impl Link {
         let channel = handshake
             .finish(&hello.exchange)
             .map_err(|e| LinkError::Broken(e.to_string()))?;
-        socket
-            .get_mut()
-            .set_read_timeout(Some(TICK))
-            .map_err(|e| broken("the network", e))?;
-        Ok(Link {
-            socket,
-            channel,
-            peer: hello.device,
-            pending: None,
-        })
+        Link::opened(socket, channel, hello.device, None)
     }
 
     /// Takes a connection a guest opened, as the host named `me` with the pairing `code`. The
@@ -175,15 +166,25 @@ impl Link {
             return Err(LinkError::Pairing);
         };
         let first: Message = decode(&opened).map_err(LinkError::Broken)?;
+        Link::opened(socket, channel, hello.device, Some(first))
+    }
+
+    /// The link once paired: reads wait a tick from now on.
+    fn opened(
+        socket: WebSocket<TcpStream>,
+        channel: Channel,
+        peer: String,
+        pending: Option<Message>,
+    ) -> Result<Link, LinkError> {
         socket
-            .get_mut()
+            .get_ref()
             .set_read_timeout(Some(TICK))
             .map_err(|e| broken("the network", e))?;
         Ok(Link {
             socket,
             channel,
-            peer: hello.device,
-            pending: Some(first),
+            peer,
+            pending,
         })
     }
 
