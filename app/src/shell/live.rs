@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use super::App;
 use crate::document::Document;
-use crate::sync::live::{Invitation, Live, PORT, Role, device_name};
+use crate::sync::live::{Invitation, Live, PORT, PUSH_INTERVAL, Role, device_name};
 use crate::sync::protocol::Preview;
 
 /// The *Share* window's state.
@@ -118,10 +118,11 @@ impl App {
         }
     }
 
-    /// Once per frame: the document's edits out, the other devices' edits in.
-    pub(super) fn live_update(&mut self) {
+    /// Once per frame: the document's edits out, the other devices' edits in. Returns how
+    /// soon to run again when edits wait to go out.
+    pub(super) fn live_update(&mut self) -> Option<f64> {
         let Some(live) = &mut self.live else {
-            return;
+            return None;
         };
         if let Some(why) = live.failed() {
             self.live = None;
@@ -129,22 +130,20 @@ impl App {
             self.share.waiting = false;
             self.share.error = Some(format!("Could not join: {why}"));
             self.share.open = true;
-            return;
+            return None;
         }
         let doc = self.editor.doc();
         if self.share.waiting {
             // A joining device shows nothing of its own until the shared scene arrives.
-            let Some(shared) = live.sync(
+            let shared = live.sync(
                 &geosketch_core::merge::Mergeable::blank(doc.copy().replica()),
                 0,
-            ) else {
-                return;
-            };
+            )?;
             self.share.waiting = false;
             self.keep_unsaved_before_joining();
             self.replace_document(Document::joined(shared));
             self.info("Joined the shared scene: edits on any device now reach every other.");
-            return;
+            return None;
         }
         if let Some(shared) = live.sync(doc.copy(), doc.revision()) {
             self.editor.merge_copy(&shared);
@@ -160,6 +159,8 @@ impl App {
             let kinds = drawings.iter().filter_map(|p| p.kind_in(scene)).collect();
             self.editor.remote_drawings = kinds;
         }
+        let behind = live.behind(self.editor.doc().revision());
+        behind.then_some(PUSH_INTERVAL.as_secs_f64())
     }
 
     /// Writes the open sketch to the data folder if it has changes not saved to a file.

@@ -294,7 +294,9 @@ impl App {
             // A full-resolution frame once the interaction settles.
             soon(self.editor.settles_in().max(0.02));
         }
-        self.live_update();
+        if let Some(s) = self.live_update() {
+            soon(s);
+        }
         if let Some(s) = self.autosave() {
             soon(s);
         }

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use geosketch_core::file::save_mergeable;
@@ -23,6 +23,10 @@ use super::session::{self, Until};
 
 /// The port the app shares on (the command line's default too).
 pub const PORT: u16 = 47_600;
+
+/// The shortest time between two sends of the document's edits: a dragged slider's changes
+/// go out 20 times a second, each one journalled, not once a frame.
+pub const PUSH_INTERVAL: Duration = Duration::from_millis(50);
 
 /// Which side of the sharing this device is.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -147,6 +151,7 @@ pub struct Live {
     /// copy has.
     pulled: u64,
     pushed: Option<u64>,
+    pushed_at: Option<Instant>,
     /// The name this device's drawings go by (its name and replica, unique).
     drawing_key: String,
     /// The drawings' generation last handed out.
@@ -248,6 +253,7 @@ impl Live {
             failed: Arc::new(Mutex::new(None)),
             pulled: 0,
             pushed: None,
+            pushed_at: None,
             drawing_key: format!("{me}#{:016x}", doc.replica().0),
             drawings_seen: 0,
         })
@@ -313,6 +319,7 @@ impl Live {
             failed,
             pulled: 0,
             pushed: None,
+            pushed_at: None,
             drawing_key,
             drawings_seen: 0,
         })
@@ -321,12 +328,17 @@ impl Live {
     /// Takes the document's edits since the last call to the other devices, and returns the
     /// shared copy when it has edits the document lacks (to merge into it). `revision` is the
     /// document's ([`crate::document::Document::revision`]).
+    ///
+    /// While edits keep coming (a slider dragged), they go out at most every
+    /// [`PUSH_INTERVAL`]: call again within that while [`Live::behind`] says so.
     pub fn sync(&mut self, doc: &Mergeable, revision: u64) -> Option<Mergeable> {
-        if self.pushed != Some(revision) && self.has_scene() {
+        let due = self.pushed_at.is_none_or(|t| t.elapsed() >= PUSH_INTERVAL);
+        if self.pushed != Some(revision) && due && self.has_scene() {
             if let Err(e) = self.copy.merge_in(doc) {
                 (self.copy.say)(&format!("could not share an edit: {e:#}"));
             }
             self.pushed = Some(revision);
+            self.pushed_at = Some(Instant::now());
         }
         let s = self.copy.lock();
         if s.generation == self.pulled || !s.has_scene {
@@ -334,6 +346,11 @@ impl Live {
         }
         self.pulled = s.generation;
         Some(s.copy.clone())
+    }
+
+    /// Whether the document has edits not yet sent (held back by [`PUSH_INTERVAL`]).
+    pub fn behind(&self, revision: u64) -> bool {
+        self.pushed != Some(revision)
     }
 
     /// Says what this device draws now (the event its stroke would make; `None` when not
