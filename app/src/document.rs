@@ -198,6 +198,19 @@ impl Document {
         true
     }
 
+    /// Merges the edits another copy had beyond this one's versions
+    /// ([`Mergeable::delta_since`]), as [`Document::merge`] does with the whole copy. Bytes
+    /// that do not decode are an error and change nothing.
+    pub fn merge_delta(&mut self, delta: &[u8]) -> anyhow::Result<bool> {
+        self.merging = None;
+        if !self.copy.apply_delta(delta)? {
+            return Ok(false);
+        }
+        self.scene = Arc::new(self.copy.scene().clone());
+        self.touched();
+        Ok(true)
+    }
+
     /// Records `scene` in the copy and shows what the copy makes of it.
     fn commit(&mut self, scene: &Scene) -> Change {
         let change = self.copy.commit(scene);

@@ -671,6 +671,17 @@ impl Editor {
     /// ([`Document::merge`]); returns whether the scene changed.
     pub fn merge_copy(&mut self, other: &geosketch_core::merge::Mergeable) -> bool {
         let changed = self.doc.merge(other);
+        self.merged(changed)
+    }
+
+    /// Merges another copy's edits that this one lacks ([`Document::merge_delta`]); returns
+    /// whether the scene changed.
+    pub fn merge_delta(&mut self, delta: &[u8]) -> anyhow::Result<bool> {
+        let changed = self.doc.merge_delta(delta)?;
+        Ok(self.merged(changed))
+    }
+
+    fn merged(&mut self, changed: bool) -> bool {
         if changed {
             self.alternatives = None;
             self.after_change();

@@ -132,22 +132,24 @@ impl App {
             self.share.open = true;
             return None;
         }
-        let doc = self.editor.doc();
         if self.share.waiting {
             // A joining device shows nothing of its own until the shared scene arrives.
-            let shared = live.sync(
-                &geosketch_core::merge::Mergeable::blank(doc.copy().replica()),
-                0,
-            )?;
+            let shared = live.take_scene()?;
             self.share.waiting = false;
             self.keep_unsaved_before_joining();
             self.replace_document(Document::joined(shared));
             self.info("Joined the shared scene: edits on any device now reach every other.");
             return None;
         }
-        if let Some(shared) = live.sync(doc.copy(), doc.revision()) {
-            self.editor.merge_copy(&shared);
+        let doc = self.editor.doc();
+        if let Some(delta) = live.sync(doc.copy(), doc.revision())
+            && let Err(e) = self.editor.merge_delta(&delta)
+        {
+            self.error(format!("Could not take in the other devices' edits: {e:#}"));
         }
+        let Some(live) = &mut self.live else {
+            return None;
+        };
         // Strokes in progress, both ways.
         let scene = self.editor.scene();
         live.set_drawing(

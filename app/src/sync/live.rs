@@ -326,12 +326,13 @@ impl Live {
     }
 
     /// Takes the document's edits since the last call to the other devices, and returns the
-    /// shared copy when it has edits the document lacks (to merge into it). `revision` is the
-    /// document's ([`crate::document::Document::revision`]).
+    /// edits the shared copy has beyond the document when there are new ones (to merge into
+    /// it: [`crate::document::Document::merge_delta`]). `revision` is the document's
+    /// ([`crate::document::Document::revision`]).
     ///
     /// While edits keep coming (a slider dragged), they go out at most every
     /// [`PUSH_INTERVAL`]: call again within that while [`Live::behind`] says so.
-    pub fn sync(&mut self, doc: &Mergeable, revision: u64) -> Option<Mergeable> {
+    pub fn sync(&mut self, doc: &Mergeable, revision: u64) -> Option<Vec<u8>> {
         let due = self.pushed_at.is_none_or(|t| t.elapsed() >= PUSH_INTERVAL);
         if self.pushed != Some(revision) && due && self.has_scene() {
             if let Err(e) = self.copy.merge_in(doc) {
@@ -342,6 +343,16 @@ impl Live {
         }
         let s = self.copy.lock();
         if s.generation == self.pulled || !s.has_scene {
+            return None;
+        }
+        self.pulled = s.generation;
+        Some(s.copy.delta_since(&doc.versions()))
+    }
+
+    /// The shared scene, once it has arrived, for a joining device to open (once).
+    pub fn take_scene(&mut self) -> Option<Mergeable> {
+        let s = self.copy.lock();
+        if !s.has_scene {
             return None;
         }
         self.pulled = s.generation;
