@@ -292,13 +292,17 @@ fn a_host_killed_after_acknowledging_loses_no_edit() {
     // Acknowledged: the joiner exited. Now the host dies before saving.
     let said = server.kill();
     assert_eq!(bytes(&host), before, "not saved yet: {said}");
-    // Restarted at the same address, it recovers the edit from its journal and shares it; the
-    // laptop reconnects by itself.
+    // Restarted at the same address, it recovers the edit from its journal and shares it.
     let (server, url) = serve_at(&host, url.trim_start_matches("ws://"), &[]);
     assert!(join_once(&url, &check, TOKEN).status.success());
     assert_eq!(events(&check), 6, "{}", server.said());
     assert!(server.said().contains("recovered 1 journalled edit"));
-    wait_for_agreement(&[&host, &check, &tablet, &laptop], 6, &[&server, &l]);
+    wait_for_agreement(&[&host, &check, &tablet], 6, &[&server]);
+    // The laptop (which had the river before the kill) reconnects by itself: an edit made
+    // after the restart reaches it.
+    replay("layer/layer-000", &check);
+    assert!(join_once(&url, &check, TOKEN).status.success());
+    wait_for_agreement(&[&host, &check, &laptop], 7, &[&server, &l]);
     assert!(l.said().contains("reconnected to host"), "{}", l.said());
 }
 
