@@ -1,13 +1,14 @@
 //! The document: the scene being sketched, its undo history, its file, and how it is kept
 //! across a crash (the autosave holds all of it).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::Context as _;
 use geosketch_core::file::{SceneFormat, load_mergeable, save_mergeable};
 use geosketch_core::gsk::{scene_from_gsk_with, scene_to_gsk_with};
-use geosketch_core::merge::{self, Change, Mergeable, ReplicaId};
+use geosketch_core::merge::{self, Alternative, Change, ItemId, Mergeable, ReplicaId};
 use geosketch_core::{EventUid, Scene};
 use serde::{Deserialize, Serialize};
 
@@ -102,6 +103,9 @@ pub struct Document {
     revision: u64,
     /// The label of the last change while it may still take merged changes.
     merging: Option<String>,
+    /// The undo and redo history of each alternative not open, kept for when it opens again
+    /// (in memory only: an autosave keeps the open one's).
+    stashed: HashMap<ItemId, (Vec<Step>, Vec<Step>)>,
 }
 
 impl Document {
@@ -137,6 +141,7 @@ impl Document {
             view: LayerDisplay::default(),
             revision: 0,
             merging: None,
+            stashed: HashMap::new(),
         }
     }
 
@@ -209,6 +214,67 @@ impl Document {
         self.scene = Arc::new(self.copy.scene().clone());
         self.touched();
         Ok(true)
+    }
+
+    /// The scene's alternatives (interpretations), the open one marked.
+    pub fn alternatives(&self) -> Vec<Alternative> {
+        self.copy.alternatives()
+    }
+
+    /// The scene of another alternative, for showing it beside the open one.
+    pub fn alternative_scene(&self, id: ItemId) -> Option<Scene> {
+        self.copy.alternative_scene(id)
+    }
+
+    /// Keeps the scene as it is as a new alternative named `name`, and goes on in it (the
+    /// one it came from stays as it was). Not an undo step; the new one starts with no
+    /// history.
+    pub fn fork(&mut self, name: &str) -> anyhow::Result<()> {
+        let from = self.copy.open_alternative();
+        self.copy.fork(name)?;
+        self.stash(from);
+        self.scene = Arc::new(self.copy.scene().clone());
+        self.touched();
+        Ok(())
+    }
+
+    /// Opens another alternative, with the undo history it had when last open.
+    pub fn switch_to(&mut self, id: ItemId) -> anyhow::Result<()> {
+        let from = self.copy.open_alternative();
+        if id == from {
+            return Ok(());
+        }
+        self.copy.switch_to(id)?;
+        self.stash(from);
+        if let Some((undo, redo)) = self.stashed.remove(&id) {
+            (self.undo, self.redo) = (undo, redo);
+        }
+        self.scene = Arc::new(self.copy.scene().clone());
+        self.touched();
+        Ok(())
+    }
+
+    /// Renames an alternative.
+    pub fn rename_alternative(&mut self, id: ItemId, name: &str) -> anyhow::Result<()> {
+        self.copy.rename_alternative(id, name)?;
+        self.touched();
+        Ok(())
+    }
+
+    /// Deletes an alternative other than the open one.
+    pub fn delete_alternative(&mut self, id: ItemId) -> anyhow::Result<()> {
+        self.copy.delete_alternative(id)?;
+        self.stashed.remove(&id);
+        self.touched();
+        Ok(())
+    }
+
+    /// Puts the history aside for `alternative`, which is no longer open.
+    fn stash(&mut self, alternative: ItemId) {
+        self.merging = None;
+        let undo = std::mem::take(&mut self.undo);
+        let redo = std::mem::take(&mut self.redo);
+        self.stashed.insert(alternative, (undo, redo));
     }
 
     /// Records `scene` in the copy and shows what the copy makes of it.
@@ -366,11 +432,10 @@ impl Document {
             view: self.view.clone(),
         };
         let extra = postcard::to_stdvec(&saved).context("encoding the history")?;
-        let registers = self.copy.to_section();
-        Ok(scene_to_gsk_with(
-            &self.scene,
-            &[(DOCUMENT_SECTION, &extra), (merge::SECTION, &registers)],
-        )?)
+        let copy = self.copy.sections();
+        let mut sections: Vec<([u8; 4], &[u8])> = vec![(DOCUMENT_SECTION, &extra)];
+        sections.extend(copy.iter().map(|(t, p)| (*t, p.as_slice())));
+        Ok(scene_to_gsk_with(&self.scene, &sections)?)
     }
 
     /// A document from autosave bytes. A history that does not decode (a newer build's, say)
@@ -382,9 +447,11 @@ impl Document {
             .find(|(tag, _)| *tag == DOCUMENT_SECTION)
             .and_then(|(_, payload)| postcard::from_bytes::<Saved>(payload).ok())
             .unwrap_or_default();
-        let registers = sections.iter().find(|(tag, _)| *tag == merge::SECTION);
-        let copy = registers
-            .and_then(|(_, r)| Mergeable::from_section(&gsk.scene, r, fresh_replica()).ok());
+        let copy = sections
+            .iter()
+            .any(|(tag, _)| *tag == merge::SECTION)
+            .then(|| Mergeable::from_sections(&gsk.scene, &sections, fresh_replica()).ok())
+            .flatten();
         // Without its registers the history means nothing: the scene starts afresh.
         let (copy, saved) = match copy {
             Some(copy) => (copy, saved),

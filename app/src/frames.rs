@@ -6,11 +6,22 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use geosketch_core::Scene;
+use geosketch_core::merge::ItemId;
 use geosketch_platform::Gpu;
 
 use crate::editor::{Editor, Note, TimeMode};
 use crate::render::RenderSettings;
 use crate::worker::{Drawn, FrameRequest, RenderWorker, Reply};
+
+/// A wake-up for one more worker.
+fn wake(notify: &Notify) -> Box<dyn Fn() + Send> {
+    let notify = Arc::clone(notify);
+    Box::new(move || {
+        if let Ok(f) = notify.lock() {
+            f();
+        }
+    })
+}
 
 /// The longest side of a frame drawn for the view, pixels.
 const MAX_FRAME_SIDE: f64 = 2048.0;
@@ -43,10 +54,42 @@ impl Shown {
     }
 }
 
+/// A second view beside the first: another alternative of the scene, drawn by a worker of
+/// its own with the same camera and view options.
+pub struct Beside {
+    /// Which alternative.
+    pub alternative: ItemId,
+    /// Its name, for the caption.
+    pub name: String,
+    /// Its scene.
+    scene: Arc<Scene>,
+    worker: Option<RenderWorker>,
+    last_request: Option<(Arc<Scene>, RenderSettings)>,
+    /// The last request and the last one answered.
+    requested: u64,
+    answered: u64,
+    /// The image on screen, if one was drawn.
+    pub texture: Option<egui::TextureHandle>,
+}
+
+impl std::fmt::Debug for Beside {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Beside")
+            .field("alternative", &self.alternative)
+            .field("name", &self.name)
+            .finish_non_exhaustive()
+    }
+}
+
+/// What wakes the UI when a frame is ready, shared by the workers.
+type Notify = Arc<std::sync::Mutex<Box<dyn Fn() + Send>>>;
+
 /// The owner of the view's frames.
-#[derive(Debug)]
 pub struct Frames {
     worker: Option<RenderWorker>,
+    /// The GPU and the wake-up of the workers, for the view beside when it opens.
+    started: Option<(Arc<Gpu>, Notify)>,
+    beside: Option<Beside>,
     adapter: Option<String>,
     next_id: u64,
     last_request: Option<(Arc<Scene>, RenderSettings)>,
@@ -57,6 +100,16 @@ pub struct Frames {
     notes: Vec<Note>,
     /// Pixels per point of the screen.
     pub pixels_per_point: f32,
+}
+
+impl std::fmt::Debug for Frames {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Frames")
+            .field("adapter", &self.adapter)
+            .field("shown", &self.shown)
+            .field("beside", &self.beside)
+            .finish_non_exhaustive()
+    }
 }
 
 impl Default for Frames {
@@ -70,6 +123,8 @@ impl Frames {
     pub fn new() -> Frames {
         Frames {
             worker: None,
+            started: None,
+            beside: None,
             adapter: None,
             next_id: 0,
             last_request: None,
@@ -84,13 +139,60 @@ impl Frames {
     /// Starts the render worker on `gpu`; `notify` wakes the UI when a frame is ready.
     pub fn start(&mut self, gpu: Arc<Gpu>, notify: Box<dyn Fn() + Send>) -> anyhow::Result<()> {
         self.adapter = Some(gpu.describe());
-        self.worker = Some(RenderWorker::start(gpu, notify)?);
+        let notify: Notify = Arc::new(std::sync::Mutex::new(notify));
+        self.worker = Some(RenderWorker::start(Arc::clone(&gpu), wake(&notify))?);
+        self.started = Some((gpu, notify));
         Ok(())
     }
 
-    /// Stops the render worker.
+    /// Stops the render workers.
     pub fn stop(&mut self) {
         self.worker = None;
+        self.beside = None;
+    }
+
+    /// The view beside the first, if one is open.
+    pub fn beside(&self) -> Option<&Beside> {
+        self.beside.as_ref()
+    }
+
+    /// Shows `scene`, the alternative `alternative` named `name`, beside the view (its worker
+    /// starts with the first one).
+    pub fn show_beside(&mut self, alternative: ItemId, name: &str, scene: Arc<Scene>) {
+        match &mut self.beside {
+            Some(b) if b.alternative == alternative => {
+                b.name = name.to_string();
+                b.scene = scene;
+            }
+            _ => {
+                let worker = self.started.as_ref().and_then(|(gpu, notify)| {
+                    match RenderWorker::start(Arc::clone(gpu), wake(notify)) {
+                        Ok(w) => Some(w),
+                        Err(e) => {
+                            self.notes.push(Note::Error(format!(
+                                "The view beside cannot be drawn: {e:#}"
+                            )));
+                            None
+                        }
+                    }
+                });
+                self.beside = Some(Beside {
+                    alternative,
+                    name: name.to_string(),
+                    scene,
+                    worker,
+                    last_request: None,
+                    requested: 0,
+                    answered: 0,
+                    texture: None,
+                });
+            }
+        }
+    }
+
+    /// Closes the view beside.
+    pub fn hide_beside(&mut self) {
+        self.beside = None;
     }
 
     /// The adapter the view is drawn on, in words.
@@ -157,8 +259,9 @@ impl Frames {
         std::mem::take(&mut self.notes)
     }
 
-    /// Takes the worker's finished frames into the view.
+    /// Takes the workers' finished frames into the views.
     pub fn take(&mut self, ctx: &egui::Context, editor: &mut Editor) {
+        self.take_beside(ctx);
         let Some(worker) = &self.worker else {
             return;
         };
@@ -189,6 +292,45 @@ impl Frames {
                         Err(e) => Note::Error(format!("Export to {} failed: {e}", path.display())),
                     });
                 }
+            }
+        }
+    }
+
+    fn take_beside(&mut self, ctx: &egui::Context) {
+        let Some(b) = &mut self.beside else {
+            return;
+        };
+        let Some(worker) = &b.worker else {
+            return;
+        };
+        while let Some(reply) = worker.poll() {
+            match reply {
+                Reply::Frame(drawn) => {
+                    b.answered = drawn.id;
+                    let frame = &drawn.frame;
+                    let image = egui::ColorImage::from_rgba_unmultiplied(
+                        [frame.width as usize, frame.height as usize],
+                        &frame.rgba,
+                    );
+                    match &mut b.texture {
+                        Some(t) => t.set(image, egui::TextureOptions::LINEAR),
+                        None => {
+                            b.texture = Some(ctx.load_texture(
+                                "beside",
+                                image,
+                                egui::TextureOptions::LINEAR,
+                            ))
+                        }
+                    }
+                    ctx.request_repaint();
+                }
+                Reply::Failed { id, message } => {
+                    b.answered = id;
+                    self.notes.push(Note::Error(format!(
+                        "The view beside could not be drawn: {message}"
+                    )));
+                }
+                Reply::Progress { .. } | Reply::Exported { .. } => {}
             }
         }
     }
@@ -228,6 +370,20 @@ impl Frames {
         };
         let scale = if editor.interacting() { 0.5 } else { 1.0 };
         let settings = self.render_settings(editor, scale);
+        if let Some(b) = &mut self.beside
+            && let Some(w) = &b.worker
+            && b.last_request
+                .as_ref()
+                .is_none_or(|(s, r)| !Arc::ptr_eq(s, &b.scene) || *r != settings)
+        {
+            b.requested += 1;
+            w.request(FrameRequest {
+                scene: Arc::clone(&b.scene),
+                settings: settings.clone(),
+                id: b.requested,
+            });
+            b.last_request = Some((Arc::clone(&b.scene), settings.clone()));
+        }
         let scene = editor.shown_scene();
         if self
             .last_request
@@ -246,7 +402,8 @@ impl Frames {
         self.last_request = Some((scene, settings));
     }
 
-    /// Waits until the frame for the latest request is on screen (tests, exports).
+    /// Waits until the frame for the latest request is on screen, and the view beside's too
+    /// (tests, exports).
     pub fn wait_for_frame(
         &mut self,
         ctx: &egui::Context,
@@ -256,7 +413,11 @@ impl Frames {
         let deadline = std::time::Instant::now() + timeout;
         loop {
             self.take(ctx, editor);
-            if self.shown.as_ref().is_some_and(|s| s.id == self.next_id) {
+            let beside_drawn = self
+                .beside
+                .as_ref()
+                .is_none_or(|b| b.worker.is_none() || b.answered == b.requested);
+            if self.shown.as_ref().is_some_and(|s| s.id == self.next_id) && beside_drawn {
                 return true;
             }
             if self.worker.is_none() || std::time::Instant::now() > deadline {

@@ -412,3 +412,61 @@ fn malformed_or_oversized_messages_close_that_connection_only() {
     assert_eq!(bytes(&late), bytes(&host));
     assert!(!t.said().contains("lost host"), "{}", t.said());
 }
+
+/// The interpretations of a scene travel and stay apart: the host's file has a fork with a
+/// river drawn in it, a laptop's copy got a layer on the main line offline; after one
+/// exchange both files have both interpretations, each with its own edits only, and each
+/// still opens on the one it had open.
+#[test]
+fn interpretations_travel_and_stay_apart() {
+    use geosketch_core::file::{load_mergeable, save_mergeable};
+    use geosketch_core::merge::{MAIN, ReplicaId};
+    let d = dir("interpretations");
+    let (host, laptop) = (d.join("host.gsk"), d.join("laptop.gsk"));
+    ok(&["convert", "assets/scenes/lakes.json", s(&host)]);
+    std::fs::copy(&host, &laptop).unwrap();
+    let mut copy = load_mergeable(&host, ReplicaId(5)).unwrap();
+    let fork = copy.fork("with a river").unwrap();
+    save_mergeable(&host, &copy).unwrap();
+    replay("river/river-000", &host);
+    replay("layer/layer-000", &laptop);
+    let (_server, url) = serve(&host, &[]);
+    let out = join_once(&url, &laptop, TOKEN);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let kinds = |scene: &geosketch_core::Scene| -> Vec<String> {
+        scene
+            .events
+            .iter()
+            .map(|e| e.kind.description().to_string())
+            .collect()
+    };
+    let on_laptop = load_mergeable(&laptop, ReplicaId(6)).unwrap();
+    // The host may write its file a moment after the exchange.
+    let start = Instant::now();
+    let on_host = loop {
+        let h = load_mergeable(&host, ReplicaId(7)).unwrap();
+        if h.alternative_scene(MAIN) == on_laptop.alternative_scene(MAIN)
+            || start.elapsed() > Duration::from_secs(10)
+        {
+            break h;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    for copy in [&on_host, &on_laptop] {
+        let names: Vec<String> = copy.alternatives().into_iter().map(|a| a.name).collect();
+        assert_eq!(names, ["Main", "with a river"]);
+        let main = kinds(&copy.alternative_scene(MAIN).unwrap());
+        let river = kinds(&copy.alternative_scene(fork).unwrap());
+        assert_eq!(main.len(), 6, "{main:?}");
+        assert_eq!(river.len(), 6, "{river:?}");
+        assert!(!main.iter().any(|k| k == "river"), "{main:?}");
+        assert!(river.iter().any(|k| k == "river"), "{river:?}");
+        assert_ne!(main, river);
+    }
+    assert_eq!(on_host.open_alternative(), fork);
+    assert_eq!(on_laptop.open_alternative(), MAIN);
+}

@@ -1206,3 +1206,66 @@ fn a_scene_shared_from_one_app_is_joined_by_another_and_edits_go_both_ways() {
     teacher.run_steps(2);
     assert!(teacher.state().live.is_none());
 }
+
+/// A teacher forks the example into a second interpretation, changes it, shows the two side
+/// by side, goes back to the first (whose undo history is its own), and saves both in one
+/// file.
+#[test]
+fn interpretations_fork_switch_and_show_side_by_side() {
+    let dir = temp_dir("interpretations");
+    let scene = geosketch::shell::example_scene();
+    let n = scene.events.len();
+    let mut h = harness(app(scene, true));
+    settle(&mut h);
+    h.get_by_label("Interpretation: Main").click();
+    h.run_steps(2);
+    h.get_by_label("Fork...").click();
+    h.run_steps(2);
+    h.get_by_label("Fork").click();
+    h.run_steps(2);
+    let names = |h: &Harness<'static, App>| -> Vec<(String, bool)> {
+        let list = h.state().editor.doc().alternatives();
+        list.into_iter().map(|a| (a.name, a.open)).collect()
+    };
+    assert_eq!(
+        names(&h),
+        [
+            ("Main".to_string(), false),
+            ("Alternative 2".to_string(), true)
+        ]
+    );
+    // The fork loses its youngest event; the main line keeps it.
+    h.state_mut().editor.edit_scene("remove", |s| {
+        s.remove_event(s.events.len() - 1);
+    });
+    assert_eq!(h.state().editor.scene().events.len(), n - 1);
+    h.get_by_label("Beside").click();
+    settle(&mut h);
+    let beside = h.state().frames.beside().expect("a view beside");
+    assert_eq!(beside.name, "Main");
+    assert!(beside.texture.is_some(), "the view beside was drawn");
+    h.snapshot_options("interpretations-beside", &tolerant());
+    // Opening the main line: the two swap sides, and its history is its own.
+    h.get_by_label("Main").click();
+    h.run_steps(2);
+    assert_eq!(names(&h)[0], ("Main".to_string(), true));
+    assert_eq!(h.state().editor.scene().events.len(), n);
+    settle(&mut h);
+    assert_eq!(
+        h.state().frames.beside().map(|b| b.name.clone()).as_deref(),
+        Some("Alternative 2")
+    );
+    assert_eq!(h.state().editor.doc().undo_label(), None);
+    h.get_by_label("Alternative 2").click();
+    h.run_steps(2);
+    assert_eq!(h.state().editor.doc().undo_label(), Some("remove"));
+    // One file keeps both; it opens on the one saved open.
+    through_dialog(&mut h, "Save as", &dir, "two.gsk", "Save file");
+    let back = Document::open(&dir.join("two.gsk")).unwrap();
+    let list: Vec<String> = back.alternatives().into_iter().map(|a| a.name).collect();
+    assert_eq!(list, ["Main", "Alternative 2"]);
+    assert_eq!(back.scene().events.len(), n - 1);
+    let main = back.alternatives()[0].id;
+    assert_eq!(back.alternative_scene(main).unwrap().events.len(), n);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::Error;
-use crate::gsk::{scene_from_gsk_with, scene_to_gsk, scene_to_gsk_with};
+use crate::gsk::{Section, scene_from_gsk_with, scene_to_gsk, scene_to_gsk_with};
 use crate::json::{scene_from_json_with_images, scene_to_json};
-use crate::merge::{self, Mergeable, ReplicaId};
+use crate::merge::{Mergeable, ReplicaId};
 use crate::scene::Scene;
 
 /// The two scene file formats.
@@ -51,9 +51,8 @@ pub fn load_scene(path: &Path) -> Result<Scene, Error> {
     read_scene(path).map(|(scene, _)| scene)
 }
 
-/// A scene file and, for a `.gsk`, the merge registers it holds (the payload of its
-/// [`merge::SECTION`] section), if any.
-fn read_scene(path: &Path) -> Result<(Scene, Option<Vec<u8>>), Error> {
+/// A scene file and, for a `.gsk`, its other sections (the merge registers among them).
+fn read_scene(path: &Path) -> Result<(Scene, Vec<Section>), Error> {
     let format = SceneFormat::of_path(path)?;
     let bytes = fs::read(path).map_err(|e| in_file(path, e.into()))?;
     let scene = match format {
@@ -69,43 +68,32 @@ fn read_scene(path: &Path) -> Result<(Scene, Option<Vec<u8>>), Error> {
                 fs::read(dir.join(name))
                     .map_err(|e| format!("the image {name:?} beside the scene cannot be read: {e}"))
             })
-            .map(|scene| (scene, None))
+            .map(|scene| (scene, Vec::new()))
         }
-        SceneFormat::Gsk => scene_from_gsk_with(&bytes).map(|(g, sections)| {
-            let registers = sections
-                .into_iter()
-                .find(|(tag, _)| *tag == merge::SECTION)
-                .map(|(_, payload)| payload);
-            (g.scene, registers)
-        }),
+        SceneFormat::Gsk => scene_from_gsk_with(&bytes).map(|(g, sections)| (g.scene, sections)),
     };
     scene.map_err(|e| in_file(path, e))
 }
 
-/// Reads a scene file as a copy that merges: a `.gsk` with its merge registers, or, for
-/// scene JSON and a `.gsk` without them, the scene as the edits of the replica its content
-/// names ([`ReplicaId::of_content`]). `replica` writes the edits to come.
+/// Reads a scene file as a copy that merges: a `.gsk` with its merge registers and
+/// alternatives, or, for scene JSON and a `.gsk` without them, the scene as the edits of the
+/// replica its content names ([`ReplicaId::of_content`]). `replica` writes the edits to come.
 pub fn load_mergeable(path: &Path, replica: ReplicaId) -> Result<Mergeable, Error> {
-    let (scene, registers) = read_scene(path)?;
-    match registers {
-        Some(r) => Mergeable::from_section(&scene, &r, replica).map_err(|e| in_file(path, e)),
-        None => Ok(Mergeable::from_scene(
-            &scene,
-            ReplicaId::of_content(&scene),
-            replica,
-        )),
-    }
+    let (scene, sections) = read_scene(path)?;
+    Mergeable::from_sections(&scene, &sections, replica).map_err(|e| in_file(path, e))
 }
 
 /// Writes a copy that merges in the format its extension names, atomically: a `.gsk` keeps
-/// the merge registers beside the scene; scene JSON holds the scene alone.
+/// the merge registers and the alternatives beside the scene; scene JSON holds the open
+/// alternative's scene alone.
 pub fn save_mergeable(path: &Path, copy: &Mergeable) -> Result<(), Error> {
     match SceneFormat::of_path(path)? {
         SceneFormat::Json => save_scene(path, copy.scene()),
         SceneFormat::Gsk => {
-            let registers = copy.to_section();
-            let bytes = scene_to_gsk_with(copy.scene(), &[(merge::SECTION, &registers)])
-                .map_err(|e| in_file(path, e))?;
+            let sections = copy.sections();
+            let extra: Vec<([u8; 4], &[u8])> =
+                sections.iter().map(|(t, p)| (*t, p.as_slice())).collect();
+            let bytes = scene_to_gsk_with(copy.scene(), &extra).map_err(|e| in_file(path, e))?;
             write_atomic(path, &bytes)
         }
     }

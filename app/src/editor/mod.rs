@@ -168,6 +168,8 @@ pub struct Editor {
     section_line: bool,
     /// The last stroke's operator and its alternatives.
     pub alternatives: Option<Alternatives>,
+    /// The interpretation (alternative of the scene) shown beside the open one, if any.
+    pub beside: Option<geosketch_core::merge::ItemId>,
     /// The view's size, points.
     pub viewport_pt: [f64; 2],
     /// The time, seconds (from the UI's clock).
@@ -258,6 +260,7 @@ impl Editor {
             section: None,
             section_line: false,
             alternatives: None,
+            beside: None,
             remote_drawings: Vec::new(),
             viewport_pt,
             now: 0.0,
@@ -297,6 +300,10 @@ impl Editor {
 
     fn info(&mut self, text: impl Into<String>) {
         self.notes.push(Note::Info(text.into()));
+    }
+
+    fn error(&mut self, text: impl Into<String>) {
+        self.notes.push(Note::Error(text.into()));
     }
 
     /// True while the user is drawing or moving the camera.
@@ -664,6 +671,77 @@ impl Editor {
             && t > n
         {
             self.view.time = Some(n);
+        }
+    }
+
+    /// Keeps the scene as it is as a new interpretation named `name` and goes on in it.
+    pub fn fork(&mut self, name: &str) {
+        match self.doc.fork(name) {
+            Ok(()) => {
+                self.info(format!(
+                    "Forked \"{}\": edits go to it from now on; the one it came from stays as it was.",
+                    name.trim()
+                ));
+                self.merged(true);
+            }
+            Err(e) => self.error(format!("Cannot fork: {e:#}")),
+        }
+    }
+
+    /// Shows `beside` (an interpretation other than the open one) beside the view, or none.
+    /// The view's width halves or doubles: the camera steps back or in to keep the block as
+    /// well framed as it was.
+    pub fn set_beside(&mut self, beside: Option<geosketch_core::merge::ItemId>) {
+        if beside.is_some() != self.beside.is_some() {
+            let aspect = self.viewport_pt[0] / self.viewport_pt[1].max(1.0);
+            let to = if beside.is_some() {
+                aspect * 0.5
+            } else {
+                aspect * 2.0
+            };
+            let size = self.scene().grid.size_m;
+            let (before, after) = (
+                self.camera.fit_distance(size, aspect),
+                self.camera.fit_distance(size, to),
+            );
+            if before > 0.0 && after.is_finite() {
+                self.camera.distance_m *= after / before;
+            }
+        }
+        self.beside = beside;
+    }
+
+    /// Opens another interpretation.
+    pub fn switch_alternative(&mut self, id: geosketch_core::merge::ItemId) {
+        let was = self.doc.copy().open_alternative();
+        match self.doc.switch_to(id) {
+            Ok(()) => {
+                if self.beside == Some(id) {
+                    // The two swap sides.
+                    self.beside = Some(was);
+                }
+                self.merged(true);
+            }
+            Err(e) => self.error(format!("Cannot open that interpretation: {e:#}")),
+        }
+    }
+
+    /// Renames an interpretation.
+    pub fn rename_alternative(&mut self, id: geosketch_core::merge::ItemId, name: &str) {
+        if let Err(e) = self.doc.rename_alternative(id, name) {
+            self.error(format!("Cannot rename: {e:#}"));
+        }
+    }
+
+    /// Deletes an interpretation other than the open one.
+    pub fn delete_alternative(&mut self, id: geosketch_core::merge::ItemId) {
+        match self.doc.delete_alternative(id) {
+            Ok(()) => {
+                if self.beside == Some(id) {
+                    self.set_beside(None);
+                }
+            }
+            Err(e) => self.error(format!("Cannot delete: {e:#}")),
         }
     }
 

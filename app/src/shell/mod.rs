@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use geosketch_core::Scene;
+use geosketch_core::merge::{ItemId, Versions};
 use geosketch_input::{KindOverride, PointerKind, Recording, Sample};
 use geosketch_platform::Gpu;
 
@@ -111,6 +112,8 @@ pub struct App {
     pub live: Option<crate::sync::live::Live>,
     /// The *Share* window.
     pub share: ShareWindow,
+    /// The interpretation drawn beside the view, as far as its edits went then.
+    beside_seen: Option<(ItemId, Versions)>,
 }
 
 /// The example scene (a test holds it valid; were it not, an empty box).
@@ -141,6 +144,7 @@ impl App {
             quit_when_done: false,
             live: None,
             share: ShareWindow::default(),
+            beside_seen: None,
         }
     }
 
@@ -228,6 +232,45 @@ impl App {
         app
     }
 
+    /// Keeps the view beside on the interpretation chosen for it, as it is now (it closes
+    /// when that one opens or is deleted).
+    fn update_beside(&mut self) {
+        let copy = self.editor.doc().copy();
+        let open = copy.open_alternative();
+        let chosen = self
+            .editor
+            .beside
+            .filter(|id| *id != open)
+            .and_then(|id| copy.alternatives().into_iter().find(|a| a.id == id));
+        let Some(chosen) = chosen else {
+            if self.editor.beside.is_some() {
+                self.editor.set_beside(None);
+            }
+            self.beside_seen = None;
+            if self.frames.beside().is_some() {
+                self.frames.hide_beside();
+            }
+            return;
+        };
+        let versions = copy.alternative_versions(chosen.id);
+        let seen = self
+            .beside_seen
+            .as_ref()
+            .is_some_and(|(id, v)| *id == chosen.id && *v == versions);
+        let named = self
+            .frames
+            .beside()
+            .is_some_and(|b| b.alternative == chosen.id && b.name == chosen.name);
+        if seen && named {
+            return;
+        }
+        if let Some(scene) = copy.alternative_scene(chosen.id) {
+            self.frames
+                .show_beside(chosen.id, &chosen.name, Arc::new(scene));
+            self.beside_seen = Some((chosen.id, versions));
+        }
+    }
+
     /// Starts the render worker on `gpu`; `notify` wakes the UI when a frame is ready.
     pub fn start_renderer(&mut self, gpu: Arc<Gpu>, notify: Box<dyn Fn() + Send>) {
         if let Err(e) = self.frames.start(gpu, notify) {
@@ -289,6 +332,7 @@ impl App {
         let mut wake = self.editor.tick(now);
         let mut soon = |s: f64| wake = Some(wake.map_or(s, |w: f64| w.min(s)));
         self.frames.take(ctx, &mut self.editor);
+        self.update_beside();
         self.frames.request(&mut self.editor);
         if self.editor.interacting() {
             // A full-resolution frame once the interaction settles.

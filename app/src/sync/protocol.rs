@@ -22,8 +22,9 @@ use serde::{Deserialize, Serialize};
 /// The name this protocol goes by in a [`Hello`].
 pub const PROTOCOL: &str = "geosketch sync";
 
-/// This build's version of the protocol; peers with another one are refused.
-pub const VERSION: u32 = 1;
+/// This build's version of the protocol; peers with another one are refused (2: edits
+/// name the alternative they belong to).
+pub const VERSION: u32 = 2;
 
 /// The largest message (and WebSocket frame) a device takes: far beyond a whole scene's
 /// edits (a 60-event scene with 22,500 pen points is about 60 KB), small enough that a

@@ -4,6 +4,7 @@
 //! hover or a right click.
 
 pub mod annotations;
+pub mod interpretations;
 pub mod legend;
 pub mod panels;
 pub mod share;
@@ -103,7 +104,16 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
         });
     egui::CentralPanel::no_frame().show(ui, |ui| {
         let rect = ui.max_rect();
-        viewport::viewport_ui(ui, app);
+        if app.editor.beside.is_some() {
+            // The open interpretation on the left, where the pen works; the other beside it.
+            let (left, right) = rect.split_left_right_at_fraction(0.5);
+            ui.scope_builder(egui::UiBuilder::new().max_rect(left), |ui| {
+                viewport::viewport_ui(ui, app);
+            });
+            viewport::beside_ui(ui, app, right);
+        } else {
+            viewport::viewport_ui(ui, app);
+        }
         messages_ui(ui, app, rect);
     });
     share::share_window(&ctx, app);

@@ -505,6 +505,8 @@ fn fault_parameters_ui(ui: &mut Ui, scene: &Scene, f: &mut Fault) -> Option<&'st
 
 /// The layers panel: every event, youngest at the top.
 pub fn layers_panel_ui(ui: &mut Ui, app: &mut App) {
+    super::interpretations::interpretations_ui(ui, app);
+    ui.separator();
     let scene = app.editor.shared_scene();
     let n = scene.events.len();
     ui.label(RichText::new("Youngest at the top; drag a row to change the order in time.").weak());

@@ -136,6 +136,70 @@ pub fn viewport_ui(ui: &mut Ui, app: &mut App) {
     selection_note(&painter, app, rect);
 }
 
+/// The interpretation shown beside the open one: its image, drawn with the same camera, and
+/// its name; it takes no pen (open it to edit it).
+pub fn beside_ui(ui: &mut Ui, app: &mut App, rect: Rect) {
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 0.0, Color32::from_rgb(0xe6, 0xe8, 0xec));
+    let Some(beside) = app.frames.beside() else {
+        return;
+    };
+    match &beside.texture {
+        Some(t) => {
+            painter.image(
+                t.id(),
+                rect,
+                Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)),
+                Color32::WHITE,
+            );
+        }
+        None => {
+            painter.text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "Drawing...",
+                egui::FontId::proportional(18.0),
+                Color32::DARK_GRAY,
+            );
+        }
+    }
+    painter.line_segment(
+        [rect.left_top(), rect.left_bottom()],
+        egui::Stroke::new(2.0, Color32::from_gray(0x90)),
+    );
+    let name = beside.name.clone();
+    let open = app
+        .editor
+        .doc()
+        .alternatives()
+        .into_iter()
+        .find(|a| a.open)
+        .map(|a| a.name)
+        .unwrap_or_default();
+    painter.text(
+        rect.left_top() + Vec2::new(12.0, 10.0),
+        egui::Align2::LEFT_TOP,
+        format!("{name} (view only)"),
+        egui::FontId::proportional(16.0),
+        Color32::from_rgb(0x20, 0x40, 0x80),
+    );
+    // The open one's name, at the top right of the view on the left.
+    ui.painter().text(
+        rect.left_top() + Vec2::new(-12.0, 10.0),
+        egui::Align2::RIGHT_TOP,
+        format!("{open} (open)"),
+        egui::FontId::proportional(16.0),
+        Color32::from_rgb(0x20, 0x40, 0x80),
+    );
+    let close = Rect::from_min_size(
+        rect.right_top() + Vec2::new(-12.0 - 110.0, 8.0),
+        Vec2::new(110.0, crate::ui::panels::TARGET_PT),
+    );
+    if ui.put(close, egui::Button::new("Close beside")).clicked() {
+        app.editor.set_beside(None);
+    }
+}
+
 fn selection_note(painter: &egui::Painter, app: &App, rect: Rect) {
     if app.editor.interacting() {
         return;

@@ -281,6 +281,9 @@ pub struct Change {
     /// undo history kept on disk leaves them out).
     #[serde(skip)]
     backdrops: Option<Vec<Backdrop>>,
+    /// The alternative it was made in, which alone it may undo.
+    #[serde(skip)]
+    alternative: Option<ItemId>,
 }
 
 impl Change {
@@ -298,6 +301,22 @@ impl Change {
     }
 }
 
+/// The registers of one alternative of a scene: its settings, materials, events and
+/// annotations.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Part {
+    settings: Item,
+    materials: BTreeMap<String, Item>,
+    events: BTreeMap<ItemId, Item>,
+    annotations: BTreeMap<ItemId, Item>,
+}
+
+/// The alternative every scene starts with (its main line), until forked.
+pub const MAIN: ItemId = ItemId {
+    replica: ReplicaId(0),
+    counter: 0,
+};
+
 /// A scene with the registers that let it merge with any other copy of itself.
 #[derive(Clone, Debug)]
 pub struct Mergeable {
@@ -307,10 +326,15 @@ pub struct Mergeable {
     clock: u64,
     /// Items this replica made so far.
     counter: u64,
-    settings: Item,
-    materials: BTreeMap<String, Item>,
-    events: BTreeMap<ItemId, Item>,
-    annotations: BTreeMap<ItemId, Item>,
+    /// The registers of the open alternative, whose scene this copy shows.
+    part: Part,
+    /// Which alternative is open.
+    open: ItemId,
+    /// The registers of the other alternatives.
+    others: BTreeMap<ItemId, Part>,
+    /// Each alternative's name and place in the list, and its deletion ([`MAIN`] needs
+    /// none until renamed).
+    alternatives: BTreeMap<ItemId, Item>,
     backdrops: Vec<Backdrop>,
     /// The material numbering inside the event registers (this copy's own, append only).
     names: Vec<String>,
@@ -320,6 +344,27 @@ pub struct Mergeable {
     annotation_ids: Vec<ItemId>,
     hidden: Vec<String>,
 }
+
+/// The optional `.gsk` section that holds the alternatives a scene file does not show
+/// ([`Mergeable::alternatives_section`]).
+pub const ALTERNATIVES_SECTION: [u8; 4] = *b"altn";
+
+/// One alternative interpretation of a scene, as [`Mergeable::alternatives`] lists it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Alternative {
+    /// Its identity across all copies.
+    pub id: ItemId,
+    /// Its name.
+    pub name: String,
+    /// Whether it is the one this copy shows.
+    pub open: bool,
+}
+
+/// The name [`MAIN`] has until renamed.
+pub const MAIN_NAME: &str = "Main";
+
+/// The longest name of an alternative, in characters.
+pub const MAX_ALTERNATIVE_NAME: usize = 80;
 
 /// The optional `.gsk` section that holds the registers.
 pub const SECTION: [u8; 4] = *b"mrge";
@@ -336,6 +381,8 @@ const REVIVE: &str = "revive";
 const VALUE: &str = "value";
 const GRID: &str = "grid";
 const COMPACTION: &str = "compaction";
+/// Where an alternative goes in the list: the clock of its fork.
+const MADE: &str = "made";
 
 fn json<T: Serialize>(value: &T) -> Value {
     serde_json::to_value(value).unwrap_or(Value::Null)
@@ -552,10 +599,10 @@ impl Mergeable {
             replica,
             clock: 0,
             counter: 0,
-            settings: Item::default(),
-            materials: BTreeMap::new(),
-            events: BTreeMap::new(),
-            annotations: BTreeMap::new(),
+            part: Part::default(),
+            open: MAIN,
+            others: BTreeMap::new(),
+            alternatives: BTreeMap::new(),
             backdrops: Vec::new(),
             names: Vec::new(),
             scene: Scene::new(grid, Vec::new()),
@@ -604,7 +651,159 @@ impl Mergeable {
 
     /// Whether `other` is a copy of the same scene: they have an event in common.
     pub fn shares_history(&self, other: &Mergeable) -> bool {
-        other.events.keys().any(|id| self.events.contains_key(id))
+        other.parts().any(|(_, theirs)| {
+            theirs
+                .events
+                .keys()
+                .any(|id| self.parts().any(|(_, mine)| mine.events.contains_key(id)))
+        })
+    }
+
+    /// The alternatives of the scene: the main line first, then the others in the order
+    /// they were forked. The open one is listed even if another copy deleted it.
+    pub fn alternatives(&self) -> Vec<Alternative> {
+        let ids: BTreeSet<ItemId> = self
+            .parts()
+            .map(|(id, _)| id)
+            .chain(self.alternatives.keys().copied())
+            .collect();
+        let mut out: Vec<(u64, Alternative)> = ids
+            .into_iter()
+            .filter(|id| *id == self.open || self.alternatives.get(id).is_none_or(Item::live))
+            .map(|id| {
+                let info = self.alternatives.get(&id);
+                let name = info
+                    .and_then(|i| i.read::<String>(NAME))
+                    .unwrap_or_else(|| MAIN_NAME.to_string());
+                let made = if id == MAIN {
+                    0
+                } else {
+                    info.and_then(|i| i.read(MADE)).unwrap_or(u64::MAX)
+                };
+                let open = id == self.open;
+                (made, Alternative { id, name, open })
+            })
+            .collect();
+        out.sort_by_key(|(made, a)| (*made, a.id));
+        out.into_iter().map(|(_, a)| a).collect()
+    }
+
+    /// The alternative this copy shows and edits.
+    pub fn open_alternative(&self) -> ItemId {
+        self.open
+    }
+
+    /// A name fit for an alternative: trimmed, not empty, not too long, not taken.
+    fn checked_name(&self, name: &str, except: Option<ItemId>) -> Result<String, Error> {
+        let name = name.trim();
+        let problem = if name.is_empty() {
+            Some("an alternative needs a name".to_string())
+        } else if name.chars().count() > MAX_ALTERNATIVE_NAME {
+            Some(format!(
+                "a name of {MAX_ALTERNATIVE_NAME} characters at most, please"
+            ))
+        } else if self
+            .alternatives()
+            .iter()
+            .any(|a| a.name == name && Some(a.id) != except)
+        {
+            Some(format!("there is an alternative named {name:?} already"))
+        } else {
+            None
+        };
+        match problem {
+            Some(problem) => Err(Error::Invalid {
+                at: "alternative".into(),
+                problem,
+            }),
+            None => Ok(name.to_string()),
+        }
+    }
+
+    /// Keeps the scene as it is now as a new alternative named `name` and opens it: edits
+    /// from now on go to it, and the alternative it came from stays as it was. The new one is
+    /// written afresh (new items, a new stamp), so that every copy takes it in whole.
+    pub fn fork(&mut self, name: &str) -> Result<ItemId, Error> {
+        let name = self.checked_name(name, None)?;
+        let scene = self.scene.clone();
+        let id = self.fresh_id();
+        let stamp = self.stamp();
+        let info = self.alternatives.entry(id).or_default();
+        info.set(NAME, stamp, json(&name));
+        info.set(MADE, stamp, json(&stamp.clock));
+        let from = std::mem::take(&mut self.part);
+        self.others.insert(self.open, from);
+        self.open = id;
+        self.rebuild();
+        self.commit(&scene);
+        Ok(id)
+    }
+
+    /// Shows and edits `alternative` from now on.
+    pub fn switch_to(&mut self, alternative: ItemId) -> Result<(), Error> {
+        if alternative == self.open {
+            return Ok(());
+        }
+        let Some(part) = self.others.remove(&alternative) else {
+            return Err(unknown_alternative(alternative));
+        };
+        let left = std::mem::replace(&mut self.part, part);
+        self.others.insert(self.open, left);
+        self.open = alternative;
+        self.rebuild();
+        Ok(())
+    }
+
+    /// Renames `alternative`.
+    pub fn rename_alternative(&mut self, alternative: ItemId, name: &str) -> Result<(), Error> {
+        if !self.alternatives().iter().any(|a| a.id == alternative) {
+            return Err(unknown_alternative(alternative));
+        }
+        let name = self.checked_name(name, Some(alternative))?;
+        let stamp = self.stamp();
+        self.alternatives
+            .entry(alternative)
+            .or_default()
+            .set(NAME, stamp, json(&name));
+        Ok(())
+    }
+
+    /// Deletes `alternative`, which must not be the open one. Every copy drops it, unless
+    /// one renames it without having seen the deletion.
+    pub fn delete_alternative(&mut self, alternative: ItemId) -> Result<(), Error> {
+        if alternative == self.open {
+            return Err(Error::Invalid {
+                at: "alternative".into(),
+                problem: "the open alternative cannot be deleted; open another first".into(),
+            });
+        }
+        if !self.alternatives().iter().any(|a| a.id == alternative) {
+            return Err(unknown_alternative(alternative));
+        }
+        let stamp = self.stamp();
+        let info = self.alternatives.entry(alternative).or_default();
+        if info.regs.is_empty() {
+            // The main line has no registers until renamed; the deletion needs one to see.
+            info.set(NAME, stamp, json(&MAIN_NAME));
+        }
+        info.delete(stamp);
+        Ok(())
+    }
+
+    /// The scene `alternative` makes (the open one's is [`Mergeable::scene`]).
+    pub fn alternative_scene(&self, alternative: ItemId) -> Option<Scene> {
+        if alternative == self.open {
+            return Some(self.scene.clone());
+        }
+        let part = self.others.get(&alternative)?;
+        let mut view = Mergeable {
+            part: part.clone(),
+            names: self.names.clone(),
+            backdrops: self.backdrops.clone(),
+            ..Mergeable::empty(self.replica, self.scene.grid)
+        };
+        view.rebuild();
+        Some(view.scene)
     }
 
     fn stamp(&mut self) -> Stamp {
@@ -623,7 +822,10 @@ impl Mergeable {
                 replica: self.replica,
                 counter: self.counter,
             };
-            if !self.events.contains_key(&id) && !self.annotations.contains_key(&id) {
+            let used = self
+                .parts()
+                .any(|(_, p)| p.events.contains_key(&id) || p.annotations.contains_key(&id));
+            if !used && !self.alternatives.contains_key(&id) && id != MAIN {
                 return id;
             }
         }
@@ -654,10 +856,10 @@ impl Mergeable {
 
     fn item_mut(&mut self, at: &Target) -> &mut Item {
         match at {
-            Target::Settings => &mut self.settings,
-            Target::Material(name) => self.materials.entry(name.clone()).or_default(),
-            Target::Event(id) => self.events.entry(*id).or_default(),
-            Target::Annotation(id) => self.annotations.entry(*id).or_default(),
+            Target::Settings => &mut self.part.settings,
+            Target::Material(name) => self.part.materials.entry(name.clone()).or_default(),
+            Target::Event(id) => self.part.events.entry(*id).or_default(),
+            Target::Annotation(id) => self.part.annotations.entry(*id).or_default(),
         }
     }
 
@@ -693,13 +895,17 @@ impl Mergeable {
     /// written with one new stamp. Returns the writes, for [`Mergeable::revert`]. The scene
     /// is expected to be valid; the merged scene is rebuilt from the registers.
     pub fn commit(&mut self, scene: &Scene) -> Change {
-        let mut change = Change::default();
+        let mut change = Change {
+            alternative: Some(self.open),
+            ..Change::default()
+        };
         let stamp = self.stamp();
         let s = Target::Settings;
-        if self.scene.grid != scene.grid || self.settings.get(GRID).is_none() {
+        if self.scene.grid != scene.grid || self.part.settings.get(GRID).is_none() {
             self.write(&mut change, stamp, &s, GRID, json(&scene.grid));
         }
-        if self.scene.compaction != scene.compaction || self.settings.get(COMPACTION).is_none() {
+        if self.scene.compaction != scene.compaction || self.part.settings.get(COMPACTION).is_none()
+        {
             self.write(&mut change, stamp, &s, COMPACTION, json(&scene.compaction));
         }
         self.commit_materials(scene, stamp, &mut change);
@@ -725,7 +931,7 @@ impl Mergeable {
             .materials
             .iter()
             .map(|m| {
-                let item = self.materials.get(&m.name).filter(|i| i.live())?;
+                let item = self.part.materials.get(&m.name).filter(|i| i.live())?;
                 item.read(POS)
             })
             .collect();
@@ -733,7 +939,7 @@ impl Mergeable {
         for (m, key) in scene.materials.iter().zip(moved) {
             let at = Target::Material(m.name.clone());
             self.intern(&m.name);
-            let item = self.materials.get(&m.name);
+            let item = self.part.materials.get(&m.name);
             let existed = item.is_some();
             if item.is_some_and(|i| !i.live()) {
                 self.revive(change, stamp, at.clone());
@@ -785,7 +991,7 @@ impl Mergeable {
         let keys: Vec<Option<Vec<u8>>> = ids
             .iter()
             .map(|id| {
-                let item = self.events.get(id.as_ref()?)?;
+                let item = self.part.events.get(id.as_ref()?)?;
                 item.read(POS)
             })
             .collect();
@@ -819,7 +1025,8 @@ impl Mergeable {
                         at: Target::Event(id),
                         stamp,
                     });
-                    self.events
+                    self.part
+                        .events
                         .entry(id)
                         .or_default()
                         .set(UID, stamp, json(&e.uid.0));
@@ -837,7 +1044,7 @@ impl Mergeable {
             self.write(change, stamp, &at, GUIDE, json(&guide));
             let kind = self.interned(&stored_points(e, scene).kind, &scene.materials);
             let (variant, fields) = kind_fields(&kind);
-            let item = &self.events[&id];
+            let item = &self.part.events[&id];
             let old_variant = item.get(KIND).and_then(Value::as_str).map(str::to_string);
             if old_variant.as_deref() != Some(variant.as_str()) {
                 // A new kind of event: the old kind's fields are cleared, so that undoing
@@ -895,7 +1102,7 @@ impl Mergeable {
         let keys: Vec<Option<Vec<u8>>> = ids
             .iter()
             .map(|id| {
-                let item = self.annotations.get(id.as_ref()?)?;
+                let item = self.part.annotations.get(id.as_ref()?)?;
                 item.read(POS)
             })
             .collect();
@@ -935,7 +1142,14 @@ impl Mergeable {
     /// since, and items it deleted come back unless deleted again. A colleague's later edit is
     /// never reverted. Returns the writes, which undo this undo (redo).
     pub fn revert(&mut self, change: &Change) -> Change {
-        let mut out = Change::default();
+        if change.alternative.is_some_and(|a| a != self.open) {
+            // Made in another alternative: its items are not this one's.
+            return Change::default();
+        }
+        let mut out = Change {
+            alternative: Some(self.open),
+            ..Change::default()
+        };
         let stamp = self.stamp();
         let created: BTreeSet<&Target> = change
             .writes
@@ -998,14 +1212,17 @@ impl Mergeable {
         out
     }
 
-    /// Joins `other` into this copy: afterwards it holds every edit of both. Returns whether
-    /// anything changed.
+    /// Joins `other` into this copy: afterwards it holds every edit of both, each
+    /// alternative's with that alternative's. Returns whether anything changed.
     pub fn merge(&mut self, other: &Mergeable) -> bool {
         self.clock = self.clock.max(other.clock);
-        let mut changed = self.settings.join(&other.settings);
-        for (name, item) in &other.materials {
+        if self.part == Part::default() && self.others.is_empty() && self.alternatives.is_empty() {
+            // A blank copy (a device joining) shows what the copy it takes in shows.
+            self.open = other.open;
+        }
+        let mut changed = false;
+        for name in other.parts().flat_map(|(_, p)| p.materials.keys()) {
             self.intern(name);
-            changed |= self.materials.entry(name.clone()).or_default().join(item);
         }
         // Materials numbered alike on both sides need no renumbering (the common case: copies
         // of one file).
@@ -1014,16 +1231,33 @@ impl Mergeable {
             .iter()
             .enumerate()
             .all(|(i, n)| self.names.get(i) == Some(n));
-        for (id, item) in &other.events {
-            if alike {
-                changed |= self.events.entry(*id).or_default().join(item);
-            } else {
-                let item = self.renumbered(other, item);
-                changed |= self.events.entry(*id).or_default().join(&item);
+        for (alternative, theirs) in other.parts() {
+            let events: Vec<(ItemId, std::borrow::Cow<'_, Item>)> = theirs
+                .events
+                .iter()
+                .map(|(id, item)| {
+                    let item = if alike {
+                        std::borrow::Cow::Borrowed(item)
+                    } else {
+                        std::borrow::Cow::Owned(self.renumbered(other, item))
+                    };
+                    (*id, item)
+                })
+                .collect();
+            let mine = self.part_mut(alternative);
+            changed |= mine.settings.join(&theirs.settings);
+            for (name, item) in &theirs.materials {
+                changed |= mine.materials.entry(name.clone()).or_default().join(item);
+            }
+            for (id, item) in &events {
+                changed |= mine.events.entry(*id).or_default().join(item);
+            }
+            for (id, item) in &theirs.annotations {
+                changed |= mine.annotations.entry(*id).or_default().join(item);
             }
         }
-        for (id, item) in &other.annotations {
-            changed |= self.annotations.entry(*id).or_default().join(item);
+        for (id, item) in &other.alternatives {
+            changed |= self.alternatives.entry(*id).or_default().join(item);
         }
         for b in &other.backdrops {
             if !self.backdrops.contains(b) {
@@ -1035,6 +1269,37 @@ impl Mergeable {
             self.rebuild();
         }
         changed
+    }
+
+    /// Every alternative's registers, the open one's first.
+    fn parts(&self) -> impl Iterator<Item = (ItemId, &Part)> {
+        std::iter::once((self.open, &self.part)).chain(self.others.iter().map(|(k, p)| (*k, p)))
+    }
+
+    /// The registers of `alternative` (made empty if this copy has none yet).
+    fn part_mut(&mut self, alternative: ItemId) -> &mut Part {
+        if alternative == self.open {
+            &mut self.part
+        } else {
+            self.others.entry(alternative).or_default()
+        }
+    }
+
+    /// This copy with its materials numbered as `names` (which holds every name of its own).
+    fn renamed(&self, names: Vec<String>) -> Mergeable {
+        let mut out = Mergeable {
+            names,
+            ..self.clone()
+        };
+        let open = self.open;
+        for (alternative, part) in self.parts() {
+            for (id, item) in &part.events {
+                let item = out.renumbered(self, item);
+                out.part_mut(alternative).events.insert(*id, item);
+            }
+        }
+        out.open = open;
+        out
     }
 
     /// `item` of `other`'s events with its materials in this copy's numbering.
@@ -1067,11 +1332,11 @@ impl Mergeable {
     /// Rebuilds the scene from the registers.
     fn rebuild(&mut self) {
         let mut hidden = Vec::new();
-        let grid = self.settings.read(GRID).unwrap_or(self.scene.grid);
-        let compaction = self.settings.read(COMPACTION).unwrap_or(None);
+        let grid = self.part.settings.read(GRID).unwrap_or(self.scene.grid);
+        let compaction = self.part.settings.read(COMPACTION).unwrap_or(None);
         // Events: the live ones in the order of their keys, then their ids.
         let mut events: Vec<(ItemId, std::sync::Arc<Composed>, EventKind)> = Vec::new();
-        for (id, item) in &mut self.events {
+        for (id, item) in &mut self.part.events {
             if !item.live() {
                 continue;
             }
@@ -1096,7 +1361,7 @@ impl Mergeable {
             .filter_map(|&i| self.names.get(i as usize).map(String::as_str))
             .collect();
         let mut materials: Vec<(Vec<u8>, &str, Material)> = Vec::new();
-        for (name, item) in &self.materials {
+        for (name, item) in &self.part.materials {
             if !(item.live() || used.contains(name.as_str())) {
                 continue;
             }
@@ -1166,7 +1431,7 @@ impl Mergeable {
         hidden: &mut Vec<String>,
     ) -> Vec<Annotation> {
         let mut annotations: Vec<(Vec<u8>, ItemId, Annotation)> = Vec::new();
-        for (id, item) in &self.annotations {
+        for (id, item) in &self.part.annotations {
             if !item.live() {
                 continue;
             }
@@ -1205,6 +1470,13 @@ impl Mergeable {
             .filter(|b| b.check().is_ok())
             .cloned()
             .collect()
+    }
+}
+
+fn unknown_alternative(id: ItemId) -> Error {
+    Error::Invalid {
+        at: "alternative".into(),
+        problem: format!("the scene has no alternative {id:?}"),
     }
 }
 

@@ -204,7 +204,8 @@ impl Mergeable {
             .map(|m| m.name.as_str())
             .collect();
         order.extend(
-            self.materials
+            self.part
+                .materials
                 .keys()
                 .map(String::as_str)
                 .filter(|n| self.scene.material_named(n).is_none()),
@@ -217,12 +218,12 @@ impl Mergeable {
         {
             let mut filed = Mergeable {
                 names: order.iter().map(|n| n.to_string()).collect(),
-                events: BTreeMap::new(),
                 ..self.clone()
             };
-            for (id, item) in &self.events {
+            filed.part.events.clear();
+            for (id, item) in &self.part.events {
                 let item = filed.renumbered(self, item);
-                filed.events.insert(*id, item);
+                filed.part.events.insert(*id, item);
             }
             return filed.to_section();
         }
@@ -248,7 +249,7 @@ impl Mergeable {
         let materials = order
             .iter()
             .map(|name| {
-                let item = &self.materials[*name];
+                let item = &self.part.materials[*name];
                 let (value, fields) = match self.scene.material_named(name) {
                     Some(i) => (StoredValue::Scene, material_fields(self.scene.material(i))),
                     None => match material_from(name, item) {
@@ -265,7 +266,7 @@ impl Mergeable {
         // Events: the scene's in its order, then the others by id.
         let mut events = Vec::new();
         for (e, id) in self.scene.events.iter().zip(&self.event_ids) {
-            let item = &self.events[id];
+            let item = &self.part.events[id];
             let mut interned = e.clone();
             for m in interned.kind.materials_mut() {
                 let name = &self.scene.materials[m.0 as usize].name;
@@ -275,7 +276,12 @@ impl Mergeable {
             events.push(stored_item(*id, item, &fields, StoredValue::Scene));
         }
         let shown: BTreeSet<&ItemId> = self.event_ids.iter().collect();
-        for (id, item) in self.events.iter().filter(|(id, _)| !shown.contains(id)) {
+        for (id, item) in self
+            .part
+            .events
+            .iter()
+            .filter(|(id, _)| !shown.contains(id))
+        {
             let variant = item.get(KIND).and_then(Value::as_str).unwrap_or_default();
             let composed = kind_from(item, variant).map(|kind| {
                 let name = item
@@ -311,12 +317,13 @@ impl Mergeable {
         }
         let mut annotations = Vec::new();
         for (a, id) in self.scene.annotations.iter().zip(&self.annotation_ids) {
-            let item = &self.annotations[id];
+            let item = &self.part.annotations[id];
             let fields = HashMap::from([(VALUE.to_string(), json(a))]);
             annotations.push(stored_item(*id, item, &fields, StoredValue::Scene));
         }
         let shown: BTreeSet<&ItemId> = self.annotation_ids.iter().collect();
         for (id, item) in self
+            .part
             .annotations
             .iter()
             .filter(|(id, _)| !shown.contains(id))
@@ -329,12 +336,42 @@ impl Mergeable {
             // past it): copies holding the same registers then write the same bytes, and a
             // write after loading still stamps past everything stored.
             clock: self.versions().0.values().copied().max().unwrap_or(0),
-            settings: stored_regs(&self.settings, &HashMap::new()),
+            settings: stored_regs(&self.part.settings, &HashMap::new()),
             materials,
             events,
             annotations,
         };
         crate::compact::pack(&postcard::to_stdvec(&stored).unwrap_or_default())
+    }
+
+    /// The `.gsk` sections that keep this copy beside its scene: the registers
+    /// ([`SECTION`]) and, once forked, the alternatives it does not show
+    /// ([`ALTERNATIVES_SECTION`]).
+    pub fn sections(&self) -> Vec<crate::gsk::Section> {
+        let mut out = vec![(SECTION, self.to_section())];
+        if let Some(a) = self.alternatives_section() {
+            out.push((ALTERNATIVES_SECTION, a));
+        }
+        out
+    }
+
+    /// The copy of `scene` that `sections` of its `.gsk` keep ([`Mergeable::sections`]);
+    /// without registers, the scene as the edits of the replica its content names
+    /// ([`ReplicaId::of_content`]). `replica` writes the edits to come.
+    pub fn from_sections(
+        scene: &Scene,
+        sections: &[([u8; 4], Vec<u8>)],
+        replica: ReplicaId,
+    ) -> Result<Mergeable, Error> {
+        let find = |tag: [u8; 4]| sections.iter().find(|(t, _)| *t == tag).map(|(_, p)| p);
+        let mut m = match find(SECTION) {
+            Some(r) => Mergeable::from_section(scene, r, replica)?,
+            None => Mergeable::from_scene(scene, ReplicaId::of_content(scene), replica),
+        };
+        if let Some(a) = find(ALTERNATIVES_SECTION) {
+            m.load_alternatives(a)?;
+        }
+        Ok(m)
     }
 
     /// The copy of `scene` whose registers `section` holds (as [`Mergeable::to_section`]
@@ -358,7 +395,10 @@ impl Mergeable {
         }
         let mut m = Mergeable {
             clock: stored.clock,
-            settings: loaded_regs(stored.settings, None, &HashMap::new())?,
+            part: Part {
+                settings: loaded_regs(stored.settings, None, &HashMap::new())?,
+                ..Part::default()
+            },
             backdrops: scene.backdrops.clone(),
             names: stored.materials.iter().map(|m| m.id.clone()).collect(),
             ..Mergeable::empty(replica, scene.grid)
@@ -373,7 +413,7 @@ impl Mergeable {
                 .ok_or_else(|| format!("material {name:?} is not the scene's {:?}", m.name))
         };
         let material = |m: &Material| material_fields(m).into_iter().collect();
-        m.materials = load_items(
+        m.part.materials = load_items(
             stored.materials,
             rewrite,
             &scene.materials,
@@ -382,7 +422,7 @@ impl Mergeable {
             material,
             "materials",
         )?;
-        m.events = load_items(
+        m.part.events = load_items(
             stored.events,
             rewrite,
             &scene.events,
@@ -392,7 +432,7 @@ impl Mergeable {
             "events",
         )?;
         let annotation = |a: &Annotation| HashMap::from([(VALUE.to_string(), json(a))]);
-        m.annotations = load_items(
+        m.part.annotations = load_items(
             stored.annotations,
             rewrite,
             &scene.annotations,
@@ -401,16 +441,7 @@ impl Mergeable {
             annotation,
             "annotations",
         )?;
-        let newest = m
-            .settings
-            .regs
-            .values()
-            .chain(m.materials.values().flat_map(|i| i.regs.values()))
-            .chain(m.events.values().flat_map(|i| i.regs.values()))
-            .chain(m.annotations.values().flat_map(|i| i.regs.values()))
-            .map(|r| r.stamp.clock)
-            .max()
-            .unwrap_or(0);
+        let newest = m.versions().0.values().copied().max().unwrap_or(0);
         m.clock = m.clock.max(newest);
         m.rebuild();
         if m.scene != *scene {

@@ -328,6 +328,14 @@ enum Op {
         at: usize,
     },
     Undo,
+    /// Alternatives: fork the open one, open another, rename or delete one.
+    Fork(u8),
+    Switch(usize),
+    RenameAlternative {
+        at: usize,
+        name: u8,
+    },
+    DeleteAlternative(usize),
 }
 
 fn op() -> impl Strategy<Value = Op> {
@@ -348,6 +356,10 @@ fn op() -> impl Strategy<Value = Op> {
         (0.0..1000.0f64, any::<u8>()).prop_map(|(x, text)| Op::Label { x, text }),
         (0..4usize).prop_map(|at| Op::Unlabel { at }),
         Just(Op::Undo),
+        (0..3u8).prop_map(Op::Fork),
+        (0..4usize).prop_map(Op::Switch),
+        (0..4usize, 0..3u8).prop_map(|(at, name)| Op::RenameAlternative { at, name }),
+        (0..4usize).prop_map(Op::DeleteAlternative),
     ]
 }
 
@@ -412,6 +424,35 @@ fn apply(m: &mut Mergeable, undo: &mut Vec<Change>, op: &Op) {
             }
             return;
         }
+        Op::Fork(name) => {
+            let before = m.scene().clone();
+            let list = m.alternatives();
+            // A name already taken is refused, and changes nothing.
+            match m.fork(&format!("alt {name}")) {
+                Ok(id) => assert_eq!(m.open_alternative(), id),
+                Err(_) => assert_eq!(m.alternatives(), list),
+            }
+            assert_eq!(m.scene(), &before, "a fork shows what it was forked from");
+            return;
+        }
+        Op::Switch(at) | Op::DeleteAlternative(at) | Op::RenameAlternative { at, .. } => {
+            let list = m.alternatives();
+            let id = list[at % list.len()].id;
+            match op {
+                Op::Switch(_) => m.switch_to(id).expect("a listed alternative opens"),
+                Op::DeleteAlternative(_) => {
+                    let deleted = m.delete_alternative(id);
+                    assert_eq!(deleted.is_err(), id == m.open_alternative());
+                }
+                _ => {
+                    let Op::RenameAlternative { name, .. } = op else {
+                        unreachable!()
+                    };
+                    let _ = m.rename_alternative(id, &format!("alt {name}"));
+                }
+            }
+            return;
+        }
         _ => return,
     }
     if s.validate().is_ok() {
@@ -430,6 +471,24 @@ fn apply(m: &mut Mergeable, undo: &mut Vec<Change>, op: &Op) {
         );
         undo.push(c);
     }
+}
+
+/// All a copy holds, whichever alternative it shows: its alternatives, their scenes, and the
+/// file sections of the copy with the main line open.
+fn everything(m: &Mergeable) -> (Vec<(String, Scene)>, Vec<crate::gsk::Section>) {
+    let mut main = m.clone();
+    main.switch_to(MAIN).expect("every copy has the main line");
+    let scenes = main
+        .alternatives()
+        .into_iter()
+        .map(|a| {
+            let scene = main
+                .alternative_scene(a.id)
+                .expect("a listed alternative has a scene");
+            (a.name, scene)
+        })
+        .collect();
+    (scenes, main.sections())
 }
 
 /// A step of the simulation: a replica edits, or one replica's state reaches another.
@@ -475,8 +534,7 @@ proptest! {
                     there.merge(&state);
                     let mut other_way = state.clone();
                     other_way.merge(&reps[*to]);
-                    prop_assert_eq!(there.scene(), other_way.scene());
-                    prop_assert_eq!(there.to_section(), other_way.to_section());
+                    prop_assert_eq!(everything(&there), everything(&other_way));
                     let mut twice = there.clone();
                     prop_assert!(!twice.merge(&state), "merging the same state again changes nothing");
                     there.scene().validate().map_err(|e| TestCaseError::fail(e.to_string()))?;
@@ -498,10 +556,12 @@ proptest! {
             }
         }
         for r in &reps[1..] {
-            prop_assert_eq!(r.scene(), reps[0].scene());
-            prop_assert_eq!(r.to_section(), reps[0].to_section());
+            prop_assert_eq!(everything(r), everything(&reps[0]));
         }
-        reps[0].scene().validate().map_err(|e| TestCaseError::fail(e.to_string()))?;
+        for a in reps[0].alternatives() {
+            let scene = reps[0].alternative_scene(a.id).expect("a listed alternative has a scene");
+            scene.validate().map_err(|e| TestCaseError::fail(e.to_string()))?;
+        }
         // The edits one copy lacks, sent alone, do what the whole copy does.
         for (i, j) in [(0, n - 1), (n - 1, 0)] {
             let mut by_delta = finals[i].clone();
@@ -511,17 +571,19 @@ proptest! {
             by_state.merge(&finals[j]);
             prop_assert_eq!(by_delta.scene().events.len(), by_state.scene().events.len());
             prop_assert_eq!(by_delta.scene(), by_state.scene());
+            prop_assert_eq!(everything(&by_delta), everything(&by_state));
             prop_assert_eq!(by_delta.versions(), by_state.versions());
             // Nothing is news to a copy that has it all.
             let mut again = by_state.clone();
             let nothing = by_state.delta_since(&again.versions());
             prop_assert!(!again.apply_delta(&nothing).map_err(|e| TestCaseError::fail(e.to_string()))?);
         }
-        // And the registers survive a file.
-        let back = Mergeable::from_section(reps[0].scene(), &reps[0].to_section(), C)
+        // And the registers survive a file, alternatives and all.
+        let back = Mergeable::from_sections(reps[0].scene(), &reps[0].sections(), C)
             .map_err(|e| TestCaseError::fail(e.to_string()))?;
         prop_assert_eq!(back.scene(), reps[0].scene());
-        prop_assert_eq!(back.to_section(), reps[0].to_section());
+        prop_assert_eq!(back.sections(), reps[0].sections());
+        prop_assert_eq!(back.alternatives(), reps[0].alternatives());
         // A device joining with nothing takes it all from one delta (numbering the materials
         // in the order they arrive, its own) and stores the same registers.
         let mut joined = Mergeable::blank(C);
@@ -529,10 +591,10 @@ proptest! {
             .apply_delta(&reps[0].delta_since(&Versions::default()))
             .map_err(|e| TestCaseError::fail(e.to_string()))?;
         prop_assert_eq!(joined.scene(), reps[0].scene());
-        prop_assert_eq!(joined.to_section(), reps[0].to_section());
-        let back = Mergeable::from_section(joined.scene(), &joined.to_section(), C)
+        prop_assert_eq!(joined.sections(), reps[0].sections());
+        let back = Mergeable::from_sections(joined.scene(), &joined.sections(), C)
             .map_err(|e| TestCaseError::fail(e.to_string()))?;
-        prop_assert_eq!(back.to_section(), reps[0].to_section());
+        prop_assert_eq!(back.sections(), reps[0].sections());
     }
 
     /// On one replica, undo gives back the scene before the edit, and redo the scene after.
@@ -541,7 +603,17 @@ proptest! {
         let mut m = copy(&base(), A);
         let mut undo = Vec::new();
         let mut scenes = vec![m.scene().clone()];
-        for o in ops.iter().filter(|o| !matches!(o, Op::Undo)) {
+        let one_alternative = |o: &&Op| {
+            !matches!(
+                o,
+                Op::Undo
+                    | Op::Fork(_)
+                    | Op::Switch(_)
+                    | Op::DeleteAlternative(_)
+                    | Op::RenameAlternative { .. }
+            )
+        };
+        for o in ops.iter().filter(one_alternative) {
             let before = undo.len();
             apply(&mut m, &mut undo, o);
             if undo.len() > before {
@@ -699,4 +771,79 @@ fn parameters_that_only_make_sense_together_merge_whole() {
         ),
         other => panic!("{other:?}"),
     }
+}
+
+/// The tablet forks an alternative interpretation and sketches in it; the laptop edits the
+/// main line. Merged either way, each alternative keeps its own edits, and both survive a
+/// file and the live sync's deltas.
+#[test]
+fn a_merge_keeps_alternatives_apart() {
+    let s = base();
+    let (mut tablet, mut laptop) = (copy(&s, A), copy(&s, B));
+    assert_eq!(tablet.alternatives().len(), 1);
+    assert!(
+        tablet.alternatives_section().is_none(),
+        "an unforked scene stores as before"
+    );
+    let channel = tablet.fork("Channel fill").expect("forks");
+    assert!(
+        tablet.fork("Channel fill").is_err(),
+        "names are not taken twice"
+    );
+    edit(&mut tablet, |s| {
+        s.push(Some("channel sand".into()), layer(12.0, 0));
+    });
+    edit(&mut laptop, |s| s.events[0].name = Some("granite".into()));
+    let mut one = tablet.clone();
+    one.merge(&laptop);
+    let mut other = laptop.clone();
+    other.merge(&tablet);
+    assert_eq!(everything(&one), everything(&other));
+    // The laptop still shows the main line, with its own edit and not the tablet's.
+    assert_eq!(other.open_alternative(), MAIN);
+    assert_eq!(other.scene().events.len(), 2);
+    assert_eq!(other.scene().events[0].name.as_deref(), Some("granite"));
+    let names: Vec<String> = other.alternatives().into_iter().map(|a| a.name).collect();
+    assert_eq!(names, ["Main", "Channel fill"]);
+    let fork = other
+        .alternative_scene(channel)
+        .expect("the laptop has the fork");
+    assert_eq!(fork.events.len(), 3);
+    assert_eq!(
+        fork.events[0].name.as_deref(),
+        Some("base"),
+        "forked before the rename"
+    );
+    // The tablet shows the fork; its main line took the laptop's rename.
+    assert_eq!(one.scene(), &fork);
+    let main = one.alternative_scene(MAIN).expect("main");
+    assert_eq!(&main, other.scene());
+    // Through a file: the shown alternative in the scene, the others in their section.
+    let back = Mergeable::from_sections(one.scene(), &one.sections(), C).expect("opens");
+    assert_eq!(everything(&back), everything(&one));
+    assert_eq!(back.open_alternative(), channel);
+    // By delta, to a copy that never had the fork.
+    let mut by_delta = laptop.clone();
+    by_delta
+        .apply_delta(&tablet.delta_since(&laptop.versions()))
+        .expect("applies");
+    assert_eq!(everything(&by_delta), everything(&other));
+    // Undo in the fork of an edit made in the main line does nothing.
+    let mut laptop2 = other.clone();
+    let rename = edit(&mut laptop2, |s| s.events[1].name = Some("river".into()));
+    laptop2.switch_to(channel).expect("opens");
+    let before = laptop2.scene().clone();
+    assert!(laptop2.revert(&rename).is_empty());
+    assert_eq!(laptop2.scene(), &before);
+    // Deleting: never the open one; a deleted alternative leaves every copy's list.
+    assert!(laptop2.delete_alternative(channel).is_err());
+    laptop2.delete_alternative(MAIN).expect("deletes");
+    assert_eq!(laptop2.alternatives().len(), 1);
+    one.merge(&laptop2);
+    assert_eq!(one.alternatives().len(), 1);
+    laptop2
+        .rename_alternative(channel, "  Channel  ")
+        .expect("renames");
+    assert_eq!(laptop2.alternatives()[0].name, "Channel");
+    assert!(laptop2.rename_alternative(channel, " ").is_err());
 }
