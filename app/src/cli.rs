@@ -10,7 +10,7 @@ use std::process::ExitCode;
 use anyhow::{Context as _, bail};
 use clap::{Parser, Subcommand};
 use geosketch_core::column::with_bottoms;
-use geosketch_core::file::{load_mergeable, load_scene, save_mergeable};
+use geosketch_core::file::{SceneFormat, load_mergeable, load_scene, save_mergeable};
 use geosketch_core::scene::LayerRole;
 use geosketch_core::{Model, Scene};
 use serde_json::{Value, json};
@@ -114,6 +114,10 @@ enum Command {
 struct ExportArgs {
     /// The scene file (.json or .gsk).
     scene: PathBuf,
+    /// Of a scene with several interpretations (*Fork* in the app), the one to draw, by
+    /// name (default: the one the file opens on).
+    #[arg(long, value_name = "NAME")]
+    interpretation: Option<String>,
     /// The SVG file to write; written atomically.
     #[arg(long)]
     out: PathBuf,
@@ -148,6 +152,10 @@ struct ExportArgs {
 struct RenderArgs {
     /// The scene file (.json or .gsk).
     scene: PathBuf,
+    /// Of a scene with several interpretations (*Fork* in the app), the one to draw, by
+    /// name (default: the one the file opens on).
+    #[arg(long, value_name = "NAME")]
+    interpretation: Option<String>,
     /// The PNG file to write.
     #[arg(long)]
     out: PathBuf,
@@ -420,13 +428,49 @@ fn ink_scale(args: &RenderArgs, height: u32) -> anyhow::Result<f64> {
     }
 }
 
+/// The scene of a file, or of one of its interpretations, named.
+fn load_interpretation(path: &Path, name: Option<&str>) -> anyhow::Result<Scene> {
+    let Some(name) = name else {
+        return Ok(load_scene(path)?);
+    };
+    let copy = load_mergeable(path, crate::document::fresh_replica())?;
+    let list = copy.alternatives();
+    let Some(found) = list.iter().find(|a| a.name == name.trim()) else {
+        let names: Vec<String> = list.iter().map(|a| format!("{:?}", a.name)).collect();
+        bail!(
+            "{}: no interpretation named {name:?}; it has {}",
+            path.display(),
+            names.join(", ")
+        );
+    };
+    copy.alternative_scene(found.id).with_context(|| {
+        format!(
+            "{}: the interpretation {name:?} has no scene",
+            path.display()
+        )
+    })
+}
+
+/// Says on stderr what a JSON file leaves out of a forked scene.
+fn warn_json_keeps_one(out: &Path, copy: &geosketch_core::merge::Mergeable) {
+    let list = copy.alternatives();
+    if list.len() > 1 && SceneFormat::of_path(out).ok() == Some(SceneFormat::Json) {
+        let open = list.iter().find(|a| a.open).map_or("", |a| a.name.as_str());
+        eprintln!(
+            "note: {} holds only the interpretation {open:?}: JSON keeps one; .gsk keeps all {}",
+            out.display(),
+            list.len()
+        );
+    }
+}
+
 fn render(args: &RenderArgs) -> anyhow::Result<()> {
     use crate::engine::Engine;
     use crate::render::{Renderer, Traversal};
 
     // Everything about the arguments is checked before any work is done.
     let view = RenderView::from_args(args)?;
-    let scene = load_scene(&args.scene)?;
+    let scene = load_interpretation(&args.scene, args.interpretation.as_deref())?;
     let (mut settings, shown) = view.settings(scene, args)?;
     let legend = args
         .legend
@@ -520,7 +564,7 @@ fn export(args: &ExportArgs) -> anyhow::Result<()> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("svg") {
         bail!("--out must name an .svg file, not {}", args.out.display());
     }
-    let scene = load_scene(&args.scene)?;
+    let scene = load_interpretation(&args.scene, args.interpretation.as_deref())?;
     let section = match (&args.section, &args.face) {
         (Some(text), None) => {
             let numbers: Vec<f64> = text
@@ -789,6 +833,7 @@ fn replay(recording: &Path, base: Option<&Path>, out: &Path) -> anyhow::Result<(
     let (scene, log) = crate::editor::replay::replay(&recording_data, copy.scene().clone())
         .with_context(|| recording.display().to_string())?;
     copy.commit(&scene);
+    warn_json_keeps_one(out, &copy);
     save_mergeable(out, &copy)?;
     let strokes: Vec<&str> = log
         .outcomes
@@ -809,6 +854,7 @@ fn replay(recording: &Path, base: Option<&Path>, out: &Path) -> anyhow::Result<(
 fn convert(input: &Path, output: &Path) -> anyhow::Result<()> {
     // Through the merge registers, so that a .gsk to .gsk conversion keeps its history.
     let copy = load_mergeable(input, crate::document::fresh_replica())?;
+    warn_json_keeps_one(output, &copy);
     save_mergeable(output, &copy)?;
     Ok(())
 }
@@ -834,10 +880,15 @@ fn merge(scenes: &[PathBuf], out: &Path) -> anyhow::Result<()> {
     for problem in merged.hidden() {
         eprintln!("warning: left out of the merged scene: {problem}");
     }
+    warn_json_keeps_one(out, &merged);
     save_mergeable(out, &merged)?;
     let scene = merged.scene();
+    let interpretations = match merged.alternatives().len() {
+        1 => String::new(),
+        n => format!(" in the open one of {n} interpretations"),
+    };
     eprintln!(
-        "merged {} copies: {} events, {} materials, {} annotations; wrote {}",
+        "merged {} copies: {} events, {} materials, {} annotations{interpretations}; wrote {}",
         scenes.len(),
         scene.events.len(),
         scene.materials.len(),

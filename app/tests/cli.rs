@@ -653,3 +653,62 @@ fn merge_refuses_bad_input() {
     assert!(said.contains("damaged.gsk"), "{said}");
     assert!(!Path::new(out).exists());
 }
+
+/// A forked scene: each interpretation exports on its own by name; an unknown name says which
+/// there are; JSON says what it leaves out.
+#[test]
+fn interpretations_export_by_name_and_json_says_it_keeps_one() {
+    use geosketch_core::file::{load_mergeable, load_scene, save_mergeable};
+    use geosketch_core::merge::ReplicaId;
+    let scene = temp("forked.gsk");
+    let run = geosketch(&[
+        "convert",
+        "assets/scenes/lakes.json",
+        scene.to_str().unwrap(),
+    ]);
+    assert!(run.status.success());
+    let mut copy = load_mergeable(&scene, ReplicaId(3)).unwrap();
+    copy.fork("no lake").unwrap();
+    let mut s = copy.scene().clone();
+    s.remove_event(s.events.len() - 1);
+    copy.commit(&s);
+    save_mergeable(&scene, &copy).unwrap();
+    let svg = |name: &str| -> String {
+        let out = temp(&format!("{name}.svg"));
+        let run = geosketch(&[
+            "export",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--face",
+            "south",
+            "--interpretation",
+            name,
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        std::fs::read_to_string(&out).unwrap()
+    };
+    let (main, fork) = (svg("Main"), svg("no lake"));
+    assert_ne!(main, fork, "each interpretation draws its own layers");
+    let said = failure(&[
+        "export",
+        scene.to_str().unwrap(),
+        "--out",
+        temp("x.svg").to_str().unwrap(),
+        "--face",
+        "south",
+        "--interpretation",
+        "no such",
+    ]);
+    assert!(said.contains("\"Main\", \"no lake\""), "{said}");
+    let json = temp("forked.json");
+    let run = geosketch(&["convert", scene.to_str().unwrap(), json.to_str().unwrap()]);
+    let said = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{said}");
+    assert!(said.contains("JSON keeps one"), "{said}");
+    assert_eq!(load_scene(&json).unwrap(), *copy.scene());
+}

@@ -426,6 +426,21 @@ fn interpretations_travel_and_stay_apart() {
     ok(&["convert", "assets/scenes/lakes.json", s(&host)]);
     std::fs::copy(&host, &laptop).unwrap();
     let mut copy = load_mergeable(&host, ReplicaId(5)).unwrap();
+    // A photo of the outcrop behind the south face travels too.
+    let mut s = copy.scene().clone();
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.resize(300_000, 1);
+    s.backdrops.push(geosketch_core::backdrop::Backdrop {
+        section: geosketch_core::section::Section {
+            from: [0.0, 0.0],
+            to: [1000.0, 0.0],
+        },
+        name: "outcrop.png".into(),
+        bytes: png.into(),
+        rect: [0.0, 0.0, 1000.0, 200.0],
+        opacity: 0.7,
+    });
+    copy.commit(&s);
     let fork = copy.fork("with a river").unwrap();
     save_mergeable(&host, &copy).unwrap();
     replay("river/river-000", &host);
@@ -469,4 +484,6 @@ fn interpretations_travel_and_stay_apart() {
     }
     assert_eq!(on_host.open_alternative(), fork);
     assert_eq!(on_laptop.open_alternative(), MAIN);
+    assert_eq!(on_laptop.scene().backdrops, on_host.scene().backdrops);
+    assert_eq!(on_laptop.scene().backdrops.len(), 1);
 }

@@ -1195,6 +1195,43 @@ fn a_scene_shared_from_one_app_is_joined_by_another_and_edits_go_both_ways() {
             && t.editor.remote_drawings.is_empty()
             && s.editor.scene() == t.editor.scene()
     });
+    // The teacher puts a photo behind the south face and forks a second interpretation: the
+    // student gets both, and stays on the first; an edit in the fork stays in the fork.
+    teacher.state_mut().editor.edit_scene("photo", |s| {
+        let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+        png.resize(100_000, 3);
+        s.backdrops.push(geosketch_core::backdrop::Backdrop {
+            section: geosketch_core::section::Section {
+                from: [0.0, 0.0],
+                to: [s.grid.size_m[0], 0.0],
+            },
+            name: "outcrop.png".into(),
+            bytes: png.into(),
+            rect: [0.0, 0.0, 500.0, 100.0],
+            opacity: 0.8,
+        });
+    });
+    teacher.state_mut().editor.fork("Channel");
+    teacher.state_mut().editor.edit_scene("fork rename", |s| {
+        s.events[0].name = Some("channel floor".into());
+    });
+    run_both_until(
+        &mut teacher,
+        &mut student,
+        "the photo and the fork",
+        |t, s| {
+            let fork = t.editor.doc().copy().open_alternative();
+            let theirs = s.editor.doc().alternative_scene(fork);
+            s.editor.scene().backdrops.len() == 1 && theirs.as_ref() == Some(t.editor.scene())
+        },
+    );
+    let list = student.state().editor.doc().alternatives();
+    assert_eq!(list.len(), 2);
+    assert!(list[0].open, "the student stays on the main line");
+    assert_eq!(
+        student.state().editor.scene().events[0].name.as_deref(),
+        Some("basement")
+    );
     // Leaving keeps the scene open on the student's side.
     student.get_by_label("Sharing").click();
     student.run_steps(2);

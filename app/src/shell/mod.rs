@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use geosketch_core::Scene;
+use geosketch_core::file::SceneFormat;
 use geosketch_core::merge::{ItemId, Versions};
 use geosketch_input::{KindOverride, PointerKind, Recording, Sample};
 use geosketch_platform::Gpu;
@@ -532,7 +533,7 @@ impl App {
                     .path()
                     .map(|p| p.display().to_string())
                     .unwrap_or_default();
-                self.info(format!("Saved {name}"));
+                self.info(format!("Saved {name}{}", self.json_keeps_one()));
                 Saved::Done
             }
             Ok(false) => {
@@ -578,8 +579,22 @@ impl App {
     /// Saves as `path` (.gsk or .json).
     pub fn save_as(&mut self, path: &Path) -> anyhow::Result<()> {
         self.editor.save_as(path)?;
-        self.info(format!("Saved {}", path.display()));
+        self.info(format!("Saved {}{}", path.display(), self.json_keeps_one()));
         Ok(())
+    }
+
+    /// What a save to scene JSON left out of a scene with several interpretations, said.
+    fn json_keeps_one(&self) -> String {
+        let doc = self.editor.doc();
+        let n = doc.alternatives().len();
+        let json = doc.path().and_then(|p| SceneFormat::of_path(p).ok()) == Some(SceneFormat::Json);
+        if json && n > 1 {
+            format!(
+                " (scene JSON keeps only the open interpretation; save as .gsk to keep all {n})"
+            )
+        } else {
+            String::new()
+        }
     }
 
     /// Opens the file dialog for a purpose.

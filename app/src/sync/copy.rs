@@ -181,14 +181,24 @@ impl SharedCopy {
     /// Merges the edits of `other` (this device's own, made in the app) that the copy lacks,
     /// journalled like edits from elsewhere. Returns whether the copy changed.
     pub fn merge_in(&self, other: &Mergeable) -> anyhow::Result<bool> {
-        let (seen, _) = self.versions();
-        self.take_in(&other.delta_since(&seen))
+        let (mut seen, _) = self.versions();
+        let theirs = other.versions();
+        let mut changed = false;
+        // Photos past one delta's share follow in the next.
+        loop {
+            let (delta, covered) = other.delta_covering(&seen);
+            changed |= self.take_in(&delta)?;
+            if !theirs.is_ahead_of(&covered) {
+                return Ok(changed);
+            }
+            seen = covered;
+        }
     }
 
-    /// The edits a copy that has seen `seen` lacks.
+    /// The edits a copy that has seen `seen` lacks, and how far it has seen once it took
+    /// them in ([`Mergeable::delta_covering`]).
     pub fn delta_since(&self, seen: &Versions) -> (Vec<u8>, Versions) {
-        let s = self.lock();
-        (s.copy.delta_since(seen), s.copy.versions())
+        self.lock().copy.delta_covering(seen)
     }
 
     /// Merges what another program saved into the file since this copy last saw it, and

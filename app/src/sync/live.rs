@@ -345,8 +345,12 @@ impl Live {
         if s.generation == self.pulled || !s.has_scene {
             return None;
         }
-        self.pulled = s.generation;
-        Some(s.copy.delta_since(&doc.versions()))
+        let (delta, covered) = s.copy.delta_covering(&doc.versions());
+        // Photos past one delta's share come with the next call.
+        if !s.copy.versions().is_ahead_of(&covered) {
+            self.pulled = s.generation;
+        }
+        Some(delta)
     }
 
     /// The shared scene, once it has arrived, for a joining device to open (once).

@@ -188,7 +188,8 @@ mod tests {
     #[test]
     fn messages_round_trip_and_garbage_is_an_error() {
         let mut v = Versions::default();
-        v.0.insert(geosketch_core::merge::ReplicaId(7), 42);
+        v.clocks.insert(geosketch_core::merge::ReplicaId(7), 42);
+        v.photos.insert(99);
         let messages = [
             Message::Versions(v.clone()),
             Message::Edits {

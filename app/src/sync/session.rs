@@ -30,6 +30,9 @@ pub enum Until {
     Exchanged,
 }
 
+/// A generation no copy reaches: edits of the current one are still to go.
+const PHOTOS_PENDING: u64 = u64::MAX - 1;
+
 /// Runs one connection: each side's edits to the other, as they come, until `until`.
 pub fn run(
     link: &mut Link,
@@ -109,7 +112,14 @@ pub fn run(
                     last_out = Instant::now();
                     p.join(&upto);
                 }
-                sent_generation = generation;
+                // Photos past one message's share go in the next: until then this
+                // generation is not done.
+                let (all, _) = copy.versions();
+                sent_generation = if all.is_ahead_of(p) {
+                    PHOTOS_PENDING
+                } else {
+                    generation
+                };
             }
         }
         if is_host {

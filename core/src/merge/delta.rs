@@ -1,7 +1,7 @@
 //! What one copy has beyond another ([`Versions`], [`Mergeable::delta_since`],
 //! [`Mergeable::apply_delta`]): the catch-up of the live sync.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -10,35 +10,108 @@ use super::stored::{
     StoredItem, StoredReg, StoredValue, damaged, event_field_map, loaded_regs, omitted_check,
 };
 use super::*;
+use crate::backdrop::BackdropWire;
 
-/// How far a copy has seen each replica's edits: the greatest clock of its writes seen.
+/// How far a copy has seen each replica's edits (the greatest clock of its writes seen), and
+/// which photos it has.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Versions(pub BTreeMap<ReplicaId, u64>);
+pub struct Versions {
+    /// Per replica, the greatest clock of its writes seen.
+    pub clocks: BTreeMap<ReplicaId, u64>,
+    /// The photos it has that travel with edits ([`MAX_PHOTO_TRAVEL`]), each by a hash of
+    /// it (photos are joined, not merged: a set).
+    pub photos: BTreeSet<u64>,
+}
 
 impl Versions {
     fn saw(&mut self, stamp: Stamp) {
-        let c = self.0.entry(stamp.replica).or_insert(0);
+        let c = self.clocks.entry(stamp.replica).or_insert(0);
         *c = (*c).max(stamp.clock);
     }
 
     /// Whether a write with `stamp` is news to a copy that has seen this far.
     fn is_new(&self, stamp: Stamp) -> bool {
-        self.0.get(&stamp.replica).is_none_or(|&c| stamp.clock > c)
+        self.clocks
+            .get(&stamp.replica)
+            .is_none_or(|&c| stamp.clock > c)
     }
 
-    /// Whether a copy that has seen this far has edits that one which saw `seen` lacks.
+    /// Whether a copy that has seen this far has edits (or photos) that one which saw
+    /// `seen` lacks.
     pub fn is_ahead_of(&self, seen: &Versions) -> bool {
-        self.0
+        self.clocks
             .iter()
             .any(|(&replica, &clock)| seen.is_new(Stamp { clock, replica }))
+            || !self.photos.is_subset(&seen.photos)
     }
 
     /// Takes in what `other` has seen too.
     pub fn join(&mut self, other: &Versions) {
-        for (&replica, &clock) in &other.0 {
+        for (&replica, &clock) in &other.clocks {
             self.saw(Stamp { clock, replica });
         }
+        self.photos.extend(&other.photos);
     }
+
+    /// The greatest clock seen.
+    pub fn newest(&self) -> u64 {
+        self.clocks.values().copied().max().unwrap_or(0)
+    }
+}
+
+/// The largest photo that travels with edits: a larger one stays on the devices that have
+/// it (and travels with whole files, `geosketch merge`, *Import and merge*).
+pub const MAX_PHOTO_TRAVEL: usize = 6 << 20;
+
+/// The most photo bytes one delta carries; the others follow in the next.
+const PHOTO_BUDGET: usize = MAX_PHOTO_TRAVEL;
+
+/// The hashes of the photos' bytes, kept so that [`Mergeable::versions`] does not hash
+/// megabytes each time (shared by clones; an entry goes once nothing else holds its bytes).
+#[derive(Clone, Debug, Default)]
+pub(super) struct PhotoIds(std::sync::Arc<std::sync::Mutex<Vec<Hashed>>>);
+
+/// A photo's bytes and their hash.
+type Hashed = (std::sync::Arc<[u8]>, u64);
+
+impl PhotoIds {
+    /// A hash of the photo: where it stands, its name, placement and bytes.
+    fn of(&self, b: &Backdrop) -> u64 {
+        let bytes = {
+            let mut cache = self.0.lock().unwrap_or_else(|p| p.into_inner());
+            cache.retain(|(a, _)| std::sync::Arc::strong_count(a) > 1);
+            match cache
+                .iter()
+                .find(|(a, _)| std::sync::Arc::ptr_eq(a, &b.bytes))
+            {
+                Some((_, h)) => *h,
+                None => {
+                    let h = fnv(FNV_START, &b.bytes);
+                    cache.push((b.bytes.clone(), h));
+                    h
+                }
+            }
+        };
+        let mut h = fnv(
+            FNV_START,
+            &postcard::to_stdvec(&b.section).unwrap_or_default(),
+        );
+        h = fnv(h, b.name.as_bytes());
+        for x in b.rect.iter().chain([&b.opacity]) {
+            h = fnv(h, &x.to_bits().to_le_bytes());
+        }
+        fnv(h, &bytes.to_le_bytes())
+    }
+}
+
+const FNV_START: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a, 64 bits, going on from `h`.
+fn fnv(mut h: u64, bytes: &[u8]) -> u64 {
+    for &b in bytes {
+        h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+    }
+    h
 }
 
 /// The edits a copy has beyond some versions ([`Mergeable::delta_since`]), every value
@@ -56,6 +129,8 @@ pub(super) struct Delta {
     parts: Vec<DeltaPart>,
     /// The news of the alternatives' names and deletions.
     alternatives: Vec<StoredItem<ItemId, ()>>,
+    /// Photos the other copy lacks, as many as [`PHOTO_BUDGET`] allows.
+    photos: Vec<BackdropWire>,
 }
 
 /// The news of one alternative.
@@ -109,6 +184,7 @@ fn read_delta(raw: &[u8]) -> Result<Delta, Error> {
                     points: old.points,
                 }],
                 alternatives: Vec::new(),
+                photos: Vec::new(),
             })
         }
         v => Err(damaged(format!(
@@ -326,6 +402,12 @@ impl Mergeable {
                 v.saw(t.stamp);
             }
         }
+        v.photos = self
+            .backdrops
+            .iter()
+            .filter(|b| b.bytes.len() <= MAX_PHOTO_TRAVEL)
+            .map(|b| self.photo_ids.of(b))
+            .collect();
         v
     }
 
@@ -347,11 +429,36 @@ impl Mergeable {
     }
 
     /// The edits this copy has that a copy which has seen `seen` lacks, as bytes for
-    /// [`Mergeable::apply_delta`]: after it, that copy is as if it had merged this one (photos
-    /// excepted: they travel with whole copies). Every alternative's edits go along, each
-    /// named. Empty edits make a short message all the same.
+    /// [`Mergeable::apply_delta`]: after it, that copy is as if it had merged this one, but
+    /// for photos past one delta's share ([`Mergeable::delta_covering`] says which went) and
+    /// those too large to travel ([`MAX_PHOTO_TRAVEL`]). Every alternative's edits go along,
+    /// each named. Empty edits make a short message all the same.
     pub fn delta_since(&self, seen: &Versions) -> Vec<u8> {
-        self.encode_delta(self.parts(), seen, self.clock)
+        self.delta_covering(seen).0
+    }
+
+    /// [`Mergeable::delta_since`], and how far a copy that had seen `seen` has seen once it
+    /// took the delta in: photos past one delta's share ([`PHOTO_BUDGET`]) wait for the
+    /// next.
+    pub fn delta_covering(&self, seen: &Versions) -> (Vec<u8>, Versions) {
+        let mut covered = self.versions();
+        let mut budget = PHOTO_BUDGET;
+        let mut photos = Vec::new();
+        for b in &self.backdrops {
+            let id = self.photo_ids.of(b);
+            if !covered.photos.contains(&id) || seen.photos.contains(&id) {
+                continue;
+            }
+            if b.bytes.len() > budget {
+                covered.photos.remove(&id);
+                continue;
+            }
+            budget -= b.bytes.len();
+            photos.push(BackdropWire::from_backdrop(b));
+        }
+        covered.photos.extend(&seen.photos);
+        let bytes = self.encode_delta(self.parts(), seen, self.clock, photos);
+        (bytes, covered)
     }
 
     fn encode_delta<'a>(
@@ -359,8 +466,10 @@ impl Mergeable {
         parts: impl Iterator<Item = (ItemId, &'a Part)>,
         seen: &Versions,
         clock: u64,
+        photos: Vec<BackdropWire>,
     ) -> Vec<u8> {
         let delta = Delta {
+            photos,
             version: DELTA_VERSION,
             clock,
             names: self.names.clone(),
@@ -412,7 +521,12 @@ impl Mergeable {
                 )));
             }
         }
-        let newest = other.versions().0.values().copied().max().unwrap_or(0);
+        other.backdrops = delta
+            .photos
+            .into_iter()
+            .map(BackdropWire::into_backdrop)
+            .collect();
+        let newest = other.versions().newest();
         other.clock = other.clock.max(newest);
         Ok(other)
     }
@@ -439,11 +553,12 @@ impl Mergeable {
         } else {
             std::borrow::Cow::Owned(self.renamed(sorted))
         };
-        let newest = self.versions().0.values().copied().max().unwrap_or(0);
+        let newest = self.versions().newest();
         Some(filed.encode_delta(
             filed.others.iter().map(|(k, p)| (*k, p)),
             &Versions::default(),
             newest,
+            Vec::new(),
         ))
     }
 
@@ -464,6 +579,58 @@ impl Mergeable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Photos travel with edits, as many a delta as its share allows, the others in the
+    /// next; one too large for a message stays where it is.
+    #[test]
+    fn photos_travel_in_shares_and_large_ones_stay() {
+        let photo = |name: &str, mb: usize| {
+            let mut bytes = crate::backdrop::tests::PNG_1X1.to_vec();
+            bytes.resize(mb << 20, 7);
+            Backdrop {
+                name: name.into(),
+                bytes: bytes.into(),
+                ..crate::backdrop::tests::backdrop()
+            }
+        };
+        let mut scene = Scene::blank();
+        scene.backdrops = vec![
+            photo("a.png", 4),
+            photo("b.png", 4),
+            crate::backdrop::tests::backdrop(),
+            photo("huge.png", 7),
+        ];
+        let host = Mergeable::from_scene(&scene, ReplicaId(1), ReplicaId(2));
+        assert_eq!(
+            host.versions().photos.len(),
+            3,
+            "the huge one does not travel"
+        );
+        let mut joined = Mergeable::blank(ReplicaId(3));
+        let mut seen = joined.versions();
+        let mut rounds = 0;
+        while host.versions().is_ahead_of(&seen) {
+            let (delta, covered) = host.delta_covering(&seen);
+            assert!(delta.len() < 9 << 20, "{} bytes", delta.len());
+            joined.apply_delta(&delta).unwrap();
+            seen = covered;
+            rounds += 1;
+            assert!(rounds < 5, "no progress");
+        }
+        assert_eq!(rounds, 2);
+        assert_eq!(joined.versions(), seen);
+        let mut names: Vec<&str> = joined
+            .scene()
+            .backdrops
+            .iter()
+            .map(|b| b.name.as_str())
+            .collect();
+        names.sort_unstable();
+        assert_eq!(names, ["a.png", "b.png", "outcrop.png"]);
+        // Nothing is news any more, and a copy that has them all is sent none again.
+        let (again, _) = host.delta_covering(&joined.versions());
+        assert!(again.len() < 200, "{} bytes", again.len());
+    }
 
     /// A journal left by a build without alternatives holds deltas of layout 1: they still
     /// apply, to the main line.

@@ -336,6 +336,7 @@ pub struct Mergeable {
     /// none until renamed).
     alternatives: BTreeMap<ItemId, Item>,
     backdrops: Vec<Backdrop>,
+    photo_ids: delta::PhotoIds,
     /// The material numbering inside the event registers (this copy's own, append only).
     names: Vec<String>,
     // The scene the registers make, and the items behind its events and annotations.
@@ -604,6 +605,7 @@ impl Mergeable {
             others: BTreeMap::new(),
             alternatives: BTreeMap::new(),
             backdrops: Vec::new(),
+            photo_ids: delta::PhotoIds::default(),
             names: Vec::new(),
             scene: Scene::new(grid, Vec::new()),
             event_ids: Vec::new(),
@@ -1506,7 +1508,7 @@ fn resolve_uids(events: &[(ItemId, std::sync::Arc<Composed>, EventKind)]) -> Vec
 mod delta;
 mod stored;
 
-pub use delta::Versions;
+pub use delta::{MAX_PHOTO_TRAVEL, Versions};
 
 #[cfg(test)]
 mod tests;

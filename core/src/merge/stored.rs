@@ -335,7 +335,7 @@ impl Mergeable {
             // The newest stamp, not this copy's clock (which a load or a merge may have moved
             // past it): copies holding the same registers then write the same bytes, and a
             // write after loading still stamps past everything stored.
-            clock: self.versions().0.values().copied().max().unwrap_or(0),
+            clock: self.versions().newest(),
             settings: stored_regs(&self.part.settings, &HashMap::new()),
             materials,
             events,
@@ -441,7 +441,7 @@ impl Mergeable {
             annotation,
             "annotations",
         )?;
-        let newest = m.versions().0.values().copied().max().unwrap_or(0);
+        let newest = m.versions().newest();
         m.clock = m.clock.max(newest);
         m.rebuild();
         if m.scene != *scene {
