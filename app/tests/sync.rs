@@ -427,10 +427,10 @@ fn interpretations_travel_and_stay_apart() {
     std::fs::copy(&host, &laptop).unwrap();
     let mut copy = load_mergeable(&host, ReplicaId(5)).unwrap();
     // A photo of the outcrop behind the south face travels too.
-    let mut s = copy.scene().clone();
+    let mut scene = copy.scene().clone();
     let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
     png.resize(300_000, 1);
-    s.backdrops.push(geosketch_core::backdrop::Backdrop {
+    scene.backdrops.push(geosketch_core::backdrop::Backdrop {
         section: geosketch_core::section::Section {
             from: [0.0, 0.0],
             to: [1000.0, 0.0],
@@ -440,18 +440,26 @@ fn interpretations_travel_and_stay_apart() {
         rect: [0.0, 0.0, 1000.0, 200.0],
         opacity: 0.7,
     });
-    copy.commit(&s);
+    copy.commit(&scene);
     let fork = copy.fork("with a river").unwrap();
     save_mergeable(&host, &copy).unwrap();
     replay("river/river-000", &host);
     replay("layer/layer-000", &laptop);
     let (_server, url) = serve(&host, &[]);
-    let out = join_once(&url, &laptop, TOKEN);
+    // Joined with the text of the app's QR code, which holds the code.
+    let invitation = format!("geosketch://join?url={url}&code={TOKEN}");
+    let out = geosketch(&["sync", "join", &invitation, s(&laptop), "--once"]);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // An address without its code says what is missing.
+    let bare = url.trim_start_matches("ws://");
+    let out = geosketch(&["sync", "join", bare, s(&d.join("x.gsk")), "--once"]);
+    assert_eq!(out.status.code(), Some(1));
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(said.contains("--token is needed"), "{said}");
     let kinds = |scene: &geosketch_core::Scene| -> Vec<String> {
         scene
             .events

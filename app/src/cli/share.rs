@@ -12,7 +12,7 @@ use anyhow::{Context as _, bail};
 
 use crate::sync::channel::pairing_code;
 use crate::sync::copy::SharedCopy;
-use crate::sync::live::{PORT, device_name};
+use crate::sync::live::{Invitation, PORT, device_name};
 use crate::sync::session::{self, Until};
 
 /// `geosketch sync ...`.
@@ -35,13 +35,15 @@ pub(super) enum SyncCommand {
     /// Join a shared scene: the local copy and the shared one merge both ways, and stay in
     /// sync (reconnecting when the network drops) until stopped.
     Join {
-        /// The address the sharing device printed, ws://ADDR:PORT.
+        /// The address the sharing device printed (ws://ADDR:PORT; ws:// and the port may be
+        /// left out), or the text of the app's QR code (geosketch://join?url=...&code=...),
+        /// which holds the code too.
         url: String,
         /// The local copy (made from the shared scene if there is none yet).
         scene: PathBuf,
-        /// The pairing code the sharing device printed.
+        /// The pairing code the sharing device printed (in the QR code's text already).
         #[arg(long)]
-        token: String,
+        token: Option<String>,
         /// Exchange edits once, write the file and exit.
         #[arg(long)]
         once: bool,
@@ -137,6 +139,20 @@ pub(super) fn run(command: SyncCommand) -> anyhow::Result<()> {
             once,
             device,
         } => {
+            let invitation = match &token {
+                _ if url.trim().starts_with("geosketch://") => Invitation::parse(&url, ""),
+                Some(t) => Invitation::parse(&url, t),
+                None => bail!(
+                    "--token is needed with an address: the pairing code the sharing device printed"
+                ),
+            }
+            .map_err(anyhow::Error::msg)?;
+            if let Some(t) = &token
+                && t.trim() != invitation.code
+            {
+                bail!("--token is not the code the invitation holds");
+            }
+            let Invitation { url, code: token } = invitation;
             let copy = Arc::new(open(&scene, true, &device)?);
             let stop = Arc::new(AtomicBool::new(false));
             let until = if once {
