@@ -130,6 +130,73 @@ fn main() {
     );
     figures.push(("merge_500_events_ms", ms(merge)));
 
+    // Interpretations: forking the merged copy, drawing the one not shown, and what a save
+    // writes beside the scene once forked (the baseline: the same copy never forked).
+    let plain_sections = median(runs, || {
+        std::hint::black_box(m.sections());
+    });
+    let fresh = std::cell::RefCell::new(m.clone());
+    let fork = median_after(
+        runs,
+        || *fresh.borrow_mut() = m.clone(),
+        || {
+            fresh.borrow_mut().fork("other reading").unwrap();
+        },
+    );
+    let mut forked = m.clone();
+    forked.fork("other reading").unwrap();
+    let main = forked.alternatives()[0].id;
+    let beside = median(runs, || {
+        std::hint::black_box(forked.alternative_scene(main));
+    });
+    // The first save after the others changed encodes them; a save after an edit of the open
+    // one reuses that.
+    let fresh = std::cell::RefCell::new(forked.clone());
+    let first_save = median_after(
+        runs,
+        || {
+            let mut f = forked.clone();
+            f.rename_alternative(main, "main reading").unwrap();
+            *fresh.borrow_mut() = f;
+        },
+        || {
+            std::hint::black_box(fresh.borrow().sections());
+        },
+    );
+    forked.sections();
+    let edit = edited(forked.scene(), 9, 1.0);
+    let after_edit = median_after(
+        runs,
+        || {
+            let mut f = forked.clone();
+            f.commit(&edit);
+            *fresh.borrow_mut() = f;
+        },
+        || {
+            std::hint::black_box(fresh.borrow().sections());
+        },
+    );
+    let bytes = |sections: Vec<gsk::Section>| sections.iter().map(|s| s.1.len()).sum::<usize>();
+    let (plain_bytes, forked_bytes) = (bytes(m.sections()), bytes(forked.sections()));
+    println!(
+        "{} events: forked in {:.1} ms; the other interpretation's scene made in {:.1} ms",
+        m.scene().events.len(),
+        ms(fork),
+        ms(beside),
+    );
+    println!(
+        "  registers once forked: {forked_bytes} bytes, written in {:.1} ms after the others \
+         changed, {:.1} ms after an edit of the open one ({plain_bytes} bytes in {:.1} ms \
+         never forked)",
+        ms(first_save),
+        ms(after_edit),
+        ms(plain_sections),
+    );
+    figures.push(("fork_548_events_ms", ms(fork)));
+    figures.push(("forked_sections_first_ms", ms(first_save)));
+    figures.push(("forked_sections_after_edit_ms", ms(after_edit)));
+    figures.push(("forked_sections_bytes", forked_bytes as f64));
+
     // What one new stroke costs to send: a 400-point river drawn on one copy, as the edits
     // the other lacks, against the same event alone in a .gsk.
     let mut tablet = Mergeable::from_scene(&scene, ReplicaId::of_content(&scene), ReplicaId(20));

@@ -66,6 +66,22 @@ pub const MAX_PHOTO_TRAVEL: usize = 6 << 20;
 /// The most photo bytes one delta carries; the others follow in the next.
 const PHOTO_BUDGET: usize = MAX_PHOTO_TRAVEL;
 
+/// The stored form of the alternatives a copy does not show, with the state it was made of
+/// (a clone keeps it, then goes its own way).
+#[derive(Debug, Default)]
+pub(super) struct StoredOthers(std::sync::Mutex<Option<(OthersKey, Vec<u8>)>>);
+
+/// What the stored others were made of: [`Mergeable::others_rev`] and how many material
+/// names the copy knew.
+type OthersKey = (u64, usize);
+
+impl Clone for StoredOthers {
+    fn clone(&self) -> StoredOthers {
+        let kept = self.0.lock().unwrap_or_else(|p| p.into_inner()).clone();
+        StoredOthers(std::sync::Mutex::new(kept))
+    }
+}
+
 /// The hashes of the photos' bytes, kept so that [`Mergeable::versions`] does not hash
 /// megabytes each time (shared by clones; an entry goes once nothing else holds its bytes).
 #[derive(Clone, Debug, Default)]
@@ -200,18 +216,36 @@ pub(super) fn event_news(
     item: &Item,
     seen: &Versions,
 ) -> Option<StoredItem<ItemId, (Event, Option<PatternGuide>)>> {
-    let plain = news(id, item, seen)?;
-    // Drawn curves are long as JSON text: where they changed, the event goes whole.
-    let kind_text: usize = plain
+    let fresh: Vec<(&String, &Reg)> = item
         .regs
         .iter()
-        .filter(|r| r.key.contains('.'))
-        .map(|r| r.value.as_ref().map_or(0, String::len))
+        .filter(|(_, r)| seen.is_new(r.stamp))
+        .collect();
+    if fresh.is_empty() && item.tomb.is_none() {
+        return None;
+    }
+    // Registers as stored, spelled out as JSON text unless `implied` by the event carried
+    // (text only made where it goes: drawn curves are long).
+    let spelled = |implied: &dyn Fn(&str, &Value) -> bool| -> Vec<StoredReg> {
+        fresh
+            .iter()
+            .map(|(k, r)| StoredReg {
+                key: (*k).clone(),
+                stamp: r.stamp,
+                value: (!implied(k, &r.value)).then(|| r.value.to_string()),
+            })
+            .collect()
+    };
+    // Where drawn curves changed, the event goes whole.
+    let kind_size: usize = fresh
+        .iter()
+        .filter(|(k, _)| k.contains('.'))
+        .map(|(_, r)| json_size(&r.value))
         .sum();
-    let kind_changed = kind_text > 256;
     let variant = item.get(KIND).and_then(Value::as_str).unwrap_or_default();
-    let event = kind_from(item, variant)
-        .filter(|_| kind_changed)
+    let event = (kind_size > 256)
+        .then(|| kind_from(item, variant))
+        .flatten()
         .map(|kind| Event {
             uid: EventUid(0),
             name: item.read(NAME).unwrap_or(None),
@@ -226,30 +260,40 @@ pub(super) fn event_news(
     });
     let Some(e) = exact else {
         return Some(StoredItem {
-            id: plain.id,
-            same: plain.same,
-            regs: plain.regs,
-            tomb: plain.tomb,
+            id: *id,
+            same: 0,
+            regs: spelled(&|_, _| false),
+            tomb: item.tomb.clone(),
             value: StoredValue::None,
         });
     };
     let guide: Option<PatternGuide> = item.read(GUIDE).unwrap_or(None);
     let fields = event_field_map(&e, guide.as_ref());
-    let regs: Vec<StoredReg> = plain
-        .regs
-        .into_iter()
-        .map(|r| StoredReg {
-            value: r.value.filter(|_| fields.get(&r.key) != item.get(&r.key)),
-            ..r
-        })
-        .collect();
+    let regs = spelled(&|k, v| fields.get(k) == Some(v));
     Some(StoredItem {
-        id: plain.id,
+        id: *id,
         same: omitted_check(&regs, &fields),
         regs,
-        tomb: plain.tomb,
+        tomb: item.tomb.clone(),
         value: StoredValue::Own((e, guide)),
     })
+}
+
+/// About how long `value` is as JSON text, without writing it.
+fn json_size(value: &Value) -> usize {
+    match value {
+        Value::Null => 4,
+        Value::Bool(_) => 5,
+        Value::Number(_) => 8,
+        Value::String(s) => s.len() + 2,
+        Value::Array(a) => 2 + a.iter().map(|v| json_size(v) + 1).sum::<usize>(),
+        Value::Object(o) => {
+            2 + o
+                .iter()
+                .map(|(k, v)| k.len() + 4 + json_size(v))
+                .sum::<usize>()
+        }
+    }
 }
 
 /// The part of `item` that is news beyond `seen`, if any.
@@ -438,7 +482,7 @@ impl Mergeable {
     }
 
     /// [`Mergeable::delta_since`], and how far a copy that had seen `seen` has seen once it
-    /// took the delta in: photos past one delta's share ([`PHOTO_BUDGET`]) wait for the
+    /// took the delta in: photos past one delta's share (6 MiB) wait for the
     /// next.
     pub fn delta_covering(&self, seen: &Versions) -> (Vec<u8>, Versions) {
         let mut covered = self.versions();
@@ -545,21 +589,60 @@ impl Mergeable {
         if self.others.is_empty() && self.alternatives.is_empty() {
             return None;
         }
+        let key = (self.others_rev, self.names.len());
+        let mut stored = self
+            .others_stored
+            .0
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
+        if let Some((k, bytes)) = &*stored
+            && *k == key
+        {
+            return Some(bytes.clone());
+        }
+        let bytes = self.encode_others();
+        *stored = Some((key, bytes.clone()));
+        Some(bytes)
+    }
+
+    pub(super) fn encode_others(&self) -> Vec<u8> {
         let mut sorted = self.names.clone();
         sorted.sort();
         sorted.dedup();
-        let filed = if sorted == self.names {
-            std::borrow::Cow::Borrowed(self)
-        } else {
-            std::borrow::Cow::Owned(self.renamed(sorted))
+        // The others alone, their materials numbered by name.
+        let others = Mergeable {
+            others: self.others.clone(),
+            alternatives: self.alternatives.clone(),
+            names: self.names.clone(),
+            open: self.open,
+            ..Mergeable::empty(self.replica, self.scene.grid)
         };
-        let newest = self.versions().newest();
-        Some(filed.encode_delta(
+        let filed = if sorted == self.names {
+            others
+        } else {
+            others.renamed(sorted)
+        };
+        // The clock of what it holds, so that an edit of the open one leaves it as it is.
+        let mut newest = Versions::default();
+        let items = self
+            .others
+            .values()
+            .flat_map(Part::items)
+            .chain(self.alternatives.values());
+        for item in items {
+            for r in item.regs.values() {
+                newest.saw(r.stamp);
+            }
+            if let Some(t) = &item.tomb {
+                newest.saw(t.stamp);
+            }
+        }
+        filed.encode_delta(
             filed.others.iter().map(|(k, p)| (*k, p)),
             &Versions::default(),
-            newest,
+            newest.newest(),
             Vec::new(),
-        ))
+        )
     }
 
     /// Takes in the alternatives a `.gsk` section holds
@@ -572,6 +655,7 @@ impl Mergeable {
         self.open = stored.open;
         self.others.remove(&self.open);
         self.merge(&stored);
+        self.others_changed();
         Ok(())
     }
 }

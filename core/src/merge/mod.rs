@@ -335,6 +335,11 @@ pub struct Mergeable {
     /// Each alternative's name and place in the list, and its deletion ([`MAIN`] needs
     /// none until renamed).
     alternatives: BTreeMap<ItemId, Item>,
+    /// A number no other state of the alternatives not shown had, and their stored form once
+    /// made ([`Mergeable::alternatives_section`]): a save after an edit of the open one
+    /// need not encode the others again.
+    others_rev: u64,
+    others_stored: delta::StoredOthers,
     backdrops: Vec<Backdrop>,
     photo_ids: delta::PhotoIds,
     /// The material numbering inside the event registers (this copy's own, append only).
@@ -604,6 +609,8 @@ impl Mergeable {
             open: MAIN,
             others: BTreeMap::new(),
             alternatives: BTreeMap::new(),
+            others_rev: 0,
+            others_stored: delta::StoredOthers::default(),
             backdrops: Vec::new(),
             photo_ids: delta::PhotoIds::default(),
             names: Vec::new(),
@@ -736,6 +743,7 @@ impl Mergeable {
         let from = std::mem::take(&mut self.part);
         self.others.insert(self.open, from);
         self.open = id;
+        self.others_changed();
         self.rebuild();
         self.commit(&scene);
         Ok(id)
@@ -752,6 +760,7 @@ impl Mergeable {
         let left = std::mem::replace(&mut self.part, part);
         self.others.insert(self.open, left);
         self.open = alternative;
+        self.others_changed();
         self.rebuild();
         Ok(())
     }
@@ -767,6 +776,7 @@ impl Mergeable {
             .entry(alternative)
             .or_default()
             .set(NAME, stamp, json(&name));
+        self.others_changed();
         Ok(())
     }
 
@@ -789,7 +799,15 @@ impl Mergeable {
             info.set(NAME, stamp, json(&MAIN_NAME));
         }
         info.delete(stamp);
+        self.others_changed();
         Ok(())
+    }
+
+    /// Notes that the alternatives not shown (or their names, or which one is shown)
+    /// changed.
+    fn others_changed(&mut self) {
+        static REV: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        self.others_rev = REV.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     }
 
     /// The scene `alternative` makes (the open one's is [`Mergeable::scene`]).
@@ -1222,6 +1240,7 @@ impl Mergeable {
             // A blank copy (a device joining) shows what the copy it takes in shows.
             self.open = other.open;
         }
+        let mut others_changed = false;
         let mut changed = false;
         for name in other.parts().flat_map(|(_, p)| p.materials.keys()) {
             self.intern(name);
@@ -1246,20 +1265,27 @@ impl Mergeable {
                     (*id, item)
                 })
                 .collect();
+            let open = alternative == self.open;
             let mine = self.part_mut(alternative);
-            changed |= mine.settings.join(&theirs.settings);
+            let mut here = mine.settings.join(&theirs.settings);
             for (name, item) in &theirs.materials {
-                changed |= mine.materials.entry(name.clone()).or_default().join(item);
+                here |= mine.materials.entry(name.clone()).or_default().join(item);
             }
             for (id, item) in &events {
-                changed |= mine.events.entry(*id).or_default().join(item);
+                here |= mine.events.entry(*id).or_default().join(item);
             }
             for (id, item) in &theirs.annotations {
-                changed |= mine.annotations.entry(*id).or_default().join(item);
+                here |= mine.annotations.entry(*id).or_default().join(item);
             }
+            changed |= here;
+            others_changed |= here && !open;
         }
         for (id, item) in &other.alternatives {
-            changed |= self.alternatives.entry(*id).or_default().join(item);
+            others_changed |= self.alternatives.entry(*id).or_default().join(item);
+        }
+        changed |= others_changed;
+        if others_changed {
+            self.others_changed();
         }
         for b in &other.backdrops {
             if !self.backdrops.contains(b) {

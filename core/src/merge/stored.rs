@@ -216,11 +216,20 @@ impl Mergeable {
             .names
             .starts_with(&order.iter().map(|n| n.to_string()).collect::<Vec<_>>())
         {
+            // The open alternative alone (the others are stored apart).
             let mut filed = Mergeable {
                 names: order.iter().map(|n| n.to_string()).collect(),
-                ..self.clone()
+                part: Part {
+                    settings: self.part.settings.clone(),
+                    materials: self.part.materials.clone(),
+                    events: BTreeMap::new(),
+                    annotations: self.part.annotations.clone(),
+                },
+                scene: self.scene.clone(),
+                event_ids: self.event_ids.clone(),
+                annotation_ids: self.annotation_ids.clone(),
+                ..Mergeable::empty(self.replica, self.scene.grid)
             };
-            filed.part.events.clear();
             for (id, item) in &self.part.events {
                 let item = filed.renumbered(self, item);
                 filed.part.events.insert(*id, item);
@@ -335,7 +344,8 @@ impl Mergeable {
             // The newest stamp, not this copy's clock (which a load or a merge may have moved
             // past it): copies holding the same registers then write the same bytes, and a
             // write after loading still stamps past everything stored.
-            clock: self.versions().newest(),
+            // Of the open alternative alone: an edit of another leaves these bytes alone.
+            clock: self.alternative_versions(self.open).newest(),
             settings: stored_regs(&self.part.settings, &HashMap::new()),
             materials,
             events,

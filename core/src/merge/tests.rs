@@ -527,7 +527,15 @@ proptest! {
         let mut sent: Vec<Mergeable> = Vec::new();
         for st in &steps {
             match st {
-                Step::Edit(r, o) => apply(&mut reps[*r], &mut undo[*r], o),
+                Step::Edit(r, o) => {
+                    apply(&mut reps[*r], &mut undo[*r], o);
+                    // What a save writes of the other alternatives, kept from an earlier
+                    // save, is what encoding them now writes.
+                    let m = &reps[*r];
+                    if let Some(kept) = m.alternatives_section() {
+                        prop_assert_eq!(kept, m.encode_others());
+                    }
+                }
                 Step::Send { from, to } => {
                     let state = reps[*from].clone();
                     let mut there = reps[*to].clone();
@@ -538,6 +546,9 @@ proptest! {
                     let mut twice = there.clone();
                     prop_assert!(!twice.merge(&state), "merging the same state again changes nothing");
                     there.scene().validate().map_err(|e| TestCaseError::fail(e.to_string()))?;
+                    if let Some(kept) = there.alternatives_section() {
+                        prop_assert_eq!(kept, there.encode_others());
+                    }
                     reps[*to] = there;
                     sent.push(state);
                     if sent.len() > 2 {
