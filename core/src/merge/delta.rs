@@ -29,6 +29,16 @@ impl Versions {
         *c = (*c).max(stamp.clock);
     }
 
+    /// Takes in the stamps of an item's writes and of its deletion.
+    fn saw_item(&mut self, item: &Item) {
+        for r in item.regs.values() {
+            self.saw(r.stamp);
+        }
+        if let Some(t) = &item.tomb {
+            self.saw(t.stamp);
+        }
+    }
+
     /// Whether a write with `stamp` is news to a copy that has seen this far.
     fn is_new(&self, stamp: Stamp) -> bool {
         self.clocks
@@ -439,12 +449,7 @@ impl Mergeable {
             .flat_map(|(_, p)| p.items())
             .chain(self.alternatives.values());
         for item in items {
-            for r in item.regs.values() {
-                v.saw(r.stamp);
-            }
-            if let Some(t) = &item.tomb {
-                v.saw(t.stamp);
-            }
+            v.saw_item(item);
         }
         v.photos = self
             .backdrops
@@ -461,12 +466,7 @@ impl Mergeable {
         let mut v = Versions::default();
         if let Some((_, part)) = self.parts().find(|(id, _)| *id == alternative) {
             for item in part.items() {
-                for r in item.regs.values() {
-                    v.saw(r.stamp);
-                }
-                if let Some(t) = &item.tomb {
-                    v.saw(t.stamp);
-                }
+                v.saw_item(item);
             }
         }
         v
@@ -630,12 +630,7 @@ impl Mergeable {
             .flat_map(Part::items)
             .chain(self.alternatives.values());
         for item in items {
-            for r in item.regs.values() {
-                newest.saw(r.stamp);
-            }
-            if let Some(t) = &item.tomb {
-                newest.saw(t.stamp);
-            }
+            newest.saw_item(item);
         }
         filed.encode_delta(
             filed.others.iter().map(|(k, p)| (*k, p)),
