@@ -16,6 +16,7 @@ use geosketch_core::{Model, Scene};
 use serde_json::{Value, json};
 
 mod share;
+mod web;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -92,6 +93,9 @@ enum Command {
     /// serves, the others join.
     #[command(subcommand)]
     Sync(share::SyncCommand),
+    /// Serve the browser app (built with ./web/build) to the browsers of this machine and
+    /// its network: prints the address to open.
+    Web(web::WebArgs),
     /// Render a scene to a PNG image, with any GPU adapter (the software one included).
     Render(RenderArgs),
     /// Replay a pen recording through the sketching tools and write the resulting scene.
@@ -244,6 +248,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
         Some(Command::Convert { input, output }) => convert(&input, &output),
         Some(Command::Merge { scenes, out }) => merge(&scenes, &out),
         Some(Command::Sync(command)) => share::run(command),
+        Some(Command::Web(args)) => web::run(args),
         Some(Command::Render(args)) => render(&args),
         Some(Command::Replay {
             recording,

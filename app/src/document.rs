@@ -74,10 +74,14 @@ struct Saved {
     view: LayerDisplay,
 }
 
-/// A replica id no other run is likely to have: the standard library's random hasher keys
-/// (seeded by the system), the time and the process.
+/// A replica id no other run is likely to have: 64 random bits from the system (the
+/// browser's crypto in a page), or where it has none the standard library's random hasher
+/// keys, the time and the process.
 pub fn fresh_replica() -> ReplicaId {
     use std::hash::{BuildHasher as _, Hasher as _};
+    if let Ok(bits) = getrandom::u64() {
+        return ReplicaId(bits);
+    }
     let mut h = std::collections::hash_map::RandomState::new().build_hasher();
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)

@@ -17,7 +17,9 @@
 //! - [`cli`]: the subcommands (`inspect`, `convert`, `render`, `replay`).
 
 pub mod backdrop;
+pub mod base64;
 pub mod camera;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod cli;
 pub mod document;
 pub mod editor;
@@ -30,5 +32,8 @@ pub mod shell;
 pub mod sync;
 pub mod synthetic;
 pub mod ui;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod window;
 pub mod worker;

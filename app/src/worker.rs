@@ -1,10 +1,18 @@
 //! The render worker: a thread that evaluates and ray casts the scene the UI asks for, so the
 //! UI (and the ink under the pen) never waits for the GPU. Newer requests replace older ones
 //! that have not started; each evaluation updates only the tiles the change dirtied.
+//!
+//! In the browser there is no thread to give it and no way to wait for the GPU: the same
+//! worker runs on the UI thread instead, one frame at a time, and [`RenderWorker::poll`]
+//! takes a frame once the browser has copied it back (see [`inline`]).
 
 use std::path::PathBuf;
+use std::sync::Arc;
+#[cfg(not(target_arch = "wasm32"))]
+use std::sync::Mutex;
+#[cfg(not(target_arch = "wasm32"))]
 use std::sync::mpsc::{Receiver, Sender, channel};
-use std::sync::{Arc, Mutex};
+#[cfg(not(target_arch = "wasm32"))]
 use std::thread::JoinHandle;
 
 use anyhow::Context as _;
@@ -12,9 +20,11 @@ use geosketch_core::Scene;
 use geosketch_platform::Gpu;
 
 use crate::engine::{Engine, EngineChoice};
+#[cfg(not(target_arch = "wasm32"))]
+use crate::render::Traversal;
 use crate::render::legend::Legend;
 use crate::render::overlay::Overlay;
-use crate::render::{Frame, RenderSettings, Renderer, Traversal};
+use crate::render::{Frame, RenderSettings, Renderer};
 
 /// What to draw.
 #[derive(Clone, Debug)]
@@ -84,6 +94,7 @@ pub struct Drawn {
 }
 
 /// The handle the UI keeps.
+#[cfg(not(target_arch = "wasm32"))]
 #[derive(Debug)]
 pub struct RenderWorker {
     pending: Arc<Mutex<Option<FrameRequest>>>,
@@ -95,6 +106,10 @@ pub struct RenderWorker {
     pub engine_name: Arc<Mutex<&'static str>>,
 }
 
+#[cfg(target_arch = "wasm32")]
+pub use inline::RenderWorker;
+
+#[cfg(not(target_arch = "wasm32"))]
 impl RenderWorker {
     /// Starts the worker on `gpu`; `notify` is called (from the worker thread) whenever a reply
     /// is ready, to wake the UI.
@@ -196,6 +211,7 @@ impl RenderWorker {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl Drop for RenderWorker {
     fn drop(&mut self) {
         // Closing the channel ends the thread's loop.
@@ -250,6 +266,14 @@ impl Engines {
     }
 }
 
+/// The engine the worker evaluates on. In the browser the GPU engine cannot read its counts
+/// back while the UI waits, so the CPU engine evaluates there and the GPU only draws.
+const ENGINE: EngineChoice = if cfg!(target_arch = "wasm32") {
+    EngineChoice::Cpu
+} else {
+    EngineChoice::Auto
+};
+
 /// The engine with `scene` evaluated: updated where it changed, or made for a new grid.
 fn evaluated<'a>(
     gpu: &Gpu,
@@ -260,11 +284,12 @@ fn evaluated<'a>(
         Some(e) if e.scene().grid == scene.grid => {
             e.update(gpu, scene.clone())?;
         }
-        _ => *engine = Some(Engine::new(gpu, scene.clone(), EngineChoice::Auto)?),
+        _ => *engine = Some(Engine::new(gpu, scene.clone(), ENGINE)?),
     }
     engine.as_ref().context("no engine")
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 /// Draws an export, in tiles when it is large (`progress(done, total)` after each).
 fn export_png(
     gpu: &Gpu,
@@ -279,6 +304,7 @@ fn export_png(
     Ok((frame, drawing.world_to_clip()))
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 fn draw(gpu: &Gpu, renderer: &Renderer, engine: &mut Engines, job: &FrameRequest) -> Reply {
     let result = (|| -> anyhow::Result<(Frame, RenderSettings, glam::DMat4)> {
         let view = engine.prepare(gpu, renderer, job, u32::MAX)?;
@@ -297,5 +323,151 @@ fn draw(gpu: &Gpu, renderer: &Renderer, engine: &mut Engines, job: &FrameRequest
             id: job.id,
             message: format!("{e:#}"),
         },
+    }
+}
+
+#[cfg(target_arch = "wasm32")]
+pub mod inline {
+    //! The worker on the UI thread, for the browser: a request is evaluated and drawn when the
+    //! UI next polls, and its image is taken once the GPU has copied it back; newer requests
+    //! replace older ones meanwhile, as on the thread.
+
+    use std::cell::RefCell;
+    use std::collections::VecDeque;
+    use std::sync::{Arc, Mutex};
+
+    use geosketch_platform::Gpu;
+
+    use super::{Drawn, Engines, Export, FrameRequest, Reply};
+    use crate::render::{Reading, RenderSettings, Renderer, Traversal};
+
+    /// The handle the UI keeps.
+    pub struct RenderWorker {
+        state: RefCell<State>,
+        /// The engine in use (`cpu` in the browser), once known.
+        pub engine_name: Arc<Mutex<&'static str>>,
+    }
+
+    struct State {
+        gpu: Arc<Gpu>,
+        renderer: Renderer,
+        engines: Engines,
+        pending: Option<FrameRequest>,
+        /// The frame on its way back: its request, how it was drawn, and when it started.
+        reading: Option<(u64, RenderSettings, glam::DMat4, Reading, web_time::Instant)>,
+        replies: VecDeque<Reply>,
+        notify: Box<dyn Fn() + Send>,
+    }
+
+    impl std::fmt::Debug for RenderWorker {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.debug_struct("RenderWorker").finish_non_exhaustive()
+        }
+    }
+
+    impl RenderWorker {
+        /// The worker on `gpu`; `notify` asks the UI to poll again.
+        pub fn start(gpu: Arc<Gpu>, notify: Box<dyn Fn() + Send>) -> anyhow::Result<RenderWorker> {
+            let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
+            Ok(RenderWorker {
+                state: RefCell::new(State {
+                    gpu,
+                    renderer,
+                    engines: Engines::default(),
+                    pending: None,
+                    reading: None,
+                    replies: VecDeque::new(),
+                    notify,
+                }),
+                engine_name: Arc::new(Mutex::new("none")),
+            })
+        }
+
+        /// Asks for a frame, replacing a request that has not started yet.
+        pub fn request(&self, job: FrameRequest) {
+            let mut state = self.state.borrow_mut();
+            state.pending = Some(job);
+            (state.notify)();
+        }
+
+        /// Pictures are saved by the desktop app and the command line; the browser says so.
+        pub fn export(&self, export: Export) {
+            self.state.borrow_mut().replies.push_back(Reply::Exported {
+                path: export.path,
+                result: Err(
+                    "the browser cannot write picture files; export from the desktop \
+                             app or with `geosketch render`"
+                        .into(),
+                ),
+            });
+        }
+
+        /// A reply, if one is ready; starts the next frame when none is on its way.
+        pub fn poll(&self) -> Option<Reply> {
+            let mut state = self.state.borrow_mut();
+            let state = &mut *state;
+            if state.reading.as_ref().is_some_and(|(.., r, _)| r.ready())
+                && let Some((id, settings, world_to_clip, reading, since)) = state.reading.take()
+            {
+                // For the page: how long the GPU took to draw and copy back the last frame.
+                crate::web::page_note("drawMs", since.elapsed().as_secs_f64() * 1e3);
+                state.replies.push_back(match reading.finish() {
+                    Ok(frame) => Reply::Frame(Box::new(Drawn {
+                        id,
+                        frame,
+                        settings,
+                        world_to_clip,
+                    })),
+                    Err(e) => Reply::Failed {
+                        id,
+                        message: format!("{e:#}"),
+                    },
+                });
+            }
+            if state.reading.is_none()
+                && let Some(job) = state.pending.take()
+            {
+                let since = web_time::Instant::now();
+                let started = state
+                    .engines
+                    .prepare(&state.gpu, &state.renderer, &job, u32::MAX)
+                    .map(|view| {
+                        // For the page: the evaluation (on the page's one thread) and the
+                        // upload of what changed.
+                        crate::web::page_note("evaluateMs", since.elapsed().as_secs_f64() * 1e3);
+                        let since = web_time::Instant::now();
+                        state.renderer.draw(&view, Traversal::MaxMip);
+                        let reading = state.renderer.start_read(&view);
+                        (
+                            view.settings().clone(),
+                            view.world_to_clip(),
+                            reading,
+                            since,
+                        )
+                    });
+                match started {
+                    Ok((settings, world_to_clip, reading, since)) => {
+                        state.reading = Some((job.id, settings, world_to_clip, reading, since));
+                    }
+                    Err(e) => state.replies.push_back(Reply::Failed {
+                        id: job.id,
+                        message: format!("{e:#}"),
+                    }),
+                }
+                if let (Some(e), Ok(mut name)) = (state.engines.name(), self.engine_name.lock()) {
+                    *name = e;
+                }
+            }
+            if state.reading.is_some() {
+                // The copy lands between two of the browser's frames: look again then.
+                (state.notify)();
+            }
+            state.replies.pop_front()
+        }
+
+        /// The reply ready now, if any (the browser cannot block to wait).
+        pub fn wait(&self, _timeout: std::time::Duration) -> Option<Reply> {
+            self.poll()
+        }
     }
 }

@@ -712,3 +712,120 @@ fn interpretations_export_by_name_and_json_says_it_keeps_one() {
     assert!(said.contains("JSON keeps one"), "{said}");
     assert_eq!(load_scene(&json).unwrap(), *copy.scene());
 }
+
+/// One HTTP/1.1 request to `address`; the status line, the headers (lower-cased names) and the
+/// body.
+fn http(address: &str, request_line: &str) -> (String, Vec<(String, String)>, Vec<u8>) {
+    use std::io::{Read as _, Write as _};
+    let mut stream = std::net::TcpStream::connect(address).unwrap();
+    write!(stream, "{request_line}\r\nHost: {address}\r\n\r\n").unwrap();
+    let mut response = Vec::new();
+    stream
+        .read_to_end(&mut response)
+        .unwrap_or_else(|e| panic!("{request_line}: {e}"));
+    let split = response
+        .windows(4)
+        .position(|w| w == b"\r\n\r\n")
+        .expect("a response head");
+    let head = String::from_utf8(response[..split].to_vec()).unwrap();
+    let mut lines = head.split("\r\n");
+    let status = lines.next().unwrap().to_string();
+    let headers = lines
+        .filter_map(|l| l.split_once(": "))
+        .map(|(k, v)| (k.to_ascii_lowercase(), v.to_string()))
+        .collect();
+    (status, headers, response[split + 4..].to_vec())
+}
+
+#[test]
+fn web_serves_the_build_and_nothing_else() {
+    use std::io::BufRead as _;
+    let base = temp("web");
+    let dist = base.join("dist");
+    std::fs::create_dir_all(dist.join("icons")).unwrap();
+    std::fs::write(dist.join("index.html"), "<!doctype html>geosketch").unwrap();
+    std::fs::write(dist.join("geosketch_web_bg.wasm"), b"\0asm\x01\0\0\0").unwrap();
+    std::fs::write(dist.join("geosketch_web.js"), "export default 1;").unwrap();
+    std::fs::write(base.join("secret.txt"), "not for browsers").unwrap();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(base.join("secret.txt"), dist.join("link.txt")).unwrap();
+
+    let mut server = Command::new(env!("CARGO_BIN_EXE_geosketch"))
+        .args(["web", "--listen", "127.0.0.1:0", "--dir"])
+        .arg(&dist)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufReader::new(server.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    let address = first
+        .split("http://")
+        .nth(1)
+        .and_then(|rest| rest.split('/').next())
+        .unwrap_or_else(|| panic!("no address in {first:?}"))
+        .to_string();
+    let header = |headers: &[(String, String)], name: &str| {
+        headers
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.clone())
+            .unwrap_or_default()
+    };
+
+    let (status, headers, body) = http(&address, "GET / HTTP/1.1");
+    assert_eq!(status, "HTTP/1.1 200 OK");
+    assert!(header(&headers, "content-type").starts_with("text/html"));
+    assert_eq!(body, b"<!doctype html>geosketch");
+    let (status, headers, body) = http(&address, "GET /geosketch_web_bg.wasm HTTP/1.1");
+    assert_eq!(status, "HTTP/1.1 200 OK");
+    assert_eq!(header(&headers, "content-type"), "application/wasm");
+    assert_eq!(header(&headers, "content-length"), body.len().to_string());
+    let (_, headers, _) = http(&address, "GET /geosketch_web.js?v=1 HTTP/1.1");
+    assert!(header(&headers, "content-type").starts_with("text/javascript"));
+    let (status, headers, body) = http(&address, "HEAD /index.html HTTP/1.1");
+    assert_eq!(status, "HTTP/1.1 200 OK");
+    assert_eq!(header(&headers, "content-length"), "24");
+    assert!(body.is_empty());
+
+    // No listing, nothing outside the build, no writes.
+    for (request, expected) in [
+        ("GET /icons/ HTTP/1.1", "HTTP/1.1 404 Not Found"),
+        ("GET /icons HTTP/1.1", "HTTP/1.1 404 Not Found"),
+        ("GET /missing.js HTTP/1.1", "HTTP/1.1 404 Not Found"),
+        ("GET /link.txt HTTP/1.1", "HTTP/1.1 404 Not Found"),
+        ("GET /../secret.txt HTTP/1.1", "HTTP/1.1 400 Bad Request"),
+        (
+            "GET /%2e%2e/secret.txt HTTP/1.1",
+            "HTTP/1.1 400 Bad Request",
+        ),
+        (
+            "GET /icons/..%2f..%2fsecret.txt HTTP/1.1",
+            "HTTP/1.1 400 Bad Request",
+        ),
+        (
+            "PUT /index.html HTTP/1.1",
+            "HTTP/1.1 405 Method Not Allowed",
+        ),
+    ] {
+        let (status, _, body) = http(&address, request);
+        assert_eq!(status, expected, "{request}");
+        assert!(!String::from_utf8_lossy(&body).contains("not for browsers"));
+    }
+    server.kill().unwrap();
+    let _ = server.wait();
+
+    // Without a build there is nothing to serve, and it says how to make one.
+    let empty = base.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = geosketch(&[
+        "web",
+        "--listen",
+        "127.0.0.1:0",
+        "--dir",
+        empty.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("./web/build"));
+}

@@ -158,13 +158,15 @@ fn write_atomic_with(
         COUNTER.fetch_add(1, Ordering::Relaxed)
     ));
     let result = (|| {
-        let mut file = fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&temp)?;
-        write(&mut file)?;
-        file.sync_all()?;
-        drop(file);
+        {
+            // Closed before the rename (Windows renames no open file).
+            let mut file = fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&temp)?;
+            write(&mut file)?;
+            file.sync_all()?;
+        }
         fs::rename(&temp, path)?;
         sync_dir(&dir)
     })();

@@ -12,6 +12,9 @@ pub mod legend;
 pub mod overlay;
 pub mod style;
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use self::layout::{BoundsPass, ViewUniform};
 use anyhow::{Context as _, bail};
 use geosketch_core::gpu::GpuColumns;
@@ -1165,6 +1168,14 @@ impl Renderer {
     /// Reads the drawn image and its ray statistics back.
     /// (A view prepared in tiles reads its current tile.)
     pub fn read(&self, view: &Drawing) -> anyhow::Result<Frame> {
+        let reading = self.start_read(view);
+        self.wait()?;
+        reading.finish()
+    }
+
+    /// Starts copying the drawn image and its statistics back: [`Reading::finish`] once
+    /// [`Reading::ready`] (the browser cannot wait for the GPU, so it polls).
+    pub fn start_read(&self, view: &Drawing) -> Reading {
         let [width, height] = view.tile;
         let row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -1199,34 +1210,23 @@ impl Renderer {
         );
         encoder.copy_buffer_to_buffer(&view.stats, 0, &stats, 0, 16);
         self.queue.submit([encoder.finish()]);
+        let mapped = Arc::new(AtomicUsize::new(0));
         for b in [&pixels, &stats] {
-            b.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+            let mapped = Arc::clone(&mapped);
+            b.slice(..).map_async(wgpu::MapMode::Read, move |result| {
+                // A failed mapping counts too: `finish` then says so.
+                let _ = result;
+                mapped.fetch_add(1, Ordering::AcqRel);
+            });
         }
-        self.wait()?;
-        let mut rgba = Vec::with_capacity((width * height * 4) as usize);
-        {
-            let data = pixels
-                .slice(..)
-                .get_mapped_range()
-                .context("reading the image")?;
-            for y in 0..height as usize {
-                let start = y * row as usize;
-                rgba.extend_from_slice(&data[start..start + width as usize * 4]);
-            }
-        }
-        let counts: Vec<u32> = {
-            let data = stats
-                .slice(..)
-                .get_mapped_range()
-                .context("reading the statistics")?;
-            bytemuck::cast_slice(&data).to_vec()
-        };
-        Ok(Frame {
+        Reading {
+            pixels,
+            stats,
             width,
             height,
-            rgba,
-            stats: RayStats::of_sums(f64::from(counts[0]), counts[1], u64::from(counts[2])),
-        })
+            row,
+            mapped,
+        }
     }
 
     /// Prepares, draws and reads back in one go (in tiles of [`TILE_PX`] for a large image).
@@ -1286,6 +1286,60 @@ impl Renderer {
             height,
             rgba,
             stats: RayStats::of_sums(steps, max_steps, rays),
+        })
+    }
+}
+
+/// An image on its way back from the GPU (see [`Renderer::start_read`]).
+#[derive(Debug)]
+pub struct Reading {
+    pixels: wgpu::Buffer,
+    stats: wgpu::Buffer,
+    width: u32,
+    height: u32,
+    row: u32,
+    mapped: Arc<AtomicUsize>,
+}
+
+impl Reading {
+    /// True once both buffers are mapped (or failed to map).
+    pub fn ready(&self) -> bool {
+        self.mapped.load(Ordering::Acquire) >= 2
+    }
+
+    /// The frame, once [`Reading::ready`].
+    pub fn finish(self) -> anyhow::Result<Frame> {
+        let Reading {
+            pixels,
+            stats,
+            width,
+            height,
+            row,
+            ..
+        } = self;
+        let mut rgba = Vec::with_capacity((width * height * 4) as usize);
+        {
+            let data = pixels
+                .slice(..)
+                .get_mapped_range()
+                .context("reading the image")?;
+            for y in 0..height as usize {
+                let start = y * row as usize;
+                rgba.extend_from_slice(&data[start..start + width as usize * 4]);
+            }
+        }
+        let counts: Vec<u32> = {
+            let data = stats
+                .slice(..)
+                .get_mapped_range()
+                .context("reading the statistics")?;
+            bytemuck::cast_slice(&data).to_vec()
+        };
+        Ok(Frame {
+            width,
+            height,
+            rgba,
+            stats: RayStats::of_sums(f64::from(counts[0]), counts[1], u64::from(counts[2])),
         })
     }
 }

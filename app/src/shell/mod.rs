@@ -29,6 +29,11 @@ use crate::session::{Left, Session};
 /// The example scene a first start opens.
 pub const EXAMPLE_SCENE: &str = include_str!("../../../assets/scenes/river-evolution.json");
 
+/// True where the app opens and saves files itself (the desktop). In the browser the sketch is
+/// kept in the page's storage, and the file buttons and the sharing window are left out until
+/// the browser's own file pickers and downloads serve them.
+pub const FILES: bool = !cfg!(target_arch = "wasm32");
+
 /// Seconds between autosaves while changes keep coming (a slider being dragged).
 const AUTOSAVE_INTERVAL_S: f64 = 0.3;
 

@@ -142,7 +142,9 @@ fn shortcuts(ctx: &egui::Context, app: &mut App) {
     {
         app.editor.undo();
     }
-    if ctx.input_mut(|i| {
+    if !crate::shell::FILES {
+        // The browser: no files to save to or open from yet.
+    } else if ctx.input_mut(|i| {
         i.consume_shortcut(&KeyboardShortcut::new(
             Modifiers::COMMAND | Modifiers::SHIFT,
             Key::S,
@@ -153,8 +155,9 @@ fn shortcuts(ctx: &egui::Context, app: &mut App) {
         .input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::S)))
     {
         app.save();
-    }
-    if ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::O))) {
+    } else if ctx
+        .input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::O)))
+    {
         app.file_dialog(FilePurpose::Open);
     }
     if ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::N))) {
@@ -175,46 +178,53 @@ fn shortcuts(ctx: &egui::Context, app: &mut App) {
     }
 }
 
+/// The buttons that open, save, export and share files (the desktop's).
+fn file_buttons_ui(ui: &mut Ui, app: &mut App) {
+    if big_button_ui(ui, "Open", false).clicked() {
+        app.file_dialog(FilePurpose::Open);
+    }
+    if big_button_ui(ui, "Import and merge", false)
+        .on_hover_text(
+            "Bring in the edits of another copy of this scene (from a tablet, a colleague), keeping every edit of both",
+        )
+        .clicked()
+    {
+        app.file_dialog(FilePurpose::Merge);
+    }
+    let sharing = app.live.is_some();
+    if big_button_ui(ui, if sharing { "Sharing" } else { "Share" }, sharing)
+        .on_hover_text(
+            "Share this scene with devices on this network, or join one they share: every edit reaches all",
+        )
+        .clicked()
+    {
+        app.share.open = !app.share.open;
+    }
+    if big_button_ui(ui, "Save", false).clicked() {
+        app.save();
+    }
+    if big_button_ui(ui, "Save as", false).clicked() {
+        app.file_dialog(FilePurpose::SaveAs);
+    }
+    if big_button_ui(ui, "Export PNG", false).clicked() {
+        app.file_dialog(FilePurpose::Export);
+    }
+    if big_button_ui(ui, "Export SVG", false)
+        .on_hover_text("The open section, or a side face of the block, as a vector figure")
+        .clicked()
+    {
+        app.file_dialog(FilePurpose::ExportSvg);
+    }
+}
+
 fn top_bar_ui(ui: &mut Ui, app: &mut App) {
     ui.add_space(4.0);
     ui.horizontal(|ui| {
         if big_button_ui(ui, "New", false).clicked() {
             app.new_sketch(true);
         }
-        if big_button_ui(ui, "Open", false).clicked() {
-            app.file_dialog(FilePurpose::Open);
-        }
-        if big_button_ui(ui, "Import and merge", false)
-            .on_hover_text(
-                "Bring in the edits of another copy of this scene (from a tablet, a colleague), keeping every edit of both",
-            )
-            .clicked()
-        {
-            app.file_dialog(FilePurpose::Merge);
-        }
-        let sharing = app.live.is_some();
-        if big_button_ui(ui, if sharing { "Sharing" } else { "Share" }, sharing)
-            .on_hover_text(
-                "Share this scene with devices on this network, or join one they share: every edit reaches all",
-            )
-            .clicked()
-        {
-            app.share.open = !app.share.open;
-        }
-        if big_button_ui(ui, "Save", false).clicked() {
-            app.save();
-        }
-        if big_button_ui(ui, "Save as", false).clicked() {
-            app.file_dialog(FilePurpose::SaveAs);
-        }
-        if big_button_ui(ui, "Export PNG", false).clicked() {
-            app.file_dialog(FilePurpose::Export);
-        }
-        if big_button_ui(ui, "Export SVG", false)
-            .on_hover_text("The open section, or a side face of the block, as a vector figure")
-            .clicked()
-        {
-            app.file_dialog(FilePurpose::ExportSvg);
+        if crate::shell::FILES {
+            file_buttons_ui(ui, app);
         }
         ui.separator();
         let undo = app.editor.doc().undo_label().map(|l| format!("Undo {l}"));
@@ -248,7 +258,10 @@ fn top_bar_ui(ui: &mut Ui, app: &mut App) {
             .map_or("Untitled sketch".to_string(), |n| {
                 n.to_string_lossy().into_owned()
             });
-        let mark = if app.editor.doc().is_unsaved() {
+        let mark = if !crate::shell::FILES {
+            // Every change is kept in the browser's storage.
+            " (kept in this browser)"
+        } else if app.editor.doc().is_unsaved() {
             " (not saved)"
         } else {
             ""
@@ -356,10 +369,11 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
                 ui.heading("Save your changes?");
                 ui.label(match after {
                     AfterUnsaved::Quit => "The sketch has changes that are not saved to a file.",
+                    AfterUnsaved::New if !crate::shell::FILES => "Starting a new sketch replaces the one kept in this browser.",
                     AfterUnsaved::New => "Starting a new sketch: the current one has changes that are not saved to a file.",
                 });
                 ui.horizontal(|ui| {
-                    if big_button_ui(ui, "Save", false).clicked() {
+                    if crate::shell::FILES && big_button_ui(ui, "Save", false).clicked() {
                         choice = Some(0);
                     }
                     if big_button_ui(ui, "Don't save", false).clicked() {

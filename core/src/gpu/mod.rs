@@ -17,11 +17,18 @@ pub use engine::GpuEngine;
 /// first validation error the device reported as [`crate::Error::Gpu`], naming `what`. The GPU
 /// engine and the renderer create every pipeline through it, so that a device that cannot run
 /// them is an error at creation rather than a lost device later.
+///
+/// In a browser the scope answers only once the page's thread has returned to the browser, so
+/// it cannot be waited for there: `create` runs unchecked, and what the device refuses shows
+/// as its uncaptured error (in the page's console) instead.
 pub fn validated<T>(
     device: &wgpu::Device,
     what: &str,
     create: impl FnOnce() -> T,
 ) -> Result<T, crate::Error> {
+    if cfg!(target_arch = "wasm32") {
+        return Ok(create());
+    }
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let made = create();
     match pollster::block_on(scope.pop()) {

@@ -1,0 +1,351 @@
+//! The app in a browser tab. The same shell and screens as on the desktop run inside eframe's
+//! web runner, which owns the canvas, the browser's pointer, touch and key events and the
+//! on-screen keyboard; the view is drawn through the browser's WebGPU, and the scene is
+//! evaluated by the CPU engine on the page's thread (see [`crate::worker::inline`]).
+//!
+//! The page (`web/index.html`) calls [`start`] with the id of its canvas. Where the browser
+//! has no WebGPU, `start` fails with a sentence the page shows.
+
+mod store;
+
+use std::cell::RefCell;
+use std::collections::HashSet;
+use std::rc::Rc;
+use std::sync::Arc;
+
+use geosketch_input::PointerKind;
+use geosketch_platform::Gpu;
+use wasm_bindgen::prelude::*;
+
+use crate::document::Document;
+use crate::shell::{App, example_scene};
+
+/// The app as eframe runs it.
+struct WebApp {
+    app: App,
+    canvas: web_sys::HtmlCanvasElement,
+    pointers: Rc<RefCell<Pointers>>,
+    /// Contacts that ended in the last frame, forgotten in the next.
+    ended: Vec<u64>,
+    /// The frame on screen, and how many have been shown.
+    shown_id: Option<u64>,
+    frames_shown: u32,
+    /// Pen samples with pressure taken.
+    pen_samples: u64,
+    /// What was last kept in the browser's storage (see [`mark`]), and when, seconds.
+    kept: (Mark, f64),
+    /// Keeping fails (the message has been shown).
+    keep_failed: bool,
+}
+
+impl WebApp {
+    /// Keeps the sketch in the browser's storage when it changed, at most every
+    /// [`store::INTERVAL_S`] (and on the first change after a quiet spell at once).
+    fn keep(&mut self) {
+        let now = self.app.now();
+        let revision = mark(self.app.editor.doc());
+        if revision == self.kept.0 || now - self.kept.1 < store::INTERVAL_S {
+            return;
+        }
+        self.kept = (revision, now);
+        match store::write(self.app.editor.doc()) {
+            Ok(()) if self.keep_failed => {
+                self.keep_failed = false;
+                self.app.info("The sketch is kept in this browser again.");
+            }
+            Ok(()) => {}
+            Err(e) if !self.keep_failed => {
+                self.keep_failed = true;
+                self.app
+                    .error(format!("The sketch cannot be kept in this browser: {e}"));
+            }
+            Err(_) => {}
+        }
+    }
+}
+
+impl eframe::App for WebApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        crate::ui::app_ui(ui, &mut self.app);
+        self.keep();
+        if mark(self.app.editor.doc()) != self.kept.0 {
+            // A change waits for its interval: come back for it.
+            ui.ctx()
+                .request_repaint_after(std::time::Duration::from_secs_f64(store::INTERVAL_S));
+        }
+        // For the page and its tests: when the view first showed the model, how many frames
+        // it has shown since, and how many events the scene has.
+        if let Some(shown) = self.app.frames.shown()
+            && self.shown_id != Some(shown.id)
+        {
+            self.shown_id = Some(shown.id);
+            self.frames_shown += 1;
+            if self.frames_shown == 1 {
+                page_note("firstFrameAt", now_ms());
+            }
+            page_note("framesShown", f64::from(self.frames_shown));
+        }
+        page_note("events", self.app.editor.doc().scene().events.len() as f64);
+    }
+
+    /// Pens and fingers come from the browser's Pointer Events (which say which is which, and
+    /// the pen's pressure, with every sample of a fast stroke), not from eframe's touch events.
+    fn raw_input_hook(&mut self, ctx: &egui::Context, raw: &mut egui::RawInput) {
+        for id in self.ended.drain(..) {
+            self.app.touch_kinds.remove(&id);
+        }
+        raw.events
+            .retain(|e| !matches!(e, egui::Event::Touch { .. }));
+        let rect = self.canvas.get_bounding_client_rect();
+        let zoom = ctx.zoom_factor();
+        for c in self.pointers.borrow_mut().contacts.drain(..) {
+            if c.pressure.is_some() {
+                self.pen_samples += 1;
+                // For the page and its tests: pen samples with pressure taken so far.
+                page_note("penSamples", self.pen_samples as f64);
+            }
+            let kind = if c.pen {
+                PointerKind::Pen
+            } else {
+                PointerKind::Touch
+            };
+            self.app.touch_kinds.insert(c.id, kind);
+            if matches!(c.phase, egui::TouchPhase::End | egui::TouchPhase::Cancel) {
+                self.ended.push(c.id);
+            }
+            raw.events.push(egui::Event::Touch {
+                device_id: egui::TouchDeviceId(0),
+                id: egui::TouchId(c.id),
+                phase: c.phase,
+                pos: egui::pos2(
+                    (c.client[0] - rect.left() as f32) / zoom,
+                    (c.client[1] - rect.top() as f32) / zoom,
+                ),
+                force: c.pressure,
+            });
+        }
+    }
+}
+
+/// What tells one state of the sketch from another: the document's revision, and its scene
+/// (another document, opened or new, may be at the same revision).
+type Mark = (u64, usize);
+
+fn mark(doc: &Document) -> Mark {
+    (doc.revision(), Arc::as_ptr(&doc.shared_scene()) as usize)
+}
+
+/// One sample of a pen or a finger on the canvas.
+struct Contact {
+    id: u64,
+    phase: egui::TouchPhase,
+    /// Where, in CSS pixels of the page (fractional where the browser gives it).
+    client: [f32; 2],
+    /// The pen's pressure (0 to 1); fingers have none.
+    pressure: Option<f32>,
+    pen: bool,
+}
+
+/// What the canvas's pointer listeners saw since the last frame.
+#[derive(Default)]
+struct Pointers {
+    /// Pens and fingers down on the canvas (a hovering pen is not).
+    down: HashSet<i32>,
+    contacts: Vec<Contact>,
+}
+
+/// A number property of the event (`clientX` as a double, not rounded as web-sys rounds it).
+fn number(event: &JsValue, name: &str) -> f64 {
+    js_sys::Reflect::get(event, &JsValue::from_str(name))
+        .ok()
+        .and_then(|v| v.as_f64())
+        .unwrap_or(0.0)
+}
+
+/// Listens to the canvas's pointer events for pens and fingers (the mouse is eframe's).
+/// Registered before eframe's listeners, in the capture phase, so that a frame eframe runs
+/// inside its own listener already has the contact.
+fn listen_to_pointers(
+    canvas: &web_sys::HtmlCanvasElement,
+    pointers: &Rc<RefCell<Pointers>>,
+) -> Result<(), JsValue> {
+    use egui::TouchPhase;
+    let options = web_sys::AddEventListenerOptions::new();
+    options.set_capture(true);
+    for (name, phase) in [
+        ("pointerdown", TouchPhase::Start),
+        ("pointermove", TouchPhase::Move),
+        ("pointerup", TouchPhase::End),
+        ("pointercancel", TouchPhase::Cancel),
+    ] {
+        let pointers = Rc::clone(pointers);
+        let listener = Closure::<dyn FnMut(web_sys::PointerEvent)>::new(
+            move |event: web_sys::PointerEvent| {
+                let kind = event.pointer_type();
+                if kind != "pen" && kind != "touch" {
+                    return;
+                }
+                let pen = kind == "pen";
+                let id = event.pointer_id();
+                let mut p = pointers.borrow_mut();
+                match phase {
+                    TouchPhase::Start => {
+                        p.down.insert(id);
+                    }
+                    TouchPhase::Move if !p.down.contains(&id) => return,
+                    TouchPhase::Move => {}
+                    TouchPhase::End | TouchPhase::Cancel => {
+                        if !p.down.remove(&id) {
+                            return;
+                        }
+                    }
+                }
+                // A fast pen gives several samples per event: take them all.
+                let mut samples: Vec<JsValue> = Vec::new();
+                if phase == TouchPhase::Move {
+                    samples.extend(event.get_coalesced_events().iter());
+                }
+                if samples.is_empty() {
+                    samples.push(event.clone().into());
+                }
+                for s in samples {
+                    let pressure = number(&s, "pressure") as f32;
+                    p.contacts.push(Contact {
+                        id: u64::from(id as u32),
+                        phase,
+                        client: [number(&s, "clientX") as f32, number(&s, "clientY") as f32],
+                        pressure: (pen && pressure.is_finite() && pressure > 0.0)
+                            .then_some(pressure.min(1.0)),
+                        pen,
+                    });
+                }
+            },
+        );
+        canvas.add_event_listener_with_callback_and_add_event_listener_options(
+            name,
+            listener.as_ref().unchecked_ref(),
+            &options,
+        )?;
+        // The listener lives as long as the page.
+        listener.forget();
+    }
+    Ok(())
+}
+
+/// Milliseconds since the page opened.
+fn now_ms() -> f64 {
+    web_sys::window()
+        .and_then(|w| w.performance())
+        .map_or(0.0, |p| p.now())
+}
+
+/// The page's `window.geosketch` object (made by `index.html`), where the app notes how it
+/// started for the page and its tests.
+fn page_object() -> Option<JsValue> {
+    let window = web_sys::window()?;
+    js_sys::Reflect::get(&window, &JsValue::from_str("geosketch"))
+        .ok()
+        .filter(|v| v.is_object())
+}
+
+/// Sets `window.geosketch[name]` for the page and its tests.
+pub(crate) fn page_note(name: &str, value: f64) {
+    if let Some(o) = page_object() {
+        let _ = js_sys::Reflect::set(&o, &JsValue::from_str(name), &JsValue::from_f64(value));
+    }
+}
+
+/// Why the page cannot run the app, in words for the page.
+const NO_WEBGPU: &str = "This browser does not offer WebGPU, which geosketch draws with. \
+    Use a current Chrome, Edge or Safari (on iPadOS 26 or later), or the desktop app.";
+
+/// Starts the app on the canvas with id `canvas_id`. Resolves once it runs; rejects with a
+/// sentence to show on the page when it cannot.
+#[wasm_bindgen]
+pub async fn start(canvas_id: String) -> Result<(), JsValue> {
+    let canvas = web_sys::window()
+        .and_then(|w| w.document())
+        .and_then(|d| d.get_element_by_id(&canvas_id))
+        .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok())
+        .ok_or_else(|| JsValue::from_str(&format!("the page has no canvas `{canvas_id}`")))?;
+    let has_webgpu = web_sys::window()
+        .map(|w| js_sys::Reflect::has(&w.navigator(), &JsValue::from_str("gpu")).unwrap_or(false))
+        .unwrap_or(false);
+    if !has_webgpu {
+        return Err(JsValue::from_str(NO_WEBGPU));
+    }
+    let mut setup = egui_wgpu::WgpuSetupCreateNew::without_display_handle();
+    setup.instance_descriptor.backends = wgpu::Backends::BROWSER_WEBGPU;
+    // The ray caster and the columns need the adapter's largest buffers, as on the desktop.
+    setup.device_descriptor = Arc::new(|adapter| wgpu::DeviceDescriptor {
+        label: Some("geosketch"),
+        required_limits: adapter.limits(),
+        ..Default::default()
+    });
+    let options = eframe::WebOptions {
+        wgpu_options: egui_wgpu::WgpuConfiguration {
+            wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(setup),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let pointers = Rc::new(RefCell::new(Pointers::default()));
+    listen_to_pointers(&canvas, &pointers)?;
+    let app_canvas = canvas.clone();
+    eframe::WebRunner::new()
+        .start(
+            canvas,
+            options,
+            Box::new(move |cc| {
+                crate::ui::setup(&cc.egui_ctx);
+                let (doc, note) = match store::read() {
+                    Some(Ok(doc)) => (doc, Ok("Your sketch from the last visit is open again.")),
+                    Some(Err(e)) => (Document::new(example_scene(), None), Err(e)),
+                    None => (Document::new(example_scene(), None), Ok("")),
+                };
+                let kept = mark(&doc);
+                let mut app = App::new(doc);
+                match note {
+                    Ok("") => {}
+                    Ok(text) => app.info(text),
+                    Err(e) => app.error(format!(
+                        "The sketch kept in this browser could not be read ({e}); the example is open instead, and the kept one is left as it was until you change this one."
+                    )),
+                }
+                let state = cc
+                    .wgpu_render_state
+                    .as_ref()
+                    .ok_or_else(|| NO_WEBGPU.to_string())?;
+                // What the device refuses is said in the console (and the view stays as
+                // it was) rather than ending the page.
+                state.device.on_uncaptured_error(Arc::new(|e| {
+                    web_sys::console::error_1(&JsValue::from_str(&format!("geosketch: GPU: {e}")));
+                }));
+                state.device.set_device_lost_callback(|reason, message| {
+                    web_sys::console::error_1(&JsValue::from_str(&format!(
+                        "geosketch: the GPU device was lost ({reason:?}): {message}"
+                    )));
+                });
+                let gpu = Gpu {
+                    instance: state.instance.clone(),
+                    adapter: state.adapter.clone(),
+                    device: state.device.clone(),
+                    queue: state.queue.clone(),
+                };
+                let ctx = cc.egui_ctx.clone();
+                app.start_renderer(Arc::new(gpu), Box::new(move || ctx.request_repaint()));
+                Ok(Box::new(WebApp {
+                    app,
+                    canvas: app_canvas,
+                    pointers,
+                    ended: Vec::new(),
+                    shown_id: None,
+                    frames_shown: 0,
+                    pen_samples: 0,
+                    kept: (kept, f64::NEG_INFINITY),
+                    keep_failed: false,
+                }))
+            }),
+        )
+        .await
+}

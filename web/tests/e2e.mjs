@@ -1,0 +1,223 @@
+// The browser app, end to end, in headless Chromium (WebGPU on its software adapter):
+// `geosketch web` serves web/dist on loopback; the page must draw the example scene (pixels
+// of the block, not only a canvas), take a river drawn with pen pointer events that carry
+// pressure, and give the sketch back after a reload. Screenshots go to target/web-e2e/.
+//
+//   node web/tests/e2e.mjs      (after ./web/build and cargo build -p geosketch)
+//
+// GEOSKETCH_BIN names the geosketch program, CHROMIUM the browser.
+
+import { spawn } from "node:child_process";
+import { mkdirSync } from "node:fs";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+
+const root = fileURLToPath(new URL("../..", import.meta.url));
+const bin = process.env.GEOSKETCH_BIN ?? `${root}target/debug/geosketch`;
+const shots = `${root}target/web-e2e`;
+mkdirSync(shots, { recursive: true });
+
+const WIDTH = 1280;
+const HEIGHT = 800;
+// Software WebGPU draws slowly: generous waits, never a timing asserted.
+const WAIT_MS = 180_000;
+
+function fail(message) {
+  console.error(`e2e: FAILED: ${message}`);
+  process.exitCode = 1;
+  throw new Error(message);
+}
+
+function serve() {
+  const server = spawn(bin, ["web", "--listen", "127.0.0.1:0", "--dir", `${root}web/dist`], {
+    stdio: ["ignore", "pipe", "inherit"],
+  });
+  const url = new Promise((resolve, reject) => {
+    let seen = "";
+    server.stdout.on("data", (chunk) => {
+      seen += chunk;
+      const m = seen.match(/http:\/\/127\.0\.0\.1:\d+\//);
+      if (m) resolve(m[0]);
+    });
+    server.on("exit", (code) => reject(new Error(`geosketch web exited (${code}): ${seen}`)));
+  });
+  return { server, url };
+}
+
+// Pixel statistics of a screenshot over a rectangle, computed in the page (no image library
+// needed here): how many pixels are "rock" (saturated earth colours the UI never uses), and
+// the per-pixel difference against another screenshot.
+async function stats(page, png, rect, other) {
+  return page.evaluate(async ({ a, b, rect }) => {
+    const load = async (b64) => {
+      const img = new Image();
+      img.src = `data:image/png;base64,${b64}`;
+      await img.decode();
+      const c = new OffscreenCanvas(img.width, img.height);
+      const g = c.getContext("2d");
+      g.drawImage(img, 0, 0);
+      return g.getImageData(rect.x, rect.y, rect.w, rect.h).data;
+    };
+    const pa = await load(a);
+    const pb = b ? await load(b) : null;
+    let rock = 0;
+    let changed = 0;
+    const n = rect.w * rect.h;
+    for (let i = 0; i < n * 4; i += 4) {
+      const [r, g, bl] = [pa[i], pa[i + 1], pa[i + 2]];
+      const max = Math.max(r, g, bl);
+      const min = Math.min(r, g, bl);
+      if (max - min > 40) rock += 1;
+      if (pb) {
+        const d = Math.abs(r - pb[i]) + Math.abs(g - pb[i + 1]) + Math.abs(bl - pb[i + 2]);
+        if (d > 12) changed += 1;
+      }
+    }
+    return { rock: rock / n, changed: changed / n };
+  }, { a: png.toString("base64"), b: other ? other.toString("base64") : null, rect });
+}
+
+async function started(page) {
+  await page.waitForFunction(
+    () => window.geosketch && (window.geosketch.firstFrameAt || window.geosketch.error),
+    null,
+    { timeout: WAIT_MS, polling: 200 },
+  );
+  const g = await page.evaluate(() => window.geosketch);
+  if (g.error) fail(`the page says: ${g.error}`);
+  return g;
+}
+
+// Waits until the view has shown no new frame for two seconds (a preview drawn coarse while
+// the pen moves is refined once it stops).
+async function settled(page) {
+  const end = Date.now() + WAIT_MS;
+  let last = -1;
+  for (;;) {
+    const now = await page.evaluate(() => window.geosketch.framesShown ?? 0);
+    if (now === last) return;
+    if (Date.now() > end) fail("the view never settled");
+    last = now;
+    await page.waitForTimeout(2000);
+  }
+}
+
+async function framesAfter(page, count) {
+  await page.waitForFunction((n) => window.geosketch.framesShown > n, count, {
+    timeout: WAIT_MS,
+    polling: 200,
+  });
+}
+
+// A pen stroke as Chromium's input pipeline gets it from a tablet: pointer events of type
+// "pen" with pressure rising and falling along the stroke.
+async function penStroke(page, points) {
+  const cdp = await page.context().newCDPSession(page);
+  const send = (type, [x, y], force) =>
+    cdp.send("Input.dispatchMouseEvent", {
+      type, x, y, button: "left", buttons: type === "mouseReleased" ? 0 : 1,
+      clickCount: 1, pointerType: "pen", force,
+    });
+  await send("mousePressed", points[0], 0.3);
+  for (let i = 1; i < points.length; i += 1) {
+    const t = i / (points.length - 1);
+    await send("mouseMoved", points[i], 0.3 + 0.6 * Math.sin(Math.PI * t));
+    await page.waitForTimeout(8);
+  }
+  await send("mouseReleased", points[points.length - 1], 0);
+  await cdp.detach();
+}
+
+const { server, url } = serve();
+let browser;
+try {
+  const address = await url;
+  console.log(`e2e: serving ${address}`);
+  browser = await chromium.launch({
+    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+    headless: true,
+    args: [
+      "--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--enable-unsafe-webgpu",
+      "--enable-features=Vulkan", "--use-vulkan=swiftshader", "--disable-background-networking",
+      "--disable-component-update", "--disable-sync", "--no-first-run",
+    ],
+  });
+  const context = await browser.newContext({ viewport: { width: WIDTH, height: HEIGHT } });
+  const page = await context.newPage();
+  page.on("console", (m) => { if (m.type() === "error") console.log(`page: ${m.text()}`); });
+  const t0 = Date.now();
+  await page.goto(address);
+  const first = await started(page);
+  const cost = await page.evaluate(() => [window.geosketch.evaluateMs, window.geosketch.drawMs]);
+  console.log(`e2e: the last frame: evaluated and uploaded in ${Number(cost[0]).toFixed(0)} ms on the ` +
+    `page's thread, drawn and read back in ${Number(cost[1]).toFixed(0)} ms`);
+  console.log(`e2e: module loaded ${first.loadedAt.toFixed(0)} ms, app started ` +
+    `${first.startedAt ? first.startedAt.toFixed(0) : "?"} ms, first drawn frame ` +
+    `${first.firstFrameAt.toFixed(0)} ms after the page opened (${Date.now() - t0} ms in all here)`);
+  // Let the first frames settle (the view is redrawn at its final size).
+  await settled(page);
+
+  // The block: the middle of the view, between the tool rail and the side panel.
+  const view = { x: 200, y: 150, w: 650, h: 450 };
+  const before = await page.screenshot({ path: `${shots}/1-example.png` });
+  const shown = await stats(page, before, view);
+  console.log(`e2e: rock-coloured pixels in the view: ${(100 * shown.rock).toFixed(1)} %`);
+  if (shown.rock < 0.05) fail("the example scene is not drawn (the view has no rock colours)");
+
+  // A river across the top of the block, drawn with the pen.
+  const events = await page.evaluate(() => window.geosketch.events);
+  const frames = await page.evaluate(() => window.geosketch.framesShown);
+  const stroke = [];
+  for (let i = 0; i <= 40; i += 1) {
+    const t = i / 40;
+    stroke.push([240 + 380 * t, 420 + 110 * t + 25 * Math.sin(2 * Math.PI * t)]);
+  }
+  await penStroke(page, stroke);
+  await page.waitForFunction((n) => window.geosketch.events > n, events, {
+    timeout: WAIT_MS, polling: 200,
+  }).catch(() => fail("the pen stroke made no event"));
+  await framesAfter(page, frames);
+  await settled(page);
+  const after = await page.screenshot({ path: `${shots}/2-river.png` });
+  const around = { x: 230, y: 400, w: 420, h: 160 };
+  const drawn = await stats(page, after, around, before);
+  const pen = await page.evaluate(() => window.geosketch.penSamples ?? 0);
+  console.log(`e2e: the stroke made event ${events + 1} from ${pen} pen samples with ` +
+    `pressure; pixels around the stroke changed: ${(100 * drawn.changed).toFixed(1)} %`);
+  if (pen < stroke.length / 2) fail("the pen's pressure did not reach the app");
+  if (drawn.changed < 0.01) fail("the river does not show");
+
+  // Kept in the browser: a reload gives it back.
+  await page.waitForTimeout(1000);
+  const kept = await page.evaluate(() => window.geosketch.events);
+  await page.reload();
+  await started(page);
+  await settled(page);
+  const again = await page.evaluate(() => window.geosketch.events);
+  const reloaded = await page.screenshot({ path: `${shots}/3-reloaded.png` });
+  const same = await stats(page, reloaded, view, after);
+  console.log(`e2e: after a reload the scene has ${again} events (had ${kept}); ` +
+    `pixels of the view that differ: ${(100 * same.changed).toFixed(1)} %`);
+  if (again !== kept) fail(`the reload lost the sketch (${again} events, not ${kept})`);
+  if (same.changed > 0.02) fail("the reloaded view differs from the view before the reload");
+
+  // Offline: with the server gone, the service worker's copy of the app starts it again.
+  await page.evaluate(async () => { await navigator.serviceWorker.ready; });
+  server.kill();
+  await new Promise((resolve) => server.once("exit", resolve));
+  await page.reload();
+  await started(page);
+  await settled(page);
+  const offline = await page.evaluate(() => window.geosketch.events);
+  await page.screenshot({ path: `${shots}/4-offline.png` });
+  console.log(`e2e: with the server stopped the app started from its offline copy, ` +
+    `with ${offline} events`);
+  if (offline !== kept) fail(`offline, the sketch has ${offline} events, not ${kept}`);
+  const last = await page.evaluate(() => [window.geosketch.evaluateMs, window.geosketch.drawMs]);
+  console.log(`e2e: the settled view's last frame: evaluated in ${Number(last[0]).toFixed(0)} ms, ` +
+    `drawn and read back in ${Number(last[1]).toFixed(0)} ms`);
+  console.log(`e2e: passed; screenshots in ${shots}`);
+} finally {
+  if (browser) await browser.close();
+  server.kill();
+}
