@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use anyhow::Context as _;
-use geosketch_core::file::{SceneFormat, load_mergeable, save_mergeable};
+use geosketch_core::file::{
+    SceneFormat, load_mergeable, mergeable_from_bytes, mergeable_to_bytes, save_mergeable,
+};
 use geosketch_core::gsk::{scene_from_gsk_with, scene_to_gsk_with};
 use geosketch_core::merge::{self, Alternative, Change, ItemId, Mergeable, ReplicaId};
 use geosketch_core::{EventUid, Scene};
@@ -123,6 +125,19 @@ impl Document {
     pub fn open(path: &Path) -> anyhow::Result<Self> {
         let copy = load_mergeable(path, fresh_replica())?;
         Ok(Self::of_copy(copy, Some(path.to_path_buf())))
+    }
+
+    /// A document from the bytes of a scene file named `name`, which came without its folder
+    /// (a browser's upload): as [`Document::open`], under that name.
+    pub fn from_file_bytes(name: &Path, bytes: &[u8]) -> anyhow::Result<Self> {
+        let copy = mergeable_from_bytes(name, bytes, fresh_replica())?;
+        Ok(Self::of_copy(copy, Some(name.to_path_buf())))
+    }
+
+    /// The bytes of the scene file in `format` that [`Document::save_as`] would write, for a
+    /// file written elsewhere (a browser's download).
+    pub fn to_file_bytes(&self, format: SceneFormat) -> anyhow::Result<Vec<u8>> {
+        Ok(mergeable_to_bytes(&self.copy, format)?)
     }
 
     /// A document on a copy shared by another device (*Join*): not saved to a file yet, with

@@ -402,6 +402,11 @@ impl Frames {
         self.last_request = Some((scene, settings));
     }
 
+    /// True when the frame on screen answers the latest request.
+    pub fn up_to_date(&self) -> bool {
+        self.shown.as_ref().is_some_and(|s| s.id == self.next_id)
+    }
+
     /// Waits until the frame for the latest request is on screen, and the view beside's too
     /// (tests, exports).
     pub fn wait_for_frame(
@@ -417,7 +422,7 @@ impl Frames {
                 .beside
                 .as_ref()
                 .is_none_or(|b| b.worker.is_none() || b.answered == b.requested);
-            if self.shown.as_ref().is_some_and(|s| s.id == self.next_id) && beside_drawn {
+            if self.up_to_date() && beside_drawn {
                 return true;
             }
             if self.worker.is_none() || std::time::Instant::now() > deadline {

@@ -90,13 +90,57 @@ pub fn save_mergeable(path: &Path, copy: &Mergeable) -> Result<(), Error> {
     match SceneFormat::of_path(path)? {
         SceneFormat::Json => save_scene(path, copy.scene()),
         SceneFormat::Gsk => {
-            let sections = copy.sections();
-            let extra: Vec<([u8; 4], &[u8])> =
-                sections.iter().map(|(t, p)| (*t, p.as_slice())).collect();
-            let bytes = scene_to_gsk_with(copy.scene(), &extra).map_err(|e| in_file(path, e))?;
+            let bytes = mergeable_to_bytes(copy, SceneFormat::Gsk).map_err(|e| in_file(path, e))?;
             write_atomic(path, &bytes)
         }
     }
+}
+
+/// The bytes of a scene file in `format` for a copy that merges, as [`save_mergeable`]
+/// writes them, for a file that is not written here (a browser's download). Scene JSON
+/// names its photos and holds none of them (a `.gsk` holds them).
+pub fn mergeable_to_bytes(copy: &Mergeable, format: SceneFormat) -> Result<Vec<u8>, Error> {
+    match format {
+        SceneFormat::Json => Ok(scene_to_json(copy.scene()).into_bytes()),
+        SceneFormat::Gsk => {
+            let sections = copy.sections();
+            let extra: Vec<([u8; 4], &[u8])> =
+                sections.iter().map(|(t, p)| (*t, p.as_slice())).collect();
+            scene_to_gsk_with(copy.scene(), &extra)
+        }
+    }
+}
+
+/// A copy that merges from the bytes of a scene file named `name` (its extension gives the
+/// format), for a file that came without its folder (a browser's upload): scene JSON that
+/// names photos beside it is refused with a sentence, since they are not there. Every error
+/// names the file.
+pub fn mergeable_from_bytes(
+    name: &Path,
+    bytes: &[u8],
+    replica: ReplicaId,
+) -> Result<Mergeable, Error> {
+    let (scene, sections) = match SceneFormat::of_path(name)? {
+        SceneFormat::Json => {
+            let text = std::str::from_utf8(bytes).map_err(|e| {
+                in_file(
+                    name,
+                    Error::NotAScene(format!("the file is not UTF-8 text ({e})")),
+                )
+            })?;
+            let scene = scene_from_json_with_images(text, &mut |image| {
+                Err(format!(
+                    "the photo {image:?} beside the scene did not come with it; open the scene's .gsk, which holds its photos"
+                ))
+            })
+            .map_err(|e| in_file(name, e))?;
+            (scene, Vec::new())
+        }
+        SceneFormat::Gsk => scene_from_gsk_with(bytes)
+            .map(|(g, sections)| (g.scene, sections))
+            .map_err(|e| in_file(name, e))?,
+    };
+    Mergeable::from_sections(&scene, &sections, replica).map_err(|e| in_file(name, e))
 }
 
 /// Writes a scene file in the format its extension names, atomically: the old file stays
@@ -235,6 +279,30 @@ mod tests {
         let e = crate::json::scene_from_json(&text).unwrap_err().to_string();
         assert!(e.contains("open the scene from its file"), "{e}");
         fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A scene that came as bytes alone (a browser's upload) has no folder: its .gsk holds its
+    /// photos and opens; its JSON names them and is refused with a sentence saying so.
+    #[test]
+    fn uploaded_json_cannot_bring_its_photos() {
+        let mut scene = Scene::blank();
+        scene.backdrops.push(crate::backdrop::tests::backdrop());
+        let copy = Mergeable::from_scene(&scene, ReplicaId::of_content(&scene), ReplicaId(3));
+        let gsk = mergeable_to_bytes(&copy, SceneFormat::Gsk).unwrap();
+        let back = mergeable_from_bytes(Path::new("outcrop.gsk"), &gsk, ReplicaId(4)).unwrap();
+        assert_eq!(back.scene().backdrops, scene.backdrops);
+        let json = mergeable_to_bytes(&copy, SceneFormat::Json).unwrap();
+        let e = mergeable_from_bytes(Path::new("outcrop.json"), &json, ReplicaId(4))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("outcrop.json") && e.contains("outcrop.png") && e.contains(".gsk"),
+            "{e}"
+        );
+        let e = mergeable_from_bytes(Path::new("x.json"), b"\xff\xfe", ReplicaId(4))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("UTF-8"), "{e}");
     }
 
     #[test]

@@ -7,8 +7,12 @@
     reason = "a failing test panics"
 )]
 
+use std::path::Path;
+
+use geosketch_core::file::{SceneFormat, mergeable_from_bytes, mergeable_to_bytes, save_mergeable};
 use geosketch_core::gsk::{scene_from_gsk, scene_to_gsk};
 use geosketch_core::json::{scene_from_json, scene_to_json};
+use geosketch_core::merge::{Mergeable, ReplicaId};
 use geosketch_tests::{arb_scene_with_sections, stored_as};
 use proptest::prelude::*;
 
@@ -83,5 +87,42 @@ proptest! {
         {
             prop_assert!(s.validate().is_ok());
         }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+
+    /// A file made as bytes (a browser's download) is the file a save writes, and opens again
+    /// (a browser's upload) as the copy it was: a .gsk with its registers, JSON with its scene,
+    /// or, for JSON that names photos it does not hold, a sentence that says to open the .gsk.
+    #[test]
+    fn file_bytes_open_as_the_copy_they_were(scene in arb_scene_with_sections()) {
+        let copy = Mergeable::from_scene(&scene, ReplicaId::of_content(&scene), ReplicaId(7));
+        let gsk = mergeable_to_bytes(&copy, SceneFormat::Gsk).unwrap();
+        let dir = std::env::temp_dir().join(format!("geosketch-bytes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        save_mergeable(&dir.join("a.gsk"), &copy).unwrap();
+        prop_assert_eq!(&std::fs::read(dir.join("a.gsk")).unwrap(), &gsk);
+
+        let back = mergeable_from_bytes(Path::new("a.gsk"), &gsk, ReplicaId(8)).unwrap();
+        prop_assert_eq!(&mergeable_to_bytes(&back, SceneFormat::Gsk).unwrap(), &gsk);
+        if let Err(e) = stored_as(copy.scene(), back.scene()) {
+            prop_assert!(false, "{}", e);
+        }
+
+        let json = mergeable_to_bytes(&copy, SceneFormat::Json).unwrap();
+        match mergeable_from_bytes(Path::new("a.json"), &json, ReplicaId(8)) {
+            Ok(back) => {
+                prop_assert!(scene.backdrops.is_empty());
+                prop_assert_eq!(back.scene(), copy.scene());
+            }
+            Err(e) => {
+                prop_assert!(!scene.backdrops.is_empty(), "{}", e);
+                prop_assert!(e.to_string().contains(".gsk"), "{}", e);
+            }
+        }
+        prop_assert!(mergeable_from_bytes(Path::new("a.txt"), &gsk, ReplicaId(8)).is_err());
+        prop_assert!(mergeable_from_bytes(Path::new("a.gsk"), &json, ReplicaId(8)).is_err());
     }
 }

@@ -7,7 +7,7 @@
 //
 // GEOSKETCH_BIN names the geosketch program, CHROMIUM the browser.
 
-import { spawn } from "node:child_process";
+import { execFileSync, spawn } from "node:child_process";
 import { mkdirSync } from "node:fs";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
@@ -16,6 +16,9 @@ const root = fileURLToPath(new URL("../..", import.meta.url));
 const bin = process.env.GEOSKETCH_BIN ?? `${root}target/debug/geosketch`;
 const shots = `${root}target/web-e2e`;
 mkdirSync(shots, { recursive: true });
+
+// Where the buttons are in a 1280 x 800 page (egui draws them; there is no DOM to query).
+const NEW_DISCARD = [487, 426]; // the new sketch dialog's "Start anew"
 
 const WIDTH = 1280;
 const HEIGHT = 800;
@@ -88,16 +91,17 @@ async function started(page) {
   return g;
 }
 
-// Waits until the view has shown no new frame for two seconds (a preview drawn coarse while
-// the pen moves is refined once it stops).
+// Waits until the frame on screen answers the latest request and no new one has come for two
+// seconds (a preview drawn coarse while the pen moves is refined once it stops).
 async function settled(page) {
   const end = Date.now() + WAIT_MS;
   let last = -1;
   for (;;) {
-    const now = await page.evaluate(() => window.geosketch.framesShown ?? 0);
-    if (now === last) return;
+    const [now, current] = await page.evaluate(
+      () => [window.geosketch.framesShown ?? 0, window.geosketch.upToDate === 1]);
+    if (now === last && current) return;
     if (Date.now() > end) fail("the view never settled");
-    last = now;
+    last = current ? now : -1;
     await page.waitForTimeout(2000);
   }
 }
@@ -200,6 +204,43 @@ try {
     `pixels of the view that differ: ${(100 * same.changed).toFixed(1)} %`);
   if (again !== kept) fail(`the reload lost the sketch (${again} events, not ${kept})`);
   if (same.changed > 0.02) fail("the reloaded view differs from the view before the reload");
+
+  // Files: the scene saved as a download is a real scene file; after a new sketch, opening
+  // it with the file picker gives the river back.
+  const [download] = await Promise.all([
+    page.waitForEvent("download"),
+    page.mouse.click(171, 28), // Save .gsk
+  ]);
+  const saved = `${shots}/${download.suggestedFilename()}`;
+  await download.saveAs(saved);
+  const inspected = JSON.parse(execFileSync(bin, ["inspect", saved], { encoding: "utf8" }));
+  console.log(`e2e: downloaded ${download.suggestedFilename()}: geosketch inspect reads ` +
+    `${inspected.layers.length} layers`);
+  await page.mouse.click(33, 28); // New
+  await page.waitForTimeout(500);
+  await page.screenshot({ path: `${shots}/5-new.png` });
+  await page.mouse.click(NEW_DISCARD[0], NEW_DISCARD[1]);
+  await page.waitForFunction(() => window.geosketch.events === 0, null, {
+    timeout: WAIT_MS, polling: 200,
+  }).catch(() => fail("New did not start an empty sketch"));
+  await settled(page);
+  const [chooser] = await Promise.all([
+    page.waitForEvent("filechooser", { timeout: WAIT_MS }),
+    page.mouse.click(94, 28), // Open
+  ]).catch(async (e) => {
+    await page.screenshot({ path: `${shots}/6-no-picker.png` });
+    fail(`Open showed no file picker (${e.message.split("\n")[0]})`);
+  });
+  await chooser.setFiles(saved);
+  await page.waitForFunction((n) => window.geosketch.events === n, kept, {
+    timeout: WAIT_MS, polling: 200,
+  }).catch(() => fail("the downloaded file did not open"));
+  await settled(page);
+  const opened = await page.screenshot({ path: `${shots}/6-opened.png` });
+  const reopened = await stats(page, opened, view, reloaded);
+  console.log(`e2e: opened it again: ${kept} events; pixels of the view that differ from ` +
+    `before: ${(100 * reopened.changed).toFixed(1)} %`);
+  if (reopened.changed > 0.02) fail("the opened file does not show the sketch it saved");
 
   // Offline: with the server gone, the service worker's copy of the app starts it again.
   await page.evaluate(async () => { await navigator.serviceWorker.ready; });

@@ -30,9 +30,18 @@ use crate::session::{Left, Session};
 pub const EXAMPLE_SCENE: &str = include_str!("../../../assets/scenes/river-evolution.json");
 
 /// True where the app opens and saves files itself (the desktop). In the browser the sketch is
-/// kept in the page's storage, and the file buttons and the sharing window are left out until
-/// the browser's own file pickers and downloads serve them.
+/// kept in the page's storage, files are opened with the browser's file picker and saved as
+/// downloads ([`BrowserFiles`]), and exports, photos and sharing are left out for now.
 pub const FILES: bool = !cfg!(target_arch = "wasm32");
+
+/// What the screens ask of the browser's files (the page does it; see `crate::web`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BrowserFiles {
+    /// Pick a scene file on the device and open it.
+    Open,
+    /// Save the scene as a download in this format.
+    Download(SceneFormat),
+}
 
 /// Seconds between autosaves while changes keep coming (a slider being dragged).
 const AUTOSAVE_INTERVAL_S: f64 = 0.3;
@@ -114,6 +123,8 @@ pub struct App {
     autosave_error: bool,
     pending_save_as: Option<PathBuf>,
     quit_when_done: bool,
+    /// In the browser: a file to open or save, asked by the screens, for the page to do.
+    pub browser_files: Option<BrowserFiles>,
     /// The scene shared with other devices, or joined, if it is.
     pub live: Option<crate::sync::live::Live>,
     /// The *Share* window.
@@ -148,6 +159,7 @@ impl App {
             autosave_error: false,
             pending_save_as: None,
             quit_when_done: false,
+            browser_files: None,
             live: None,
             share: ShareWindow::default(),
             beside_seen: None,
@@ -467,6 +479,12 @@ impl App {
     /// copy with nothing new, such as the file as last saved, just opens).
     pub fn open(&mut self, path: &Path) -> anyhow::Result<()> {
         let doc = Document::open(path)?;
+        self.open_read(path, doc);
+        Ok(())
+    }
+
+    /// Opens `doc`, read from the file `path`, as [`App::open`] does.
+    pub fn open_read(&mut self, path: &Path, doc: Document) {
         let open = self.editor.doc();
         let brings_edits = || {
             let mut trial = open.copy().clone();
@@ -474,10 +492,9 @@ impl App {
         };
         if doc.copy().shares_history(open.copy()) && brings_edits() {
             self.dialog = Some(Dialog::OpenCopy(path.to_path_buf(), Box::new(doc)));
-            return Ok(());
+            return;
         }
         self.open_document(doc);
-        Ok(())
     }
 
     /// Opens a document read from a file.

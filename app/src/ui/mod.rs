@@ -217,6 +217,30 @@ fn file_buttons_ui(ui: &mut Ui, app: &mut App) {
     }
 }
 
+/// The buttons that open and save files in the browser: its file picker, its downloads.
+fn browser_file_buttons_ui(ui: &mut Ui, app: &mut App) {
+    use crate::shell::BrowserFiles;
+    use geosketch_core::file::SceneFormat;
+    if big_button_ui(ui, "Open", false)
+        .on_hover_text("Open a scene file (.gsk or .json) from this device")
+        .clicked()
+    {
+        app.browser_files = Some(BrowserFiles::Open);
+    }
+    if big_button_ui(ui, "Save .gsk", false)
+        .on_hover_text("Download the scene with its history and photos (opens on every device)")
+        .clicked()
+    {
+        app.browser_files = Some(BrowserFiles::Download(SceneFormat::Gsk));
+    }
+    if big_button_ui(ui, "Save JSON", false)
+        .on_hover_text("Download the scene as text (one interpretation, photos by name only)")
+        .clicked()
+    {
+        app.browser_files = Some(BrowserFiles::Download(SceneFormat::Json));
+    }
+}
+
 fn top_bar_ui(ui: &mut Ui, app: &mut App) {
     ui.add_space(4.0);
     ui.horizontal(|ui| {
@@ -225,6 +249,8 @@ fn top_bar_ui(ui: &mut Ui, app: &mut App) {
         }
         if crate::shell::FILES {
             file_buttons_ui(ui, app);
+        } else {
+            browser_file_buttons_ui(ui, app);
         }
         ui.separator();
         let undo = app.editor.doc().undo_label().map(|l| format!("Undo {l}"));
@@ -366,7 +392,11 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
         Dialog::Unsaved(after) => {
             let mut choice = None;
             modal("unsaved", &mut |ui| {
-                ui.heading("Save your changes?");
+                ui.heading(if crate::shell::FILES {
+                    "Save your changes?"
+                } else {
+                    "Start a new sketch?"
+                });
                 ui.label(match after {
                     AfterUnsaved::Quit => "The sketch has changes that are not saved to a file.",
                     AfterUnsaved::New if !crate::shell::FILES => "Starting a new sketch replaces the one kept in this browser.",
@@ -376,7 +406,12 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
                     if crate::shell::FILES && big_button_ui(ui, "Save", false).clicked() {
                         choice = Some(0);
                     }
-                    if big_button_ui(ui, "Don't save", false).clicked() {
+                    let discard = if crate::shell::FILES {
+                        "Don't save"
+                    } else {
+                        "Start anew"
+                    };
+                    if big_button_ui(ui, discard, false).clicked() {
                         choice = Some(1);
                     }
                     if big_button_ui(ui, "Cancel", false).clicked() {

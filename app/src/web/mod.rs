@@ -6,6 +6,7 @@
 //! The page (`web/index.html`) calls [`start`] with the id of its canvas. Where the browser
 //! has no WebGPU, `start` fails with a sentence the page shows.
 
+mod files;
 mod store;
 
 use std::cell::RefCell;
@@ -18,7 +19,7 @@ use geosketch_platform::Gpu;
 use wasm_bindgen::prelude::*;
 
 use crate::document::Document;
-use crate::shell::{App, example_scene};
+use crate::shell::{App, BrowserFiles, example_scene};
 
 /// The app as eframe runs it.
 struct WebApp {
@@ -27,6 +28,8 @@ struct WebApp {
     pointers: Rc<RefCell<Pointers>>,
     /// Contacts that ended in the last frame, forgotten in the next.
     ended: Vec<u64>,
+    /// Files picked on the device, waiting to be opened.
+    picked: files::Picked,
     /// The frame on screen, and how many have been shown.
     shown_id: Option<u64>,
     frames_shown: u32,
@@ -66,7 +69,19 @@ impl WebApp {
 
 impl eframe::App for WebApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        files::open_picked(&mut self.app, &self.picked);
         crate::ui::app_ui(ui, &mut self.app);
+        match self.app.browser_files.take() {
+            Some(BrowserFiles::Open) => {
+                let ctx = ui.ctx().clone();
+                if let Err(e) = files::pick(&self.picked, move || ctx.request_repaint()) {
+                    self.app
+                        .error(format!("The browser's file picker did not open: {e:?}"));
+                }
+            }
+            Some(BrowserFiles::Download(format)) => files::download(&mut self.app, format),
+            None => {}
+        }
         self.keep();
         if mark(self.app.editor.doc()) != self.kept.0 {
             // A change waits for its interval: come back for it.
@@ -74,7 +89,8 @@ impl eframe::App for WebApp {
                 .request_repaint_after(std::time::Duration::from_secs_f64(store::INTERVAL_S));
         }
         // For the page and its tests: when the view first showed the model, how many frames
-        // it has shown since, and how many events the scene has.
+        // it has shown since, whether the one shown is the latest asked for, and how many
+        // events the scene has.
         if let Some(shown) = self.app.frames.shown()
             && self.shown_id != Some(shown.id)
         {
@@ -86,6 +102,10 @@ impl eframe::App for WebApp {
             page_note("framesShown", f64::from(self.frames_shown));
         }
         page_note("events", self.app.editor.doc().scene().events.len() as f64);
+        page_note(
+            "upToDate",
+            f64::from(u8::from(self.app.frames.up_to_date())),
+        );
     }
 
     /// Pens and fingers come from the browser's Pointer Events (which say which is which, and
@@ -339,6 +359,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                     canvas: app_canvas,
                     pointers,
                     ended: Vec::new(),
+                    picked: Rc::default(),
                     shown_id: None,
                     frames_shown: 0,
                     pen_samples: 0,
