@@ -357,6 +357,8 @@ pub mod inline {
         reading: Option<(u64, RenderSettings, glam::DMat4, Reading, web_time::Instant)>,
         replies: VecDeque<Reply>,
         notify: Box<dyn Fn() + Send>,
+        /// Set once a frame has been evaluated.
+        evaluated_once: bool,
     }
 
     impl std::fmt::Debug for RenderWorker {
@@ -378,6 +380,7 @@ pub mod inline {
                     reading: None,
                     replies: VecDeque::new(),
                     notify,
+                    evaluated_once: false,
                 }),
                 engine_name: Arc::new(Mutex::new("none")),
             })
@@ -434,7 +437,13 @@ pub mod inline {
                     .map(|view| {
                         // For the page: the evaluation (on the page's one thread) and the
                         // upload of what changed.
-                        crate::web::page_note("evaluateMs", since.elapsed().as_secs_f64() * 1e3);
+                        let ms = since.elapsed().as_secs_f64() * 1e3;
+                        crate::web::page_note("evaluateMs", ms);
+                        if !state.evaluated_once {
+                            // The first frame evaluates the whole scene.
+                            state.evaluated_once = true;
+                            crate::web::page_note("firstEvaluateMs", ms);
+                        }
                         let since = web_time::Instant::now();
                         state.renderer.draw(&view, Traversal::MaxMip);
                         let reading = state.renderer.start_read(&view);

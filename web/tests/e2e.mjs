@@ -152,9 +152,10 @@ try {
   const t0 = Date.now();
   await page.goto(address);
   const first = await started(page);
-  const cost = await page.evaluate(() => [window.geosketch.evaluateMs, window.geosketch.drawMs]);
-  console.log(`e2e: the last frame: evaluated and uploaded in ${Number(cost[0]).toFixed(0)} ms on the ` +
-    `page's thread, drawn and read back in ${Number(cost[1]).toFixed(0)} ms`);
+  const cost = await page.evaluate(() => [window.geosketch.firstEvaluateMs, window.geosketch.drawMs]);
+  console.log(`e2e: the first frame: the scene evaluated and uploaded in ` +
+    `${Number(cost[0]).toFixed(0)} ms on the page's thread; the last frame drawn and read ` +
+    `back in ${Number(cost[1]).toFixed(0)} ms`);
   console.log(`e2e: module loaded ${first.loadedAt.toFixed(0)} ms, app started ` +
     `${first.startedAt ? first.startedAt.toFixed(0) : "?"} ms, first drawn frame ` +
     `${first.firstFrameAt.toFixed(0)} ms after the page opened (${Date.now() - t0} ms in all here)`);
