@@ -192,8 +192,7 @@ try {
   if (pen < stroke.length / 2) fail("the pen's pressure did not reach the app");
   if (drawn.changed < 0.01) fail("the river does not show");
 
-  // Kept in the browser: a reload gives it back.
-  await page.waitForTimeout(1000);
+  // Kept in the browser at once: a reload right away gives it back.
   const kept = await page.evaluate(() => window.geosketch.events);
   await page.reload();
   await started(page);

@@ -42,12 +42,14 @@ struct WebApp {
 }
 
 impl WebApp {
-    /// Keeps the sketch in the browser's storage when it changed, at most every
-    /// [`store::INTERVAL_S`] (and on the first change after a quiet spell at once).
-    fn keep(&mut self) {
+    /// Keeps the sketch in the browser's storage when it changed: at once when nothing is
+    /// held down (a tab closed right after an edit loses nothing), and at most every
+    /// [`store::INTERVAL_S`] while a pen, finger or mouse is down (a slider being dragged).
+    fn keep(&mut self, ctx: &egui::Context) {
         let now = self.app.now();
         let revision = mark(self.app.editor.doc());
-        if revision == self.kept.0 || now - self.kept.1 < store::INTERVAL_S {
+        let dragging = ctx.input(|i| i.pointer.any_down() || i.any_touches());
+        if revision == self.kept.0 || (dragging && now - self.kept.1 < store::INTERVAL_S) {
             return;
         }
         self.kept = (revision, now);
@@ -82,7 +84,7 @@ impl eframe::App for WebApp {
             Some(BrowserFiles::Download(format)) => files::download(&mut self.app, format),
             None => {}
         }
-        self.keep();
+        self.keep(ui.ctx());
         if mark(self.app.editor.doc()) != self.kept.0 {
             // A change waits for its interval: come back for it.
             ui.ctx()

@@ -11,7 +11,7 @@ use crate::document::Document;
 /// The key of the sketch in local storage.
 const KEY: &str = "geosketch.autosave";
 
-/// Seconds between writes while changes keep coming (a slider being dragged).
+/// Seconds between writes while changes keep coming under a held pointer (a slider dragged).
 pub(super) const INTERVAL_S: f64 = 0.3;
 
 fn storage() -> Result<web_sys::Storage, String> {
