@@ -1,15 +1,23 @@
 //! Sharing a copy ([`serve`]) and joining one ([`join`]): the loop each connection runs on
 //! both sides, and reconnection.
 
+use std::collections::BTreeMap;
+#[cfg(not(target_arch = "wasm32"))]
 use std::net::TcpListener;
+#[cfg(not(target_arch = "wasm32"))]
 use std::sync::Arc;
+#[cfg(not(target_arch = "wasm32"))]
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use web_time::Instant;
 
 use geosketch_core::merge::Versions;
 
 use super::copy::SharedCopy;
-use super::link::{Link, LinkError};
+#[cfg(not(target_arch = "wasm32"))]
+use super::link::Link;
+use super::link::LinkError;
 use super::protocol::{Message, Preview};
 
 /// Send a [`Message::Ping`] when nothing was sent for this long.
@@ -19,7 +27,7 @@ const HEARTBEAT: Duration = Duration::from_secs(2);
 const SILENCE: Duration = Duration::from_secs(10);
 
 /// The longest wait between tries to reconnect.
-const MOST_BACKOFF: Duration = Duration::from_secs(5);
+pub(crate) const MOST_BACKOFF: Duration = Duration::from_secs(5);
 
 /// How a connection's loop ends.
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
@@ -33,7 +41,211 @@ pub enum Until {
 /// A generation no copy reaches: edits of the current one are still to go.
 const PHOTOS_PENDING: u64 = u64::MAX - 1;
 
+/// One side of a connection's exchange, apart from the transport it goes over: the desktop
+/// runs it on a thread over a [`Link`] ([`run`]), a page runs it on the page's thread over the
+/// browser's WebSocket. It takes in the messages that arrive ([`Conversation::take`]) and says
+/// what to send ([`Conversation::step`]): the edits the other side lacks, the devices, what
+/// each device draws, and a [`Message::Ping`] when nothing else went for a while.
+pub struct Conversation {
+    is_host: bool,
+    conn: u64,
+    until: Until,
+    /// The other device's name.
+    peer_name: String,
+    /// What the other side has seen, once it said.
+    peer: Option<Versions>,
+    /// The copy's generation last sent, and the devices'.
+    sent_generation: u64,
+    sent_devices: u64,
+    /// The last edits sent, and the last the other side acknowledged.
+    seq: u64,
+    acked: u64,
+    got_edits: bool,
+    /// The drawings last sent, and the generation they were taken at.
+    sent_drawings: BTreeMap<String, Preview>,
+    drawings_generation: u64,
+    last_in: Instant,
+    last_out: Instant,
+}
+
+impl Conversation {
+    /// Starts the exchange with the device named `peer` over connection `conn`; `out` gets the
+    /// first message, this copy's versions.
+    pub fn new(
+        copy: &SharedCopy,
+        is_host: bool,
+        conn: u64,
+        until: Until,
+        peer: &str,
+        out: &mut Vec<Message>,
+    ) -> Conversation {
+        let (versions, _) = copy.versions();
+        out.push(Message::Versions(versions));
+        Conversation {
+            is_host,
+            conn,
+            until,
+            peer_name: peer.to_string(),
+            peer: None,
+            sent_generation: u64::MAX,
+            sent_devices: 0,
+            seq: 0,
+            acked: 0,
+            got_edits: false,
+            sent_drawings: BTreeMap::new(),
+            drawings_generation: 0,
+            last_in: Instant::now(),
+            last_out: Instant::now(),
+        }
+    }
+
+    /// Takes in a message from the other side; `out` gets the answer, if one is due.
+    pub fn take(
+        &mut self,
+        copy: &SharedCopy,
+        message: Message,
+        out: &mut Vec<Message>,
+    ) -> Result<(), LinkError> {
+        self.last_in = Instant::now();
+        match message {
+            Message::Versions(v) => self.peer = Some(v),
+            Message::Edits {
+                seq: theirs,
+                upto,
+                delta,
+            } => {
+                let changed = copy
+                    .take_in(&delta)
+                    .map_err(|e| LinkError::Broken(format!("{e:#}")))?;
+                self.send(out, Message::Ack(theirs));
+                if changed {
+                    (copy.say)(&format!("merged edits from {}", self.peer_name));
+                }
+                if let Some(p) = &mut self.peer {
+                    p.join(&upto);
+                }
+                self.got_edits = true;
+            }
+            Message::Ack(n) => self.acked = self.acked.max(n),
+            Message::Ping => {}
+            Message::Devices(d) => {
+                if !self.is_host {
+                    copy.lock().set_devices(d);
+                    (copy.notify)();
+                }
+            }
+            Message::Drawing { device, preview } => {
+                if copy.lock().set_drawing(&device, preview, Some(self.conn)) {
+                    (copy.notify)();
+                }
+            }
+            Message::Bye => return Err(LinkError::Closed(String::new())),
+        }
+        Ok(())
+    }
+
+    fn send(&mut self, out: &mut Vec<Message>, message: Message) {
+        out.push(message);
+        self.last_out = Instant::now();
+    }
+
+    /// What is due now goes into `out`. Returns whether the exchange is over (with
+    /// [`Until::Exchanged`], once both sides have each other's edits, acknowledged), and
+    /// fails when the other side has been silent too long.
+    pub fn step(&mut self, copy: &SharedCopy, out: &mut Vec<Message>) -> Result<bool, LinkError> {
+        // Edits the other side lacks; the first answer to its versions goes even when empty,
+        // so that it knows the exchange is done.
+        if let Some(mut p) = self.peer.take() {
+            let generation = copy.lock().generation;
+            if generation != self.sent_generation {
+                let (delta, upto) = copy.delta_since(&p);
+                if upto.is_ahead_of(&p) || self.sent_generation == u64::MAX {
+                    self.seq += 1;
+                    let seq = self.seq;
+                    self.send(
+                        out,
+                        Message::Edits {
+                            seq,
+                            upto: upto.clone(),
+                            delta,
+                        },
+                    );
+                    p.join(&upto);
+                }
+                // Photos past one message's share go in the next: until then this
+                // generation is not done.
+                let (all, _) = copy.versions();
+                self.sent_generation = if all.is_ahead_of(&p) {
+                    PHOTOS_PENDING
+                } else {
+                    generation
+                };
+            }
+            self.peer = Some(p);
+        }
+        if self.is_host {
+            let (generation, devices) = {
+                let s = copy.lock();
+                (s.devices_generation, s.devices.clone())
+            };
+            if generation != self.sent_devices {
+                self.send(out, Message::Devices(devices));
+                self.sent_devices = generation;
+            }
+        }
+        // What the devices draw, to the others (never back to where it came from).
+        let drawings = {
+            let s = copy.lock();
+            (s.drawings_generation != self.drawings_generation).then(|| {
+                self.drawings_generation = s.drawings_generation;
+                s.drawings
+                    .iter()
+                    .filter(|(_, (_, from))| *from != Some(self.conn))
+                    .map(|(d, (p, _))| (d.clone(), p.clone()))
+                    .collect::<BTreeMap<_, _>>()
+            })
+        };
+        if let Some(now) = drawings {
+            for (device, preview) in &now {
+                if self.sent_drawings.get(device) != Some(preview) {
+                    out.push(Message::Drawing {
+                        device: device.clone(),
+                        preview: Some(preview.clone()),
+                    });
+                }
+            }
+            for device in self.sent_drawings.keys().filter(|d| !now.contains_key(*d)) {
+                out.push(Message::Drawing {
+                    device: device.clone(),
+                    preview: None,
+                });
+            }
+            self.last_out = Instant::now();
+            self.sent_drawings = now;
+        }
+        if self.until == Until::Exchanged
+            && self.got_edits
+            && self.seq > 0
+            && self.acked == self.seq
+        {
+            return Ok(true);
+        }
+        if self.last_out.elapsed() >= HEARTBEAT {
+            self.send(out, Message::Ping);
+        }
+        if self.last_in.elapsed() >= SILENCE {
+            return Err(LinkError::Broken(format!(
+                "nothing from {} for {} s",
+                self.peer_name,
+                SILENCE.as_secs()
+            )));
+        }
+        Ok(false)
+    }
+}
+
 /// Runs one connection: each side's edits to the other, as they come, until `until`.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn run(
     link: &mut Link,
     copy: &SharedCopy,
@@ -42,146 +254,31 @@ pub fn run(
     until: Until,
     stop: &AtomicBool,
 ) -> Result<(), LinkError> {
-    let (versions, _) = copy.versions();
-    link.send(&Message::Versions(versions))?;
-    // What the other side has seen, once it said, and what it was last sent.
-    let mut peer: Option<Versions> = None;
-    let mut sent_generation = u64::MAX;
-    let mut sent_devices = 0;
-    let (mut seq, mut acked) = (0u64, 0u64);
-    let mut got_edits = false;
-    // The drawings this connection last sent, and when.
-    let mut sent_drawings: std::collections::BTreeMap<String, Preview> = Default::default();
-    let mut drawings_generation = 0;
-    let (mut last_in, mut last_out) = (Instant::now(), Instant::now());
+    let mut out = Vec::new();
+    let mut talk = Conversation::new(copy, is_host, conn, until, &link.peer.clone(), &mut out);
     loop {
+        for m in out.drain(..) {
+            link.send(&m)?;
+        }
         if stop.load(Ordering::Relaxed) {
             return Ok(());
         }
         if let Some(message) = link.receive()? {
-            last_in = Instant::now();
-            match message {
-                Message::Versions(v) => peer = Some(v),
-                Message::Edits {
-                    seq: theirs,
-                    upto,
-                    delta,
-                } => {
-                    let changed = copy
-                        .take_in(&delta)
-                        .map_err(|e| LinkError::Broken(format!("{e:#}")))?;
-                    link.send(&Message::Ack(theirs))?;
-                    last_out = Instant::now();
-                    if changed {
-                        (copy.say)(&format!("merged edits from {}", link.peer));
-                    }
-                    if let Some(p) = &mut peer {
-                        p.join(&upto);
-                    }
-                    got_edits = true;
-                }
-                Message::Ack(n) => acked = acked.max(n),
-                Message::Ping => {}
-                Message::Devices(d) => {
-                    if !is_host {
-                        copy.lock().set_devices(d);
-                        (copy.notify)();
-                    }
-                }
-                Message::Drawing { device, preview } => {
-                    if copy.lock().set_drawing(&device, preview, Some(conn)) {
-                        (copy.notify)();
-                    }
-                }
-                Message::Bye => return Err(LinkError::Closed(String::new())),
-            }
+            talk.take(copy, message, &mut out)?;
         }
-        // Edits the other side lacks; the first answer to its versions goes even when empty,
-        // so that it knows the exchange is done.
-        if let Some(p) = &mut peer {
-            let generation = copy.lock().generation;
-            if generation != sent_generation {
-                let (delta, upto) = copy.delta_since(p);
-                if upto.is_ahead_of(p) || sent_generation == u64::MAX {
-                    seq += 1;
-                    link.send(&Message::Edits {
-                        seq,
-                        upto: upto.clone(),
-                        delta,
-                    })?;
-                    last_out = Instant::now();
-                    p.join(&upto);
-                }
-                // Photos past one message's share go in the next: until then this
-                // generation is not done.
-                let (all, _) = copy.versions();
-                sent_generation = if all.is_ahead_of(p) {
-                    PHOTOS_PENDING
-                } else {
-                    generation
-                };
-            }
+        let done = talk.step(copy, &mut out)?;
+        for m in out.drain(..) {
+            link.send(&m)?;
         }
-        if is_host {
-            let (generation, devices) = {
-                let s = copy.lock();
-                (s.devices_generation, s.devices.clone())
-            };
-            if generation != sent_devices {
-                link.send(&Message::Devices(devices))?;
-                last_out = Instant::now();
-                sent_devices = generation;
-            }
-        }
-        // What the devices draw, to the others (never back to where it came from).
-        let drawings = {
-            let s = copy.lock();
-            (s.drawings_generation != drawings_generation).then(|| {
-                drawings_generation = s.drawings_generation;
-                s.drawings
-                    .iter()
-                    .filter(|(_, (_, from))| *from != Some(conn))
-                    .map(|(d, (p, _))| (d.clone(), p.clone()))
-                    .collect::<std::collections::BTreeMap<_, _>>()
-            })
-        };
-        if let Some(now) = drawings {
-            for (device, preview) in &now {
-                if sent_drawings.get(device) != Some(preview) {
-                    link.send(&Message::Drawing {
-                        device: device.clone(),
-                        preview: Some(preview.clone()),
-                    })?;
-                }
-            }
-            for device in sent_drawings.keys().filter(|d| !now.contains_key(*d)) {
-                link.send(&Message::Drawing {
-                    device: device.clone(),
-                    preview: None,
-                })?;
-            }
-            last_out = Instant::now();
-            sent_drawings = now;
-        }
-        if until == Until::Exchanged && got_edits && seq > 0 && acked == seq {
+        if done {
             return Ok(());
-        }
-        if last_out.elapsed() >= HEARTBEAT {
-            link.send(&Message::Ping)?;
-            last_out = Instant::now();
-        }
-        if last_in.elapsed() >= SILENCE {
-            return Err(LinkError::Broken(format!(
-                "nothing from {} for {} s",
-                link.peer,
-                SILENCE.as_secs()
-            )));
         }
     }
 }
 
 /// Shares `copy` with the devices that connect to `listener` and pair with `code`, until
 /// `stop`. Each connection runs on a thread of its own; one that fails ends alone.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn serve(
     listener: TcpListener,
     copy: Arc<SharedCopy>,
@@ -258,6 +355,7 @@ pub fn serve(
 /// network drops. With [`Until::Exchanged`] it returns once both copies have each other's
 /// edits, and gives up after `patience` without a connection; otherwise it runs until `stop`.
 /// A wrong code or an incompatible host ends it at once.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn join(
     url: &str,
     copy: &SharedCopy,
