@@ -10,6 +10,11 @@
 use geosketch_core::EventUid;
 use geosketch_core::column::{Column, ColumnLayer, LayerId};
 use proptest::prelude::*;
+// In a browser (web/test), the same tests run under wasm-bindgen-test in headless Chromium.
+#[cfg(target_arch = "wasm32")]
+use wasm_bindgen_test::wasm_bindgen_test as test;
+#[cfg(target_arch = "wasm32")]
+wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
 
 /// The reference: `(thickness, layer)` from the bottom up.
 #[derive(Default)]

@@ -9,6 +9,11 @@
 use geosketch_core::geometry::segment_distance;
 use geosketch_input::*;
 use proptest::prelude::*;
+// In a browser (web/test), the same tests run under wasm-bindgen-test in headless Chromium.
+#[cfg(target_arch = "wasm32")]
+use wasm_bindgen_test::wasm_bindgen_test as test;
+#[cfg(target_arch = "wasm32")]
+wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
 
 fn arb_sample() -> impl Strategy<Value = Sample> {
     (

@@ -13,6 +13,11 @@ use geosketch_tests::{
     EventSpec, apply_edit, arb_edit_with_sections, arb_event_with_sections, arb_scene_with_sections,
 };
 use proptest::prelude::*;
+// In a browser (web/test), the same tests run under wasm-bindgen-test in headless Chromium.
+#[cfg(target_arch = "wasm32")]
+use wasm_bindgen_test::wasm_bindgen_test as test;
+#[cfg(target_arch = "wasm32")]
+wasm_bindgen_test::wasm_bindgen_test_configure!(run_in_browser);
 
 fn bits(columns: &[Interval]) -> Vec<(u32, u32, u16, u16)> {
     columns.iter().map(Interval::bits).collect()

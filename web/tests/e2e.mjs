@@ -8,7 +8,7 @@
 // GEOSKETCH_BIN names the geosketch program, CHROMIUM the browser.
 
 import { execFileSync, spawn } from "node:child_process";
-import { mkdirSync } from "node:fs";
+import { copyFileSync, mkdirSync, readFileSync } from "node:fs";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 
@@ -78,6 +78,30 @@ async function stats(page, png, rect, other) {
     }
     return { rock: rock / n, changed: changed / n };
   }, { a: png.toString("base64"), b: other ? other.toString("base64") : null, rect });
+}
+
+// `geosketch sync serve` sharing `scene` on loopback with a known pairing code, as a laptop
+// shares with a class; resolves to its ws:// address.
+function share(scene, code) {
+  const host = spawn(bin, ["sync", "serve", scene, "--listen", "127.0.0.1:0", "--token", code,
+    "--name", "laptop"], { stdio: ["ignore", "pipe", "inherit"] });
+  const url = new Promise((resolve, reject) => {
+    let seen = "";
+    host.stdout.on("data", (chunk) => {
+      seen += chunk;
+      const m = seen.match(/ws:\/\/127\.0\.0\.1:\d+/);
+      if (m) resolve(m[0]);
+    });
+    host.on("exit", (code) => reject(new Error(`geosketch sync serve exited (${code}): ${seen}`)));
+  });
+  return { host, url };
+}
+
+// How many events the scene file holds, as geosketch convert writes it out as JSON.
+function eventsIn(scene) {
+  const json = `${scene}.json`;
+  execFileSync(bin, ["convert", scene, json]);
+  return JSON.parse(readFileSync(json, "utf8")).events.length;
 }
 
 async function started(page) {
@@ -224,13 +248,23 @@ try {
     timeout: WAIT_MS, polling: 200,
   }).catch(() => fail("New did not start an empty sketch"));
   await settled(page);
-  const [chooser] = await Promise.all([
-    page.waitForEvent("filechooser", { timeout: WAIT_MS }),
-    page.mouse.click(94, 28), // Open
-  ]).catch(async (e) => {
+  // Open. A press whose frame runs long (the software GPU's frames take seconds on this
+  // page's one thread) can outlast egui's click time, and the press is then not a click: the
+  // pointer rests on the button first, and a press that opened nothing is tried again (said).
+  let chooser = null;
+  for (let attempt = 1; attempt <= 3 && !chooser; attempt += 1) {
+    await page.mouse.move(94, 28);
+    await page.waitForTimeout(1000);
+    [chooser] = await Promise.all([
+      page.waitForEvent("filechooser", { timeout: 20_000 }).catch(() => null),
+      page.mouse.click(94, 28),
+    ]);
+    if (!chooser) console.log(`e2e: press ${attempt} on Open showed no file picker`);
+  }
+  if (!chooser) {
     await page.screenshot({ path: `${shots}/6-no-picker.png` });
-    fail(`Open showed no file picker (${e.message.split("\n")[0]})`);
-  });
+    fail("Open showed no file picker");
+  }
   await chooser.setFiles(saved);
   await page.waitForFunction((n) => window.geosketch.events === n, kept, {
     timeout: WAIT_MS, polling: 200,
@@ -241,6 +275,57 @@ try {
   console.log(`e2e: opened it again: ${kept} events; pixels of the view that differ from ` +
     `before: ${(100 * reopened.changed).toFixed(1)} %`);
   if (reopened.changed > 0.02) fail("the opened file does not show the sketch it saved");
+
+  // Joined: a page opened at the address a sharing device gives (its invitation in the
+  // fragment) joins that scene, in a browser of its own (its own storage), and its edits reach
+  // the sharing device's file.
+  const sharedFile = `${shots}/shared.gsk`;
+  copyFileSync(saved, sharedFile);
+  const hosted = eventsIn(sharedFile);
+  const { host, url: wsUrl } = share(sharedFile, "4821-0937");
+  try {
+    const ws = await wsUrl;
+    const tablet = await (await browser.newContext({ viewport: { width: WIDTH, height: HEIGHT } }))
+      .newPage();
+    tablet.on("console", (m) => {
+      if (m.type() === "error" || m.text().startsWith("geosketch sync:")) console.log(`tablet: ${m.text()}`);
+    });
+    await tablet.goto(`${address}#join?url=${ws}&code=4821-0937`);
+    await started(tablet);
+    await tablet.waitForFunction((n) => window.geosketch.joined === 1 && window.geosketch.events === n,
+      hosted, { timeout: WAIT_MS, polling: 200 })
+      .catch(async () => {
+        await tablet.screenshot({ path: `${shots}/7-not-joined.png` });
+        fail("the page opened with an invitation did not join the shared scene");
+      });
+    await settled(tablet);
+    await tablet.screenshot({ path: `${shots}/7-joined.png` });
+    console.log(`e2e: a second browser opened the page with the invitation and joined the ` +
+      `scene ${ws} shares: ${hosted} events`);
+    const river = [];
+    for (let i = 0; i <= 30; i += 1) {
+      const t = i / 30;
+      river.push([560 + 260 * t, 330 + 70 * t + 15 * Math.sin(2 * Math.PI * t)]);
+    }
+    await penStroke(tablet, river);
+    await tablet.waitForFunction((n) => window.geosketch.events > n, hosted, {
+      timeout: WAIT_MS, polling: 200,
+    }).catch(() => fail("the pen stroke on the joined page made no event"));
+    const end = Date.now() + 30_000;
+    let there = hosted;
+    while (there === hosted && Date.now() < end) {
+      await tablet.waitForTimeout(300);
+      there = eventsIn(sharedFile);
+    }
+    await settled(tablet);
+    await tablet.screenshot({ path: `${shots}/8-joined-stroke.png` });
+    console.log(`e2e: the joined page's stroke reached the sharing device: its file has ` +
+      `${there} events (had ${hosted})`);
+    if (there !== hosted + 1) fail(`the sharing device's file has ${there} events, not ${hosted + 1}`);
+    await tablet.context().close();
+  } finally {
+    host.kill();
+  }
 
   // Offline: with the server gone, the service worker's copy of the app starts it again.
   await page.evaluate(async () => { await navigator.serviceWorker.ready; });

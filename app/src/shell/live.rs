@@ -1,11 +1,14 @@
 //! *Share* and *Join*: the shell's side of live sync ([`crate::sync::live`]).
 
+#[cfg(not(target_arch = "wasm32"))]
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use super::App;
 use crate::document::Document;
-use crate::sync::live::{Invitation, Live, PORT, PUSH_INTERVAL, Role, device_name};
+#[cfg(not(target_arch = "wasm32"))]
+use crate::sync::live::PORT;
+use crate::sync::live::{Invitation, Live, PUSH_INTERVAL, Role, device_name};
 use crate::sync::protocol::Preview;
 
 /// The *Share* window's state.
@@ -39,6 +42,7 @@ impl std::fmt::Debug for ShareWindow {
 }
 
 impl App {
+    #[cfg(not(target_arch = "wasm32"))]
     fn sync_dir(&self) -> PathBuf {
         // Without a session folder (a test), one of this process's own.
         self.session.as_ref().map_or_else(
@@ -47,7 +51,8 @@ impl App {
         )
     }
 
-    /// Shares the open scene with devices on the local network.
+    /// Shares the open scene with devices on the local network (a page cannot listen).
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn start_sharing(&mut self, ctx: &egui::Context) {
         self.stop_live();
         let wake = waker(ctx);
@@ -93,7 +98,11 @@ impl App {
             }
         };
         self.stop_live();
-        match Live::join(&invitation, &self.sync_dir(), &device_name(), waker(ctx)) {
+        #[cfg(not(target_arch = "wasm32"))]
+        let joined = Live::join(&invitation, &self.sync_dir(), &device_name(), waker(ctx));
+        #[cfg(target_arch = "wasm32")]
+        let joined = Live::join(&invitation, &device_name(), waker(ctx));
+        match joined {
             Ok(live) => {
                 self.share.error = None;
                 self.share.waiting = true;
@@ -124,6 +133,7 @@ impl App {
         let Some(live) = &mut self.live else {
             return None;
         };
+        live.poll();
         if let Some(why) = live.failed() {
             self.live = None;
             self.editor.remote_drawings.clear();
@@ -134,9 +144,15 @@ impl App {
         }
         if self.share.waiting {
             // A joining device shows nothing of its own until the shared scene arrives.
-            let shared = live.take_scene()?;
+            let mut shared = live.take_scene()?;
             self.share.waiting = false;
-            self.keep_unsaved_before_joining();
+            if shared.shares_history(self.editor.doc().copy()) {
+                // The same scene joined again (a page reloaded, a device back from the
+                // field): its edits made meanwhile are kept, and go out with the next sync.
+                shared.merge(self.editor.doc().copy());
+            } else {
+                self.keep_unsaved_before_joining();
+            }
             self.replace_document(Document::joined(shared));
             self.info("Joined the shared scene: edits on any device now reach every other.");
             return None;
@@ -166,6 +182,7 @@ impl App {
     }
 
     /// Writes the open sketch to the data folder if it has changes not saved to a file.
+    #[cfg(not(target_arch = "wasm32"))]
     fn keep_unsaved_before_joining(&mut self) {
         if !self.editor.doc().is_unsaved() || self.editor.scene().events.is_empty() {
             return;
@@ -176,6 +193,23 @@ impl App {
                 "Your sketch before joining is kept in {}",
                 path.display()
             )),
+            Err(e) => self.error(format!("Could not keep the sketch before joining: {e}")),
+        }
+    }
+}
+
+impl App {
+    /// Keeps the open sketch aside in the browser's storage before a joined scene replaces
+    /// it: every change of a page's sketch is kept, so it is unsaved only in name.
+    #[cfg(target_arch = "wasm32")]
+    fn keep_unsaved_before_joining(&mut self) {
+        if self.editor.scene().events.is_empty() {
+            return;
+        }
+        match crate::web::keep_aside(self.editor.doc()) {
+            Ok(()) => self.info(
+                "Your sketch before joining is kept aside in this browser: Leave, then Open it from the Share window.",
+            ),
             Err(e) => self.error(format!("Could not keep the sketch before joining: {e}")),
         }
     }

@@ -12,7 +12,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard};
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, SystemTime};
+
+use web_time::Instant;
 
 use anyhow::Context as _;
 use geosketch_core::file::{SceneFormat, load_mergeable, save_mergeable};
@@ -47,7 +49,8 @@ pub struct State {
     pub drawings: BTreeMap<String, (Preview, Option<u64>)>,
     /// Counts changes of `drawings`.
     pub drawings_generation: u64,
-    path: PathBuf,
+    /// The file the copy is kept in (`None`: a page's copy, kept in memory only).
+    path: Option<PathBuf>,
     changed_since: Option<Instant>,
     seen: Option<Seen>,
 }
@@ -57,7 +60,7 @@ pub struct SharedCopy {
     state: Mutex<State>,
     /// Apart from the state, so that connections go on forwarding while a record is flushed.
     /// Taken after the state's lock or alone, never the other way round.
-    journal: Mutex<Journal>,
+    journal: Mutex<Option<Journal>>,
     /// How long after a change the file is written.
     pub save_delay: Duration,
     /// What this device prints: one line per thing worth saying.
@@ -111,7 +114,7 @@ impl SharedCopy {
             devices_generation: 0,
             drawings: BTreeMap::new(),
             drawings_generation: 0,
-            path: path.to_path_buf(),
+            path: Some(path.to_path_buf()),
             changed_since: None,
             seen: seen(path),
         };
@@ -130,7 +133,7 @@ impl SharedCopy {
         }
         let shared = SharedCopy {
             state: Mutex::new(state),
-            journal: Mutex::new(journal),
+            journal: Mutex::new(Some(journal)),
             save_delay,
             say,
             notify: Box::new(|| {}),
@@ -143,6 +146,35 @@ impl SharedCopy {
             shared.save_now()?;
         }
         Ok(shared)
+    }
+
+    /// A copy kept in memory only, with no file or journal: a page's, whose document the
+    /// page keeps in the browser's storage. Edits it takes in are acknowledged once merged;
+    /// should the page be closed before it keeps them, the host still has them and sends
+    /// them again on the next connection.
+    pub fn in_memory(
+        copy: Mergeable,
+        has_scene: bool,
+        say: Box<dyn Fn(&str) + Send + Sync>,
+    ) -> SharedCopy {
+        SharedCopy {
+            state: Mutex::new(State {
+                copy,
+                has_scene,
+                generation: 0,
+                devices: Vec::new(),
+                devices_generation: 0,
+                drawings: BTreeMap::new(),
+                drawings_generation: 0,
+                path: None,
+                changed_since: None,
+                seen: None,
+            }),
+            journal: Mutex::new(None),
+            save_delay: Duration::ZERO,
+            say,
+            notify: Box::new(|| {}),
+        }
     }
 
     /// The state, locked.
@@ -170,10 +202,9 @@ impl SharedCopy {
             (self.notify)();
             // A save between the merge and this append wrote the edits already; one after
             // it clears them with the rest (it holds the state's lock while it clears).
-            self.journal
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .append(delta)?;
+            if let Some(journal) = &mut *self.journal.lock().unwrap_or_else(|p| p.into_inner()) {
+                journal.append(delta)?;
+            }
         }
         Ok(changed)
     }
@@ -216,17 +247,20 @@ impl SharedCopy {
     /// Writes the file now (if the copy holds a scene) and clears the journal.
     pub fn save_now(&self) -> anyhow::Result<()> {
         let mut s = self.lock();
+        let Some(path) = s.path.clone() else {
+            s.changed_since = None;
+            return Ok(());
+        };
         if !s.has_scene {
             return Ok(());
         }
         s.merge_file(&*self.say)?;
-        save_mergeable(&s.path, &s.copy)?;
-        s.seen = seen(&s.path);
+        save_mergeable(&path, &s.copy)?;
+        s.seen = seen(&path);
         s.changed_since = None;
-        self.journal
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .clear()?;
+        if let Some(journal) = &mut *self.journal.lock().unwrap_or_else(|p| p.into_inner()) {
+            journal.clear()?;
+        }
         Ok(())
     }
 }
@@ -236,8 +270,10 @@ impl SharedCopy {
     pub fn finish(&self) -> anyhow::Result<()> {
         self.save_now()?;
         let s = self.lock();
-        if s.has_scene || !s.path.exists() {
-            let _ = std::fs::remove_file(journal_path(&s.path));
+        if let Some(path) = &s.path
+            && (s.has_scene || !path.exists())
+        {
+            let _ = std::fs::remove_file(journal_path(path));
         }
         Ok(())
     }
@@ -291,7 +327,10 @@ impl State {
 
     /// Merges the file's edits if another program changed it.
     fn merge_file(&mut self, say: &dyn Fn(&str)) -> anyhow::Result<()> {
-        let Ok(meta) = std::fs::metadata(&self.path) else {
+        let Some(path) = self.path.clone() else {
+            return Ok(());
+        };
+        let Ok(meta) = std::fs::metadata(&path) else {
             return Ok(());
         };
         if let Some(seen) = self.seen
@@ -300,12 +339,12 @@ impl State {
         {
             return Ok(());
         }
-        let now = seen(&self.path);
+        let now = seen(&path);
         if now.map(|n| n.crc) == self.seen.map(|s| s.crc) {
             self.seen = now;
             return Ok(());
         }
-        let theirs = load_mergeable(&self.path, self.copy.replica())
+        let theirs = load_mergeable(&path, self.copy.replica())
             .with_context(|| "the file changed, and its edits could not be read")?;
         let changed = if !self.has_scene || self.copy.shares_history(&theirs) {
             self.copy.merge(&theirs)
@@ -317,10 +356,7 @@ impl State {
         self.seen = now;
         self.has_scene = true;
         if changed {
-            say(&format!(
-                "merged the edits saved in {}",
-                self.path.display()
-            ));
+            say(&format!("merged the edits saved in {}", path.display()));
             self.changed();
         }
         Ok(())

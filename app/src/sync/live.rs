@@ -6,19 +6,28 @@
 //! the shared copy (and so out to the other devices), and the shared copy's new edits come
 //! into the document (a merge, not an undo step).
 
+#[cfg(not(target_arch = "wasm32"))]
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
+#[cfg(not(target_arch = "wasm32"))]
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+#[cfg(not(target_arch = "wasm32"))]
 use anyhow::Context as _;
+#[cfg(not(target_arch = "wasm32"))]
 use geosketch_core::file::save_mergeable;
 use geosketch_core::merge::Mergeable;
+use web_time::Instant;
 
+#[cfg(not(target_arch = "wasm32"))]
 use super::channel::pairing_code;
-use super::copy::{SharedCopy, journal_path};
+use super::copy::SharedCopy;
+#[cfg(not(target_arch = "wasm32"))]
+use super::copy::journal_path;
 use super::protocol::Preview;
+#[cfg(not(target_arch = "wasm32"))]
 use super::session::{self, Until};
 
 /// The port the app shares on (the command line's default too).
@@ -60,11 +69,24 @@ impl Invitation {
         format!("geosketch://join?url={}&code={}", self.url, self.code)
     }
 
-    /// An invitation from what was typed: the QR code's text, or an address (`ws://` and the
-    /// port may be left out) with a code typed apart.
+    /// The address of the page `page` (`http://ADDRESS:PORT/`, where `geosketch web` serves
+    /// the browser app) that joins this scene when opened: the invitation rides in the
+    /// fragment, which the browser keeps to itself.
+    pub fn page_url(&self, page: &str) -> String {
+        format!("{page}#join?url={}&code={}", self.url, self.code)
+    }
+
+    /// An invitation from what was typed: the QR code's text, a page address that holds one
+    /// ([`Invitation::page_url`]), or an address (`ws://` and the port may be left out) with a
+    /// code typed apart.
     pub fn parse(address: &str, code: &str) -> Result<Invitation, String> {
         let address = address.trim();
-        if let Some(query) = address.strip_prefix("geosketch://join?") {
+        let query = address.strip_prefix("geosketch://join?").or_else(|| {
+            (address.starts_with("http://") || address.starts_with("https://"))
+                .then(|| address.split_once("#join?").map(|(_, q)| q))
+                .flatten()
+        });
+        if let Some(query) = query {
             let mut url = None;
             let mut code = None;
             for pair in query.split('&') {
@@ -108,6 +130,7 @@ impl Invitation {
 }
 
 /// This device's name as the others see it.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn device_name() -> String {
     std::env::var("HOSTNAME")
         .ok()
@@ -121,8 +144,30 @@ pub fn device_name() -> String {
         .unwrap_or_else(|| "geosketch".into())
 }
 
+/// A page's name as the others see it: the kind of device it runs on (pages are not told
+/// the device's name) and four hex digits, so that a class of iPads can tell theirs apart.
+#[cfg(target_arch = "wasm32")]
+pub fn device_name() -> String {
+    let agent = web_sys::window()
+        .and_then(|w| w.navigator().user_agent().ok())
+        .unwrap_or_default();
+    let touch = web_sys::window().map_or(0, |w| w.navigator().max_touch_points());
+    // iPadOS says "Macintosh" unless asked for the mobile site; a Mac has no touch screen.
+    let kind = if agent.contains("iPad") || (agent.contains("Macintosh") && touch > 1) {
+        "iPad"
+    } else if agent.contains("Android") {
+        "Android"
+    } else if agent.contains("iPhone") {
+        "iPhone"
+    } else {
+        "browser"
+    };
+    format!("{kind} {:04x}", crate::document::fresh_replica().0 & 0xffff)
+}
+
 /// This device's address on the local network, as the others would reach it: the one its
 /// route to the outside goes through (found without sending anything), or loopback.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn local_address() -> std::net::IpAddr {
     let routed = std::net::UdpSocket::bind("0.0.0.0:0").and_then(|s| {
         // A UDP "connection" only picks the route; nothing is sent. 192.0.2.1 is an address
@@ -136,13 +181,24 @@ pub fn local_address() -> std::net::IpAddr {
     }
 }
 
+/// What keeps the connections going.
+enum Driver {
+    /// Threads of their own: the connections, and the keeper of the copy's file (the
+    /// desktop).
+    #[cfg(not(target_arch = "wasm32"))]
+    Threads(Vec<JoinHandle<()>>),
+    /// The page's WebSocket, driven at each [`Live::poll`].
+    #[cfg(target_arch = "wasm32")]
+    Page(super::page::PageLink),
+}
+
 /// A live sharing or joining.
 pub struct Live {
     /// Which side this device is.
     pub role: Role,
     copy: Arc<SharedCopy>,
     stop: Arc<AtomicBool>,
-    threads: Vec<JoinHandle<()>>,
+    driver: Driver,
     /// What happened, newest last (a few lines).
     log: Arc<Mutex<Vec<String>>>,
     /// Why joining stopped for good (a wrong code), if it did.
@@ -158,6 +214,7 @@ pub struct Live {
     drawings_seen: u64,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 fn sync_path(dir: &Path, name: &str) -> anyhow::Result<PathBuf> {
     let dir = dir.join("sync");
     std::fs::create_dir_all(&dir)
@@ -183,6 +240,7 @@ fn logger(
 }
 
 /// Calls `keep` on the copy every so often until `stop`.
+#[cfg(not(target_arch = "wasm32"))]
 fn keeper(copy: Arc<SharedCopy>, stop: Arc<AtomicBool>) -> JoinHandle<()> {
     std::thread::spawn(move || {
         while !stop.load(Ordering::Relaxed) {
@@ -197,6 +255,7 @@ fn keeper(copy: Arc<SharedCopy>, stop: Arc<AtomicBool>) -> JoinHandle<()> {
 impl Live {
     /// Shares `doc` (the document's copy) on `listen` (`0.0.0.0:47600`, say), as the device
     /// named `me`. `wake` is called from other threads when something changed.
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn share(
         doc: &Mergeable,
         data_dir: &Path,
@@ -248,7 +307,7 @@ impl Live {
             role: Role::Host { address, code },
             copy,
             stop,
-            threads,
+            driver: Driver::Threads(threads),
             log,
             failed: Arc::new(Mutex::new(None)),
             pulled: 0,
@@ -261,6 +320,7 @@ impl Live {
 
     /// Joins the scene `invitation` names, as the device named `me`; the shared scene comes
     /// with the first edits.
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn join(
         invitation: &Invitation,
         data_dir: &Path,
@@ -314,7 +374,7 @@ impl Live {
             },
             copy,
             stop,
-            threads,
+            driver: Driver::Threads(threads),
             log,
             failed,
             pulled: 0,
@@ -323,6 +383,67 @@ impl Live {
             drawing_key,
             drawings_seen: 0,
         })
+    }
+
+    /// Joins the scene `invitation` names from a page, as the device named `me`: the copy
+    /// lives in memory (the page keeps the document in the browser's storage), and the
+    /// connection is driven at each [`Live::poll`].
+    #[cfg(target_arch = "wasm32")]
+    pub fn join(
+        invitation: &Invitation,
+        me: &str,
+        wake: Arc<dyn Fn() + Send + Sync>,
+    ) -> anyhow::Result<Live> {
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let shown = logger(&log, wake.clone());
+        // The page's console keeps every line, for whoever looks into a connection.
+        let say = Box::new(move |line: &str| {
+            web_sys::console::info_1(&format!("geosketch sync: {line}").into());
+            shown(line);
+        });
+        let mut copy = SharedCopy::in_memory(
+            Mergeable::blank(crate::document::fresh_replica()),
+            false,
+            say,
+        );
+        let notify = wake.clone();
+        copy.notify = Box::new(move || notify());
+        let drawing_key = format!("{me}#{:016x}", copy.lock().copy.replica().0);
+        let copy = Arc::new(copy);
+        let link = super::page::PageLink::join(
+            &invitation.url,
+            &invitation.code,
+            me,
+            Arc::clone(&copy),
+            wake,
+        );
+        Ok(Live {
+            role: Role::Guest {
+                url: invitation.url.clone(),
+            },
+            copy,
+            stop: Arc::new(AtomicBool::new(false)),
+            driver: Driver::Page(link),
+            log,
+            failed: Arc::new(Mutex::new(None)),
+            pulled: 0,
+            pushed: None,
+            pushed_at: None,
+            drawing_key,
+            drawings_seen: 0,
+        })
+    }
+
+    /// Takes in what the connections brought and sends what is due, where no thread does it
+    /// (a page, whose timer also does it between frames); call it once per frame.
+    pub fn poll(&mut self) {
+        #[cfg(target_arch = "wasm32")]
+        {
+            let Driver::Page(link) = &mut self.driver;
+            if let Some(e) = link.poll() {
+                *self.failed.lock().unwrap_or_else(|p| p.into_inner()) = Some(e.to_string());
+            }
+        }
     }
 
     /// Takes the document's edits since the last call to the other devices, and returns the
@@ -423,8 +544,15 @@ impl Live {
     /// Stops sharing or leaves, saying goodbye, and writes the shared copy.
     pub fn stop(mut self) {
         self.stop.store(true, Ordering::Relaxed);
-        for t in self.threads.drain(..) {
-            let _ = t.join();
+        match &mut self.driver {
+            #[cfg(not(target_arch = "wasm32"))]
+            Driver::Threads(threads) => {
+                for t in threads.drain(..) {
+                    let _ = t.join();
+                }
+            }
+            #[cfg(target_arch = "wasm32")]
+            Driver::Page(link) => link.close(),
         }
         let _ = self.copy.finish();
     }
@@ -456,6 +584,10 @@ mod tests {
         };
         assert_eq!(Invitation::parse(&i.to_text(), ""), Ok(i.clone()));
         assert_eq!(
+            Invitation::parse(&i.page_url("http://192.168.1.20:8787/"), ""),
+            Ok(i.clone())
+        );
+        assert_eq!(
             Invitation::parse("192.168.1.20", "4821-0937"),
             Ok(i.clone())
         );
@@ -476,6 +608,7 @@ mod tests {
             ("192.168.1.20", " - "),
             ("two words", "1234"),
             ("geosketch://join?url=ws://a:1", ""),
+            ("http://192.168.1.20:8787/#join?code=1234", ""),
         ] {
             assert!(Invitation::parse(address, code).is_err(), "{address:?}");
         }

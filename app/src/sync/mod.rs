@@ -3,7 +3,8 @@
 //!
 //! - [`channel`]: the pairing exchange and the sealed channel.
 //! - [`protocol`]: the messages and their order.
-//! - [`link`]: one connection, a WebSocket carrying sealed messages.
+//! - [`link`]: one connection, a WebSocket carrying sealed messages (in a page, `page`: the
+//!   browser's WebSocket).
 //! - [`copy`]: the copy connections merge into, its file and its journal.
 //! - [`session`]: sharing, joining, reconnecting.
 //! - [`live`]: *Share* and *Join* in the app.
@@ -14,5 +15,7 @@ pub mod channel;
 pub mod copy;
 pub mod link;
 pub mod live;
+#[cfg(target_arch = "wasm32")]
+pub mod page;
 pub mod protocol;
 pub mod session;

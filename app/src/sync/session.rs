@@ -64,7 +64,11 @@ pub struct Conversation {
     /// The drawings last sent, and the generation they were taken at.
     sent_drawings: BTreeMap<String, Preview>,
     drawings_generation: u64,
-    last_in: Instant,
+    /// How long this side has listened and heard nothing (see [`Conversation::step`]), and
+    /// how long it waits so before it gives the connection up.
+    quiet: Duration,
+    silence: Duration,
+    last_step: Instant,
     last_out: Instant,
 }
 
@@ -94,9 +98,19 @@ impl Conversation {
             got_edits: false,
             sent_drawings: BTreeMap::new(),
             drawings_generation: 0,
-            last_in: Instant::now(),
+            quiet: Duration::ZERO,
+            silence: SILENCE,
+            last_step: Instant::now(),
             last_out: Instant::now(),
         }
+    }
+
+    /// Waits `silence` (not [`SILENCE`]) for the other side before it gives the connection
+    /// up: a page, whose browser may hold a socket's messages back for seconds while it
+    /// handles a stroke's input and frames.
+    pub fn with_silence(mut self, silence: Duration) -> Conversation {
+        self.silence = silence;
+        self
     }
 
     /// Takes in a message from the other side; `out` gets the answer, if one is due.
@@ -106,7 +120,7 @@ impl Conversation {
         message: Message,
         out: &mut Vec<Message>,
     ) -> Result<(), LinkError> {
-        self.last_in = Instant::now();
+        self.quiet = Duration::ZERO;
         match message {
             Message::Versions(v) => self.peer = Some(v),
             Message::Edits {
@@ -233,11 +247,17 @@ impl Conversation {
         if self.last_out.elapsed() >= HEARTBEAT {
             self.send(out, Message::Ping);
         }
-        if self.last_in.elapsed() >= SILENCE {
+        // Silence counts only while this side listens: a page whose thread was busy for a
+        // while (a long frame) finds the messages that came meanwhile still queued behind
+        // this step, so a gap between steps counts at most one heartbeat.
+        let now = Instant::now();
+        self.quiet += (now - self.last_step).min(HEARTBEAT);
+        self.last_step = now;
+        if self.quiet >= self.silence {
             return Err(LinkError::Broken(format!(
                 "nothing from {} for {} s",
                 self.peer_name,
-                SILENCE.as_secs()
+                self.silence.as_secs()
             )));
         }
         Ok(false)
@@ -409,4 +429,105 @@ pub fn join(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use geosketch_core::merge::{Mergeable, ReplicaId};
+
+    use super::*;
+
+    fn copy(m: Mergeable, has_scene: bool) -> SharedCopy {
+        SharedCopy::in_memory(m, has_scene, Box::new(|_| {}))
+    }
+
+    /// Hands each side's messages to the other until neither has more to say. Returns
+    /// whether the guest's exchange is over.
+    fn talk_until_quiet(
+        (host, h): (&SharedCopy, &mut Conversation),
+        (guest, g): (&SharedCopy, &mut Conversation),
+        to_guest: &mut Vec<Message>,
+        to_host: &mut Vec<Message>,
+    ) -> Result<bool, LinkError> {
+        let mut done = false;
+        for _ in 0..50 {
+            h.step(host, to_guest)?;
+            done |= g.step(guest, to_host)?;
+            let (a, b) = (std::mem::take(to_guest), std::mem::take(to_host));
+            if a.is_empty() && b.is_empty() {
+                return Ok(done);
+            }
+            for m in a {
+                g.take(guest, m, to_host)?;
+            }
+            for m in b {
+                h.take(host, m, to_guest)?;
+            }
+        }
+        panic!("the two sides never went quiet");
+    }
+
+    #[test]
+    fn a_conversation_brings_both_copies_to_the_same_scene_and_ends_when_exchanged() {
+        let scene = crate::shell::example_scene();
+        let host = copy(
+            Mergeable::from_scene(&scene, ReplicaId(1), ReplicaId(1)),
+            true,
+        );
+        let guest = copy(Mergeable::blank(ReplicaId(2)), false);
+        host.lock().set_devices(vec!["laptop".into()]);
+        let (mut to_guest, mut to_host) = (Vec::new(), Vec::new());
+        let mut h = Conversation::new(&host, true, 1, Until::Stopped, "tablet", &mut to_guest);
+        let mut g = Conversation::new(&guest, false, 0, Until::Exchanged, "laptop", &mut to_host);
+        let done = talk_until_quiet(
+            (&host, &mut h),
+            (&guest, &mut g),
+            &mut to_guest,
+            &mut to_host,
+        )
+        .unwrap();
+        assert!(guest.lock().has_scene);
+        assert_eq!(guest.lock().copy.scene(), &scene);
+        assert_eq!(guest.lock().devices, vec!["laptop".to_string()]);
+        assert!(
+            done,
+            "the guest's exchange is over once its edits are acknowledged"
+        );
+
+        // An edit on the guest reaches the host, and one on the host the guest.
+        let mut mine = guest.lock().copy.clone();
+        let mut edited = mine.scene().clone();
+        edited.events.pop();
+        mine.commit(&edited);
+        assert!(guest.merge_in(&mine).unwrap());
+        let mut theirs = host.lock().copy.clone();
+        let mut other = theirs.scene().clone();
+        other.events.truncate(1);
+        theirs.commit(&other);
+        assert!(host.merge_in(&theirs).unwrap());
+        talk_until_quiet(
+            (&host, &mut h),
+            (&guest, &mut g),
+            &mut to_guest,
+            &mut to_host,
+        )
+        .unwrap();
+        assert_eq!(host.lock().copy.scene(), guest.lock().copy.scene());
+        assert_eq!(host.lock().copy.scene().events.len(), 1);
+
+        // A goodbye ends the conversation; edits that do not decode end it with an error,
+        // the copy as it was.
+        let before = guest.lock().copy.scene().clone();
+        let damaged = Message::Edits {
+            seq: 9,
+            upto: Default::default(),
+            delta: vec![0xff; 7],
+        };
+        assert!(g.take(&guest, damaged, &mut to_host).is_err());
+        assert_eq!(guest.lock().copy.scene(), &before);
+        assert!(matches!(
+            g.take(&guest, Message::Bye, &mut to_host),
+            Err(LinkError::Closed(_))
+        ));
+    }
 }

@@ -191,15 +191,7 @@ fn file_buttons_ui(ui: &mut Ui, app: &mut App) {
     {
         app.file_dialog(FilePurpose::Merge);
     }
-    let sharing = app.live.is_some();
-    if big_button_ui(ui, if sharing { "Sharing" } else { "Share" }, sharing)
-        .on_hover_text(
-            "Share this scene with devices on this network, or join one they share: every edit reaches all",
-        )
-        .clicked()
-    {
-        app.share.open = !app.share.open;
-    }
+    share_button_ui(ui, app);
     if big_button_ui(ui, "Save", false).clicked() {
         app.save();
     }
@@ -214,6 +206,22 @@ fn file_buttons_ui(ui: &mut Ui, app: &mut App) {
         .clicked()
     {
         app.file_dialog(FilePurpose::ExportSvg);
+    }
+}
+
+/// *Share*: opens the window that shares the scene or joins one.
+fn share_button_ui(ui: &mut Ui, app: &mut App) {
+    let sharing = app.live.is_some();
+    let hover = if crate::shell::FILES {
+        "Share this scene with devices on this network, or join one they share: every edit reaches all"
+    } else {
+        "Join a scene a desktop shares on this network: every edit reaches all"
+    };
+    if big_button_ui(ui, if sharing { "Sharing" } else { "Share" }, sharing)
+        .on_hover_text(hover)
+        .clicked()
+    {
+        app.share.open = !app.share.open;
     }
 }
 
@@ -239,6 +247,7 @@ fn browser_file_buttons_ui(ui: &mut Ui, app: &mut App) {
     {
         app.browser_files = Some(BrowserFiles::Download(SceneFormat::Json));
     }
+    share_button_ui(ui, app);
 }
 
 fn top_bar_ui(ui: &mut Ui, app: &mut App) {

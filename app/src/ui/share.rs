@@ -71,12 +71,15 @@ fn share_ui(ui: &mut Ui, app: &mut App) {
 }
 
 fn idle_ui(ui: &mut Ui, app: &mut App, ctx: &egui::Context) {
-    ui.label(RichText::new("Share the open scene").strong());
-    ui.label("Other devices on this network join it with a code; every edit reaches all.");
-    if big_button_ui(ui, "Start sharing", false).clicked() {
-        app.start_sharing(ctx);
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        ui.label(RichText::new("Share the open scene").strong());
+        ui.label("Other devices on this network join it with a code; every edit reaches all.");
+        if big_button_ui(ui, "Start sharing", false).clicked() {
+            app.start_sharing(ctx);
+        }
+        ui.separator();
     }
-    ui.separator();
     ui.label(RichText::new("Join a shared scene").strong());
     egui::Grid::new("join").num_columns(2).show(ui, |ui| {
         ui.label("Address");
@@ -96,6 +99,24 @@ fn idle_ui(ui: &mut Ui, app: &mut App, ctx: &egui::Context) {
     });
     if big_button_ui(ui, "Join", false).clicked() {
         app.join_shared(ctx);
+    }
+    #[cfg(target_arch = "wasm32")]
+    {
+        ui.label(
+            RichText::new(
+                "A page joins a scene a desktop shares: its Share window shows the address to open, or the code to type here.",
+            )
+            .weak(),
+        );
+        if crate::web::has_aside()
+            && big_button_ui(ui, "Open the sketch from before joining", false).clicked()
+        {
+            match crate::web::take_aside() {
+                Some(Ok(doc)) => app.open_document(doc),
+                Some(Err(e)) => app.error(format!("The sketch kept aside could not be read: {e}")),
+                None => {}
+            }
+        }
     }
 }
 

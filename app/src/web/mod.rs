@@ -9,6 +9,8 @@
 mod files;
 mod store;
 
+pub(crate) use store::{has_aside, keep_aside, take_aside};
+
 use std::cell::RefCell;
 use std::collections::HashSet;
 use std::rc::Rc;
@@ -39,6 +41,8 @@ struct WebApp {
     kept: (Mark, f64),
     /// Keeping fails (the message has been shown).
     keep_failed: bool,
+    /// The page was opened with an invitation to join: join at the first frame.
+    join: bool,
 }
 
 impl WebApp {
@@ -71,6 +75,10 @@ impl WebApp {
 
 impl eframe::App for WebApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        if std::mem::take(&mut self.join) {
+            self.app.join_shared(ui.ctx());
+            self.app.share.open = true;
+        }
         files::open_picked(&mut self.app, &self.picked);
         crate::ui::app_ui(ui, &mut self.app);
         match self.app.browser_files.take() {
@@ -104,6 +112,11 @@ impl eframe::App for WebApp {
             page_note("framesShown", f64::from(self.frames_shown));
         }
         page_note("events", self.app.editor.doc().scene().events.len() as f64);
+        // Whether the page is joined to a shared scene and has it.
+        page_note(
+            "joined",
+            f64::from(u8::from(self.app.live.is_some() && !self.app.share.waiting)),
+        );
         page_note(
             "upToDate",
             f64::from(u8::from(self.app.frames.up_to_date())),
@@ -281,6 +294,11 @@ pub(crate) fn page_note(name: &str, value: f64) {
 const NO_WEBGPU: &str = "This browser does not offer WebGPU, which geosketch draws with. \
     Use a current Chrome, Edge or Safari (on iPadOS 26 or later), or the desktop app.";
 
+/// Why a page from another device's plain-HTTP address cannot run the app.
+const INSECURE: &str = "This page came over plain HTTP from another device, and browsers \
+    offer WebGPU, which geosketch draws with, only to pages over HTTPS or from the device \
+    itself (localhost). Open it on the device that serves it, or from an HTTPS address.";
+
 /// Starts the app on the canvas with id `canvas_id`. Resolves once it runs; rejects with a
 /// sentence to show on the page when it cannot.
 #[wasm_bindgen]
@@ -293,6 +311,10 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
     let has_webgpu = web_sys::window()
         .map(|w| js_sys::Reflect::has(&w.navigator(), &JsValue::from_str("gpu")).unwrap_or(false))
         .unwrap_or(false);
+    let secure = web_sys::window().is_some_and(|w| w.is_secure_context());
+    if !has_webgpu && !secure {
+        return Err(JsValue::from_str(INSECURE));
+    }
     if !has_webgpu {
         return Err(JsValue::from_str(NO_WEBGPU));
     }
@@ -327,6 +349,15 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                 };
                 let kept = mark(&doc);
                 let mut app = App::new(doc);
+                // An address made by a sharing device's Share window
+                // (`http://HOST:PORT/#join?url=...&code=...`) joins its scene.
+                let href = web_sys::window()
+                    .and_then(|w| w.location().href().ok())
+                    .unwrap_or_default();
+                let join = href.contains("#join?");
+                if join {
+                    app.share.address = href;
+                }
                 match note {
                     Ok("") => {}
                     Ok(text) => app.info(text),
@@ -367,6 +398,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                     pen_samples: 0,
                     kept: (kept, f64::NEG_INFINITY),
                     keep_failed: false,
+                    join,
                 }))
             }),
         )

@@ -11,6 +11,9 @@ use crate::document::Document;
 /// The key of the sketch in local storage.
 const KEY: &str = "geosketch.autosave";
 
+/// The key of the sketch a joined scene replaced (see [`keep_aside`]).
+const ASIDE: &str = "geosketch.before-joining";
+
 /// Seconds between writes while changes keep coming under a held pointer (a slider dragged).
 pub(super) const INTERVAL_S: f64 = 0.3;
 
@@ -22,8 +25,34 @@ fn storage() -> Result<web_sys::Storage, String> {
 
 /// Writes `doc`.
 pub(super) fn write(doc: &Document) -> Result<(), String> {
+    write_at(KEY, doc)
+}
+
+/// Keeps `doc` aside, apart from the open sketch: the one a joined scene replaces.
+pub(crate) fn keep_aside(doc: &Document) -> Result<(), String> {
+    write_at(ASIDE, doc)
+}
+
+/// The sketch kept aside, taken out of the storage (it is open again, and kept as the
+/// open sketch is).
+pub(crate) fn take_aside() -> Option<Result<Document, String>> {
+    let doc = read_at(ASIDE)?;
+    if doc.is_ok()
+        && let Ok(s) = storage()
+    {
+        let _ = s.remove_item(ASIDE);
+    }
+    Some(doc)
+}
+
+/// Whether a sketch is kept aside.
+pub(crate) fn has_aside() -> bool {
+    storage().is_ok_and(|s| s.get_item(ASIDE).ok().flatten().is_some())
+}
+
+fn write_at(key: &str, doc: &Document) -> Result<(), String> {
     let bytes = doc.to_autosave().map_err(|e| format!("{e:#}"))?;
-    storage()?.set_item(KEY, &encode(&bytes)).map_err(|_| {
+    storage()?.set_item(key, &encode(&bytes)).map_err(|_| {
         format!(
             "the browser's storage for this page is full ({} KB to keep); \
                  save the sketch with Save to keep it",
@@ -35,7 +64,11 @@ pub(super) fn write(doc: &Document) -> Result<(), String> {
 /// The sketch kept at the last visit, if there is one: `Err` says why it cannot be read (the
 /// stored text is left as it is, for a newer build to read).
 pub(super) fn read() -> Option<Result<Document, String>> {
-    let text = storage().ok()?.get_item(KEY).ok()??;
+    read_at(KEY)
+}
+
+fn read_at(key: &str) -> Option<Result<Document, String>> {
+    let text = storage().ok()?.get_item(key).ok()??;
     Some(
         decode(&text)
             .ok_or_else(|| "the kept sketch is damaged".to_string())
