@@ -1109,7 +1109,8 @@ fn a_scene_shared_from_one_app_is_joined_by_another_and_edits_go_both_ways() {
     teacher.run_steps(2);
     teacher.get_by_label("Start sharing").click();
     teacher.run_steps(2);
-    let Some(Role::Host { address, code }) = teacher.state().live.as_ref().map(|l| l.role.clone())
+    let Some(Role::Host { address, code, .. }) =
+        teacher.state().live.as_ref().map(|l| l.role.clone())
     else {
         panic!("not sharing: {:?}", teacher.state().share.error)
     };

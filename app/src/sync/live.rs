@@ -46,6 +46,9 @@ pub enum Role {
         address: String,
         /// The pairing code.
         code: String,
+        /// Where the browser app is served beside the sharing (`http://ADDRESS:PORT/`), when
+        /// this device has a build of it: a page opened there joins with the invitation.
+        page: Option<String>,
     },
     /// This device joined the scene shared at `url`.
     Guest {
@@ -192,6 +195,12 @@ enum Driver {
     Page(super::page::PageLink),
 }
 
+/// The browser app served while the sharing lasts.
+#[cfg(not(target_arch = "wasm32"))]
+type Pages = Option<crate::pages::PageServer>;
+#[cfg(target_arch = "wasm32")]
+type Pages = ();
+
 /// A live sharing or joining.
 pub struct Live {
     /// Which side this device is.
@@ -199,6 +208,8 @@ pub struct Live {
     copy: Arc<SharedCopy>,
     stop: Arc<AtomicBool>,
     driver: Driver,
+    /// Stops serving the browser app when dropped.
+    _pages: Pages,
     /// What happened, newest last (a few lines).
     log: Arc<Mutex<Vec<String>>>,
     /// Why joining stopped for good (a wrong code), if it did.
@@ -303,11 +314,27 @@ impl Live {
             })
         };
         let threads = vec![serving, keeper(copy.clone(), stop.clone())];
+        // The browser app beside it, on the same address, when this device has a build:
+        // tablets open it and join.
+        let pages = crate::pages::find_build().and_then(|root| {
+            let at = |port| std::net::SocketAddr::new(ip, port).to_string();
+            crate::pages::PageServer::start(&at(crate::pages::PORT), &root)
+                .or_else(|_| crate::pages::PageServer::start(&at(0), &root))
+                .ok()
+        });
+        let page = pages
+            .as_ref()
+            .map(|p| format!("http://{}/", std::net::SocketAddr::new(shown, p.port)));
         Ok(Live {
-            role: Role::Host { address, code },
+            role: Role::Host {
+                address,
+                code,
+                page,
+            },
             copy,
             stop,
             driver: Driver::Threads(threads),
+            _pages: pages,
             log,
             failed: Arc::new(Mutex::new(None)),
             pulled: 0,
@@ -375,6 +402,7 @@ impl Live {
             copy,
             stop,
             driver: Driver::Threads(threads),
+            _pages: None,
             log,
             failed,
             pulled: 0,
@@ -424,6 +452,7 @@ impl Live {
             copy,
             stop: Arc::new(AtomicBool::new(false)),
             driver: Driver::Page(link),
+            _pages: (),
             log,
             failed: Arc::new(Mutex::new(None)),
             pulled: 0,

@@ -31,20 +31,42 @@ fn share_ui(ui: &mut Ui, app: &mut App) {
     let ctx = ui.ctx().clone();
     match app.live.as_ref().map(|l| l.role.clone()) {
         None => idle_ui(ui, app, &ctx),
-        Some(Role::Host { address, code }) => {
+        Some(Role::Host {
+            address,
+            code,
+            page,
+        }) => {
             ui.label("Devices on this network join this scene with:");
             ui.add_space(4.0);
             ui.label(RichText::new(&code).size(34.0).strong().monospace());
             ui.label(RichText::new(&address).monospace());
             ui.add_space(6.0);
-            let text = Invitation {
+            let invitation = Invitation {
                 url: address.clone(),
                 code: code.clone(),
-            }
-            .to_text();
+            };
+            // With the browser app served beside it, the QR code opens the page that joins;
+            // else it holds the invitation's text, to paste into Join.
+            let text = match &page {
+                Some(page) => {
+                    ui.label("A tablet opens this page, which joins at once:");
+                    let url = invitation.page_url(page);
+                    ui.label(RichText::new(&url).monospace().small());
+                    url
+                }
+                None => invitation.to_text(),
+            };
             if let Some(texture) = qr_texture(ui.ctx(), app, &text) {
                 ui.image((texture.id(), egui::vec2(180.0, 180.0)))
                     .on_hover_text(&text);
+            }
+            if page.is_some() {
+                ui.label(
+                    RichText::new(
+                        "Browsers draw only on pages over HTTPS or from this machine itself: until geosketch serves HTTPS, a tablet's page says so.",
+                    )
+                    .weak(),
+                );
             }
             ui.add_space(6.0);
             devices_ui(ui, app);
