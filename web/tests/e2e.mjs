@@ -229,6 +229,26 @@ try {
   if (again !== kept) fail(`the reload lost the sketch (${again} events, not ${kept})`);
   if (same.changed > 0.02) fail("the reloaded view differs from the view before the reload");
 
+  // The page's database keeps it too: with local storage's copy gone (as for a sketch too
+  // large for it), a reload gives it back from there.
+  const stored = await page.evaluate(() => new Promise((resolve) => {
+    const open = indexedDB.open("geosketch");
+    open.onsuccess = () => {
+      const get = open.result.transaction("sketches").objectStore("sketches").get("geosketch.autosave");
+      get.onsuccess = () => resolve(get.result ? get.result.length : 0);
+      get.onerror = () => resolve(0);
+    };
+    open.onerror = () => resolve(0);
+  }));
+  await page.evaluate(() => localStorage.removeItem("geosketch.autosave"));
+  await page.reload();
+  await started(page);
+  await settled(page);
+  const fromDatabase = await page.evaluate(() => window.geosketch.events);
+  console.log(`e2e: the page's database holds the sketch (${stored} bytes); from it alone, ` +
+    `a reload gives ${fromDatabase} events`);
+  if (fromDatabase !== kept) fail(`from the database, the sketch has ${fromDatabase} events, not ${kept}`);
+
   // Files: the scene saved as a download is a real scene file; after a new sketch, opening
   // it with the file picker gives the river back.
   const [download] = await Promise.all([
@@ -248,18 +268,26 @@ try {
     timeout: WAIT_MS, polling: 200,
   }).catch(() => fail("New did not start an empty sketch"));
   await settled(page);
-  // Open. A press whose frame runs long (the software GPU's frames take seconds on this
-  // page's one thread) can outlast egui's click time, and the press is then not a click: the
-  // pointer rests on the button first, and a press that opened nothing is tried again (said).
+  // Open. The browser's file chooser is taken by a listener set well before the press (one
+  // set with the press races Playwright's turning on of the interception, and a chooser that
+  // opens before it is missed). A press that opened nothing is tried again, and said.
+  const choosers = [];
+  page.on("filechooser", (c) => choosers.push(c));
+  await page.waitForTimeout(1000);
   let chooser = null;
   for (let attempt = 1; attempt <= 3 && !chooser; attempt += 1) {
     await page.mouse.move(94, 28);
     await page.waitForTimeout(1000);
-    [chooser] = await Promise.all([
-      page.waitForEvent("filechooser", { timeout: 20_000 }).catch(() => null),
-      page.mouse.click(94, 28),
-    ]);
-    if (!chooser) console.log(`e2e: press ${attempt} on Open showed no file picker`);
+    await page.mouse.click(94, 28);
+    const end = Date.now() + 20_000;
+    while (choosers.length === 0 && Date.now() < end) await page.waitForTimeout(200);
+    chooser = choosers.shift() ?? null;
+    if (!chooser) {
+      const why = await page.evaluate(() => [window.geosketch.pickersAsked ?? 0,
+        window.geosketch.pickerActivation]);
+      console.log(`e2e: press ${attempt} on Open showed no file picker (the app asked for ` +
+        `${why[0]} so far; the browser's user activation when it last asked: ${why[1]})`);
+    }
   }
   if (!chooser) {
     await page.screenshot({ path: `${shots}/6-no-picker.png` });

@@ -84,6 +84,11 @@ mod native {
     /// How long the opening of a connection may take, and a blocked send.
     const PATIENCE: Duration = Duration::from_secs(5);
 
+    /// How long a host waits for each message of a guest's opening: longer than a guest
+    /// waits for the host, because a page answers from its one thread, which a first frame
+    /// can hold for seconds on a slow device (seen: over 5 s on a software GPU).
+    const OPENING: Duration = Duration::from_secs(15);
+
     /// How long [`Link::receive`] waits for a message.
     const TICK: Duration = Duration::from_millis(8);
 
@@ -161,7 +166,7 @@ mod native {
         /// Takes a connection a guest opened, as the host named `me` with the pairing `code`. The
         /// guest's first sealed message must open: a guest with another code gets nothing.
         pub fn accept(stream: TcpStream, code: &str, me: &str) -> Result<Link, LinkError> {
-            prepare(&stream, PATIENCE)?;
+            prepare(&stream, OPENING)?;
             // Until the pairing holds, only small messages.
             let mut socket = tungstenite::accept_with_config(stream, Some(config(MAX_HELLO)))
                 .map_err(|e| broken("not a WebSocket", e))?;

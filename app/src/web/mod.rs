@@ -43,6 +43,8 @@ struct WebApp {
     keep_failed: bool,
     /// The page was opened with an invitation to join: join at the first frame.
     join: bool,
+    /// How often the file picker was asked for.
+    pickers: u32,
 }
 
 impl WebApp {
@@ -83,6 +85,11 @@ impl eframe::App for WebApp {
         crate::ui::app_ui(ui, &mut self.app);
         match self.app.browser_files.take() {
             Some(BrowserFiles::Open) => {
+                // For the page and its tests: how often the picker was asked for, and whether
+                // the browser still counted the press as the user's (it opens no picker else).
+                self.pickers += 1;
+                page_note("pickersAsked", f64::from(self.pickers));
+                page_note("pickerActivation", user_activation());
                 let ctx = ui.ctx().clone();
                 if let Err(e) = files::pick(&self.picked, move || ctx.request_repaint()) {
                     self.app
@@ -267,6 +274,20 @@ fn listen_to_pointers(
     Ok(())
 }
 
+/// 1 when the browser counts what happens now as the user's doing (a press a moment ago),
+/// 0 when not, -1 when it does not say (`navigator.userActivation`).
+fn user_activation() -> f64 {
+    let Some(window) = web_sys::window() else {
+        return -1.0;
+    };
+    js_sys::Reflect::get(&window.navigator(), &JsValue::from_str("userActivation"))
+        .ok()
+        .filter(|a| a.is_object())
+        .and_then(|a| js_sys::Reflect::get(&a, &JsValue::from_str("isActive")).ok())
+        .and_then(|v| v.as_bool())
+        .map_or(-1.0, |b| f64::from(u8::from(b)))
+}
+
 /// Milliseconds since the page opened.
 fn now_ms() -> f64 {
     web_sys::window()
@@ -336,13 +357,14 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
     let pointers = Rc::new(RefCell::new(Pointers::default()));
     listen_to_pointers(&canvas, &pointers)?;
     let app_canvas = canvas.clone();
+    let kept = store::open_and_read().await;
     eframe::WebRunner::new()
         .start(
             canvas,
             options,
             Box::new(move |cc| {
                 crate::ui::setup(&cc.egui_ctx);
-                let (doc, note) = match store::read() {
+                let (doc, note) = match kept {
                     Some(Ok(doc)) => (doc, Ok("Your sketch from the last visit is open again.")),
                     Some(Err(e)) => (Document::new(example_scene(), None), Err(e)),
                     None => (Document::new(example_scene(), None), Ok("")),
@@ -399,6 +421,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                     kept: (kept, f64::NEG_INFINITY),
                     keep_failed: false,
                     join,
+                    pickers: 0,
                 }))
             }),
         )
