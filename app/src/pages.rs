@@ -54,17 +54,8 @@ pub fn build_root(dir: &Path) -> anyhow::Result<PathBuf> {
 /// Answers the connections `listener` takes, each on a thread of its own (a classroom of
 /// tablets, each asking for a few files), until `stop` is set.
 pub fn serve_until(listener: TcpListener, root: PathBuf, stop: &AtomicBool) -> std::io::Result<()> {
-    listener.set_nonblocking(true)?;
-    while !stop.load(Ordering::Relaxed) {
-        let stream = match listener.accept() {
-            Ok((stream, _)) => stream,
-            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
-                std::thread::sleep(Duration::from_millis(20));
-                continue;
-            }
-            Err(_) => continue,
-        };
-        let _ = stream.set_nonblocking(false);
+    crate::sync::session::accept_until(&listener, stop, |stream| {
+        let Ok(stream) = stream else { return };
         let root = root.clone();
         let _ = std::thread::Builder::new()
             .name("geosketch web".into())
@@ -73,8 +64,7 @@ pub fn serve_until(listener: TcpListener, root: PathBuf, stop: &AtomicBool) -> s
                     eprintln!("geosketch web: {e:#}");
                 }
             });
-    }
-    Ok(())
+    })
 }
 
 /// The browser app served on a thread of its own while this lives (the app's *Share*).

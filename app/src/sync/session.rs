@@ -306,23 +306,17 @@ pub fn serve(
     me: String,
     stop: Arc<AtomicBool>,
 ) -> std::io::Result<()> {
-    listener.set_nonblocking(true)?;
     copy.lock().set_devices(vec![me.clone()]);
     let connected = Arc::new(std::sync::Mutex::new(Vec::<(u64, String)>::new()));
     let mut next = 0u64;
-    while !stop.load(Ordering::Relaxed) {
-        let stream = match listener.accept() {
-            Ok((stream, _)) => stream,
-            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
-                std::thread::sleep(Duration::from_millis(20));
-                continue;
-            }
+    accept_until(&listener, &stop, |stream| {
+        let stream = match stream {
+            Ok(stream) => stream,
             Err(e) => {
                 (copy.say)(&format!("a connection failed to open: {e}"));
-                continue;
+                return;
             }
         };
-        let _ = stream.set_nonblocking(false);
         next += 1;
         let id = next;
         let (copy, code, me, stop, connected) = (
@@ -367,6 +361,29 @@ pub fn serve(
             }
             link.close();
         });
+    })
+}
+
+/// Hands each connection `listener` takes to `each` (blocking, as accepted), until `stop`:
+/// the loop of every listening thread (a sharing, the browser app's server).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn accept_until(
+    listener: &TcpListener,
+    stop: &AtomicBool,
+    mut each: impl FnMut(std::io::Result<std::net::TcpStream>),
+) -> std::io::Result<()> {
+    listener.set_nonblocking(true)?;
+    while !stop.load(Ordering::Relaxed) {
+        match listener.accept() {
+            Ok((stream, _)) => {
+                let _ = stream.set_nonblocking(false);
+                each(Ok(stream));
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(e) => each(Err(e)),
+        }
     }
     Ok(())
 }

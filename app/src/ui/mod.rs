@@ -285,14 +285,25 @@ fn top_bar_ui(ui: &mut Ui, app: &mut App) {
             app.editor.redo();
         }
         ui.separator();
-        let name = app
-            .editor
-            .doc()
-            .path()
-            .and_then(|p| p.file_name())
-            .map_or("Untitled sketch".to_string(), |n| {
-                n.to_string_lossy().into_owned()
-            });
+        let name =
+            app.editor
+                .doc()
+                .path()
+                .and_then(|p| p.file_name())
+                .map_or_else(
+                    || {
+                        let joined = app.live.as_ref().is_some_and(|l| {
+                            matches!(l.role, crate::sync::live::Role::Guest { .. })
+                        });
+                        if joined {
+                            "Shared scene"
+                        } else {
+                            "Untitled sketch"
+                        }
+                        .to_string()
+                    },
+                    |n| n.to_string_lossy().into_owned(),
+                );
         let mark = if !crate::shell::FILES {
             // Every change is kept in the browser's storage.
             " (kept in this browser)"
