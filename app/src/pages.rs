@@ -24,43 +24,89 @@ const LINGER: Duration = Duration::from_secs(1);
 /// How long a connection may take to send its request.
 const READ_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// The built browser app: `web/dist` under the working folder, else in the checkout this
-/// program was built in (`target/<profile>/geosketch` is two folders below it).
-pub fn find_build() -> Option<PathBuf> {
-    let here = PathBuf::from("web/dist");
-    if here.join("index.html").is_file() {
-        return Some(here);
-    }
-    std::env::current_exe()
-        .ok()
-        .and_then(|exe| Some(exe.parent()?.parent()?.parent()?.join("web/dist")))
-        .filter(|d| d.join("index.html").is_file())
+/// The files of the build this program carries, by their path in it (none unless it was
+/// built with the `embed-web` feature; see `build.rs`).
+static CARRIED: &[(&str, &[u8])] = include!(concat!(env!("OUT_DIR"), "/web_files.rs"));
+
+/// A build of the browser app to serve.
+#[derive(Clone, Debug)]
+pub enum Build {
+    /// In a folder (canonical, so that nothing outside it is served).
+    Folder(PathBuf),
+    /// Carried in this program: each file's path in the build, and its bytes.
+    Carried(&'static [(&'static str, &'static [u8])]),
 }
 
-/// The folder `dir` as served: its canonical path, once it is known to hold a build.
-pub fn build_root(dir: &Path) -> anyhow::Result<PathBuf> {
-    let root = dir
-        .canonicalize()
-        .with_context(|| format!("{}: no such folder", dir.display()))?;
-    if !root.join("index.html").is_file() {
-        bail!(
-            "{} holds no index.html: build the browser app first with ./web/build",
-            root.display()
-        );
+impl Build {
+    /// The build in `dir`, once it is known to hold one.
+    pub fn folder(dir: &Path) -> anyhow::Result<Build> {
+        let root = dir
+            .canonicalize()
+            .with_context(|| format!("{}: no such folder", dir.display()))?;
+        if !root.join("index.html").is_file() {
+            bail!(
+                "{} holds no index.html: build the browser app first with ./web/build",
+                root.display()
+            );
+        }
+        Ok(Build::Folder(root))
     }
-    Ok(root)
+
+    /// The file at `relative` (`/`-separated, checked by [`resolve`]): `None` when there is
+    /// none.
+    fn read(&self, relative: &str) -> Option<std::io::Result<Vec<u8>>> {
+        match self {
+            Build::Folder(root) => {
+                // Only files inside the build: no listing, no links out of it.
+                let file = root
+                    .join(relative)
+                    .canonicalize()
+                    .ok()
+                    .filter(|p| p.starts_with(root) && p.is_file())?;
+                Some(std::fs::read(file))
+            }
+            Build::Carried(files) => files
+                .iter()
+                .find(|(path, _)| *path == relative)
+                .map(|(_, bytes)| Ok(bytes.to_vec())),
+        }
+    }
+
+    /// Where it is, for a message.
+    pub fn describe(&self) -> String {
+        match self {
+            Build::Folder(root) => root.display().to_string(),
+            Build::Carried(files) => {
+                format!("the copy this program carries ({} files)", files.len())
+            }
+        }
+    }
+}
+
+/// The built browser app: `web/dist` under the working folder, else in the checkout this
+/// program was built in (`target/<profile>/geosketch` is two folders below it), else the
+/// copy this program carries.
+pub fn find_build() -> Option<Build> {
+    let beside = std::env::current_exe()
+        .ok()
+        .and_then(|exe| Some(exe.parent()?.parent()?.parent()?.join("web/dist")));
+    [Some(PathBuf::from("web/dist")), beside]
+        .into_iter()
+        .flatten()
+        .find_map(|dir| Build::folder(&dir).ok())
+        .or_else(|| (!CARRIED.is_empty()).then_some(Build::Carried(CARRIED)))
 }
 
 /// Answers the connections `listener` takes, each on a thread of its own (a classroom of
 /// tablets, each asking for a few files), until `stop` is set.
-pub fn serve_until(listener: TcpListener, root: PathBuf, stop: &AtomicBool) -> std::io::Result<()> {
+pub fn serve_until(listener: TcpListener, build: Build, stop: &AtomicBool) -> std::io::Result<()> {
     crate::sync::session::accept_until(&listener, stop, |stream| {
         let Ok(stream) = stream else { return };
-        let root = root.clone();
+        let build = build.clone();
         let _ = std::thread::Builder::new()
             .name("geosketch web".into())
             .spawn(move || {
-                if let Err(e) = serve(stream, &root) {
+                if let Err(e) = serve(stream, &build) {
                     eprintln!("geosketch web: {e:#}");
                 }
             });
@@ -76,9 +122,8 @@ pub struct PageServer {
 }
 
 impl PageServer {
-    /// Serves the build in `root` on `listen` (`0.0.0.0:8787`, say).
-    pub fn start(listen: &str, root: &Path) -> anyhow::Result<PageServer> {
-        let root = build_root(root)?;
+    /// Serves `build` on `listen` (`0.0.0.0:8787`, say).
+    pub fn start(listen: &str, build: Build) -> anyhow::Result<PageServer> {
         let listener =
             TcpListener::bind(listen).with_context(|| format!("could not listen on {listen}"))?;
         let port = listener.local_addr()?.port();
@@ -86,7 +131,7 @@ impl PageServer {
         let thread = {
             let stop = stop.clone();
             std::thread::spawn(move || {
-                let _ = serve_until(listener, root, &stop);
+                let _ = serve_until(listener, build, &stop);
             })
         };
         Ok(PageServer {
@@ -118,7 +163,7 @@ fn status(code: u16) -> &'static str {
 }
 
 /// Answers one request on `stream` (then closes it).
-fn serve(stream: TcpStream, root: &Path) -> anyhow::Result<()> {
+fn serve(stream: TcpStream, build: &Build) -> anyhow::Result<()> {
     stream.set_read_timeout(Some(READ_TIMEOUT))?;
     let mut reader = BufReader::new(stream.try_clone()?).take(MAX_HEAD as u64);
     let mut line = String::new();
@@ -143,24 +188,21 @@ fn serve(stream: TcpStream, root: &Path) -> anyhow::Result<()> {
             false,
         );
     }
-    let Some(path) = resolve(root, target) else {
+    let Some(path) = resolve(target) else {
         return respond(&mut stream, 400, "text/plain", b"bad path\n", head_only);
     };
-    // Only files inside the build: no listing, no links out of it.
-    let file = path
-        .canonicalize()
-        .ok()
-        .filter(|p| p.starts_with(root) && p.is_file());
-    match file.map(std::fs::read) {
-        Some(Ok(body)) => respond(&mut stream, 200, mime(&path), &body, head_only),
+    match build.read(&path) {
+        Some(Ok(body)) => respond(&mut stream, 200, mime(Path::new(&path)), &body, head_only),
         Some(Err(_)) => respond(&mut stream, 500, "text/plain", b"unreadable\n", head_only),
         None => respond(&mut stream, 404, "text/plain", b"not found\n", head_only),
     }
 }
 
 /// The file a request target names under `root` (`/` is `index.html`), or `None` when it is
-/// not a plain relative path (`..`, a backslash, a NUL, bad percent-escapes).
-fn resolve(root: &Path, target: &str) -> Option<PathBuf> {
+/// The file a request target names in the build, as a `/`-separated path (`/` is
+/// `index.html`), or `None` when it is not a plain relative path (`..`, a backslash, a NUL,
+/// bad percent-escapes).
+fn resolve(target: &str) -> Option<String> {
     let path = target.split(['?', '#']).next()?;
     let path = percent_decode(path.strip_prefix('/')?)?;
     if path.contains(['\\', '\0']) {
@@ -171,14 +213,14 @@ fn resolve(root: &Path, target: &str) -> Option<PathBuf> {
     } else {
         path
     };
-    let relative = Path::new(&relative);
-    if !relative
-        .components()
-        .all(|c| matches!(c, Component::Normal(_)))
-    {
-        return None;
-    }
-    Some(root.join(relative))
+    // Each part a name: no `..`, no `.`, no empty part (`//`), no root.
+    let plain = relative.split('/').all(|part| {
+        matches!(
+            Path::new(part).components().next(),
+            Some(Component::Normal(_))
+        ) && part != "."
+    });
+    plain.then_some(relative)
 }
 
 /// `%XX` escapes decoded; `None` for a broken escape or bytes that are not UTF-8.
@@ -251,14 +293,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn targets_resolve_inside_the_root_only() {
-        let root = Path::new("/srv/app");
-        let at = |t: &str| resolve(root, t);
-        assert_eq!(at("/"), Some(root.join("index.html")));
-        assert_eq!(at("/index.html?v=2"), Some(root.join("index.html")));
-        assert_eq!(at("/a%20b.js"), Some(root.join("a b.js")));
-        assert_eq!(at("/icons/"), Some(root.join("icons/index.html")));
+    fn targets_resolve_inside_the_build_only() {
+        let at = |t: &str| resolve(t);
+        assert_eq!(at("/").as_deref(), Some("index.html"));
+        assert_eq!(at("/index.html?v=2").as_deref(), Some("index.html"));
+        assert_eq!(at("/a%20b.js").as_deref(), Some("a b.js"));
+        assert_eq!(at("/icons/").as_deref(), Some("icons/index.html"));
         for bad in [
+            "/a//b",
+            "/./a",
             "/../etc/passwd",
             "/a/../../b",
             "/%2e%2e/secret",
@@ -295,8 +338,8 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(dir.join("index.html"), "<!doctype html>").unwrap();
         std::fs::write(dir.join("app_bg.wasm"), b"\0asm").unwrap();
-        assert!(PageServer::start("127.0.0.1:0", &dir.join("missing")).is_err());
-        let server = PageServer::start("127.0.0.1:0", &dir).unwrap();
+        assert!(Build::folder(&dir.join("missing")).is_err());
+        let server = PageServer::start("127.0.0.1:0", Build::folder(&dir).unwrap()).unwrap();
         let port = server.port;
         assert_eq!(
             get(port, "/"),
@@ -314,6 +357,21 @@ mod tests {
             "it stops with the sharing"
         );
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_carried_build_is_served_from_memory() {
+        static FILES: &[(&str, &[u8])] = &[
+            ("index.html", b"<!doctype html>"),
+            ("app_bg.wasm", b"\0asm"),
+        ];
+        let server = PageServer::start("127.0.0.1:0", Build::Carried(FILES)).unwrap();
+        assert_eq!(
+            get(server.port, "/"),
+            ("HTTP/1.1 200 OK".into(), "text/html; charset=utf-8".into())
+        );
+        assert_eq!(get(server.port, "/app_bg.wasm").1, "application/wasm");
+        assert_eq!(get(server.port, "/other.js").0, "HTTP/1.1 404 Not Found");
     }
 
     #[test]

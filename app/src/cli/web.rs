@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::Context as _;
 
-use crate::pages::{PORT, build_root, find_build, serve_until};
+use crate::pages::{Build, PORT, find_build, serve_until};
 
 /// `geosketch web`'s options.
 #[derive(clap::Args, Debug)]
@@ -16,20 +16,20 @@ pub(super) struct WebArgs {
     #[arg(long, value_name = "ADDR:PORT", default_value_t = format!("0.0.0.0:{PORT}"))]
     listen: String,
     /// The built browser app to serve (default: web/dist under the working folder, else
-    /// beside this program's checkout).
+    /// beside this program's checkout, else the copy this program carries, if it was built
+    /// with the embed-web feature).
     #[arg(long, value_name = "DIR")]
     dir: Option<PathBuf>,
 }
 
 /// Runs the server until the process is stopped.
 pub(super) fn run(args: WebArgs) -> anyhow::Result<()> {
-    let dir = match args.dir {
-        Some(d) => d,
+    let build = match args.dir {
+        Some(d) => Build::folder(&d)?,
         None => find_build().context(
             "no built browser app in web/dist: build it with ./web/build, or name its folder with --dir",
         )?,
     };
-    let root = build_root(&dir)?;
     let listener =
         TcpListener::bind(&args.listen).with_context(|| format!("listening on {}", args.listen))?;
     let address = listener.local_addr().context("the listening address")?;
@@ -47,11 +47,11 @@ pub(super) fn run(args: WebArgs) -> anyhow::Result<()> {
              a tablet that opens this machine's address over plain HTTP gets the page without them\n",
         );
     }
-    banner.push_str(&format!("from {}\n", root.display()));
+    banner.push_str(&format!("from {}\n", build.describe()));
     // The server goes on when nobody reads what it prints (its output closed).
     let mut out = std::io::stdout().lock();
     let _ = out.write_all(banner.as_bytes()).and_then(|()| out.flush());
     drop(out);
-    serve_until(listener, root, &AtomicBool::new(false))?;
+    serve_until(listener, build, &AtomicBool::new(false))?;
     Ok(())
 }

@@ -316,10 +316,10 @@ impl Live {
         let threads = vec![serving, keeper(copy.clone(), stop.clone())];
         // The browser app beside it, on the same address, when this device has a build:
         // tablets open it and join.
-        let pages = crate::pages::find_build().and_then(|root| {
+        let pages = crate::pages::find_build().and_then(|build| {
             let at = |port| std::net::SocketAddr::new(ip, port).to_string();
-            crate::pages::PageServer::start(&at(crate::pages::PORT), &root)
-                .or_else(|_| crate::pages::PageServer::start(&at(0), &root))
+            crate::pages::PageServer::start(&at(crate::pages::PORT), build.clone())
+                .or_else(|_| crate::pages::PageServer::start(&at(0), build))
                 .ok()
         });
         let page = pages
