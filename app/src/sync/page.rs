@@ -158,7 +158,7 @@ const SILENCE: Duration = Duration::from_secs(30);
 pub struct PageLink {
     inner: Rc<RefCell<Inner>>,
     /// A turn of the link, for the socket's callbacks and the timer.
-    _turn: Closure<dyn FnMut()>,
+    turn: Option<Closure<dyn FnMut()>>,
     interval: Option<i32>,
 }
 
@@ -217,7 +217,7 @@ impl PageLink {
         inner.borrow_mut().turn = Some(function);
         let link = PageLink {
             inner,
-            _turn: turn,
+            turn: Some(turn),
             interval,
         };
         link.inner.borrow_mut().turn();
@@ -226,14 +226,16 @@ impl PageLink {
 
     /// Gives the link a turn now. Returns why the joining ended for good, once it has.
     pub fn poll(&mut self) -> Option<LinkError> {
-        let mut i = self.inner.borrow_mut();
+        let mut i = self.inner.try_borrow_mut().ok()?;
         i.turn();
         i.failed.take()
     }
 
     /// Says goodbye and closes.
     pub fn close(&mut self) {
-        let mut i = self.inner.borrow_mut();
+        let Ok(mut i) = self.inner.try_borrow_mut() else {
+            return;
+        };
         if let State::Talking {
             socket,
             mut channel,
@@ -250,6 +252,11 @@ impl Drop for PageLink {
     fn drop(&mut self) {
         if let (Some(w), Some(id)) = (web_sys::window(), self.interval) {
             w.clear_interval_with_handle(id);
+        }
+        // A turn a socket asked for may still be due: the closure stays (it finds the link
+        // gone and does nothing) rather than be called after it was freed.
+        if let Some(turn) = self.turn.take() {
+            turn.forget();
         }
     }
 }
