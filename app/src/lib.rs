@@ -34,6 +34,8 @@ pub mod session;
 pub mod shell;
 pub mod sync;
 pub mod synthetic;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod tls;
 pub mod ui;
 #[cfg(target_arch = "wasm32")]
 pub mod web;

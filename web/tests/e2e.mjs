@@ -81,16 +81,18 @@ async function stats(page, png, rect, other) {
 }
 
 // `geosketch sync serve` sharing `scene` on loopback with a known pairing code, as a laptop
-// shares with a class; resolves to its ws:// address.
+// shares with a class, with the browser app beside it over HTTPS (as on the network);
+// resolves to the address of the page that joins.
 function share(scene, code) {
   const host = spawn(bin, ["sync", "serve", scene, "--listen", "127.0.0.1:0", "--token", code,
-    "--name", "laptop"], { stdio: ["ignore", "pipe", "inherit"] });
+    "--name", "laptop", "--page", "127.0.0.1:0", "--https"],
+  { stdio: ["ignore", "pipe", "inherit"], env: { ...process.env, GEOSKETCH_DATA_DIR: `${shots}/host-data` } });
   const url = new Promise((resolve, reject) => {
     let seen = "";
     host.stdout.on("data", (chunk) => {
       seen += chunk;
-      const m = seen.match(/ws:\/\/127\.0\.0\.1:\d+/);
-      if (m) resolve(m[0]);
+      const m = seen.match(/page: (https:\/\/\S+)/);
+      if (m) resolve(m[1]);
     });
     host.on("exit", (code) => reject(new Error(`geosketch sync serve exited (${code}): ${seen}`)));
   });
@@ -305,20 +307,24 @@ try {
   if (reopened.changed > 0.02) fail("the opened file does not show the sketch it saved");
 
   // Joined: a page opened at the address a sharing device gives (its invitation in the
-  // fragment) joins that scene, in a browser of its own (its own storage), and its edits reach
-  // the sharing device's file.
+  // fragment), over HTTPS from the sharing device itself, joins that scene through the page's
+  // own server (wss://…/sync), in a browser of its own (its own storage), and its edits reach
+  // the sharing device's file. The browser accepts the machine's certificate as a tablet does
+  // when it is told to once.
   const sharedFile = `${shots}/shared.gsk`;
   copyFileSync(saved, sharedFile);
   const hosted = eventsIn(sharedFile);
-  const { host, url: wsUrl } = share(sharedFile, "4821-0937");
+  const { host, url: pageUrl } = share(sharedFile, "4821-0937");
   try {
-    const ws = await wsUrl;
-    const tablet = await (await browser.newContext({ viewport: { width: WIDTH, height: HEIGHT } }))
-      .newPage();
+    const joining = await pageUrl;
+    const tablet = await (await browser.newContext({
+      viewport: { width: WIDTH, height: HEIGHT }, ignoreHTTPSErrors: true,
+    })).newPage();
     tablet.on("console", (m) => {
       if (m.type() === "error" || m.text().startsWith("geosketch sync:")) console.log(`tablet: ${m.text()}`);
     });
-    await tablet.goto(`${address}#join?url=${ws}&code=4821-0937`);
+    await tablet.goto(joining);
+    if (!await tablet.evaluate(() => window.isSecureContext)) fail("the HTTPS page is not a secure context");
     await started(tablet);
     await tablet.waitForFunction((n) => window.geosketch.joined === 1 && window.geosketch.events === n,
       hosted, { timeout: WAIT_MS, polling: 200 })
@@ -328,8 +334,13 @@ try {
       });
     await settled(tablet);
     await tablet.screenshot({ path: `${shots}/7-joined.png` });
+    const worker = await tablet.evaluate(async () => {
+      const r = await navigator.serviceWorker.getRegistration();
+      return r ? (r.active ? "active" : "registered") : "none";
+    });
+    console.log(`e2e: the HTTPS page, its certificate accepted by exception: service worker ${worker}`);
     console.log(`e2e: a second browser opened the page with the invitation and joined the ` +
-      `scene ${ws} shares: ${hosted} events`);
+      `scene shared at ${joining}: ${hosted} events`);
     const river = [];
     for (let i = 0; i <= 30; i += 1) {
       const t = i / 30;

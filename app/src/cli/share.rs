@@ -29,6 +29,12 @@ pub(super) enum SyncCommand {
         /// The pairing code devices join with (default: eight random digits, printed).
         #[arg(long)]
         token: Option<String>,
+        /// Serve the browser app beside the sharing on this address too (as the app's Share
+        /// does), and print the page's address that joins.
+        #[arg(long, value_name = "ADDR:PORT")]
+        page: Option<String>,
+        #[command(flatten)]
+        scheme: super::web::SchemeArgs,
         #[command(flatten)]
         device: DeviceArgs,
     },
@@ -79,12 +85,57 @@ fn open(scene: &Path, may_be_new: bool, device: &DeviceArgs) -> anyhow::Result<S
     )
 }
 
+/// The browser app served on `listen` beside the sharing at `sharing`, its joining address
+/// printed.
+fn serve_page(
+    listen: &str,
+    scheme: &super::web::SchemeArgs,
+    sharing: std::net::SocketAddr,
+    code: &str,
+) -> anyhow::Result<crate::pages::PageServer> {
+    let build = crate::pages::find_build()
+        .context("no built browser app in web/dist to serve: build it with ./web/build")?;
+    let address: std::net::SocketAddr = listen
+        .parse()
+        .with_context(|| format!("--page {listen:?} is not an ADDR:PORT"))?;
+    let tls = scheme.identity(address, super::web::shown(address).ip())?;
+    let inside = if sharing.ip().is_unspecified() {
+        std::net::SocketAddr::new([127, 0, 0, 1].into(), sharing.port())
+    } else {
+        sharing
+    };
+    let site = crate::pages::Site {
+        build,
+        tls: tls.clone(),
+        sync: Some(inside),
+    };
+    let server = crate::pages::PageServer::start(listen, site)?;
+    let shown = super::web::shown(std::net::SocketAddr::new(address.ip(), server.port));
+    let page = crate::sync::live::Page {
+        url: format!(
+            "{}://{shown}/",
+            if tls.is_some() { "https" } else { "http" }
+        ),
+        fingerprint: tls.as_ref().map(|t| t.fingerprint.clone()),
+    };
+    let mut out = std::io::stdout().lock();
+    let _ = write!(
+        out,
+        "page: {}\n{}",
+        page.joining(code),
+        super::web::scheme_note(tls.as_deref(), shown)
+    );
+    Ok(server)
+}
+
 pub(super) fn run(command: SyncCommand) -> anyhow::Result<()> {
     match command {
         SyncCommand::Serve {
             scene,
             listen,
             token,
+            page,
+            scheme,
             device,
         } => {
             let code = match token {
@@ -111,6 +162,10 @@ pub(super) fn run(command: SyncCommand) -> anyhow::Result<()> {
                 "sharing {} at {shown}\npairing code: {code}\njoin with: geosketch sync join {shown} COPY.gsk --token {code}\n",
                 scene.display()
             );
+            let _pages = match page {
+                Some(listen) => Some(serve_page(&listen, &scheme, at, &code)?),
+                None => None,
+            };
             let _ = std::io::stdout().flush();
             let stop = Arc::new(AtomicBool::new(false));
             let name = device.name();

@@ -33,6 +33,13 @@ use super::session::{self, Until};
 /// The port the app shares on (the command line's default too).
 pub const PORT: u16 = 47_600;
 
+/// Where a page opens its WebSocket to the sharing, on its own server.
+pub const SYNC_PATH: &str = "sync";
+
+/// Where the page server hands out the certificate of this machine's authority, for a tablet
+/// to trust.
+pub const AUTHORITY_PATH: &str = "geosketch-authority.crt";
+
 /// The shortest time between two sends of the document's edits: a dragged slider's changes
 /// go out 20 times a second, each one journalled, not once a frame.
 pub const PUSH_INTERVAL: Duration = Duration::from_millis(50);
@@ -46,15 +53,46 @@ pub enum Role {
         address: String,
         /// The pairing code.
         code: String,
-        /// Where the browser app is served beside the sharing (`http://ADDRESS:PORT/`), when
-        /// this device has a build of it: a page opened there joins with the invitation.
-        page: Option<String>,
+        /// Where the browser app is served beside the sharing, when this device has a build
+        /// of it: a page opened there joins with the invitation.
+        page: Option<Page>,
     },
     /// This device joined the scene shared at `url`.
     Guest {
         /// The host's address.
         url: String,
     },
+}
+
+/// The browser app served beside a sharing.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Page {
+    /// Its address, `https://ADDRESS:PORT/` (or `http://` where TLS could not be set up).
+    pub url: String,
+    /// The SHA-256 fingerprint of the authority that signs its certificate, over HTTPS.
+    pub fingerprint: Option<String>,
+}
+
+impl Page {
+    /// Where a page from it opens its WebSocket: on its own address (its server passes it on
+    /// to the sharing), `wss://` from an HTTPS page.
+    pub fn sync_url(&self) -> String {
+        let (scheme, rest) = match self.url.strip_prefix("https://") {
+            Some(rest) => ("wss", rest),
+            None => ("ws", self.url.strip_prefix("http://").unwrap_or(&self.url)),
+        };
+        format!("{scheme}://{}/{}", rest.trim_end_matches('/'), SYNC_PATH)
+    }
+
+    /// The page's address with `code`'s invitation, which joins when opened: the
+    /// invitation rides in the fragment, which the browser keeps to itself.
+    pub fn joining(&self, code: &str) -> String {
+        Invitation {
+            url: self.sync_url(),
+            code: code.to_string(),
+        }
+        .page_url(&self.url)
+    }
 }
 
 /// What a device joins with: an address and a code, typed, or read from a QR code's text.
@@ -80,8 +118,8 @@ impl Invitation {
     }
 
     /// An invitation from what was typed: the QR code's text, a page address that holds one
-    /// ([`Invitation::page_url`]), or an address (`ws://` and the port may be left out) with a
-    /// code typed apart.
+    /// ([`Invitation::page_url`]), or an address (`ws://` and the port may be left out;
+    /// `wss://` and the page server's `/sync` for a page) with a code typed apart.
     pub fn parse(address: &str, code: &str) -> Result<Invitation, String> {
         let address = address.trim();
         let query = address.strip_prefix("geosketch://join?").or_else(|| {
@@ -111,8 +149,16 @@ impl Invitation {
         if code.chars().filter(char::is_ascii_alphanumeric).count() == 0 {
             return Err("type the pairing code the sharing device shows".into());
         }
-        let bare = address.strip_prefix("ws://").unwrap_or(address);
+        let (scheme, bare) = match address.strip_prefix("wss://") {
+            Some(rest) => ("wss", rest),
+            None => ("ws", address.strip_prefix("ws://").unwrap_or(address)),
+        };
         let bare = bare.trim_end_matches('/');
+        let sync = format!("/{}", SYNC_PATH);
+        let (bare, path) = match bare.strip_suffix(sync.as_str()) {
+            Some(b) => (b, sync.as_str()),
+            None => (bare, ""),
+        };
         if bare.is_empty() || bare.contains(char::is_whitespace) || bare.contains('/') {
             return Err(format!("{address:?} is not an address"));
         }
@@ -121,9 +167,9 @@ impl Invitation {
             .rsplit_once(':')
             .is_some_and(|(host, port)| !host.ends_with(':') && port.parse::<u16>().is_ok());
         let url = if has_port {
-            format!("ws://{bare}")
+            format!("{scheme}://{bare}{path}")
         } else {
-            format!("ws://{bare}:{PORT}")
+            format!("{scheme}://{bare}:{PORT}{path}")
         };
         Ok(Invitation {
             url,
@@ -315,16 +361,34 @@ impl Live {
         };
         let threads = vec![serving, keeper(copy.clone(), stop.clone())];
         // The browser app beside it, on the same address, when this device has a build:
-        // tablets open it and join.
+        // tablets open it and join through it, over HTTPS when this machine's certificate
+        // could be made.
+        let inside = if ip.is_unspecified() {
+            std::net::IpAddr::from([127, 0, 0, 1])
+        } else {
+            ip
+        };
+        let mut identity = None;
         let pages = crate::pages::find_build().and_then(|build| {
+            identity = crate::tls::Identity::load_or_make(data_dir, &[shown])
+                .map_err(|e| (copy.say)(&format!("the browser app goes without HTTPS: {e:#}")))
+                .ok()
+                .map(Arc::new);
+            let site = crate::pages::Site {
+                build,
+                tls: identity.clone(),
+                sync: Some(std::net::SocketAddr::new(inside, port)),
+            };
             let at = |port| std::net::SocketAddr::new(ip, port).to_string();
-            crate::pages::PageServer::start(&at(crate::pages::PORT), build.clone())
-                .or_else(|_| crate::pages::PageServer::start(&at(0), build))
+            crate::pages::PageServer::start(&at(crate::pages::PORT), site.clone())
+                .or_else(|_| crate::pages::PageServer::start(&at(0), site))
                 .ok()
         });
-        let page = pages
-            .as_ref()
-            .map(|p| format!("http://{}/", std::net::SocketAddr::new(shown, p.port)));
+        let scheme = if identity.is_some() { "https" } else { "http" };
+        let page = pages.as_ref().map(|p| Page {
+            url: format!("{scheme}://{}/", std::net::SocketAddr::new(shown, p.port)),
+            fingerprint: identity.as_ref().map(|i| i.fingerprint.clone()),
+        });
         Ok(Live {
             role: Role::Host {
                 address,
@@ -616,6 +680,22 @@ mod tests {
             Invitation::parse(&i.page_url("http://192.168.1.20:8787/"), ""),
             Ok(i.clone())
         );
+        let page = Page {
+            url: "https://192.168.1.20:8787/".into(),
+            fingerprint: None,
+        };
+        assert_eq!(page.sync_url(), "wss://192.168.1.20:8787/sync");
+        assert_eq!(
+            Invitation::parse(&page.joining("4821-0937"), ""),
+            Ok(Invitation {
+                url: page.sync_url(),
+                code: "4821-0937".into()
+            })
+        );
+        assert_eq!(
+            Invitation::parse("ws://192.168.1.20:8787/sync", "1").map(|i| i.url),
+            Ok("ws://192.168.1.20:8787/sync".to_string())
+        );
         assert_eq!(
             Invitation::parse("192.168.1.20", "4821-0937"),
             Ok(i.clone())
@@ -638,6 +718,7 @@ mod tests {
             ("two words", "1234"),
             ("geosketch://join?url=ws://a:1", ""),
             ("http://192.168.1.20:8787/#join?code=1234", ""),
+            ("ws://192.168.1.20:8787/other", "1234"),
         ] {
             assert!(Invitation::parse(address, code).is_err(), "{address:?}");
         }

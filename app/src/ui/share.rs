@@ -50,7 +50,7 @@ fn share_ui(ui: &mut Ui, app: &mut App) {
             let text = match &page {
                 Some(page) => {
                     ui.label("A tablet opens this page, which joins at once:");
-                    let url = invitation.page_url(page);
+                    let url = page.joining(&code);
                     ui.label(RichText::new(&url).monospace().small());
                     url
                 }
@@ -60,13 +60,26 @@ fn share_ui(ui: &mut Ui, app: &mut App) {
                 ui.image((texture.id(), egui::vec2(180.0, 180.0)))
                     .on_hover_text(&text);
             }
-            if page.is_some() {
-                ui.label(
-                    RichText::new(
-                        "Browsers draw only on pages over HTTPS or from this machine itself: until geosketch serves HTTPS, a tablet's page says so.",
-                    )
-                    .weak(),
-                );
+            match page.as_ref().map(|p| (&p.url, &p.fingerprint)) {
+                Some((url, Some(fingerprint))) => {
+                    ui.label(
+                        RichText::new(format!(
+                            "A tablet's browser warns once about this machine's certificate. One that trusts this machine's authority ({url}{}) never does, offline too. Its SHA-256 fingerprint:",
+                            crate::sync::live::AUTHORITY_PATH
+                        ))
+                        .weak(),
+                    );
+                    ui.label(RichText::new(fingerprint).monospace().small().weak());
+                }
+                Some((_, None)) => {
+                    ui.label(
+                        RichText::new(
+                            "Browsers draw only on pages over HTTPS or from this machine itself: without its certificate, a tablet's page says so.",
+                        )
+                        .weak(),
+                    );
+                }
+                None => {}
             }
             ui.add_space(6.0);
             devices_ui(ui, app);

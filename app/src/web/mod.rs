@@ -318,7 +318,7 @@ const NO_WEBGPU: &str = "This browser does not offer WebGPU, which geosketch dra
 /// Why a page from another device's plain-HTTP address cannot run the app.
 const INSECURE: &str = "This page came over plain HTTP from another device, and browsers \
     offer WebGPU, which geosketch draws with, only to pages over HTTPS or from the device \
-    itself (localhost). Open it on the device that serves it, or from an HTTPS address.";
+    itself (localhost). Open the https:// address that geosketch shows in its Share window.";
 
 /// Starts the app on the canvas with id `canvas_id`. Resolves once it runs; rejects with a
 /// sentence to show on the page when it cannot.
