@@ -139,6 +139,17 @@ async function framesAfter(page, count) {
   });
 }
 
+// `count` + 1 points from `from` along `by`, swinging `swing` pixels across once, as a river
+// is drawn.
+function wavy(count, from, by, swing) {
+  const points = [];
+  for (let i = 0; i <= count; i += 1) {
+    const t = i / count;
+    points.push([from[0] + by[0] * t, from[1] + by[1] * t + swing * Math.sin(2 * Math.PI * t)]);
+  }
+  return points;
+}
+
 // A pen stroke as Chromium's input pipeline gets it from a tablet: pointer events of type
 // "pen" with pressure rising and falling along the stroke.
 async function penStroke(page, points) {
@@ -198,11 +209,7 @@ try {
   // A river across the top of the block, drawn with the pen.
   const events = await page.evaluate(() => window.geosketch.events);
   const frames = await page.evaluate(() => window.geosketch.framesShown);
-  const stroke = [];
-  for (let i = 0; i <= 40; i += 1) {
-    const t = i / 40;
-    stroke.push([240 + 380 * t, 420 + 110 * t + 25 * Math.sin(2 * Math.PI * t)]);
-  }
+  const stroke = wavy(40, [240, 420], [380, 110], 25);
   await penStroke(page, stroke);
   await page.waitForFunction((n) => window.geosketch.events > n, events, {
     timeout: WAIT_MS, polling: 200,
@@ -341,12 +348,7 @@ try {
     console.log(`e2e: the HTTPS page, its certificate accepted by exception: service worker ${worker}`);
     console.log(`e2e: a second browser opened the page with the invitation and joined the ` +
       `scene shared at ${joining}: ${hosted} events`);
-    const river = [];
-    for (let i = 0; i <= 30; i += 1) {
-      const t = i / 30;
-      river.push([560 + 260 * t, 330 + 70 * t + 15 * Math.sin(2 * Math.PI * t)]);
-    }
-    await penStroke(tablet, river);
+    await penStroke(tablet, wavy(30, [560, 330], [260, 70], 15));
     await tablet.waitForFunction((n) => window.geosketch.events > n, hosted, {
       timeout: WAIT_MS, polling: 200,
     }).catch(() => fail("the pen stroke on the joined page made no event"));
