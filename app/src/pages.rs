@@ -140,7 +140,7 @@ pub fn serve_until(listener: TcpListener, site: Site, stop: &AtomicBool) -> std:
             .name("geosketch web".into())
             .spawn(move || {
                 if let Err(e) = serve(stream, &site) {
-                    eprintln!("geosketch web: {e:#}");
+                    eprintln!("the page server: {e:#}");
                 }
             });
     })
@@ -259,6 +259,12 @@ fn serve(stream: TcpStream, site: &Site) -> anyhow::Result<()> {
         {
             return Ok(());
         }
+        Err(e) if refused_certificate(&e) => {
+            anyhow::bail!(
+                "a browser refused this machine's certificate (until its user accepts it, or \
+                 the device trusts this machine's authority)"
+            )
+        }
         Err(e) => return Err(e.into()),
     };
     let head_only = head.method == "HEAD";
@@ -300,6 +306,21 @@ fn serve(stream: TcpStream, site: &Site) -> anyhow::Result<()> {
     }
 }
 
+/// Whether `e` is a browser's refusal of this machine's certificate.
+fn refused_certificate(e: &std::io::Error) -> bool {
+    use rustls::AlertDescription as Alert;
+    e.get_ref()
+        .and_then(|inner| inner.downcast_ref::<rustls::Error>())
+        .is_some_and(|tls| {
+            matches!(
+                tls,
+                rustls::Error::AlertReceived(
+                    Alert::CertificateUnknown | Alert::UnknownCA | Alert::BadCertificate
+                )
+            )
+        })
+}
+
 /// Passes the WebSocket opened by `head` on to the sharing at `to`, and the bytes both ways
 /// until either side closes. The sharing pairs and seals on its own; this only carries.
 fn pass_on(mut wire: Wire, head: &[u8], to: SocketAddr) -> anyhow::Result<()> {
@@ -339,7 +360,9 @@ fn pass_on(mut wire: Wire, head: &[u8], to: SocketAddr) -> anyhow::Result<()> {
     let _ = inside.shutdown(std::net::Shutdown::Both);
     // A page gone without a goodbye is the sharing's to notice, not an error here.
     result.or_else(|e| match e.kind() {
-        std::io::ErrorKind::ConnectionReset | std::io::ErrorKind::BrokenPipe => Ok(()),
+        std::io::ErrorKind::ConnectionReset
+        | std::io::ErrorKind::BrokenPipe
+        | std::io::ErrorKind::UnexpectedEof => Ok(()),
         _ => Err(e.into()),
     })
 }

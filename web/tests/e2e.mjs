@@ -19,6 +19,7 @@ mkdirSync(shots, { recursive: true });
 
 // Where the buttons are in a 1280 x 800 page (egui draws them; there is no DOM to query).
 const NEW_DISCARD = [487, 426]; // the new sketch dialog's "Start anew"
+const EXPORT_SVG = [367, 28];
 
 const WIDTH = 1280;
 const HEIGHT = 800;
@@ -269,6 +270,28 @@ try {
   const inspected = JSON.parse(execFileSync(bin, ["inspect", saved], { encoding: "utf8" }));
   console.log(`e2e: downloaded ${download.suggestedFilename()}: geosketch inspect reads ` +
     `${inspected.layers.length} layers`);
+  // The block's south face as an SVG figure, a download too: well-formed to the browser's
+  // own XML reader, with the layers drawn.
+  const [figure] = await Promise.all([
+    page.waitForEvent("download"),
+    page.mouse.click(EXPORT_SVG[0], EXPORT_SVG[1]),
+  ]);
+  const figureFile = `${shots}/${figure.suggestedFilename()}`;
+  await figure.saveAs(figureFile);
+  const svg = readFileSync(figureFile, "utf8");
+  const read = await page.evaluate((text) => {
+    const doc = new DOMParser().parseFromString(text, "image/svg+xml");
+    return {
+      broken: doc.getElementsByTagName("parsererror").length > 0,
+      root: doc.documentElement.nodeName,
+      paths: doc.getElementsByTagName("path").length,
+    };
+  }, svg);
+  console.log(`e2e: exported ${figure.suggestedFilename()}: ${svg.length} bytes, ` +
+    `<${read.root}> with ${read.paths} paths`);
+  if (read.broken || read.root !== "svg" || read.paths === 0) {
+    fail("the exported figure is not an SVG with the layers drawn");
+  }
   await page.mouse.click(33, 28); // New
   await page.waitForTimeout(500);
   await page.screenshot({ path: `${shots}/5-new.png` });

@@ -468,15 +468,13 @@ impl Editor {
     }
 
     /// Writes the open section, or (in the block view) the side face `face`, as an SVG figure
-    /// of the committed scene: the section's vertical exaggeration, the view's patterns, a
-    /// legend. An existing file is replaced atomically.
+    /// ([`Editor::svg_figure`]). An existing file is replaced atomically.
     pub fn export_svg(
         &mut self,
         path: &std::path::Path,
         face: geosketch_core::geometry::Face,
     ) -> anyhow::Result<()> {
         use anyhow::Context as _;
-        use geosketch_core::svg::{SvgOptions, section_svg};
         if path
             .extension()
             .and_then(|e| e.to_str())
@@ -486,6 +484,16 @@ impl Editor {
         {
             anyhow::bail!("a vector figure is an SVG: give the name the .svg extension");
         }
+        let svg = self.svg_figure(face)?;
+        geosketch_core::file::write_atomic(path, svg.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))
+    }
+
+    /// The open section, or (in the block view) the side face `face`, as an SVG figure of the
+    /// committed scene: the section's vertical exaggeration, the view's patterns, a legend.
+    pub fn svg_figure(&mut self, face: geosketch_core::geometry::Face) -> anyhow::Result<String> {
+        use anyhow::Context as _;
+        use geosketch_core::svg::{SvgOptions, section_svg};
         let size = self.doc.scene().grid.size_m;
         let view = match self.section {
             Some(view) => view,
@@ -498,9 +506,7 @@ impl Editor {
         };
         let model = committed_model(&mut self.picking, &self.doc)
             .context("the scene cannot be evaluated")?;
-        let svg = section_svg(model, &view.section, &options).map_err(anyhow::Error::msg)?;
-        geosketch_core::file::write_atomic(path, svg.as_bytes())
-            .with_context(|| format!("writing {}", path.display()))
+        section_svg(model, &view.section, &options).map_err(anyhow::Error::msg)
     }
 
     /// Imports a photo behind the open section, as wide as the section at the photo's aspect
@@ -1079,5 +1085,56 @@ impl Editor {
     /// Saves as `path` (.gsk or .json), which becomes the document's file.
     pub fn save_as(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
         self.doc.save_as(path)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use geosketch_core::geometry::Face;
+
+    /// The figure's title: where its section runs.
+    fn title(svg: &str) -> &str {
+        let start = svg.find("<title>").expect("a title") + "<title>".len();
+        &svg[start..start + svg[start..].find("</title>").expect("its end")]
+    }
+
+    #[test]
+    fn the_figure_is_the_open_section_else_the_face_asked_for() {
+        let mut editor = Editor::new(Document::new(crate::shell::example_scene(), None));
+        let [lx, ly, _] = editor.scene().grid.size_m;
+        let south = editor.svg_figure(Face::South).unwrap();
+        let east = editor.svg_figure(Face::East).unwrap();
+        assert!(south.starts_with("<?xml") && south.trim_end().ends_with("</svg>"));
+        assert!(
+            title(&south).contains(&format!("(0, 0) to ({lx}, 0)")),
+            "{}",
+            title(&south)
+        );
+        assert!(
+            title(&east).contains(&format!("({lx}, 0) to ({lx}, {ly})")),
+            "{}",
+            title(&east)
+        );
+        assert!(
+            editor.svg_figure(Face::Top).is_err(),
+            "the top is no section"
+        );
+        // An open section is drawn whatever face is asked for.
+        editor.section = SectionView::face(Face::North, editor.scene().grid.size_m);
+        let open = editor.svg_figure(Face::South).unwrap();
+        assert!(
+            title(&open).contains(&format!("({lx}, {ly}) to (0, {ly})")),
+            "{}",
+            title(&open)
+        );
+        // The file holds the figure; a name that is not an SVG's is refused and writes nothing.
+        let dir = std::env::temp_dir().join(format!("geosketch-figure-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        editor.export_svg(&dir.join("a.svg"), Face::South).unwrap();
+        assert_eq!(std::fs::read_to_string(dir.join("a.svg")).unwrap(), open);
+        assert!(editor.export_svg(&dir.join("a.png"), Face::South).is_err());
+        assert!(!dir.join("a.png").exists());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -31,7 +31,8 @@ pub const EXAMPLE_SCENE: &str = include_str!("../../../assets/scenes/river-evolu
 
 /// True where the app opens and saves files itself (the desktop). In the browser the sketch is
 /// kept in the page's storage, files are opened with the browser's file picker and saved as
-/// downloads ([`BrowserFiles`]), and exports, photos and sharing are left out for now.
+/// downloads ([`BrowserFiles`]), an SVG figure is a download too, and PNG exports and photos
+/// are left out for now.
 pub const FILES: bool = !cfg!(target_arch = "wasm32");
 
 /// What the screens ask of the browser's files (the page does it; see `crate::web`).
@@ -41,6 +42,8 @@ pub enum BrowserFiles {
     Open,
     /// Save the scene as a download in this format.
     Download(SceneFormat),
+    /// Download the open section, or the south face, as an SVG figure.
+    Figure,
 }
 
 /// Seconds between autosaves while changes keep coming (a slider being dragged).

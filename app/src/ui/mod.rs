@@ -247,6 +247,12 @@ fn browser_file_buttons_ui(ui: &mut Ui, app: &mut App) {
     {
         app.browser_files = Some(BrowserFiles::Download(SceneFormat::Json));
     }
+    if big_button_ui(ui, "Export SVG", false)
+        .on_hover_text("Download the open section, or the block's south face, as a vector figure")
+        .clicked()
+    {
+        app.browser_files = Some(BrowserFiles::Figure);
+    }
     share_button_ui(ui, app);
 }
 

@@ -1,5 +1,6 @@
 //! Files in the browser: a scene opened from the device with the browser's file picker, a
-//! scene saved as a download (`.gsk` or JSON, the bytes the desktop app writes).
+//! scene saved as a download (`.gsk` or JSON, the bytes the desktop app writes), a section
+//! downloaded as an SVG figure.
 
 use std::cell::RefCell;
 use std::path::Path;
@@ -72,13 +73,36 @@ pub(super) fn open_picked(app: &mut App, picked: &Picked) {
     }
 }
 
-/// Saves the scene as a download in `format`, named after its file (or `sketch`).
-pub(super) fn download(app: &mut App, format: SceneFormat) {
-    let doc = app.editor.doc();
-    let stem = doc
+/// The name of the scene's file without its extension, or `sketch`.
+fn stem(app: &App) -> String {
+    app.editor
+        .doc()
         .path()
         .and_then(|p| p.file_stem())
-        .map_or("sketch".to_string(), |s| s.to_string_lossy().into_owned());
+        .map_or("sketch".to_string(), |s| s.to_string_lossy().into_owned())
+}
+
+/// Downloads the open section, or the block's south face, as an SVG figure (the desktop's
+/// *Export SVG*, with the face it offers first).
+pub(super) fn download_figure(app: &mut App) {
+    let name = format!("{}-section.svg", stem(app));
+    let result = app
+        .editor
+        .svg_figure(geosketch_core::geometry::Face::South)
+        .map_err(|e| format!("{e:#}"))
+        .and_then(|svg| {
+            offer(&name, svg.as_bytes(), "image/svg+xml").map_err(|e| format!("{e:?}"))
+        });
+    match result {
+        Ok(()) => app.info(format!("Saved {name} to the browser's downloads.")),
+        Err(e) => app.error(format!("{name} could not be made: {e}")),
+    }
+}
+
+/// Saves the scene as a download in `format`, named after its file (or `sketch`).
+pub(super) fn download(app: &mut App, format: SceneFormat) {
+    let stem = stem(app);
+    let doc = app.editor.doc();
     let name = match format {
         SceneFormat::Gsk => format!("{stem}.gsk"),
         SceneFormat::Json => format!("{stem}.json"),
@@ -86,7 +110,9 @@ pub(super) fn download(app: &mut App, format: SceneFormat) {
     let result = doc
         .to_file_bytes(format)
         .map_err(|e| format!("{e:#}"))
-        .and_then(|bytes| offer(&name, &bytes).map_err(|e| format!("{e:?}")));
+        .and_then(|bytes| {
+            offer(&name, &bytes, "application/octet-stream").map_err(|e| format!("{e:?}"))
+        });
     match result {
         Ok(()) => {
             let mut text = format!("Saved {name} to the browser's downloads.");
@@ -104,15 +130,15 @@ pub(super) fn download(app: &mut App, format: SceneFormat) {
     }
 }
 
-/// Hands `bytes` to the browser as a download named `name`.
-fn offer(name: &str, bytes: &[u8]) -> Result<(), JsValue> {
+/// Hands `bytes` to the browser as a download named `name`, of the MIME type `kind`.
+fn offer(name: &str, bytes: &[u8], kind: &str) -> Result<(), JsValue> {
     let window = web_sys::window().ok_or_else(|| JsValue::from_str("no window"))?;
     let document = window
         .document()
         .ok_or_else(|| JsValue::from_str("no document"))?;
     let parts = js_sys::Array::of1(&js_sys::Uint8Array::from(bytes));
     let options = web_sys::BlobPropertyBag::new();
-    options.set_type("application/octet-stream");
+    options.set_type(kind);
     let blob = web_sys::Blob::new_with_u8_array_sequence_and_options(&parts, &options)?;
     let url = web_sys::Url::create_object_url_with_blob(&blob)?;
     let link: web_sys::HtmlAnchorElement = document.create_element("a")?.dyn_into()?;

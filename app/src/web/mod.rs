@@ -97,6 +97,7 @@ impl eframe::App for WebApp {
                 }
             }
             Some(BrowserFiles::Download(format)) => files::download(&mut self.app, format),
+            Some(BrowserFiles::Figure) => files::download_figure(&mut self.app),
             None => {}
         }
         self.keep(ui.ctx());
