@@ -33,10 +33,15 @@ pub fn import(path: &Path) -> anyhow::Result<Imported> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     let name = path
         .file_name()
-        .map(|n| plain_name(&n.to_string_lossy()))
-        .unwrap_or_else(|| "photo.jpg".into());
-    prepare(&name, &bytes)
-        .with_context(|| format!("{} is not a photo geosketch can use", path.display()))
+        .map_or_else(|| "photo.jpg".into(), |n| n.to_string_lossy().into_owned());
+    import_bytes(&name, &bytes)
+}
+
+/// Prepares the bytes of a photo file named `name` that came without its folder (a browser's
+/// upload, a tablet's camera), as [`import`] does.
+pub fn import_bytes(name: &str, bytes: &[u8]) -> anyhow::Result<Imported> {
+    prepare(&plain_name(name), bytes)
+        .with_context(|| format!("{name} is not a photo geosketch can use"))
 }
 
 /// A file name safe beside a scene file: folders, separators and a leading dot taken out.
@@ -223,6 +228,19 @@ mod tests {
         let e = format!("{:#}", prepare("x.gif", b"GIF89a....").unwrap_err());
         assert!(e.contains("only JPEG and PNG"), "{e}");
         assert!(prepare("empty", &[]).is_err());
+    }
+
+    #[test]
+    fn an_upload_gets_a_plain_name_and_its_name_in_errors() {
+        let png = encoded(30, 10, image::ImageFormat::Png);
+        let p = import_bytes("../cliff:face.png", &png).unwrap();
+        assert_eq!(p.name, "_cliff_face.png");
+        assert_eq!(p.size_px, [30, 10]);
+        let e = format!(
+            "{:#}",
+            import_bytes("notes.png", b"not a photo").unwrap_err()
+        );
+        assert!(e.starts_with("notes.png is not a photo"), "{e}");
     }
 
     #[test]

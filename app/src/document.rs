@@ -432,6 +432,17 @@ impl Document {
         Ok(())
     }
 
+    /// The scene was written elsewhere as the file `name` (a browser's file on the device):
+    /// that is the document's file now, and the document is saved unless it `changed` since
+    /// its bytes were taken.
+    pub fn written_to(&mut self, name: &Path, changed: bool) {
+        self.path = Some(name.to_path_buf());
+        if !changed {
+            self.unsaved = false;
+        }
+        self.revision += 1;
+    }
+
     /// Saves to the document's file, if it has one.
     pub fn save(&mut self) -> anyhow::Result<bool> {
         match self.path.clone() {
@@ -505,6 +516,24 @@ mod tests {
             thickness_m: t,
             material: MaterialId(0),
         })
+    }
+
+    #[test]
+    fn a_file_written_elsewhere_is_the_documents_file() {
+        let mut d = Document::new(Scene::blank(), None);
+        d.edit("layer", |s| {
+            s.push(None, layer(1.0));
+        })
+        .unwrap();
+        assert!(d.is_unsaved());
+        d.written_to(Path::new("on-the-tablet.gsk"), true);
+        assert_eq!(d.path(), Some(Path::new("on-the-tablet.gsk")));
+        assert!(d.is_unsaved(), "it changed while it was written");
+        let revision = d.revision();
+        d.written_to(Path::new("on-the-tablet.gsk"), false);
+        assert!(!d.is_unsaved());
+        assert!(d.revision() > revision, "the autosave keeps the new name");
+        assert_eq!(d.undo_label(), Some("layer"), "the history stays");
     }
 
     #[test]

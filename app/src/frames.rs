@@ -288,6 +288,10 @@ impl Frames {
                     self.exporting = self.exporting.saturating_sub(1);
                     self.export_progress = None;
                     self.notes.push(match result {
+                        Ok(()) if !crate::shell::FILES => Note::Info(format!(
+                            "Saved {} to the browser's downloads.",
+                            path.display()
+                        )),
                         Ok(()) => Note::Info(format!("Exported {}", path.display())),
                         Err(e) => Note::Error(format!("Export to {} failed: {e}", path.display())),
                     });

@@ -142,20 +142,14 @@ impl RenderWorker {
                             }
                         };
                         let result = export_png(&gpu, &renderer, &mut engine, &job, &mut progress)
-                            .map(|(frame, world_to_clip)| match &overlay {
-                                Some(o) => crate::render::overlay::draw(
+                            .and_then(|(frame, world_to_clip)| {
+                                let frame = finished(
                                     frame,
-                                    o,
                                     &world_to_clip,
-                                    job.settings.ink_scale as f32,
-                                ),
-                                None => frame,
-                            })
-                            .and_then(|frame| {
-                                let frame = match &legend {
-                                    Some(l) => crate::render::legend::compose(&frame, l),
-                                    None => frame,
-                                };
+                                    &job,
+                                    overlay.as_ref(),
+                                    legend.as_ref(),
+                                );
                                 frame.save_png(&path)
                             })
                             .map_err(|e| format!("{e:#}"));
@@ -220,6 +214,27 @@ impl Drop for RenderWorker {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
+    }
+}
+
+/// An export's image as it is written: the annotations drawn over the block, the legend put
+/// beside it.
+fn finished(
+    frame: Frame,
+    world_to_clip: &glam::DMat4,
+    job: &FrameRequest,
+    overlay: Option<&Overlay>,
+    legend: Option<&Legend>,
+) -> Frame {
+    let frame = match overlay {
+        Some(o) => {
+            crate::render::overlay::draw(frame, o, world_to_clip, job.settings.ink_scale as f32)
+        }
+        None => frame,
+    };
+    match legend {
+        Some(l) => crate::render::legend::compose(&frame, l),
+        None => frame,
     }
 }
 
@@ -339,7 +354,7 @@ pub mod inline {
     use geosketch_platform::Gpu;
 
     use super::{Drawn, Engines, Export, FrameRequest, Reply};
-    use crate::render::{Reading, RenderSettings, Renderer, Traversal};
+    use crate::render::{Drawing, Reading, RenderSettings, Renderer, Tiles, Traversal};
 
     /// The handle the UI keeps.
     pub struct RenderWorker {
@@ -359,6 +374,19 @@ pub mod inline {
         notify: Box<dyn Fn() + Send>,
         /// Set once a frame has been evaluated.
         evaluated_once: bool,
+        /// Exports waiting, the first next.
+        exports: VecDeque<Export>,
+        /// The export being drawn, a tile per frame of the browser.
+        exporting: Option<Exporting>,
+    }
+
+    /// An export under way: its drawing, the tiles drawn so far, the tile on its way back.
+    struct Exporting {
+        export: Export,
+        drawing: Drawing,
+        tiles: Tiles,
+        reading: Option<Reading>,
+        since: web_time::Instant,
     }
 
     impl std::fmt::Debug for RenderWorker {
@@ -381,6 +409,8 @@ pub mod inline {
                     replies: VecDeque::new(),
                     notify,
                     evaluated_once: false,
+                    exports: VecDeque::new(),
+                    exporting: None,
                 }),
                 engine_name: Arc::new(Mutex::new("none")),
             })
@@ -393,22 +423,131 @@ pub mod inline {
             (state.notify)();
         }
 
-        /// Pictures are saved by the desktop app and the command line; the browser says so.
+        /// Asks for an image, drawn in tiles between the browser's frames (before pending
+        /// frames, as on the thread) and offered as a PNG download named after the path.
         pub fn export(&self, export: Export) {
-            self.state.borrow_mut().replies.push_back(Reply::Exported {
+            let mut state = self.state.borrow_mut();
+            state.exports.push_back(export);
+            (state.notify)();
+        }
+
+        /// Takes the export one step on: starts it, takes a tile that came back, draws the
+        /// next one, or, with all drawn, offers the image. True while it holds the GPU.
+        fn export_step(state: &mut State) -> bool {
+            if state.exporting.is_none() {
+                // The frame on its way back is taken first.
+                if state.reading.is_some() {
+                    return false;
+                }
+                let Some(export) = state.exports.pop_front() else {
+                    return false;
+                };
+                match state.engines.prepare(
+                    &state.gpu,
+                    &state.renderer,
+                    &export.job,
+                    crate::render::TILE_PX,
+                ) {
+                    Ok(drawing) => {
+                        let tiles = Tiles::of(&drawing);
+                        state.exporting = Some(Exporting {
+                            export,
+                            drawing,
+                            tiles,
+                            reading: None,
+                            since: web_time::Instant::now(),
+                        });
+                    }
+                    Err(e) => {
+                        state.replies.push_back(Reply::Exported {
+                            path: export.path,
+                            result: Err(format!("{e:#}")),
+                        });
+                        return false;
+                    }
+                }
+            }
+            let Some(mut run) = state.exporting.take() else {
+                return false;
+            };
+            if let Some(reading) = run.reading.take_if(|r| r.ready()) {
+                match reading.finish() {
+                    Ok(part) => {
+                        run.tiles.place(part);
+                        let (done, total) = run.tiles.progress();
+                        state.replies.push_back(Reply::Progress {
+                            path: run.export.path.clone(),
+                            done,
+                            total,
+                        });
+                    }
+                    Err(e) => {
+                        state.replies.push_back(Reply::Exported {
+                            path: run.export.path,
+                            result: Err(format!("{e:#}")),
+                        });
+                        return false;
+                    }
+                }
+            }
+            if run.reading.is_none()
+                && let Some(tile) = run.tiles.next()
+            {
+                state
+                    .renderer
+                    .draw_tile(&run.drawing, tile, Traversal::MaxMip);
+                run.reading = Some(state.renderer.start_read(&run.drawing));
+            }
+            if run.reading.is_some() {
+                state.exporting = Some(run);
+                return true;
+            }
+            let Exporting {
+                export,
+                drawing,
+                tiles,
+                since,
+                ..
+            } = run;
+            // For the page: how long the export took to evaluate and draw.
+            crate::web::page_note("exportMs", since.elapsed().as_secs_f64() * 1e3);
+            let result = tiles
+                .finish()
+                .and_then(|frame| {
+                    super::finished(
+                        frame,
+                        &drawing.world_to_clip(),
+                        &export.job,
+                        export.overlay.as_ref(),
+                        export.legend.as_ref(),
+                    )
+                    .png()
+                })
+                .and_then(|png| {
+                    let name = export
+                        .path
+                        .file_name()
+                        .map_or("view.png".into(), |n| n.to_string_lossy().into_owned());
+                    crate::web::offer(&name, &png, "image/png")
+                        .map_err(|e| anyhow::anyhow!("the browser took no download: {e:?}"))
+                })
+                .map_err(|e| format!("{e:#}"));
+            state.replies.push_back(Reply::Exported {
                 path: export.path,
-                result: Err(
-                    "the browser cannot write picture files; export from the desktop \
-                             app or with `geosketch render`"
-                        .into(),
-                ),
+                result,
             });
+            false
         }
 
         /// A reply, if one is ready; starts the next frame when none is on its way.
         pub fn poll(&self) -> Option<Reply> {
             let mut state = self.state.borrow_mut();
             let state = &mut *state;
+            if Self::export_step(state) {
+                // A tile lands between two of the browser's frames: look again then.
+                (state.notify)();
+                return state.replies.pop_front();
+            }
             if state.reading.as_ref().is_some_and(|(.., r, _)| r.ready())
                 && let Some((id, settings, world_to_clip, reading, since)) = state.reading.take()
             {
@@ -428,6 +567,7 @@ pub mod inline {
                 });
             }
             if state.reading.is_none()
+                && state.exports.is_empty()
                 && let Some(job) = state.pending.take()
             {
                 let since = web_time::Instant::now();

@@ -1,14 +1,16 @@
 // The browser app, end to end, in headless Chromium (WebGPU on its software adapter):
 // `geosketch web` serves web/dist on loopback; the page must draw the example scene (pixels
 // of the block, not only a canvas), take a river drawn with pen pointer events that carry
-// pressure, and give the sketch back after a reload. Screenshots go to target/web-e2e/.
+// pressure and tilt, give the sketch back after a reload, save, open and export files (as
+// downloads, and through the File System Access API), take a photo behind a section, join a
+// scene shared over HTTPS, and start offline. Screenshots go to target/web-e2e/.
 //
 //   node web/tests/e2e.mjs      (after ./web/build and cargo build -p geosketch)
 //
 // GEOSKETCH_BIN names the geosketch program, CHROMIUM the browser.
 
 import { execFileSync, spawn } from "node:child_process";
-import { copyFileSync, mkdirSync, readFileSync } from "node:fs";
+import { copyFileSync, mkdirSync, readFileSync, writeFileSync } from "node:fs";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 
@@ -18,8 +20,23 @@ const shots = `${root}target/web-e2e`;
 mkdirSync(shots, { recursive: true });
 
 // Where the buttons are in a 1280 x 800 page (egui draws them; there is no DOM to query).
+const NEW = [33, 28];
 const NEW_DISCARD = [487, 426]; // the new sketch dialog's "Start anew"
+const OPEN = [94, 28];
+const SAVE_GSK = [171, 28];
 const EXPORT_SVG = [367, 28];
+const EXPORT_PNG = [471, 28];
+// The PNG export dialog's width and height fields, and its "Export image".
+const PNG_WIDTH = [540, 389];
+const PNG_HEIGHT = [673, 389];
+const PNG_EXPORT = [510, 471];
+// The side panel's tabs, the View tab's "South face" and the open section's "Photo..." (the
+// panel is wider on the View tab), and the tool rail's "Block" while a section is open.
+const TAB_LAYERS = [914, 93];
+const TAB_VIEW = [1056, 93];
+const SOUTH_FACE = [929, 273];
+const PHOTO = [919, 434];
+const BLOCK = [51, 305];
 
 const WIDTH = 1280;
 const HEIGHT = 800;
@@ -133,6 +150,51 @@ async function settled(page) {
   }
 }
 
+// Presses the button at `at`, which opens the browser's file picker, and gives it `file`.
+// The pickers are taken by a listener set well before the press (one set with the press races
+// Playwright's turning on of the interception, and a picker that opens before it is missed).
+// A press that opened nothing is tried again, and said.
+async function choose(page, choosers, at, file, what) {
+  let chooser = null;
+  for (let attempt = 1; attempt <= 3 && !chooser; attempt += 1) {
+    await page.mouse.move(at[0], at[1]);
+    await page.waitForTimeout(1000);
+    await page.mouse.click(at[0], at[1]);
+    const end = Date.now() + 20_000;
+    while (choosers.length === 0 && Date.now() < end) await page.waitForTimeout(200);
+    chooser = choosers.shift() ?? null;
+    if (!chooser) {
+      const why = await page.evaluate(() => [window.geosketch.pickersAsked ?? 0,
+        window.geosketch.pickerActivation]);
+      console.log(`e2e: press ${attempt} on ${what} showed no file picker (the app asked for ` +
+        `${why[0]} so far; the browser's user activation when it last asked: ${why[1]})`);
+    }
+  }
+  if (!chooser) {
+    await page.screenshot({ path: `${shots}/no-picker.png` });
+    fail(`${what} showed no file picker`);
+  }
+  await chooser.setFiles(file);
+}
+
+// The width and height of a PNG file, from its header.
+function pngSize(file) {
+  const b = readFileSync(file);
+  if (b.toString("latin1", 1, 4) !== "PNG") fail(`${file} is not a PNG`);
+  return [b.readUInt32BE(16), b.readUInt32BE(20)];
+}
+
+// Sets an egui number field at `at` to `value` (a press makes it a text field).
+// Each key is given a frame of its own: software WebGPU makes frames slow.
+async function typeNumber(page, at, value) {
+  await page.mouse.click(at[0], at[1]);
+  for (const key of ["Control+a", ...String(value), "Enter"]) {
+    await page.waitForTimeout(500);
+    await page.keyboard.press(key);
+  }
+  await page.waitForTimeout(500);
+}
+
 async function framesAfter(page, count) {
   await page.waitForFunction((n) => window.geosketch.framesShown > n, count, {
     timeout: WAIT_MS,
@@ -152,13 +214,14 @@ function wavy(count, from, by, swing) {
 }
 
 // A pen stroke as Chromium's input pipeline gets it from a tablet: pointer events of type
-// "pen" with pressure rising and falling along the stroke.
-async function penStroke(page, points) {
+// "pen" with pressure rising and falling along the stroke, the pen tilted by `tilt` degrees
+// ([x, y]).
+async function penStroke(page, points, tilt = [0, 0]) {
   const cdp = await page.context().newCDPSession(page);
   const send = (type, [x, y], force) =>
     cdp.send("Input.dispatchMouseEvent", {
       type, x, y, button: "left", buttons: type === "mouseReleased" ? 0 : 1,
-      clickCount: 1, pointerType: "pen", force,
+      clickCount: 1, pointerType: "pen", force, tiltX: tilt[0], tiltY: tilt[1],
     });
   await send("mousePressed", points[0], 0.3);
   for (let i = 1; i < points.length; i += 1) {
@@ -185,6 +248,15 @@ try {
     ],
   });
   const context = await browser.newContext({ viewport: { width: WIDTH, height: HEIGHT } });
+  // First as a browser without the File System Access API (Safari, Firefox, every tablet):
+  // files are opened with a file input and saved as downloads. Chromium's own pickers are
+  // put back, as stand-ins, further on.
+  await context.addInitScript(() => {
+    if (!window.fileSystemAccessStandIns) {
+      window.showOpenFilePicker = undefined;
+      window.showSaveFilePicker = undefined;
+    }
+  });
   const page = await context.newPage();
   page.on("console", (m) => { if (m.type() === "error") console.log(`page: ${m.text()}`); });
   const t0 = Date.now();
@@ -211,7 +283,7 @@ try {
   const events = await page.evaluate(() => window.geosketch.events);
   const frames = await page.evaluate(() => window.geosketch.framesShown);
   const stroke = wavy(40, [240, 420], [380, 110], 25);
-  await penStroke(page, stroke);
+  await penStroke(page, stroke, [30, -20]);
   await page.waitForFunction((n) => window.geosketch.events > n, events, {
     timeout: WAIT_MS, polling: 200,
   }).catch(() => fail("the pen stroke made no event"));
@@ -220,10 +292,13 @@ try {
   const after = await page.screenshot({ path: `${shots}/2-river.png` });
   const around = { x: 230, y: 400, w: 420, h: 160 };
   const drawn = await stats(page, after, around, before);
-  const pen = await page.evaluate(() => window.geosketch.penSamples ?? 0);
+  const [pen, tilt] = await page.evaluate(() => [window.geosketch.penSamples ?? 0,
+    window.geosketch.penTiltDeg ?? 0]);
   console.log(`e2e: the stroke made event ${events + 1} from ${pen} pen samples with ` +
-    `pressure; pixels around the stroke changed: ${(100 * drawn.changed).toFixed(1)} %`);
+    `pressure, tilted up to ${tilt.toFixed(1)} degrees; pixels around the stroke changed: ` +
+    `${(100 * drawn.changed).toFixed(1)} %`);
   if (pen < stroke.length / 2) fail("the pen's pressure did not reach the app");
+  if (Math.abs(tilt - 30) > 1) fail(`the pen's tilt reached the app as ${tilt} degrees, not 30`);
   if (drawn.changed < 0.01) fail("the river does not show");
 
   // Kept in the browser at once: a reload right away gives it back.
@@ -263,7 +338,7 @@ try {
   // it with the file picker gives the river back.
   const [download] = await Promise.all([
     page.waitForEvent("download"),
-    page.mouse.click(171, 28), // Save .gsk
+    page.mouse.click(SAVE_GSK[0], SAVE_GSK[1]),
   ]);
   const saved = `${shots}/${download.suggestedFilename()}`;
   await download.saveAs(saved);
@@ -292,7 +367,7 @@ try {
   if (read.broken || read.root !== "svg" || read.paths === 0) {
     fail("the exported figure is not an SVG with the layers drawn");
   }
-  await page.mouse.click(33, 28); // New
+  await page.mouse.click(NEW[0], NEW[1]);
   await page.waitForTimeout(500);
   await page.screenshot({ path: `${shots}/5-new.png` });
   await page.mouse.click(NEW_DISCARD[0], NEW_DISCARD[1]);
@@ -300,32 +375,10 @@ try {
     timeout: WAIT_MS, polling: 200,
   }).catch(() => fail("New did not start an empty sketch"));
   await settled(page);
-  // Open. The browser's file chooser is taken by a listener set well before the press (one
-  // set with the press races Playwright's turning on of the interception, and a chooser that
-  // opens before it is missed). A press that opened nothing is tried again, and said.
   const choosers = [];
   page.on("filechooser", (c) => choosers.push(c));
   await page.waitForTimeout(1000);
-  let chooser = null;
-  for (let attempt = 1; attempt <= 3 && !chooser; attempt += 1) {
-    await page.mouse.move(94, 28);
-    await page.waitForTimeout(1000);
-    await page.mouse.click(94, 28);
-    const end = Date.now() + 20_000;
-    while (choosers.length === 0 && Date.now() < end) await page.waitForTimeout(200);
-    chooser = choosers.shift() ?? null;
-    if (!chooser) {
-      const why = await page.evaluate(() => [window.geosketch.pickersAsked ?? 0,
-        window.geosketch.pickerActivation]);
-      console.log(`e2e: press ${attempt} on Open showed no file picker (the app asked for ` +
-        `${why[0]} so far; the browser's user activation when it last asked: ${why[1]})`);
-    }
-  }
-  if (!chooser) {
-    await page.screenshot({ path: `${shots}/6-no-picker.png` });
-    fail("Open showed no file picker");
-  }
-  await chooser.setFiles(saved);
+  await choose(page, choosers, OPEN, saved, "Open");
   await page.waitForFunction((n) => window.geosketch.events === n, kept, {
     timeout: WAIT_MS, polling: 200,
   }).catch(() => fail("the downloaded file did not open"));
@@ -335,6 +388,121 @@ try {
   console.log(`e2e: opened it again: ${kept} events; pixels of the view that differ from ` +
     `before: ${(100 * reopened.changed).toFixed(1)} %`);
   if (reopened.changed > 0.02) fail("the opened file does not show the sketch it saved");
+
+  // The view as a PNG, drawn tile by tile between the browser's frames and downloaded, at
+  // the size asked for in the export dialog (small: the software GPU is slow).
+  await page.mouse.click(EXPORT_PNG[0], EXPORT_PNG[1]);
+  await page.waitForTimeout(500);
+  await typeNumber(page, PNG_WIDTH, 480);
+  await typeNumber(page, PNG_HEIGHT, 340);
+  await page.screenshot({ path: `${shots}/9-export-dialog.png` });
+  const [picture] = await Promise.all([
+    page.waitForEvent("download", { timeout: WAIT_MS }),
+    page.mouse.click(PNG_EXPORT[0], PNG_EXPORT[1]),
+  ]);
+  const pictureFile = `${shots}/${picture.suggestedFilename()}`;
+  await picture.saveAs(pictureFile);
+  const size = pngSize(pictureFile);
+  const pictured = await stats(page, readFileSync(pictureFile), { x: 0, y: 0, w: size[0], h: size[1] });
+  const exportMs = await page.evaluate(() => window.geosketch.exportMs);
+  console.log(`e2e: exported ${picture.suggestedFilename()}: ${size[0]} x ${size[1]} pixels, ` +
+    `${(100 * pictured.rock).toFixed(1)} % rock-coloured, drawn in ${Number(exportMs).toFixed(0)} ms`);
+  if (size[0] !== 480 || size[1] !== 340) fail(`the PNG is ${size[0]} x ${size[1]}, not 480 x 340`);
+  if (pictured.rock < 0.05) fail("the exported PNG shows no block");
+
+  // A photo of the outcrop behind the south face, from the device's files (a tablet offers
+  // its camera there too).
+  await page.mouse.click(TAB_VIEW[0], TAB_VIEW[1]);
+  await settled(page);
+  await page.mouse.click(SOUTH_FACE[0], SOUTH_FACE[1]);
+  await page.waitForFunction(() => window.geosketch.sectionOpen === 1, null, {
+    timeout: WAIT_MS, polling: 200,
+  }).catch(() => fail("South face opened no section"));
+  await settled(page);
+  await choose(page, choosers, PHOTO, `${shots}/1-example.png`, "Photo...");
+  await page.waitForFunction(() => window.geosketch.photos === 1, null, {
+    timeout: WAIT_MS, polling: 200,
+  }).catch(() => fail("the photo was not put behind the section"));
+  await settled(page);
+  await page.screenshot({ path: `${shots}/10-photo.png` });
+  console.log("e2e: a photo picked on the device stands behind the south face");
+  await page.mouse.click(BLOCK[0], BLOCK[1]);
+  await page.waitForFunction(() => window.geosketch.sectionOpen === 0, null, {
+    timeout: WAIT_MS, polling: 200,
+  }).catch(() => fail("Block did not close the section"));
+  await settled(page);
+  await page.mouse.click(TAB_LAYERS[0], TAB_LAYERS[1]);
+  await settled(page);
+
+  // Where the browser has the File System Access API, a save asks for a file once and then
+  // writes to it again, and a file opened through it is written back. Its pickers are played
+  // by stand-ins that give files of the page's private file system (real handles, written by
+  // the browser), as the pickers would give the files a person chooses.
+  await page.evaluate(() => {
+    window.fileSystemAccessStandIns = { saves: 0, opens: 0 };
+    const file = async (create) => (await navigator.storage.getDirectory())
+      .getFileHandle("on-this-device.gsk", { create });
+    window.showSaveFilePicker = async (options) => {
+      window.fileSystemAccessStandIns.saves += 1;
+      window.fileSystemAccessStandIns.suggested = options.suggestedName;
+      return file(true);
+    };
+    window.showOpenFilePicker = async () => {
+      window.fileSystemAccessStandIns.opens += 1;
+      return [await file(false)];
+    };
+  });
+  const onDevice = `${shots}/on-this-device.gsk`;
+  const fileOnDevice = async (previous) => {
+    const end = Date.now() + WAIT_MS;
+    for (;;) {
+      const bytes = await page.evaluate(async () => {
+        try {
+          const h = await (await navigator.storage.getDirectory()).getFileHandle("on-this-device.gsk");
+          return Array.from(new Uint8Array(await (await h.getFile()).arrayBuffer()));
+        } catch { return []; }
+      });
+      const b = Buffer.from(bytes);
+      if (b.length > 0 && (!previous || !b.equals(previous))) {
+        writeFileSync(onDevice, b);
+        return b;
+      }
+      if (Date.now() > end) fail("the save wrote nothing to the device's file");
+      await page.waitForTimeout(300);
+    }
+  };
+  const withPhoto = await page.evaluate(() => window.geosketch.events);
+  await page.mouse.click(SAVE_GSK[0], SAVE_GSK[1]);
+  const firstBytes = await fileOnDevice(null);
+  const firstEvents = eventsIn(onDevice);
+  await penStroke(page, wavy(30, [350, 340], [350, 60], 20));
+  await page.waitForFunction((n) => window.geosketch.events > n, withPhoto, {
+    timeout: WAIT_MS, polling: 200,
+  }).catch(() => fail("the pen stroke made no event"));
+  await settled(page);
+  await page.mouse.click(SAVE_GSK[0], SAVE_GSK[1]);
+  await fileOnDevice(firstBytes);
+  const secondEvents = eventsIn(onDevice);
+  const standIns = await page.evaluate(() => window.fileSystemAccessStandIns);
+  await page.screenshot({ path: `${shots}/11-saved-to-file.png` });
+  console.log(`e2e: with the File System Access API, the first save asked for a file ` +
+    `(suggesting ${standIns.suggested}) and wrote ${firstEvents} events; after a stroke the ` +
+    `second wrote ${secondEvents} to the same file; the save picker was asked ${standIns.saves} times`);
+  if (firstEvents !== withPhoto || secondEvents !== withPhoto + 1) {
+    fail(`the device's file has ${firstEvents}, then ${secondEvents} events`);
+  }
+  if (standIns.saves !== 1) fail("the second save asked for a file again");
+  // Saved to its file, the sketch has no changes to lose: New does not ask.
+  await page.mouse.click(NEW[0], NEW[1]);
+  await page.waitForFunction(() => window.geosketch.events === 0, null, {
+    timeout: WAIT_MS, polling: 200,
+  }).catch(() => fail("New, with the sketch saved to its file, did not start an empty sketch at once"));
+  await page.mouse.click(OPEN[0], OPEN[1]);
+  await page.waitForFunction((n) => window.geosketch.events === n, secondEvents, {
+    timeout: WAIT_MS, polling: 200,
+  }).catch(() => fail("the device's file did not open through the File System Access API"));
+  const latest = secondEvents;
+  console.log(`e2e: opened through the File System Access API: ${latest} events`);
 
   // Joined: a page opened at the address a sharing device gives (its invitation in the
   // fragment), over HTTPS from the sharing device itself, joins that scene through the page's
@@ -402,7 +570,7 @@ try {
   await page.screenshot({ path: `${shots}/4-offline.png` });
   console.log(`e2e: with the server stopped the app started from its offline copy, ` +
     `with ${offline} events`);
-  if (offline !== kept) fail(`offline, the sketch has ${offline} events, not ${kept}`);
+  if (offline !== latest) fail(`offline, the sketch has ${offline} events, not ${latest}`);
   const last = await page.evaluate(() => [window.geosketch.evaluateMs, window.geosketch.drawMs]);
   console.log(`e2e: the settled view's last frame: evaluated in ${Number(last[0]).toFixed(0)} ms, ` +
     `drawn and read back in ${Number(last[1]).toFixed(0)} ms`);

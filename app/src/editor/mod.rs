@@ -512,11 +512,29 @@ impl Editor {
     /// Imports a photo behind the open section, as wide as the section at the photo's aspect
     /// (one undo step). A damaged or unsupported image is an error and changes nothing.
     pub fn import_photo(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
-        let Some(view) = self.section else {
-            anyhow::bail!("open a section first: photos stand behind a section");
-        };
-        let photo = crate::backdrop::import(path)?;
-        let backdrop = crate::backdrop::placed(photo, &view, self.scene().grid.size_m[2]);
+        let view = self.photo_section()?;
+        self.place_photo(&view, crate::backdrop::import(path)?)
+    }
+
+    /// Imports the bytes of a photo file named `name` (a browser's upload) behind the open
+    /// section, as [`Editor::import_photo`] does.
+    pub fn import_photo_bytes(&mut self, name: &str, bytes: &[u8]) -> anyhow::Result<()> {
+        let view = self.photo_section()?;
+        self.place_photo(&view, crate::backdrop::import_bytes(name, bytes)?)
+    }
+
+    /// The open section, which a photo stands behind.
+    fn photo_section(&self) -> anyhow::Result<crate::section::SectionView> {
+        self.section
+            .ok_or_else(|| anyhow::anyhow!("open a section first: photos stand behind a section"))
+    }
+
+    fn place_photo(
+        &mut self,
+        view: &crate::section::SectionView,
+        photo: crate::backdrop::Imported,
+    ) -> anyhow::Result<()> {
+        let backdrop = crate::backdrop::placed(photo, view, self.scene().grid.size_m[2]);
         let name = backdrop.name.clone();
         let mut scene = self.doc.scene().clone();
         scene.backdrops.push(backdrop);
@@ -1080,6 +1098,11 @@ impl Editor {
     /// Saves to the document's file; `Ok(false)` when it has none yet.
     pub fn save(&mut self) -> anyhow::Result<bool> {
         self.doc.save()
+    }
+
+    /// The scene was written elsewhere as the file `name` ([`Document::written_to`]).
+    pub fn written_to(&mut self, name: &std::path::Path, changed: bool) {
+        self.doc.written_to(name, changed);
     }
 
     /// Saves as `path` (.gsk or .json), which becomes the document's file.

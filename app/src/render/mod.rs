@@ -181,6 +181,12 @@ impl Frame {
 
     /// Writes the image as PNG (atomically).
     pub fn save_png(&self, path: &std::path::Path) -> anyhow::Result<()> {
+        geosketch_core::file::write_atomic(path, &self.png()?)?;
+        Ok(())
+    }
+
+    /// The image encoded as PNG.
+    pub fn png(&self) -> anyhow::Result<Vec<u8>> {
         let mut bytes = Vec::new();
         image::write_buffer_with_format(
             &mut std::io::Cursor::new(&mut bytes),
@@ -191,8 +197,87 @@ impl Frame {
             image::ImageFormat::Png,
         )
         .context("encoding the PNG")?;
-        geosketch_core::file::write_atomic(path, &bytes)?;
-        Ok(())
+        Ok(bytes)
+    }
+}
+
+/// An image drawn tile by tile ([`Renderer::prepare_in_tiles`]), joined as the tiles come
+/// back: by [`Renderer::render_in_tiles`] in one go, or by the browser one tile per frame.
+#[derive(Debug)]
+pub struct Tiles {
+    width: u32,
+    height: u32,
+    rgba: Vec<u8>,
+    tiles: Vec<[u32; 4]>,
+    done: usize,
+    rays: u64,
+    steps: f64,
+    max_steps: u32,
+}
+
+impl Tiles {
+    /// The tiles of `drawing`, none drawn yet.
+    pub fn of(drawing: &Drawing) -> Self {
+        Self {
+            width: drawing.settings.width,
+            height: drawing.settings.height,
+            rgba: Vec::new(),
+            tiles: drawing.tiles(),
+            done: 0,
+            rays: 0,
+            steps: 0.0,
+            max_steps: 0,
+        }
+    }
+
+    /// The next tile to draw, `[x, y, width, height]` in output pixels, if any is left.
+    pub fn next(&self) -> Option<[u32; 4]> {
+        self.tiles.get(self.done).copied()
+    }
+
+    /// Tiles drawn, and in all.
+    pub fn progress(&self) -> (usize, usize) {
+        (self.done, self.tiles.len())
+    }
+
+    /// Puts the image of the next tile in its place.
+    pub fn place(&mut self, part: Frame) {
+        let Some([x, y, w, h]) = self.next() else {
+            return;
+        };
+        self.done += 1;
+        self.rays += part.stats.rays;
+        self.steps += part.stats.mean_steps * part.stats.rays as f64;
+        self.max_steps = self.max_steps.max(part.stats.max_steps);
+        if self.tiles.len() == 1 && [part.width, part.height] == [self.width, self.height] {
+            self.rgba = part.rgba;
+            return;
+        }
+        if self.rgba.is_empty() {
+            self.rgba = vec![0u8; self.width as usize * self.height as usize * 4];
+        }
+        for row in 0..h as usize {
+            let from = row * part.width as usize * 4;
+            let to = ((y as usize + row) * self.width as usize + x as usize) * 4;
+            self.rgba[to..to + w as usize * 4]
+                .copy_from_slice(&part.rgba[from..from + w as usize * 4]);
+        }
+    }
+
+    /// The whole image, once every tile is placed.
+    pub fn finish(self) -> anyhow::Result<Frame> {
+        anyhow::ensure!(
+            self.done == self.tiles.len(),
+            "{} of the image's {} tiles were drawn",
+            self.done,
+            self.tiles.len()
+        );
+        Ok(Frame {
+            width: self.width,
+            height: self.height,
+            rgba: self.rgba,
+            stats: RayStats::of_sums(self.steps, self.max_steps, self.rays),
+        })
     }
 }
 
@@ -1251,42 +1336,28 @@ impl Renderer {
         traversal: Traversal,
         progress: &mut dyn FnMut(usize, usize),
     ) -> anyhow::Result<Frame> {
-        let tiles = drawing.tiles();
-        if let [one] = tiles[..]
-            && one[2..] == [drawing.settings.width, drawing.settings.height]
-        {
-            self.draw(drawing, traversal);
-            let frame = self.read(drawing)?;
-            progress(1, 1);
-            return Ok(frame);
-        }
-        let (width, height) = (drawing.settings.width, drawing.settings.height);
-        let mut rgba = vec![0u8; width as usize * height as usize * 4];
-        let (mut rays, mut steps, mut max_steps) = (0u64, 0.0f64, 0u32);
-        for (k, &[x, y, w, h]) in tiles.iter().enumerate() {
-            let uniform = drawing.tile_uniform([x, y, w, h]);
-            self.queue
-                .write_buffer(&drawing.view_buffer, 0, bytemuck::bytes_of(&uniform));
-            self.draw(drawing, traversal);
-            let part = self.read(drawing)?;
-            for row in 0..h as usize {
-                let from = row * part.width as usize * 4;
-                let to = ((y as usize + row) * width as usize + x as usize) * 4;
-                rgba[to..to + w as usize * 4]
-                    .copy_from_slice(&part.rgba[from..from + w as usize * 4]);
-            }
-            rays += part.stats.rays;
-            steps += part.stats.mean_steps * part.stats.rays as f64;
-            max_steps = max_steps.max(part.stats.max_steps);
-            progress(k + 1, tiles.len());
+        let mut tiles = Tiles::of(drawing);
+        while let Some(tile) = tiles.next() {
+            self.draw_tile(drawing, tile, traversal);
+            tiles.place(self.read(drawing)?);
+            let (done, total) = tiles.progress();
+            progress(done, total);
         }
         self.write_first_tile(drawing);
-        Ok(Frame {
-            width,
-            height,
-            rgba,
-            stats: RayStats::of_sums(steps, max_steps, rays),
-        })
+        tiles.finish()
+    }
+
+    /// Draws one tile of a view prepared with [`Renderer::prepare_in_tiles`] (read it back
+    /// with [`Renderer::read`] or [`Renderer::start_read`]); the tile's rays are the whole
+    /// image's rays there.
+    pub fn draw_tile(&self, drawing: &Drawing, tile: [u32; 4], traversal: Traversal) {
+        // A drawing of one tile has its uniform in place since it was prepared.
+        if drawing.tile != [drawing.settings.width, drawing.settings.height] {
+            let uniform = drawing.tile_uniform(tile);
+            self.queue
+                .write_buffer(&drawing.view_buffer, 0, bytemuck::bytes_of(&uniform));
+        }
+        self.draw(drawing, traversal);
     }
 }
 

@@ -9,7 +9,7 @@ mod live;
 
 pub use live::ShareWindow;
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -30,9 +30,9 @@ use crate::session::{Left, Session};
 pub const EXAMPLE_SCENE: &str = include_str!("../../../assets/scenes/river-evolution.json");
 
 /// True where the app opens and saves files itself (the desktop). In the browser the sketch is
-/// kept in the page's storage, files are opened with the browser's file picker and saved as
-/// downloads ([`BrowserFiles`]), an SVG figure is a download too, and PNG exports and photos
-/// are left out for now.
+/// kept in the page's storage, and files are opened with the browser's pickers and saved
+/// through them or as downloads ([`BrowserFiles`]); a PNG export is drawn as on the desktop and
+/// downloaded.
 pub const FILES: bool = !cfg!(target_arch = "wasm32");
 
 /// What the screens ask of the browser's files (the page does it; see `crate::web`).
@@ -40,8 +40,11 @@ pub const FILES: bool = !cfg!(target_arch = "wasm32");
 pub enum BrowserFiles {
     /// Pick a scene file on the device and open it.
     Open,
-    /// Save the scene as a download in this format.
-    Download(SceneFormat),
+    /// Pick a photo (or take one) and put it behind the open section.
+    Photo,
+    /// Save the scene in this format (to its file, to one the browser asks for, or as a
+    /// download).
+    Save(SceneFormat),
     /// Download the open section, or the south face, as an SVG figure.
     Figure,
 }
@@ -107,6 +110,10 @@ pub struct App {
     pub kind_override: KindOverride,
     /// What the window knows of each touch id (pen or finger).
     pub touch_kinds: HashMap<u64, PointerKind>,
+    /// The tilt (`[x, y]`, radians) of each of this frame's touch events of a pen, in order,
+    /// by touch id, where the platform gives it beside egui's touch events, which carry none
+    /// (the browser's Pointer Events).
+    pub pen_tilts: HashMap<u64, VecDeque<[f32; 2]>>,
     /// What the mouse pointer is (a pen on an X11 tablet).
     pub mouse_kind: PointerKind,
     /// The dialog shown, if any.
@@ -150,6 +157,7 @@ impl App {
             ui_scale: 1.0,
             kind_override: KindOverride::Auto,
             touch_kinds: HashMap::new(),
+            pen_tilts: HashMap::new(),
             mouse_kind: PointerKind::Mouse,
             dialog: None,
             messages: Vec::new(),
@@ -632,7 +640,8 @@ impl App {
             .filter(|p| !p.as_os_str().is_empty())
             .map(Path::to_path_buf)
             .or_else(|| std::env::current_dir().ok())
-            .unwrap_or_else(|| PathBuf::from("."));
+            // The browser's files have no folder: the name is the download's.
+            .unwrap_or_else(|| PathBuf::from(if FILES { "." } else { "" }));
         let stem = self
             .editor
             .doc()

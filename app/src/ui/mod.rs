@@ -236,22 +236,31 @@ fn browser_file_buttons_ui(ui: &mut Ui, app: &mut App) {
         app.browser_files = Some(BrowserFiles::Open);
     }
     if big_button_ui(ui, "Save .gsk", false)
-        .on_hover_text("Download the scene with its history and photos (opens on every device)")
+        .on_hover_text(
+            "Save the scene with its history and photos (opens on every device): to its file \
+             where the browser can write one, else as a download",
+        )
         .clicked()
     {
-        app.browser_files = Some(BrowserFiles::Download(SceneFormat::Gsk));
+        app.browser_files = Some(BrowserFiles::Save(SceneFormat::Gsk));
     }
     if big_button_ui(ui, "Save JSON", false)
-        .on_hover_text("Download the scene as text (one interpretation, photos by name only)")
+        .on_hover_text("Save the scene as text (one interpretation, photos by name only)")
         .clicked()
     {
-        app.browser_files = Some(BrowserFiles::Download(SceneFormat::Json));
+        app.browser_files = Some(BrowserFiles::Save(SceneFormat::Json));
     }
     if big_button_ui(ui, "Export SVG", false)
         .on_hover_text("Download the open section, or the block's south face, as a vector figure")
         .clicked()
     {
         app.browser_files = Some(BrowserFiles::Figure);
+    }
+    if big_button_ui(ui, "Export PNG", false)
+        .on_hover_text("Download a picture of the view, with the legend")
+        .clicked()
+    {
+        app.file_dialog(FilePurpose::Export);
     }
     share_button_ui(ui, app);
 }
@@ -523,21 +532,8 @@ fn svg_choice_ui(ui: &mut Ui, d: &mut FileDialog, section_open: bool) {
     });
 }
 
-fn file_dialog_ui(
-    ui: &mut Ui,
-    d: &mut FileDialog,
-    section_open: bool,
-    done: &mut Option<()>,
-    cancel: &mut bool,
-) {
-    ui.heading(match d.purpose {
-        FilePurpose::Open => "Open a scene",
-        FilePurpose::SaveAs => "Save the scene as",
-        FilePurpose::Export => "Export the view as PNG",
-        FilePurpose::ExportSvg => "Export a section as SVG",
-        FilePurpose::Photo => "Import a photo of the outcrop (JPEG or PNG)",
-        FilePurpose::Merge => "Merge another copy of this scene into it",
-    });
+/// The file dialog's folder and its entries, to enter a folder or pick a file.
+fn folder_ui(ui: &mut Ui, d: &mut FileDialog) {
     ui.label(RichText::new(d.dir.display().to_string()).small());
     let mut enter = None;
     egui::ScrollArea::vertical()
@@ -563,6 +559,26 @@ fn file_dialog_ui(
         });
     if let Some(name) = enter {
         d.enter(&name);
+    }
+}
+
+fn file_dialog_ui(
+    ui: &mut Ui,
+    d: &mut FileDialog,
+    section_open: bool,
+    done: &mut Option<()>,
+    cancel: &mut bool,
+) {
+    ui.heading(match d.purpose {
+        FilePurpose::Open => "Open a scene",
+        FilePurpose::SaveAs => "Save the scene as",
+        FilePurpose::Export => "Export the view as PNG",
+        FilePurpose::ExportSvg => "Export a section as SVG",
+        FilePurpose::Photo => "Import a photo of the outcrop (JPEG or PNG)",
+        FilePurpose::Merge => "Merge another copy of this scene into it",
+    });
+    if crate::shell::FILES {
+        folder_ui(ui, d);
     }
     ui.horizontal(|ui| {
         let label = ui.label("Name");

@@ -791,12 +791,15 @@ fn section_panel_ui(ui: &mut Ui, app: &mut App) {
 
 /// The photos behind the open section: import one, and each one's extent and opacity.
 fn photos_panel_ui(ui: &mut Ui, app: &mut App, view: &crate::section::SectionView) {
-    if crate::shell::FILES
-        && big_button_ui(ui, "Photo...", false)
-            .on_hover_text("Import a photo of the outcrop (JPEG or PNG) to trace over")
-            .clicked()
+    if big_button_ui(ui, "Photo...", false)
+        .on_hover_text("Import a photo of the outcrop (JPEG or PNG) to trace over")
+        .clicked()
     {
-        app.file_dialog(crate::shell::FilePurpose::Photo);
+        if crate::shell::FILES {
+            app.file_dialog(crate::shell::FilePurpose::Photo);
+        } else {
+            app.browser_files = Some(crate::shell::BrowserFiles::Photo);
+        }
     }
     let backdrops = app.editor.scene().backdrops.clone();
     for (k, b) in backdrops.iter().enumerate() {

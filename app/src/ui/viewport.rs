@@ -1,6 +1,7 @@
 //! The 3D view: the rendered frame, pen, touch and mouse input turned into samples, the ink
 //! under the pen, the cut handles and the inferred-operator choices.
 
+use std::collections::VecDeque;
 use std::sync::Arc;
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Ui, Vec2};
@@ -352,7 +353,10 @@ fn feed_ui(ui: &mut Ui, app: &mut App, rect: Rect, handles: &[Rect], input: &mut
                 pos,
                 force,
                 ..
-            } => feed.touch(app, input, id.0, *phase, *pos, *force, &mut samples),
+            } => {
+                let tilt = app.pen_tilts.get_mut(&id.0).and_then(VecDeque::pop_front);
+                feed.touch(app, input, id.0, *phase, *pos, (*force, tilt), &mut samples);
+            }
             // Pointer events that egui makes from touches are not a mouse.
             egui::Event::PointerButton { .. } | egui::Event::PointerMoved(_)
                 if has_touch || !input.touches.is_empty() => {}
@@ -438,7 +442,7 @@ impl Feed<'_> {
         id: u64,
         phase: egui::TouchPhase,
         pos: Pos2,
-        force: Option<f32>,
+        (force, tilt): (Option<f32>, Option<[f32; 2]>),
         samples: &mut Vec<Sample>,
     ) {
         let pointer = id + 1;
@@ -469,7 +473,7 @@ impl Feed<'_> {
             pos: self.view(pos),
             hit: None,
             pressure: force.filter(|f| f.is_finite() && *f > 0.0),
-            tilt: None,
+            tilt: tilt.filter(|t| t.iter().all(|a| a.is_finite())),
             t_ms: self.clock(input),
             pointer,
             kind: touch_kind(app, id),

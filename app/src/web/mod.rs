@@ -9,6 +9,7 @@
 mod files;
 mod store;
 
+pub(crate) use files::offer;
 pub(crate) use store::{has_aside, keep_aside, take_aside};
 
 use std::cell::RefCell;
@@ -30,13 +31,15 @@ struct WebApp {
     pointers: Rc<RefCell<Pointers>>,
     /// Contacts that ended in the last frame, forgotten in the next.
     ended: Vec<u64>,
-    /// Files picked on the device, waiting to be opened.
-    picked: files::Picked,
+    /// Files picked and saved on the device.
+    files: files::Shared,
     /// The frame on screen, and how many have been shown.
     shown_id: Option<u64>,
     frames_shown: u32,
     /// Pen samples with pressure taken.
     pen_samples: u64,
+    /// The most a pen sample was tilted, degrees.
+    pen_tilt_deg: f32,
     /// What was last kept in the browser's storage (see [`mark`]), and when, seconds.
     kept: (Mark, f64),
     /// Keeping fails (the message has been shown).
@@ -81,24 +84,33 @@ impl eframe::App for WebApp {
             self.app.join_shared(ui.ctx());
             self.app.share.open = true;
         }
-        files::open_picked(&mut self.app, &self.picked);
+        files::take(&mut self.app, &self.files);
         crate::ui::app_ui(ui, &mut self.app);
-        match self.app.browser_files.take() {
-            Some(BrowserFiles::Open) => {
-                // For the page and its tests: how often the picker was asked for, and whether
-                // the browser still counted the press as the user's (it opens no picker else).
-                self.pickers += 1;
-                page_note("pickersAsked", f64::from(self.pickers));
-                page_note("pickerActivation", user_activation());
-                let ctx = ui.ctx().clone();
-                if let Err(e) = files::pick(&self.picked, move || ctx.request_repaint()) {
-                    self.app
-                        .error(format!("The browser's file picker did not open: {e:?}"));
-                }
+        let ctx = ui.ctx().clone();
+        let wake = move || ctx.request_repaint();
+        let purpose = match self.app.browser_files.take() {
+            Some(BrowserFiles::Open) => Some(files::Purpose::Scene),
+            Some(BrowserFiles::Photo) => Some(files::Purpose::Photo),
+            Some(BrowserFiles::Save(format)) => {
+                files::save(&mut self.app, &self.files, format, wake.clone());
+                None
             }
-            Some(BrowserFiles::Download(format)) => files::download(&mut self.app, format),
-            Some(BrowserFiles::Figure) => files::download_figure(&mut self.app),
-            None => {}
+            Some(BrowserFiles::Figure) => {
+                files::download_figure(&mut self.app);
+                None
+            }
+            None => None,
+        };
+        if let Some(purpose) = purpose {
+            // For the page and its tests: how often the picker was asked for, and whether
+            // the browser still counted the press as the user's (it opens no picker else).
+            self.pickers += 1;
+            page_note("pickersAsked", f64::from(self.pickers));
+            page_note("pickerActivation", user_activation());
+            if let Err(e) = files::pick(&self.files, purpose, wake) {
+                self.app
+                    .error(format!("The browser's file picker did not open: {e:?}"));
+            }
         }
         self.keep(ui.ctx());
         if mark(self.app.editor.doc()) != self.kept.0 {
@@ -120,6 +132,11 @@ impl eframe::App for WebApp {
             page_note("framesShown", f64::from(self.frames_shown));
         }
         page_note("events", self.app.editor.doc().scene().events.len() as f64);
+        page_note("photos", self.app.editor.scene().backdrops.len() as f64);
+        page_note(
+            "sectionOpen",
+            f64::from(u8::from(self.app.editor.section.is_some())),
+        );
         // Whether the page is joined to a shared scene and has it.
         page_note(
             "joined",
@@ -137,6 +154,8 @@ impl eframe::App for WebApp {
         for id in self.ended.drain(..) {
             self.app.touch_kinds.remove(&id);
         }
+        // What the last frame did not take is stale.
+        self.app.pen_tilts.clear();
         raw.events
             .retain(|e| !matches!(e, egui::Event::Touch { .. }));
         let rect = self.canvas.get_bounding_client_rect();
@@ -147,12 +166,22 @@ impl eframe::App for WebApp {
                 // For the page and its tests: pen samples with pressure taken so far.
                 page_note("penSamples", self.pen_samples as f64);
             }
+            if let Some(tilt) = c.tilt {
+                // For the page and its tests: the most a pen was tilted, degrees.
+                self.pen_tilt_deg = tilt
+                    .iter()
+                    .fold(self.pen_tilt_deg, |m, t| m.max(t.abs().to_degrees()));
+                page_note("penTiltDeg", f64::from(self.pen_tilt_deg));
+            }
             let kind = if c.pen {
                 PointerKind::Pen
             } else {
                 PointerKind::Touch
             };
             self.app.touch_kinds.insert(c.id, kind);
+            if let Some(tilt) = c.tilt {
+                self.app.pen_tilts.entry(c.id).or_default().push_back(tilt);
+            }
             if matches!(c.phase, egui::TouchPhase::End | egui::TouchPhase::Cancel) {
                 self.ended.push(c.id);
             }
@@ -186,6 +215,9 @@ struct Contact {
     client: [f32; 2],
     /// The pen's pressure (0 to 1); fingers have none.
     pressure: Option<f32>,
+    /// The pen's tilt `[x, y]` in radians (from the event's `tiltX` and `tiltY`, degrees
+    /// from upright towards the right and towards the user); fingers have none.
+    tilt: Option<[f32; 2]>,
     pen: bool,
 }
 
@@ -259,6 +291,11 @@ fn listen_to_pointers(
                         client: [number(&s, "clientX") as f32, number(&s, "clientY") as f32],
                         pressure: (pen && pressure.is_finite() && pressure > 0.0)
                             .then_some(pressure.min(1.0)),
+                        tilt: pen.then(|| {
+                            ["tiltX", "tiltY"].map(|name| {
+                                (number(&s, name) as f32).clamp(-90.0, 90.0).to_radians()
+                            })
+                        }),
                         pen,
                     });
                 }
@@ -415,10 +452,11 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                     canvas: app_canvas,
                     pointers,
                     ended: Vec::new(),
-                    picked: Rc::default(),
+                    files: Rc::default(),
                     shown_id: None,
                     frames_shown: 0,
                     pen_samples: 0,
+                    pen_tilt_deg: 0.0,
                     kept: (kept, f64::NEG_INFINITY),
                     keep_failed: false,
                     join,
