@@ -84,6 +84,16 @@ impl std::fmt::Debug for Beside {
 /// What wakes the UI when a frame is ready, shared by the workers.
 type Notify = Arc<std::sync::Mutex<Box<dyn Fn() + Send>>>;
 
+/// The share of the screen's resolution the first frame is drawn at. In a browser on a slow
+/// GPU (a software adapter draws a whole frame in seconds) the model shows in a fraction of
+/// that time, and the whole frame follows. The desktop draws its first frame whole: its
+/// GPU is quick, and its tests take the first frame they wait for.
+pub const FIRST_FRAME_SCALE: f64 = if cfg!(target_arch = "wasm32") {
+    0.25
+} else {
+    1.0
+};
+
 /// The owner of the view's frames.
 pub struct Frames {
     worker: Option<RenderWorker>,
@@ -367,12 +377,18 @@ impl Frames {
     }
 
     /// Asks the worker for a frame when what the editor shows changed (half resolution while
-    /// the user interacts).
+    /// the user interacts; the browser's first frame at [`FIRST_FRAME_SCALE`]).
     pub fn request(&mut self, editor: &mut Editor) {
         let Some(worker) = &self.worker else {
             return;
         };
-        let scale = if editor.interacting() { 0.5 } else { 1.0 };
+        let scale = if self.shown.is_none() {
+            FIRST_FRAME_SCALE
+        } else if editor.interacting() {
+            0.5
+        } else {
+            1.0
+        };
         let settings = self.render_settings(editor, scale);
         if let Some(b) = &mut self.beside
             && let Some(w) = &b.worker

@@ -267,10 +267,14 @@ try {
     `${Number(cost[0]).toFixed(0)} ms on the page's thread; the last frame drawn and read ` +
     `back in ${Number(cost[1]).toFixed(0)} ms`);
   console.log(`e2e: module loaded ${first.loadedAt.toFixed(0)} ms, app started ` +
-    `${first.startedAt ? first.startedAt.toFixed(0) : "?"} ms, first drawn frame ` +
-    `${first.firstFrameAt.toFixed(0)} ms after the page opened (${Date.now() - t0} ms in all here)`);
-  // Let the first frames settle (the view is redrawn at its final size).
+    `${first.startedAt ? first.startedAt.toFixed(0) : "?"} ms, first drawn frame (a quarter ` +
+    `of the resolution) ${first.firstFrameAt.toFixed(0)} ms after the page opened ` +
+    `(${Date.now() - t0} ms in all here)`);
+  // Let the first frames settle (the view is redrawn at its whole resolution).
   await settled(page);
+  const whole = await page.evaluate(() => window.geosketch.wholeFrameAt);
+  console.log(`e2e: the first frame at the whole resolution came ${Number(whole).toFixed(0)} ms ` +
+    `after the page opened`);
 
   // The block: the middle of the view, between the tool rail and the side panel.
   const view = { x: 200, y: 150, w: 650, h: 450 };

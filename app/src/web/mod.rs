@@ -33,9 +33,11 @@ struct WebApp {
     ended: Vec<u64>,
     /// Files picked and saved on the device.
     files: files::Shared,
-    /// The frame on screen, and how many have been shown.
+    /// The frame on screen, how many have been shown, and whether one at the whole
+    /// resolution has.
     shown_id: Option<u64>,
     frames_shown: u32,
+    whole_shown: bool,
     /// Pen samples with pressure taken.
     pen_samples: u64,
     /// The most a pen sample was tilted, degrees.
@@ -127,7 +129,13 @@ impl eframe::App for WebApp {
             self.shown_id = Some(shown.id);
             self.frames_shown += 1;
             if self.frames_shown == 1 {
+                // Drawn at a quarter of the resolution (see `frames::FIRST_FRAME_SCALE`).
                 page_note("firstFrameAt", now_ms());
+            }
+            if self.frames_shown > 1 && !self.whole_shown && self.app.frames.up_to_date() {
+                // The first frame at the screen's whole resolution.
+                self.whole_shown = true;
+                page_note("wholeFrameAt", now_ms());
             }
             page_note("framesShown", f64::from(self.frames_shown));
         }
@@ -455,6 +463,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                     files: Rc::default(),
                     shown_id: None,
                     frames_shown: 0,
+                    whole_shown: false,
                     pen_samples: 0,
                     pen_tilt_deg: 0.0,
                     kept: (kept, f64::NEG_INFINITY),
