@@ -98,6 +98,10 @@ enum Command {
     Web(web::WebArgs),
     /// Render a scene to a PNG image, with any GPU adapter (the software one included).
     Render(RenderArgs),
+    /// Make a film of the scene's history: each event appears in turn, grown over its own
+    /// time (a layer thickening, a river cutting down, a fault slipping), drawn as render
+    /// draws with the camera held still, written as an animated PNG or a folder of frames.
+    Animate(AnimateArgs),
     /// Replay a pen recording through the sketching tools and write the resulting scene.
     Replay {
         /// The recording (JSON lines).
@@ -153,6 +157,33 @@ struct ExportArgs {
 }
 
 #[derive(clap::Args, Debug)]
+struct AnimateArgs {
+    /// The scene file (.json or .gsk).
+    scene: PathBuf,
+    /// Of a scene with several interpretations (*Fork* in the app), the one to film, by
+    /// name (default: the one the file opens on).
+    #[arg(long, value_name = "NAME")]
+    interpretation: Option<String>,
+    /// The film: FILM.png, an animated PNG (browsers and slides play it), or a folder for
+    /// numbered PNG frames (a name without an extension). Made beside it and put in place
+    /// when the last frame is written.
+    #[arg(long)]
+    out: PathBuf,
+    /// Frames per second (1 to 60).
+    #[arg(long, default_value_t = 12)]
+    fps: u32,
+    /// Seconds each event takes to appear.
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    seconds_per_event: f64,
+    /// Seconds the whole scene is held at the end.
+    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    hold: f64,
+    /// How the frames look (the size defaults to 800x500 here).
+    #[command(flatten)]
+    look: Look,
+}
+
+#[derive(clap::Args, Debug)]
 struct RenderArgs {
     /// The scene file (.json or .gsk).
     scene: PathBuf,
@@ -163,9 +194,25 @@ struct RenderArgs {
     /// The PNG file to write.
     #[arg(long)]
     out: PathBuf,
-    /// Image size in pixels.
-    #[arg(long, value_name = "WxH", default_value = "1200x800")]
-    size: String,
+    /// How the image looks.
+    #[command(flatten)]
+    look: Look,
+    /// Time slider: show the model at event T (the first T events).
+    #[arg(long, value_name = "T")]
+    time: Option<usize>,
+    /// final: the final geometry of the layers of the first T events; state: the true
+    /// model after the first T events.
+    #[arg(long, value_name = "MODE", default_value = "final")]
+    time_mode: String,
+}
+
+/// How an image of the block looks: its size, the camera, cuts and views, patterns, legend,
+/// sampling and the engine (`render` and `animate`).
+#[derive(clap::Args, Debug)]
+struct Look {
+    /// Image size in pixels (default 1200x800).
+    #[arg(long, value_name = "WxH")]
+    size: Option<String>,
     /// Camera preset: oblique, map, south or east; or a section seen face-on,
     /// section:X0,Y0,X1,Y1 (map metres, the viewer on the right walking from X0,Y0 to X1,Y1),
     /// with ,E after it for a vertical exaggeration E.
@@ -211,13 +258,6 @@ struct RenderArgs {
     /// takes the rest of its width).
     #[arg(long)]
     legend: bool,
-    /// Time slider: show the model at event T (the first T events).
-    #[arg(long, value_name = "T")]
-    time: Option<usize>,
-    /// final: the final geometry of the layers of the first T events; state: the true
-    /// model after the first T events.
-    #[arg(long, value_name = "MODE", default_value = "final")]
-    time_mode: String,
     /// Rays per pixel along each axis (1 to 4); 2 gives 4 samples per pixel.
     #[arg(long, value_name = "N", default_value_t = 2)]
     supersample: u32,
@@ -250,6 +290,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
         Some(Command::Sync(command)) => share::run(command),
         Some(Command::Web(args)) => web::run(args),
         Some(Command::Render(args)) => render(&args),
+        Some(Command::Animate(args)) => animate(&args),
         Some(Command::Replay {
             recording,
             scene,
@@ -283,7 +324,7 @@ fn open_window(args: WindowArgs) -> anyhow::Result<()> {
         && !scene.exists()
     {
         bail!(
-            "{}: no such scene file (the subcommands are inspect, convert, merge, sync, render, replay and export; see --help)",
+            "{}: no such scene file (the subcommands are inspect, convert, merge, sync, render, animate, replay, export and web; see --help)",
             scene.display()
         );
     }
@@ -423,8 +464,8 @@ fn parse_size(text: &str) -> anyhow::Result<(u32, u32)> {
 }
 
 /// `--ink-scale` for an image `height` pixels tall.
-fn ink_scale(args: &RenderArgs, height: u32) -> anyhow::Result<f64> {
-    match args.ink_scale.trim() {
+fn ink_scale(look: &Look, height: u32) -> anyhow::Result<f64> {
+    match look.ink_scale.trim() {
         "auto" => Ok((f64::from(height) / 800.0).max(1.0)),
         text => match text.parse::<f64>() {
             Ok(s) if (0.25..=64.0).contains(&s) => Ok(s),
@@ -469,28 +510,101 @@ fn warn_json_keeps_one(out: &Path, copy: &geosketch_core::merge::Mergeable) {
     }
 }
 
+/// The legend of `scene` when `--legend` asks for it, its panel taken from the right of the
+/// image `settings` draws (the block keeps the rest).
+fn legend_beside(
+    look: &Look,
+    scene: &Scene,
+    settings: &mut crate::render::RenderSettings,
+) -> anyhow::Result<Option<crate::render::legend::Legend>> {
+    if !look.legend {
+        return Ok(None);
+    }
+    let panel = crate::render::legend::panel_width(settings.height);
+    if settings.width < 2 * panel {
+        bail!(
+            "an image {} pixels wide is too narrow for the legend; give --size at least {} wide",
+            settings.width,
+            2 * panel
+        );
+    }
+    settings.width -= panel;
+    Ok(Some(crate::render::legend::Legend::of(
+        scene,
+        !look.no_patterns,
+        look.height_colours,
+    )))
+}
+
+fn animate(args: &AnimateArgs) -> anyhow::Result<()> {
+    use crate::film::{FilmWriter, HistoryFilm, Timing};
+
+    // Everything about the arguments is checked before any work is done.
+    let look = &args.look;
+    let view = RenderView::from_look(look, "final", "800x500")?;
+    crate::film::FilmFormat::of_path(&args.out)?;
+    let timing = Timing {
+        fps: args.fps,
+        per_event_s: args.seconds_per_event,
+        hold_s: args.hold,
+    };
+    let scene = load_interpretation(&args.scene, args.interpretation.as_deref())?;
+    let times = timing.times(scene.events.len())?;
+    let (mut settings, scene) = view.settings(scene, look, None)?;
+    let size = [settings.width, settings.height];
+    let legend = legend_beside(look, &scene, &mut settings)?;
+    let started = std::time::Instant::now();
+    let gpu = geosketch_platform::Gpu::headless()?;
+    let mut film = FilmWriter::create(&args.out, size, times.len(), args.fps)?;
+    let engine = HistoryFilm {
+        scene: &scene,
+        settings: &settings,
+        legend: legend.as_ref(),
+        engine: view.engine,
+        times: &times,
+    }
+    .draw(&gpu, &mut film, &mut |done, total| {
+        eprint!("\rframe {done} of {total}");
+        if done == total {
+            eprintln!();
+        }
+    })?;
+    film.finish()?;
+    let s = started.elapsed().as_secs_f64();
+    eprintln!(
+        "wrote {} ({} frames of {} x {}, {:.1} s at {} frames a second) on {}, {engine} engine, in {s:.2} s ({:.0} ms a frame)",
+        args.out.display(),
+        times.len(),
+        size[0],
+        size[1],
+        times.len() as f64 / f64::from(args.fps),
+        args.fps,
+        gpu.describe(),
+        s * 1e3 / times.len() as f64
+    );
+    Ok(())
+}
+
 fn render(args: &RenderArgs) -> anyhow::Result<()> {
     use crate::engine::Engine;
     use crate::render::{Renderer, Traversal};
 
     // Everything about the arguments is checked before any work is done.
-    let view = RenderView::from_args(args)?;
-    let scene = load_interpretation(&args.scene, args.interpretation.as_deref())?;
-    let (mut settings, shown) = view.settings(scene, args)?;
-    let legend = args
-        .legend
-        .then(|| crate::render::legend::Legend::of(&shown, !args.no_patterns, args.height_colours));
-    if legend.is_some() {
-        let panel = crate::render::legend::panel_width(settings.height);
-        if settings.width < 2 * panel {
-            bail!(
-                "an image {} pixels wide is too narrow for the legend; give --size at least {} wide",
-                settings.width,
-                2 * panel
-            );
-        }
-        settings.width -= panel;
+    let look = &args.look;
+    let view = RenderView::from_look(look, &args.time_mode, "1200x800")?;
+    if args
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+        != Some("png")
+    {
+        bail!("--out must name a .png file; got {}", args.out.display());
     }
+    let scene = load_interpretation(&args.scene, args.interpretation.as_deref())?;
+    let (mut settings, shown) = view.settings(scene, look, args.time)?;
+    let legend = legend_beside(look, &shown, &mut settings)?;
     let started = std::time::Instant::now();
     let gpu = geosketch_platform::Gpu::headless()?;
     let engine = Engine::new(&gpu, shown, view.engine)?;
@@ -643,20 +757,20 @@ struct RenderView {
 }
 
 impl RenderView {
-    fn from_args(args: &RenderArgs) -> anyhow::Result<RenderView> {
+    fn from_look(look: &Look, time_mode: &str, default_size: &str) -> anyhow::Result<RenderView> {
         use crate::camera::Preset;
         use crate::engine::EngineChoice;
-        let size = parse_size(&args.size)?;
-        let engine = EngineChoice::from_name(&args.engine)
-            .with_context(|| format!("--engine expects auto, gpu or cpu; got {:?}", args.engine))?;
-        if args.view.is_some() && args.camera.is_some() {
+        let size = parse_size(look.size.as_deref().unwrap_or(default_size))?;
+        let engine = EngineChoice::from_name(&look.engine)
+            .with_context(|| format!("--engine expects auto, gpu or cpu; got {:?}", look.engine))?;
+        if look.view.is_some() && look.camera.is_some() {
             bail!("use either --view or --camera, not both");
         }
-        let section = match args.view.as_deref().map(crate::section::SectionView::parse) {
+        let section = match look.view.as_deref().map(crate::section::SectionView::parse) {
             Some(Some(parsed)) => Some(parsed.map_err(anyhow::Error::msg)?),
             _ => None,
         };
-        let preset = match &args.view {
+        let preset = match &look.view {
             None => Preset::Oblique,
             Some(_) if section.is_some() => Preset::Oblique,
             Some(v) => Preset::from_name(v).with_context(|| {
@@ -665,36 +779,26 @@ impl RenderView {
                 )
             })?,
         };
-        let camera_angles = args.camera.as_deref().map(parse_camera).transpose()?;
-        let state_mode = match args.time_mode.as_str() {
+        let camera_angles = look.camera.as_deref().map(parse_camera).transpose()?;
+        let state_mode = match time_mode {
             "final" => false,
             "state" => true,
             other => bail!("--time-mode expects final or state; got {other:?}"),
         };
-        if let Some(gap) = args.exploded
+        if let Some(gap) = look.exploded
             && !(gap.is_finite() && gap >= 0.0)
         {
             bail!("--exploded expects a gap of zero or more metres; got {gap}");
         }
-        if !(1..=4).contains(&args.supersample) {
-            bail!("--supersample expects 1 to 4; got {}", args.supersample);
+        if !(1..=4).contains(&look.supersample) {
+            bail!("--supersample expects 1 to 4; got {}", look.supersample);
         }
-        ink_scale(args, 800)?;
-        if args
-            .out
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase)
-            .as_deref()
-            != Some("png")
-        {
-            bail!("--out must name a .png file; got {}", args.out.display());
-        }
-        let exaggeration = args.exaggeration.unwrap_or(1.0);
+        ink_scale(look, 800)?;
+        let exaggeration = look.exaggeration.unwrap_or(1.0);
         if !crate::camera::EXAGGERATION_RANGE.contains(&exaggeration) {
             bail!("--exaggeration must be 1 to 10, got {exaggeration}");
         }
-        if args.exaggeration.is_some() && section.is_some() {
+        if look.exaggeration.is_some() && section.is_some() {
             bail!("a section view takes its exaggeration from --view section:X0,Y0,X1,Y1,E");
         }
         Ok(RenderView {
@@ -713,13 +817,14 @@ impl RenderView {
     fn settings(
         &self,
         scene: Scene,
-        args: &RenderArgs,
+        look: &Look,
+        time: Option<usize>,
     ) -> anyhow::Result<(crate::render::RenderSettings, Scene)> {
         use crate::camera::{Camera, Projection};
         let (width, height) = self.size;
         let [lx, ly, lz] = scene.grid.size_m;
-        let (cut_x, cut_y) = parse_cuts(&args.cuts, scene.grid.size_m)?;
-        if let Some(t) = args.time
+        let (cut_x, cut_y) = parse_cuts(&look.cuts, scene.grid.size_m)?;
+        if let Some(t) = time
             && t > scene.events.len()
         {
             bail!(
@@ -751,19 +856,19 @@ impl RenderView {
             settings.frame = Some(self.preset);
         }
         settings.section = self.section;
-        settings.supersample = args.supersample;
-        settings.ink_scale = ink_scale(args, height)?;
+        settings.supersample = look.supersample;
+        settings.ink_scale = ink_scale(look, height)?;
         settings.cut_x = cut_x;
         settings.cut_y = cut_y;
-        settings.style.exploded_gap_m = args.exploded.unwrap_or(0.0);
-        settings.style.staircase = args.staircase;
-        settings.style.patterns = !args.no_patterns;
-        settings.style.patterns_on_top = args.patterns_on_top;
-        settings.style.patterns_turn = args.patterns_follow == "turn";
-        settings.style.height_colours = args.height_colours;
+        settings.style.exploded_gap_m = look.exploded.unwrap_or(0.0);
+        settings.style.staircase = look.staircase;
+        settings.style.patterns = !look.no_patterns;
+        settings.style.patterns_on_top = look.patterns_on_top;
+        settings.style.patterns_turn = look.patterns_follow == "turn";
+        settings.style.height_colours = look.height_colours;
         // The time slider: the true state evaluates the first T events; the final geometry
         // hides the layers of later events.
-        let shown = match (args.time, self.state_mode) {
+        let shown = match (time, self.state_mode) {
             (Some(t), true) => scene.truncated(t),
             (Some(t), false) => {
                 settings.style.visible_events = Some(t);

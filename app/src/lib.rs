@@ -14,8 +14,9 @@
 //!   picking and navigation share; [`engine`]: evaluation on the GPU engine, or on the CPU
 //!   where the GPU engine cannot run; [`section`]: the section view, face-on and orthographic;
 //!   [`backdrop`]: photos of an outcrop behind a section, to trace over.
-//! - [`cli`]: the subcommands (`inspect`, `convert`, `render`, `replay`, `web`); [`pages`]: the
-//!   browser app served to the devices around.
+//! - [`cli`]: the subcommands (`inspect`, `convert`, `render`, `animate`, `replay`, `web`...);
+//!   [`film`]: films of a scene's history; [`pages`]: the browser app served to the devices
+//!   around.
 
 pub mod backdrop;
 pub mod base64;
@@ -25,6 +26,8 @@ pub mod cli;
 pub mod document;
 pub mod editor;
 pub mod engine;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod film;
 pub mod frames;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod pages;

@@ -240,15 +240,30 @@ fn finished(
 
 /// The engines of the worker: the scene's, and for a compacted scene with patterns its
 /// sketched twin's (see [`crate::render::Renderer::prepare_compacted`]).
-#[derive(Default)]
-struct Engines {
+pub(crate) struct Engines {
     scene: Option<Engine>,
     sketched: Option<Engine>,
+    choice: EngineChoice,
+}
+
+impl Default for Engines {
+    fn default() -> Self {
+        Engines::on(ENGINE)
+    }
 }
 
 impl Engines {
+    /// Engines of the kind `choice`, none made yet.
+    pub(crate) fn on(choice: EngineChoice) -> Self {
+        Engines {
+            scene: None,
+            sketched: None,
+            choice,
+        }
+    }
+
     /// `job` evaluated and prepared for drawing in tiles of `tile` pixels.
-    fn prepare(
+    pub(crate) fn prepare(
         &mut self,
         gpu: &Gpu,
         renderer: &Renderer,
@@ -260,10 +275,10 @@ impl Engines {
         if sketched.is_none() {
             self.sketched = None;
         }
-        let e = evaluated(gpu, &mut self.scene, &job.scene)?;
+        let e = evaluated(gpu, &mut self.scene, &job.scene, self.choice)?;
         match sketched {
             Some(s) => {
-                let twin = evaluated(gpu, &mut self.sketched, &s)?;
+                let twin = evaluated(gpu, &mut self.sketched, &s, self.choice)?;
                 renderer.prepare_compacted(
                     e.scene(),
                     e.columns(),
@@ -276,7 +291,8 @@ impl Engines {
         }
     }
 
-    fn name(&self) -> Option<&'static str> {
+    /// The engine in use (`gpu` or `cpu`), once one is made.
+    pub(crate) fn name(&self) -> Option<&'static str> {
         self.scene.as_ref().map(Engine::name)
     }
 }
@@ -294,12 +310,13 @@ fn evaluated<'a>(
     gpu: &Gpu,
     engine: &'a mut Option<Engine>,
     scene: &Scene,
+    choice: EngineChoice,
 ) -> anyhow::Result<&'a Engine> {
     match engine {
         Some(e) if e.scene().grid == scene.grid => {
             e.update(gpu, scene.clone())?;
         }
-        _ => *engine = Some(Engine::new(gpu, scene.clone(), ENGINE)?),
+        _ => *engine = Some(Engine::new(gpu, scene.clone(), choice)?),
     }
     engine.as_ref().context("no engine")
 }

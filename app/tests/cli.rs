@@ -312,6 +312,82 @@ fn render_draws_the_annotations_the_camera_sees() {
     );
 }
 
+/// A frame of an animated PNG: its pixels, and its delay (numerator, denominator).
+type ApngFrame = (Vec<u8>, (u16, u16));
+
+/// The frames of an animated PNG, and its size.
+fn apng_frames(path: &Path) -> ((u32, u32), Vec<ApngFrame>) {
+    let file = std::io::BufReader::new(std::fs::File::open(path).unwrap());
+    let mut reader = png::Decoder::new(file).read_info().unwrap();
+    let size = (reader.info().width, reader.info().height);
+    let count = reader.info().animation_control().unwrap().num_frames;
+    let mut frames = Vec::new();
+    for _ in 0..count {
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        reader.next_frame(&mut buf).unwrap();
+        let fc = reader.info().frame_control().unwrap();
+        frames.push((buf, (fc.delay_num, fc.delay_den)));
+    }
+    (size, frames)
+}
+
+#[test]
+fn animate_films_the_history_and_ends_on_the_whole_scene() {
+    let film = temp("lakes-film.png");
+    let last = temp("lakes-last.png");
+    let look = ["--size", "96x60", "--supersample", "1", "--engine", "cpu"];
+    let lakes = "assets/scenes/lakes.json";
+    let mut args = vec!["animate", lakes, "--out", film.to_str().unwrap()];
+    args.extend(["--fps", "4", "--seconds-per-event", "0.5", "--hold", "0"]);
+    args.extend(look);
+    let run = geosketch(&args);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let ((w, h), frames) = apng_frames(&film);
+    // Five events of two frames each (half grown, whole), from nothing.
+    assert_eq!((w, h, frames.len()), (96, 60, 11));
+    assert!(frames.iter().all(|(_, delay)| *delay == (1, 4)));
+    assert!(
+        frames.windows(2).all(|f| f[0].0 != f[1].0),
+        "every frame shows a change"
+    );
+    // The last frame is the scene as render draws it.
+    let mut render = vec!["render", lakes, "--out", last.to_str().unwrap()];
+    render.extend(look);
+    assert!(geosketch(&render).status.success());
+    let drawn = image::open(&last).unwrap().to_rgba8().into_raw();
+    let end = &frames[10].0;
+    let off = end
+        .chunks(4)
+        .zip(drawn.chunks(4))
+        .filter(|(a, b)| a.iter().zip(*b).any(|(x, y)| x.abs_diff(*y) > 8))
+        .count();
+    assert!(
+        off * 100 <= end.len() / 4,
+        "{off} pixels differ from render's"
+    );
+    // The same scene films the same frames.
+    assert!(geosketch(&args).status.success());
+    assert_eq!(apng_frames(&film).1, frames);
+    // What a film cannot be is said before any work, and nothing is written.
+    let gif = temp("lakes.gif");
+    let e = failure(&["animate", lakes, "--out", gif.to_str().unwrap()]);
+    assert!(e.contains("GIF films are not made yet"), "{e}");
+    let e = failure(&[
+        "animate",
+        lakes,
+        "--out",
+        film.to_str().unwrap(),
+        "--fps",
+        "0",
+    ]);
+    assert!(e.contains("frame rate"), "{e}");
+    assert!(!gif.exists());
+}
+
 #[test]
 fn render_refuses_bad_arguments() {
     let out = temp("never.png");

@@ -66,6 +66,7 @@ pub mod pattern;
 mod plan;
 pub mod scene;
 pub mod section;
+pub mod story;
 pub mod stroke;
 pub mod svg;
 

@@ -1,0 +1,460 @@
+//! Films of a scene's history (`geosketch animate`): each event appears in turn, grown over its
+//! own share of the film ([`geosketch_core::story`]), drawn headless by the app's renderer with
+//! the camera held still, and written as an animated PNG or as a folder of numbered PNG frames
+//! for a video editor.
+//!
+//! The frames are deterministic: the same scene, look and timing give the same frames. Nothing
+//! appears where the film goes until its last frame is written: the film is made beside it
+//! (`NAME.part`) and put in place at the end, and a film that fails or is dropped unfinished
+//! takes its part away.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{Context as _, bail, ensure};
+use geosketch_core::Scene;
+use geosketch_core::story::{Ease, history_at};
+use geosketch_platform::Gpu;
+
+use crate::engine::EngineChoice;
+use crate::render::legend::Legend;
+use crate::render::{Frame, RenderSettings, Renderer, Traversal};
+use crate::worker::{Engines, FrameRequest};
+
+/// The most frames a film may have (ten minutes at 24 frames a second).
+pub const MAX_FRAMES: usize = 14_400;
+
+/// What a film is written as.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FilmFormat {
+    /// One animated PNG (APNG): browsers, slides and chat apps play it, and it loses nothing.
+    Apng,
+    /// A folder of numbered PNG frames (`frame-00001.png`...), for a video editor.
+    Frames,
+}
+
+impl FilmFormat {
+    /// The format a film's path asks for: `.png` or `.apng` an animated PNG, a name without
+    /// an extension a folder of frames.
+    pub fn of_path(path: &Path) -> anyhow::Result<FilmFormat> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("png" | "apng") => Ok(FilmFormat::Apng),
+            None => Ok(FilmFormat::Frames),
+            Some("gif") => bail!(
+                "GIF films are not made yet: name an animated PNG (.png), which browsers and \
+                 slides play, or a folder for the frames (a name without an extension)"
+            ),
+            Some(other) => bail!(
+                "a film is an animated PNG (.png or .apng) or a folder of PNG frames (a name \
+                 without an extension); got .{other}"
+            ),
+        }
+    }
+}
+
+/// How a history film is timed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    /// Frames per second, 1 to 60.
+    pub fps: u32,
+    /// Seconds each event takes to appear.
+    pub per_event_s: f64,
+    /// Seconds the whole scene is held at the end.
+    pub hold_s: f64,
+}
+
+impl Timing {
+    /// The frames each event takes (at least one).
+    fn frames_per_event(&self) -> usize {
+        ((self.per_event_s * f64::from(self.fps)).round() as usize).max(1)
+    }
+
+    /// The time in the history (in events, see [`history_at`]) of each frame of the film of
+    /// a scene with `events` events: from nothing to the whole scene, then the whole held.
+    pub fn times(&self, events: usize) -> anyhow::Result<Vec<f64>> {
+        ensure!(
+            (1..=60).contains(&self.fps),
+            "the frame rate must be 1 to 60 frames a second, got {}",
+            self.fps
+        );
+        ensure!(
+            self.per_event_s.is_finite() && (0.05..=600.0).contains(&self.per_event_s),
+            "each event must take 0.05 to 600 seconds, got {}",
+            self.per_event_s
+        );
+        ensure!(
+            self.hold_s.is_finite() && (0.0..=600.0).contains(&self.hold_s),
+            "the end must be held 0 to 600 seconds, got {}",
+            self.hold_s
+        );
+        let per = self.frames_per_event();
+        let hold = (self.hold_s * f64::from(self.fps)).round() as usize;
+        let count = events * per + 1 + hold;
+        ensure!(
+            count <= MAX_FRAMES,
+            "the film would have {count} frames, more than the {MAX_FRAMES} a film may have: \
+             give each event less time or lower the frame rate"
+        );
+        let mut times: Vec<f64> = (0..=events * per).map(|k| k as f64 / per as f64).collect();
+        times.extend(std::iter::repeat_n(events as f64, hold));
+        Ok(times)
+    }
+}
+
+/// A film being written: the frames go to its part beside where it goes, which
+/// [`FilmWriter::finish`] puts in place; dropped unfinished, the part is removed.
+pub struct FilmWriter {
+    path: PathBuf,
+    part: PathBuf,
+    size: [u32; 2],
+    frames: usize,
+    written: usize,
+    /// The animated PNG's encoder (none for a folder of frames, or once finished), and its
+    /// file, to sync at the end.
+    apng: Option<(png::Writer<BufWriter<File>>, File)>,
+    format: FilmFormat,
+    finished: bool,
+}
+
+impl std::fmt::Debug for FilmWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FilmWriter")
+            .field("path", &self.path)
+            .field("written", &self.written)
+            .field("frames", &self.frames)
+            .finish_non_exhaustive()
+    }
+}
+
+impl FilmWriter {
+    /// Starts the film `path` of `frames` frames of `size` pixels at `fps` frames a second.
+    /// A folder of frames must be new or empty.
+    pub fn create(path: &Path, size: [u32; 2], frames: usize, fps: u32) -> anyhow::Result<Self> {
+        let format = FilmFormat::of_path(path)?;
+        ensure!(frames > 0, "a film needs at least one frame");
+        ensure!(
+            (1..=60).contains(&fps),
+            "the frame rate must be 1 to 60, got {fps}"
+        );
+        let name = path
+            .file_name()
+            .with_context(|| format!("{} names no file", path.display()))?;
+        let part = path.with_file_name(format!("{}.part", name.to_string_lossy()));
+        // What an earlier film that was stopped left.
+        remove_part(&part);
+        let apng = match format {
+            FilmFormat::Apng => {
+                let file =
+                    File::create(&part).with_context(|| format!("creating {}", part.display()))?;
+                let synced = file.try_clone()?;
+                let mut encoder = png::Encoder::new(BufWriter::new(file), size[0], size[1]);
+                encoder.set_color(png::ColorType::Rgba);
+                encoder.set_depth(png::BitDepth::Eight);
+                let frame_count = u32::try_from(frames).context("too many frames")?;
+                encoder.set_animated(frame_count, 0)?;
+                encoder.set_frame_delay(1, fps as u16)?;
+                let writer = encoder
+                    .write_header()
+                    .context("writing the film's header")?;
+                Some((writer, synced))
+            }
+            FilmFormat::Frames => {
+                if path.exists() && std::fs::read_dir(path).map_or(true, |mut d| d.next().is_some())
+                {
+                    bail!(
+                        "{} exists and is not an empty folder: name a new folder for the frames",
+                        path.display()
+                    );
+                }
+                std::fs::create_dir_all(&part)
+                    .with_context(|| format!("creating {}", part.display()))?;
+                None
+            }
+        };
+        Ok(FilmWriter {
+            path: path.to_path_buf(),
+            part,
+            size,
+            frames,
+            written: 0,
+            apng,
+            format,
+            finished: false,
+        })
+    }
+
+    /// Adds the next frame, of the film's size.
+    pub fn add(&mut self, frame: &Frame) -> anyhow::Result<()> {
+        ensure!(
+            [frame.width, frame.height] == self.size,
+            "a frame of {} x {} in a film of {} x {}",
+            frame.width,
+            frame.height,
+            self.size[0],
+            self.size[1]
+        );
+        ensure!(
+            self.written < self.frames,
+            "the film has its {} frames already",
+            self.frames
+        );
+        self.written += 1;
+        match &mut self.apng {
+            Some((writer, _)) => writer.write_image_data(&frame.rgba).with_context(|| {
+                format!("writing frame {} to {}", self.written, self.part.display())
+            }),
+            None => frame.save_png(&self.part.join(format!("frame-{:05}.png", self.written))),
+        }
+    }
+
+    /// Puts the film in place once every frame is written.
+    pub fn finish(mut self) -> anyhow::Result<()> {
+        ensure!(
+            self.written == self.frames,
+            "{} of the film's {} frames were written",
+            self.written,
+            self.frames
+        );
+        if let Some((writer, file)) = self.apng.take() {
+            writer.finish().context("ending the film")?;
+            file.sync_all()
+                .with_context(|| format!("writing {}", self.part.display()))?;
+        }
+        if self.format == FilmFormat::Frames && self.path.exists() {
+            // An empty folder, checked at the start.
+            std::fs::remove_dir(&self.path)
+                .with_context(|| format!("replacing the empty folder {}", self.path.display()))?;
+        }
+        std::fs::rename(&self.part, &self.path).with_context(|| {
+            format!(
+                "putting {} in place as {}",
+                self.part.display(),
+                self.path.display()
+            )
+        })?;
+        self.finished = true;
+        Ok(())
+    }
+}
+
+impl Drop for FilmWriter {
+    fn drop(&mut self) {
+        if !self.finished {
+            self.apng = None;
+            remove_part(&self.part);
+        }
+    }
+}
+
+/// Removes a film's part, a file or a folder of frames, if there is one.
+fn remove_part(part: &Path) {
+    if part.is_dir() {
+        let _ = std::fs::remove_dir_all(part);
+    } else if part.exists() {
+        let _ = std::fs::remove_file(part);
+    }
+}
+
+/// What a film of a scene's history shows: the scene, drawn with `settings` (and `legend`
+/// beside the block) by `engine`'s evaluation, at the history times `times`
+/// ([`Timing::times`]).
+#[derive(Debug)]
+pub struct HistoryFilm<'a> {
+    /// The whole scene.
+    pub scene: &'a Scene,
+    /// How each frame is drawn; a preset framing (`frame`) is applied once, to the whole
+    /// scene, and the camera then held still.
+    pub settings: &'a RenderSettings,
+    /// The legend beside the block, if any (`settings` leaves its width free).
+    pub legend: Option<&'a Legend>,
+    /// Who evaluates the columns.
+    pub engine: EngineChoice,
+    /// The time in the history of each frame.
+    pub times: &'a [f64],
+}
+
+impl HistoryFilm<'_> {
+    /// Draws the frames into `film`, `progress(done, total)` after each; returns the engine
+    /// that evaluated (`gpu` or `cpu`).
+    pub fn draw(
+        &self,
+        gpu: &Gpu,
+        film: &mut FilmWriter,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> anyhow::Result<&'static str> {
+        let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
+        let mut engines = Engines::on(self.engine);
+        let mut settings = self.settings.clone();
+        let whole = FrameRequest {
+            scene: Arc::new(self.scene.clone()),
+            settings: settings.clone(),
+            id: 0,
+        };
+        let mut drawing = engines.prepare(gpu, &renderer, &whole, crate::render::TILE_PX)?;
+        renderer.frame_model(&mut drawing)?;
+        settings.camera = drawing.settings().camera;
+        settings.frame = None;
+        for (k, &t) in self.times.iter().enumerate() {
+            let job = FrameRequest {
+                scene: Arc::new(history_at(self.scene, t, Ease::InOut)),
+                settings: settings.clone(),
+                id: k as u64 + 1,
+            };
+            let mut drawing = engines.prepare(gpu, &renderer, &job, crate::render::TILE_PX)?;
+            let frame =
+                renderer.render_in_tiles(&mut drawing, Traversal::MaxMip, &mut |_, _| {})?;
+            let frame = match self.legend {
+                Some(l) => crate::render::legend::compose(&frame, l),
+                None => frame,
+            };
+            film.add(&frame)?;
+            progress(k + 1, self.times.len());
+        }
+        Ok(engines.name().unwrap_or("none"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(size: [u32; 2], shade: u8) -> Frame {
+        Frame {
+            width: size[0],
+            height: size[1],
+            rgba: [shade, 100, 50, 255].repeat((size[0] * size[1]) as usize),
+            stats: Default::default(),
+        }
+    }
+
+    fn temp(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("geosketch-film-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    #[test]
+    fn a_path_says_what_film_it_is() {
+        assert_eq!(
+            FilmFormat::of_path(Path::new("a.png")).unwrap(),
+            FilmFormat::Apng
+        );
+        assert_eq!(
+            FilmFormat::of_path(Path::new("A.APNG")).unwrap(),
+            FilmFormat::Apng
+        );
+        assert_eq!(
+            FilmFormat::of_path(Path::new("frames")).unwrap(),
+            FilmFormat::Frames
+        );
+        let e = FilmFormat::of_path(Path::new("a.gif"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("GIF"), "{e}");
+        assert!(FilmFormat::of_path(Path::new("a.mp4")).is_err());
+    }
+
+    #[test]
+    fn a_film_runs_from_nothing_to_the_whole_and_holds_it() {
+        let timing = Timing {
+            fps: 4,
+            per_event_s: 0.5,
+            hold_s: 1.0,
+        };
+        let times = timing.times(3).unwrap();
+        // Two frames an event, the whole scene once, then held four frames.
+        assert_eq!(times.len(), 3 * 2 + 1 + 4);
+        assert_eq!(times[0], 0.0);
+        assert_eq!(times[2], 1.0);
+        assert!(times.windows(2).all(|w| w[0] <= w[1]));
+        assert!(times[6..].iter().all(|t| *t == 3.0));
+        assert_eq!(timing.times(0).unwrap(), vec![0.0; 5]);
+        for bad in [
+            Timing { fps: 0, ..timing },
+            Timing { fps: 61, ..timing },
+            Timing {
+                per_event_s: f64::NAN,
+                ..timing
+            },
+            Timing {
+                hold_s: -1.0,
+                ..timing
+            },
+            Timing {
+                per_event_s: 600.0,
+                fps: 60,
+                ..timing
+            },
+        ] {
+            assert!(bad.times(3).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn an_animated_png_has_its_frames_size_and_delays() {
+        let path = temp("three.png");
+        let mut film = FilmWriter::create(&path, [6, 4], 3, 12).unwrap();
+        for shade in [0, 120, 240] {
+            film.add(&frame([6, 4], shade)).unwrap();
+        }
+        assert!(!path.exists(), "nothing is in place before the end");
+        film.finish().unwrap();
+        let mut reader = png::Decoder::new(std::io::BufReader::new(File::open(&path).unwrap()))
+            .read_info()
+            .unwrap();
+        let info = reader.info();
+        assert_eq!((info.width, info.height), (6, 4));
+        let control = info.animation_control().unwrap();
+        assert_eq!((control.num_frames, control.num_plays), (3, 0));
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        for shade in [0, 120, 240] {
+            reader.next_frame(&mut buf).unwrap();
+            let fc = reader.info().frame_control().unwrap();
+            assert_eq!((fc.delay_num, fc.delay_den), (1, 12));
+            assert_eq!(buf[0], shade);
+        }
+    }
+
+    #[test]
+    fn a_film_stopped_half_way_leaves_nothing() {
+        for name in ["stopped.png", "stopped-frames"] {
+            let path = temp(name);
+            let mut film = FilmWriter::create(&path, [4, 4], 3, 10).unwrap();
+            film.add(&frame([4, 4], 9)).unwrap();
+            assert!(
+                film.add(&frame([5, 4], 9)).is_err(),
+                "a frame of another size"
+            );
+            let e = format!("{:#}", FilmWriter::finish(film).unwrap_err());
+            assert!(e.contains("1 of the film's 3 frames"), "{e}");
+            assert!(!path.exists());
+            assert!(!temp(&format!("{name}.part")).exists());
+        }
+    }
+
+    #[test]
+    fn frames_go_to_a_new_folder_numbered() {
+        let path = temp("frames");
+        let mut film = FilmWriter::create(&path, [4, 2], 2, 10).unwrap();
+        film.add(&frame([4, 2], 1)).unwrap();
+        film.add(&frame([4, 2], 2)).unwrap();
+        film.finish().unwrap();
+        let mut names: Vec<String> = std::fs::read_dir(&path)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["frame-00001.png", "frame-00002.png"]);
+        // A folder with something in it is not written over.
+        let e = FilmWriter::create(&path, [4, 2], 2, 10)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not an empty folder"), "{e}");
+    }
+}
