@@ -164,12 +164,13 @@ struct AnimateArgs {
     /// name (default: the one the file opens on).
     #[arg(long, value_name = "NAME")]
     interpretation: Option<String>,
-    /// The film: FILM.png, an animated PNG (browsers and slides play it), or a folder for
-    /// numbered PNG frames (a name without an extension). Made beside it and put in place
-    /// when the last frame is written.
+    /// The film: FILM.gif, an animated GIF (plays everywhere; 256 colours chosen for the
+    /// film, dithered), FILM.png, an animated PNG (browsers and slides play it, every colour
+    /// kept), or a folder for numbered PNG frames (a name without an extension). Made beside
+    /// it and put in place when the last frame is written.
     #[arg(long)]
     out: PathBuf,
-    /// Frames per second (1 to 60).
+    /// Frames per second (1 to 60; a GIF 1 to 50).
     #[arg(long, default_value_t = 12)]
     fps: u32,
     /// Seconds each event takes to appear.
@@ -542,7 +543,7 @@ fn animate(args: &AnimateArgs) -> anyhow::Result<()> {
     // Everything about the arguments is checked before any work is done.
     let look = &args.look;
     let view = RenderView::from_look(look, "final", "800x500")?;
-    crate::film::FilmFormat::of_path(&args.out)?;
+    crate::film::FilmFormat::of_path(&args.out)?.check_fps(args.fps)?;
     let timing = Timing {
         fps: args.fps,
         per_event_s: args.seconds_per_event,
@@ -569,6 +570,9 @@ fn animate(args: &AnimateArgs) -> anyhow::Result<()> {
             eprintln!();
         }
     })?;
+    if crate::film::FilmFormat::of_path(&args.out)? == crate::film::FilmFormat::Gif {
+        eprintln!("choosing the film's 256 colours and writing its frames");
+    }
     film.finish()?;
     let s = started.elapsed().as_secs_f64();
     eprintln!(

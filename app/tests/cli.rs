@@ -372,10 +372,62 @@ fn animate_films_the_history_and_ends_on_the_whole_scene() {
     // The same scene films the same frames.
     assert!(geosketch(&args).status.success());
     assert_eq!(apng_frames(&film).1, frames);
-    // What a film cannot be is said before any work, and nothing is written.
+    // The same film as a GIF: as many frames, each shown a quarter of a second, in one
+    // palette, the last one the animated PNG's but for dithering.
     let gif = temp("lakes.gif");
-    let e = failure(&["animate", lakes, "--out", gif.to_str().unwrap()]);
-    assert!(e.contains("GIF films are not made yet"), "{e}");
+    let mut as_gif = args.clone();
+    as_gif[3] = gif.to_str().unwrap();
+    assert!(geosketch(&as_gif).status.success());
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::RGBA);
+    let mut decoder = options
+        .read_info(std::fs::File::open(&gif).unwrap())
+        .unwrap();
+    assert_eq!((decoder.width(), decoder.height()), (96, 60));
+    let mut screen = vec![0u8; 96 * 60 * 4];
+    let mut shown = 0;
+    while let Some(f) = decoder.read_next_frame().unwrap() {
+        assert_eq!(f.delay, 25);
+        assert!(f.palette.is_none(), "one palette for the film");
+        // Each frame draws over the one before (only what changed).
+        let (l, t, fw) = (
+            usize::from(f.left),
+            usize::from(f.top),
+            usize::from(f.width),
+        );
+        for (k, px) in f.buffer.chunks(4).enumerate() {
+            let n = 4 * ((t + k / fw) * 96 + l + k % fw);
+            screen[n..n + 4].copy_from_slice(px);
+        }
+        shown += 1;
+    }
+    assert_eq!(shown, 11);
+    let mean_off = screen
+        .iter()
+        .zip(end)
+        .map(|(a, b)| f64::from(a.abs_diff(*b)))
+        .sum::<f64>()
+        / screen.len() as f64;
+    assert!(mean_off < 3.0, "the GIF's last frame is {mean_off:.1} off");
+    // What a film cannot be is said before any work, and nothing is written.
+    let fast = temp("lakes-fast.gif");
+    let e = failure(&[
+        "animate",
+        lakes,
+        "--out",
+        fast.to_str().unwrap(),
+        "--fps",
+        "55",
+    ]);
+    assert!(e.contains("GIF plays at most 50"), "{e}");
+    assert!(!fast.exists());
+    let e = failure(&[
+        "animate",
+        lakes,
+        "--out",
+        temp("lakes.mp4").to_str().unwrap(),
+    ]);
+    assert!(e.contains(".mp4"), "{e}");
     let e = failure(&[
         "animate",
         lakes,
@@ -385,7 +437,6 @@ fn animate_films_the_history_and_ends_on_the_whole_scene() {
         "0",
     ]);
     assert!(e.contains("frame rate"), "{e}");
-    assert!(!gif.exists());
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! Films of a scene's history (`geosketch animate`): each event appears in turn, grown over its
 //! own share of the film ([`geosketch_core::story`]), drawn headless by the app's renderer with
-//! the camera held still, and written as an animated PNG or as a folder of numbered PNG frames
-//! for a video editor.
+//! the camera held still, and written as an animated GIF (one palette for the whole film,
+//! [`palette`]), an animated PNG, or a folder of numbered PNG frames for a video editor.
 //!
 //! The frames are deterministic: the same scene, look and timing give the same frames. Nothing
 //! appears where the film goes until its last frame is written: the film is made beside it
@@ -23,12 +23,17 @@ use crate::render::legend::Legend;
 use crate::render::{Frame, RenderSettings, Renderer, Traversal};
 use crate::worker::{Engines, FrameRequest};
 
+mod gif;
+pub mod palette;
+
 /// The most frames a film may have (ten minutes at 24 frames a second).
 pub const MAX_FRAMES: usize = 14_400;
 
 /// What a film is written as.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FilmFormat {
+    /// One animated GIF: plays everywhere, in 256 colours chosen for the film, dithered.
+    Gif,
     /// One animated PNG (APNG): browsers, slides and chat apps play it, and it loses nothing.
     Apng,
     /// A folder of numbered PNG frames (`frame-00001.png`...), for a video editor.
@@ -36,25 +41,37 @@ pub enum FilmFormat {
 }
 
 impl FilmFormat {
-    /// The format a film's path asks for: `.png` or `.apng` an animated PNG, a name without
-    /// an extension a folder of frames.
+    /// The format a film's path asks for: `.gif` an animated GIF, `.png` or `.apng` an
+    /// animated PNG, a name without an extension a folder of frames.
     pub fn of_path(path: &Path) -> anyhow::Result<FilmFormat> {
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
         match ext.as_deref() {
+            Some("gif") => Ok(FilmFormat::Gif),
             Some("png" | "apng") => Ok(FilmFormat::Apng),
             None => Ok(FilmFormat::Frames),
-            Some("gif") => bail!(
-                "GIF films are not made yet: name an animated PNG (.png), which browsers and \
-                 slides play, or a folder for the frames (a name without an extension)"
-            ),
             Some(other) => bail!(
-                "a film is an animated PNG (.png or .apng) or a folder of PNG frames (a name \
-                 without an extension); got .{other}"
+                "a film is an animated GIF (.gif), an animated PNG (.png or .apng) or a folder \
+                 of PNG frames (a name without an extension); got .{other}"
             ),
         }
+    }
+
+    /// Whether a film of this format can play at `fps` frames a second.
+    pub fn check_fps(self, fps: u32) -> anyhow::Result<()> {
+        ensure!(
+            (1..=60).contains(&fps),
+            "the frame rate must be 1 to 60 frames a second, got {fps}"
+        );
+        ensure!(
+            self != FilmFormat::Gif || fps <= gif::MAX_FPS,
+            "a GIF plays at most {} frames a second (it counts time in hundredths, and players \
+             slow shorter frames down); got {fps}: lower the frame rate or make an animated PNG",
+            gif::MAX_FPS
+        );
+        Ok(())
     }
 }
 
@@ -115,11 +132,20 @@ pub struct FilmWriter {
     size: [u32; 2],
     frames: usize,
     written: usize,
-    /// The animated PNG's encoder (none for a folder of frames, or once finished), and its
-    /// file, to sync at the end.
-    apng: Option<(png::Writer<BufWriter<File>>, File)>,
+    /// Where the frames go (none once finished).
+    sink: Option<Sink>,
     format: FilmFormat,
     finished: bool,
+}
+
+/// Where a film's frames go as they come.
+enum Sink {
+    /// The animated PNG's encoder, and its file, to sync at the end.
+    Apng(png::Writer<BufWriter<File>>, File),
+    /// The GIF's frames until its palette is known.
+    Gif(gif::GifSpool),
+    /// Numbered PNG files in the part folder.
+    Frames,
 }
 
 impl std::fmt::Debug for FilmWriter {
@@ -138,17 +164,15 @@ impl FilmWriter {
     pub fn create(path: &Path, size: [u32; 2], frames: usize, fps: u32) -> anyhow::Result<Self> {
         let format = FilmFormat::of_path(path)?;
         ensure!(frames > 0, "a film needs at least one frame");
-        ensure!(
-            (1..=60).contains(&fps),
-            "the frame rate must be 1 to 60, got {fps}"
-        );
+        format.check_fps(fps)?;
         let name = path
             .file_name()
             .with_context(|| format!("{} names no file", path.display()))?;
         let part = path.with_file_name(format!("{}.part", name.to_string_lossy()));
         // What an earlier film that was stopped left.
         remove_part(&part);
-        let apng = match format {
+        let sink = match format {
+            FilmFormat::Gif => Sink::Gif(gif::GifSpool::create(&part, size, fps)?),
             FilmFormat::Apng => {
                 let file =
                     File::create(&part).with_context(|| format!("creating {}", part.display()))?;
@@ -162,7 +186,7 @@ impl FilmWriter {
                 let writer = encoder
                     .write_header()
                     .context("writing the film's header")?;
-                Some((writer, synced))
+                Sink::Apng(writer, synced)
             }
             FilmFormat::Frames => {
                 if path.exists() && std::fs::read_dir(path).map_or(true, |mut d| d.next().is_some())
@@ -174,7 +198,7 @@ impl FilmWriter {
                 }
                 std::fs::create_dir_all(&part)
                     .with_context(|| format!("creating {}", part.display()))?;
-                None
+                Sink::Frames
             }
         };
         Ok(FilmWriter {
@@ -183,7 +207,7 @@ impl FilmWriter {
             size,
             frames,
             written: 0,
-            apng,
+            sink: Some(sink),
             format,
             finished: false,
         })
@@ -205,11 +229,14 @@ impl FilmWriter {
             self.frames
         );
         self.written += 1;
-        match &mut self.apng {
-            Some((writer, _)) => writer.write_image_data(&frame.rgba).with_context(|| {
+        match self.sink.as_mut().context("the film is finished")? {
+            Sink::Apng(writer, _) => writer.write_image_data(&frame.rgba).with_context(|| {
                 format!("writing frame {} to {}", self.written, self.part.display())
             }),
-            None => frame.save_png(&self.part.join(format!("frame-{:05}.png", self.written))),
+            Sink::Gif(spool) => spool.add(&frame.rgba),
+            Sink::Frames => {
+                frame.save_png(&self.part.join(format!("frame-{:05}.png", self.written)))
+            }
         }
     }
 
@@ -221,10 +248,14 @@ impl FilmWriter {
             self.written,
             self.frames
         );
-        if let Some((writer, file)) = self.apng.take() {
-            writer.finish().context("ending the film")?;
-            file.sync_all()
-                .with_context(|| format!("writing {}", self.part.display()))?;
+        match self.sink.take() {
+            Some(Sink::Apng(writer, file)) => {
+                writer.finish().context("ending the film")?;
+                file.sync_all()
+                    .with_context(|| format!("writing {}", self.part.display()))?;
+            }
+            Some(Sink::Gif(spool)) => spool.finish(&self.part, self.frames)?,
+            Some(Sink::Frames) | None => {}
         }
         if self.format == FilmFormat::Frames && self.path.exists() {
             // An empty folder, checked at the start.
@@ -246,7 +277,7 @@ impl FilmWriter {
 impl Drop for FilmWriter {
     fn drop(&mut self) {
         if !self.finished {
-            self.apng = None;
+            self.sink = None;
             remove_part(&self.part);
         }
     }
@@ -258,6 +289,10 @@ fn remove_part(part: &Path) {
         let _ = std::fs::remove_dir_all(part);
     } else if part.exists() {
         let _ = std::fs::remove_file(part);
+    }
+    let spool = gif::spool_of(part);
+    if spool.exists() {
+        let _ = std::fs::remove_file(spool);
     }
 }
 
@@ -353,11 +388,14 @@ mod tests {
             FilmFormat::of_path(Path::new("frames")).unwrap(),
             FilmFormat::Frames
         );
-        let e = FilmFormat::of_path(Path::new("a.gif"))
+        assert_eq!(
+            FilmFormat::of_path(Path::new("a.gif")).unwrap(),
+            FilmFormat::Gif
+        );
+        let e = FilmFormat::of_path(Path::new("a.mp4"))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("GIF"), "{e}");
-        assert!(FilmFormat::of_path(Path::new("a.mp4")).is_err());
+        assert!(e.contains(".gif") && e.contains(".mp4"), "{e}");
     }
 
     #[test]
@@ -423,7 +461,7 @@ mod tests {
 
     #[test]
     fn a_film_stopped_half_way_leaves_nothing() {
-        for name in ["stopped.png", "stopped-frames"] {
+        for name in ["stopped.png", "stopped.gif", "stopped-frames"] {
             let path = temp(name);
             let mut film = FilmWriter::create(&path, [4, 4], 3, 10).unwrap();
             film.add(&frame([4, 4], 9)).unwrap();
@@ -435,6 +473,58 @@ mod tests {
             assert!(e.contains("1 of the film's 3 frames"), "{e}");
             assert!(!path.exists());
             assert!(!temp(&format!("{name}.part")).exists());
+            assert!(!temp(&format!("{name}.part.frames")).exists());
+        }
+    }
+
+    #[test]
+    fn an_animated_gif_has_its_frames_size_delays_and_one_palette() {
+        let path = temp("three.gif");
+        // A ramp moving right by one pixel a frame, over a still background.
+        let (w, h) = (40u32, 8u32);
+        let shot = |k: u32| {
+            let mut f = frame([w, h], 30);
+            for y in 0..h {
+                for x in 0..20 {
+                    let n = 4 * (y * w + x + k) as usize;
+                    f.rgba[n..n + 3].copy_from_slice(&[(x * 12) as u8, (y * 30) as u8, 200]);
+                }
+            }
+            f
+        };
+        let mut film = FilmWriter::create(&path, [w, h], 4, 12).unwrap();
+        for k in 0..4 {
+            film.add(&shot(k)).unwrap();
+        }
+        assert!(!path.exists(), "nothing is in place before the end");
+        film.finish().unwrap();
+        assert!(!temp("three.gif.part.frames").exists());
+        let mut options = ::gif::DecodeOptions::new();
+        options.set_color_output(::gif::ColorOutput::RGBA);
+        let mut decoder = options.read_info(File::open(&path).unwrap()).unwrap();
+        assert_eq!((decoder.width(), decoder.height()), (40, 8));
+        assert_eq!(decoder.repeat(), ::gif::Repeat::Infinite);
+        let mut delays = Vec::new();
+        let mut areas = Vec::new();
+        while let Some(f) = decoder.read_next_frame().unwrap() {
+            assert!(f.palette.is_none(), "one palette for the film");
+            delays.push(f.delay);
+            areas.push(u32::from(f.width) * u32::from(f.height));
+        }
+        assert_eq!(delays, [8, 9, 8, 8]);
+        // The first frame whole, then only the band the ramp moved over (21 columns).
+        assert_eq!(areas, [w * h, 21 * h, 21 * h, 21 * h]);
+        // The still background comes back as it was (the film has few colours: kept exactly).
+        let whole = {
+            let mut d = ::gif::DecodeOptions::new();
+            d.set_color_output(::gif::ColorOutput::RGBA);
+            let mut d = d.read_info(File::open(&path).unwrap()).unwrap();
+            let f = d.read_next_frame().unwrap().unwrap();
+            f.buffer.to_vec()
+        };
+        assert_eq!(whole, shot(0).rgba);
+        for fps in [0, 51] {
+            assert!(FilmWriter::create(&temp("fast.gif"), [4, 4], 2, fps).is_err());
         }
     }
 
