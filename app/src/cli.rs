@@ -569,6 +569,7 @@ fn animate(args: &AnimateArgs) -> anyhow::Result<()> {
         if done == total {
             eprintln!();
         }
+        true
     })?;
     if crate::film::FilmFormat::of_path(&args.out)? == crate::film::FilmFormat::Gif {
         eprintln!("choosing the film's 256 colours and writing its frames");

@@ -107,6 +107,9 @@ pub struct Frames {
     exporting: usize,
     /// The tiles the export in progress has drawn, and its tiles in all.
     export_progress: Option<(usize, usize)>,
+    /// The film being made, if any (the desktop's *Export film*).
+    #[cfg(not(target_arch = "wasm32"))]
+    film: Option<crate::film::FilmExport>,
     notes: Vec<Note>,
     /// Pixels per point of the screen.
     pub pixels_per_point: f32,
@@ -129,6 +132,33 @@ impl Default for Frames {
 }
 
 impl Frames {
+    /// The view's settings for an image of `size` pixels, the legend (if `legend`) taking
+    /// the right of it.
+    fn block_settings(
+        &self,
+        editor: &Editor,
+        size: [u32; 2],
+        legend: bool,
+    ) -> anyhow::Result<RenderSettings> {
+        let panel = if legend {
+            crate::render::legend::panel_width(size[1].max(1))
+        } else {
+            0
+        };
+        anyhow::ensure!(
+            size[0] >= 2 * panel,
+            "An image {} pixels wide is too narrow for the legend; make it at least {} wide or leave the legend out.",
+            size[0],
+            2 * panel
+        );
+        let mut settings = self.render_settings(editor, 1.0);
+        // Lines and patterns as large against the image as they are against the view.
+        settings.ink_scale = f64::from(size[1].max(1)) / f64::from(settings.height.max(1));
+        settings.width = (size[0] - panel).max(1);
+        settings.height = size[1].max(1);
+        Ok(settings)
+    }
+
     /// No renderer yet: nothing is drawn until [`Frames::start`].
     pub fn new() -> Frames {
         Frames {
@@ -141,6 +171,8 @@ impl Frames {
             shown: None,
             exporting: 0,
             export_progress: None,
+            #[cfg(not(target_arch = "wasm32"))]
+            film: None,
             notes: Vec::new(),
             pixels_per_point: 1.0,
         }
@@ -155,8 +187,12 @@ impl Frames {
         Ok(())
     }
 
-    /// Stops the render workers.
+    /// Stops the render workers (and a film being made, which leaves nothing).
     pub fn stop(&mut self) {
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            self.film = None;
+        }
         self.worker = None;
         self.beside = None;
     }
@@ -272,6 +308,8 @@ impl Frames {
     /// Takes the workers' finished frames into the views.
     pub fn take(&mut self, ctx: &egui::Context, editor: &mut Editor) {
         self.take_beside(ctx);
+        #[cfg(not(target_arch = "wasm32"))]
+        self.take_film();
         let Some(worker) = &self.worker else {
             return;
         };
@@ -452,6 +490,101 @@ impl Frames {
         }
     }
 
+    /// Makes a film of the history of the editor's scene, seen as the view shows it, of `size`
+    /// pixels (with `legend`, the legend takes the right of it), timed by `timing`, on a
+    /// thread of its own. One film at a time.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn export_film(
+        &mut self,
+        editor: &Editor,
+        path: PathBuf,
+        size: [u32; 2],
+        timing: crate::film::Timing,
+        legend: bool,
+    ) -> anyhow::Result<()> {
+        anyhow::ensure!(
+            self.film.is_none(),
+            "a film is being made: wait for it or cancel it first"
+        );
+        let Some((gpu, notify)) = &self.started else {
+            anyhow::bail!("a film needs a GPU; none was found");
+        };
+        let mut settings = self.block_settings(editor, size, legend)?;
+        // The history shows every event in turn, whatever the time slider says.
+        settings.style.visible_events = None;
+        settings.supersample = 1;
+        let scene = editor.scene().clone();
+        let legend = legend.then(|| {
+            crate::render::legend::Legend::of(
+                &scene,
+                editor.view.patterns,
+                editor.view.height_colours,
+            )
+        });
+        let notify = wake(notify);
+        self.film = Some(crate::film::FilmExport::start(
+            Arc::clone(gpu),
+            crate::film::FilmOrder {
+                scene,
+                settings,
+                legend,
+                timing,
+                path,
+            },
+            notify,
+        )?);
+        Ok(())
+    }
+
+    /// How far the film being made is, if one is.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn film_progress(&self) -> Option<crate::film::FilmProgress> {
+        self.film.as_ref().map(crate::film::FilmExport::progress)
+    }
+
+    /// Where the film being made goes, if one is.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn film_path(&self) -> Option<&std::path::Path> {
+        self.film.as_ref().map(crate::film::FilmExport::path)
+    }
+
+    /// Stops the film being made; it leaves nothing behind.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn cancel_film(&mut self) {
+        if let Some(film) = self.film.take() {
+            film.cancel();
+            let path = film.path().to_path_buf();
+            film.join();
+            self.notes.push(Note::Info(format!(
+                "Stopped the film; {} was not written.",
+                path.display()
+            )));
+        }
+    }
+
+    /// Says how the film ended, once it has.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn take_film(&mut self) {
+        let Some(p) = self.film.as_ref().map(crate::film::FilmExport::progress) else {
+            return;
+        };
+        let Some(result) = p.result else { return };
+        let path = self
+            .film
+            .take()
+            .map(|f| f.path().to_path_buf())
+            .unwrap_or_default();
+        self.notes.push(match result {
+            Ok(()) => Note::Info(format!(
+                "Exported {} ({} frames, made in {:.0} s).",
+                path.display(),
+                p.total,
+                p.elapsed_s
+            )),
+            Err(e) => Note::Error(format!("The film could not be made: {e}")),
+        });
+    }
+
     /// Exports the editor's view as a PNG of `size` pixels; with `legend`, the block takes the
     /// left of the image and the legend the right.
     pub fn export(
@@ -461,27 +594,16 @@ impl Frames {
         size: [u32; 2],
         legend: bool,
     ) -> Result<(), Note> {
+        if self.worker.is_none() {
+            return Err(Note::Error("Export needs a GPU; none was found.".into()));
+        }
+        let mut settings = self
+            .block_settings(editor, size, legend)
+            .map_err(|e| Note::Error(format!("{e:#}")))?;
+        settings.supersample = 2;
         let Some(worker) = &self.worker else {
             return Err(Note::Error("Export needs a GPU; none was found.".into()));
         };
-        let panel = if legend {
-            crate::render::legend::panel_width(size[1].max(1))
-        } else {
-            0
-        };
-        if size[0] < 2 * panel {
-            return Err(Note::Error(format!(
-                "An image {} pixels wide is too narrow for the legend; make it at least {} wide or leave the legend out.",
-                size[0],
-                2 * panel
-            )));
-        }
-        let mut settings = self.render_settings(editor, 1.0);
-        // Lines and patterns as large against the image as they are against the view.
-        settings.ink_scale = f64::from(size[1].max(1)) / f64::from(settings.height.max(1));
-        settings.width = (size[0] - panel).max(1);
-        settings.height = size[1].max(1);
-        settings.supersample = 2;
         self.next_id += 1;
         self.exporting += 1;
         let legend = legend.then(|| {

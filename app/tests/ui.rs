@@ -533,6 +533,98 @@ fn save_as_open_and_export_through_the_dialogs() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Opens *Export film*, asks for a small film named `name` in `dir`, and starts it.
+fn film_through_dialog(
+    h: &mut Harness<'static, App>,
+    dir: &std::path::Path,
+    name: &str,
+    per_event_s: f64,
+) {
+    h.get_by_label("Export film").click();
+    h.run_steps(2);
+    match &mut h.state_mut().dialog {
+        Some(Dialog::File(d)) => {
+            assert_eq!(
+                d.name, "sketch.gif",
+                "a film is a GIF unless asked otherwise"
+            );
+            d.dir = dir.to_path_buf();
+            d.name = name.to_string();
+            d.size = [96, 60];
+            d.legend = false;
+            d.fps = 4;
+            d.per_event_s = per_event_s;
+        }
+        other => panic!("no film dialog: {other:?}"),
+    }
+    h.run_steps(2);
+    // The dialog's own button (the top bar's shares its name).
+    h.get_all_by_label("Export film").last().unwrap().click();
+    h.run_steps(2);
+    assert!(h.state().dialog.is_none(), "{:?}", h.state().dialog);
+}
+
+#[test]
+fn a_film_of_the_history_is_exported_and_one_can_be_cancelled() {
+    let dir = temp_dir("film");
+    let scene = geosketch::shell::example_scene();
+    let events = scene.events.len();
+    let mut h = harness(app(scene, true));
+    settle(&mut h);
+    // One frame an event, the whole scene, then two seconds held.
+    film_through_dialog(&mut h, &dir, "history.gif", 0.25);
+    assert!(h.state().frames.film_progress().is_some());
+    let gif = dir.join("history.gif");
+    for _ in 0..2400 {
+        if h.state().frames.film_progress().is_none() {
+            break;
+        }
+        h.run_steps(1);
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(h.state().frames.film_progress().is_none(), "the film ended");
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::RGBA);
+    let mut decoder = options
+        .read_info(std::fs::File::open(&gif).unwrap())
+        .unwrap();
+    assert_eq!((decoder.width(), decoder.height()), (96, 60));
+    let mut frames = 0;
+    while decoder.read_next_frame().unwrap().is_some() {
+        frames += 1;
+    }
+    assert_eq!(frames, events + 1 + 8);
+    assert!(
+        h.state()
+            .messages
+            .iter()
+            .any(|m| m.text.starts_with("Exported") && m.text.contains("history.gif")),
+        "the app says the film is made"
+    );
+    // A long film cancelled at once leaves nothing where it was going.
+    film_through_dialog(&mut h, &dir, "long.gif", 20.0);
+    h.run_steps(2);
+    h.get_by_label("Cancel film").click();
+    h.run_steps(2);
+    assert!(h.state().frames.film_progress().is_none());
+    let left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        left,
+        ["history.gif"],
+        "nothing of the cancelled film is left"
+    );
+    assert!(
+        h.state()
+            .messages
+            .iter()
+            .any(|m| m.text.contains("Stopped the film"))
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn closing_with_unsaved_changes_asks() {
     let mut h = harness(app(empty_scene(), false));

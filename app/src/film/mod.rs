@@ -314,14 +314,20 @@ pub struct HistoryFilm<'a> {
     pub times: &'a [f64],
 }
 
+/// Why a film was not finished: it was asked to stop ([`FilmExport::cancel`]).
+#[derive(Debug, thiserror::Error)]
+#[error("the film was stopped; nothing was written")]
+pub struct Stopped;
+
 impl HistoryFilm<'_> {
-    /// Draws the frames into `film`, `progress(done, total)` after each; returns the engine
-    /// that evaluated (`gpu` or `cpu`).
+    /// Draws the frames into `film`, `progress(done, total)` after each, which says whether
+    /// to go on (else the drawing ends with [`Stopped`]); returns the engine that evaluated
+    /// (`gpu` or `cpu`).
     pub fn draw(
         &self,
         gpu: &Gpu,
         film: &mut FilmWriter,
-        progress: &mut dyn FnMut(usize, usize),
+        progress: &mut dyn FnMut(usize, usize) -> bool,
     ) -> anyhow::Result<&'static str> {
         let renderer = Renderer::new(&gpu.device, &gpu.queue)?;
         let mut engines = Engines::on(self.engine);
@@ -349,9 +355,152 @@ impl HistoryFilm<'_> {
                 None => frame,
             };
             film.add(&frame)?;
-            progress(k + 1, self.times.len());
+            if !progress(k + 1, self.times.len()) {
+                return Err(Stopped.into());
+            }
         }
         Ok(engines.name().unwrap_or("none"))
+    }
+}
+
+/// What a film the app makes shows and how it is timed.
+#[derive(Clone, Debug)]
+pub struct FilmOrder {
+    /// The whole scene.
+    pub scene: Scene,
+    /// How each frame is drawn.
+    pub settings: RenderSettings,
+    /// The legend beside the block, if any.
+    pub legend: Option<Legend>,
+    /// The film's timing.
+    pub timing: Timing,
+    /// Where it goes.
+    pub path: PathBuf,
+}
+
+/// How far a film being made is.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FilmProgress {
+    /// Frames drawn.
+    pub done: usize,
+    /// Frames in all.
+    pub total: usize,
+    /// Seconds since it started.
+    pub elapsed_s: f64,
+    /// How it ended (`Err` with the reason, or [`Stopped`]'s), once it has.
+    pub result: Option<Result<(), String>>,
+}
+
+impl FilmProgress {
+    /// Seconds left, from the time the frames so far took (none before the first frame).
+    pub fn left_s(&self) -> Option<f64> {
+        (self.done > 0 && self.total >= self.done)
+            .then(|| self.elapsed_s / self.done as f64 * (self.total - self.done) as f64)
+    }
+}
+
+/// A film made on a thread of its own (the app's *Export film*), beside the view's frames.
+/// Dropping it stops the film, which then leaves nothing behind.
+#[derive(Debug)]
+pub struct FilmExport {
+    path: PathBuf,
+    progress: Arc<std::sync::Mutex<FilmProgress>>,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl FilmExport {
+    /// Starts the film `order` on `gpu`; `notify` is called (from the film's thread) after
+    /// each frame and at the end. The timing is checked here.
+    pub fn start(
+        gpu: Arc<Gpu>,
+        order: FilmOrder,
+        notify: Box<dyn Fn() + Send>,
+    ) -> anyhow::Result<FilmExport> {
+        FilmFormat::of_path(&order.path)?.check_fps(order.timing.fps)?;
+        let times = order.timing.times(order.scene.events.len())?;
+        let progress = Arc::new(std::sync::Mutex::new(FilmProgress {
+            total: times.len(),
+            ..FilmProgress::default()
+        }));
+        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (progress_t, stop_t) = (Arc::clone(&progress), Arc::clone(&stop));
+        let path = order.path.clone();
+        let thread = std::thread::Builder::new()
+            .name("geosketch film".into())
+            .spawn(move || {
+                let started = web_time::Instant::now();
+                let set = |f: &mut dyn FnMut(&mut FilmProgress)| {
+                    if let Ok(mut p) = progress_t.lock() {
+                        f(&mut p);
+                        p.elapsed_s = started.elapsed().as_secs_f64();
+                    }
+                    notify();
+                };
+                let size = [order.settings.width, order.settings.height];
+                let size = match &order.legend {
+                    Some(_) => [
+                        size[0] + crate::render::legend::panel_width(size[1].max(1)),
+                        size[1],
+                    ],
+                    None => size,
+                };
+                let result = FilmWriter::create(&order.path, size, times.len(), order.timing.fps)
+                    .and_then(|mut film| {
+                        HistoryFilm {
+                            scene: &order.scene,
+                            settings: &order.settings,
+                            legend: order.legend.as_ref(),
+                            engine: EngineChoice::Auto,
+                            times: &times,
+                        }
+                        .draw(&gpu, &mut film, &mut |done, _| {
+                            set(&mut |p| p.done = done);
+                            !stop_t.load(std::sync::atomic::Ordering::Relaxed)
+                        })?;
+                        film.finish()
+                    })
+                    .map_err(|e| format!("{e:#}"));
+                set(&mut |p| p.result = Some(result.clone()));
+            })?;
+        Ok(FilmExport {
+            path,
+            progress,
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    /// Where the film goes.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// How far it is.
+    pub fn progress(&self) -> FilmProgress {
+        self.progress.lock().map(|p| p.clone()).unwrap_or_default()
+    }
+
+    /// Asks the film to stop after the frame it is drawing; it then removes what it wrote.
+    pub fn cancel(&self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// Waits for the film's thread to end (after [`FilmExport::cancel`], or at the end).
+    pub fn join(mut self) -> FilmProgress {
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        self.progress()
+    }
+}
+
+impl Drop for FilmExport {
+    fn drop(&mut self) {
+        self.cancel();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
     }
 }
 

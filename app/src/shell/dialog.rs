@@ -36,6 +36,8 @@ pub enum FilePurpose {
     SaveAs,
     /// Export a PNG of the view.
     Export,
+    /// Export a film of the scene's history, seen as the view shows it.
+    Film,
     /// Export the open section, or a side face of the block, as an SVG figure.
     ExportSvg,
     /// Import a photo of the outcrop behind the open section.
@@ -57,8 +59,12 @@ pub struct FileDialog {
     pub entries: Vec<(String, bool)>,
     /// Export size, pixels.
     pub size: [u32; 2],
-    /// A PNG export has the legend beside the block.
+    /// A PNG export or a film has the legend beside the block.
     pub legend: bool,
+    /// A film's frames a second.
+    pub fps: u32,
+    /// A film's seconds for each event.
+    pub per_event_s: f64,
     /// The side face an SVG export draws when no section is open.
     pub face: geosketch_core::geometry::Face,
     /// What went wrong last, if anything.
@@ -77,6 +83,8 @@ impl FileDialog {
             entries: Vec::new(),
             size: [1920, 1080],
             legend: true,
+            fps: 12,
+            per_event_s: 1.0,
             face: geosketch_core::geometry::Face::South,
             error: None,
             then: None,
@@ -89,6 +97,7 @@ impl FileDialog {
     pub fn refresh(&mut self) {
         let wanted: &[&str] = match self.purpose {
             FilePurpose::Export => &["png"],
+            FilePurpose::Film => &["gif", "png", "apng"],
             FilePurpose::ExportSvg => &["svg"],
             FilePurpose::Photo => &["jpg", "jpeg", "png"],
             _ => &["gsk", "json"],

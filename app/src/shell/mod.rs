@@ -468,6 +468,33 @@ impl App {
         }
     }
 
+    /// Starts the film a film dialog asks for.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn export_film(&mut self, dialog: &FileDialog) -> anyhow::Result<()> {
+        anyhow::ensure!(
+            (16..=4096).contains(&dialog.size[0]) && (16..=4096).contains(&dialog.size[1]),
+            "a film's frames must be between 16 and 4096 pixels a side"
+        );
+        let timing = crate::film::Timing {
+            fps: dialog.fps,
+            per_event_s: dialog.per_event_s,
+            hold_s: 2.0,
+        };
+        self.frames.export_film(
+            &self.editor,
+            dialog.path(),
+            dialog.size,
+            timing,
+            dialog.legend,
+        )
+    }
+
+    /// The browser makes no films yet.
+    #[cfg(target_arch = "wasm32")]
+    fn export_film(&mut self, _dialog: &FileDialog) -> anyhow::Result<()> {
+        anyhow::bail!("films are made by the desktop app and `geosketch animate`")
+    }
+
     /// Starts a new sketch (asks first when there are unsaved changes).
     pub fn new_sketch(&mut self, ask: bool) {
         if ask && self.editor.doc().is_unsaved() {
@@ -652,15 +679,26 @@ impl App {
             FilePurpose::Open | FilePurpose::Photo | FilePurpose::Merge => String::new(),
             FilePurpose::SaveAs => format!("{stem}.gsk"),
             FilePurpose::Export => format!("{stem}.png"),
+            FilePurpose::Film => format!("{stem}.gif"),
             FilePurpose::ExportSvg => format!("{stem}-section.svg"),
         };
         let mut dialog = FileDialog::new(purpose, dir, name);
-        if purpose == FilePurpose::Export {
+        // An image as wide as a screen; a film smaller, to stay quick to make and to send.
+        let wide = match purpose {
+            FilePurpose::Export => Some(1920),
+            FilePurpose::Film => Some(960),
+            _ => None,
+        };
+        if let Some(wide) = wide {
             let s = self.frames.render_settings(&self.editor, 1.0);
+            let w = if purpose == FilePurpose::Film {
+                wide
+            } else {
+                s.width.max(wide)
+            };
             dialog.size = [
-                s.width.max(1920),
-                (f64::from(s.width.max(1920)) * f64::from(s.height) / f64::from(s.width.max(1)))
-                    as u32,
+                w,
+                (f64::from(w) * f64::from(s.height) / f64::from(s.width.max(1))) as u32,
             ];
         }
         self.dialog = Some(Dialog::File(dialog));
@@ -677,6 +715,7 @@ impl App {
             FilePurpose::ExportSvg => self.editor.export_svg(&path, dialog.face).map(|()| {
                 self.info(format!("Exported {}", path.display()));
             }),
+            FilePurpose::Film => self.export_film(&dialog),
             FilePurpose::Export => {
                 if path
                     .extension()

@@ -115,6 +115,8 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
             viewport::viewport_ui(ui, app);
         }
         messages_ui(ui, app, rect);
+        #[cfg(not(target_arch = "wasm32"))]
+        film_progress_ui(ui, app, rect);
     });
     share::share_window(&ctx, app);
     dialogs(&ctx, app);
@@ -200,6 +202,14 @@ fn file_buttons_ui(ui: &mut Ui, app: &mut App) {
     }
     if big_button_ui(ui, "Export PNG", false).clicked() {
         app.file_dialog(FilePurpose::Export);
+    }
+    if big_button_ui(ui, "Export film", false)
+        .on_hover_text(
+            "A film of the scene's history as the view shows it: each event appears in turn (GIF or animated PNG)",
+        )
+        .clicked()
+    {
+        app.file_dialog(FilePurpose::Film);
     }
     if big_button_ui(ui, "Export SVG", false)
         .on_hover_text("The open section, or a side face of the block, as a vector figure")
@@ -338,6 +348,58 @@ fn top_bar_ui(ui: &mut Ui, app: &mut App) {
         }
     });
     ui.add_space(4.0);
+}
+
+/// The film being made, in a card at the foot of the view: how far, the time left, and
+/// *Cancel film*.
+#[cfg(not(target_arch = "wasm32"))]
+fn film_progress_ui(ui: &mut Ui, app: &mut App, rect: egui::Rect) {
+    let Some(p) = app.frames.film_progress() else {
+        return;
+    };
+    let name = app
+        .frames
+        .film_path()
+        .and_then(|p| p.file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let left = p.left_s().map_or_else(
+        || "starting".to_string(),
+        |s| match s.round() as u64 {
+            s if s < 60 => format!("about {s} s left"),
+            s => format!("about {} min {} s left", s / 60, s % 60),
+        },
+    );
+    let share = if p.total > 0 {
+        p.done as f32 / p.total as f32
+    } else {
+        0.0
+    };
+    let mut cancel = false;
+    egui::Area::new(egui::Id::unique("film progress"))
+        .fixed_pos(rect.left_bottom() + egui::vec2(12.0, -84.0))
+        .order(egui::Order::Foreground)
+        .show(ui.ctx(), |ui| {
+            egui::Frame::popup(ui.style()).show(ui, |ui| {
+                ui.horizontal(|ui| {
+                    ui.vertical(|ui| {
+                        ui.label(RichText::new(format!("Making the film {name}")).strong());
+                        ui.add(
+                            egui::ProgressBar::new(share)
+                                .desired_width(300.0)
+                                .text(format!("frame {} of {}, {left}", p.done, p.total)),
+                        );
+                    });
+                    cancel = big_button_ui(ui, "Cancel film", false).clicked();
+                });
+            });
+        });
+    if cancel {
+        app.frames.cancel_film();
+    }
+    // The thread wakes the UI after each frame; the time left counts on between them.
+    ui.ctx()
+        .request_repaint_after(std::time::Duration::from_millis(500));
 }
 
 fn messages_ui(ui: &mut Ui, app: &mut App, rect: egui::Rect) {
@@ -573,6 +635,7 @@ fn file_dialog_ui(
         FilePurpose::Open => "Open a scene",
         FilePurpose::SaveAs => "Save the scene as",
         FilePurpose::Export => "Export the view as PNG",
+        FilePurpose::Film => "Export a film of the scene's history",
         FilePurpose::ExportSvg => "Export a section as SVG",
         FilePurpose::Photo => "Import a photo of the outcrop (JPEG or PNG)",
         FilePurpose::Merge => "Merge another copy of this scene into it",
@@ -588,24 +651,51 @@ fn file_dialog_ui(
     if d.purpose == FilePurpose::SaveAs {
         ui.label(RichText::new("Ends in .gsk (compact) or .json (readable).").weak());
     }
-    if d.purpose == FilePurpose::Export {
+    if matches!(d.purpose, FilePurpose::Export | FilePurpose::Film) {
+        let most = if d.purpose == FilePurpose::Film {
+            4096
+        } else {
+            8192
+        };
         ui.horizontal(|ui| {
             let w = ui.label("Width");
             ui.add(
                 egui::DragValue::new(&mut d.size[0])
-                    .range(16..=8192)
+                    .range(16..=most)
                     .suffix(" px"),
             )
             .labelled_by(w.id);
             let h = ui.label("height");
             ui.add(
                 egui::DragValue::new(&mut d.size[1])
-                    .range(16..=8192)
+                    .range(16..=most)
                     .suffix(" px"),
             )
             .labelled_by(h.id);
         });
         ui.checkbox(&mut d.legend, "Legend beside the block");
+    }
+    if d.purpose == FilePurpose::Film {
+        ui.horizontal(|ui| {
+            let fps = ui.label("Frames a second");
+            ui.add(egui::DragValue::new(&mut d.fps).range(1..=50))
+                .labelled_by(fps.id);
+            let each = ui.label("seconds for each event");
+            ui.add(
+                egui::DragValue::new(&mut d.per_event_s)
+                    .range(0.1..=60.0)
+                    .speed(0.05)
+                    .max_decimals(2),
+            )
+            .labelled_by(each.id);
+        });
+        ui.label(
+            RichText::new(
+                "Ends in .gif (plays everywhere, 256 colours) or .png (an animated PNG, every colour). \
+                 The whole scene is held 2 s at the end.",
+            )
+            .weak(),
+        );
     }
     if d.purpose == FilePurpose::ExportSvg {
         svg_choice_ui(ui, d, section_open);
@@ -618,6 +708,7 @@ fn file_dialog_ui(
             FilePurpose::Open => "Open file",
             FilePurpose::SaveAs => "Save file",
             FilePurpose::Export => "Export image",
+            FilePurpose::Film => "Export film",
             FilePurpose::ExportSvg => "Export figure",
             FilePurpose::Photo => "Import photo",
             FilePurpose::Merge => "Merge file",
