@@ -173,7 +173,11 @@ struct AnimateArgs {
     /// Frames per second (1 to 60; a GIF 1 to 50).
     #[arg(long, default_value_t = 12)]
     fps: u32,
-    /// Seconds each event takes to appear.
+    /// The story to film, by name; `history` films each event in turn. Default: the scene's
+    /// first story, or its history when it has none.
+    #[arg(long, value_name = "NAME")]
+    story: Option<String>,
+    /// Seconds each event takes to appear (a film of the history).
     #[arg(long, value_name = "S", default_value_t = 1.0)]
     seconds_per_event: f64,
     /// Seconds the whole scene is held at the end.
@@ -538,7 +542,7 @@ fn legend_beside(
 }
 
 fn animate(args: &AnimateArgs) -> anyhow::Result<()> {
-    use crate::film::{FilmWriter, HistoryFilm, Timing};
+    use crate::film::{Film, FilmWriter, Tale, Timing};
 
     // Everything about the arguments is checked before any work is done.
     let look = &args.look;
@@ -550,18 +554,24 @@ fn animate(args: &AnimateArgs) -> anyhow::Result<()> {
         hold_s: args.hold,
     };
     let scene = load_interpretation(&args.scene, args.interpretation.as_deref())?;
-    let times = timing.times(scene.events.len())?;
     let (mut settings, scene) = view.settings(scene, look, None)?;
+    let tale = Tale::of(&scene, args.story.as_deref())?;
+    let times = tale.times(&scene, &timing)?;
     let size = [settings.width, settings.height];
     let legend = legend_beside(look, &scene, &mut settings)?;
     let started = std::time::Instant::now();
     let gpu = geosketch_platform::Gpu::headless()?;
     let mut film = FilmWriter::create(&args.out, size, times.len(), args.fps)?;
-    let engine = HistoryFilm {
+    let told = match tale {
+        Tale::History => "the history".to_string(),
+        Tale::Story(s) => format!("the story {:?}", s.name),
+    };
+    let engine = Film {
         scene: &scene,
         settings: &settings,
         legend: legend.as_ref(),
         engine: view.engine,
+        tale,
         times: &times,
     }
     .draw(&gpu, &mut film, &mut |done, total| {
@@ -577,7 +587,7 @@ fn animate(args: &AnimateArgs) -> anyhow::Result<()> {
     film.finish()?;
     let s = started.elapsed().as_secs_f64();
     eprintln!(
-        "wrote {} ({} frames of {} x {}, {:.1} s at {} frames a second) on {}, {engine} engine, in {s:.2} s ({:.0} ms a frame)",
+        "wrote {} ({told}: {} frames of {} x {}, {:.1} s at {} frames a second) on {}, {engine} engine, in {s:.2} s ({:.0} ms a frame)",
         args.out.display(),
         times.len(),
         size[0],

@@ -440,6 +440,56 @@ fn animate_films_the_history_and_ends_on_the_whole_scene() {
 }
 
 #[test]
+fn animate_films_a_story_by_name_and_the_history_on_request() {
+    let film = temp("graben-story.png");
+    let graben = "assets/scenes/graben.json";
+    let mut args = vec!["animate", graben, "--out", film.to_str().unwrap()];
+    args.extend(["--fps", "1", "--hold", "0", "--size", "96x60"]);
+    args.extend(["--supersample", "1", "--engine", "cpu"]);
+    // The scene's first story: 4 + 4 + 3 s at a frame a second, and its end.
+    let run = geosketch(&args);
+    let said = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{said}");
+    assert!(said.contains("the story \"graben forming\""), "{said}");
+    let ((w, h), frames) = apng_frames(&film);
+    assert_eq!((w, h, frames.len()), (96, 60, 12));
+    // It starts from nothing (the history at 0 events) and ends on the cut graben.
+    // Above the caption's band.
+    let rock = |f: &[u8]| {
+        f[..96 * 40 * 4]
+            .chunks(4)
+            .filter(|p| p.iter().zip(&f[..4]).any(|(a, b)| a.abs_diff(*b) > 24))
+            .count()
+    };
+    assert!(
+        rock(&frames[0].0) * 10 < rock(&frames[4].0),
+        "nothing yet at the start: {} against {}",
+        rock(&frames[0].0),
+        rock(&frames[4].0)
+    );
+    assert_ne!(
+        frames[11].0, frames[8].0,
+        "the last shot cuts the block open"
+    );
+    // By name, the same film; "history" films each event in turn.
+    let mut named = args.clone();
+    named.extend(["--story", "graben forming"]);
+    assert!(geosketch(&named).status.success());
+    assert_eq!(apng_frames(&film).1, frames);
+    let mut history = args.clone();
+    history.extend(["--story", "history", "--seconds-per-event", "1"]);
+    assert!(geosketch(&history).status.success());
+    assert_eq!(apng_frames(&film).1.len(), 6 + 1);
+    let mut unknown = args.clone();
+    unknown.extend(["--story", "rifting"]);
+    let e = failure(&unknown);
+    assert!(
+        e.contains("no story named \"rifting\"") && e.contains("\"graben forming\""),
+        "{e}"
+    );
+}
+
+#[test]
 fn render_refuses_bad_arguments() {
     let out = temp("never.png");
     let out = out.to_str().unwrap();

@@ -26,12 +26,14 @@
 //! (empty; a file without it was cut short), and `patt` (each material's rock pattern and
 //! its scale, only when one differs from its lithology's), `note` (the arrows, curves and
 //! labels drawn on the model, only when there are any) and `guid` (the events' pattern
-//! guides, only when there are any). A file with `PNTS` has read version 8 (older builds
+//! guides, only when there are any), and `stor` (the stories told with key-frames, only when
+//! there are any; version 9). A file with `PNTS` has read version 8 (older builds
 //! cannot rebuild its strokes); one with horizons written without it read version 3; one with
 //! faults or a `PHYS` section read version 2, so that older readers refuse it clearly; any
 //! other file stays readable by version-1 readers. `back` is optional: a reader that does not
 //! know it still reads the geology right, and so are `patt`, `note` and `guid`. The write
-//! version is the oldest that keeps all of the file when it saves it: 7 with pattern guides,
+//! version is the oldest that keeps all of the file when it saves it: 9 with stories, 7 with
+//! pattern guides,
 //! 6 with annotations, 5 with
 //! patterns of the materials' own, 4 with backdrops (older builds open such a file read-only
 //! rather than drop them), 3 otherwise.
@@ -43,7 +45,7 @@ use crate::scene::Scene;
 pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
 
 /// The newest container version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 8;
+pub const FORMAT_VERSION: u16 = 9;
 
 const HEADER_LEN: usize = 20;
 const TAG_SCENE: [u8; 4] = *b"SCEN";
@@ -54,6 +56,7 @@ const TAG_PATTERNS: [u8; 4] = *b"patt";
 const TAG_ANNOTATIONS: [u8; 4] = *b"note";
 const TAG_GUIDES: [u8; 4] = *b"guid";
 const TAG_POINTS: [u8; 4] = *b"PNTS";
+const TAG_STORIES: [u8; 4] = *b"stor";
 
 /// A material as `SCEN` holds it (version 1's fields).
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -227,7 +230,13 @@ fn encode(scene: &Scene, extra: &[([u8; 4], &[u8])], compact: bool) -> Result<Ve
         .then(|| postcard::to_stdvec(&guides))
         .transpose()
         .map_err(|e| Error::Damaged(format!("the pattern guides cannot be encoded: {e}")))?;
-    let write_version: u16 = if guides.is_some() {
+    let stories = (!scene.stories.is_empty())
+        .then(|| postcard::to_stdvec(&scene.stories))
+        .transpose()
+        .map_err(|e| Error::Damaged(format!("the stories cannot be encoded: {e}")))?;
+    let write_version: u16 = if stories.is_some() {
+        9
+    } else if guides.is_some() {
         7
     } else if annotations.is_some() {
         6
@@ -265,6 +274,9 @@ fn encode(scene: &Scene, extra: &[([u8; 4], &[u8])], compact: bool) -> Result<Ve
     }
     if let Some(guides) = &guides {
         push_section(&mut out, TAG_GUIDES, guides)?;
+    }
+    if let Some(stories) = &stories {
+        push_section(&mut out, TAG_STORIES, stories)?;
     }
     for (tag, bytes) in extra {
         push_section(&mut out, *tag, bytes)?;
@@ -313,6 +325,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
     let mut patterns: Option<Vec<(Option<u16>, f64)>> = None;
     let mut annotations: Option<Vec<crate::annotation::Annotation>> = None;
     let mut guides: Option<Vec<crate::guide::PatternGuide>> = None;
+    let mut stories: Option<Vec<crate::story::Story>> = None;
     let mut points: Option<&[u8]> = None;
     let mut optional: Vec<Section> = Vec::new();
     loop {
@@ -377,6 +390,12 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
                 }
                 guides = Some(decode_whole(payload, "the pattern guides", "do")?);
             }
+            TAG_STORIES => {
+                if stories.is_some() {
+                    return Err(Error::Damaged("the file holds two story sections".into()));
+                }
+                stories = Some(decode_whole(payload, "the stories", "do")?);
+            }
             // An optional section: an app's own data, or a newer build's.
             _ if tag[0].is_ascii_lowercase() => optional.push((tag, payload.to_vec())),
             _ => {
@@ -406,6 +425,7 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
     }
     scene.annotations = annotations.unwrap_or_default();
     scene.guides = guides.unwrap_or_default();
+    scene.stories = stories.unwrap_or_default();
     scene.backdrops = backdrops
         .unwrap_or_default()
         .into_iter()
@@ -533,6 +553,7 @@ fn assemble(wire: SceneWire, physics: Option<PhysicsWire>) -> Result<Scene, Erro
         backdrops: Vec::new(),
         annotations: Vec::new(),
         guides: Vec::new(),
+        stories: Vec::new(),
     })
 }
 

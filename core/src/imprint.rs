@@ -1097,6 +1097,22 @@ pub(crate) fn sequence_curves(keys: &[Stroke], steps: u32, closed: bool) -> Vec<
     out
 }
 
+/// The curve the share `t` of the way from `a` to `b` (a story's shape morphing): both
+/// resampled by arc length to a common number of points, `b` oriented like `a`, and blended
+/// point by point, as a sequence's keys are. At `t` 0 and 1 the curves themselves.
+pub(crate) fn morph(a: &Stroke, b: &Stroke, t: f64, closed: bool) -> Stroke {
+    if t <= 0.0 {
+        return a.clone();
+    }
+    if t >= 1.0 {
+        return b.clone();
+    }
+    let n = sequence_resolution(&[a.clone(), b.clone()]);
+    let from = a.resample(n, closed);
+    let to = align(&from, b.resample(n, closed), closed);
+    Stroke::blend(&from, &to, t)
+}
+
 /// Orients `curve` like `previous` so that blending them does not twist: an open curve drawn
 /// the other way is reversed; a closed one is given the same turning sense and starts at the
 /// point nearest to where `previous` starts.

@@ -41,6 +41,8 @@ struct SceneFile {
     annotations: Vec<AnnotationFile>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     guides: Vec<GuideFile>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    stories: Vec<crate::story::json::StoryFile>,
 }
 
 /// A pattern guide: the event by its index in `events`, the section's ends, one curve (the
@@ -436,6 +438,13 @@ impl SceneFile {
                 g.curves,
             ));
         }
+        let uids: Vec<EventUid> = events.iter().map(|e| e.uid).collect();
+        let stories = self
+            .stories
+            .into_iter()
+            .enumerate()
+            .map(|(i, s)| s.into_story(i, &uids))
+            .collect::<Result<Vec<_>, _>>()?;
         let compaction = match self.compaction {
             None => None,
             Some(c) => Some(Compaction {
@@ -464,6 +473,7 @@ impl SceneFile {
             backdrops,
             annotations,
             guides,
+            stories,
         })
     }
 
@@ -591,6 +601,11 @@ impl SceneFile {
                         curves: g.curves.clone(),
                     })
                 })
+                .collect(),
+            stories: scene
+                .stories
+                .iter()
+                .map(|s| crate::story::json::StoryFile::from_story(s, scene))
                 .collect(),
         }
     }
@@ -805,7 +820,7 @@ fn section_curves(files: Vec<SectionCurveFile>) -> Vec<SectionCurve> {
         .collect()
 }
 
-fn stroke(what: &str, raw: &[Vec<f64>]) -> Result<Stroke, String> {
+pub(crate) fn stroke(what: &str, raw: &[Vec<f64>]) -> Result<Stroke, String> {
     raw.iter()
         .enumerate()
         .map(|(k, p)| match p.as_slice() {
@@ -820,7 +835,7 @@ fn stroke(what: &str, raw: &[Vec<f64>]) -> Result<Stroke, String> {
         .map(Stroke::new)
 }
 
-fn points_file(s: &Stroke) -> PointsFile {
+pub(crate) fn points_file(s: &Stroke) -> PointsFile {
     s.points
         .iter()
         .map(|p| match p.pressure {

@@ -12,6 +12,7 @@ use crate::event::{AreaParams, Event, EventKind, EventUid, Fault, RiverParams, S
 use crate::grid::{Grid, MAX_COLUMNS};
 use crate::guide::PatternGuide;
 use crate::material::{Material, MaterialId, Rgb};
+use crate::story::Story;
 use crate::stroke::Stroke;
 
 /// The most steps a single sequence may make.
@@ -38,6 +39,8 @@ pub struct Scene {
     /// Guides of events' rock patterns, at most one per event ([`crate::guide`]). A guide
     /// whose event the scene does not have (as in a scene cut short in time) is ignored.
     pub guides: Vec<PatternGuide>,
+    /// Stories told with key-frames ([`crate::story::Story`]), each named.
+    pub stories: Vec<Story>,
 }
 
 /// The most annotations a scene holds.
@@ -80,6 +83,7 @@ impl Scene {
             backdrops: Vec::new(),
             annotations: Vec::new(),
             guides: Vec::new(),
+            stories: Vec::new(),
         }
     }
 
@@ -160,6 +164,7 @@ impl Scene {
             backdrops: self.backdrops.clone(),
             annotations: self.annotations.clone(),
             guides: self.guides.clone(),
+            stories: self.stories.clone(),
         }
     }
 
@@ -271,6 +276,7 @@ impl Scene {
                 return Err(invalid(at(), "the event has another pattern guide"));
             }
         }
+        crate::story::check_stories(&self.stories).map_err(|(at, problem)| invalid(at, problem))?;
         for (i, e) in self.events.iter().enumerate() {
             if self.events[..i].iter().any(|o| o.uid == e.uid) {
                 return Err(invalid(

@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use anyhow::{Context as _, bail, ensure};
 use geosketch_core::Scene;
-use geosketch_core::story::{Ease, history_at};
+use geosketch_core::story::{Ease, Story, history_at};
 use geosketch_platform::Gpu;
 
 use crate::engine::EngineChoice;
@@ -23,6 +23,7 @@ use crate::render::legend::Legend;
 use crate::render::{Frame, RenderSettings, Renderer, Traversal};
 use crate::worker::{Engines, FrameRequest};
 
+mod caption;
 mod gif;
 pub mod palette;
 
@@ -120,6 +121,31 @@ impl Timing {
         );
         let mut times: Vec<f64> = (0..=events * per).map(|k| k as f64 / per as f64).collect();
         times.extend(std::iter::repeat_n(events as f64, hold));
+        Ok(times)
+    }
+
+    /// The time in a story (seconds) of each frame of a film of `duration_s` seconds: from
+    /// its start to its end, a frame each `1/fps` s, then the end held (`per_event_s` is not
+    /// used).
+    pub fn story_times(&self, duration_s: f64) -> anyhow::Result<Vec<f64>> {
+        self.times(0)?;
+        ensure!(
+            duration_s.is_finite() && duration_s > 0.0,
+            "the story has no shots to play"
+        );
+        let fps = f64::from(self.fps);
+        let frames = (duration_s * fps).round() as usize;
+        let hold = (self.hold_s * fps).round() as usize;
+        let count = frames + 1 + hold;
+        ensure!(
+            count <= MAX_FRAMES,
+            "the film would have {count} frames, more than the {MAX_FRAMES} a film may have: \
+             lower the frame rate"
+        );
+        let mut times: Vec<f64> = (0..=frames)
+            .map(|k| (k as f64 / fps).min(duration_s))
+            .collect();
+        times.extend(std::iter::repeat_n(duration_s, hold));
         Ok(times)
     }
 }
@@ -296,21 +322,72 @@ fn remove_part(part: &Path) {
     }
 }
 
-/// What a film of a scene's history shows: the scene, drawn with `settings` (and `legend`
-/// beside the block) by `engine`'s evaluation, at the history times `times`
-/// ([`Timing::times`]).
+/// What a film tells: the scene's history, or one of its stories.
+#[derive(Clone, Copy, Debug)]
+pub enum Tale<'a> {
+    /// Each event in turn ([`history_at`]); times in events ([`Timing::times`]).
+    History,
+    /// A story told with key-frames ([`Story::at`]); times in seconds
+    /// ([`Timing::story_times`]).
+    Story(&'a Story),
+}
+
+impl<'a> Tale<'a> {
+    /// The tale `name` asks for in `scene`: its story of that name, the history for
+    /// `history` (unless a story has that name), and without a name the scene's first story
+    /// or, if it has none, its history.
+    pub fn of(scene: &'a Scene, name: Option<&str>) -> anyhow::Result<Tale<'a>> {
+        let named = |n: &str| scene.stories.iter().find(|s| s.name == n);
+        match name {
+            None => Ok(scene.stories.first().map_or(Tale::History, Tale::Story)),
+            Some(n) => match named(n) {
+                Some(s) => Ok(Tale::Story(s)),
+                None if n == "history" => Ok(Tale::History),
+                None => {
+                    let known: Vec<String> = scene
+                        .stories
+                        .iter()
+                        .map(|s| format!("{:?}", s.name))
+                        .collect();
+                    bail!(
+                        "the scene has no story named {n:?}; it has {} (and \"history\", each \
+                         event in turn)",
+                        if known.is_empty() {
+                            "none".to_string()
+                        } else {
+                            known.join(", ")
+                        }
+                    )
+                }
+            },
+        }
+    }
+
+    /// The time of each frame of its film.
+    pub fn times(&self, scene: &Scene, timing: &Timing) -> anyhow::Result<Vec<f64>> {
+        match self {
+            Tale::History => timing.times(scene.events.len()),
+            Tale::Story(s) => timing.story_times(s.duration_s()),
+        }
+    }
+}
+
+/// What a film shows: the scene, drawn with `settings` (and `legend` beside the block) by
+/// `engine`'s evaluation, told by `tale` at the times `times`.
 #[derive(Debug)]
-pub struct HistoryFilm<'a> {
+pub struct Film<'a> {
     /// The whole scene.
     pub scene: &'a Scene,
     /// How each frame is drawn; a preset framing (`frame`) is applied once, to the whole
-    /// scene, and the camera then held still.
+    /// scene, and the camera then held still where the story does not move it.
     pub settings: &'a RenderSettings,
     /// The legend beside the block, if any (`settings` leaves its width free).
     pub legend: Option<&'a Legend>,
     /// Who evaluates the columns.
     pub engine: EngineChoice,
-    /// The time in the history of each frame.
+    /// What it tells.
+    pub tale: Tale<'a>,
+    /// The time in the tale of each frame.
     pub times: &'a [f64],
 }
 
@@ -319,7 +396,7 @@ pub struct HistoryFilm<'a> {
 #[error("the film was stopped; nothing was written")]
 pub struct Stopped;
 
-impl HistoryFilm<'_> {
+impl Film<'_> {
     /// Draws the frames into `film`, `progress(done, total)` after each, which says whether
     /// to go on (else the drawing ends with [`Stopped`]); returns the engine that evaluated
     /// (`gpu` or `cpu`).
@@ -341,15 +418,44 @@ impl HistoryFilm<'_> {
         renderer.frame_model(&mut drawing)?;
         settings.camera = drawing.settings().camera;
         settings.frame = None;
+        let mut painter = None;
         for (k, &t) in self.times.iter().enumerate() {
+            let mut shot = settings.clone();
+            let (scene, caption) = match self.tale {
+                Tale::History => (history_at(self.scene, t, Ease::InOut), None),
+                Tale::Story(story) => {
+                    let at = story.at(self.scene, t);
+                    if let Some(c) = at.camera {
+                        shot.camera.azimuth_deg = c.azimuth_deg;
+                        shot.camera.elevation_deg = c.elevation_deg;
+                        shot.camera.distance_m = c.distance_m;
+                        shot.camera.target = c.target;
+                        shot.camera.exaggeration = c.exaggeration;
+                    }
+                    if let Some(g) = at.exploded_gap_m {
+                        shot.style.exploded_gap_m = g;
+                    }
+                    if let Some(x) = at.cut_x_m {
+                        shot.cut_x = Some(x);
+                    }
+                    if let Some(y) = at.cut_y_m {
+                        shot.cut_y = Some(y);
+                    }
+                    (at.scene, at.caption)
+                }
+            };
             let job = FrameRequest {
-                scene: Arc::new(history_at(self.scene, t, Ease::InOut)),
-                settings: settings.clone(),
+                scene: Arc::new(scene),
+                settings: shot,
                 id: k as u64 + 1,
             };
             let mut drawing = engines.prepare(gpu, &renderer, &job, crate::render::TILE_PX)?;
-            let frame =
+            let mut frame =
                 renderer.render_in_tiles(&mut drawing, Traversal::MaxMip, &mut |_, _| {})?;
+            if let Some(text) = caption {
+                let painter = painter.get_or_insert_with(crate::render::canvas::TextPainter::new);
+                frame = caption::draw(painter, frame, &text);
+            }
             let frame = match self.legend {
                 Some(l) => crate::render::legend::compose(&frame, l),
                 None => frame,
@@ -366,7 +472,8 @@ impl HistoryFilm<'_> {
 /// What a film the app makes shows and how it is timed.
 #[derive(Clone, Debug)]
 pub struct FilmOrder {
-    /// The whole scene.
+    /// The whole scene; the film tells its first story, or its history if it has none
+    /// ([`Tale::of`]).
     pub scene: Scene,
     /// How each frame is drawn.
     pub settings: RenderSettings,
@@ -418,7 +525,7 @@ impl FilmExport {
         notify: Box<dyn Fn() + Send>,
     ) -> anyhow::Result<FilmExport> {
         FilmFormat::of_path(&order.path)?.check_fps(order.timing.fps)?;
-        let times = order.timing.times(order.scene.events.len())?;
+        let times = Tale::of(&order.scene, None)?.times(&order.scene, &order.timing)?;
         let progress = Arc::new(std::sync::Mutex::new(FilmProgress {
             total: times.len(),
             ..FilmProgress::default()
@@ -447,11 +554,12 @@ impl FilmExport {
                 };
                 let result = FilmWriter::create(&order.path, size, times.len(), order.timing.fps)
                     .and_then(|mut film| {
-                        HistoryFilm {
+                        Film {
                             scene: &order.scene,
                             settings: &order.settings,
                             legend: order.legend.as_ref(),
                             engine: EngineChoice::Auto,
+                            tale: Tale::of(&order.scene, None)?,
                             times: &times,
                         }
                         .draw(&gpu, &mut film, &mut |done, _| {

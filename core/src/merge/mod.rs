@@ -387,6 +387,8 @@ const REVIVE: &str = "revive";
 const VALUE: &str = "value";
 const GRID: &str = "grid";
 const COMPACTION: &str = "compaction";
+/// The scene's stories, one register for all of them: the last device to edit them wins.
+const STORIES: &str = "stories";
 /// Where an alternative goes in the list: the clock of its fork.
 const MADE: &str = "made";
 
@@ -928,6 +930,9 @@ impl Mergeable {
         {
             self.write(&mut change, stamp, &s, COMPACTION, json(&scene.compaction));
         }
+        if self.scene.stories != scene.stories {
+            self.write(&mut change, stamp, &s, STORIES, json(&scene.stories));
+        }
         self.commit_materials(scene, stamp, &mut change);
         self.commit_events(scene, stamp, &mut change);
         self.commit_annotations(scene, stamp, &mut change);
@@ -1362,6 +1367,8 @@ impl Mergeable {
         let mut hidden = Vec::new();
         let grid = self.part.settings.read(GRID).unwrap_or(self.scene.grid);
         let compaction = self.part.settings.read(COMPACTION).unwrap_or(None);
+        let stories: Vec<crate::story::Story> =
+            self.part.settings.read(STORIES).unwrap_or_default();
         // Events: the live ones in the order of their keys, then their ids.
         let mut events: Vec<(ItemId, std::sync::Arc<Composed>, EventKind)> = Vec::new();
         for (id, item) in &mut self.part.events {
@@ -1409,6 +1416,7 @@ impl Mergeable {
             .collect();
         let mut scene = Scene::new(grid, materials.iter().map(|m| m.2.clone()).collect());
         scene.compaction = compaction;
+        scene.stories = stories;
         let uids = resolve_uids(&events);
         let mut event_ids = Vec::new();
         for ((id, c, mut kind), uid) in events.into_iter().zip(uids) {

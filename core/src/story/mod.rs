@@ -1,6 +1,6 @@
 //! Stories: a scene played through time, for a film (the thesis's Paper 2, chapter 3.3).
-//!
-//! This part is the quick story every scene has, *the history*: each event appears in turn
+//! Stories told with key-frames are in [`Story`]; this part is the quick story every scene
+//! has, *the history*: each event appears in turn
 //! over its own share of the film, grown instead of popping in. A layer or a deposit thickens
 //! from nothing, a river or an erosion cuts down, a fault slips and a fold rises from zero, the
 //! sea rises from where it stood before, and a sequence's keys come one after the other with
@@ -10,15 +10,27 @@
 //! Time is counted in events: at time `t` the first `floor(t)` events are whole and the next
 //! one is `t - floor(t)` of the way through its making ([`history_at`]).
 
+use serde::{Deserialize, Serialize};
+
 use crate::event::{Event, EventKind};
 use crate::scene::Scene;
 
+pub(crate) mod json;
+mod keys;
+pub(crate) use keys::check_stories;
+pub use keys::{
+    CameraKey, EventKey, EventValue, Key, MAX_CAPTION, MAX_KEYS, MAX_SHOT_S, MAX_SHOTS,
+    MAX_STORIES, Shot, Story, StoryFrame,
+};
+
 /// How a value goes from where it starts to where it ends.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+// wire: append only, do not reorder (the binary format stores the variant index).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Ease {
     /// At a constant rate.
     Linear,
     /// Slow at both ends, fastest halfway (smoothstep).
+    #[default]
     InOut,
 }
 
@@ -107,9 +119,13 @@ mod tests {
     /// Scenes with every kind of event between them.
     fn examples() -> Vec<Scene> {
         vec![
-            scene(include_str!("../../assets/scenes/composite.json")),
-            scene(include_str!("../../assets/scenes/paper-a7-fold-fault.json")),
-            scene(include_str!("../../assets/scenes/paper-a-fold-river.json")),
+            scene(include_str!("../../../assets/scenes/composite.json")),
+            scene(include_str!(
+                "../../../assets/scenes/paper-a7-fold-fault.json"
+            )),
+            scene(include_str!(
+                "../../../assets/scenes/paper-a-fold-river.json"
+            )),
         ]
     }
 
