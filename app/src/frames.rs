@@ -297,6 +297,11 @@ impl Frames {
         let layers = editor.doc().layer_view();
         settings.style.hidden_events = layers.hidden.clone();
         settings.style.opacity = layers.opacity.clone();
+        if let Some(at) = editor.story_frame() {
+            // A story shows every event it has; its camera, cuts and gap over the view's.
+            settings.style.visible_events = None;
+            settings.apply_story(&at);
+        }
         settings
     }
 

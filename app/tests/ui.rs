@@ -626,6 +626,79 @@ fn a_film_of_the_history_is_exported_and_one_can_be_cancelled() {
 }
 
 #[test]
+fn stories_are_made_played_and_edited_from_the_story_panel() {
+    let mut scene =
+        geosketch_core::json::scene_from_json(include_str!("../../assets/scenes/graben.json"))
+            .unwrap();
+    scene.grid.columns = [64, 64];
+    scene.stories.clear();
+    let west = scene.events[4].uid;
+    let mut h = harness(app(scene, true));
+    settle(&mut h);
+    h.get_by_label("Story").click();
+    h.run_steps(2);
+    // An orbit from where the view is: halfway through, the camera looks from the far side.
+    let from = h.state().editor.camera.azimuth_deg;
+    h.get_by_label("Orbit").click();
+    h.run_steps(2);
+    assert_eq!(h.state().editor.scene().stories.len(), 1);
+    h.state_mut().editor.show_story(0, 6.0);
+    settle(&mut h);
+    let shown = h
+        .state()
+        .frames
+        .shown()
+        .unwrap()
+        .settings
+        .camera
+        .azimuth_deg;
+    assert!((shown - (from + 180.0)).abs() < 1e-6, "{shown} from {from}");
+    // The selected fault opening: at its start the fault has not slipped.
+    h.state_mut().editor.select(Some(west));
+    h.run_steps(2);
+    h.get_by_label("Open this fault").click();
+    h.run_steps(2);
+    let stories = &h.state().editor.scene().stories;
+    assert_eq!(stories.len(), 2);
+    assert_eq!(stories[1].name, "west fault opening");
+    let slip = |h: &Harness<'static, App>| {
+        let scene = h.state().editor.shown_scene();
+        match &scene.events[4].kind {
+            EventKind::Fault(f) => f.slip_m[0],
+            _ => unreachable!(),
+        }
+    };
+    assert_eq!(slip(&h), 0.0);
+    assert!(
+        !h.query_all_by_label("The west fault slips")
+            .collect::<Vec<_>>()
+            .is_empty(),
+        "its caption shows"
+    );
+    // Played, the slip grows with the clock; paused, it stays.
+    h.get_by_label("Play").click();
+    h.run_steps(60);
+    h.get_by_label("Pause").click();
+    h.run_steps(2);
+    let mid = slip(&h);
+    assert!(mid > 0.0 && mid < 40.0, "{mid}");
+    h.run_steps(30);
+    assert_eq!(slip(&h), mid);
+    // A key-frame from the view, then undone.
+    let keys = |h: &Harness<'static, App>| h.state().editor.scene().stories[1].shots[0].keys.len();
+    h.get_by_label("Add key-frame here").click();
+    h.run_steps(2);
+    assert_eq!(keys(&h), 3);
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(keys(&h), 2);
+    h.get_by_label("Delete story").click();
+    h.run_steps(2);
+    assert_eq!(h.state().editor.scene().stories.len(), 1);
+    assert!(h.state().editor.story.is_none());
+}
+
+#[test]
 fn closing_with_unsaved_changes_asks() {
     let mut h = harness(app(empty_scene(), false));
     h.run_steps(2);

@@ -17,6 +17,7 @@ pub mod navigate;
 pub mod pick;
 pub mod replay;
 pub mod section;
+pub mod story;
 pub mod tools;
 
 use std::sync::Arc;
@@ -189,6 +190,8 @@ pub struct Editor {
     placed: Option<(PlacedKey, Vec<annotate::Placed>)>,
     /// The section view's Guide tool, when it is on (strokes guide layers' patterns).
     guiding: Option<guide::Guiding>,
+    /// The story the view shows, if any ([`story`]).
+    pub story: Option<story::StoryView>,
 }
 
 /// What the annotations' places in the view depend on: the scene's revision, the camera, the
@@ -275,6 +278,7 @@ impl Editor {
             wants_text: false,
             placed: None,
             guiding: None,
+            story: None,
         }
     }
 
@@ -1012,17 +1016,25 @@ impl Editor {
         self.now = now;
         self.play_samples();
         self.play_time();
+        // A playing story asks for frames as fast as they come.
+        let story = self.play_story_on().then_some(0.0);
         let recording = self.player.is_some().then_some(0.008);
         let slider = self
             .view
             .playing
             .map(|last| PLAY_STEP_S - (self.now - last).min(PLAY_STEP_S));
-        [recording, slider].into_iter().flatten().reduce(f64::min)
+        [story, recording, slider]
+            .into_iter()
+            .flatten()
+            .reduce(f64::min)
     }
 
     /// The scene the view shows: the document's, with the stroke being drawn previewed, cut
     /// to the time slider's moment in the true-state mode.
     pub fn shown_scene(&self) -> Arc<Scene> {
+        if let Some(at) = self.story_frame() {
+            return Arc::new(at.scene);
+        }
         let mut preview = self.own_preview();
         if !self.remote_drawings.is_empty() {
             let mut scene = preview.unwrap_or_else(|| self.doc.scene().clone());
@@ -1089,6 +1101,7 @@ impl Editor {
         self.alternatives = None;
         self.select(None);
         self.view = ViewOptions::default();
+        self.story = None;
         self.back_to_block();
         if !same_box {
             self.set_preset(Preset::Oblique);

@@ -425,22 +425,7 @@ impl Film<'_> {
                 Tale::History => (history_at(self.scene, t, Ease::InOut), None),
                 Tale::Story(story) => {
                     let at = story.at(self.scene, t);
-                    if let Some(c) = at.camera {
-                        shot.camera.azimuth_deg = c.azimuth_deg;
-                        shot.camera.elevation_deg = c.elevation_deg;
-                        shot.camera.distance_m = c.distance_m;
-                        shot.camera.target = c.target;
-                        shot.camera.exaggeration = c.exaggeration;
-                    }
-                    if let Some(g) = at.exploded_gap_m {
-                        shot.style.exploded_gap_m = g;
-                    }
-                    if let Some(x) = at.cut_x_m {
-                        shot.cut_x = Some(x);
-                    }
-                    if let Some(y) = at.cut_y_m {
-                        shot.cut_y = Some(y);
-                    }
+                    shot.apply_story(&at);
                     (at.scene, at.caption)
                 }
             };

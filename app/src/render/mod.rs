@@ -105,6 +105,27 @@ pub struct RenderSettings {
 }
 
 impl RenderSettings {
+    /// The camera, cuts and exploded gap a story's frame sets, over these settings'.
+    pub fn apply_story(&mut self, at: &geosketch_core::story::StoryFrame) {
+        if let Some(c) = at.camera {
+            self.camera.azimuth_deg = c.azimuth_deg;
+            self.camera.elevation_deg = c.elevation_deg;
+            self.camera.distance_m = c.distance_m;
+            self.camera.target = c.target;
+            self.camera.exaggeration = c.exaggeration;
+            self.frame = None;
+        }
+        if let Some(g) = at.exploded_gap_m {
+            self.style.exploded_gap_m = g;
+        }
+        if let Some(x) = at.cut_x_m {
+            self.cut_x = Some(x);
+        }
+        if let Some(y) = at.cut_y_m {
+            self.cut_y = Some(y);
+        }
+    }
+
     /// Settings for an image of `width` x `height` with the given camera and nothing else.
     pub fn new(width: u32, height: u32, camera: Camera) -> Self {
         Self {

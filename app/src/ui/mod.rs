@@ -8,6 +8,7 @@ pub mod interpretations;
 pub mod legend;
 pub mod panels;
 pub mod share;
+pub mod story;
 pub mod viewport;
 
 use egui::{Key, KeyboardShortcut, Modifiers, RichText, Ui};
@@ -25,6 +26,8 @@ pub enum Side {
     View,
     /// The legend.
     Legend,
+    /// The stories.
+    Story,
 }
 
 /// Sets egui up for the app: fonts, a light theme, large text and spacing.
@@ -91,6 +94,9 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
                 if big_button_ui(ui, "Legend", side == Side::Legend).clicked() {
                     side = Side::Legend;
                 }
+                if big_button_ui(ui, "Story", side == Side::Story).clicked() {
+                    side = Side::Story;
+                }
             });
             ui.separator();
             ui.data_mut(|d| d.insert_temp(id, side));
@@ -100,6 +106,9 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
                     egui::ScrollArea::vertical().show(ui, |ui| panels::view_panel_ui(ui, app));
                 }
                 Side::Legend => legend::legend_panel_ui(ui, app),
+                Side::Story => {
+                    egui::ScrollArea::vertical().show(ui, |ui| story::story_panel_ui(ui, app));
+                }
             }
         });
     egui::CentralPanel::no_frame().show(ui, |ui| {
@@ -114,6 +123,7 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
         } else {
             viewport::viewport_ui(ui, app);
         }
+        story::caption_ui(ui, app, rect);
         messages_ui(ui, app, rect);
         #[cfg(not(target_arch = "wasm32"))]
         film_progress_ui(ui, app, rect);

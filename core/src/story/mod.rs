@@ -17,6 +17,7 @@ use crate::scene::Scene;
 
 pub(crate) mod json;
 mod keys;
+pub mod quick;
 pub(crate) use keys::check_stories;
 pub use keys::{
     CameraKey, EventKey, EventValue, Key, MAX_CAPTION, MAX_KEYS, MAX_SHOT_S, MAX_SHOTS,
