@@ -389,6 +389,8 @@ fn main() {
     }
     println!("faults and compaction on the GPU adapter: cargo bench -p geosketch --bench render");
 
+    let story_figures = story_playback(&base);
+
     // Compaction: the same 50 layers evaluated with and without it.
     let plain = cake(50, usize::MAX, 0.0);
     let plain = Scene {
@@ -462,6 +464,140 @@ fn main() {
         );
     }
     println!("compaction_ns_per_column: {per_column_ns:.0}");
+    for (name, incremental, whole) in story_figures {
+        println!("story_{name}_frame_ms: {:.2}", ms(incremental));
+        println!("story_{name}_whole_frame_ms: {:.2}", ms(whole));
+    }
+}
+
+/// Story playback on the 50-event scene: every frame of a shot evaluated through the
+/// incremental core (the story's frame made, then `Model::update`), against evaluating each
+/// frame whole, same frames. Returns per story the time a frame takes each way.
+fn story_playback(base: &Scene) -> Vec<(&'static str, std::time::Duration, std::time::Duration)> {
+    use geosketch_core::story::{Ease, EventKey, EventValue, Key, Shot, Story};
+    let two_keys = |name: &str, seconds: f64, a: EventKey, b: EventKey| Story {
+        name: name.into(),
+        shots: vec![Shot {
+            name: String::new(),
+            duration_s: seconds,
+            keys: vec![
+                Key {
+                    at_s: 0.0,
+                    events: vec![a],
+                    ..Key::default()
+                },
+                Key {
+                    at_s: seconds,
+                    ease: Ease::Linear,
+                    events: vec![b],
+                    ..Key::default()
+                },
+            ],
+        }],
+    };
+    // A river of the scene meanders 60 m north; a deposit grows from nothing; a fault last
+    // among the 50 events opens by 20 m.
+    let river = base
+        .events
+        .iter()
+        .find(|e| matches!(e.kind, EventKind::River(_)))
+        .unwrap();
+    let EventKind::River(r) = &river.kind else {
+        unreachable!()
+    };
+    let moved = Stroke::new(
+        r.paths[0]
+            .points
+            .iter()
+            .map(|p| StrokePoint::new(p.x, p.y + 60.0))
+            .collect(),
+    );
+    let meander = two_keys(
+        "meander",
+        2.0,
+        EventKey {
+            event: river.uid,
+            value: EventValue::Path(r.paths[0].clone()),
+        },
+        EventKey {
+            event: river.uid,
+            value: EventValue::Path(moved),
+        },
+    );
+    let deposit = base
+        .events
+        .iter()
+        .find(|e| matches!(&e.kind, EventKind::Area(a) if a.params.height_m > 0.0))
+        .unwrap()
+        .uid;
+    let grow = two_keys(
+        "grow",
+        2.0,
+        EventKey {
+            event: deposit,
+            value: EventValue::Growth(0.0),
+        },
+        EventKey {
+            event: deposit,
+            value: EventValue::Growth(1.0),
+        },
+    );
+    let mut faulted = base.clone();
+    let f = faulted.push(None, fault(20.0));
+    let open = two_keys(
+        "fault",
+        1.0,
+        EventKey {
+            event: f,
+            value: EventValue::Slip([0.0, 0.0]),
+        },
+        EventKey {
+            event: f,
+            value: EventValue::Slip([0.0, 20.0]),
+        },
+    );
+    let mut out = Vec::new();
+    for (name, scene, story) in [
+        ("meander", base, &meander),
+        ("grow", base, &grow),
+        ("fault", &faulted, &open),
+    ] {
+        // 12 frames a second.
+        let frames = (story.duration_s() * 12.0).round() as usize;
+        let times: Vec<f64> = (1..=frames).map(|k| k as f64 / 12.0).collect();
+        let mut model = Model::new(story.at(scene, 0.0).scene).unwrap();
+        let mut tiles = Vec::new();
+        let played = median(3, || {
+            model.update(story.at(scene, 0.0).scene).unwrap();
+            for &t in &times {
+                tiles.push(
+                    model
+                        .update(story.at(scene, t).scene)
+                        .unwrap()
+                        .evaluated_tiles,
+                );
+            }
+        }) / frames as u32;
+        let whole = median(1, || {
+            for &t in &times {
+                black_box(Model::new(story.at(scene, t).scene).unwrap());
+            }
+        }) / frames as u32;
+        let end = Model::new(story.at(scene, story.duration_s()).scene).unwrap();
+        let agree = (0..512).all(|j| (0..512).all(|i| model.column(i, j) == end.column(i, j)));
+        tiles.sort_unstable();
+        println!(
+            "story playback, {name}: {:.2} ms a frame ({:.0} frames a second; median {} of {} tiles) against {:.2} ms evaluating each frame whole ({:.1}x); last frame identical: {agree}",
+            ms(played),
+            1.0 / played.as_secs_f64(),
+            tiles[tiles.len() / 2],
+            scene.grid.tile_count(),
+            ms(whole),
+            whole.as_secs_f64() / played.as_secs_f64()
+        );
+        out.push((name, played, whole));
+    }
+    out
 }
 
 /// A planar normal fault dipping south at 60 degrees through the middle of the 1 km box.
