@@ -495,9 +495,9 @@ impl Frames {
         }
     }
 
-    /// Makes a film of the history of the editor's scene, seen as the view shows it, of `size`
-    /// pixels (with `legend`, the legend takes the right of it), timed by `timing`, on a
-    /// thread of its own. One film at a time.
+    /// Makes a film of the editor's scene (its first story, or its history when it has none),
+    /// seen as the view shows it, of `size` pixels (with `legend`, the legend takes the right
+    /// of it), timed by `timing`, on a thread of its own. One film at a time.
     #[cfg(not(target_arch = "wasm32"))]
     pub fn export_film(
         &mut self,
@@ -515,7 +515,7 @@ impl Frames {
             anyhow::bail!("a film needs a GPU; none was found");
         };
         let mut settings = self.block_settings(editor, size, legend)?;
-        // The history shows every event in turn, whatever the time slider says.
+        // The film shows every event in its turn, whatever the time slider says.
         settings.style.visible_events = None;
         settings.supersample = 1;
         let scene = editor.scene().clone();
