@@ -506,6 +506,7 @@ impl Frames {
         size: [u32; 2],
         timing: crate::film::Timing,
         legend: bool,
+        story: Option<usize>,
     ) -> anyhow::Result<()> {
         anyhow::ensure!(
             self.film.is_none(),
@@ -535,6 +536,7 @@ impl Frames {
                 legend,
                 timing,
                 path,
+                story,
             },
             notify,
         )?);

@@ -692,6 +692,51 @@ fn stories_are_made_played_and_edited_from_the_story_panel() {
     h.get_by_label("Undo").click();
     h.run_steps(2);
     assert_eq!(keys(&h), 2);
+    // The second key-frame's mark dragged to the middle of the timeline: the key moves
+    // there, and one undo puts it back however many frames the drag took.
+    let at = |h: &Harness<'static, App>| h.state().editor.scene().stories[1].shots[0].keys[1].at_s;
+    let end = at(&h);
+    let strip = h.get_by_label("Story timeline").rect();
+    // The time runs 16 points in from each side; the marks lie 16 points over the foot.
+    let y = strip.bottom() - 16.0;
+    mouse_drag_slowly(
+        &mut h,
+        egui::pos2(strip.right() - 16.0, y),
+        egui::pos2(strip.center().x, y),
+    );
+    h.run_steps(2);
+    let moved = at(&h);
+    assert!((moved - end / 2.0).abs() < 0.2, "{moved} of {end}");
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(at(&h), end);
+    // A caption typed in two goes is one undo step.
+    let caption = |h: &Harness<'static, App>| {
+        h.state().editor.scene().stories[1].shots[0].keys[1]
+            .caption
+            .clone()
+    };
+    h.get_all_by_label("Caption").nth(1).unwrap().focus();
+    h.run_steps(2);
+    h.event(Event::Text("Wide".into()));
+    h.run_steps(2);
+    h.event(Event::Text(" open".into()));
+    h.run_steps(2);
+    assert_eq!(caption(&h).as_deref(), Some("Wide open"));
+    h.get_by_label("Undo").click();
+    h.run_steps(2);
+    assert_eq!(caption(&h), None);
+    // A shot added from the view, then deleted.
+    let shots = |h: &Harness<'static, App>| h.state().editor.scene().stories[1].shots.len();
+    h.get_by_label("Add shot").click();
+    h.run_steps(2);
+    assert_eq!(shots(&h), 2);
+    h.get_all_by_label("Delete shot")
+        .next()
+        .unwrap()
+        .click_accesskit();
+    h.run_steps(2);
+    assert_eq!(shots(&h), 1);
     h.get_by_label("Delete story").click();
     h.run_steps(2);
     assert_eq!(h.state().editor.scene().stories.len(), 1);
@@ -732,14 +777,32 @@ fn event_names(scene: &Scene) -> Vec<String> {
         .collect()
 }
 
-/// A mouse drag from `a` to `b`, one event per frame.
-fn mouse_drag(h: &mut Harness<'static, App>, a: Pos2, b: Pos2) {
-    let button = |pos, pressed| Event::PointerButton {
+/// The primary mouse button pressed or let go at `pos`.
+fn button(pos: Pos2, pressed: bool) -> Event {
+    Event::PointerButton {
         pos,
         button: egui::PointerButton::Primary,
         pressed,
         modifiers: egui::Modifiers::NONE,
-    };
+    }
+}
+
+/// A mouse drag from `a` to `b`, a frame for each of its steps.
+fn mouse_drag_slowly(h: &mut Harness<'static, App>, a: Pos2, b: Pos2) {
+    h.event(Event::PointerMoved(a));
+    h.step();
+    h.event(button(a, true));
+    h.step();
+    for k in 1..=12 {
+        h.event(Event::PointerMoved(a + (b - a) * (k as f32 / 12.0)));
+        h.step();
+    }
+    h.event(button(b, false));
+    h.step();
+}
+
+/// A mouse drag from `a` to `b`, one event per frame.
+fn mouse_drag(h: &mut Harness<'static, App>, a: Pos2, b: Pos2) {
     h.event(Event::PointerMoved(a));
     h.event(button(a, true));
     for k in 1..=12 {

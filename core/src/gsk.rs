@@ -26,13 +26,14 @@
 //! (empty; a file without it was cut short), and `patt` (each material's rock pattern and
 //! its scale, only when one differs from its lithology's), `note` (the arrows, curves and
 //! labels drawn on the model, only when there are any) and `guid` (the events' pattern
-//! guides, only when there are any), and `stor` (the stories told with key-frames, only when
-//! there are any; version 9). A file with `PNTS` has read version 8 (older builds
+//! guides, only when there are any), and `stry` (the stories told with key-frames, only when
+//! there are any; version 10; version 9 wrote them, with fewer parts to a key-frame, in
+//! `stor`, which this build still reads). A file with `PNTS` has read version 8 (older builds
 //! cannot rebuild its strokes); one with horizons written without it read version 3; one with
 //! faults or a `PHYS` section read version 2, so that older readers refuse it clearly; any
 //! other file stays readable by version-1 readers. `back` is optional: a reader that does not
 //! know it still reads the geology right, and so are `patt`, `note` and `guid`. The write
-//! version is the oldest that keeps all of the file when it saves it: 9 with stories, 7 with
+//! version is the oldest that keeps all of the file when it saves it: 10 with stories, 7 with
 //! pattern guides,
 //! 6 with annotations, 5 with
 //! patterns of the materials' own, 4 with backdrops (older builds open such a file read-only
@@ -45,7 +46,7 @@ use crate::scene::Scene;
 pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
 
 /// The newest container version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 9;
+pub const FORMAT_VERSION: u16 = 10;
 
 const HEADER_LEN: usize = 20;
 const TAG_SCENE: [u8; 4] = *b"SCEN";
@@ -56,7 +57,9 @@ const TAG_PATTERNS: [u8; 4] = *b"patt";
 const TAG_ANNOTATIONS: [u8; 4] = *b"note";
 const TAG_GUIDES: [u8; 4] = *b"guid";
 const TAG_POINTS: [u8; 4] = *b"PNTS";
-const TAG_STORIES: [u8; 4] = *b"stor";
+const TAG_STORIES: [u8; 4] = *b"stry";
+/// Stories as version 9 wrote them.
+const TAG_STORIES_V9: [u8; 4] = *b"stor";
 
 /// A material as `SCEN` holds it (version 1's fields).
 #[derive(serde::Serialize, serde::Deserialize)]
@@ -235,7 +238,7 @@ fn encode(scene: &Scene, extra: &[([u8; 4], &[u8])], compact: bool) -> Result<Ve
         .transpose()
         .map_err(|e| Error::Damaged(format!("the stories cannot be encoded: {e}")))?;
     let write_version: u16 = if stories.is_some() {
-        9
+        10
     } else if guides.is_some() {
         7
     } else if annotations.is_some() {
@@ -395,6 +398,14 @@ pub fn scene_from_gsk_with(bytes: &[u8]) -> Result<(GskScene, Vec<Section>), Err
                     return Err(Error::Damaged("the file holds two story sections".into()));
                 }
                 stories = Some(decode_whole(payload, "the stories", "do")?);
+            }
+            TAG_STORIES_V9 => {
+                if stories.is_some() {
+                    return Err(Error::Damaged("the file holds two story sections".into()));
+                }
+                let old: Vec<crate::story::wire::StoryV9> =
+                    decode_whole(payload, "the stories", "do")?;
+                stories = Some(old.into_iter().map(Into::into).collect());
             }
             // An optional section: an app's own data, or a newer build's.
             _ if tag[0].is_ascii_lowercase() => optional.push((tag, payload.to_vec())),
@@ -881,6 +892,24 @@ mod tests {
         for n in 0..bytes.len() {
             assert!(scene_from_gsk(&bytes[..n]).is_err(), "prefix of {n} bytes");
         }
+    }
+
+    /// A file version 9 wrote, its stories in `stor` (key-frames without the staircase, the
+    /// hidden layers and the layers shown), opens with its stories whole; saved again, they
+    /// go to `stry` and the file to version 10.
+    #[test]
+    fn stories_version_9_wrote_still_open() {
+        let bytes = include_bytes!("../tests/data/graben-story-v9.gsk");
+        assert_eq!(u16_at(bytes, 10), 9);
+        let opened = scene_from_gsk(bytes).unwrap();
+        let json =
+            crate::json::scene_from_json(include_str!("../../assets/scenes/graben.json")).unwrap();
+        assert!(!opened.read_only);
+        assert!(!opened.scene.stories.is_empty());
+        assert_eq!(opened.scene, json);
+        let again = scene_to_gsk(&opened.scene).unwrap();
+        assert_eq!(u16_at(&again, 10), 10);
+        assert_eq!(scene_from_gsk(&again).unwrap().scene, json);
     }
 
     /// Files that older readers would misread carry the version that reads them right.

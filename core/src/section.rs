@@ -86,20 +86,25 @@ pub struct SectionCurve {
     pub curve: Vec<[f64; 2]>,
 }
 
+/// Checks a section curve's points: at least one, finite, `s` strictly increasing.
+pub fn check_curve(curve: &[[f64; 2]]) -> Result<(), String> {
+    if curve.is_empty() {
+        return Err("a section curve needs at least one point".into());
+    }
+    if !curve.iter().flatten().all(|v| v.is_finite()) {
+        return Err("a section curve's points must be finite numbers".into());
+    }
+    if curve.windows(2).any(|w| w[1][0] <= w[0][0]) {
+        return Err("a section curve's distances along the section must increase".into());
+    }
+    Ok(())
+}
+
 impl SectionCurve {
     /// Checks the section and the curve: at least one point, finite, `s` strictly increasing.
     pub fn check(&self) -> Result<(), String> {
         self.section.check()?;
-        if self.curve.is_empty() {
-            return Err("a section curve needs at least one point".into());
-        }
-        if !self.curve.iter().flatten().all(|v| v.is_finite()) {
-            return Err("a section curve's points must be finite numbers".into());
-        }
-        if self.curve.windows(2).any(|w| w[1][0] <= w[0][0]) {
-            return Err("a section curve's distances along the section must increase".into());
-        }
-        Ok(())
+        check_curve(&self.curve)
     }
 
     /// The curve's elevation at distance `s` along its section: linear between points, the

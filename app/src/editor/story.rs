@@ -1,7 +1,7 @@
 //! A story shown in the view: the frame at a moment of one of the scene's stories, scrubbed
 //! or played at the machine's frame rate. Each frame is the document's scene with the
 //! story's states set (event uids kept, so the engine evaluates only what a frame changes)
-//! and the camera, cuts and exploded gap it sets.
+//! and the camera, cuts, exploded gap, staircase and layers shown it sets.
 
 use geosketch_core::story::{CameraKey, Key, StoryFrame};
 
@@ -88,13 +88,14 @@ impl Editor {
         v.playing.is_some()
     }
 
-    /// A key-frame of the view as it is: the camera, the cuts, the exploded gap, and the
-    /// state of the selected event (a fault's slip, a fold's amplitude as drawn, a sea's
-    /// level), at `at_s` seconds into its shot.
+    /// A key-frame of the view as it is: the camera, the cuts, the exploded gap, the
+    /// staircase, the hidden layers, the time slider (its position in the mode it is in; the
+    /// whole scene in the other) and the state of the selected event (a fault's slip, a fold's
+    /// amplitude as drawn, a sea's level), at `at_s` seconds into its shot.
     pub fn key_of_view(&self, at_s: f64) -> Key {
+        use super::TimeMode;
         use geosketch_core::EventKind;
         use geosketch_core::story::{EventKey, EventValue};
-        let c = &self.camera;
         let scene = self.doc.scene();
         let events = self
             .selected()
@@ -112,18 +113,21 @@ impl Editor {
                 }])
             })
             .unwrap_or_default();
+        let n = scene.events.len();
+        let slider = |mode: TimeMode| match (self.view.time_mode == mode, self.view.time) {
+            (true, Some(t)) => t.min(n),
+            _ => n,
+        };
         Key {
             at_s,
-            camera: Some(CameraKey {
-                azimuth_deg: c.azimuth_deg,
-                elevation_deg: c.elevation_deg,
-                distance_m: c.distance_m,
-                target: c.target,
-                exaggeration: c.exaggeration,
-            }),
+            camera: Some(self.camera_key()),
             exploded_gap_m: Some(self.view.exploded_gap_m),
             cut_x_m: self.view.cut_x,
             cut_y_m: self.view.cut_y,
+            history: Some(slider(TimeMode::State) as f64),
+            layers_shown: Some(slider(TimeMode::Final) as u32),
+            staircase: Some(self.view.staircase),
+            hidden: Some(self.doc.layer_view().hidden.clone()),
             events,
             ..Key::default()
         }
@@ -131,12 +135,13 @@ impl Editor {
 
     /// The camera as a story's key-frame holds it.
     pub fn camera_key(&self) -> CameraKey {
-        self.key_of_view(0.0).camera.unwrap_or(CameraKey {
-            azimuth_deg: self.camera.azimuth_deg,
-            elevation_deg: self.camera.elevation_deg,
-            distance_m: self.camera.distance_m,
-            target: self.camera.target,
-            exaggeration: self.camera.exaggeration,
-        })
+        let c = &self.camera;
+        CameraKey {
+            azimuth_deg: c.azimuth_deg,
+            elevation_deg: c.elevation_deg,
+            distance_m: c.distance_m,
+            target: c.target,
+            exaggeration: c.exaggeration,
+        }
     }
 }

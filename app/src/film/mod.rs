@@ -333,6 +333,18 @@ pub enum Tale<'a> {
 }
 
 impl<'a> Tale<'a> {
+    /// Story `k` of `scene`, or its history for `None`.
+    pub fn nth(scene: &'a Scene, k: Option<usize>) -> anyhow::Result<Tale<'a>> {
+        match k {
+            None => Ok(Tale::History),
+            Some(k) => scene
+                .stories
+                .get(k)
+                .map(Tale::Story)
+                .ok_or_else(|| anyhow::anyhow!("the scene has no story {}", k + 1)),
+        }
+    }
+
     /// The tale `name` asks for in `scene`: its story of that name, the history for
     /// `history` (unless a story has that name), and without a name the scene's first story
     /// or, if it has none, its history.
@@ -457,8 +469,7 @@ impl Film<'_> {
 /// What a film the app makes shows and how it is timed.
 #[derive(Clone, Debug)]
 pub struct FilmOrder {
-    /// The whole scene; the film tells its first story, or its history if it has none
-    /// ([`Tale::of`]).
+    /// The whole scene.
     pub scene: Scene,
     /// How each frame is drawn.
     pub settings: RenderSettings,
@@ -468,6 +479,8 @@ pub struct FilmOrder {
     pub timing: Timing,
     /// Where it goes.
     pub path: PathBuf,
+    /// The story it tells, by its place in the scene's stories; `None`: the history.
+    pub story: Option<usize>,
 }
 
 /// How far a film being made is.
@@ -510,7 +523,7 @@ impl FilmExport {
         notify: Box<dyn Fn() + Send>,
     ) -> anyhow::Result<FilmExport> {
         FilmFormat::of_path(&order.path)?.check_fps(order.timing.fps)?;
-        let times = Tale::of(&order.scene, None)?.times(&order.scene, &order.timing)?;
+        let times = Tale::nth(&order.scene, order.story)?.times(&order.scene, &order.timing)?;
         let progress = Arc::new(std::sync::Mutex::new(FilmProgress {
             total: times.len(),
             ..FilmProgress::default()
@@ -544,7 +557,7 @@ impl FilmExport {
                             settings: &order.settings,
                             legend: order.legend.as_ref(),
                             engine: EngineChoice::Auto,
-                            tale: Tale::of(&order.scene, None)?,
+                            tale: Tale::nth(&order.scene, order.story)?,
                             times: &times,
                         }
                         .draw(&gpu, &mut film, &mut |done, _| {

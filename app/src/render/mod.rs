@@ -105,7 +105,8 @@ pub struct RenderSettings {
 }
 
 impl RenderSettings {
-    /// The camera, cuts and exploded gap a story's frame sets, over these settings'.
+    /// The camera, cuts, exploded gap, staircase and layers shown a story's frame sets, over
+    /// these settings'.
     pub fn apply_story(&mut self, at: &geosketch_core::story::StoryFrame) {
         if let Some(c) = at.camera {
             self.camera.azimuth_deg = c.azimuth_deg;
@@ -123,6 +124,15 @@ impl RenderSettings {
         }
         if let Some(y) = at.cut_y_m {
             self.cut_y = Some(y);
+        }
+        if let Some(s) = at.staircase {
+            self.style.staircase = s;
+        }
+        if let Some(h) = &at.hidden {
+            self.style.hidden_events = h.clone();
+        }
+        if let Some(n) = at.layers_shown {
+            self.style.visible_events = Some(n);
         }
     }
 

@@ -65,6 +65,8 @@ pub struct FileDialog {
     pub fps: u32,
     /// A film's seconds for each event.
     pub per_event_s: f64,
+    /// The story a film tells, by its place in the scene's stories; `None`: the history.
+    pub film_story: Option<usize>,
     /// The side face an SVG export draws when no section is open.
     pub face: geosketch_core::geometry::Face,
     /// What went wrong last, if anything.
@@ -85,6 +87,7 @@ impl FileDialog {
             legend: true,
             fps: 12,
             per_event_s: 1.0,
+            film_story: None,
             face: geosketch_core::geometry::Face::South,
             error: None,
             then: None,

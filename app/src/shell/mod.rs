@@ -486,6 +486,7 @@ impl App {
             dialog.size,
             timing,
             dialog.legend,
+            dialog.film_story,
         )
     }
 
@@ -700,6 +701,17 @@ impl App {
                 w,
                 (f64::from(w) * f64::from(s.height) / f64::from(s.width.max(1))) as u32,
             ];
+        }
+        if purpose == FilePurpose::Film {
+            // The story the view shows, else the scene's first; the history without one.
+            let stories = self.editor.scene().stories.len();
+            dialog.film_story = self
+                .editor
+                .story
+                .as_ref()
+                .map(|v| v.story)
+                .filter(|k| *k < stories)
+                .or((stories > 0).then_some(0));
         }
         self.dialog = Some(Dialog::File(dialog));
     }

@@ -570,8 +570,15 @@ fn dialogs(ctx: &egui::Context, app: &mut App) {
             let mut done = None;
             let mut cancel = false;
             let section_open = app.editor.section.is_some();
+            let stories: Vec<String> = app
+                .editor
+                .scene()
+                .stories
+                .iter()
+                .map(|s| s.name.clone())
+                .collect();
             modal("file", &mut |ui| {
-                file_dialog_ui(ui, &mut d, section_open, &mut done, &mut cancel)
+                file_dialog_ui(ui, &mut d, section_open, &stories, &mut done, &mut cancel)
             });
             if cancel {
                 return;
@@ -638,6 +645,7 @@ fn file_dialog_ui(
     ui: &mut Ui,
     d: &mut FileDialog,
     section_open: bool,
+    stories: &[String],
     done: &mut Option<()>,
     cancel: &mut bool,
 ) {
@@ -645,7 +653,7 @@ fn file_dialog_ui(
         FilePurpose::Open => "Open a scene",
         FilePurpose::SaveAs => "Save the scene as",
         FilePurpose::Export => "Export the view as PNG",
-        FilePurpose::Film => "Export a film of the scene's history",
+        FilePurpose::Film => "Export a film",
         FilePurpose::ExportSvg => "Export a section as SVG",
         FilePurpose::Photo => "Import a photo of the outcrop (JPEG or PNG)",
         FilePurpose::Merge => "Merge another copy of this scene into it",
@@ -686,23 +694,41 @@ fn file_dialog_ui(
         ui.checkbox(&mut d.legend, "Legend beside the block");
     }
     if d.purpose == FilePurpose::Film {
+        let tale = |k: Option<usize>| match k {
+            Some(k) => stories.get(k).map_or("?", String::as_str),
+            None => "The history (each event in turn)",
+        };
+        let l = ui.label("Tells");
+        egui::ComboBox::from_id_salt("film story")
+            .selected_text(tale(d.film_story))
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut d.film_story, None, tale(None));
+                for k in 0..stories.len() {
+                    ui.selectable_value(&mut d.film_story, Some(k), tale(Some(k)));
+                }
+            })
+            .response
+            .labelled_by(l.id);
         ui.horizontal(|ui| {
             let fps = ui.label("Frames a second");
             ui.add(egui::DragValue::new(&mut d.fps).range(1..=50))
                 .labelled_by(fps.id);
-            let each = ui.label("seconds for each event");
-            ui.add(
-                egui::DragValue::new(&mut d.per_event_s)
-                    .range(0.1..=60.0)
-                    .speed(0.05)
-                    .max_decimals(2),
-            )
-            .labelled_by(each.id);
+            // A story keeps its own time.
+            if d.film_story.is_none() {
+                let each = ui.label("seconds for each event");
+                ui.add(
+                    egui::DragValue::new(&mut d.per_event_s)
+                        .range(0.1..=60.0)
+                        .speed(0.05)
+                        .max_decimals(2),
+                )
+                .labelled_by(each.id);
+            }
         });
         ui.label(
             RichText::new(
                 "Ends in .gif (plays everywhere, 256 colours) or .png (an animated PNG, every colour). \
-                 The whole scene is held 2 s at the end.",
+                 The last frame is held 2 s at the end.",
             )
             .weak(),
         );

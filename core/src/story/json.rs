@@ -46,6 +46,13 @@ struct KeyFile {
     events: Vec<EventKeyFile>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     caption: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    staircase: Option<bool>,
+    /// Events by index.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    hidden: Option<Vec<usize>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    layers_shown: Option<u32>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -78,6 +85,8 @@ struct EventKeyFile {
     growth: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     path: Option<Vec<Vec<f64>>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    curves: Option<Vec<Vec<[f64; 2]>>>,
 }
 
 fn ease_name(e: Ease) -> &'static str {
@@ -128,17 +137,34 @@ impl StoryFile {
                             .map_err(|problem| Error::Invalid { at: at(), problem })?;
                         values.push(EventValue::Path(path));
                     }
+                    values.extend(e.curves.map(EventValue::Curves));
                     let [value] =
                         <[EventValue; 1]>::try_from(values).map_err(|v| Error::Invalid {
                             at: at(),
                             problem: format!(
-                                "an event's key sets one of slip, amplitude, sea_level, growth \
-                                 or path; this one sets {}",
+                                "an event's key sets one of slip, amplitude, sea_level, growth, \
+                                 path or curves; this one sets {}",
                                 v.len()
                             ),
                         })?;
                     events.push(EventKey { event, value });
                 }
+                let hidden = match key.hidden {
+                    None => None,
+                    Some(list) => Some(
+                        list.into_iter()
+                            .map(|e| {
+                                uids.get(e).copied().ok_or_else(|| Error::Invalid {
+                                    at: at(".hidden"),
+                                    problem: format!(
+                                        "event {e} is not among the scene's {} events",
+                                        uids.len()
+                                    ),
+                                })
+                            })
+                            .collect::<Result<Vec<_>, _>>()?,
+                    ),
+                };
                 keys.push(Key {
                     at_s: key.at,
                     ease,
@@ -155,6 +181,9 @@ impl StoryFile {
                     history: key.history,
                     events,
                     caption: key.caption,
+                    staircase: key.staircase,
+                    hidden,
+                    layers_shown: key.layers_shown,
                 });
             }
             shots.push(Shot {
@@ -208,6 +237,7 @@ impl StoryFile {
                                         sea_level: None,
                                         growth: None,
                                         path: None,
+                                        curves: None,
                                     };
                                     match &e.value {
                                         EventValue::Slip(v) => f.slip = Some(*v),
@@ -217,11 +247,18 @@ impl StoryFile {
                                         EventValue::Path(p) => {
                                             f.path = Some(crate::json::points_file(p));
                                         }
+                                        EventValue::Curves(c) => f.curves = Some(c.clone()),
                                     }
                                     Some(f)
                                 })
                                 .collect(),
                             caption: k.caption.clone(),
+                            staircase: k.staircase,
+                            hidden: k
+                                .hidden
+                                .as_ref()
+                                .map(|h| h.iter().filter_map(|&u| scene.index_of(u)).collect()),
+                            layers_shown: k.layers_shown,
                         })
                         .collect(),
                 })

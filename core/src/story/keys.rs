@@ -28,6 +28,8 @@ pub const MAX_KEYS: usize = 256;
 pub const MAX_SHOT_S: f64 = 600.0;
 /// The longest caption, characters.
 pub const MAX_CAPTION: usize = 400;
+/// The most events a key-frame hides.
+pub const MAX_HIDDEN: usize = 4096;
 
 /// A story: shots one after the other.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -73,6 +75,14 @@ pub struct Key {
     pub events: Vec<EventKey>,
     /// Text shown over the picture from this key on (an empty one ends the caption before).
     pub caption: Option<String>,
+    /// The staircase view on or off, from this key on (it does not ease).
+    pub staircase: Option<bool>,
+    /// The events whose layers are hidden, from this key on (it does not ease). Events the
+    /// scene no longer has are ignored.
+    pub hidden: Option<Vec<EventUid>>,
+    /// Only the layers of the scene's first this many events are shown, as they are at the
+    /// end (the time slider's *final* mode), from this key on; `history` is its other mode.
+    pub layers_shown: Option<u32>,
 }
 
 /// Where the camera is at a key-frame.
@@ -114,6 +124,9 @@ pub enum EventValue {
     Growth(f64),
     /// A river's path (its first) or an area's outline.
     Path(Stroke),
+    /// A horizon's or a fold's curves, `[s, z]` (a fold's `[s, dz]`), one for each of the
+    /// sections it is drawn on, in its order.
+    Curves(Vec<Vec<[f64; 2]>>),
 }
 
 impl EventValue {
@@ -125,6 +138,7 @@ impl EventValue {
             EventValue::SeaLevel(_) => "sea_level",
             EventValue::Growth(_) => "growth",
             EventValue::Path(_) => "path",
+            EventValue::Curves(_) => "curves",
         }
     }
 
@@ -145,6 +159,10 @@ impl EventValue {
                     EventValue::Path(_),
                     EventKind::River(_) | EventKind::Area(_)
                 )
+                | (
+                    EventValue::Curves(_),
+                    EventKind::Horizon(_) | EventKind::Fold(_)
+                )
         )
     }
 }
@@ -164,6 +182,12 @@ pub struct StoryFrame {
     pub cut_y_m: Option<f64>,
     /// The caption shown, if any.
     pub caption: Option<String>,
+    /// The staircase view, if a key sets it.
+    pub staircase: Option<bool>,
+    /// The events hidden, if a key sets them.
+    pub hidden: Option<Vec<EventUid>>,
+    /// Only the layers of the first this many events shown, if a key sets it.
+    pub layers_shown: Option<usize>,
 }
 
 impl Story {
@@ -188,6 +212,9 @@ impl Story {
             cut_x_m: None,
             cut_y_m: None,
             caption: None,
+            staircase: None,
+            hidden: None,
+            layers_shown: None,
         }
     }
 
@@ -331,6 +358,11 @@ impl Shot {
                 .filter_map(|k| k.caption.clone())
                 .next_back()
                 .filter(|c| !c.is_empty()),
+            // These switch at their key; they hold before the first as after the last.
+            staircase: around(keys, t, |k| k.staircase).map(|s| s.value(|a, _, _| *a)),
+            hidden: around(keys, t, |k| k.hidden.as_ref()).map(|s| s.value(|a, _, _| a).clone()),
+            layers_shown: around(keys, t, |k| k.layers_shown)
+                .map(|s| s.value(|a, _, _| *a) as usize),
         }
     }
 
@@ -418,6 +450,9 @@ impl Key {
                 return Err(format!("the history is 0 or more events, got {h}"));
             }
         }
+        if self.hidden.as_ref().is_some_and(|h| h.len() > MAX_HIDDEN) {
+            return Err(format!("a key-frame hides at most {MAX_HIDDEN} events"));
+        }
         if self
             .caption
             .as_ref()
@@ -444,6 +479,11 @@ impl Key {
                             .any(|q| !(q.x.is_finite() && q.y.is_finite()))
                     {
                         return Err(bad("a path has two points or more, each a number".into()));
+                    }
+                }
+                EventValue::Curves(curves) => {
+                    for c in curves {
+                        crate::section::check_curve(c).map_err(bad)?;
                     }
                 }
             }
@@ -474,6 +514,9 @@ fn mix(a: &EventValue, b: &EventValue, f: f64, kind: &EventKind) -> EventValue {
             let closed = matches!(kind, EventKind::Area(_));
             EventValue::Path(crate::imprint::morph(a, b, f, closed))
         }
+        (EventValue::Curves(a), EventValue::Curves(b)) if a.len() == b.len() => {
+            EventValue::Curves(a.iter().zip(b).map(|(a, b)| morph_curve(a, b, f)).collect())
+        }
         _ => a.clone(),
     }
 }
@@ -497,9 +540,47 @@ fn apply(kind: &EventKind, value: &EventValue, sea_before_m: Option<f64>) -> Opt
             }
         }
         (EventValue::Path(p), EventKind::Area(a)) => a.contour = p.clone(),
+        (EventValue::Curves(c), EventKind::Horizon(h)) if c.len() == h.sections.len() => {
+            for (section, curve) in h.sections.iter_mut().zip(c) {
+                section.curve = curve.clone();
+            }
+        }
+        (EventValue::Curves(c), EventKind::Fold(f)) if c.len() == f.sections.len() => {
+            for (section, curve) in f.sections.iter_mut().zip(c) {
+                section.curve = curve.clone();
+            }
+        }
         _ => {}
     }
     Some(k)
+}
+
+/// The curve the share `f` (0 to 1) of the way from section curve `a` to `b` (`[s, z]`, `s`
+/// increasing): points at the same share of each one's length blended, so that the ends go to
+/// the ends and the spacing stays even. Both run the same way along the section, so neither
+/// is turned round, and the blend's `s` still increases. A curve of one point blends with the
+/// other's first.
+fn morph_curve(a: &[[f64; 2]], b: &[[f64; 2]], f: f64) -> Vec<[f64; 2]> {
+    if f <= 0.0 {
+        return a.to_vec();
+    }
+    if f >= 1.0 {
+        return b.to_vec();
+    }
+    if a.len() < 2 || b.len() < 2 {
+        let (p, q) = (a[0], b[0]);
+        return vec![[lerp(p[0], q[0], f), lerp(p[1], q[1], f)]];
+    }
+    let n = (a.len() + b.len()).clamp(2, 512);
+    let from = Stroke::from_xy(a).resample(n, false);
+    let to = Stroke::from_xy(b).resample(n, false);
+    let mut out: Vec<[f64; 2]> = Vec::with_capacity(n);
+    for p in Stroke::blend(&from, &to, f).points {
+        if out.last().is_none_or(|l| p.x > l[0]) {
+            out.push([p.x, p.y]);
+        }
+    }
+    out
 }
 
 /// What is wrong with a scene's stories, if anything.
@@ -821,5 +902,135 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("stories[0].shots[0].keys[0].events[0]"), "{e}");
+    }
+
+    /// A horizon's and a fold's curves: at each key the model is the one the key's curves
+    /// make (columns compared), and between keys the curves keep their ends, their order
+    /// along the section and the shape of a straight curve.
+    #[test]
+    fn horizon_and_fold_curves_morph_between_key_frames() {
+        let mut scene = crate::json::scene_from_json(include_str!(
+            "../../../assets/scenes/paper-a-fold-river.json"
+        ))
+        .unwrap();
+        scene.grid.columns = [32, 32];
+        let curves_of = |kind: &EventKind| match kind {
+            EventKind::Horizon(h) => h.sections.iter().map(|c| c.curve.clone()).collect(),
+            EventKind::Fold(f) => f.sections.iter().map(|c| c.curve.clone()).collect(),
+            _ => Vec::<Vec<[f64; 2]>>::new(),
+        };
+        let mut keys = vec![
+            Key {
+                at_s: 0.0,
+                ..Key::default()
+            },
+            Key {
+                at_s: 2.0,
+                ease: Ease::Linear,
+                ..Key::default()
+            },
+        ];
+        let mut moved = Vec::new();
+        for e in &scene.events {
+            let drawn: Vec<Vec<[f64; 2]>> = curves_of(&e.kind);
+            if drawn.is_empty() {
+                continue;
+            }
+            // From the drawn curves lowered by 20 m to the drawn curves raised by 15 m.
+            let shift = |curves: &[Vec<[f64; 2]>], dz: f64| -> Vec<Vec<[f64; 2]>> {
+                curves
+                    .iter()
+                    .map(|c| c.iter().map(|p| [p[0], p[1] + dz]).collect())
+                    .collect()
+            };
+            for (key, dz) in keys.iter_mut().zip([-20.0, 15.0]) {
+                key.events.push(EventKey {
+                    event: e.uid,
+                    value: EventValue::Curves(shift(&drawn, dz)),
+                });
+            }
+            moved.push((e.uid, shift(&drawn, -20.0), shift(&drawn, 15.0)));
+        }
+        assert_eq!(moved.len(), 2, "the scene has a horizon and a fold");
+        let story = Story {
+            name: "curves".into(),
+            shots: vec![Shot {
+                name: String::new(),
+                duration_s: 2.0,
+                keys,
+            }],
+        };
+        story.check().unwrap();
+        let set = |scene: &Scene, which: usize| {
+            let mut s = scene.clone();
+            for (uid, a, b) in &moved {
+                let curves = if which == 0 { a } else { b };
+                let i = s.index_of(*uid).unwrap();
+                s.events[i].kind =
+                    apply(&s.events[i].kind, &EventValue::Curves(curves.clone()), None).unwrap();
+            }
+            s
+        };
+        for (t, which) in [(0.0, 0), (2.0, 1)] {
+            let at = story.at(&scene, t);
+            assert_eq!(at.scene, set(&scene, which));
+            assert_eq!(columns(&at.scene), columns(&set(&scene, which)));
+        }
+        for k in 1..8 {
+            let f = f64::from(k) / 8.0;
+            let at = story.at(&scene, 2.0 * f);
+            at.scene.validate().unwrap();
+            for (uid, a, b) in &moved {
+                let got = curves_of(&at.scene.events[at.scene.index_of(*uid).unwrap()].kind);
+                for ((got, a), b) in got.iter().zip(a).zip(b) {
+                    crate::section::check_curve(got).unwrap();
+                    let (first, last) = (got[0], got[got.len() - 1]);
+                    for (end, pa, pb) in
+                        [(first, a[0], b[0]), (last, a[a.len() - 1], b[b.len() - 1])]
+                    {
+                        assert!((end[0] - lerp(pa[0], pb[0], f)).abs() < 1e-9, "{end:?}");
+                        assert!((end[1] - lerp(pa[1], pb[1], f)).abs() < 1e-9, "{end:?}");
+                    }
+                }
+            }
+        }
+        // Two straight curves of different slopes: every point of the blend lies on the
+        // straight line between the blended ends, evenly spaced.
+        let a = [[0.0, 100.0], [300.0, 130.0], [1000.0, 200.0]];
+        let b = [[0.0, 50.0], [1000.0, 50.0]];
+        let mid = morph_curve(&a, &b, 0.5);
+        let n = mid.len() - 1;
+        for (i, p) in mid.iter().enumerate() {
+            let share = i as f64 / n as f64;
+            assert!((p[0] - 1000.0 * share).abs() < 1e-6, "{p:?} at {i}");
+            assert!((p[1] - (75.0 + 50.0 * share)).abs() < 1e-6, "{p:?} at {i}");
+        }
+    }
+
+    /// The staircase, the hidden layers and the layers shown switch at their key-frames and
+    /// hold before the first and after the last; they reach JSON and `.gsk` and back.
+    #[test]
+    fn view_switches_hold_from_their_key_frames() {
+        let (mut scene, mut story) = graben();
+        let first = scene.events[0].uid;
+        story.shots[0].keys[0].staircase = Some(false);
+        story.shots[0].keys[0].layers_shown = Some(2);
+        story.shots[0].keys[1].staircase = Some(true);
+        story.shots[0].keys[1].hidden = Some(vec![first]);
+        story.shots[0].keys[1].layers_shown = Some(4);
+        let at = |t: f64| {
+            let f = story.at(&scene, t);
+            (f.staircase, f.hidden, f.layers_shown)
+        };
+        assert_eq!(at(0.0), (Some(false), Some(vec![first]), Some(2)));
+        assert_eq!(at(3.99), (Some(false), Some(vec![first]), Some(2)));
+        assert_eq!(at(4.0), (Some(true), Some(vec![first]), Some(4)));
+        scene.stories = vec![story];
+        scene.validate().unwrap();
+        let json = crate::json::scene_to_json(&scene);
+        assert!(json.contains("\"hidden\": [0]"), "{json}");
+        assert_eq!(crate::json::scene_from_json(&json).unwrap(), scene);
+        let gsk = crate::gsk::scene_to_gsk(&scene).unwrap();
+        assert_eq!(crate::gsk::scene_from_gsk(&gsk).unwrap().scene, scene);
     }
 }

@@ -18,9 +18,10 @@ use crate::scene::Scene;
 pub(crate) mod json;
 mod keys;
 pub mod quick;
+pub(crate) mod wire;
 pub(crate) use keys::check_stories;
 pub use keys::{
-    CameraKey, EventKey, EventValue, Key, MAX_CAPTION, MAX_KEYS, MAX_SHOT_S, MAX_SHOTS,
+    CameraKey, EventKey, EventValue, Key, MAX_CAPTION, MAX_HIDDEN, MAX_KEYS, MAX_SHOT_S, MAX_SHOTS,
     MAX_STORIES, Shot, Story, StoryFrame,
 };
 
