@@ -1,5 +1,7 @@
 //! `cargo bench -p geosketch --bench render`: renderer and GPU engine figures (frames, a river
-//! edit, a fault's slip, compaction), each beside its baseline, on one adapter in one run. Ends with one `name: value` line per figure.
+//! edit, a fault's slip, compaction, story playback), each beside its baseline, on one adapter
+//! in one run; `-- story` measures story playback alone. Ends with one `name: value` line per
+//! figure.
 //!
 //! A plain harness: each figure is the median of a few runs timed with `Instant` around the
 //! GPU work and a wait for it to finish. Timings are printed, never asserted.
@@ -27,6 +29,11 @@ use harness::{median, ms};
 fn main() {
     let gpu = Gpu::headless().unwrap();
     println!("geosketch render benchmark on {}", gpu.describe());
+    // `cargo bench -p geosketch --bench render -- story`: story playback alone.
+    if std::env::args().any(|a| a == "story") {
+        story_playback(&gpu);
+        return;
+    }
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .unwrap();
@@ -242,4 +249,63 @@ fn main() {
         full_fault.as_secs_f64() / slip.as_secs_f64()
     );
     println!("gpu_compaction_ns_per_column: {per_column_ns:.1}");
+    story_playback(&gpu);
+}
+
+/// Story playback on the GPU engine and on the CPU core, the same stories and frames as
+/// `core`'s benchmark (the 512 x 512, 50-event scene, 12 frames a second): each frame made and
+/// updated incrementally, against each frame evaluated whole, both engines in this run. The
+/// last incremental frame's columns are compared with the whole evaluation of that frame.
+fn story_playback(gpu: &Gpu) {
+    use geosketch_core::Model;
+    let base = harness::scenes::scene(512, 50, 1);
+    for (name, scene, story) in harness::scenes::playback_stories(&base) {
+        let frames = (story.duration_s() * 12.0).round() as usize;
+        let times: Vec<f64> = (1..=frames).map(|k| k as f64 / 12.0).collect();
+        let start = story.at(&scene, 0.0).scene;
+        // Whole evaluations are slow on a software adapter: every third frame of them.
+        let some: Vec<f64> = times.iter().copied().step_by(3).collect();
+        let mut engine = GpuEngine::new(&gpu.device, &gpu.queue, start.clone()).unwrap();
+        let gpu_played = median(1, || {
+            engine.update(start.clone()).unwrap();
+            for &t in &times {
+                engine.update(story.at(&scene, t).scene).unwrap();
+            }
+            engine.wait().unwrap();
+        }) / frames as u32;
+        let gpu_whole = median(1, || {
+            for &t in &some {
+                let e = GpuEngine::new(&gpu.device, &gpu.queue, story.at(&scene, t).scene).unwrap();
+                e.wait().unwrap();
+            }
+        }) / some.len() as u32;
+        let end = story.at(&scene, story.duration_s()).scene;
+        let fresh = GpuEngine::new(&gpu.device, &gpu.queue, end.clone()).unwrap();
+        let agree = engine.read_columns().unwrap() == fresh.read_columns().unwrap();
+        let mut model = Model::new(start.clone()).unwrap();
+        let cpu_played = median(1, || {
+            model.update(start.clone()).unwrap();
+            for &t in &times {
+                model.update(story.at(&scene, t).scene).unwrap();
+            }
+        }) / frames as u32;
+        let cpu_whole = median(1, || {
+            for &t in &some {
+                std::hint::black_box(Model::new(story.at(&scene, t).scene).unwrap());
+            }
+        }) / some.len() as u32;
+        println!(
+            "story playback, {name} ({frames} frames): GPU engine {:.1} ms a frame against {:.1} ms evaluating each frame whole ({:.1}x; last frame identical: {agree}); CPU core {:.1} ms against {:.1} ms ({:.1}x)",
+            ms(gpu_played),
+            ms(gpu_whole),
+            gpu_whole.as_secs_f64() / gpu_played.as_secs_f64(),
+            ms(cpu_played),
+            ms(cpu_whole),
+            cpu_whole.as_secs_f64() / cpu_played.as_secs_f64()
+        );
+        println!("gpu_story_{name}_frame_ms: {:.1}", ms(gpu_played));
+        println!("gpu_story_{name}_whole_frame_ms: {:.1}", ms(gpu_whole));
+        println!("cpu_story_{name}_frame_ms: {:.1}", ms(cpu_played));
+        println!("cpu_story_{name}_whole_frame_ms: {:.1}", ms(cpu_whole));
+    }
 }

@@ -4,6 +4,8 @@
 
 #![allow(dead_code, reason = "each benchmark uses what it needs")]
 
+pub(crate) mod scenes;
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
