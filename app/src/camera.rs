@@ -72,6 +72,15 @@ impl Preset {
 pub const FOV_Y_DEG: f64 = 30.0;
 
 impl Camera {
+    /// Puts the camera where a story's key-frame has it (its projection and frame kept).
+    pub fn take_key(&mut self, c: &geosketch_core::story::CameraKey) {
+        self.azimuth_deg = c.azimuth_deg;
+        self.elevation_deg = c.elevation_deg;
+        self.distance_m = c.distance_m;
+        self.target = c.target;
+        self.exaggeration = c.exaggeration;
+    }
+
     /// A preset framing a box of `size_m` (`[Lx, Ly, Lz]`; pass the height the model
     /// actually reaches as Lz) in an image of `aspect` (width / height).
     pub fn preset(preset: Preset, size_m: [f64; 3], aspect: f64) -> Camera {

@@ -1549,3 +1549,128 @@ fn outcrops_are_smooth_lines_not_steps_of_a_cell() {
         keep(&frame, "outcrop")
     );
 }
+
+/// Shape morphing against texture morphing (Paper 2, figure 3.3), in a story seen face-on in
+/// a section: as the story lifts a fold by 40 m, the limestone's courses rise as far with the
+/// layer; as the story's river cuts down, the pattern stays where it was and only what the
+/// channel removes is gone.
+#[test]
+fn a_storys_fold_carries_the_pattern_and_its_river_cuts_it() {
+    use geosketch::section::SectionView;
+    let scene = scene_from_json(
+        r##"{"geosketch": 1, "grid": {"columns": [200, 8], "size": [1000.0, 200.0, 400.0]},
+        "materials": [{"name": "base", "color": "#9db8c8", "pattern": "none"},
+                      {"name": "lime", "color": "#d9d4c0", "lithology": "limestone"},
+                      {"name": "sand", "color": "#e8c87a", "pattern": "none"}],
+        "events": [{"kind": "layer", "thickness": 100, "material": "base"},
+                   {"kind": "layer", "thickness": 120, "material": "lime"},
+                   {"kind": "fold", "sections": [{"from": [0, 100], "to": [1000, 100],
+                     "curve": [[0, 40], [1000, 40]]}]},
+                   {"kind": "river", "path": [[500, -50], [500, 250]], "width": 150,
+                    "depth": 60, "fill": "sand"}],
+        "stories": [{"name": "fold, then river", "shots": [
+            {"seconds": 2, "keys": [{"at": 0, "events": [{"event": 2, "amplitude": 0}]},
+                                    {"at": 2, "events": [{"event": 2, "amplitude": 1}]}]},
+            {"seconds": 2, "keys": [{"at": 0, "events": [{"event": 3, "growth": 0.3}]},
+                                    {"at": 2, "events": [{"event": 3, "growth": 1}]}]}]}]}"##,
+    )
+    .unwrap();
+    let story = &scene.stories[0];
+    let section = SectionView::across([0.0, 100.0], [1000.0, 100.0], scene.grid.size_m).unwrap();
+    let frame_at = |t: f64| {
+        let mut settings = RenderSettings::new(
+            1000,
+            400,
+            Camera::preset(Preset::Oblique, scene.grid.size_m, 1.0),
+        );
+        settings.section = Some(section);
+        settings.style.patterns = true;
+        settings.supersample = 1;
+        render(&story.at(&scene, t).scene, &settings)
+    };
+    let same = |a: [u8; 3], b: [u8; 3]| distance(a, b) < 10.0;
+    let (flat, flat_view) = frame_at(0.0);
+    let (folded, folded_view) = frame_at(2.0);
+    // The mean lightness of each row of pixels over a band of the face clear of the river:
+    // the pattern's courses make it rise and fall with height.
+    let profile = |frame: &Frame, view: &Drawing| -> (Vec<f64>, [u32; 2]) {
+        let left = view.project([60.0, 100.0, 150.0]).unwrap()[0] as u32;
+        let right = view.project([360.0, 100.0, 150.0]).unwrap()[0] as u32;
+        let rows = (0..frame.height)
+            .map(|y| {
+                (left..right)
+                    .map(|x| {
+                        let p = frame.pixel(x, y);
+                        luminance([p[0], p[1], p[2]])
+                    })
+                    .sum::<f64>()
+                    / f64::from(right - left)
+            })
+            .collect();
+        let y = |z: f64| view.project([200.0, 100.0, z]).unwrap()[1] as u32;
+        (rows, [y(210.0), y(110.0)])
+    };
+    let (a, lime_rows) = profile(&flat, &flat_view);
+    let (b, _) = profile(&folded, &folded_view);
+    let misfit = |shift: i64| -> f64 {
+        let rows = lime_rows[0]..lime_rows[1];
+        rows.clone()
+            .map(|y| (a[y as usize] - b[(i64::from(y) + shift) as usize]).abs())
+            .sum::<f64>()
+            / rows.len() as f64
+    };
+    let best = (-60..=60)
+        .min_by(|&s, &t| misfit(s).total_cmp(&misfit(t)))
+        .unwrap();
+    let lift = folded_view.project([200.0, 100.0, 190.0]).unwrap()[1]
+        - folded_view.project([200.0, 100.0, 150.0]).unwrap()[1];
+    let image = keep(&folded, "story-fold-pattern");
+    assert!(
+        (best as f64 - lift).abs() <= 1.0 && misfit(best) < 0.25 * misfit(0),
+        "the pattern rose {best} px with the layer's {lift:.1} px (misfit {:.2} there, {:.2} unmoved; {image})",
+        misfit(best),
+        misfit(0)
+    );
+    // The river cuts from 18 m deep to 60 m deep at its middle (the top at 260 m).
+    let (shallow, shallow_view) = frame_at(2.0 + 1e-9);
+    let (deep, deep_view) = frame_at(4.0);
+    let pair = |x: f64, z: f64| {
+        (
+            pixel_at(&shallow, &shallow_view, [x, 100.0, z]),
+            pixel_at(&deep, &deep_view, [x, 100.0, z]),
+        )
+    };
+    let kept: Vec<[f64; 2]> = (0..40)
+        .flat_map(|i| (0..8).map(move |k| [30.0 + 24.0 * f64::from(i), 150.0 + 5.0 * f64::from(k)]))
+        .collect();
+    let unchanged = kept.iter().filter(|p| {
+        let (a, b) = pair(p[0], p[1]);
+        same(a, b)
+    });
+    let image = keep(&deep, "story-river-cut");
+    assert_eq!(
+        unchanged.count(),
+        kept.len(),
+        "below the deepest cut the pattern is where it was ({image})"
+    );
+    // Between the two channel floors, at the middle: limestone before, the channel's sand
+    // after.
+    let sand = [0xe8, 0xc8, 0x7a];
+    let cut: Vec<(f64, f64)> = (0..4)
+        .flat_map(|i| {
+            (0..4).map(move |k| (485.0 + 10.0 * f64::from(i), 212.0 + 5.0 * f64::from(k)))
+        })
+        .collect();
+    let removed = cut
+        .iter()
+        .filter(|&&(x, z)| {
+            let (a, b) = pair(x, z);
+            distance(a, sand) > 40.0 && distance(b, sand) < 40.0
+        })
+        .count();
+    assert_eq!(
+        removed,
+        cut.len(),
+        "where the channel deepened the sand fills it ({image})"
+    );
+}

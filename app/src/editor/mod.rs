@@ -338,6 +338,9 @@ impl Editor {
     /// One pointer sample in the view (positions in points from the view's top left).
     pub fn pointer(&mut self, sample: &Sample) {
         if sample.phase == geosketch_input::Phase::Down {
+            // A touch on the view while a story shows takes the view back: what is drawn
+            // lands on the scene where the picture shows it.
+            self.leave_story_for_the_pen();
             self.gesture_camera = self.camera;
         }
         self.sketcher.pick_margin_m = self.metres_per_point() * PICK_MARGIN_PT;

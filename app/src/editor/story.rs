@@ -57,6 +57,19 @@ impl Editor {
         self.story = None;
     }
 
+    /// Closes the story shown, if any, keeping the camera it shows, so that the picture
+    /// stays where it is and a stroke or a gesture starts from it.
+    pub(super) fn leave_story_for_the_pen(&mut self) {
+        let Some(frame) = self.story_frame() else {
+            self.story = None;
+            return;
+        };
+        if let Some(c) = &frame.camera {
+            self.camera.take_key(c);
+        }
+        self.story = None;
+    }
+
     fn shown_story_duration(&self) -> f64 {
         self.story
             .as_ref()
@@ -143,5 +156,60 @@ impl Editor {
             target: c.target,
             exaggeration: c.exaggeration,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::document::Document;
+    use geosketch_core::story::{Shot, Story};
+    use geosketch_input::{Phase, PointerKind, Sample};
+
+    /// A pen put down on the view while a story shows closes the story and keeps its camera.
+    #[test]
+    fn the_pen_takes_the_view_back_from_a_story() {
+        let mut scene = crate::shell::example_scene();
+        let key = |azimuth_deg| CameraKey {
+            azimuth_deg,
+            elevation_deg: 35.0,
+            distance_m: 2400.0,
+            target: [500.0, 500.0, 100.0],
+            exaggeration: 1.0,
+        };
+        scene.stories.push(Story {
+            name: "turn".into(),
+            shots: vec![Shot {
+                name: String::new(),
+                duration_s: 2.0,
+                keys: vec![
+                    Key {
+                        at_s: 0.0,
+                        camera: Some(key(100.0)),
+                        ..Key::default()
+                    },
+                    Key {
+                        at_s: 2.0,
+                        camera: Some(key(200.0)),
+                        ..Key::default()
+                    },
+                ],
+            }],
+        });
+        let mut editor = Editor::new(Document::new(scene, None));
+        editor.show_story(0, 2.0);
+        assert!(editor.story_frame().is_some());
+        editor.pointer(&Sample {
+            pos: [10.0, 10.0],
+            hit: None,
+            pressure: Some(0.5),
+            tilt: None,
+            t_ms: 0.0,
+            pointer: 1,
+            kind: PointerKind::Pen,
+            phase: Phase::Down,
+        });
+        assert!(editor.story.is_none());
+        assert_eq!(editor.camera_key(), key(200.0));
     }
 }

@@ -108,12 +108,8 @@ impl RenderSettings {
     /// The camera, cuts, exploded gap, staircase and layers shown a story's frame sets, over
     /// these settings'.
     pub fn apply_story(&mut self, at: &geosketch_core::story::StoryFrame) {
-        if let Some(c) = at.camera {
-            self.camera.azimuth_deg = c.azimuth_deg;
-            self.camera.elevation_deg = c.elevation_deg;
-            self.camera.distance_m = c.distance_m;
-            self.camera.target = c.target;
-            self.camera.exaggeration = c.exaggeration;
+        if let Some(c) = &at.camera {
+            self.camera.take_key(c);
             self.frame = None;
         }
         if let Some(g) = at.exploded_gap_m {
