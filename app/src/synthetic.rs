@@ -130,5 +130,6 @@ fn pen_stroke(noise: &mut Noise, closed: bool) -> PenStroke {
         kind: PointerKind::Pen,
         points,
         measured_pressure: true,
+        lifted_at: None,
     }
 }

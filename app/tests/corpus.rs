@@ -1,7 +1,7 @@
 //! The labelled recording corpus (tests/recordings, made by generate.py there) through the
 //! exact path the app uses: the router, the recogniser, the inference and the tools, in the
-//! map view and in the section view. Prints the accuracy per class and fails below the
-//! thresholds below.
+//! map view and in the section view. Prints the accuracy per class and in all, and fails
+//! below the thresholds below.
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -25,15 +25,18 @@ use geosketch_input::Recording;
 const THRESHOLDS: &[(&str, f64)] = &[
     ("layer", 1.0),
     ("river", 0.95),
-    ("deposit", 0.9),
-    ("erode", 0.9),
+    ("deposit", 0.95),
+    ("erode", 0.95),
     ("delete", 0.95),
     ("palm", 1.0),
     ("navigate", 1.0),
     ("horizon", 0.95),
-    ("section-fault", 0.9),
+    ("section-fault", 0.95),
     ("sea", 1.0),
 ];
+
+/// The least share of the whole corpus recognised.
+const OVERALL: f64 = 0.98;
 
 /// The scene the section-view recordings are drawn over: three flat layers, on a coarse grid
 /// (the section's boundaries are all they need).
@@ -128,8 +131,8 @@ fn the_corpus_is_recognised() {
                 .map(|o| {
                     let f = &o.inference.recognition.features;
                     format!(
-                        "closure {:.3} turning {:.2} winding {:.2} reversals {} length {:.0} diagonal {:.0}",
-                        f.closure, f.turning_rad, f.winding_rad, f.reversals, f.length_pt, f.diagonal_pt
+                        "closure {:.3} (of the length {:.3}) turning {:.2} winding {:.2} reversals {} length {:.0} diagonal {:.0}",
+                        f.closure, f.gap_of_length, f.turning_rad, f.winding_rad, f.reversals, f.length_pt, f.diagonal_pt
                     )
                 })
                 .collect();
@@ -158,6 +161,18 @@ fn the_corpus_is_recognised() {
                 threshold * 100.0
             ));
         }
+    }
+    let (n, ok) = results
+        .values()
+        .fold((0, 0), |(n, ok), r| (n + r.0, ok + r.1));
+    let overall = ok as f64 / n as f64;
+    println!("all            {n:>10}  {ok:>4} ({:.1} %)", overall * 100.0);
+    if overall < OVERALL {
+        failed.push(format!(
+            "all: {:.1} % < {:.0} %",
+            overall * 100.0,
+            OVERALL * 100.0
+        ));
     }
     assert!(failed.is_empty(), "below threshold: {failed:?}");
 }

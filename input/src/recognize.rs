@@ -75,6 +75,11 @@ pub struct Features {
     /// How close the end comes back to the start: the smallest distance from the start of a
     /// point in the last quarter of the stroke (tolerant of overshoot), over the diagonal.
     pub closure: f64,
+    /// The same smallest distance over the stroke's length: the share of its outline left
+    /// open. Unlike `closure` it does not grow for shapes started at a corner, whose box is
+    /// small for their outline, and it keeps a horseshoe (a fifth or more left open) apart
+    /// from a shape whose pen lifted just short of its start.
+    pub gap_of_length: f64,
     /// Total absolute turning of the simplified stroke, radians.
     pub turning_rad: f64,
     /// Net signed turning, radians: about a full turn for a loop, whatever its wiggles.
@@ -117,15 +122,15 @@ pub fn features(stroke: &PenStroke) -> Features {
     }
     let diagonal = (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
     let tail_start = pts.len() * 3 / 4;
-    let closure = if diagonal > 0.0 {
-        pts[tail_start.min(pts.len() - 1)..]
-            .iter()
-            .map(|p| (p[0] - first[0]).hypot(p[1] - first[1]))
-            .fold(f64::INFINITY, f64::min)
-            / diagonal
-    } else {
-        0.0
-    };
+    // The stroke's last quarter, and where the pen lifted (the filtered end lags behind a
+    // fast pen; the first point is where it came down).
+    let gap = pts[tail_start.min(pts.len() - 1)..]
+        .iter()
+        .chain(&stroke.lifted_at)
+        .map(|p| (p[0] - first[0]).hypot(p[1] - first[1]))
+        .fold(f64::INFINITY, f64::min);
+    let closure = if diagonal > 0.0 { gap / diagonal } else { 0.0 };
+    let gap_of_length = if length > 0.0 { gap / length } else { 0.0 };
     // Turning on the lightly simplified stroke (jitter does not count, arcs keep most of
     // their turn); sharp reversals on the strongly simplified one.
     let turning_of = |eps: f64| {
@@ -179,6 +184,7 @@ pub fn features(stroke: &PenStroke) -> Features {
         reach_pt: reach,
         duration_ms: stroke.duration_ms(),
         closure,
+        gap_of_length,
         turning_rad: turning,
         winding_rad: winding,
         reversals,
@@ -296,7 +302,17 @@ pub fn recognize(stroke: &PenStroke, settings: &RecognizerSettings) -> Recogniti
         settings.closed_gap * 2.0,
     ) * ramp(w, 1.45 * pi, 1.7 * pi)
         * ramp(w, 2.7 * pi, 2.45 * pi);
-    let closed = moving * tight.max(wide) * ramp(f.length_pt, 20.0, 60.0);
+    // Or, measured against its length, little of the outline is left open and it turned
+    // well past a U: a shape started at a corner turns at its other corners only, so a
+    // triangle whose pen lifts short of its apex winds 240 degrees. A horseshoe river leaves a
+    // fifth of its length open or more.
+    let short = ramp(
+        f.gap_of_length,
+        settings.closed_gap * 1.1,
+        settings.closed_gap * 0.87,
+    ) * ramp(w, 1.05 * pi, 1.25 * pi)
+        * ramp(w, 2.7 * pi, 2.45 * pi);
+    let closed = moving * tight.max(wide).max(short) * ramp(f.length_pt, 20.0, 60.0);
     let density = if f.diagonal_pt > 0.0 {
         f.length_pt / f.diagonal_pt
     } else {
@@ -413,5 +429,60 @@ mod tests {
         assert_eq!(r.ranked.len(), 6);
         let r = recognize(&stroke(&[[1.0, 1.0]], 1.0), &RecognizerSettings::default());
         assert_eq!(r.gesture, Gesture::Tap);
+    }
+
+    /// The outline of a triangle from its apex, `share` of the way round (more than 1 runs
+    /// past the apex again), `n` points a side.
+    fn triangle(share: f64, n: usize) -> Vec<[f64; 2]> {
+        let corners = [
+            [300.0, 100.0],
+            [420.0, 320.0],
+            [170.0, 300.0],
+            [300.0, 100.0],
+        ];
+        let all: Vec<[f64; 2]> = corners
+            .windows(2)
+            .flat_map(|w| {
+                (0..n).map(move |k| {
+                    let u = k as f64 / n as f64;
+                    [
+                        w[0][0] + (w[1][0] - w[0][0]) * u,
+                        w[0][1] + (w[1][1] - w[0][1]) * u,
+                    ]
+                })
+            })
+            .collect();
+        let keep = ((all.len() as f64) * share).round() as usize;
+        all.iter().cycle().take(keep).copied().collect()
+    }
+
+    #[test]
+    fn a_shape_started_at_a_corner_is_closed_with_a_gap_or_an_overshoot() {
+        // Lifted 2 to 8 % of the way short of the apex, or run up to 5 % past it.
+        for share in [0.92, 0.95, 0.98, 1.0, 1.03, 1.05] {
+            assert_eq!(best(&triangle(share, 40), 8.0), Gesture::Closed, "{share}");
+        }
+        // A horseshoe whose ends come within a fifth of its length of each other is a river.
+        for sweep_deg in [250.0, 270.0, 290.0] {
+            assert_eq!(
+                best(&circle(90, f64::to_radians(sweep_deg)), 8.0),
+                Gesture::Open,
+                "{sweep_deg}"
+            );
+        }
+    }
+
+    /// The jitter filter lags behind a fast pen: the gap is measured to where the pen lifted.
+    #[test]
+    fn the_gap_is_measured_to_where_the_pen_lifted() {
+        let mut drawn = stroke(&triangle(0.97, 40), 8.0);
+        let lifted = drawn.points.last().unwrap().pos;
+        // A lagging filter left the last points short of the lift.
+        let kept = drawn.points.len() * 9 / 10;
+        drawn.points.truncate(kept);
+        let short = features(&drawn).gap_of_length;
+        drawn.lifted_at = Some(lifted);
+        let whole = features(&drawn).gap_of_length;
+        assert!(whole < short * 0.5, "{whole} against {short}");
     }
 }

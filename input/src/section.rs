@@ -266,6 +266,7 @@ mod tests {
                 })
                 .collect(),
             measured_pressure: true,
+            lifted_at: None,
         }
     }
 

@@ -57,6 +57,10 @@ pub struct PenStroke {
     pub points: Vec<PenPoint>,
     /// True when the device reported pressure (the pressures are not simulated).
     pub measured_pressure: bool,
+    /// Where the pen lifted, as the device reported it: the jitter filter lags behind a fast
+    /// pen, so the last point may fall short of it (`None` for strokes not built from
+    /// samples).
+    pub lifted_at: Option<[f64; 2]>,
 }
 
 #[cfg(test)]
@@ -83,6 +87,7 @@ impl PenStroke {
                 })
                 .collect(),
             measured_pressure: pressure.is_some(),
+            lifted_at: None,
         }
     }
 }
@@ -156,12 +161,13 @@ impl StrokeBuilder {
 
     /// Ends the stroke with an up sample (always kept) and returns it.
     pub fn finish(&mut self, sample: &Sample, surface: Option<&dyn Surface>) -> PenStroke {
-        self.add(sample, surface, true);
+        let kept = self.add(sample, surface, true);
         PenStroke {
             pointer: self.pointer,
             kind: self.kind,
             points: std::mem::take(&mut self.points),
             measured_pressure: self.measured,
+            lifted_at: kept.then_some(sample.pos),
         }
     }
 

@@ -5,8 +5,10 @@ Each recording is a map-view session (viewport 1000 x 800 points, a 1 km box fil
 800 x 800 square) whose header carries the label of what the user meant:
 
   layer     taps (pen, mouse, finger before any pen), with and without pressure
-  river     open curves: meanders, straight lines, zigzags, spirals, hairpin bends, hooks
-  deposit   closed curves: circles, ellipses, blobs, hand-drawn polygons, small gaps, overshoot
+  river     open curves: meanders, straight lines, zigzags, spirals, hairpin bends, hooks,
+            horseshoes whose ends come close
+  deposit   closed curves: circles, ellipses, blobs, hand-drawn polygons, small gaps, overshoot;
+            triangles, rectangles and lobes started at a corner, ending short of it or past it
   erode     closed curves drawn with the area mode set to erode
   delete    fast scribbles over the river the test's base scene has along the middle
   palm      a pen stroke (a river) with palm contacts before, during and after it
@@ -374,6 +376,82 @@ def section_taps(count):
         write("sea", i, header("sea", section=True), samples)
 
 
+def corner_shape():
+    """A closed shape drawn from one of its corners, as people draw deltas: a triangle from its
+    apex, a rectangle or a lobe (a teardrop) from a corner; the corners a little rounded or
+    sloppy. Returns the outline from the start corner round to it again."""
+    cx, cy, r = rng.uniform(320, 680), rng.uniform(260, 540), rng.uniform(70, 240)
+    kind = rng.choice(["triangle", "triangle", "rectangle", "lobe"])
+    rot = rng.uniform(0, 6.3)
+    if kind == "lobe":
+        # A teardrop: the apex at t = 0, widening to a round end.
+        pts = []
+        for k in range(81):
+            t = 2 * math.pi * k / 80
+            rr = r * math.sin(t / 2) ** 1.5
+            pts.append((rr * math.cos(t) * 1.3, rr * math.sin(t)))
+    else:
+        n = 3 if kind == "triangle" else 4
+        aspect = rng.uniform(0.5, 1.0)
+        corners = [(r * math.cos(2 * math.pi * k / n + math.pi / n) * rng.uniform(0.85, 1.15),
+                    aspect * r * math.sin(2 * math.pi * k / n + math.pi / n) * rng.uniform(0.85, 1.15))
+                   for k in range(n)]
+        # Sloppy corners: each cut off by a short rounded step.
+        round_by = rng.choice([0.0, 0.04, 0.1])
+        pts = []
+        for k in range(n):
+            a, b = corners[k], corners[(k + 1) % n]
+            for j in range(1, 11):
+                u = j / 10
+                if round_by and (u < round_by or u > 1 - round_by):
+                    continue
+                pts.append((a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u))
+        pts = [corners[0]] + pts
+    if rng.random() < 0.5:
+        pts = pts[::-1]
+    c, s_ = math.cos(rot), math.sin(rot)
+    return [(cx + x * c - y * s_, cy + x * s_ + y * c) for x, y in pts]
+
+
+def cut_or_overshoot(path):
+    """Ends the outline short of its start (a gap of 2 to 8 % of its length) or past it,
+    retracing its first stretch (up to 5 %)."""
+    total = length(path)
+    dense = resample(path, total / 400)
+    if rng.random() < 0.6:
+        gap = rng.uniform(0.02, 0.08)
+        return dense[: max(3, int(len(dense) * (1 - gap)))]
+    over = rng.uniform(0.0, 0.05)
+    return dense + dense[1 : 1 + int(len(dense) * over)]
+
+
+def horseshoe():
+    """An open bend whose ends come close but do not meet: most of a loop, the gap between
+    its ends a fifth to a third of its size."""
+    cx, cy, r = rng.uniform(330, 670), rng.uniform(280, 520), rng.uniform(90, 240)
+    gap = rng.uniform(0.17, 0.28)
+    start, d = rng.uniform(0, 6.3), rng.choice([1, -1])
+    ry = r * rng.uniform(0.6, 1.0)
+    return [inside((cx + r * math.cos(start + d * 2 * math.pi * (1 - gap) * k / 90),
+                    cy + ry * math.sin(start + d * 2 * math.pi * (1 - gap) * k / 90)))
+            for k in range(91)]
+
+
+def corner_areas(label, first, count, mode=None):
+    for i in range(first, first + count):
+        path = [inside(p) for p in cut_or_overshoot(corner_shape())]
+        kind, rate, pressure = device()
+        write(label, i, header(label, mode),
+              stroke(path, kind, speed(), rate, jitter=rng.choice([0.0, 0.5, 1.5]), pressure=pressure))
+
+
+def horseshoes(first, count):
+    for i in range(first, first + count):
+        kind, rate, pressure = device()
+        write("river", i, header("river"),
+              stroke(horseshoe(), kind, speed(), rate, jitter=rng.choice([0.0, 0.5, 1.5]), pressure=pressure))
+
+
 taps(35)
 rivers(55)
 areas("deposit", 35)
@@ -384,3 +462,8 @@ navigation(20)
 horizons(25)
 section_faults(20)
 section_taps(10)
+# Closed shapes started at a corner, and rivers whose ends come close (after the rest, so
+# that the recordings above stay as they were).
+corner_areas("deposit", 35, 40)
+corner_areas("erode", 15, 15, "erode")
+horseshoes(55, 20)

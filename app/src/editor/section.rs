@@ -457,6 +457,7 @@ mod tests {
                 })
                 .collect(),
             measured_pressure: true,
+            lifted_at: None,
         }
     }
 

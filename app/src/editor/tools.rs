@@ -300,6 +300,7 @@ impl Sketcher {
             kind: geosketch_input::PointerKind::Pen,
             points: points.to_vec(),
             measured_pressure: points.iter().any(|p| p.pressure.is_some()),
+            lifted_at: None,
         })
     }
 
