@@ -107,8 +107,7 @@ pub struct Frames {
     exporting: usize,
     /// The tiles the export in progress has drawn, and its tiles in all.
     export_progress: Option<(usize, usize)>,
-    /// The film being made, if any (the desktop's *Export film*).
-    #[cfg(not(target_arch = "wasm32"))]
+    /// The film being made, if any (*Export film*).
     film: Option<crate::film::FilmExport>,
     notes: Vec<Note>,
     /// Pixels per point of the screen.
@@ -171,7 +170,6 @@ impl Frames {
             shown: None,
             exporting: 0,
             export_progress: None,
-            #[cfg(not(target_arch = "wasm32"))]
             film: None,
             notes: Vec::new(),
             pixels_per_point: 1.0,
@@ -189,10 +187,7 @@ impl Frames {
 
     /// Stops the render workers (and a film being made, which leaves nothing).
     pub fn stop(&mut self) {
-        #[cfg(not(target_arch = "wasm32"))]
-        {
-            self.film = None;
-        }
+        self.film = None;
         self.worker = None;
         self.beside = None;
     }
@@ -313,7 +308,6 @@ impl Frames {
     /// Takes the workers' finished frames into the views.
     pub fn take(&mut self, ctx: &egui::Context, editor: &mut Editor) {
         self.take_beside(ctx);
-        #[cfg(not(target_arch = "wasm32"))]
         self.take_film();
         let Some(worker) = &self.worker else {
             return;
@@ -497,8 +491,8 @@ impl Frames {
 
     /// Makes a film of the editor's scene (its first story, or its history when it has none),
     /// seen as the view shows it, of `size` pixels (with `legend`, the legend takes the right
-    /// of it), timed by `timing`, on a thread of its own. One film at a time.
-    #[cfg(not(target_arch = "wasm32"))]
+    /// of it), timed by `timing`, on a thread of its own (in the browser, a frame at a time
+    /// between the page's frames, then offered as a download). One film at a time.
     pub fn export_film(
         &mut self,
         editor: &Editor,
@@ -544,19 +538,16 @@ impl Frames {
     }
 
     /// How far the film being made is, if one is.
-    #[cfg(not(target_arch = "wasm32"))]
     pub fn film_progress(&self) -> Option<crate::film::FilmProgress> {
         self.film.as_ref().map(crate::film::FilmExport::progress)
     }
 
     /// Where the film being made goes, if one is.
-    #[cfg(not(target_arch = "wasm32"))]
     pub fn film_path(&self) -> Option<&std::path::Path> {
         self.film.as_ref().map(crate::film::FilmExport::path)
     }
 
     /// Stops the film being made; it leaves nothing behind.
-    #[cfg(not(target_arch = "wasm32"))]
     pub fn cancel_film(&mut self) {
         if let Some(film) = self.film.take() {
             film.cancel();
@@ -570,8 +561,12 @@ impl Frames {
     }
 
     /// Says how the film ended, once it has.
-    #[cfg(not(target_arch = "wasm32"))]
     fn take_film(&mut self) {
+        #[cfg(target_arch = "wasm32")]
+        if let Some(film) = self.film.as_mut() {
+            // The browser makes the film a frame at a time, as the UI takes its frames.
+            film.step();
+        }
         let Some(p) = self.film.as_ref().map(crate::film::FilmExport::progress) else {
             return;
         };

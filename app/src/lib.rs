@@ -26,7 +26,6 @@ pub mod cli;
 pub mod document;
 pub mod editor;
 pub mod engine;
-#[cfg(not(target_arch = "wasm32"))]
 pub mod film;
 pub mod frames;
 #[cfg(not(target_arch = "wasm32"))]

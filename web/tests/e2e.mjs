@@ -2,7 +2,7 @@
 // `geosketch web` serves web/dist on loopback; the page must draw the example scene (pixels
 // of the block, not only a canvas), take a river drawn with pen pointer events that carry
 // pressure and tilt, give the sketch back after a reload, save, open and export files (as
-// downloads, and through the File System Access API), take a photo behind a section, join a
+// downloads, and through the File System Access API), make a film, take a photo behind a section, join a
 // scene shared over HTTPS, and start offline. Screenshots go to target/web-e2e/.
 //
 //   node web/tests/e2e.mjs      (after ./web/build and cargo build -p geosketch)
@@ -30,6 +30,14 @@ const EXPORT_PNG = [471, 28];
 const PNG_WIDTH = [540, 389];
 const PNG_HEIGHT = [673, 389];
 const PNG_EXPORT = [510, 471];
+// "Export film" in the top bar, and its dialog's width, height, frames a second, seconds for
+// each event and "Export film".
+const EXPORT_FILM = [575, 28];
+const FILM_WIDTH = [466, 320];
+const FILM_HEIGHT = [591, 320];
+const FILM_FPS = [524, 457];
+const FILM_EACH = [738, 457];
+const FILM_EXPORT = [432, 541];
 // The side panel's tabs, the View tab's "South face" and the open section's "Photo..." (the
 // panel is wider on the View tab), and the tool rail's "Block" while a section is open.
 const TAB_LAYERS = [914, 93];
@@ -182,6 +190,37 @@ function pngSize(file) {
   const b = readFileSync(file);
   if (b.toString("latin1", 1, 4) !== "PNG") fail(`${file} is not a PNG`);
   return [b.readUInt32BE(16), b.readUInt32BE(20)];
+}
+
+// The width, height and frame delays (hundredths of a second) of a GIF file, read from its
+// blocks: the screen descriptor, then extensions (a graphic control extension holds the
+// next frame's delay) and images, to the trailer.
+function gifFrames(file) {
+  const b = readFileSync(file);
+  if (b.toString("latin1", 0, 3) !== "GIF") fail(`${file} is not a GIF`);
+  const colours = (flags) => (flags & 0x80 ? 3 * (2 << (flags & 7)) : 0);
+  const skipSubBlocks = (at) => {
+    while (b[at] !== 0) at += b[at] + 1;
+    return at + 1;
+  };
+  let at = 13 + colours(b[10]);
+  let delay = 0;
+  const delays = [];
+  for (;;) {
+    if (at >= b.length) fail(`${file} ends before its trailer`);
+    const kind = b[at];
+    if (kind === 0x3b) break;
+    if (kind === 0x21) {
+      if (b[at + 1] === 0xf9) delay = b.readUInt16LE(at + 4);
+      at = skipSubBlocks(at + 2);
+    } else if (kind === 0x2c) {
+      delays.push(delay);
+      at = skipSubBlocks(at + 10 + colours(b[at + 9]) + 1);
+    } else {
+      fail(`${file} has a block of unknown kind ${kind} at ${at}`);
+    }
+  }
+  return { width: b.readUInt16LE(6), height: b.readUInt16LE(8), delays };
 }
 
 // Sets an egui number field at `at` to `value` (a press makes it a text field).
@@ -413,6 +452,36 @@ try {
     `${(100 * pictured.rock).toFixed(1)} % rock-coloured, drawn in ${Number(exportMs).toFixed(0)} ms`);
   if (size[0] !== 480 || size[1] !== 340) fail(`the PNG is ${size[0]} x ${size[1]}, not 480 x 340`);
   if (pictured.rock < 0.05) fail("the exported PNG shows no block");
+
+  // A film of the history, made a frame at a time between the page's frames and downloaded:
+  // an animated GIF of the size asked for, with a frame for each event at 2 frames a second
+  // and half a second an event, one for the whole, and the whole held 2 s.
+  const eventsNow = await page.evaluate(() => window.geosketch.events);
+  await page.mouse.click(EXPORT_FILM[0], EXPORT_FILM[1]);
+  await page.waitForTimeout(500);
+  await typeNumber(page, FILM_WIDTH, 320);
+  await typeNumber(page, FILM_HEIGHT, 200);
+  await typeNumber(page, FILM_FPS, 2);
+  await typeNumber(page, FILM_EACH, 0.5);
+  await page.screenshot({ path: `${shots}/9-film-dialog.png` });
+  const filmStart = Date.now();
+  const [film] = await Promise.all([
+    page.waitForEvent("download", { timeout: WAIT_MS }),
+    page.mouse.click(FILM_EXPORT[0], FILM_EXPORT[1]),
+  ]);
+  const filmFile = `${shots}/${film.suggestedFilename()}`;
+  await film.saveAs(filmFile);
+  const filmed = gifFrames(filmFile);
+  console.log(`e2e: exported ${film.suggestedFilename()}: ${filmed.width} x ${filmed.height} ` +
+    `pixels, ${filmed.delays.length} frames for ${eventsNow} events, made in ` +
+    `${Date.now() - filmStart} ms`);
+  if (filmed.width !== 320 || filmed.height !== 200) {
+    fail(`the film is ${filmed.width} x ${filmed.height}, not 320 x 200`);
+  }
+  if (filmed.delays.length !== eventsNow + 5) {
+    fail(`the film has ${filmed.delays.length} frames, not ${eventsNow + 5}`);
+  }
+  if (filmed.delays.some((d) => d !== 50)) fail(`the film's delays are ${filmed.delays}`);
 
   // A photo of the outcrop behind the south face, from the device's files (a tablet offers
   // its camera there too).

@@ -1,5 +1,5 @@
-//! Animated GIF films: frames are kept, deflated, in a spool beside the film while their
-//! colours are counted; at the end the film's one palette is cut ([`super::palette`]) and each
+//! Animated GIF films: frames are kept, deflated, in a spool beside the film (or in memory, for
+//! a film the browser offers as a download) while their colours are counted; at the end the film's one palette is cut ([`super::palette`]) and each
 //! frame is dithered into it and written, only the rectangle that changed since the frame
 //! before.
 //!
@@ -37,27 +37,43 @@ pub(super) fn delays(fps: u32, frames: usize) -> Vec<u16> {
 
 /// A GIF film's frames as they come.
 pub(super) struct GifSpool {
-    spool_path: PathBuf,
-    spool: Option<BufWriter<File>>,
+    store: Store,
     histogram: Histogram,
     size: [u16; 2],
     fps: u32,
 }
 
+/// Where the deflated frames wait: each is its length (8 bytes) and its bytes.
+enum Store {
+    /// A file beside the film's part (`None` once finished).
+    File(PathBuf, Option<BufWriter<File>>),
+    /// Memory.
+    Memory(Vec<u8>),
+}
+
 impl GifSpool {
-    /// Starts the spool of the GIF film whose part is `part`.
+    /// Starts the spool of the GIF film whose part is `part`, or in memory for `None`.
     /// The frame rate is checked by [`super::FilmFormat::check_fps`].
-    pub(super) fn create(part: &Path, size: [u32; 2], fps: u32) -> anyhow::Result<GifSpool> {
+    pub(super) fn create(
+        part: Option<&Path>,
+        size: [u32; 2],
+        fps: u32,
+    ) -> anyhow::Result<GifSpool> {
         let size = size.map(|v| u16::try_from(v).ok().filter(|v| *v > 0));
         let [Some(w), Some(h)] = size else {
             anyhow::bail!("a GIF is 1 to 65,535 pixels wide and high");
         };
-        let spool_path = spool_of(part);
-        let file = File::create(&spool_path)
-            .with_context(|| format!("creating {}", spool_path.display()))?;
+        let store = match part {
+            Some(part) => {
+                let path = spool_of(part);
+                let file =
+                    File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+                Store::File(path, Some(BufWriter::new(file)))
+            }
+            None => Store::Memory(Vec::new()),
+        };
         Ok(GifSpool {
-            spool_path,
-            spool: Some(BufWriter::new(file)),
+            store,
             histogram: Histogram::default(),
             size: [w, h],
             fps,
@@ -70,31 +86,55 @@ impl GifSpool {
         let mut packed = DeflateEncoder::new(Vec::new(), Compression::fast());
         packed.write_all(rgba)?;
         let packed = packed.finish()?;
-        let spool = self.spool.as_mut().context("the film is finished")?;
-        spool
-            .write_all(&(packed.len() as u64).to_le_bytes())
-            .and_then(|()| spool.write_all(&packed))
-            .with_context(|| format!("writing {}", self.spool_path.display()))
+        let len = (packed.len() as u64).to_le_bytes();
+        match &mut self.store {
+            Store::File(path, spool) => {
+                let spool = spool.as_mut().context("the film is finished")?;
+                spool
+                    .write_all(&len)
+                    .and_then(|()| spool.write_all(&packed))
+                    .with_context(|| format!("writing {}", path.display()))
+            }
+            Store::Memory(bytes) => {
+                bytes.extend_from_slice(&len);
+                bytes.extend_from_slice(&packed);
+                Ok(())
+            }
+        }
     }
 
-    /// Writes the `frames` frames kept as the GIF `part`, and removes the spool.
-    pub(super) fn finish(mut self, part: &Path, frames: usize) -> anyhow::Result<()> {
-        let spool = self.spool.take().context("the film is finished")?;
-        spool
-            .into_inner()
-            .map_err(|e| e.into_error())
-            .and_then(|f| f.sync_all())
-            .with_context(|| format!("writing {}", self.spool_path.display()))?;
+    /// Writes the `frames` frames kept as a GIF into `out` (`what` names it in errors), and
+    /// removes the spool; gives `out` back.
+    pub(super) fn finish<W: Write>(
+        mut self,
+        out: W,
+        what: &str,
+        frames: usize,
+    ) -> anyhow::Result<W> {
         let mut palette = self.histogram.palette();
-        let out = File::create(part).with_context(|| format!("creating {}", part.display()))?;
         let [w, h] = self.size;
-        let mut encoder = gif::Encoder::new(BufWriter::new(out), w, h, &palette.rgb())
-            .context("writing the film's header")?;
+        let mut encoder =
+            gif::Encoder::new(out, w, h, &palette.rgb()).context("writing the film's header")?;
         encoder.set_repeat(gif::Repeat::Infinite)?;
-        let mut spool = BufReader::new(
-            File::open(&self.spool_path)
-                .with_context(|| format!("reading {}", self.spool_path.display()))?,
-        );
+        let memory;
+        let mut spool: Box<dyn Read + '_> = match &mut self.store {
+            Store::File(path, spool) => {
+                spool
+                    .take()
+                    .context("the film is finished")?
+                    .into_inner()
+                    .map_err(|e| e.into_error())
+                    .and_then(|f| f.sync_all())
+                    .with_context(|| format!("writing {}", path.display()))?;
+                Box::new(BufReader::new(
+                    File::open(&*path).with_context(|| format!("reading {}", path.display()))?,
+                ))
+            }
+            Store::Memory(bytes) => {
+                memory = std::mem::take(bytes);
+                Box::new(memory.as_slice())
+            }
+        };
         let pixels = usize::from(w) * usize::from(h);
         let mut rgba = Vec::with_capacity(pixels * 4);
         let mut indices = Vec::with_capacity(pixels);
@@ -132,24 +172,20 @@ impl GifSpool {
             };
             encoder
                 .write_frame(&frame)
-                .with_context(|| format!("writing frame {} to {}", k + 1, part.display()))?;
+                .with_context(|| format!("writing frame {} to {what}", k + 1))?;
             std::mem::swap(&mut before, &mut indices);
         }
-        let out = encoder.into_inner().context("ending the film")?;
-        out.into_inner()
-            .map_err(|e| e.into_error())
-            .and_then(|f| f.sync_all())
-            .with_context(|| format!("writing {}", part.display()))?;
         drop(spool);
-        let _ = std::fs::remove_file(&self.spool_path);
-        Ok(())
+        encoder.into_inner().context("ending the film")
     }
 }
 
 impl Drop for GifSpool {
     fn drop(&mut self) {
-        self.spool = None;
-        let _ = std::fs::remove_file(&self.spool_path);
+        if let Store::File(path, spool) = &mut self.store {
+            *spool = None;
+            let _ = std::fs::remove_file(path);
+        }
     }
 }
 

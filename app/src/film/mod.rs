@@ -9,7 +9,7 @@
 //! takes its part away.
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -23,9 +23,14 @@ use crate::render::legend::Legend;
 use crate::render::{Frame, RenderSettings, Renderer, Traversal};
 use crate::worker::{Engines, FrameRequest};
 
+#[cfg(target_arch = "wasm32")]
+pub mod browser;
 mod caption;
 mod gif;
 pub mod palette;
+
+#[cfg(target_arch = "wasm32")]
+pub use browser::FilmExport;
 
 /// The most frames a film may have (ten minutes at 24 frames a second).
 pub const MAX_FRAMES: usize = 14_400;
@@ -151,10 +156,11 @@ impl Timing {
 }
 
 /// A film being written: the frames go to its part beside where it goes, which
-/// [`FilmWriter::finish`] puts in place; dropped unfinished, the part is removed.
+/// [`FilmWriter::finish`] puts in place (dropped unfinished, the part is removed), or to
+/// memory ([`FilmWriter::in_memory`], for the browser, which offers the film as a download).
 pub struct FilmWriter {
-    path: PathBuf,
-    part: PathBuf,
+    /// Where the film goes and its part; `None` in memory.
+    place: Option<(PathBuf, PathBuf)>,
     size: [u32; 2],
     frames: usize,
     written: usize,
@@ -166,18 +172,49 @@ pub struct FilmWriter {
 
 /// Where a film's frames go as they come.
 enum Sink {
-    /// The animated PNG's encoder, and its file, to sync at the end.
-    Apng(png::Writer<BufWriter<File>>, File),
+    /// The animated PNG's encoder, and the memory it writes to, if it does.
+    Apng(png::Writer<Out>, Option<Memory>),
     /// The GIF's frames until its palette is known.
     Gif(gif::GifSpool),
     /// Numbered PNG files in the part folder.
     Frames,
 }
 
+/// A film's bytes in memory, shared with the encoder (which keeps its writer).
+type Memory = Arc<std::sync::Mutex<Vec<u8>>>;
+
+/// Where a film's bytes go: its part (synced to the disk when the encoder flushes at its end),
+/// or memory.
+enum Out {
+    File(BufWriter<File>),
+    Memory(Memory),
+}
+
+impl Write for Out {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self {
+            Out::File(f) => f.write(buf),
+            Out::Memory(m) => {
+                m.lock()
+                    .map_err(|_| std::io::Error::other("the film's memory is lost"))?
+                    .extend_from_slice(buf);
+                Ok(buf.len())
+            }
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self {
+            Out::File(f) => f.flush().and_then(|()| f.get_ref().sync_all()),
+            Out::Memory(_) => Ok(()),
+        }
+    }
+}
+
 impl std::fmt::Debug for FilmWriter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("FilmWriter")
-            .field("path", &self.path)
+            .field("place", &self.place)
             .field("written", &self.written)
             .field("frames", &self.frames)
             .finish_non_exhaustive()
@@ -189,21 +226,64 @@ impl FilmWriter {
     /// A folder of frames must be new or empty.
     pub fn create(path: &Path, size: [u32; 2], frames: usize, fps: u32) -> anyhow::Result<Self> {
         let format = FilmFormat::of_path(path)?;
-        ensure!(frames > 0, "a film needs at least one frame");
-        format.check_fps(fps)?;
         let name = path
             .file_name()
             .with_context(|| format!("{} names no file", path.display()))?;
         let part = path.with_file_name(format!("{}.part", name.to_string_lossy()));
+        if format == FilmFormat::Frames
+            && path.exists()
+            && std::fs::read_dir(path).map_or(true, |mut d| d.next().is_some())
+        {
+            bail!(
+                "{} exists and is not an empty folder: name a new folder for the frames",
+                path.display()
+            );
+        }
         // What an earlier film that was stopped left.
         remove_part(&part);
+        Self::start(format, Some((path.to_path_buf(), part)), size, frames, fps)
+    }
+
+    /// Starts a film of `format` (an animated GIF or PNG) in memory, taken back by
+    /// [`FilmWriter::finish_in_memory`].
+    pub fn in_memory(
+        format: FilmFormat,
+        size: [u32; 2],
+        frames: usize,
+        fps: u32,
+    ) -> anyhow::Result<Self> {
+        ensure!(
+            format != FilmFormat::Frames,
+            "a folder of frames is written to files: make an animated GIF or PNG"
+        );
+        Self::start(format, None, size, frames, fps)
+    }
+
+    fn start(
+        format: FilmFormat,
+        place: Option<(PathBuf, PathBuf)>,
+        size: [u32; 2],
+        frames: usize,
+        fps: u32,
+    ) -> anyhow::Result<Self> {
+        ensure!(frames > 0, "a film needs at least one frame");
+        format.check_fps(fps)?;
+        let part = place.as_ref().map(|(_, part)| part.as_path());
         let sink = match format {
-            FilmFormat::Gif => Sink::Gif(gif::GifSpool::create(&part, size, fps)?),
+            FilmFormat::Gif => Sink::Gif(gif::GifSpool::create(part, size, fps)?),
             FilmFormat::Apng => {
-                let file =
-                    File::create(&part).with_context(|| format!("creating {}", part.display()))?;
-                let synced = file.try_clone()?;
-                let mut encoder = png::Encoder::new(BufWriter::new(file), size[0], size[1]);
+                let (out, memory) = match part {
+                    Some(part) => {
+                        let file = File::create(part)
+                            .with_context(|| format!("creating {}", part.display()))?;
+                        (Out::File(BufWriter::new(file)), None)
+                    }
+                    None => {
+                        let memory = Memory::default();
+                        (Out::Memory(Arc::clone(&memory)), Some(memory))
+                    }
+                };
+                let mut encoder = png::Encoder::new(out, size[0], size[1]);
                 encoder.set_color(png::ColorType::Rgba);
                 encoder.set_depth(png::BitDepth::Eight);
                 let frame_count = u32::try_from(frames).context("too many frames")?;
@@ -212,24 +292,17 @@ impl FilmWriter {
                 let writer = encoder
                     .write_header()
                     .context("writing the film's header")?;
-                Sink::Apng(writer, synced)
+                Sink::Apng(writer, memory)
             }
             FilmFormat::Frames => {
-                if path.exists() && std::fs::read_dir(path).map_or(true, |mut d| d.next().is_some())
-                {
-                    bail!(
-                        "{} exists and is not an empty folder: name a new folder for the frames",
-                        path.display()
-                    );
-                }
-                std::fs::create_dir_all(&part)
+                let part = part.context("a folder of frames is written to files")?;
+                std::fs::create_dir_all(part)
                     .with_context(|| format!("creating {}", part.display()))?;
                 Sink::Frames
             }
         };
         Ok(FilmWriter {
-            path: path.to_path_buf(),
-            part,
+            place,
             size,
             frames,
             written: 0,
@@ -237,6 +310,13 @@ impl FilmWriter {
             format,
             finished: false,
         })
+    }
+
+    /// What the film is called in messages: its part, or "the film" in memory.
+    fn what(&self) -> String {
+        self.place
+            .as_ref()
+            .map_or("the film".into(), |(_, part)| part.display().to_string())
     }
 
     /// Adds the next frame, of the film's size.
@@ -255,48 +335,77 @@ impl FilmWriter {
             self.frames
         );
         self.written += 1;
+        let what = self.what();
         match self.sink.as_mut().context("the film is finished")? {
-            Sink::Apng(writer, _) => writer.write_image_data(&frame.rgba).with_context(|| {
-                format!("writing frame {} to {}", self.written, self.part.display())
-            }),
+            Sink::Apng(writer, _) => writer
+                .write_image_data(&frame.rgba)
+                .with_context(|| format!("writing frame {} to {what}", self.written)),
             Sink::Gif(spool) => spool.add(&frame.rgba),
             Sink::Frames => {
-                frame.save_png(&self.part.join(format!("frame-{:05}.png", self.written)))
+                let (_, part) = self.place.as_ref().context("the film has no folder")?;
+                frame.save_png(&part.join(format!("frame-{:05}.png", self.written)))
             }
         }
     }
 
-    /// Puts the film in place once every frame is written.
-    pub fn finish(mut self) -> anyhow::Result<()> {
+    /// Ends the film's encoding: its bytes when it is in memory.
+    fn end(&mut self) -> anyhow::Result<Option<Vec<u8>>> {
         ensure!(
             self.written == self.frames,
             "{} of the film's {} frames were written",
             self.written,
             self.frames
         );
+        let what = self.what();
         match self.sink.take() {
-            Some(Sink::Apng(writer, file)) => {
-                writer.finish().context("ending the film")?;
-                file.sync_all()
-                    .with_context(|| format!("writing {}", self.part.display()))?;
+            Some(Sink::Apng(writer, memory)) => {
+                writer.finish().with_context(|| format!("ending {what}"))?;
+                memory.map(take_memory).transpose()
             }
-            Some(Sink::Gif(spool)) => spool.finish(&self.part, self.frames)?,
-            Some(Sink::Frames) | None => {}
+            Some(Sink::Gif(spool)) => match &self.place {
+                Some((_, part)) => {
+                    let file = File::create(part)
+                        .with_context(|| format!("creating {}", part.display()))?;
+                    spool
+                        .finish(BufWriter::new(file), &what, self.frames)?
+                        .into_inner()
+                        .map_err(|e| e.into_error())
+                        .and_then(|f| f.sync_all())
+                        .with_context(|| format!("writing {what}"))?;
+                    Ok(None)
+                }
+                None => spool.finish(Vec::new(), &what, self.frames).map(Some),
+            },
+            Some(Sink::Frames) | None => Ok(None),
         }
-        if self.format == FilmFormat::Frames && self.path.exists() {
+    }
+
+    /// Puts the film in place once every frame is written.
+    pub fn finish(mut self) -> anyhow::Result<()> {
+        let (path, part) = self
+            .place
+            .clone()
+            .context("the film is in memory: take it with finish_in_memory")?;
+        self.end()?;
+        if self.format == FilmFormat::Frames && path.exists() {
             // An empty folder, checked at the start.
-            std::fs::remove_dir(&self.path)
-                .with_context(|| format!("replacing the empty folder {}", self.path.display()))?;
+            std::fs::remove_dir(&path)
+                .with_context(|| format!("replacing the empty folder {}", path.display()))?;
         }
-        std::fs::rename(&self.part, &self.path).with_context(|| {
-            format!(
-                "putting {} in place as {}",
-                self.part.display(),
-                self.path.display()
-            )
+        std::fs::rename(&part, &path).with_context(|| {
+            format!("putting {} in place as {}", part.display(), path.display())
         })?;
         self.finished = true;
         Ok(())
+    }
+
+    /// The film's bytes, once every frame is written (a film begun with
+    /// [`FilmWriter::in_memory`]).
+    pub fn finish_in_memory(mut self) -> anyhow::Result<Vec<u8>> {
+        ensure!(self.place.is_none(), "the film is written to a file");
+        let bytes = self.end()?.context("the film has no bytes")?;
+        self.finished = true;
+        Ok(bytes)
     }
 }
 
@@ -304,9 +413,19 @@ impl Drop for FilmWriter {
     fn drop(&mut self) {
         if !self.finished {
             self.sink = None;
-            remove_part(&self.part);
+            if let Some((_, part)) = &self.place {
+                remove_part(part);
+            }
         }
     }
+}
+
+/// The bytes written to `memory`.
+fn take_memory(memory: Memory) -> anyhow::Result<Vec<u8>> {
+    let mut bytes = memory
+        .lock()
+        .map_err(|_| anyhow::anyhow!("the film's memory is lost"))?;
+    Ok(std::mem::take(&mut *bytes))
 }
 
 /// Removes a film's part, a file or a folder of frames, if there is one.
@@ -432,37 +551,64 @@ impl Film<'_> {
         settings.frame = None;
         let mut painter = None;
         for (k, &t) in self.times.iter().enumerate() {
-            let mut shot = settings.clone();
-            let (scene, caption) = match self.tale {
-                Tale::History => (history_at(self.scene, t, Ease::InOut), None),
-                Tale::Story(story) => {
-                    let at = story.at(self.scene, t);
-                    shot.apply_story(&at);
-                    (at.scene, at.caption)
-                }
-            };
-            let job = FrameRequest {
-                scene: Arc::new(scene),
-                settings: shot,
-                id: k as u64 + 1,
-            };
+            let (job, caption) = shot(self.scene, self.tale, &settings, k, t);
             let mut drawing = engines.prepare(gpu, &renderer, &job, crate::render::TILE_PX)?;
-            let mut frame =
+            let frame =
                 renderer.render_in_tiles(&mut drawing, Traversal::MaxMip, &mut |_, _| {})?;
-            if let Some(text) = caption {
-                let painter = painter.get_or_insert_with(crate::render::canvas::TextPainter::new);
-                frame = caption::draw(painter, frame, &text);
-            }
-            let frame = match self.legend {
-                Some(l) => crate::render::legend::compose(&frame, l),
-                None => frame,
-            };
+            let frame = dressed(frame, caption.as_deref(), self.legend, &mut painter);
             film.add(&frame)?;
             if !progress(k + 1, self.times.len()) {
                 return Err(Stopped.into());
             }
         }
         Ok(engines.name().unwrap_or("none"))
+    }
+}
+
+/// Frame `k` of a film told by `tale` in `scene`, at time `t`, seen as `settings` (framed
+/// already) and the story say, and its caption.
+fn shot(
+    scene: &Scene,
+    tale: Tale<'_>,
+    settings: &RenderSettings,
+    k: usize,
+    t: f64,
+) -> (FrameRequest, Option<String>) {
+    let mut shot = settings.clone();
+    let (scene, caption) = match tale {
+        Tale::History => (history_at(scene, t, Ease::InOut), None),
+        Tale::Story(story) => {
+            let at = story.at(scene, t);
+            shot.apply_story(&at);
+            (at.scene, at.caption)
+        }
+    };
+    let job = FrameRequest {
+        scene: Arc::new(scene),
+        settings: shot,
+        id: k as u64 + 1,
+    };
+    (job, caption)
+}
+
+/// A film's frame as it is written: its caption over it, the legend beside it.
+fn dressed(
+    frame: Frame,
+    caption: Option<&str>,
+    legend: Option<&Legend>,
+    painter: &mut Option<crate::render::canvas::TextPainter>,
+) -> Frame {
+    let frame = match caption {
+        Some(text) => caption::draw(
+            painter.get_or_insert_with(crate::render::canvas::TextPainter::new),
+            frame,
+            text,
+        ),
+        None => frame,
+    };
+    match legend {
+        Some(l) => crate::render::legend::compose(&frame, l),
+        None => frame,
     }
 }
 
@@ -481,6 +627,20 @@ pub struct FilmOrder {
     pub path: PathBuf,
     /// The story it tells, by its place in the scene's stories; `None`: the history.
     pub story: Option<usize>,
+}
+
+impl FilmOrder {
+    /// The size of the film's frames: the block's, and the legend's beside it.
+    pub fn frame_size(&self) -> [u32; 2] {
+        let size = [self.settings.width, self.settings.height];
+        match &self.legend {
+            Some(_) => [
+                size[0] + crate::render::legend::panel_width(size[1].max(1)),
+                size[1],
+            ],
+            None => size,
+        }
+    }
 }
 
 /// How far a film being made is.
@@ -505,7 +665,9 @@ impl FilmProgress {
 }
 
 /// A film made on a thread of its own (the app's *Export film*), beside the view's frames.
-/// Dropping it stops the film, which then leaves nothing behind.
+/// Dropping it stops the film, which then leaves nothing behind. (The browser has no threads:
+/// there a film is made a frame at a time between the page's frames, see [`browser`].)
+#[cfg(not(target_arch = "wasm32"))]
 #[derive(Debug)]
 pub struct FilmExport {
     path: PathBuf,
@@ -514,6 +676,7 @@ pub struct FilmExport {
     thread: Option<std::thread::JoinHandle<()>>,
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl FilmExport {
     /// Starts the film `order` on `gpu`; `notify` is called (from the film's thread) after
     /// each frame and at the end. The timing is checked here.
@@ -542,31 +705,28 @@ impl FilmExport {
                     }
                     notify();
                 };
-                let size = [order.settings.width, order.settings.height];
-                let size = match &order.legend {
-                    Some(_) => [
-                        size[0] + crate::render::legend::panel_width(size[1].max(1)),
-                        size[1],
-                    ],
-                    None => size,
-                };
-                let result = FilmWriter::create(&order.path, size, times.len(), order.timing.fps)
-                    .and_then(|mut film| {
-                        Film {
-                            scene: &order.scene,
-                            settings: &order.settings,
-                            legend: order.legend.as_ref(),
-                            engine: EngineChoice::Auto,
-                            tale: Tale::nth(&order.scene, order.story)?,
-                            times: &times,
-                        }
-                        .draw(&gpu, &mut film, &mut |done, _| {
-                            set(&mut |p| p.done = done);
-                            !stop_t.load(std::sync::atomic::Ordering::Relaxed)
-                        })?;
-                        film.finish()
-                    })
-                    .map_err(|e| format!("{e:#}"));
+                let result = FilmWriter::create(
+                    &order.path,
+                    order.frame_size(),
+                    times.len(),
+                    order.timing.fps,
+                )
+                .and_then(|mut film| {
+                    Film {
+                        scene: &order.scene,
+                        settings: &order.settings,
+                        legend: order.legend.as_ref(),
+                        engine: EngineChoice::Auto,
+                        tale: Tale::nth(&order.scene, order.story)?,
+                        times: &times,
+                    }
+                    .draw(&gpu, &mut film, &mut |done, _| {
+                        set(&mut |p| p.done = done);
+                        !stop_t.load(std::sync::atomic::Ordering::Relaxed)
+                    })?;
+                    film.finish()
+                })
+                .map_err(|e| format!("{e:#}"));
                 set(&mut |p| p.result = Some(result.clone()));
             })?;
         Ok(FilmExport {
@@ -601,6 +761,7 @@ impl FilmExport {
     }
 }
 
+#[cfg(not(target_arch = "wasm32"))]
 impl Drop for FilmExport {
     fn drop(&mut self) {
         self.cancel();
@@ -781,6 +942,33 @@ mod tests {
         for fps in [0, 51] {
             assert!(FilmWriter::create(&temp("fast.gif"), [4, 4], 2, fps).is_err());
         }
+    }
+
+    #[test]
+    fn a_film_in_memory_is_the_film_its_file_holds() {
+        let frames: Vec<Frame> = (0..3).map(|k| frame([8, 6], 40 * k)).collect();
+        for (name, format) in [
+            ("same.gif", FilmFormat::Gif),
+            ("same.png", FilmFormat::Apng),
+        ] {
+            let path = temp(name);
+            let mut file = FilmWriter::create(&path, [8, 6], 3, 10).unwrap();
+            let mut memory = FilmWriter::in_memory(format, [8, 6], 3, 10).unwrap();
+            for f in &frames {
+                file.add(f).unwrap();
+                memory.add(f).unwrap();
+            }
+            file.finish().unwrap();
+            let bytes = memory.finish_in_memory().unwrap();
+            assert_eq!(bytes, std::fs::read(&path).unwrap(), "{name}");
+        }
+        // Unfinished, it says so; and a folder of frames has no place in memory.
+        let mut short = FilmWriter::in_memory(FilmFormat::Apng, [8, 6], 3, 10).unwrap();
+        short.add(&frames[0]).unwrap();
+        let e = format!("{:#}", short.finish_in_memory().unwrap_err());
+        assert!(e.contains("1 of the film's 3 frames"), "{e}");
+        assert!(FilmWriter::in_memory(FilmFormat::Frames, [8, 6], 3, 10).is_err());
+        assert!(FilmWriter::in_memory(FilmFormat::Gif, [8, 6], 3, 60).is_err());
     }
 
     #[test]

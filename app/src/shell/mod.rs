@@ -469,7 +469,6 @@ impl App {
     }
 
     /// Starts the film a film dialog asks for.
-    #[cfg(not(target_arch = "wasm32"))]
     fn export_film(&mut self, dialog: &FileDialog) -> anyhow::Result<()> {
         anyhow::ensure!(
             (16..=4096).contains(&dialog.size[0]) && (16..=4096).contains(&dialog.size[1]),
@@ -488,12 +487,6 @@ impl App {
             dialog.legend,
             dialog.film_story,
         )
-    }
-
-    /// The browser makes no films yet.
-    #[cfg(target_arch = "wasm32")]
-    fn export_film(&mut self, _dialog: &FileDialog) -> anyhow::Result<()> {
-        anyhow::bail!("films are made by the desktop app and `geosketch animate`")
     }
 
     /// Starts a new sketch (asks first when there are unsaved changes).

@@ -125,7 +125,6 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
         }
         story::caption_ui(ui, app, rect);
         messages_ui(ui, app, rect);
-        #[cfg(not(target_arch = "wasm32"))]
         film_progress_ui(ui, app, rect);
     });
     share::share_window(&ctx, app);
@@ -213,19 +212,27 @@ fn file_buttons_ui(ui: &mut Ui, app: &mut App) {
     if big_button_ui(ui, "Export PNG", false).clicked() {
         app.file_dialog(FilePurpose::Export);
     }
-    if big_button_ui(ui, "Export film", false)
-        .on_hover_text(
-            "A film of the scene's history as the view shows it: each event appears in turn (GIF or animated PNG)",
-        )
-        .clicked()
-    {
-        app.file_dialog(FilePurpose::Film);
-    }
+    film_button_ui(ui, app);
     if big_button_ui(ui, "Export SVG", false)
         .on_hover_text("The open section, or a side face of the block, as a vector figure")
         .clicked()
     {
         app.file_dialog(FilePurpose::ExportSvg);
+    }
+}
+
+/// *Export film*: opens the film dialog.
+fn film_button_ui(ui: &mut Ui, app: &mut App) {
+    let hover = if crate::shell::FILES {
+        "A film of a story, or of the scene's history (each event appears in turn), as the view shows it: an animated GIF or PNG, or a folder of frames"
+    } else {
+        "Download a film of a story, or of the scene's history (each event appears in turn), as the view shows it: an animated GIF or PNG"
+    };
+    if big_button_ui(ui, "Export film", false)
+        .on_hover_text(hover)
+        .clicked()
+    {
+        app.file_dialog(FilePurpose::Film);
     }
 }
 
@@ -282,6 +289,7 @@ fn browser_file_buttons_ui(ui: &mut Ui, app: &mut App) {
     {
         app.file_dialog(FilePurpose::Export);
     }
+    film_button_ui(ui, app);
     share_button_ui(ui, app);
 }
 
@@ -362,7 +370,6 @@ fn top_bar_ui(ui: &mut Ui, app: &mut App) {
 
 /// The film being made, in a card at the foot of the view: how far, the time left, and
 /// *Cancel film*.
-#[cfg(not(target_arch = "wasm32"))]
 fn film_progress_ui(ui: &mut Ui, app: &mut App, rect: egui::Rect) {
     let Some(p) = app.frames.film_progress() else {
         return;
