@@ -166,6 +166,21 @@ impl Shell {
             }
         }
         r.app.mouse_kind = r.hints.mouse_kind();
+        // An X11 tablet's pressure and tilt, for the mouse pointer's moves in this input.
+        let ppp = egui_winit::pixels_per_point(r.egui.egui_ctx(), &r.window);
+        r.app.pen_moves = r
+            .hints
+            .tablet
+            .take_moves()
+            .into_iter()
+            .map(|([x, y], axes)| {
+                (
+                    egui::pos2((x / f64::from(ppp)) as f32, (y / f64::from(ppp)) as f32),
+                    axes,
+                )
+            })
+            .collect();
+        r.app.pen_now = r.hints.tablet.now();
         let ctx = r.egui.egui_ctx().clone();
         let app = &mut r.app;
         let mut output = ctx.run_ui(raw, |ui| crate::ui::app_ui(ui, app));

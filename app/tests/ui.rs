@@ -1535,3 +1535,158 @@ fn interpretations_fork_switch_and_show_side_by_side() {
     assert_eq!(back.alternative_scene(main).unwrap().events.len(), n);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A mouse drag from `a` to `b`, swinging across once, a frame for each step, each move with
+/// the pen axes `axes` beside it as an X11 tablet gives them (none: a mouse).
+fn tablet_drag(h: &mut Harness<'static, App>, a: Pos2, b: Pos2, axes: geosketch_platform::PenAxes) {
+    let at = |h: &mut Harness<'static, App>, p: Pos2| {
+        let app = h.state_mut();
+        app.pen_moves = vec![(p, axes)];
+        app.pen_now = axes;
+        h.event(Event::PointerMoved(p));
+    };
+    at(h, a);
+    h.step();
+    h.event(button(a, true));
+    h.step();
+    for k in 1..=16 {
+        let t = k as f32 / 16.0;
+        at(
+            h,
+            a + (b - a) * t + egui::vec2(0.0, 25.0 * (std::f32::consts::TAU * t).sin()),
+        );
+        h.step();
+    }
+    h.event(button(b, false));
+    h.step();
+    let app = h.state_mut();
+    app.pen_moves.clear();
+    app.pen_now = Default::default();
+    h.run_steps(2);
+}
+
+/// The pressures along the youngest river's first path.
+fn river_pressures(app: &App) -> Vec<Option<f64>> {
+    let events = &app.editor.scene().events;
+    let Some(EventKind::River(river)) = events.last().map(|e| &e.kind) else {
+        panic!("no river: {:?}", app.messages);
+    };
+    river.paths[0].points.iter().map(|p| p.pressure).collect()
+}
+
+#[test]
+fn an_x11_tablets_pressure_reaches_the_stroke_and_the_pen_page_shapes_it() {
+    let dir = temp_dir("pen-settings");
+    std::fs::write(dir.join("pen.json"), r#"{"curve": "Soft"}"#).unwrap();
+    let mut started = App::start(geosketch::shell::Options {
+        data_dir: Some(dir.clone()),
+        ..Default::default()
+    });
+    // The settings kept by the last start apply, and a change is kept for the next.
+    assert_eq!(started.pen.curve, geosketch_input::PressureCurve::Soft);
+    let mut pen = started.pen;
+    pen.from_speed = false;
+    started.set_pen(pen);
+    let kept = std::fs::read_to_string(dir.join("pen.json")).unwrap();
+    assert_eq!(
+        geosketch::shell::pen::PenSettings::from_json(&kept).unwrap(),
+        pen
+    );
+    drop(started);
+    let mut h = harness(app(empty_scene(), false));
+    h.get_by_label("River").click();
+    h.run_steps(2);
+    let (origin, size) = view_origin(&mut h);
+    let (a, b) = (
+        origin + size * egui::vec2(0.2, 0.45),
+        origin + size * egui::vec2(0.8, 0.55),
+    );
+    let pen = |p: f32| geosketch_platform::PenAxes {
+        pressure: Some(p),
+        tilt: Some([0.3, -0.2]),
+    };
+    // The pen's pressure, as the tablet's axes give it, along the whole river.
+    tablet_drag(&mut h, a, b, pen(0.8));
+    let linear = river_pressures(h.state());
+    assert!(linear.len() > 3);
+    assert!(
+        linear
+            .iter()
+            .all(|p| p.is_some_and(|p| (p - 0.8).abs() < 0.02)),
+        "{linear:?}"
+    );
+    // The Pen page: a firmer curve gives less for the same press.
+    h.get_by_label("Pen").click();
+    h.run_steps(2);
+    h.get_by_label("Firm").click();
+    h.run_steps(2);
+    assert_eq!(h.state().pen.curve, geosketch_input::PressureCurve::Firm);
+    tablet_drag(&mut h, a, b, pen(0.8));
+    let firm = river_pressures(h.state());
+    let want = 0.8f64.powf(f64::from(geosketch_input::PressureCurve::Firm.gamma()));
+    assert!(
+        firm.iter()
+            .all(|p| p.is_some_and(|p| (p - want).abs() < 0.02)),
+        "{firm:?}"
+    );
+    // A mouse gives none: with pressure from speed off the river has none.
+    h.get_by_label("Pressure from speed").click();
+    h.run_steps(2);
+    assert!(!h.state().pen.from_speed);
+    assert!(
+        !h.state()
+            .editor
+            .sketcher
+            .router()
+            .stroke_settings()
+            .pressure
+            .simulate
+    );
+    tablet_drag(&mut h, a, b, Default::default());
+    assert!(river_pressures(h.state()).iter().all(Option::is_none));
+    assert_eq!(h.state().editor.scene().events.len(), 3);
+
+    // The strip: a pen's touch with force, an X11 pen, a mouse, each read as it comes.
+    let strip = h.get_by_label("Pen test strip").rect();
+    let (s0, s1) = (
+        strip.left_center() + egui::vec2(30.0, -20.0),
+        strip.right_center() - egui::vec2(30.0, -20.0),
+    );
+    for k in 0..=8 {
+        let phase = match k {
+            0 => TouchPhase::Start,
+            8 => TouchPhase::End,
+            _ => TouchPhase::Move,
+        };
+        h.event(Event::Touch {
+            device_id: TouchDeviceId(1),
+            id: TouchId(7),
+            phase,
+            pos: s0 + (s1 - s0) * (k as f32 / 8.0),
+            force: Some(0.7),
+        });
+        h.step();
+    }
+    h.run_steps(2);
+    let read = |raw: f32| {
+        let p = h.state().pen.pressure().shape(raw);
+        format!("Pressure {p:.2}, from the pen's {raw:.2}")
+    };
+    let touched = read(0.7);
+    assert!(
+        h.query_by_label_contains(&touched).is_some(),
+        "the strip does not read the touch's force as {touched}"
+    );
+    let pressed = read(0.5);
+    tablet_drag(&mut h, s0, s1, pen(0.5));
+    assert!(h.query_by_label_contains(&pressed).is_some(), "{pressed}");
+    tablet_drag(&mut h, s0, s1, Default::default());
+    assert!(
+        h.query_by_label_contains("gives no pressure, and pressure from speed is off")
+            .is_some()
+    );
+    // The strip took those strokes: the view did not.
+    assert_eq!(h.state().editor.scene().events.len(), 3);
+    h.snapshot_options("pen", &tolerant());
+    let _ = std::fs::remove_dir_all(dir);
+}

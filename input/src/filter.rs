@@ -103,6 +103,45 @@ impl Default for PressureSettings {
     }
 }
 
+/// The pressure curves offered to the user: how hard one presses for a given pressure.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PressureCurve {
+    /// A light touch goes far (`p^0.6`): for a firm pen or a light hand.
+    Soft,
+    /// As the pen measures it.
+    #[default]
+    Linear,
+    /// Only a firm press gives much (`p^1.7`): for a soft pen or a heavy hand.
+    Firm,
+}
+
+impl PressureCurve {
+    /// Every curve, softest first.
+    pub const ALL: [PressureCurve; 3] = [
+        PressureCurve::Soft,
+        PressureCurve::Linear,
+        PressureCurve::Firm,
+    ];
+
+    /// The exponent of [`PressureSettings::gamma`] the curve stands for.
+    pub fn gamma(self) -> f32 {
+        match self {
+            PressureCurve::Soft => 0.6,
+            PressureCurve::Linear => 1.0,
+            PressureCurve::Firm => 1.7,
+        }
+    }
+
+    /// Its name in the UI.
+    pub fn name(self) -> &'static str {
+        match self {
+            PressureCurve::Soft => "Soft",
+            PressureCurve::Linear => "Linear",
+            PressureCurve::Firm => "Firm",
+        }
+    }
+}
+
 /// The neutral pressure ([`geosketch_core::NEUTRAL_PRESSURE`]) in the pen pipeline's `f32`:
 /// what a sample without pressure stands for (nominal depth or height).
 pub const NEUTRAL_PRESSURE: f32 = geosketch_core::NEUTRAL_PRESSURE as f32;
@@ -206,6 +245,29 @@ mod tests {
         assert!((s.shape(0.51) - 0.5).abs() < 1e-6);
         let firm = PressureSettings { gamma: 2.0, ..s };
         assert!(firm.shape(0.51) < 0.3);
+    }
+
+    #[test]
+    fn a_softer_curve_gives_more_for_the_same_press_and_all_keep_the_ends() {
+        let shaped = |c: PressureCurve, p: f32| {
+            PressureSettings {
+                gamma: c.gamma(),
+                ..PressureSettings::default()
+            }
+            .shape(p)
+        };
+        for k in 1..20 {
+            let p = k as f32 / 20.0 + 0.01;
+            let [soft, linear, firm] = PressureCurve::ALL.map(|c| shaped(c, p));
+            assert!(
+                soft > linear && linear > firm,
+                "{p}: {soft} {linear} {firm}"
+            );
+        }
+        for c in PressureCurve::ALL {
+            assert_eq!(shaped(c, 0.0), 0.0);
+            assert_eq!(shaped(c, 1.0), 1.0);
+        }
     }
 
     #[test]

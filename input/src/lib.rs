@@ -50,7 +50,7 @@ mod stroke;
 
 pub use classify::{KindOverride, Platform, RawPointer, classify};
 pub use error::InputError;
-pub use filter::{NEUTRAL_PRESSURE, OneEuro, PressureFilter, PressureSettings};
+pub use filter::{NEUTRAL_PRESSURE, OneEuro, PressureCurve, PressureFilter, PressureSettings};
 pub use map_surface::MapSurface;
 pub use operator::{
     AreaMode, Candidate, Context, Inference, Operator, Tool, infer, map_curve, robust_pressure,

@@ -175,6 +175,16 @@ impl Router {
         self.settings = settings;
     }
 
+    /// How samples become stroke points (the jitter filter, the pressure pipeline).
+    pub fn stroke_settings(&self) -> &StrokeSettings {
+        self.builder.settings()
+    }
+
+    /// Changes how samples become stroke points, from the next stroke on.
+    pub fn set_stroke_settings(&mut self, settings: StrokeSettings) {
+        self.builder.set_settings(settings);
+    }
+
     /// True once a pen has been seen.
     pub fn pen_seen(&self) -> bool {
         self.pen_seen

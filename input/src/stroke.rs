@@ -138,6 +138,11 @@ impl StrokeBuilder {
         &self.settings
     }
 
+    /// Changes the settings from the next stroke on (a stroke in progress keeps its own).
+    pub fn set_settings(&mut self, settings: StrokeSettings) {
+        self.settings = settings;
+    }
+
     /// Starts a stroke at a down sample.
     pub fn begin(&mut self, sample: &Sample, surface: Option<&dyn Surface>) {
         self.filter = self.settings.filter;

@@ -22,7 +22,7 @@ mod pointer;
 
 pub use dirs::{data_dir, process_alive};
 #[cfg(feature = "window")]
-pub use pointer::{PointerHints, platform};
+pub use pointer::{PenAxes, PointerHints, TabletAxes, platform};
 
 /// How long a wait for the GPU may take before it counts as hung. Software rasterisers are
 /// slow, so this is generous; a hung device still fails instead of blocking forever.

@@ -141,6 +141,13 @@ impl Sketcher {
         }
     }
 
+    /// Sets the pressure pipeline, from the next stroke on.
+    pub fn set_pressure(&mut self, pressure: geosketch_input::PressureSettings) {
+        let mut settings = *self.router.stroke_settings();
+        settings.pressure = pressure;
+        self.router.set_stroke_settings(settings);
+    }
+
     /// Chooses whether areas deposit or erode.
     pub fn set_area_mode(&mut self, mode: AreaMode) {
         self.context.area_mode = mode;

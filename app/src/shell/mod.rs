@@ -6,6 +6,7 @@
 
 pub mod dialog;
 mod live;
+pub mod pen;
 
 pub use live::ShareWindow;
 
@@ -116,6 +117,13 @@ pub struct App {
     pub pen_tilts: HashMap<u64, VecDeque<[f32; 2]>>,
     /// What the mouse pointer is (a pen on an X11 tablet).
     pub mouse_kind: PointerKind,
+    /// The mouse pointer's moves this frame, where each was (window points) and the pen axes
+    /// that came with it (an X11 tablet's pressure and tilt; none from a mouse).
+    pub pen_moves: Vec<(egui::Pos2, geosketch_platform::PenAxes)>,
+    /// The pen axes now, for a press or a release of the mouse pointer.
+    pub pen_now: geosketch_platform::PenAxes,
+    /// How the pen's pressure is taken ([`App::set_pen`] changes it).
+    pub pen: pen::PenSettings,
     /// The dialog shown, if any.
     pub dialog: Option<Dialog>,
     /// Messages for the user.
@@ -149,6 +157,46 @@ pub fn example_scene() -> Scene {
 }
 
 impl App {
+    /// Takes the pen's pressure as `pen` says from the next stroke on, and keeps the settings
+    /// for the next start.
+    pub fn set_pen(&mut self, pen: pen::PenSettings) {
+        self.use_pen(pen);
+        #[cfg(not(target_arch = "wasm32"))]
+        let kept = match &self.session {
+            Some(s) => geosketch_core::file::write_atomic(
+                &s.dir().join(pen::FILE),
+                pen.to_json().as_bytes(),
+            )
+            .map_err(|e| format!("{e}")),
+            None => Ok(()),
+        };
+        #[cfg(target_arch = "wasm32")]
+        let kept = crate::web::store::keep_setting("pen", &pen.to_json());
+        if let Err(e) = kept {
+            self.error(format!(
+                "The pen settings apply now but could not be kept for the next start: {e}"
+            ));
+        }
+    }
+
+    /// Takes the pen's pressure as `pen` says, from the next stroke on.
+    pub(crate) fn use_pen(&mut self, pen: pen::PenSettings) {
+        self.pen = pen;
+        self.editor.sketcher.set_pressure(pen.pressure());
+    }
+
+    /// The pen axes that came with the mouse pointer's move to `pos` this frame (none from a
+    /// mouse, or when no move was there).
+    pub fn pen_axes_at(&self, pos: egui::Pos2) -> geosketch_platform::PenAxes {
+        self.pen_moves
+            .iter()
+            .map(|(p, axes)| (p.distance_sq(pos), *axes))
+            .filter(|(d, _)| *d < 1.0)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, axes)| axes)
+            .unwrap_or_default()
+    }
+
     /// An app on `doc`, without a renderer or a session yet.
     pub fn new(doc: Document) -> App {
         App {
@@ -159,6 +207,9 @@ impl App {
             touch_kinds: HashMap::new(),
             pen_tilts: HashMap::new(),
             mouse_kind: PointerKind::Mouse,
+            pen_moves: Vec::new(),
+            pen_now: Default::default(),
+            pen: pen::PenSettings::default(),
             dialog: None,
             messages: Vec::new(),
             view_rect: None,
@@ -238,6 +289,14 @@ impl App {
         }
         let doc = doc.unwrap_or_else(|| Document::new(example_scene(), None));
         let mut app = App::new(doc);
+        match std::fs::read_to_string(dir.join(pen::FILE)) {
+            Ok(text) => match pen::PenSettings::from_json(&text) {
+                Ok(p) => app.use_pen(p),
+                Err(e) => messages.push((format!("{e:#}; the defaults are used."), true)),
+            },
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => messages.push((format!("The pen settings could not be read: {e}"), true)),
+        }
         app.session = session;
         app.dialog = dialog;
         for (text, error) in messages {

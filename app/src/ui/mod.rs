@@ -7,6 +7,7 @@ pub mod annotations;
 pub mod interpretations;
 pub mod legend;
 pub mod panels;
+pub mod pen;
 pub mod share;
 pub mod story;
 pub mod viewport;
@@ -28,6 +29,8 @@ pub enum Side {
     Legend,
     /// The stories.
     Story,
+    /// How the pen's pressure is taken.
+    Pen,
 }
 
 /// Sets egui up for the app: fonts, a light theme, large text and spacing.
@@ -97,6 +100,12 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
                 if big_button_ui(ui, "Story", side == Side::Story).clicked() {
                     side = Side::Story;
                 }
+                if big_button_ui(ui, "Pen", side == Side::Pen)
+                    .on_hover_text("How the pen's pressure is taken, and a strip to try it")
+                    .clicked()
+                {
+                    side = Side::Pen;
+                }
             });
             ui.separator();
             ui.data_mut(|d| d.insert_temp(id, side));
@@ -108,6 +117,9 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
                 Side::Legend => legend::legend_panel_ui(ui, app),
                 Side::Story => {
                     egui::ScrollArea::vertical().show(ui, |ui| story::story_panel_ui(ui, app));
+                }
+                Side::Pen => {
+                    egui::ScrollArea::vertical().show(ui, |ui| pen::pen_panel_ui(ui, app));
                 }
             }
         });

@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Ui, Vec2};
 use geosketch_input::{KindOverride, Phase, PointerKind, RouterEvent, Sample};
+use geosketch_platform::PenAxes;
 
 use crate::shell::App;
 use crate::ui::panels::big_button_ui;
@@ -18,6 +19,11 @@ const WHEEL_ZOOM_PER_PT: f64 = 0.0025;
 
 /// Ink width at full pressure, points.
 const INK_WIDTH_PT: f32 = 5.0;
+
+/// The width of ink drawn at `pressure` (`0..=1`; none: halfway), points.
+pub(crate) fn ink_width(pressure: Option<f32>) -> f32 {
+    INK_WIDTH_PT * (0.35 + 0.65 * pressure.unwrap_or(0.5).clamp(0.0, 1.0))
+}
 
 /// The backdrop photos decoded into textures, each by the bytes it was decoded from (the
 /// bytes are shared with the scene, so a photo is decoded once however often it is drawn).
@@ -380,7 +386,13 @@ fn feed_ui(ui: &mut Ui, app: &mut App, rect: Rect, handles: &[Rect], input: &mut
             egui::Event::PointerGone if input.captured.contains(&MOUSE) => {
                 input.captured.retain(|p| *p != MOUSE);
                 let pos = feed.view(latest.unwrap_or(rect.center()));
-                samples.push(mouse(app, Phase::Cancel, pos, feed.clock(input)));
+                samples.push(mouse(
+                    app,
+                    Phase::Cancel,
+                    pos,
+                    feed.clock(input),
+                    PenAxes::default(),
+                ));
             }
             _ => {}
         }
@@ -495,11 +507,13 @@ impl Feed<'_> {
         match (button, pressed) {
             (egui::PointerButton::Primary, true) if inside && !self.on_handle(pos) => {
                 input.captured.push(MOUSE);
-                samples.push(mouse(app, Phase::Down, self.view(pos), self.clock(input)));
+                let (view, t) = (self.view(pos), self.clock(input));
+                samples.push(mouse(app, Phase::Down, view, t, app.pen_now));
             }
             (egui::PointerButton::Primary, false) if input.captured.contains(&MOUSE) => {
                 input.captured.retain(|p| *p != MOUSE);
-                samples.push(mouse(app, Phase::Up, self.view(pos), self.clock(input)));
+                let (view, t) = (self.view(pos), self.clock(input));
+                samples.push(mouse(app, Phase::Up, view, t, app.pen_now));
             }
             (b @ (egui::PointerButton::Secondary | egui::PointerButton::Middle), true)
                 if inside =>
@@ -524,9 +538,23 @@ impl Feed<'_> {
             app.editor.navigate(&nav);
             input.mouse_nav = Some((button, pos));
         } else if input.captured.contains(&MOUSE) {
-            samples.push(mouse(app, Phase::Move, self.view(pos), self.clock(input)));
+            let axes = app.pen_axes_at(pos);
+            samples.push(mouse(
+                app,
+                Phase::Move,
+                self.view(pos),
+                self.clock(input),
+                axes,
+            ));
         } else if self.rect.contains(pos) {
-            samples.push(mouse(app, Phase::Hover, self.view(pos), self.clock(input)));
+            let axes = app.pen_axes_at(pos);
+            samples.push(mouse(
+                app,
+                Phase::Hover,
+                self.view(pos),
+                self.clock(input),
+                axes,
+            ));
         }
     }
 
@@ -548,12 +576,13 @@ impl Feed<'_> {
     }
 }
 
-fn mouse(app: &App, phase: Phase, view: [f64; 2], t_ms: f64) -> Sample {
+/// A sample of the mouse pointer, with the pen axes that came with it (an X11 tablet's).
+fn mouse(app: &App, phase: Phase, view: [f64; 2], t_ms: f64, axes: PenAxes) -> Sample {
     Sample {
         pos: view,
         hit: None,
-        pressure: None,
-        tilt: None,
+        pressure: axes.pressure.filter(|p| p.is_finite()),
+        tilt: axes.tilt.filter(|t| t.iter().all(|a| a.is_finite())),
         t_ms,
         pointer: MOUSE,
         kind: app.mouse_kind,
@@ -561,7 +590,6 @@ fn mouse(app: &App, phase: Phase, view: [f64; 2], t_ms: f64) -> Sample {
     }
 }
 
-/// The ink of the stroke being drawn, its width following the pressure.
 /// The backdrop photos: in the section view those behind its section, with a handle on two
 /// corners to place each; in the 3D view, when asked, every photo on its section's plane.
 /// Returns the handles' rectangles (strokes do not start there).
@@ -832,6 +860,7 @@ fn draw_guides(
     }
 }
 
+/// The ink of the stroke being drawn, its width following the pressure.
 fn draw_ink(painter: &egui::Painter, app: &App, rect: Rect) {
     let points = app.editor.ink_points();
     let color = Color32::from_rgb(0x1a, 0x2a, 0x6c);
@@ -839,8 +868,7 @@ fn draw_ink(painter: &egui::Painter, app: &App, rect: Rect) {
         Pos2::new(rect.min.x + p.pos[0] as f32, rect.min.y + p.pos[1] as f32)
     };
     for w in points.windows(2) {
-        let pressure = w[1].pressure.unwrap_or(0.5).clamp(0.0, 1.0);
-        let width = INK_WIDTH_PT * (0.35 + 0.65 * pressure);
+        let width = ink_width(w[1].pressure);
         painter.line_segment([at(&w[0]), at(&w[1])], Stroke::new(width, color));
         painter.circle_filled(at(&w[1]), width / 2.0, color);
     }

@@ -7,7 +7,7 @@
 //! has no WebGPU, `start` fails with a sentence the page shows.
 
 mod files;
-mod store;
+pub(crate) mod store;
 
 pub(crate) use files::offer;
 pub(crate) use store::{has_aside, keep_aside, take_aside};
@@ -417,6 +417,12 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                 };
                 let kept = mark(&doc);
                 let mut app = App::new(doc);
+                if let Some(pen) = store::setting("pen") {
+                    match crate::shell::pen::PenSettings::from_json(&pen) {
+                        Ok(p) => app.use_pen(p),
+                        Err(e) => app.error(format!("{e:#}; the defaults are used.")),
+                    }
+                }
                 // An address made by a sharing device's Share window
                 // (`http://HOST:PORT/#join?url=...&code=...`) joins its scene.
                 let href = web_sys::window()

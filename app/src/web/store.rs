@@ -210,3 +210,19 @@ pub(crate) fn take_aside() -> Option<Result<Document, String>> {
 pub(crate) fn has_aside() -> bool {
     KEPT_ASIDE.with_borrow(Option::is_some)
 }
+
+/// Keeps a setting of this device (`name`, as text) in the page's local storage.
+pub(crate) fn keep_setting(name: &str, value: &str) -> Result<(), String> {
+    local_storage()?
+        .set_item(&format!("geosketch-setting-{name}"), value)
+        .map_err(|e| format!("the browser refused to keep it: {e:?}"))
+}
+
+/// A setting of this device kept earlier, if any.
+pub(crate) fn setting(name: &str) -> Option<String> {
+    local_storage()
+        .ok()?
+        .get_item(&format!("geosketch-setting-{name}"))
+        .ok()
+        .flatten()
+}
