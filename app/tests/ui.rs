@@ -1690,3 +1690,105 @@ fn an_x11_tablets_pressure_reaches_the_stroke_and_the_pen_page_shapes_it() {
     h.snapshot_options("pen", &tolerant());
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn materials_and_compaction_are_edited_with_the_pen() {
+    let mut h = harness(app(geosketch::shell::example_scene(), false));
+    let before = h.state().editor.scene().clone();
+    let mud = before
+        .materials
+        .iter()
+        .position(|m| m.name == "mudstone")
+        .unwrap();
+    h.get_by_label("Legend").click();
+    h.run_steps(2);
+    h.get_all_by_label("mudstone")
+        .last()
+        .unwrap()
+        .click_accesskit();
+    h.run_steps(2);
+    // A colour swatch, the lithology, its own compaction.
+    h.get_by_label("Colour #6a7a52").click_accesskit();
+    h.run_steps(2);
+    let m = |h: &Harness<'static, App>| h.state().editor.scene().materials[mud].clone();
+    assert_eq!(m(&h).color.0, [0x6a, 0x7a, 0x52]);
+    h.get_by_label("Its own compaction").click_accesskit();
+    h.run_steps(2);
+    let shale = geosketch_core::compaction::default_athy(m(&h).lithology);
+    assert_eq!(m(&h).athy, shale.or(Some([0.5, 0.3])));
+    // Renamed by typing; a name another material has is refused and said.
+    let name = h.get_all_by_label("Name").next().unwrap();
+    name.focus();
+    h.run_steps(2);
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.event(Event::Text("overbank mud".into()));
+    h.run_steps(2);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    let named: Vec<String> = h
+        .state()
+        .editor
+        .scene()
+        .materials
+        .iter()
+        .map(|m| m.name.clone())
+        .collect();
+    assert!(named.iter().any(|n| n == "overbank mud"), "{named:?}");
+    // A new material, then compaction switched on and made elastic.
+    let count = h.state().editor.scene().materials.len();
+    h.get_by_label("Add material").click_accesskit();
+    h.run_steps(2);
+    assert_eq!(h.state().editor.scene().materials.len(), count + 1);
+    h.get_by_label("Layers compact under burial")
+        .click_accesskit();
+    h.run_steps(2);
+    h.get_by_label("Elastic").click_accesskit();
+    h.run_steps(2);
+    let c = h.state().editor.scene().compaction.unwrap();
+    assert_eq!(c.mode, geosketch_core::compaction::CompactionMode::Elastic);
+    h.snapshot_options("materials", &tolerant());
+    assert_eq!(c.strength, 1.0);
+    // Each was an undo step: undoing them all gives the scene back.
+    for _ in 0..6 {
+        h.get_by_label("Undo").click_accesskit();
+        h.run_steps(2);
+    }
+    assert_eq!(h.state().editor.scene(), &before);
+}
+
+#[test]
+fn a_first_river_reads_as_a_river_and_an_open_channel_is_one_tap_away() {
+    let mut h = harness(app(geosketch::shell::example_scene(), true));
+    settle(&mut h);
+    h.get_by_label("River").click();
+    h.run_steps(2);
+    let (origin, size) = view_origin(&mut h);
+    let path: Vec<[f32; 2]> = (0..60)
+        .map(|k| {
+            let t = k as f32 / 59.0;
+            [0.3 + 0.4 * t, 0.35 + 0.05 * (t * 7.0).sin()]
+        })
+        .collect();
+    pen_stroke(&mut h, origin, size, &path);
+    let fill =
+        |h: &Harness<'static, App>| match h.state().editor.scene().events.last().map(|e| &e.kind) {
+            Some(EventKind::River(r)) => r.params.fill,
+            other => panic!("not a river: {other:?}"),
+        };
+    let sand = fill(&h).expect("filled with the channel's sand");
+    let scene = h.state().editor.scene().clone();
+    assert_eq!(
+        scene.material(sand).lithology,
+        geosketch_core::Lithology::Sandstone
+    );
+    settle(&mut h);
+    h.snapshot_options("first-river", &tolerant());
+    // The fill's menu offers the open channel.
+    h.get_by_label("Fill").click_accesskit();
+    h.run_steps(2);
+    h.get_by_label("none (open channel)").click_accesskit();
+    h.run_steps(2);
+    assert!(h.state().editor.sketcher.params.river_open);
+    pen_stroke(&mut h, origin, size, &path);
+    assert_eq!(fill(&h), None);
+}

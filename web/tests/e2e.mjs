@@ -457,8 +457,9 @@ try {
   // an animated GIF of the size asked for, with a frame for each event at 2 frames a second
   // and half a second an event, one for the whole, and the whole held 2 s.
   const eventsNow = await page.evaluate(() => window.geosketch.events);
+  await settled(page);
   await page.mouse.click(EXPORT_FILM[0], EXPORT_FILM[1]);
-  await page.waitForTimeout(500);
+  await page.waitForTimeout(1500);
   await typeNumber(page, FILM_WIDTH, 320);
   await typeNumber(page, FILM_HEIGHT, 200);
   await typeNumber(page, FILM_FPS, 2);

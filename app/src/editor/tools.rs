@@ -37,6 +37,10 @@ pub struct ToolParams {
     pub material: Option<MaterialId>,
     /// What fills a river or an eroded area, if anything.
     pub fill: Option<MaterialId>,
+    /// Whether a new river without a chosen fill is left an open channel; otherwise it is
+    /// filled with the channel's sand ([`Sketcher::channel_fill`]), so that a first river
+    /// reads as a river at a glance.
+    pub river_open: bool,
     /// A new fault's slip, metres: positive down the dip (normal), negative up it (reverse).
     pub fault_slip_m: f64,
     /// Whether a new fault's slip dies out at the ends of its trace.
@@ -53,6 +57,7 @@ impl Default for ToolParams {
             sequence_steps: 3,
             material: None,
             fill: None,
+            river_open: false,
             fault_slip_m: 40.0,
             fault_taper: false,
         }
@@ -383,7 +388,9 @@ impl Sketcher {
                 params: RiverParams {
                     width_m: p.river_width_m,
                     depth_m: p.river_depth_m,
-                    fill: p.fill,
+                    fill: p
+                        .fill
+                        .or_else(|| (!p.river_open).then(|| self.channel_fill(scene))),
                 },
             })),
             Operator::Area {
@@ -613,6 +620,19 @@ impl Sketcher {
                 fill: self.params.fill,
             },
         }
+    }
+
+    /// What fills a new river when no fill is chosen: the chosen material, else the scene's
+    /// first sand or gravel (what a channel fills with), else the next deposit's material.
+    pub fn channel_fill(&self, scene: &Scene) -> MaterialId {
+        if let Some(m) = self.params.material {
+            return m;
+        }
+        scene
+            .materials
+            .iter()
+            .position(|m| matches!(m.lithology, Lithology::Sandstone | Lithology::Conglomerate))
+            .map_or_else(|| self.deposit_material(scene), |k| MaterialId(k as u32))
     }
 
     /// The material of a new deposit: the chosen one, or the next sediment after the one the
@@ -928,6 +948,35 @@ mod tests {
             .collect();
         let out = run(&mut k, &mut s, &pen(&scribble, 5000.0));
         assert!(s.events.is_empty(), "{out:?}");
+    }
+
+    #[test]
+    fn a_first_river_is_filled_with_the_channels_sand_unless_left_open() {
+        let river: Vec<[f64; 2]> = (0..80)
+            .map(|i| {
+                [
+                    100.0 + f64::from(i) * 10.0,
+                    500.0 + 40.0 * (f64::from(i) / 10.0).sin(),
+                ]
+            })
+            .collect();
+        let fill_of = |k: &mut Sketcher| {
+            let mut s = scene();
+            run(k, &mut s, &pen(&river, 0.0));
+            match &s.events[0].kind {
+                EventKind::River(r) => (r.params.fill, s),
+                other => panic!("{other:?}"),
+            }
+        };
+        let mut k = Sketcher::new();
+        let (fill, s) = fill_of(&mut k);
+        let sand = fill.expect("a river is filled by default");
+        assert_eq!(s.material(sand).lithology, Lithology::Sandstone);
+        assert_eq!(sand, k.channel_fill(&s));
+        k.params.river_open = true;
+        assert_eq!(fill_of(&mut k).0, None, "an open channel when asked");
+        k.params.fill = Some(MaterialId(0));
+        assert_eq!(fill_of(&mut k).0, Some(MaterialId(0)), "the fill chosen");
     }
 
     #[test]

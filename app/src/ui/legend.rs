@@ -1,6 +1,7 @@
 //! The legend tab: the scene's materials with their colours and rock patterns, oldest at the
 //! bottom, and the height colours' bar when the top is coloured by height. It sits in the
-//! side panel, so it never covers the block.
+//! side panel, so it never covers the block, above the materials' editor
+//! ([`super::materials`]).
 
 use egui::{Color32, Pos2, Rect, RichText, Sense, Stroke, Ui, vec2};
 use geosketch_core::legend::{self, Entry};
@@ -29,19 +30,15 @@ pub fn legend_panel_ui(ui: &mut Ui, app: &mut App) {
         ui.label("No layers yet.");
     }
     let patterns = app.editor.view.patterns;
-    egui::ScrollArea::vertical()
-        .auto_shrink([false, true])
-        .show(ui, |ui| {
-            for e in &entries {
-                ui.horizontal(|ui| {
-                    swatch_ui(ui, e, patterns);
-                    ui.vertical(|ui| {
-                        ui.label(RichText::new(&e.name).strong());
-                        ui.label(RichText::new(describe(e)).weak());
-                    });
-                });
-            }
+    for e in &entries {
+        ui.horizontal(|ui| {
+            swatch_ui(ui, e, patterns);
+            ui.vertical(|ui| {
+                ui.label(RichText::new(&e.name).strong());
+                ui.label(RichText::new(describe(e)).weak());
+            });
         });
+    }
     if app.editor.view.height_colours {
         ui.separator();
         ui.label(RichText::new("Height of the top").strong());

@@ -6,6 +6,7 @@
 pub mod annotations;
 pub mod interpretations;
 pub mod legend;
+pub mod materials;
 pub mod panels;
 pub mod pen;
 pub mod share;
@@ -114,7 +115,13 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
                 Side::View => {
                     egui::ScrollArea::vertical().show(ui, |ui| panels::view_panel_ui(ui, app));
                 }
-                Side::Legend => legend::legend_panel_ui(ui, app),
+                Side::Legend => {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        legend::legend_panel_ui(ui, app);
+                        ui.separator();
+                        materials::materials_ui(ui, app);
+                    });
+                }
                 Side::Story => {
                     egui::ScrollArea::vertical().show(ui, |ui| story::story_panel_ui(ui, app));
                 }

@@ -205,6 +205,45 @@ fn material_combo_ui(
     changed
 }
 
+/// A new river's fill: the channel's sand (by default), none (an open channel), or a material.
+/// `channel` is what the channel fills with by default ([`crate::editor::tools::Sketcher::channel_fill`]).
+fn river_fill_ui(
+    ui: &mut Ui,
+    scene: &Scene,
+    p: &mut crate::editor::tools::ToolParams,
+    channel: MaterialId,
+) {
+    let sand = scene
+        .materials
+        .get(channel.0 as usize)
+        .map_or("sediment", |m| m.name.as_str());
+    let auto = format!("{sand} (the channel's)");
+    let name = match (
+        p.fill.and_then(|m| scene.materials.get(m.0 as usize)),
+        p.river_open,
+    ) {
+        (Some(m), _) => m.name.clone(),
+        (None, false) => auto.clone(),
+        (None, true) => "none (open channel)".to_string(),
+    };
+    // (fill, open)
+    let mut choice = (p.fill, p.river_open);
+    egui::ComboBox::from_label("Fill")
+        .selected_text(name)
+        .height(400.0)
+        .show_ui(ui, |ui| {
+            ui.selectable_value(&mut choice, (None, false), auto.as_str());
+            ui.selectable_value(&mut choice, (None, true), "none (open channel)");
+            for (k, m) in scene.materials.iter().enumerate() {
+                let text = RichText::new(m.name.as_str())
+                    .color(color32(m.color))
+                    .strong();
+                ui.selectable_value(&mut choice, (Some(MaterialId(k as u32)), false), text);
+            }
+        });
+    (p.fill, p.river_open) = choice;
+}
+
 /// The parameter strip: the selected event's parameters, else those of new events.
 pub fn parameter_strip_ui(ui: &mut Ui, app: &mut App) {
     ui.horizontal_wrapped(|ui| {
@@ -253,6 +292,7 @@ pub fn parameter_strip_ui(ui: &mut Ui, app: &mut App) {
         let keys = app.editor.sketcher.sequence_keys();
         let waiting = app.editor.sketcher.context.fault_profile.is_some();
         let in_section = app.editor.section.is_some();
+        let channel = app.editor.sketcher.channel_fill(&scene);
         let p = &mut app.editor.sketcher.params;
         match (
             app.editor.sketcher.context.tool,
@@ -280,7 +320,7 @@ pub fn parameter_strip_ui(ui: &mut Ui, app: &mut App) {
             (Tool::River, _) => {
                 metres_ui(ui, "Width", &mut p.river_width_m, 5.0..=400.0);
                 metres_ui(ui, "Depth", &mut p.river_depth_m, 1.0..=100.0);
-                material_combo_ui(ui, "Fill", &scene, &mut p.fill, "none (open channel)");
+                river_fill_ui(ui, &scene, p, channel);
             }
             (Tool::Area, mode) => {
                 let label = if mode == AreaMode::Deposit {
