@@ -931,6 +931,23 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
     assert_eq!(summary.kind.name(), "thrust", "{summary:?}");
     assert!(summary.throw_m > 0.0);
     assert_eq!(h.state().editor.doc().undo_label(), Some("slip"));
+    // The pad sets the slip as a map-view vector: dragged along the trace, strike-slip.
+    let (a, b) = (fault.trace.points[0], *fault.trace.points.last().unwrap());
+    let along = egui::vec2((b.x - a.x) as f32, -(b.y - a.y) as f32).normalized();
+    let pad = h.get_by_label("Slip in map view").rect().center();
+    let undo_steps = h.state().editor.doc().undo_depth();
+    mouse_drag_slowly(&mut h, pad, pad + along * 30.0);
+    let scene = h.state().editor.scene();
+    let Some(EventKind::Fault(fault)) = scene.events.last().map(|e| &e.kind) else {
+        panic!();
+    };
+    let summary = geosketch_core::fault::FaultSurface::new(fault).summary();
+    assert_eq!(summary.kind.name(), "strike-slip", "{fault:?}");
+    assert_eq!(
+        h.state().editor.doc().undo_depth(),
+        undo_steps + 1,
+        "one drag, one step"
+    );
     h.snapshot_options("fault", &tolerant());
 }
 

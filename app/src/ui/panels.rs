@@ -415,7 +415,13 @@ fn selected_parameters_ui(ui: &mut Ui, app: &mut App, event: &Event) {
         }
     };
     if let Some(label) = label {
-        let label = format!("{label} of {}", event_title(event));
+        // Named by what does not change while a slider is dragged (a fault's kind does), so
+        // that one drag stays one undo step.
+        let what = event
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("{} {}", event.kind.name(), event.uid.0));
+        let label = format!("{label} of {what}");
         app.editor.edit_event(event.uid, &label, |k| *k = kind);
     }
     ui.label(RichText::new("Draw over part of its curve to redraw that part.").weak());
@@ -514,6 +520,10 @@ fn fault_parameters_ui(ui: &mut Ui, scene: &Scene, f: &mut Fault) -> Option<&'st
         FaultSurface::new(f).dip_direction()
     };
     let reach = 0.3 * scene.grid.size_m[0].max(scene.grid.size_m[1]);
+    // The pad first: what follows it changes width as the slip changes.
+    if slip_pad_ui(ui, f, reach) {
+        label = Some("slip");
+    }
     let mut amount = length;
     let name = ui.label("Slip");
     if ui
@@ -541,6 +551,74 @@ fn fault_parameters_ui(ui: &mut Ui, scene: &Scene, f: &mut Fault) -> Option<&'st
         sum.heave_m
     ));
     label
+}
+
+/// A fault's slip in map view, as an arrow dragged on a pad (north up, the trace drawn
+/// across it): along the trace it is strike-slip, across it dip-slip, between them oblique.
+/// `reach` is the longest slip, metres, at the pad's edge. True when the slip changed.
+fn slip_pad_ui(ui: &mut Ui, f: &mut Fault, reach: f64) -> bool {
+    let side = 84.0;
+    let (rect, response) = ui.allocate_exact_size(Vec2::splat(side), egui::Sense::drag());
+    response
+        .widget_info(|| egui::WidgetInfo::labeled(egui::Role::Slider, true, "Slip in map view"));
+    let centre = rect.center();
+    let scale = (side / 2.0 - 8.0) / reach.max(1e-6) as f32;
+    // Map x east, y north: the screen's y runs down.
+    let to_screen = |v: [f64; 2]| centre + Vec2::new(v[0] as f32, -(v[1] as f32)) * scale;
+    let mut changed = false;
+    if let Some(p) = response.interact_pointer_pos()
+        && (response.dragged() || response.clicked())
+    {
+        let d = (p - centre) / scale;
+        let v = [f64::from(d.x), -f64::from(d.y)];
+        let length = v[0].hypot(v[1]);
+        let v = if length > reach {
+            [v[0] * reach / length, v[1] * reach / length]
+        } else {
+            v
+        };
+        if v != f.slip_m {
+            f.slip_m = v;
+            changed = true;
+        }
+    }
+    let painter = ui.painter_at(rect);
+    painter.rect(
+        rect,
+        4.0,
+        Color32::from_gray(0xf6),
+        egui::Stroke::new(1.0, Color32::from_gray(0xb0)),
+        egui::StrokeKind::Inside,
+    );
+    // The trace's direction through the middle, for reference.
+    if let (Some(a), Some(b)) = (f.trace.points.first(), f.trace.points.last()) {
+        let d = [b.x - a.x, b.y - a.y];
+        let n = d[0].hypot(d[1]);
+        if n > 1e-9 {
+            let u = [d[0] / n * reach, d[1] / n * reach];
+            painter.line_segment(
+                [to_screen([-u[0], -u[1]]), to_screen(u)],
+                egui::Stroke::new(2.0, Color32::from_rgb(0xc0, 0x30, 0x20)),
+            );
+        }
+    }
+    let tip = to_screen(f.slip_m);
+    painter.arrow(
+        centre,
+        tip - centre,
+        egui::Stroke::new(2.5, Color32::from_rgb(0x20, 0x40, 0x80)),
+    );
+    painter.text(
+        rect.center_top() + Vec2::new(0.0, 2.0),
+        egui::Align2::CENTER_TOP,
+        "N",
+        egui::FontId::proportional(11.0),
+        Color32::from_gray(0x70),
+    );
+    ui.label(
+        RichText::new("Drag the arrow: along the red trace strike-slip, across it dip-slip").weak(),
+    );
+    changed
 }
 
 /// The layers panel: every event, youngest at the top.
