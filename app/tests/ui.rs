@@ -1809,3 +1809,57 @@ fn a_first_river_reads_as_a_river_and_an_open_channel_is_one_tap_away() {
     pen_stroke(&mut h, origin, size, &path);
     assert_eq!(fill(&h), None);
 }
+
+#[test]
+fn a_sequences_colour_ramp_is_set_with_the_pen() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/scenes/river-evolution.json"
+    );
+    let scene = geosketch_core::file::load_scene(std::path::Path::new(path)).unwrap();
+    let uid = scene
+        .events
+        .iter()
+        .find(|e| matches!(e.kind, EventKind::Sequence(_)))
+        .unwrap()
+        .uid;
+    let mut h = harness(app(scene, false));
+    h.state_mut().editor.select(Some(uid));
+    h.run_steps(2);
+    let ramp = |h: &Harness<'static, App>| match &h
+        .state()
+        .editor
+        .scene()
+        .events
+        .iter()
+        .find(|e| e.uid == uid)
+        .unwrap()
+        .kind
+    {
+        EventKind::Sequence(s) => s.ramp.clone(),
+        _ => unreachable!(),
+    };
+    assert_eq!(ramp(&h).len(), 2);
+    h.get_by_label("Graded colours").click_accesskit();
+    h.run_steps(2);
+    assert!(ramp(&h).is_empty(), "each step its material's colour");
+    h.get_by_label("Graded colours").click_accesskit();
+    h.run_steps(2);
+    h.get_by_label("+").click_accesskit();
+    h.run_steps(2);
+    let graded = ramp(&h);
+    assert_eq!(graded.len(), 3);
+    // The steps' layers take the ramp's colours, the first step the first colour.
+    let scene = h.state().editor.scene();
+    let index = scene.events.iter().position(|e| e.uid == uid).unwrap();
+    let colours: Vec<_> = scene
+        .layers()
+        .iter()
+        .filter(|l| l.event == index)
+        .map(|l| l.color)
+        .collect();
+    assert!(colours.len() >= 3, "{colours:?}");
+    assert_eq!(colours[0], graded[0]);
+    assert_eq!(*colours.last().unwrap(), graded[2]);
+    h.snapshot_options("sequence-ramp", &tolerant());
+}

@@ -506,7 +506,70 @@ fn sequence_parameters_ui(ui: &mut Ui, s: &mut Sequence) -> Option<&'static str>
     {
         label = Some(l);
     }
+    if ramp_ui(ui, &mut s.ramp) {
+        label = Some("colours");
+    }
     label
+}
+
+/// The most colours a sequence's ramp is given here.
+const RAMP_STOPS: usize = 6;
+
+/// A sequence's colour ramp, the steps graded from the first colour to the last (grain size:
+/// coarse sand to fine mud by default), each colour a swatch that opens a picker; a colour
+/// more or fewer. True when it changed.
+fn ramp_ui(ui: &mut Ui, ramp: &mut Vec<geosketch_core::Rgb>) -> bool {
+    let mut changed = false;
+    let mut graded = !ramp.is_empty();
+    if ui
+        .checkbox(&mut graded, "Graded colours")
+        .on_hover_text("The steps' colours run from the first to the last, as grain size fines")
+        .changed()
+    {
+        *ramp = if graded {
+            vec![
+                geosketch_core::Rgb([0xe8, 0xd0, 0x8a]),
+                geosketch_core::Rgb([0x8a, 0x7a, 0x62]),
+            ]
+        } else {
+            Vec::new()
+        };
+        changed = true;
+    }
+    if ramp.is_empty() {
+        return changed;
+    }
+    // Swatches a fingertip wide.
+    ui.spacing_mut().interact_size = Vec2::new(36.0, 28.0);
+    for (k, c) in ramp.iter_mut().enumerate() {
+        let mut rgb = c.0;
+        let r = egui::color_picker::color_edit_button_srgb(ui, &mut rgb);
+        r.widget_info(|| {
+            egui::WidgetInfo::labeled(egui::Role::Button, true, format!("Ramp colour {}", k + 1))
+        });
+        if r.changed() {
+            *c = geosketch_core::Rgb(rgb);
+            changed = true;
+        }
+    }
+    if ramp.len() < RAMP_STOPS
+        && big_button_ui(ui, "+", false)
+            .on_hover_text("A colour more")
+            .clicked()
+    {
+        let last = ramp[ramp.len() - 1];
+        ramp.push(last);
+        changed = true;
+    }
+    if ramp.len() > 2
+        && big_button_ui(ui, "-", false)
+            .on_hover_text("The last colour less")
+            .clicked()
+    {
+        ramp.pop();
+        changed = true;
+    }
+    changed
 }
 
 /// A fault's slip, on one slider along its direction (down the dip when there is none):
