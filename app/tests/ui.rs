@@ -1800,6 +1800,23 @@ fn a_first_river_reads_as_a_river_and_an_open_channel_is_one_tap_away() {
     );
     settle(&mut h);
     h.snapshot_options("first-river", &tolerant());
+    // Selected, its path is drawn on the block, on the surface, as a target to over-sketch.
+    let uid = scene.events.last().unwrap().uid;
+    h.state_mut().editor.select(Some(uid));
+    let curves = h.state_mut().editor.selected_curves();
+    let Some(EventKind::River(river)) = scene.events.last().map(|e| &e.kind) else {
+        unreachable!()
+    };
+    assert_eq!(curves.len(), 1);
+    assert_eq!(curves[0].len(), river.paths[0].points.len());
+    let top = scene.grid.size_m[2];
+    for (c, p) in curves[0].iter().zip(&river.paths[0].points) {
+        assert_eq!([c[0], c[1]], [p.x, p.y]);
+        assert!(c[2] > 0.0 && c[2] <= top, "{c:?}");
+    }
+    settle(&mut h);
+    h.snapshot_options("selected-river", &tolerant());
+    h.state_mut().editor.select(None);
     // The fill's menu offers the open channel.
     h.get_by_label("Fill").click_accesskit();
     h.run_steps(2);

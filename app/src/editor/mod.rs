@@ -853,6 +853,52 @@ impl Editor {
         self.sketcher.selected
     }
 
+    /// The selected event's curves on the block's top, world metres: its river's paths, its
+    /// area's outline (closed), its sequence's keys or its fault's trace, each point at the
+    /// height of the surface there, for the view to draw while it is selected so that
+    /// over-sketching has a target. None in the section view or without a selection.
+    pub fn selected_curves(&mut self) -> Vec<Vec<[f64; 3]>> {
+        if self.section.is_some() {
+            return Vec::new();
+        }
+        let Some(uid) = self.selected() else {
+            return Vec::new();
+        };
+        let Some(event) = self.doc.scene().events.iter().find(|e| e.uid == uid) else {
+            return Vec::new();
+        };
+        let on_map = |s: &geosketch_core::stroke::Stroke, closed: bool| {
+            let mut c: Vec<[f64; 2]> = s.points.iter().map(|p| [p.x, p.y]).collect();
+            if closed && let Some(&first) = c.first() {
+                c.push(first);
+            }
+            c
+        };
+        let curves: Vec<Vec<[f64; 2]>> = match &event.kind {
+            EventKind::River(r) => r.paths.iter().map(|p| on_map(p, false)).collect(),
+            EventKind::Area(a) => vec![on_map(&a.contour, true)],
+            EventKind::Sequence(s) => s.keys.iter().map(|k| on_map(k, false)).collect(),
+            EventKind::Fault(f) => vec![on_map(&f.trace, false)],
+            _ => Vec::new(),
+        };
+        if curves.is_empty() {
+            return Vec::new();
+        }
+        let Some(surface) =
+            picking_surface(&mut self.picking, &self.doc, self.camera, self.viewport_pt)
+        else {
+            return Vec::new();
+        };
+        curves
+            .into_iter()
+            .map(|c| {
+                c.into_iter()
+                    .map(|[x, y]| [x, y, surface.height_at(x, y)])
+                    .collect()
+            })
+            .collect()
+    }
+
     /// Selects an event (or nothing).
     pub fn select(&mut self, uid: Option<EventUid>) {
         self.sketcher.selected = uid;

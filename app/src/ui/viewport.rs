@@ -137,6 +137,7 @@ pub fn viewport_ui(ui: &mut Ui, app: &mut App) {
     feed_ui(ui, app, rect, &handles, &mut input);
     ui.data_mut(|d| d.insert_temp(id, input));
     section_overlay(&painter, app, rect);
+    selected_curves_overlay(&painter, app, rect);
     super::annotations::draw_annotations(&painter, app, rect);
     draw_ink(&painter, app, rect);
     alternatives_ui(ui, app, rect);
@@ -730,6 +731,40 @@ fn tick_step(span: f64) -> f64 {
 
 /// Over the section view: its frame with metres along and up, the selected event's
 /// boundaries, and a fault curve waiting for its force arrow.
+/// The selected event's curves on the block, drawn over the frame so that over-sketching has
+/// a target: a dashed line with a light halo, to read on any rock.
+fn selected_curves_overlay(painter: &egui::Painter, app: &mut App, rect: Rect) {
+    let curves = app.editor.selected_curves();
+    let Some(shown) = app.frames.shown() else {
+        return;
+    };
+    for curve in curves {
+        let line: Vec<Pos2> = curve
+            .iter()
+            .filter_map(|p| shown.project(*p))
+            .map(|f| {
+                Pos2::new(
+                    rect.min.x + f[0] as f32 * rect.width(),
+                    rect.min.y + f[1] as f32 * rect.height(),
+                )
+            })
+            .collect();
+        if line.len() < 2 {
+            continue;
+        }
+        painter.add(egui::Shape::line(
+            line.clone(),
+            Stroke::new(5.0, Color32::from_rgba_unmultiplied(255, 255, 255, 170)),
+        ));
+        painter.extend(egui::Shape::dashed_line(
+            &line,
+            Stroke::new(2.5, Color32::from_rgb(0xe0, 0x50, 0x10)),
+            9.0,
+            5.0,
+        ));
+    }
+}
+
 fn section_overlay(painter: &egui::Painter, app: &App, rect: Rect) {
     let Some(view) = app.editor.section else {
         return;
