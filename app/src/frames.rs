@@ -606,7 +606,6 @@ impl Frames {
         let Some(worker) = &self.worker else {
             return Err(Note::Error("Export needs a GPU; none was found.".into()));
         };
-        self.next_id += 1;
         self.exporting += 1;
         let legend = legend.then(|| {
             crate::render::legend::Legend::of(
@@ -625,10 +624,12 @@ impl Frames {
             })
             .filter(|o| o.visible.len() == o.annotations.len());
         worker.export(crate::worker::Export {
+            // Not a view's request: it is answered by `Reply::Exported`, and the view stays
+            // up to date with the frame it shows.
             job: FrameRequest {
                 scene,
                 settings,
-                id: self.next_id,
+                id: 0,
             },
             path,
             legend,

@@ -514,6 +514,9 @@ fn save_as_open_and_export_through_the_dialogs() {
     }
     let image = image::open(&png).unwrap();
     assert_eq!((image.width(), image.height()), (320, 200));
+    // The view still shows the frame it last asked for: an export is not the view's request.
+    settle(&mut h);
+    assert!(h.state().frames.up_to_date());
     // In the block view an SVG export draws a side face, the south one unless chosen.
     through_dialog(&mut h, "Export SVG", &dir, "face.svg", "Export figure");
     assert!(h.state().dialog.is_none(), "{:?}", h.state().dialog);
