@@ -666,7 +666,7 @@ impl FilmProgress {
 
 /// A film made on a thread of its own (the app's *Export film*), beside the view's frames.
 /// Dropping it stops the film, which then leaves nothing behind. (The browser has no threads:
-/// there a film is made a frame at a time between the page's frames, see [`browser`].)
+/// there a film is made a frame at a time between the page's frames, see `film/browser.rs`.)
 #[cfg(not(target_arch = "wasm32"))]
 #[derive(Debug)]
 pub struct FilmExport {

@@ -203,9 +203,7 @@ fn strip_ui(ui: &mut Ui, app: &App) {
             continue;
         };
         if starts {
-            let mut filter = PressureFilter::new(settings);
-            filter.reset();
-            strip.filter = Some(filter);
+            strip.filter = Some(PressureFilter::new(settings));
             strip.strokes.push(Vec::new());
             strip.last = None;
             // At most a few strokes are kept: the strip shows the latest.
