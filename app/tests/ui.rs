@@ -126,6 +126,33 @@ fn circle(cx: f32, cy: f32, r: f32) -> Vec<[f32; 2]> {
         .collect()
 }
 
+/// The event `uid` of the scene being edited, as it stands.
+fn kind_of(h: &Harness<'static, App>, uid: geosketch_core::EventUid) -> EventKind {
+    let scene = h.state().editor.scene();
+    scene
+        .events
+        .iter()
+        .find(|e| e.uid == uid)
+        .unwrap()
+        .kind
+        .clone()
+}
+
+/// The blank scene with layers of `(thickness, material index)`, oldest first.
+fn layered(layers: &[(f64, u32)]) -> Scene {
+    let mut scene = empty_scene();
+    for &(t, m) in layers {
+        scene.push(
+            None,
+            EventKind::Layer(geosketch_core::event::Layer {
+                thickness_m: t,
+                material: geosketch_core::MaterialId(m),
+            }),
+        );
+    }
+    scene
+}
+
 fn empty_scene() -> Scene {
     geosketch_core::Scene::blank()
 }
@@ -866,16 +893,7 @@ fn on_screen(h: &Harness<'static, App>, world: [f64; 3]) -> [f32; 2] {
 
 #[test]
 fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() {
-    let mut scene = empty_scene();
-    for (t, m) in [(60.0, 0), (40.0, 1), (40.0, 2)] {
-        scene.push(
-            None,
-            EventKind::Layer(geosketch_core::event::Layer {
-                thickness_m: t,
-                material: geosketch_core::MaterialId(m),
-            }),
-        );
-    }
+    let scene = layered(&[(60.0, 0), (40.0, 1), (40.0, 2)]);
     let mut h = harness(app(scene, true));
     settle(&mut h);
     h.get_by_label("Fault").click();
@@ -951,7 +969,35 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
         undo_steps + 1,
         "one drag, one step"
     );
+    let heave = fault.slip_m[0].hypot(fault.slip_m[1]);
     h.snapshot_options("fault", &tolerant());
+    // Drawn over with the pen from one point of the selected trace to another, the trace
+    // takes the new line between them; the slip keeps its heading relative to the fault.
+    let (origin, size) = view_origin(&mut h);
+    let bend: Vec<[f32; 2]> = (0..=30)
+        .map(|k| {
+            let t = f64::from(k) / 30.0;
+            let u = 0.3 + 0.4 * t;
+            let bulge = 150.0 * (std::f64::consts::PI * t).sin();
+            on_screen(
+                &h,
+                [a.x + (b.x - a.x) * u + bulge, a.y + (b.y - a.y) * u, 140.0],
+            )
+        })
+        .collect();
+    pen_stroke(&mut h, origin, size, &bend);
+    let scene = h.state().editor.scene();
+    let Some(EventKind::Fault(fault)) = scene.events.last().map(|e| &e.kind) else {
+        panic!();
+    };
+    assert!(
+        fault.trace.points.iter().any(|p| p.x > 600.0),
+        "{:?}",
+        fault.trace
+    );
+    assert!(fault.trace.points[0].y < 200.0 && fault.trace.points.last().unwrap().y > 800.0);
+    assert!((fault.slip_m[0].hypot(fault.slip_m[1]) - heave).abs() < 1e-6);
+    assert_eq!(h.state().editor.doc().undo_label(), Some("redraw"));
 }
 
 /// The app on `scene` with the section view open on the south face, as a user opens it.
@@ -1628,6 +1674,8 @@ fn an_x11_tablets_pressure_reaches_the_stroke_and_the_pen_page_shapes_it() {
     // The pen's pressure, as the tablet's axes give it, along the whole river.
     tablet_drag(&mut h, a, b, pen(0.8));
     let linear = river_pressures(h.state());
+    // Each river is taken away again, so that the next is not drawn from it (a branch).
+    h.state_mut().editor.undo();
     assert!(linear.len() > 3);
     assert!(
         linear
@@ -1643,6 +1691,7 @@ fn an_x11_tablets_pressure_reaches_the_stroke_and_the_pen_page_shapes_it() {
     assert_eq!(h.state().pen.curve, geosketch_input::PressureCurve::Firm);
     tablet_drag(&mut h, a, b, pen(0.8));
     let firm = river_pressures(h.state());
+    h.state_mut().editor.undo();
     let want = 0.8f64.powf(f64::from(geosketch_input::PressureCurve::Firm.gamma()));
     assert!(
         firm.iter()
@@ -1664,7 +1713,7 @@ fn an_x11_tablets_pressure_reaches_the_stroke_and_the_pen_page_shapes_it() {
     );
     tablet_drag(&mut h, a, b, Default::default());
     assert!(river_pressures(h.state()).iter().all(Option::is_none));
-    assert_eq!(h.state().editor.scene().events.len(), 3);
+    assert_eq!(h.state().editor.scene().events.len(), 1);
 
     // The strip: a pen's touch with force, an X11 pen, a mouse, each read as it comes.
     let strip = h.get_by_label("Pen test strip").rect();
@@ -1706,7 +1755,7 @@ fn an_x11_tablets_pressure_reaches_the_stroke_and_the_pen_page_shapes_it() {
             .is_some()
     );
     // The strip took those strokes: the view did not.
-    assert_eq!(h.state().editor.scene().events.len(), 3);
+    assert_eq!(h.state().editor.scene().events.len(), 1);
     h.snapshot_options("pen", &tolerant());
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -1826,7 +1875,9 @@ fn a_first_river_reads_as_a_river_and_an_open_channel_is_one_tap_away() {
     h.get_by_label("none (open channel)").click_accesskit();
     h.run_steps(2);
     assert!(h.state().editor.sketcher.params.river_open);
-    pen_stroke(&mut h, origin, size, &path);
+    // Away from the first river (one drawn from it would be its branch).
+    let apart: Vec<[f32; 2]> = path.iter().map(|p| [p[0], p[1] + 0.3]).collect();
+    pen_stroke(&mut h, origin, size, &apart);
     assert_eq!(fill(&h), None);
 }
 
@@ -1846,16 +1897,7 @@ fn a_sequences_colour_ramp_is_set_with_the_pen() {
     let mut h = harness(app(scene, false));
     h.state_mut().editor.select(Some(uid));
     h.run_steps(2);
-    let ramp = |h: &Harness<'static, App>| match &h
-        .state()
-        .editor
-        .scene()
-        .events
-        .iter()
-        .find(|e| e.uid == uid)
-        .unwrap()
-        .kind
-    {
+    let ramp = |h: &Harness<'static, App>| match kind_of(h, uid) {
         EventKind::Sequence(s) => s.ramp.clone(),
         _ => unreachable!(),
     };
@@ -1882,4 +1924,117 @@ fn a_sequences_colour_ramp_is_set_with_the_pen() {
     assert_eq!(colours[0], graded[0]);
     assert_eq!(*colours.last().unwrap(), graded[2]);
     h.snapshot_options("sequence-ramp", &tolerant());
+}
+
+#[test]
+fn the_map_inset_selects_by_tap_and_a_river_drawn_from_a_river_is_its_branch() {
+    let mut scene = layered(&[(60.0, 3), (40.0, 0), (40.0, 1)]);
+    let meander: Vec<geosketch_core::stroke::StrokePoint> = (0..=60)
+        .map(|k| {
+            let x = 50.0 + 900.0 * f64::from(k) / 60.0;
+            geosketch_core::stroke::StrokePoint::new(x, 620.0 + 120.0 * (x / 160.0).sin())
+        })
+        .collect();
+    scene.push(
+        None,
+        EventKind::River(geosketch_core::event::River {
+            paths: vec![geosketch_core::stroke::Stroke::new(meander)],
+            params: geosketch_core::event::RiverParams {
+                width_m: 60.0,
+                depth_m: 15.0,
+                fill: Some(geosketch_core::MaterialId(0)),
+            },
+        }),
+    );
+    let mut h = harness(app(scene, true));
+    settle(&mut h);
+    let scene = h.state().editor.scene().clone();
+    let (uid, path) = scene
+        .events
+        .iter()
+        .find_map(|e| match &e.kind {
+            EventKind::River(r) => Some((e.uid, r.paths[0].clone())),
+            _ => None,
+        })
+        .expect("the example has a river");
+    let [lx, ly, _] = scene.grid.size_m;
+    let inset = h.get_by_label(geosketch::ui::map::LABEL).rect();
+    let on_inset = |p: [f64; 2]| {
+        egui::pos2(
+            inset.min.x + (p[0] / lx) as f32 * inset.width(),
+            inset.max.y - (p[1] / ly) as f32 * inset.height(),
+        )
+    };
+    let tap = |h: &mut Harness<'static, App>, at: Pos2| {
+        h.event(Event::PointerMoved(at));
+        h.event(button(at, true));
+        h.step();
+        h.event(button(at, false));
+        h.run_steps(2);
+    };
+    // A tap on the river's stroke in the inset selects the river.
+    let middle = path.points[path.points.len() / 2].pos();
+    tap(&mut h, on_inset(middle));
+    assert_eq!(h.state().editor.selected(), Some(uid));
+    assert_eq!(h.state().editor.scene().events.len(), scene.events.len());
+    // A tap beside every stroke clears it.
+    let clear = [[0.05, 0.05], [0.95, 0.05], [0.05, 0.95], [0.95, 0.95]]
+        .map(|f| [f[0] * lx, f[1] * ly])
+        .into_iter()
+        .find(|&p| geosketch::editor::tools::event_at(&scene, p, 60.0).is_none())
+        .expect("a corner away from the river");
+    tap(&mut h, on_inset(clear));
+    assert_eq!(h.state().editor.selected(), None);
+    // A stroke begun on the river and drawn away from it joins the river as a branch.
+    let k = path.points.len() / 2;
+    let (a, b) = (path.points[k - 1].pos(), path.points[k + 1].pos());
+    let along = [b[0] - a[0], b[1] - a[1]];
+    let n = along[0].hypot(along[1]);
+    let mut normal = [-along[1] / n, along[0] / n];
+    let to_centre = [lx / 2.0 - middle[0], ly / 2.0 - middle[1]];
+    if normal[0] * to_centre[0] + normal[1] * to_centre[1] < 0.0 {
+        normal = [-normal[0], -normal[1]];
+    }
+    h.state_mut().editor.select(Some(uid));
+    let heights = h.state_mut().editor.selected_curves();
+    h.state_mut().editor.select(None);
+    let z = heights[0][k][2];
+    let (origin, size) = view_origin(&mut h);
+    let branch: Vec<[f32; 2]> = (0..=40)
+        .map(|i| {
+            let s = f64::from(i) / 40.0;
+            let wiggle = 40.0 * (s * 6.0).sin();
+            let p = [
+                middle[0] + normal[0] * 300.0 * s - normal[1] * wiggle,
+                middle[1] + normal[1] * 300.0 * s + normal[0] * wiggle,
+            ];
+            on_screen(&h, [p[0], p[1], z])
+        })
+        .collect();
+    pen_stroke(&mut h, origin, size, &branch);
+    let after = h.state().editor.scene().clone();
+    assert_eq!(after.events.len(), scene.events.len(), "no new event");
+    let river = after.events.iter().find(|e| e.uid == uid).unwrap();
+    let EventKind::River(r) = &river.kind else {
+        panic!("{:?}", river.kind)
+    };
+    assert_eq!(r.paths.len(), 2, "the branch is a path of the river");
+    let start = r.paths[1].points[0].pos();
+    let on_path = path.nearest(start, false).unwrap().distance_m;
+    assert!(
+        on_path < 0.01,
+        "the branch starts on the river's centreline: {on_path}"
+    );
+    assert_eq!(h.state().editor.doc().undo_label(), Some("river branch"));
+    // Selected from the inset, the river and its branch are marked there.
+    tap(&mut h, on_inset(middle));
+    assert_eq!(h.state().editor.selected(), Some(uid));
+    settle(&mut h);
+    h.snapshot_options("map-inset", &tolerant());
+    // Undo takes the branch away in one step.
+    h.state_mut().editor.undo();
+    let EventKind::River(r) = kind_of(&h, uid) else {
+        unreachable!()
+    };
+    assert_eq!(r.paths.len(), 1);
 }

@@ -13,6 +13,7 @@
 
 pub mod annotate;
 pub mod guide;
+pub mod map;
 pub mod navigate;
 pub mod pick;
 pub mod replay;
@@ -81,6 +82,8 @@ pub struct ViewOptions {
     pub patterns_turn: bool,
     /// The top surface coloured by its height.
     pub height_colours: bool,
+    /// The map inset: the model from above with the strokes over it, tappable to select.
+    pub map_inset: bool,
 }
 
 impl Default for ViewOptions {
@@ -98,6 +101,7 @@ impl Default for ViewOptions {
             patterns_on_top: false,
             patterns_turn: true,
             height_colours: false,
+            map_inset: true,
         }
     }
 }
@@ -593,6 +597,7 @@ impl Editor {
     fn stroke_done(&mut self, outcome: Outcome, scene: Scene, ink: Vec<PenPoint>) {
         let label = match (&outcome.applied, outcome.edited) {
             (_, Some(_)) => "redraw",
+            _ if outcome.branched.is_some() => "river branch",
             (Some(o), None) => o.name(),
             (None, None) => "stroke",
         };
@@ -840,7 +845,7 @@ impl Editor {
         alt.changed = self.change(operator.name(), scene);
         alt.chosen = k;
         match applied {
-            Applied::Added(uid) => self.select(Some(uid)),
+            Applied::Added(uid) | Applied::Branched(uid) => self.select(Some(uid)),
             Applied::Selected(uid) => self.select(uid),
             _ => self.select(None),
         }
@@ -897,6 +902,12 @@ impl Editor {
                     .collect()
             })
             .collect()
+    }
+
+    /// The map inset's picture of the scene as it now stands (see [`map::map_image`]);
+    /// `None` while the scene cannot be evaluated.
+    pub fn map_image(&mut self, longest: usize) -> Option<map::MapImage> {
+        committed_model(&mut self.picking, &self.doc).map(|m| map::map_image(m, longest))
     }
 
     /// Selects an event (or nothing).

@@ -79,6 +79,8 @@ pub struct Outcome {
     pub selected: Option<EventUid>,
     /// The event whose curve it redrew in part (over-sketching the selection), if any.
     pub edited: Option<EventUid>,
+    /// The river it gave another branch, if any.
+    pub branched: Option<EventUid>,
 }
 
 /// Everything the tools report to the app.
@@ -219,6 +221,7 @@ impl Sketcher {
                 deleted: None,
                 selected: None,
                 edited: Some(uid),
+                branched: None,
             },
             None => {
                 self.prefer_selection(stroke, &mut inference, scene);
@@ -261,6 +264,7 @@ impl Sketcher {
                     deleted: None,
                     selected: None,
                     edited: self.selected,
+                    branched: None,
                 }
             }
             None => {
@@ -358,6 +362,7 @@ impl Sketcher {
             deleted: None,
             selected: None,
             edited: None,
+            branched: None,
         };
         let Some(operator) = outcome.applied.clone() else {
             return outcome;
@@ -366,6 +371,7 @@ impl Sketcher {
             Applied::Added(uid) => outcome.added = Some(uid),
             Applied::Deleted(uid) => outcome.deleted = Some(uid),
             Applied::Selected(uid) => outcome.selected = uid,
+            Applied::Branched(uid) => outcome.branched = Some(uid),
             Applied::Nothing => {}
         }
         outcome
@@ -415,15 +421,37 @@ impl Sketcher {
         if !matches!(operator, Operator::River { .. } | Operator::Area { .. }) {
             return None;
         }
-        let kind = self.event_kind(operator, scene)?;
         let mut preview = scene.clone();
-        preview.push(None, kind);
+        match operator {
+            Operator::River { path } if let Some((index, branch)) = self.branch_of(path, scene) => {
+                if let EventKind::River(r) = &mut preview.events[index].kind {
+                    r.paths.push(branch);
+                }
+            }
+            _ => {
+                let kind = self.event_kind(operator, scene)?;
+                preview.push(None, kind);
+            }
+        }
         preview.validate().is_ok().then_some(preview)
     }
 
     /// Applies an operator (a runner-up the user picked, say) to the scene.
     pub fn operate(&mut self, operator: &Operator, scene: &mut Scene) -> Applied {
         let p = &self.params;
+        if let Operator::River { path } = operator
+            && let Some((index, branch)) = self.branch_of(path, scene)
+        {
+            let mut candidate = scene.clone();
+            if let EventKind::River(r) = &mut candidate.events[index].kind {
+                r.paths.push(branch);
+            }
+            if candidate.validate().is_ok() {
+                let uid = candidate.events[index].uid;
+                *scene = candidate;
+                return Applied::Branched(uid);
+            }
+        }
         let kind = match operator {
             Operator::Layer { .. }
             | Operator::River { .. }
@@ -564,7 +592,9 @@ impl Sketcher {
     }
 
     /// Over-sketching: an open stroke that starts and ends on the selected event's curve
-    /// replaces the part of the curve between its ends. Returns the edited event.
+    /// replaces the part of the curve between its ends. For a fault, a stroke on top redraws
+    /// its trace and one on a side face redraws its profile where the stroke spans it.
+    /// Returns the edited event.
     fn oversketch(
         &self,
         stroke: &geosketch_input::PenStroke,
@@ -579,23 +609,30 @@ impl Sketcher {
         ) {
             return None;
         }
-        let new: Vec<StrokePoint> = geosketch_input::map_curve(stroke, false);
-        if new.len() < 2 {
-            return None;
-        }
         let index = scene.events.iter().position(|e| e.uid == uid)?;
         let margin = self.pick_margin_m;
+        let size_m = scene.grid.size_m;
         let mut edited = scene.clone();
-        let done = match &mut edited.events[index].kind {
-            EventKind::River(r) => r
+        let new: Vec<StrokePoint> = geosketch_input::map_curve(stroke, false);
+        let done = match (&mut edited.events[index].kind, inference.best()) {
+            (EventKind::Fault(f), Some(Operator::FaultProfile { face, profile })) => {
+                let profile: Vec<([f64; 2], f64)> = profile
+                    .iter()
+                    .map(|p| (face.map_point(p[0], size_m), p[1]))
+                    .collect();
+                redraw_profile(f, &profile, margin)
+            }
+            _ if new.len() < 2 => false,
+            (EventKind::River(r), _) => r
                 .paths
                 .iter_mut()
                 .any(|path| redraw(path, &new, false, margin)),
-            EventKind::Area(a) => redraw(&mut a.contour, &new, true, margin),
-            EventKind::Sequence(q) => {
+            (EventKind::Area(a), _) => redraw(&mut a.contour, &new, true, margin),
+            (EventKind::Sequence(q), _) => {
                 let closed = matches!(q.template, SequenceTemplate::Area(_));
                 q.keys.iter_mut().any(|k| redraw(k, &new, closed, margin))
             }
+            (EventKind::Fault(f), _) => redraw_trace(f, &new, margin),
             _ => false,
         };
         if done && edited.validate().is_ok() {
@@ -604,6 +641,54 @@ impl Sketcher {
         } else {
             None
         }
+    }
+
+    /// A river stroke that starts on an existing river's channel joins that river as a
+    /// branch (Paper B's tributaries and distributaries are paths of one event): the youngest
+    /// river whose centreline passes within half its width (or the pick margin) of the
+    /// stroke's start. Returns the river's index and the branch, which begins on the
+    /// centreline, and ends on it too when the stroke comes back to the channel.
+    fn branch_of(&self, path: &[StrokePoint], scene: &Scene) -> Option<(usize, CoreStroke)> {
+        if !matches!(self.context.tool, Tool::Auto | Tool::River) || path.len() < 2 {
+            return None;
+        }
+        let (first, last) = (path[0], path[path.len() - 1]);
+        let on = |r: &River, p: StrokePoint| -> Option<StrokePoint> {
+            let reach = (r.params.width_m / 2.0).max(self.pick_margin_m);
+            r.paths
+                .iter()
+                .filter_map(|c| Some((c, c.nearest(p.pos(), false)?)))
+                .filter(|(_, n)| n.distance_m <= reach)
+                .min_by(|a, b| a.1.distance_m.total_cmp(&b.1.distance_m))
+                .map(|(c, n)| {
+                    let a = c.points[n.segment];
+                    let b = c.points[(n.segment + 1).min(c.points.len() - 1)];
+                    StrokePoint {
+                        x: a.x + (b.x - a.x) * n.t,
+                        y: a.y + (b.y - a.y) * n.t,
+                        pressure: p.pressure,
+                    }
+                })
+        };
+        let (index, start) = scene.events.iter().enumerate().rev().find_map(|(i, e)| {
+            let EventKind::River(r) = &e.kind else {
+                return None;
+            };
+            on(r, first).map(|s| (i, s))
+        })?;
+        let EventKind::River(river) = &scene.events[index].kind else {
+            return None;
+        };
+        let mut points = Vec::with_capacity(path.len() + 2);
+        let apart = |a: StrokePoint, b: StrokePoint| (a.x - b.x).hypot(a.y - b.y) > 1e-6;
+        if apart(start, first) {
+            points.push(start);
+        }
+        points.extend_from_slice(path);
+        if let Some(end) = on(river, last).filter(|&e| apart(e, last)) {
+            points.push(end);
+        }
+        Some((index, CoreStroke::new(points)))
     }
 
     fn area_params(&self, mode: AreaMode, scale: f64, scene: &Scene) -> AreaParams {
@@ -712,22 +797,7 @@ pub fn fault_from_profile(
         taper,
     };
     let surface = FaultSurface::new(&fault);
-    let mut points: Vec<[f64; 2]> = profile
-        .iter()
-        .filter(|(p, z)| p[0].is_finite() && p[1].is_finite() && z.is_finite())
-        .map(|(p, z)| [surface.coordinates(*p).0, *z])
-        .collect();
-    points.sort_by(|a, b| a[0].total_cmp(&b[0]));
-    let mut kept: Vec<[f64; 2]> = Vec::with_capacity(points.len());
-    for p in points {
-        if kept.last().is_none_or(|k| p[0] - k[0] >= 2.0) {
-            kept.push(p);
-        }
-    }
-    if kept.len() < 2 {
-        return None;
-    }
-    fault.profile = kept;
+    fault.profile = spaced_profile(profile_points(&surface, profile))?;
     let dip = FaultSurface::new(&fault).dip_direction();
     fault.slip_m = [dip[0] * slip_m, dip[1] * slip_m];
     Some(fault)
@@ -742,6 +812,8 @@ pub enum Applied {
     Deleted(EventUid),
     /// Selected the event (or cleared the selection).
     Selected(Option<EventUid>),
+    /// Gave the river another branch.
+    Branched(EventUid),
     /// Changed nothing in the scene.
     Nothing,
 }
@@ -835,9 +907,111 @@ pub fn redraw(curve: &mut CoreStroke, new: &[StrokePoint], closed: bool, margin_
     true
 }
 
+/// Redraws part of a fault's trace (see [`redraw`]); the slip keeps its direction relative
+/// to the fault (its components along the strike and down the dip), so that a turned trace
+/// turns its slip with it.
+fn redraw_trace(
+    fault: &mut geosketch_core::event::Fault,
+    new: &[StrokePoint],
+    margin_m: f64,
+) -> bool {
+    use geosketch_core::fault::FaultSurface;
+    let frame = |f: &geosketch_core::event::Fault| {
+        let dip = FaultSurface::new(f).dip_direction();
+        // Along the strike: the dip direction turned a quarter anticlockwise.
+        ([-dip[1], dip[0]], dip)
+    };
+    let (strike, dip) = frame(fault);
+    let s = fault.slip_m;
+    let along = s[0] * strike[0] + s[1] * strike[1];
+    let down = s[0] * dip[0] + s[1] * dip[1];
+    if !redraw(&mut fault.trace, new, false, margin_m) {
+        return false;
+    }
+    let (strike, dip) = frame(fault);
+    fault.slip_m = [
+        along * strike[0] + down * dip[0],
+        along * strike[1] + down * dip[1],
+    ];
+    true
+}
+
+/// Redraws part of a fault's profile from a curve drawn across the fault on a side face or a
+/// section (map points with their elevations), when both of its ends lie within `margin_m`
+/// of the fault surface: the profile's points between the curve's least and greatest
+/// distance from the trace are replaced by the curve's. Returns whether it did.
+fn redraw_profile(
+    fault: &mut geosketch_core::event::Fault,
+    curve: &[([f64; 2], f64)],
+    margin_m: f64,
+) -> bool {
+    use geosketch_core::fault::FaultSurface;
+    let surface = FaultSurface::new(fault);
+    let points = profile_points(&surface, curve);
+    let (Some(first), Some(last)) = (points.first(), points.last()) else {
+        return false;
+    };
+    let on = |q: &[f64; 2]| (q[1] - surface.profile_at(q[0])).abs() <= margin_m;
+    if !on(first) || !on(last) {
+        return false;
+    }
+    let lo = points.iter().map(|q| q[0]).fold(f64::INFINITY, f64::min);
+    let hi = points
+        .iter()
+        .map(|q| q[0])
+        .fold(f64::NEG_INFINITY, f64::max);
+    if hi - lo < 2.0 {
+        return false;
+    }
+    // Outside the curve the profile stays as it was: its own points, and its elevations just
+    // beyond the curve's ends, so that a long straight segment keeps its line there.
+    let edges = [lo - 2.0, hi + 2.0].map(|d| [d, surface.profile_at(d)]);
+    let all: Vec<[f64; 2]> = fault
+        .profile
+        .iter()
+        .copied()
+        .filter(|q| q[0] < lo - 2.0 || q[0] > hi + 2.0)
+        .chain(edges)
+        .chain(points)
+        .collect();
+    match spaced_profile(all) {
+        Some(profile) => {
+            fault.profile = profile;
+            true
+        }
+        None => false,
+    }
+}
+
+/// Map points with their elevations as `[distance from the trace, elevation]` profile
+/// points of `surface` (points that are not finite left out).
+fn profile_points(
+    surface: &geosketch_core::fault::FaultSurface,
+    curve: &[([f64; 2], f64)],
+) -> Vec<[f64; 2]> {
+    curve
+        .iter()
+        .filter(|(p, z)| p[0].is_finite() && p[1].is_finite() && z.is_finite())
+        .map(|(p, z)| [surface.coordinates(*p).0, *z])
+        .collect()
+}
+
+/// Profile points sorted by distance and at least 2 m apart; `None` with fewer than two.
+fn spaced_profile(mut points: Vec<[f64; 2]>) -> Option<Vec<[f64; 2]>> {
+    points.sort_by(|a, b| a[0].total_cmp(&b[0]));
+    let mut kept: Vec<[f64; 2]> = Vec::with_capacity(points.len());
+    for q in points {
+        if kept.last().is_none_or(|k| q[0] - k[0] >= 2.0) {
+            kept.push(q);
+        }
+    }
+    (kept.len() >= 2).then_some(kept)
+}
+
 /// The event a scribble deletes: the youngest whose strokes pass through the scribble's
 /// bounding box (a river's channel counts its half width; an area also counts when the
-/// scribble lies inside it; constant layers and the sea have no stroke to hit).
+/// scribble lies inside it; a fault counts its trace; constant layers and the sea have no
+/// stroke to hit).
 fn target(scene: &Scene, outline: &[[f64; 2]]) -> Option<usize> {
     use geosketch_core::geometry::{Rect, rect_segment_min_distance};
     let rect = outline.iter().fold(Rect::EMPTY, |r, p| r.including(*p));
@@ -859,6 +1033,7 @@ fn target(scene: &Scene, outline: &[[f64; 2]]) -> Option<usize> {
             .any(|p| near(p, false, r.params.width_m / 2.0)),
         EventKind::Area(a) => near(&a.contour, true, 0.0) || a.contour.contains(centre),
         EventKind::Sequence(s) => s.keys.iter().any(|k| near(k, false, 0.0)),
+        EventKind::Fault(f) => near(&f.trace, false, 0.0),
         _ => false,
     })
 }
@@ -1124,5 +1299,176 @@ mod tests {
         let (first, last) = (path[0].pos(), path[path.len() - 1].pos());
         assert!(first[0] < 150.0 && last[0] > 850.0, "{first:?} {last:?}");
         assert!(matches!(&out[..], [ToolEvent::Stroke(o)] if o.edited == Some(s.events[0].uid)));
+    }
+
+    fn river_along(y: f64) -> Vec<[f64; 2]> {
+        (0..80).map(|i| [100.0 + f64::from(i) * 10.0, y]).collect()
+    }
+
+    #[test]
+    fn a_river_begun_on_a_river_is_its_branch() {
+        let mut s = scene();
+        let mut k = Sketcher::new();
+        run(&mut k, &mut s, &pen(&river_along(500.0), 0.0));
+        let uid = s.events[0].uid;
+        // From just beside the channel, out to the north-east with a bend.
+        let branch: Vec<[f64; 2]> = (0..50)
+            .map(|i| {
+                let t = f64::from(i) / 49.0;
+                [
+                    400.0 + 300.0 * t + 30.0 * (3.0 * t).sin(),
+                    506.0 + 350.0 * t,
+                ]
+            })
+            .collect();
+        let out = run(&mut k, &mut s, &pen(&branch, 3000.0));
+        assert_eq!(s.events.len(), 1, "{out:?}");
+        assert!(matches!(&out[..], [ToolEvent::Stroke(o)] if o.branched == Some(uid)));
+        let EventKind::River(r) = &s.events[0].kind else {
+            panic!("{:?}", s.events[0].kind);
+        };
+        assert_eq!(r.paths.len(), 2);
+        // The branch begins on the river's centreline, then follows the stroke.
+        let start = r.paths[1].points[0];
+        assert!(
+            (start.y - 500.0).abs() < 1e-9 && (start.x - 400.0).abs() < 1e-6,
+            "{start:?}"
+        );
+        let next = r.paths[1].points[1];
+        assert!((1.0..20.0).contains(&(next.y - 500.0).abs()), "{next:?}");
+        // A river begun away from every channel is a river of its own.
+        let away: Vec<[f64; 2]> = river_along(100.0);
+        run(&mut k, &mut s, &pen(&away, 6000.0));
+        assert_eq!(s.events.len(), 2);
+        // With the layer tool, a stroke from the channel is not a branch.
+        let mut t = scene();
+        let mut k2 = Sketcher::new();
+        run(&mut k2, &mut t, &pen(&river_along(500.0), 0.0));
+        k2.set_tool(Tool::Area);
+        run(&mut k2, &mut t, &pen(&branch, 3000.0));
+        let EventKind::River(r) = &t.events[0].kind else {
+            panic!("{:?}", t.events[0].kind);
+        };
+        assert_eq!(r.paths.len(), 1);
+    }
+
+    /// A fault striking north across the blank scene at x = 500, dipping east.
+    fn fault_scene() -> (Scene, EventUid) {
+        let mut s = scene();
+        let trace: Vec<StrokePoint> = (0..=20)
+            .map(|i| StrokePoint::new(500.0, 50.0 * f64::from(i)))
+            .collect();
+        let fault = geosketch_core::event::Fault {
+            trace: CoreStroke::new(trace),
+            profile: vec![[-200.0, 300.0], [200.0, 100.0]],
+            slip_m: [30.0, 10.0],
+            taper: false,
+        };
+        let uid = s.push(None, EventKind::Fault(fault));
+        s.validate().unwrap();
+        (s, uid)
+    }
+
+    fn fault_of(s: &Scene) -> &geosketch_core::event::Fault {
+        match &s.events[0].kind {
+            EventKind::Fault(f) => f,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_tap_selects_a_fault_and_over_sketching_its_trace_turns_it_with_its_slip() {
+        use geosketch_core::fault::FaultSurface;
+        let (mut s, uid) = fault_scene();
+        let mut k = Sketcher::new();
+        run(&mut k, &mut s, &pen(&[[505.0, 500.0], [505.5, 500.0]], 0.0));
+        assert_eq!(k.selected, Some(uid));
+        assert_eq!(s.events.len(), 1);
+        let frame = |f: &geosketch_core::event::Fault| {
+            let dip = FaultSurface::new(f).dip_direction();
+            let strike = [-dip[1], dip[0]];
+            let s = f.slip_m;
+            (
+                s[0] * strike[0] + s[1] * strike[1],
+                s[0] * dip[0] + s[1] * dip[1],
+            )
+        };
+        let before = frame(fault_of(&s));
+        // From (500, 300) out east and back to (500, 700): the middle of the trace leans.
+        let bend: Vec<[f64; 2]> = (0..40)
+            .map(|i| {
+                let t = f64::from(i) / 39.0;
+                [
+                    500.0 + 150.0 * (std::f64::consts::PI * t).sin(),
+                    300.0 + 400.0 * t,
+                ]
+            })
+            .collect();
+        let out = run(&mut k, &mut s, &pen(&bend, 3000.0));
+        assert!(
+            matches!(&out[..], [ToolEvent::Stroke(o)] if o.edited == Some(uid)),
+            "{out:?}"
+        );
+        let f = fault_of(&s);
+        assert!(f.trace.points.iter().any(|p| p.x > 600.0));
+        assert_eq!(f.trace.points[0].pos(), [500.0, 0.0]);
+        let after = frame(f);
+        assert!((after.0 - before.0).abs() < 1e-9 && (after.1 - before.1).abs() < 1e-9);
+        assert!((f.slip_m[0].hypot(f.slip_m[1]) - 30f64.hypot(10.0)).abs() < 1e-9);
+        assert_ne!(f.slip_m, [30.0, 10.0], "the slip turned with the trace");
+    }
+
+    /// Every screen point is on the south face, at `[x, height]`.
+    struct SouthFace;
+
+    impl Surface for SouthFace {
+        fn hit(&self, pos: [f64; 2]) -> Option<geosketch_input::Hit> {
+            Some(geosketch_input::Hit {
+                face: geosketch_input::Face::South,
+                pos,
+            })
+        }
+    }
+
+    #[test]
+    fn over_sketching_a_faults_profile_on_a_side_face_reshapes_it_there() {
+        let (mut s, uid) = fault_scene();
+        let mut k = Sketcher::new();
+        k.selected = Some(uid);
+        let surface = |d: f64| 200.0 - d / 2.0;
+        // Across the fault on the south face, from d = -100 to d = 100, bowed 60 m down.
+        let curve: Vec<[f64; 2]> = (0..=40)
+            .map(|i| {
+                let d = -100.0 + 5.0 * f64::from(i);
+                let bow = 60.0 * (std::f64::consts::PI * (d + 100.0) / 200.0).sin();
+                [500.0 + d, surface(d) - bow]
+            })
+            .collect();
+        let drawn = |k: &mut Sketcher, s: &mut Scene, curve: &[[f64; 2]], t0: f64| {
+            pen(curve, t0)
+                .iter()
+                .flat_map(|p| k.handle(p, Some(&SouthFace), s))
+                .collect::<Vec<_>>()
+        };
+        let out = drawn(&mut k, &mut s, &curve, 0.0);
+        assert!(
+            matches!(&out[..], [ToolEvent::Stroke(o)] if o.edited == Some(uid)),
+            "{out:?}"
+        );
+        let shape = geosketch_core::fault::FaultSurface::new(fault_of(&s));
+        assert!((shape.profile_at(0.0) - (surface(0.0) - 60.0)).abs() < 1.0);
+        for d in [-200.0, -150.0, 150.0, 200.0] {
+            assert!((shape.profile_at(d) - surface(d)).abs() < 1e-9, "{d}");
+        }
+        // A curve whose ends are off the fault is a new profile, not a redraw.
+        let before = fault_of(&s).profile.clone();
+        let off: Vec<[f64; 2]> = curve.iter().map(|p| [p[0], p[1] - 100.0]).collect();
+        let out = drawn(&mut k, &mut s, &off, 3000.0);
+        assert!(
+            matches!(&out[..], [ToolEvent::Stroke(o)] if o.edited.is_none()),
+            "{out:?}"
+        );
+        assert_eq!(fault_of(&s).profile, before);
+        assert!(k.context.fault_profile.is_some(), "it waits for its trace");
     }
 }

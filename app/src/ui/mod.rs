@@ -6,6 +6,7 @@
 pub mod annotations;
 pub mod interpretations;
 pub mod legend;
+pub mod map;
 pub mod materials;
 pub mod panels;
 pub mod pen;

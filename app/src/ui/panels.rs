@@ -1086,6 +1086,8 @@ fn look_panel_ui(ui: &mut Ui, app: &mut App) {
         .max_decimals(0),
     );
     ui.checkbox(&mut app.editor.view.staircase, "Staircase");
+    ui.checkbox(&mut app.editor.view.map_inset, "Map of the strokes")
+        .on_hover_text("The model from above with what was drawn on it; tap a stroke to select it");
     ui.add(
         egui::Slider::new(
             &mut app.editor.camera.exaggeration,

@@ -142,6 +142,7 @@ pub fn viewport_ui(ui: &mut Ui, app: &mut App) {
     draw_ink(&painter, app, rect);
     alternatives_ui(ui, app, rect);
     selection_note(&painter, app, rect);
+    super::map::map_inset_ui(ui, app, rect);
 }
 
 /// The interpretation shown beside the open one: its image, drawn with the same camera, and
