@@ -17,17 +17,24 @@ use geosketch_core::{MaterialId, Model, Scene, baseline, release_spare_memory};
 
 mod harness;
 use harness::scenes::{fault, playback_stories, scene};
-use harness::{median, median_after, ms};
+use harness::{median, median_after, medians_interleaved, ms};
 
 #[global_allocator]
 static GLOBAL: harness::Counting = harness::Counting;
 
 fn main() {
-    // `cargo bench` passes `--bench`; anything else (e.g. a filter) is ignored here.
+    // `cargo bench` passes `--bench`; `-- compaction` runs only the compaction figures.
     println!(
         "geosketch-core evaluation benchmark ({} threads)",
         rayon::current_num_threads()
     );
+    if std::env::args().skip(1).any(|a| a == "compaction") {
+        let base = scene(512, 50, 1);
+        let (cake, sketch) = compaction_figures(&base);
+        println!("compaction_ns_per_column: {cake:.0}");
+        println!("compaction_sketch_ns_per_column: {sketch:.0}");
+        return;
+    }
 
     // Full evaluation: 512 x 512, 50 events. Models are built and dropped in turn, as when
     // scenes are opened one after another: each fills the tile buffers the one before gave up.
@@ -275,33 +282,7 @@ fn main() {
 
     let story_figures = story_playback(&base);
 
-    // Compaction: the same 50 layers evaluated with and without it.
-    let plain = cake(50, usize::MAX, 0.0);
-    let plain = Scene {
-        events: plain.events[..50].to_vec(),
-        ..plain
-    };
-    let mut compacted = plain.clone();
-    compacted.compaction = Some(geosketch_core::compaction::Compaction {
-        strength: 1.0,
-        mode: geosketch_core::compaction::CompactionMode::Irreversible,
-    });
-    let without = median(9, || {
-        black_box(Model::new(plain.clone()).unwrap());
-    });
-    let with = median(9, || {
-        black_box(Model::new(compacted.clone()).unwrap());
-    });
-    let columns = (512 * 512) as f64;
-    let per_column_ns = (with.as_secs_f64() - without.as_secs_f64()).max(0.0) / columns
-        * 1e9
-        * rayon::current_num_threads() as f64;
-    println!(
-        "compaction of 50 layers: {:.2} ms with against {:.2} ms without; {:.0} ns per column on one thread",
-        ms(with),
-        ms(without),
-        per_column_ns
-    );
+    let (per_column_ns, sketch_ns) = compaction_figures(&base);
 
     // Peak memory: 1024 x 1024 with 100 events, from fresh memory (spare tile buffers held
     // before would hide what the evaluation needs).
@@ -348,6 +329,7 @@ fn main() {
         );
     }
     println!("compaction_ns_per_column: {per_column_ns:.0}");
+    println!("compaction_sketch_ns_per_column: {sketch_ns:.0}");
     for (name, incremental, whole) in story_figures {
         println!("story_{name}_frame_ms: {:.2}", ms(incremental));
         println!("story_{name}_whole_frame_ms: {:.2}", ms(whole));
@@ -398,4 +380,52 @@ fn story_playback(base: &Scene) -> Vec<(&'static str, std::time::Duration, std::
         out.push((name, played, whole));
     }
     out
+}
+
+/// Compaction: 50 constant layers, and the 50-event sketch, each evaluated with and without
+/// it. Returns the ns per column on one thread that compaction adds to each.
+fn compaction_figures(base: &Scene) -> (f64, f64) {
+    let columns = (512 * 512) as f64;
+    let threads = rayon::current_num_threads() as f64;
+    let mut cake = Scene::new(base.grid, base.materials.clone());
+    for k in 0..50 {
+        cake.push(
+            None,
+            EventKind::Layer(Layer {
+                thickness_m: 4.0,
+                material: MaterialId([0, 1, 3][k % 3]),
+            }),
+        );
+    }
+    let mut out = Vec::new();
+    for (name, plain) in [
+        ("50 constant layers", cake),
+        ("the 50-event sketch", base.clone()),
+    ] {
+        let mut compacted = plain.clone();
+        compacted.compaction = Some(geosketch_core::compaction::Compaction {
+            strength: 1.0,
+            mode: geosketch_core::compaction::CompactionMode::Irreversible,
+        });
+        let (without, with) = medians_interleaved(
+            15,
+            || {
+                black_box(Model::new(plain.clone()).unwrap());
+            },
+            || {
+                black_box(Model::new(compacted.clone()).unwrap());
+            },
+        );
+        let per_column_ns =
+            (with.as_secs_f64() - without.as_secs_f64()).max(0.0) / columns * 1e9 * threads;
+        println!(
+            "compaction of {name}: {:.2} ms with against {:.2} ms without ({:.2}x); {:.0} ns per column on one thread",
+            ms(with),
+            ms(without),
+            with.as_secs_f64() / without.as_secs_f64(),
+            per_column_ns
+        );
+        out.push(per_column_ns);
+    }
+    (out[0], out[1])
 }

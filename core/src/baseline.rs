@@ -5,7 +5,7 @@
 //! It exists as the baseline the benchmarks compare [`crate::Model`] with, and as a second,
 //! independent route to the same columns that tests hold the tiled evaluation to.
 
-use crate::column::{Column, Interval};
+use crate::column::{Column, Interval, SlabMemo};
 use crate::compaction::CompactionMode;
 use crate::error::Error;
 use crate::geometry::point_segment_sq;
@@ -25,7 +25,7 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
     let mut nearest = vec![NearestSegment::NONE; n];
     let mut touched: Vec<usize> = Vec::new();
     let compaction = scene.compaction.filter(|c| c.strength > 0.0);
-    let layers: std::collections::HashMap<_, _> = scene
+    let layers: crate::compaction::LayerLaws = scene
         .layers()
         .into_iter()
         .filter_map(|l| scene.material(l.material).compaction().map(|a| (l.id, a)))
@@ -148,16 +148,17 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
             for (column, &v) in columns.iter_mut().zip(&relative) {
                 imprint.apply_to(v, column, |c| {
                     if let Some(setting) = &track {
-                        c.record_burial(&athy, setting);
+                        // Nothing is shared between columns here: the memo starts empty.
+                        let mut memo = SlabMemo::default();
+                        c.record_burial(&athy, setting, &mut memo);
                     }
                 });
             }
         }
     }
     if let Some(setting) = &compaction {
-        let mut scratch = Vec::new();
         for c in &mut columns {
-            c.compact(&athy, setting, &mut scratch);
+            c.compact(&athy, setting, &mut SlabMemo::default());
         }
     }
     Ok(columns

@@ -170,6 +170,72 @@ fn compacted(t0: f64, athy: Option<Athy>, depth: f64, strength: f64) -> f64 {
     }
 }
 
+/// What compacting the last column worked out, slab by slab from its top: a column that
+/// begins like it, the same layers of the same thicknesses at the same depths down to some
+/// slab, takes those slabs' thicknesses instead of solving for them again. Neighbouring
+/// columns away from a stroke's reach are alike from the top down, and their compaction is
+/// the same arithmetic on the same numbers, so the result is bit for bit that of solving.
+///
+/// Only valid for one compaction setting and one set of layer laws: clear it whenever they
+/// may differ (a new tile or a new scene).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SlabMemo {
+    /// The last column's sediment slabs from the top: thickness and depth as bits, layer,
+    /// and the thickness worked out.
+    slabs: Vec<(u64, u64, LayerId, f64)>,
+    /// Scratch for [`Column::compact`].
+    thickness: Vec<f64>,
+}
+
+/// One column's walk down a [`SlabMemo`].
+pub(crate) struct MemoWalk<'a> {
+    memo: &'a mut SlabMemo,
+    at: usize,
+    alike: bool,
+}
+
+impl SlabMemo {
+    /// Forgets everything.
+    pub(crate) fn clear(&mut self) {
+        self.slabs.clear();
+    }
+
+    fn walk(&mut self) -> MemoWalk<'_> {
+        MemoWalk {
+            memo: self,
+            at: 0,
+            alike: true,
+        }
+    }
+}
+
+impl MemoWalk<'_> {
+    /// The thickness of the next sediment slab down: the last column's while this column has
+    /// been like it from the top, else `solve`'s.
+    fn next(&mut self, t0: f64, depth: f64, id: LayerId, solve: impl FnOnce() -> f64) -> f64 {
+        let key = (t0.to_bits(), depth.to_bits(), id);
+        let slabs = &mut self.memo.slabs;
+        if self.alike
+            && let Some(&(a, b, c, t)) = slabs.get(self.at)
+            && (a, b, c) == key
+        {
+            self.at += 1;
+            return t;
+        }
+        self.alike = false;
+        let t = solve();
+        slabs.truncate(self.at);
+        slabs.push((key.0, key.1, key.2, t));
+        self.at += 1;
+        t
+    }
+
+    /// The column is done: the memo now describes it.
+    fn end(self) {
+        self.memo.slabs.truncate(self.at);
+    }
+}
+
 impl Column {
     /// An empty column.
     pub fn new() -> Self {
@@ -352,13 +418,15 @@ impl Column {
 
     /// Records, for irreversible compaction, how deep each slab's top lies now below the
     /// sediment surface, in compacted metres, if deeper than before (called before erosions
-    /// and at the end).
+    /// and at the end). `memo` holds what the column before worked out (see [`SlabMemo`]).
     pub(crate) fn record_burial(
         &mut self,
         athy: &dyn Fn(LayerId) -> Option<Athy>,
         setting: &Compaction,
+        memo: &mut SlabMemo,
     ) {
         let mut z = 0.0;
+        let mut walk = memo.walk();
         for k in (0..self.slabs.len()).rev() {
             let bottom = if k == 0 { 0.0 } else { self.slabs[k - 1].top };
             let s = &mut self.slabs[k];
@@ -366,26 +434,32 @@ impl Column {
                 continue;
             }
             s.burial = s.burial.max(z);
-            z += compacted(s.top - bottom, athy(s.layer.id), s.burial, setting.strength);
+            let (t0, id, burial) = (s.top - bottom, s.layer.id, s.burial);
+            z += walk.next(t0, burial, id, || {
+                compacted(t0, athy(id), burial, setting.strength)
+            });
         }
+        walk.end();
     }
 
     /// Compacts the column (see [`crate::compaction`]): top down, each slab takes the
     /// thickness its solid thickness has at its burial (the deepest recorded in the
     /// irreversible mode, the current one in the elastic mode); the column is rebuilt from the
-    /// floor. `thickness` is scratch space.
+    /// floor. `memo` holds what the column before worked out (see [`SlabMemo`]).
     pub(crate) fn compact(
         &mut self,
         athy: &dyn Fn(LayerId) -> Option<Athy>,
         setting: &Compaction,
-        thickness: &mut Vec<f64>,
+        memo: &mut SlabMemo,
     ) {
         // One pass does for the irreversible mode what recording the burial first and then
         // compacting would: each slab's depth is the deeper of its record and now.
         let n = self.slabs.len();
+        let mut thickness = std::mem::take(&mut memo.thickness);
         thickness.clear();
         thickness.resize(n, 0.0);
         let mut z = 0.0;
+        let mut walk = memo.walk();
         for k in (0..n).rev() {
             let bottom = if k == 0 { 0.0 } else { self.slabs[k - 1].top };
             let s = self.slabs[k];
@@ -398,15 +472,19 @@ impl Column {
                 CompactionMode::Elastic => z,
                 CompactionMode::Irreversible => s.burial.max(z),
             };
-            let t = compacted(t0, athy(s.layer.id), depth, setting.strength);
+            let t = walk.next(t0, depth, s.layer.id, || {
+                compacted(t0, athy(s.layer.id), depth, setting.strength)
+            });
             thickness[k] = t;
             z += t;
         }
+        walk.end();
         let mut top = 0.0;
         for (s, t) in self.slabs.iter_mut().zip(thickness.iter()) {
             top += t;
             s.top = top;
         }
+        memo.thickness = thickness;
     }
 
     /// Writes the column in storage form, bottom to top, dropping intervals whose thickness
@@ -453,6 +531,49 @@ mod tests {
 
     fn tops(c: &Column) -> Vec<(f64, u32)> {
         c.intervals().map(|(_, t, l)| (t, l.id.event.0)).collect()
+    }
+
+    /// Columns alike but for how deep their slabs were once buried: the memo gives each the
+    /// thicknesses solving gives it.
+    #[test]
+    fn the_memo_tells_columns_apart_by_burial_and_thickness() {
+        let law = Athy {
+            phi0: 0.6,
+            c_per_m: 0.0005,
+        };
+        let athy = |_: LayerId| Some(law);
+        let setting = Compaction {
+            strength: 1.0,
+            mode: CompactionMode::Irreversible,
+        };
+        let column = |buried: f64, top_t: f64| {
+            let mut c = Column::new();
+            for k in 0..4 {
+                c.deposit(if k == 3 { top_t } else { 50.0 }, layer(k, false));
+            }
+            for s in &mut c.slabs[..3] {
+                s.burial = buried;
+            }
+            c
+        };
+        let solved = |mut c: Column| {
+            c.compact(&athy, &setting, &mut SlabMemo::default());
+            tops(&c)
+        };
+        let mut memo = SlabMemo::default();
+        let cases = [
+            (0.0, 50.0),
+            (0.0, 50.0),
+            (400.0, 50.0),
+            (400.0, 40.0),
+            (0.0, 50.0),
+        ];
+        for (buried, top_t) in cases {
+            let mut c = column(buried, top_t);
+            c.compact(&athy, &setting, &mut memo);
+            assert_eq!(tops(&c), solved(column(buried, top_t)), "{buried} {top_t}");
+        }
+        assert_ne!(solved(column(0.0, 50.0)), solved(column(400.0, 50.0)));
     }
 
     #[test]

@@ -13,9 +13,48 @@
 //! interval now (exact while nothing was eroded). A fault's hanging wall starts its record
 //! afresh at the fault.
 
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
 use serde::{Deserialize, Serialize};
 
+use crate::column::LayerId;
 use crate::material::Lithology;
+
+/// Each compacting layer's law, looked up for every slab of every column: keyed by a hash
+/// that is two multiplications for a layer's two numbers rather than SipHash's rounds (the
+/// keys are the scene's own, so no one chooses them to collide).
+pub(crate) type LayerLaws = HashMap<LayerId, Athy, BuildHasherDefault<LayerHasher>>;
+
+/// The hasher of [`LayerLaws`]: multiply-rotate over the words written.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct LayerHasher(u64);
+
+impl LayerHasher {
+    fn mix(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+}
+
+impl Hasher for LayerHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.mix(u64::from(b));
+        }
+    }
+
+    fn write_u16(&mut self, v: u16) {
+        self.mix(u64::from(v));
+    }
+
+    fn write_u32(&mut self, v: u32) {
+        self.mix(u64::from(v));
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
 
 /// The scene's compaction setting.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

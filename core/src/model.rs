@@ -1,13 +1,13 @@
 //! The evaluated model: every column of the grid, kept per tile, and updated incrementally
 //! when the scene changes.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::column::{Column, FullColumns, Interval, LayerId, with_bottoms};
-use crate::compaction::{Athy, Compaction, CompactionMode};
+use crate::column::{Column, FullColumns, Interval, LayerId, SlabMemo, with_bottoms};
+use crate::compaction::{Compaction, CompactionMode, LayerLaws};
 use crate::error::Error;
 use crate::event::EventUid;
 use crate::grid::{Grid, TileId, TileSet};
@@ -191,7 +191,9 @@ struct Scratch {
     values: Vec<f64>,
     tables: TileTables,
     block: BlockScratch,
-    thickness: Vec<f64>,
+    /// What recording the burial and compacting worked out for the last column.
+    burial_memo: SlabMemo,
+    compact_memo: SlabMemo,
 }
 
 impl Model {
@@ -553,7 +555,7 @@ fn evaluate_tile(
     grid: &Grid,
     prepared: &[Arc<Prepared>],
     start: Start<'_>,
-    compaction: Option<&(Compaction, HashMap<LayerId, Athy>)>,
+    compaction: Option<&(Compaction, LayerLaws)>,
     tail: Option<TailAt<'_>>,
     w: &mut Scratch,
 ) -> (TileData, Option<FullColumns>) {
@@ -565,6 +567,9 @@ fn evaluate_tile(
         w.columns.resize_with(n, Column::new);
     }
     w.values.resize(n, 0.0);
+    // What the memos hold is only good for this scene's laws and setting.
+    w.burial_memo.clear();
+    w.compact_memo.clear();
     let columns = &mut w.columns[..n];
     // Irreversible compaction records each column's burial before every erosion.
     let track = compaction.filter(|(c, _)| c.mode == CompactionMode::Irreversible);
@@ -628,7 +633,7 @@ fn evaluate_tile(
                     for (c, &v) in row.iter_mut().zip(row_values) {
                         imprint.apply_to(v, c, |c| {
                             if let Some((setting, _)) = track {
-                                c.record_burial(&athy, setting);
+                                c.record_burial(&athy, setting, &mut w.burial_memo);
                             }
                         });
                     }
@@ -639,7 +644,7 @@ fn evaluate_tile(
     if let Some((setting, layers)) = compaction {
         let athy = |id: LayerId| layers.get(&id).copied();
         for c in columns.iter_mut() {
-            c.compact(&athy, setting, &mut w.thickness);
+            c.compact(&athy, setting, &mut w.compact_memo);
         }
     }
     (TileData::of(columns), captured)

@@ -9,8 +9,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::column::LayerId;
-use crate::compaction::{Athy, Compaction};
+use crate::compaction::{Compaction, LayerLaws};
 use crate::error::Error;
 use crate::event::EventUid;
 use crate::geometry::Rect;
@@ -66,11 +65,11 @@ pub(crate) struct Plan {
     pub(crate) scene: Scene,
     pub(crate) prepared: Vec<Arc<Prepared>>,
     /// The compaction setting (when on) and how each layer compacts.
-    pub(crate) compaction: Option<(Compaction, HashMap<LayerId, Athy>)>,
+    pub(crate) compaction: Option<(Compaction, LayerLaws)>,
 }
 
 /// The compaction setting when it does something, with each layer's parameters.
-fn compaction_plan(scene: &Scene) -> Option<(Compaction, HashMap<LayerId, Athy>)> {
+fn compaction_plan(scene: &Scene) -> Option<(Compaction, LayerLaws)> {
     let setting = scene.compaction.filter(|c| c.strength > 0.0)?;
     let layers = scene
         .layers()

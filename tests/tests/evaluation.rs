@@ -23,6 +23,18 @@ fn bits(columns: &[Interval]) -> Vec<(u32, u32, u16, u16)> {
     columns.iter().map(Interval::bits).collect()
 }
 
+/// Every column of the tiled evaluation is, bit for bit, the literal evaluator's.
+fn equals_baseline(scene: &geosketch_core::Scene) -> Result<(), TestCaseError> {
+    let model = Model::new(scene.clone()).unwrap();
+    let columns = baseline::evaluate(scene).unwrap();
+    let [nx, _] = scene.grid.columns;
+    for (k, col) in columns.iter().enumerate() {
+        let (i, j) = (k as u32 % nx, k as u32 / nx);
+        prop_assert_eq!(bits(model.column(i, j)), bits(col), "column ({}, {})", i, j);
+    }
+    Ok(())
+}
+
 /// The first column where two models differ, if any.
 fn first_difference(a: &Model, b: &Model) -> Option<(u32, u32)> {
     let [nx, ny] = a.grid().columns;
@@ -121,13 +133,23 @@ proptest! {
     /// The tiled, culled, parallel evaluation gives exactly what the literal method gives.
     #[test]
     fn tiled_evaluation_equals_baseline(scene in arb_scene_with_sections()) {
-        let model = Model::new(scene.clone()).unwrap();
-        let columns = baseline::evaluate(&scene).unwrap();
-        let [nx, _] = scene.grid.columns;
-        for (k, col) in columns.iter().enumerate() {
-            let (i, j) = (k as u32 % nx, k as u32 / nx);
-            prop_assert_eq!(bits(model.column(i, j)), bits(col), "column ({}, {})", i, j);
-        }
+        equals_baseline(&scene)?;
+    }
+
+    /// With compaction on, the tiled evaluation, which lets a column take the compacted
+    /// slabs of the column before it where the two are alike from the top, gives exactly what
+    /// solving every slab of every column gives.
+    #[test]
+    fn compacted_evaluation_equals_baseline(
+        scene in arb_scene_with_sections(),
+        strength in 0.2f64..3.0,
+        elastic in any::<bool>(),
+    ) {
+        use geosketch_core::compaction::{Compaction, CompactionMode};
+        let mode = if elastic { CompactionMode::Elastic } else { CompactionMode::Irreversible };
+        let mut scene = scene;
+        scene.compaction = Some(Compaction { strength, mode });
+        equals_baseline(&scene)?;
     }
 
     /// Every column is a valid stack: positive thicknesses, inside the box floor, and a

@@ -31,6 +31,29 @@ pub(crate) fn median_after(runs: usize, mut setup: impl FnMut(), mut f: impl FnM
     times[times.len() / 2]
 }
 
+/// The medians of `runs` timings of `a` and of `b`, taken in turn (a, b, a, b...) after a
+/// warm-up run of each, so that a slow spell of the machine weighs on both alike.
+pub(crate) fn medians_interleaved(
+    runs: usize,
+    mut a: impl FnMut(),
+    mut b: impl FnMut(),
+) -> (Duration, Duration) {
+    a();
+    b();
+    let mut times = (Vec::with_capacity(runs), Vec::with_capacity(runs));
+    for _ in 0..runs {
+        let t = Instant::now();
+        a();
+        times.0.push(t.elapsed());
+        let t = Instant::now();
+        b();
+        times.1.push(t.elapsed());
+    }
+    times.0.sort();
+    times.1.sort();
+    (times.0[runs / 2], times.1[runs / 2])
+}
+
 /// A duration in milliseconds.
 pub(crate) fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
