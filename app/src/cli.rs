@@ -1,4 +1,5 @@
-//! The command line: `inspect`, `convert`, `merge`, `sync`, `render`, `replay` and `export`.
+//! The command line: `inspect`, `convert`, `merge`, `sync`, `render`, `replay` and `export`
+//! (section figures, grids and layer tables).
 //!
 //! Every failure exits with status 1 and one message that names the file and the problem.
 
@@ -113,8 +114,11 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Draw a vertical section of a scene as an SVG figure: the layers filled with their
-    /// colours and rock patterns, boundaries, faults, a legend and a scale bar.
+    /// Export a scene for other tools, by the extension of --out: .svg, a vertical section
+    /// drawn as a figure (the layers filled with their colours and rock patterns,
+    /// boundaries, faults, a legend and a scale bar); .asc, an ESRI ASCII grid of the top
+    /// surface or of one event's top or thickness, for GIS; .csv, the layers and their
+    /// volumes (what `inspect` lists), for spreadsheets.
     Export(ExportArgs),
 }
 
@@ -126,9 +130,14 @@ struct ExportArgs {
     /// name (default: the one the file opens on).
     #[arg(long, value_name = "NAME")]
     interpretation: Option<String>,
-    /// The SVG file to write; written atomically.
+    /// The file to write (.svg, .asc or .csv); written atomically.
     #[arg(long)]
     out: PathBuf,
+    /// Of an .asc grid, what it holds: top (the height of the top surface above the box's
+    /// floor), top:EVENT (the top of what an event laid down, no data where there is none) or
+    /// thickness:EVENT; EVENT is the event's index in the list (0 the oldest) or its name.
+    #[arg(long, default_value = "top", value_name = "WHAT")]
+    grid: String,
     /// The section's ends, X0,Y0,X1,Y1 (map metres; seen with X0,Y0 on the left).
     #[arg(long, value_name = "X0,Y0,X1,Y1", conflicts_with = "face")]
     section: Option<String>,
@@ -695,10 +704,21 @@ fn export(args: &ExportArgs) -> anyhow::Result<()> {
     use geosketch_core::section::Section;
     use geosketch_core::svg::{Follow, SvgOptions, section_svg};
 
-    if args.out.extension().and_then(|e| e.to_str()) != Some("svg") {
-        bail!("--out must name an .svg file, not {}", args.out.display());
-    }
+    let extension = args
+        .out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
     let scene = load_interpretation(&args.scene, args.interpretation.as_deref())?;
+    match extension.as_deref() {
+        Some("svg") => {}
+        Some("asc") => return export_grid(args, scene),
+        Some("csv") => return export_csv(args, scene),
+        _ => bail!(
+            "--out must name an .svg (section figure), .asc (ESRI ASCII grid) or .csv (layers and volumes) file, not {}",
+            args.out.display()
+        ),
+    }
     let section = match (&args.section, &args.face) {
         (Some(text), None) => {
             let numbers: Vec<f64> = text
@@ -753,6 +773,96 @@ fn export(args: &ExportArgs) -> anyhow::Result<()> {
         started.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// `export SCENE --out GRID.asc`: a grid of the model for GIS.
+fn export_grid(args: &ExportArgs, scene: Scene) -> anyhow::Result<()> {
+    use geosketch_core::interchange::{GridOf, model_grid};
+    let event = |name: &str| -> anyhow::Result<geosketch_core::EventUid> {
+        let by_index = name.parse::<usize>().ok().and_then(|k| scene.events.get(k));
+        let by_name = || {
+            scene
+                .events
+                .iter()
+                .find(|e| e.name.as_deref() == Some(name))
+        };
+        by_index.or_else(by_name).map(|e| e.uid).with_context(|| {
+            format!(
+                "no event {name:?}: give its index (0 to {}) or its name",
+                scene.events.len().saturating_sub(1)
+            )
+        })
+    };
+    let of = match args.grid.split_once(':') {
+        None if args.grid == "top" => GridOf::Top,
+        Some(("top", e)) => GridOf::LayerTop(event(e)?),
+        Some(("thickness", e)) => GridOf::Thickness(event(e)?),
+        _ => bail!(
+            "--grid expects top, top:EVENT or thickness:EVENT, got {:?}",
+            args.grid
+        ),
+    };
+    let started = std::time::Instant::now();
+    let model = Model::new(scene).with_context(|| format!("{}", args.scene.display()))?;
+    let text = model_grid(&model, of).to_text();
+    geosketch_core::file::write_atomic(&args.out, text.as_bytes())
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    eprintln!(
+        "wrote {} ({} kB) in {:.2} s",
+        args.out.display(),
+        text.len().div_ceil(1024),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// `export SCENE --out LAYERS.csv`: the layers `inspect` lists, one row each.
+fn export_csv(args: &ExportArgs, scene: Scene) -> anyhow::Result<()> {
+    let model = Model::new(scene).with_context(|| format!("{}", args.scene.display()))?;
+    let text = layers_csv(&layers_json(&model));
+    geosketch_core::file::write_atomic(&args.out, text.as_bytes())
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    eprintln!(
+        "wrote {} ({} layers)",
+        args.out.display(),
+        text.lines().count() - 1
+    );
+    Ok(())
+}
+
+/// The layers of [`layers_json`] as CSV (RFC 4180: a header row, fields with a comma, a
+/// quote or a line break quoted, quotes doubled).
+fn layers_csv(inspected: &Value) -> String {
+    const FIELDS: [&str; 8] = [
+        "event",
+        "step",
+        "name",
+        "kind",
+        "role",
+        "material",
+        "color",
+        "volume_m3",
+    ];
+    let quote = |v: &Value| {
+        let text = match v {
+            Value::Null => String::new(),
+            Value::String(s) => s.clone(),
+            other => other.to_string(),
+        };
+        if text.contains([',', '"', '\n', '\r']) {
+            format!("\"{}\"", text.replace('"', "\"\""))
+        } else {
+            text
+        }
+    };
+    let mut out = FIELDS.join(",");
+    out.push_str("\r\n");
+    for layer in inspected["layers"].as_array().into_iter().flatten() {
+        let row: Vec<String> = FIELDS.iter().map(|f| quote(&layer[*f])).collect();
+        out.push_str(&row.join(","));
+        out.push_str("\r\n");
+    }
+    out
 }
 
 /// What `geosketch render` draws, from its arguments (those that need the scene are checked

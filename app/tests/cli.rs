@@ -687,7 +687,7 @@ fn export_refuses_bad_arguments() {
         ),
         (
             vec!["export", scene, "--out", "x.png", "--face", "south"],
-            ".svg",
+            ".svg (section figure), .asc",
         ),
         (
             vec!["export", scene, "--out", out, "--section", "5,5,5,5"],
@@ -711,6 +711,103 @@ fn export_refuses_bad_arguments() {
         assert!(message.contains(expected), "{args:?}: {message}");
     }
     assert!(!Path::new(out).exists(), "nothing written");
+}
+
+/// An ESRI ASCII grid read with nothing of geosketch's: the header's keys and the values,
+/// row by row from the north.
+fn read_asc(text: &str) -> (std::collections::HashMap<String, f64>, Vec<Vec<f64>>) {
+    let mut header = std::collections::HashMap::new();
+    let mut rows = Vec::new();
+    for line in text.lines() {
+        let mut words = line.split_whitespace();
+        let first = words.next().unwrap();
+        if first.parse::<f64>().is_err() {
+            header.insert(first.to_lowercase(), words.next().unwrap().parse().unwrap());
+        } else {
+            rows.push(
+                line.split_whitespace()
+                    .map(|w| w.parse().unwrap())
+                    .collect(),
+            );
+        }
+    }
+    (header, rows)
+}
+
+#[test]
+fn export_writes_grids_and_the_layer_table() {
+    let scene = "assets/scenes/lakes.json";
+    let inspected = json_of(&geosketch(&["inspect", scene]));
+    let layers = inspected["layers"].as_array().unwrap();
+    // The top surface: one value per column, the first row the north edge.
+    let top = temp("top.asc");
+    succeeds(&["export", scene, "--out", top.to_str().unwrap()]);
+    let (header, rows) = read_asc(&std::fs::read_to_string(&top).unwrap());
+    let loaded = geosketch_core::file::load_scene(&root().join(scene)).unwrap();
+    let [nx, ny] = loaded.grid.columns;
+    assert_eq!(header["ncols"], f64::from(nx));
+    assert_eq!(header["nrows"], f64::from(ny));
+    assert_eq!(header["cellsize"], loaded.grid.size_m[0] / f64::from(nx));
+    assert_eq!(rows.len(), ny as usize);
+    let model = geosketch_core::Model::new(loaded.clone()).unwrap();
+    for (r, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), nx as usize);
+        let j = ny - 1 - r as u32;
+        for (i, v) in row.iter().enumerate() {
+            let want = f64::from(model.column(i as u32, j).last().unwrap().top);
+            assert!((v - want).abs() < 1e-6, "({i}, {j}): {v} {want}");
+        }
+    }
+    // Each layer's thickness grid adds up to the volume inspect gives it.
+    let cell = header["cellsize"] * header["cellsize"];
+    for layer in layers {
+        let event = layer["event"].as_u64().unwrap().to_string();
+        let grid = temp(&format!("thickness-{event}.asc"));
+        let what = format!("thickness:{event}");
+        succeeds(&[
+            "export",
+            scene,
+            "--out",
+            grid.to_str().unwrap(),
+            "--grid",
+            &what,
+        ]);
+        let (_, rows) = read_asc(&std::fs::read_to_string(&grid).unwrap());
+        let volume: f64 = rows.iter().flatten().sum::<f64>() * cell;
+        let want = layer["volume_m3"].as_f64().unwrap();
+        assert!(
+            (volume - want).abs() <= 1e-6 * want.max(1.0),
+            "{event}: {volume} {want}"
+        );
+    }
+    // The table: a header and one row per layer, the same numbers as inspect's.
+    let csv = temp("layers.csv");
+    succeeds(&["export", scene, "--out", csv.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.split("\r\n").filter(|l| !l.is_empty()).collect();
+    assert_eq!(
+        lines[0],
+        "event,step,name,kind,role,material,color,volume_m3"
+    );
+    assert_eq!(lines.len(), layers.len() + 1);
+    for (line, layer) in lines[1..].iter().zip(layers) {
+        let fields: Vec<&str> = line.split(',').collect();
+        assert_eq!(fields[0], layer["event"].to_string());
+        assert_eq!(fields[5], layer["material"].as_str().unwrap());
+        let volume: f64 = fields[7].parse().unwrap();
+        assert_eq!(volume, layer["volume_m3"].as_f64().unwrap());
+    }
+    for (what, expected) in [("depth", "--grid expects"), ("thickness:99", "no event")] {
+        let message = failure(&[
+            "export",
+            scene,
+            "--out",
+            top.to_str().unwrap(),
+            "--grid",
+            what,
+        ]);
+        assert!(message.contains(expected), "{what}: {message}");
+    }
 }
 
 fn succeeds(args: &[&str]) -> String {

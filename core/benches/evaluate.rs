@@ -23,11 +23,15 @@ use harness::{median, median_after, medians_interleaved, ms};
 static GLOBAL: harness::Counting = harness::Counting;
 
 fn main() {
-    // `cargo bench` passes `--bench`; `-- compaction` runs only the compaction figures.
+    // `cargo bench` passes `--bench`; `-- compaction` or `-- fault` runs only those figures.
     println!(
         "geosketch-core evaluation benchmark ({} threads)",
         rayon::current_num_threads()
     );
+    if std::env::args().skip(1).any(|a| a == "fault") {
+        fault_figures(&scene(512, 50, 1));
+        return;
+    }
     if std::env::args().skip(1).any(|a| a == "compaction") {
         let base = scene(512, 50, 1);
         let (cake, sketch) = compaction_figures(&base);
@@ -226,58 +230,7 @@ fn main() {
     let boundary = boundary_figures[0];
     let boundary_tail = boundary_figures[1];
 
-    // Faults: 50 constant layers and one fault, its slip moved by 5 m per update (the slip
-    // slider), against evaluating the faulted scene from scratch. Once with the fault after
-    // all the layers, once with it in the middle of them (the layers after it are evaluated
-    // again too).
-    let cake = |n: usize, fault_at: usize, slip: f64| {
-        let mut s = Scene::new(base.grid, base.materials.clone());
-        for k in 0..n {
-            if k == fault_at {
-                s.push(None, fault(slip));
-            }
-            s.push(
-                None,
-                EventKind::Layer(Layer {
-                    thickness_m: 4.0,
-                    // Sand, shale, gravel: sediments only (water would rise to the top).
-                    material: MaterialId([0, 1, 3][k % 3]),
-                }),
-            );
-        }
-        if fault_at >= n {
-            s.push(None, fault(slip));
-        }
-        s
-    };
-    let mut fault_figures = Vec::new();
-    for (name, at) in [("last", 50), ("middle", 25)] {
-        let a = cake(50, at, -40.0);
-        let b = cake(50, at, -45.0);
-        let full_fault = median(9, || {
-            black_box(Model::new(a.clone()).unwrap());
-        });
-        let mut model = Model::new(a.clone()).unwrap();
-        let mut flip = false;
-        let mut tiles = 0;
-        let slip = median(21, || {
-            flip = !flip;
-            tiles = model
-                .update(if flip { b.clone() } else { a.clone() })
-                .unwrap()
-                .evaluated_tiles;
-        });
-        // The incremental result is the full one.
-        let again = Model::new(if flip { b.clone() } else { a.clone() }).unwrap();
-        let agree = (0..512).all(|j| (0..512).all(|i| model.column(i, j) == again.column(i, j)));
-        println!(
-            "move the slip of a fault {name} among 50 layers by 5 m: {:.2} ms ({tiles} of {} tiles, from the fault on) against {:.2} ms full; identical: {agree}",
-            ms(slip),
-            base.grid.tile_count(),
-            ms(full_fault)
-        );
-        fault_figures.push((name, slip, full_fault));
-    }
+    let fault_figures = fault_figures(&base);
     println!("faults and compaction on the GPU adapter: cargo bench -p geosketch --bench render");
 
     let story_figures = story_playback(&base);
@@ -428,4 +381,71 @@ fn compaction_figures(base: &Scene) -> (f64, f64) {
         out.push(per_column_ns);
     }
     (out[0], out[1])
+}
+
+/// Faults: see the comments inside. Returns (name, slip update, full evaluation) per place.
+fn fault_figures(base: &Scene) -> Vec<(&'static str, std::time::Duration, std::time::Duration)> {
+    // Faults: 50 constant layers and one fault, its slip moved by 5 m per update (the slip
+    // slider), against evaluating the faulted scene from scratch. Once with the fault after
+    // all the layers, once with it in the middle of them (the layers after it are evaluated
+    // again too).
+    let cake = |n: usize, fault_at: usize, slip: f64| {
+        let mut s = Scene::new(base.grid, base.materials.clone());
+        for k in 0..n {
+            if k == fault_at {
+                s.push(None, fault(slip));
+            }
+            s.push(
+                None,
+                EventKind::Layer(Layer {
+                    thickness_m: 4.0,
+                    // Sand, shale, gravel: sediments only (water would rise to the top).
+                    material: MaterialId([0, 1, 3][k % 3]),
+                }),
+            );
+        }
+        if fault_at >= n {
+            s.push(None, fault(slip));
+        }
+        s
+    };
+    let mut fault_figures = Vec::new();
+    // The same layers without the fault: what the goal compares a faulted evaluation with.
+    let plain = cake(50, usize::MAX, 0.0);
+    let plain = Scene {
+        events: plain.events[..50].to_vec(),
+        ..plain
+    };
+    let without = median(9, || {
+        black_box(Model::new(plain.clone()).unwrap());
+    });
+    println!("50 constant layers without a fault: {:.2} ms", ms(without));
+    for (name, at) in [("last", 50), ("middle", 25)] {
+        let a = cake(50, at, -40.0);
+        let b = cake(50, at, -45.0);
+        let full_fault = median(9, || {
+            black_box(Model::new(a.clone()).unwrap());
+        });
+        let mut model = Model::new(a.clone()).unwrap();
+        let mut flip = false;
+        let mut tiles = 0;
+        let slip = median(21, || {
+            flip = !flip;
+            tiles = model
+                .update(if flip { b.clone() } else { a.clone() })
+                .unwrap()
+                .evaluated_tiles;
+        });
+        // The incremental result is the full one.
+        let again = Model::new(if flip { b.clone() } else { a.clone() }).unwrap();
+        let agree = (0..512).all(|j| (0..512).all(|i| model.column(i, j) == again.column(i, j)));
+        println!(
+            "move the slip of a fault {name} among 50 layers by 5 m: {:.2} ms ({tiles} of {} tiles, from the fault on) against {:.2} ms full; identical: {agree}",
+            ms(slip),
+            base.grid.tile_count(),
+            ms(full_fault)
+        );
+        fault_figures.push((name, slip, full_fault));
+    }
+    fault_figures
 }

@@ -56,6 +56,7 @@ pub mod grid;
 pub mod gsk;
 pub mod guide;
 mod imprint;
+pub mod interchange;
 pub mod journal;
 pub mod json;
 pub mod legend;
