@@ -1,6 +1,7 @@
 //! `cargo bench -p geosketch --bench render`: renderer and GPU engine figures (frames, a river
 //! edit, a fault's slip, compaction, story playback), each beside its baseline, on one adapter
-//! in one run; `-- story` measures story playback alone. Ends with one `name: value` line per
+//! in one run; `-- story` measures story playback alone, `-- pen` a pen stroke's way to the
+//! screen. Ends with one `name: value` line per
 //! figure.
 //!
 //! A plain harness: each figure is the median of a few runs timed with `Instant` around the
@@ -29,9 +30,14 @@ use harness::{median, ms};
 fn main() {
     let gpu = Gpu::headless().unwrap();
     println!("geosketch render benchmark on {}", gpu.describe());
-    // `cargo bench -p geosketch --bench render -- story`: story playback alone.
+    // `cargo bench -p geosketch --bench render -- story`: story playback alone; `-- pen`:
+    // the pen's way to the screen alone.
     if std::env::args().any(|a| a == "story") {
         story_playback(&gpu);
+        return;
+    }
+    if std::env::args().any(|a| a == "pen") {
+        pen_to_screen(&gpu);
         return;
     }
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -307,5 +313,87 @@ fn story_playback(gpu: &Gpu) {
         println!("gpu_story_{name}_whole_frame_ms: {:.1}", ms(gpu_whole));
         println!("cpu_story_{name}_frame_ms: {:.1}", ms(cpu_played));
         println!("cpu_story_{name}_whole_frame_ms: {:.1}", ms(cpu_whole));
+    }
+}
+
+/// A recorded river stroke replayed through the app's own path without a window: each
+/// sample through the editor (routing, inference, the live preview), and every sample that
+/// changes the preview drawn as the render worker draws it, waiting for the GPU after each
+/// stage so that each has its own time. On the CPU engine and on the GPU engine, the example
+/// scene, the view at half resolution as while drawing.
+fn pen_to_screen(gpu: &Gpu) {
+    use geosketch::document::Document;
+    use geosketch::editor::Editor;
+    use geosketch::engine::EngineChoice;
+    use geosketch::worker::{Engines, FrameRequest, FrameStages, Reply, draw};
+    use std::sync::Arc;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap();
+    let text =
+        std::fs::read_to_string(root.join("tests/recordings/river/river-000.jsonl")).unwrap();
+    let recording = geosketch_input::Recording::parse(&text).unwrap();
+    let scene = geosketch::shell::example_scene();
+    let frames = geosketch::frames::Frames::new();
+    let renderer = Renderer::new(&gpu.device, &gpu.queue).unwrap();
+    for (name, choice) in [("CPU", EngineChoice::Cpu), ("GPU", EngineChoice::Gpu)] {
+        let mut editor = Editor::new(Document::new(scene.clone(), None));
+        editor.viewport_pt = recording.header.viewport;
+        editor.camera =
+            geosketch::editor::replay::view_camera("oblique", &scene, editor.viewport_pt).unwrap();
+        let mut engines = Engines::on(choice);
+        let mut id = 0;
+        let mut frame = |editor: &Editor, engines: &mut Engines| {
+            id += 1;
+            let job = FrameRequest {
+                scene: editor.shown_scene(),
+                settings: frames.render_settings(editor, 0.5),
+                id,
+            };
+            match draw(gpu, &renderer, engines, &job, true) {
+                Reply::Frame(drawn) => (drawn.stages, drawn.frame.width, drawn.frame.height),
+                _ => panic!("no frame"),
+            }
+        };
+        // The whole scene evaluated once, before the pen comes down.
+        let (_, width, height) = frame(&editor, &mut engines);
+        let mut shown: Arc<geosketch_core::Scene> = editor.shown_scene();
+        let mut samples: Vec<(Duration, FrameStages)> = Vec::new();
+        for sample in &recording.samples {
+            editor.now = sample.t_ms / 1000.0;
+            let since = std::time::Instant::now();
+            editor.pointer(sample);
+            let input = since.elapsed();
+            let now = editor.shown_scene();
+            if Arc::ptr_eq(&now, &shown) || *now == *shown {
+                continue;
+            }
+            shown = now;
+            let (stages, ..) = frame(&editor, &mut engines);
+            samples.push((input, stages));
+        }
+        let totals: Vec<Duration> = samples.iter().map(|(i, s)| *i + s.total()).collect();
+        let mut sorted = totals.clone();
+        sorted.sort();
+        let share = |f: &dyn Fn(&(Duration, FrameStages)) -> Duration| {
+            let part: f64 = samples.iter().map(|s| f(s).as_secs_f64()).sum();
+            let all: f64 = totals.iter().map(Duration::as_secs_f64).sum();
+            100.0 * part / all.max(1e-12)
+        };
+        let median_ms = ms(sorted[sorted.len() / 2]);
+        let p95_ms = ms(sorted[(sorted.len() * 95 / 100).min(sorted.len() - 1)]);
+        println!(
+            "pen to screen, {name} engine, {width} x {height} pixels, {} frames for {} samples: median {median_ms:.1} ms, 95th percentile {p95_ms:.1} ms; input {:.0} %, evaluation {:.0} %, upload {:.0} %, ray casting {:.0} %, read back {:.0} % (present: the display's next refresh, not measured here)",
+            samples.len(),
+            recording.samples.len(),
+            share(&|s| s.0),
+            share(&|s| s.1.evaluate),
+            share(&|s| s.1.upload),
+            share(&|s| s.1.ray_cast),
+            share(&|s| s.1.read_back),
+        );
+        let key = name.to_lowercase();
+        println!("pen_to_screen_{key}_median_ms: {median_ms:.1}");
+        println!("pen_to_screen_{key}_p95_ms: {p95_ms:.1}");
     }
 }

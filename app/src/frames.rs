@@ -110,8 +110,55 @@ pub struct Frames {
     /// The film being made, if any (*Export film*).
     film: Option<crate::film::FilmExport>,
     notes: Vec<Note>,
+    /// The request that will show the pen samples not yet on screen: its number, when the
+    /// oldest of them came and the time spent handling them.
+    pen_request: Option<(u64, web_time::Instant, std::time::Duration)>,
+    /// The last pen sample's way to the screen, when [`crate::worker::timing_stages`].
+    last_pen_latency: Option<PenLatency>,
     /// Pixels per point of the screen.
     pub pixels_per_point: f32,
+}
+
+/// A pen sample's way to the screen: from its arrival to the view's texture holding the
+/// frame that shows it (the display shows that texture at its next refresh).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PenLatency {
+    /// From the sample to the texture.
+    pub total: std::time::Duration,
+    /// Handling the samples (routing, inference, the preview scene).
+    pub input: std::time::Duration,
+    /// The worker's stages.
+    pub stages: crate::worker::FrameStages,
+    /// Putting the image in the view's texture.
+    pub texture: std::time::Duration,
+    /// The engine, `gpu` or `cpu`.
+    pub engine: &'static str,
+}
+
+impl PenLatency {
+    /// What is left: waiting for the worker (a frame before it still being made) and for the
+    /// UI to take the reply.
+    pub fn waiting(&self) -> std::time::Duration {
+        self.total
+            .saturating_sub(self.input + self.stages.total() + self.texture)
+    }
+
+    /// One line for the log.
+    pub fn line(&self) -> String {
+        let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+        format!(
+            "pen to screen {:.1} ms ({} engine): input {:.1}, waiting {:.1}, evaluation {:.1}, upload {:.1}, ray casting {:.1}, read back {:.1}, texture {:.1}",
+            ms(self.total),
+            self.engine,
+            ms(self.input),
+            ms(self.waiting()),
+            ms(self.stages.evaluate),
+            ms(self.stages.upload),
+            ms(self.stages.ray_cast),
+            ms(self.stages.read_back),
+            ms(self.texture)
+        )
+    }
 }
 
 impl std::fmt::Debug for Frames {
@@ -172,6 +219,8 @@ impl Frames {
             export_progress: None,
             film: None,
             notes: Vec::new(),
+            pen_request: None,
+            last_pen_latency: None,
             pixels_per_point: 1.0,
         }
     }
@@ -316,10 +365,25 @@ impl Frames {
         while let Some(r) = worker.poll() {
             replies.push(r);
         }
+        let engine: &'static str = worker.engine_name.lock().map_or("none", |n| *n);
         for reply in replies {
             match reply {
                 Reply::Frame(drawn) => {
+                    let (id, stages) = (drawn.id, drawn.stages);
+                    let since = web_time::Instant::now();
                     self.show(ctx, *drawn);
+                    if let Some((pen_id, at, input)) = self.pen_request
+                        && pen_id <= id
+                    {
+                        self.pen_request = None;
+                        self.pen_shown(PenLatency {
+                            total: at.elapsed(),
+                            input,
+                            stages,
+                            texture: since.elapsed(),
+                            engine,
+                        });
+                    }
                     if let Some(id) = self.shown.as_ref().map(|s| s.id) {
                         editor.frame_shown(id);
                     }
@@ -345,6 +409,24 @@ impl Frames {
                 }
             }
         }
+    }
+
+    /// A pen sample reached the screen: logged when the stages are timed.
+    fn pen_shown(&mut self, latency: PenLatency) {
+        #[cfg(not(target_arch = "wasm32"))]
+        if crate::worker::timing_stages() {
+            eprintln!("{}", latency.line());
+            self.last_pen_latency = Some(latency);
+        }
+        #[cfg(target_arch = "wasm32")]
+        {
+            self.last_pen_latency = Some(latency);
+        }
+    }
+
+    /// The last pen sample's way to the screen (with `GEOSKETCH_LATENCY=1`).
+    pub fn last_pen_latency(&self) -> Option<PenLatency> {
+        self.last_pen_latency
     }
 
     fn take_beside(&mut self, ctx: &egui::Context) {
@@ -392,6 +474,7 @@ impl Frames {
             frame,
             settings,
             world_to_clip,
+            ..
         } = drawn;
         let image = egui::ColorImage::from_rgba_unmultiplied(
             [frame.width as usize, frame.height as usize],
@@ -442,14 +525,24 @@ impl Frames {
             b.last_request = Some((Arc::clone(&b.scene), settings.clone()));
         }
         let scene = editor.shown_scene();
+        let pen = editor.take_pen_timing();
         if self
             .last_request
             .as_ref()
             .is_some_and(|(s, r)| (Arc::ptr_eq(s, &scene) || **s == *scene) && *r == settings)
         {
+            // Samples that change nothing on screen: none waits for a frame.
             return;
         }
         self.next_id += 1;
+        if let Some((at, input)) = pen {
+            // A request replaced before it started still owes its samples a frame: the
+            // oldest sample's time carries over to the one that replaces it.
+            self.pen_request = Some(match self.pen_request {
+                Some((_, first, before)) => (self.next_id, first, before + input),
+                None => (self.next_id, at, input),
+            });
+        }
         worker.request(FrameRequest {
             scene: Arc::clone(&scene),
             settings: settings.clone(),

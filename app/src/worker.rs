@@ -91,6 +91,37 @@ pub struct Drawn {
     pub settings: RenderSettings,
     /// World to clip space of the frame (to place handles on it).
     pub world_to_clip: glam::DMat4,
+    /// How long each stage of making it took (zero where not measured).
+    pub stages: FrameStages,
+}
+
+/// How long the stages of making a frame took on the worker.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameStages {
+    /// Evaluating the columns (for the CPU engine, with uploading what changed of them).
+    pub evaluate: std::time::Duration,
+    /// Uploading the scene's tables and the view for the ray caster.
+    pub upload: std::time::Duration,
+    /// Ray casting, to the GPU's end of it.
+    pub ray_cast: std::time::Duration,
+    /// Copying the image back from the GPU.
+    pub read_back: std::time::Duration,
+}
+
+impl FrameStages {
+    /// All of it.
+    pub fn total(&self) -> std::time::Duration {
+        self.evaluate + self.upload + self.ray_cast + self.read_back
+    }
+}
+
+/// Whether the worker times each stage of a frame (`GEOSKETCH_LATENCY=1`): it then waits
+/// for the GPU between stages, so that each stage's time is its own, and the UI logs the time
+/// from a pen sample to the frame that shows it.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn timing_stages() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::env::var_os("GEOSKETCH_LATENCY").is_some_and(|v| v != "0"))
 }
 
 /// The handle the UI keeps.
@@ -157,7 +188,7 @@ impl RenderWorker {
                     } else {
                         let job = pending_w.lock().ok().and_then(|mut p| p.take());
                         let Some(job) = job else { continue };
-                        draw(&gpu, &renderer, &mut engine, &job)
+                        draw(&gpu, &renderer, &mut engine, &job, timing_stages())
                     };
                     if let (Some(e), Ok(mut name)) = (engine.name(), name_w.lock()) {
                         *name = e;
@@ -240,10 +271,14 @@ fn finished(
 
 /// The engines of the worker: the scene's, and for a compacted scene with patterns its
 /// sketched twin's (see [`crate::render::Renderer::prepare_compacted`]).
-pub(crate) struct Engines {
+pub struct Engines {
     scene: Option<Engine>,
     sketched: Option<Engine>,
     choice: EngineChoice,
+    /// Wait for the GPU after evaluating, so that the evaluation can be timed alone.
+    timed: bool,
+    /// How long the last [`Engines::prepare`] took to evaluate.
+    evaluated_in: std::time::Duration,
 }
 
 impl Default for Engines {
@@ -254,11 +289,13 @@ impl Default for Engines {
 
 impl Engines {
     /// Engines of the kind `choice`, none made yet.
-    pub(crate) fn on(choice: EngineChoice) -> Self {
+    pub fn on(choice: EngineChoice) -> Self {
         Engines {
             scene: None,
             sketched: None,
             choice,
+            timed: false,
+            evaluated_in: std::time::Duration::ZERO,
         }
     }
 
@@ -275,10 +312,22 @@ impl Engines {
         if sketched.is_none() {
             self.sketched = None;
         }
-        let e = evaluated(gpu, &mut self.scene, &job.scene, self.choice)?;
+        let since = web_time::Instant::now();
+        evaluated(gpu, &mut self.scene, &job.scene, self.choice)?;
+        if let Some(s) = &sketched {
+            evaluated(gpu, &mut self.sketched, s, self.choice)?;
+        }
+        if self.timed {
+            let _ = gpu.device.poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: Some(geosketch_platform::GPU_TIMEOUT),
+            });
+        }
+        self.evaluated_in = since.elapsed();
+        let e = self.scene.as_ref().context("no engine")?;
         match sketched {
-            Some(s) => {
-                let twin = evaluated(gpu, &mut self.sketched, &s, self.choice)?;
+            Some(_) => {
+                let twin = self.sketched.as_ref().context("no engine")?;
                 renderer.prepare_compacted(
                     e.scene(),
                     e.columns(),
@@ -336,20 +385,44 @@ fn export_png(
     Ok((frame, drawing.world_to_clip()))
 }
 
+/// Evaluates, uploads, ray casts and reads back one frame, as the worker does. With `timed`,
+/// it waits for the GPU after each stage so that [`Drawn::stages`] gives each its own time
+/// (the app's latency log and the pen benchmark); without, only the total is meaningful.
 #[cfg(not(target_arch = "wasm32"))]
-fn draw(gpu: &Gpu, renderer: &Renderer, engine: &mut Engines, job: &FrameRequest) -> Reply {
-    let result = (|| -> anyhow::Result<(Frame, RenderSettings, glam::DMat4)> {
+pub fn draw(
+    gpu: &Gpu,
+    renderer: &Renderer,
+    engine: &mut Engines,
+    job: &FrameRequest,
+    timed: bool,
+) -> Reply {
+    let result = (|| -> anyhow::Result<(Frame, RenderSettings, glam::DMat4, FrameStages)> {
+        engine.timed = timed;
+        let since = std::time::Instant::now();
         let view = engine.prepare(gpu, renderer, job, u32::MAX)?;
+        let mut stages = FrameStages {
+            evaluate: engine.evaluated_in,
+            upload: since.elapsed().saturating_sub(engine.evaluated_in),
+            ..FrameStages::default()
+        };
+        let since = std::time::Instant::now();
         renderer.draw(&view, Traversal::MaxMip);
+        if timed {
+            renderer.wait()?;
+        }
+        stages.ray_cast = since.elapsed();
+        let since = std::time::Instant::now();
         let frame = renderer.read(&view)?;
-        Ok((frame, view.settings().clone(), view.world_to_clip()))
+        stages.read_back = since.elapsed();
+        Ok((frame, view.settings().clone(), view.world_to_clip(), stages))
     })();
     match result {
-        Ok((frame, settings, world_to_clip)) => Reply::Frame(Box::new(Drawn {
+        Ok((frame, settings, world_to_clip, stages)) => Reply::Frame(Box::new(Drawn {
             id: job.id,
             frame,
             settings,
             world_to_clip,
+            stages,
         })),
         Err(e) => Reply::Failed {
             id: job.id,
@@ -576,6 +649,7 @@ pub mod inline {
                         frame,
                         settings,
                         world_to_clip,
+                        stages: super::FrameStages::default(),
                     })),
                     Err(e) => Reply::Failed {
                         id,

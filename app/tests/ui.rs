@@ -970,6 +970,8 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
         "one drag, one step"
     );
     let heave = fault.slip_m[0].hypot(fault.slip_m[1]);
+    // The frame of the dragged slip on screen before the picture is taken.
+    settle(&mut h);
     h.snapshot_options("fault", &tolerant());
     // Drawn over with the pen from one point of the selected trace to another, the trace
     // takes the new line between them; the slip keeps its heading relative to the fault.

@@ -158,6 +158,9 @@ pub struct Editor {
     /// The document (scene, undo history, layer view, file): read it here, change it through
     /// the editor.
     doc: Document,
+    /// When the oldest pen sample not yet asked to be shown came, and the time spent handling
+    /// the samples since (see [`Editor::take_pen_timing`]).
+    pen_timing: Option<(web_time::Instant, std::time::Duration)>,
     /// The sketching tools.
     pub sketcher: Sketcher,
     /// What other devices sharing the scene are drawing now: shown like this device's own
@@ -261,6 +264,7 @@ impl Editor {
         let camera = camera_for(doc.scene(), viewport_pt);
         Editor {
             doc,
+            pen_timing: None,
             sketcher: Sketcher::new(),
             camera,
             view: ViewOptions::default(),
@@ -341,6 +345,21 @@ impl Editor {
 
     /// One pointer sample in the view (positions in points from the view's top left).
     pub fn pointer(&mut self, sample: &Sample) {
+        let started = web_time::Instant::now();
+        self.handle_pointer(sample);
+        let (_, input) = self
+            .pen_timing
+            .get_or_insert((started, std::time::Duration::ZERO));
+        *input += started.elapsed();
+    }
+
+    /// When the oldest pen sample since the last call came and how long handling the samples
+    /// since took: what a frame asked for now shows, for timing the pen to the screen.
+    pub fn take_pen_timing(&mut self) -> Option<(web_time::Instant, std::time::Duration)> {
+        self.pen_timing.take()
+    }
+
+    fn handle_pointer(&mut self, sample: &Sample) {
         if sample.phase == geosketch_input::Phase::Down {
             // A touch on the view while a story shows takes the view back: what is drawn
             // lands on the scene where the picture shows it.
