@@ -4,7 +4,7 @@
 //!
 //! In the browser there is no thread to give it and no way to wait for the GPU: the same
 //! worker runs on the UI thread instead, one frame at a time, and [`RenderWorker::poll`]
-//! takes a frame once the browser has copied it back (see [`inline`]).
+//! takes a frame once the browser has copied it back (see `inline`, the browser's worker).
 
 use std::path::PathBuf;
 use std::sync::Arc;

@@ -7,12 +7,12 @@
 //!   layers, rivers, areas, sequences, sea level, faults), oldest first; [`stroke`]s are the
 //!   curves the user sketched, measured with the plane geometry of [`geometry`].
 //! - [`Model`]: the evaluated scene. Each column is an ascending list of [`Interval`]s built
-//!   by the column semantics in [`column`]; columns are kept per tile, and
+//!   by the column semantics in [`column`](mod@column); columns are kept per tile, and
 //!   [`Model::update`] re-evaluates only the tiles an edit can change, in parallel, stage by
 //!   stage between [`fault`]s, with [`compaction`] at the end. The GPU engine (feature `gpu`)
 //!   follows the same evaluation plan.
 //! - Files: scene JSON ([`json`]) for people and scripts, and `.gsk` ([`gsk`]), a checked
-//!   binary container, both read and written through [`file`].
+//!   binary container, both read and written through [`file`](mod@file).
 //!
 //! The rules are described in the repository's `docs/design.md` (column semantics, faults,
 //! compaction, incremental evaluation) and `docs/formats.md` (the files).

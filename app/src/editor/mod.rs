@@ -7,7 +7,7 @@
 //!
 //! - [`tools`]: the sketching state machine, pen samples in, scene edits out.
 //! - [`pick`]: where a point of the screen lands on the block.
-//! - [`navigate`]: camera moves from finger gestures.
+//! - [`navigate`](mod@navigate): camera moves from finger gestures.
 //! - [`replay`]: recordings through the same tools, headless (`geosketch replay`).
 //! - [`section`]: sketching on a section: its boundaries, horizons, folds, faults.
 

@@ -53,7 +53,7 @@ impl Boundary {
 }
 
 /// The boundaries a section shows of an evaluated model: the top of every interval along the
-/// section, sampled at [`BOUNDARY_SAMPLES`] points, water left out.
+/// section, sampled at `BOUNDARY_SAMPLES` points, water left out.
 pub fn boundaries(model: &Model, section: &Section) -> Vec<Boundary> {
     let [lx, ly, _] = model.grid().size_m;
     let len = section.length_m();

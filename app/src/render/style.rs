@@ -52,7 +52,7 @@ pub struct Styles {
     /// The sea level shown, if any.
     pub sea_level_m: Option<f64>,
     /// The pattern guides of the events that have one, one record after another
-    /// ([`guide_record`]); a style's `guide` is 1 + where its record starts, 0 for none, until
+    /// (`guide_record`); a style's `guide` is 1 + where its record starts, 0 for none, until
     /// the renderer places the records in its buffer.
     pub guides: Vec<f32>,
 }

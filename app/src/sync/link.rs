@@ -1,5 +1,5 @@
 //! One connection between two devices: a WebSocket over TCP, paired and sealed
-//! ([`super::channel`]), carrying [`Message`]s ([`super::protocol`]).
+//! ([`super::channel`]), carrying [`Message`](super::protocol::Message)s ([`super::protocol`]).
 
 #[cfg(not(target_arch = "wasm32"))]
 pub use native::Link;

@@ -105,7 +105,7 @@ impl Conversation {
         }
     }
 
-    /// Waits `silence` (not [`SILENCE`]) for the other side before it gives the connection
+    /// Waits `silence` (not `SILENCE`) for the other side before it gives the connection
     /// up: a page, whose browser may hold a socket's messages back for seconds while it
     /// handles a stroke's input and frames.
     pub fn with_silence(mut self, silence: Duration) -> Conversation {
