@@ -9,7 +9,7 @@
 //! the column's top (ahead of a thrust), the arriving hanging wall rests on the top instead of
 //! floating above it. Material below the floor counts as the lowest layer extended downwards.
 
-use crate::column::{Column, ColumnLayer, Interval};
+use crate::column::{Column, ColumnLayer, FLAG_WATER, Interval};
 use crate::event::Fault;
 use crate::grid::Grid;
 
@@ -331,6 +331,87 @@ pub(crate) fn source(
     ([qi, qj], f_p, f_q)
 }
 
+/// Where [`displace`] builds a column: a [`Column`], or straight into stored intervals.
+pub(crate) trait Stack {
+    /// Starts afresh.
+    fn clear(&mut self);
+    /// Puts `layer` on top up to `top`, as [`Column::push_top`] does.
+    fn push_top(&mut self, top: f64, layer: ColumnLayer);
+}
+
+impl Stack for Column {
+    fn clear(&mut self) {
+        Column::clear(self);
+    }
+
+    fn push_top(&mut self, top: f64, layer: ColumnLayer) {
+        Column::push_top(self, top, layer);
+    }
+}
+
+/// A column built straight into its stored intervals: what building a [`Column`] with
+/// [`Column::push_top`] and writing it with [`Column::write_to`] gives, bit for bit, without
+/// the column in between (a stage that only displaces, the fault last before the next).
+pub(crate) struct IntervalStack<'a> {
+    out: &'a mut Vec<Interval>,
+    /// The slab being built: its top and layer; its top is the column's.
+    open: Option<(f64, ColumnLayer)>,
+    /// The last stored top.
+    written: f32,
+}
+
+impl<'a> IntervalStack<'a> {
+    /// Appends a column to `out`.
+    pub(crate) fn new(out: &'a mut Vec<Interval>) -> Self {
+        IntervalStack {
+            out,
+            open: None,
+            written: 0.0,
+        }
+    }
+
+    /// Stores the slab being built, as [`Column::write_to`] would.
+    fn flush(&mut self) {
+        if let Some((top, layer)) = self.open.take() {
+            let top = top as f32;
+            if top > self.written {
+                self.out.push(Interval {
+                    top,
+                    event: layer.id.event.0,
+                    step: layer.id.step,
+                    flags: if layer.water { FLAG_WATER } else { 0 },
+                });
+                self.written = top;
+            }
+        }
+    }
+
+    /// The column is done.
+    pub(crate) fn finish(mut self) {
+        self.flush();
+    }
+}
+
+impl Stack for IntervalStack<'_> {
+    fn clear(&mut self) {
+        self.open = None;
+    }
+
+    fn push_top(&mut self, top: f64, layer: ColumnLayer) {
+        let current = self.open.map_or(0.0, |(t, _)| t);
+        if top.is_nan() || top <= current {
+            return;
+        }
+        match &mut self.open {
+            Some((t, l)) if *l == layer => *t = top,
+            _ => {
+                self.flush();
+                self.open = Some((top, layer));
+            }
+        }
+    }
+}
+
 /// Builds the faulted column `(i, j)` from the columns before the fault (`stored`).
 pub(crate) fn displace_column<'a>(
     grid: &Grid,
@@ -339,7 +420,7 @@ pub(crate) fn displace_column<'a>(
     i: u32,
     j: u32,
     stored: impl Fn(u32, u32) -> &'a [Interval],
-    out: &mut Column,
+    out: &mut impl Stack,
 ) {
     let ([qi, qj], f_p, f_q) = source(grid, surface, field, i, j);
     displace(stored(i, j), stored(qi, qj), f_p, f_q, out);
@@ -347,7 +428,13 @@ pub(crate) fn displace_column<'a>(
 
 /// Builds the faulted column at a destination from the pre-fault `dest` column there and
 /// the pre-fault `src` column at the source, with the surface at `f_p` and `f_q`.
-pub(crate) fn displace(dest: &[Interval], src: &[Interval], f_p: f64, f_q: f64, out: &mut Column) {
+pub(crate) fn displace(
+    dest: &[Interval],
+    src: &[Interval],
+    f_p: f64,
+    f_q: f64,
+    out: &mut impl Stack,
+) {
     out.clear();
     let layer = |iv: &Interval| ColumnLayer {
         id: iv.layer(),
@@ -402,6 +489,37 @@ mod tests {
                 flags: 0,
             })
             .collect()
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 64, ..Default::default() })]
+
+        /// Built straight into stored intervals, a column is what building it and writing
+        /// it gives: slabs merged, nothing below the top, tops a float apart or less kept
+        /// once.
+        #[test]
+        fn a_column_stacked_into_intervals_is_the_column_written(
+            pushes in proptest::collection::vec((0u32..40, 0u32..3, proptest::bool::ANY), 0..30),
+        ) {
+            let layer = |k: u32, water: bool| ColumnLayer {
+                id: LayerId { event: EventUid(k), step: 0 },
+                water,
+            };
+            // Tops on a coarse ladder with steps far below a float's resolution mixed in.
+            let top = |k: u32| 100.0 + f64::from(k / 4) * 3.0 + f64::from(k % 4) * 1e-7;
+            let mut column = Column::new();
+            let mut written = Vec::new();
+            let mut direct = Vec::new();
+            let mut stack = IntervalStack::new(&mut direct);
+            Stack::clear(&mut stack);
+            for &(t, k, water) in &pushes {
+                column.push_top(top(t), layer(k, water));
+                stack.push_top(top(t), layer(k, water));
+            }
+            stack.finish();
+            column.write_to(&mut written);
+            proptest::prop_assert_eq!(direct, written);
+        }
     }
 
     fn read(c: &Column) -> Vec<(f64, u32)> {

@@ -536,6 +536,32 @@ fn displaced(
     }
 }
 
+/// The tile's columns from the stage before a fault, displaced by it, written straight in
+/// their stored form: what [`displaced`] and [`TileData::of`] give, bit for bit.
+fn displaced_data(grid: &Grid, fault: &PreparedFault, pre: &[TileData], tile: TileId) -> TileData {
+    let cols = grid.tile_columns(tile);
+    let before = pre[tile.0 as usize].intervals.len();
+    let mut data = TileData::with_capacity(cols.count(), before + before / 4);
+    data.offsets.push(0);
+    for j in cols.j0..cols.j1 {
+        for i in cols.i0..cols.i1 {
+            let mut stack = crate::fault::IntervalStack::new(&mut data.intervals);
+            crate::fault::displace_column(
+                grid,
+                &fault.surface,
+                &fault.field,
+                i,
+                j,
+                |a, b| stored(grid, pre, a, b),
+                &mut stack,
+            );
+            stack.finish();
+            data.offsets.push(data.intervals.len() as u32);
+        }
+    }
+    data
+}
+
 /// Where the tail of a tile's evaluation is: the columns just before the stage's event
 /// `split` are captured (`capture`), or the evaluation starts from such captured columns and
 /// applies only the events from `split` on (`from`).
@@ -575,15 +601,6 @@ fn evaluate_tile(
     let track = compaction.filter(|(c, _)| c.mode == CompactionMode::Irreversible);
     let athy = |id: LayerId| track.and_then(|(_, layers)| layers.get(&id).copied());
     let resume = tail.and_then(|t| t.from);
-    match (resume, start.before) {
-        (Some(full), _) => full.restore(columns),
-        (None, Some((fault, pre))) => displaced(grid, fault, pre, tile, columns),
-        (None, None) => {
-            for c in columns.iter_mut() {
-                c.clear();
-            }
-        }
-    }
     let first_event = if resume.is_some() {
         tail.map_or(0, |t| t.split)
     } else {
@@ -603,6 +620,22 @@ fn evaluate_tile(
             Some((k, imprint, t))
         })
         .collect();
+    // A stage that only displaces (the fault last, or the next fault right after it) and
+    // does not compact goes straight to the stored form.
+    if let (None, None, true, None, Some((fault, pre))) =
+        (tail, compaction, active.is_empty(), resume, start.before)
+    {
+        return (displaced_data(grid, fault, pre, tile), None);
+    }
+    match (resume, start.before) {
+        (Some(full), _) => full.restore(columns),
+        (None, Some((fault, pre))) => displaced(grid, fault, pre, tile, columns),
+        (None, None) => {
+            for c in columns.iter_mut() {
+                c.clear();
+            }
+        }
+    }
     // Two passes when the columns before the tail are captured: every column sees its
     // imprints in time order all the same.
     let cut = match tail {
