@@ -95,108 +95,14 @@ impl AsciiGrid {
 /// whatever the file says; [`ReadGrid::block`] tells by how much.
 pub fn read(text: &str, max_cells: usize) -> Result<ReadGrid, GridError> {
     let mut words = Words::new(text);
-    let mut header: [Option<f64>; 8] = [None; 8];
-    const KEYS: [&str; 8] = [
-        "ncols",
-        "nrows",
-        "xllcorner",
-        "yllcorner",
-        "xllcenter",
-        "yllcenter",
-        "cellsize",
-        "nodata_value",
-    ];
-    let mut dx_dy: [Option<f64>; 2] = [None; 2];
-    // The header: key-value pairs until the first number.
-    loop {
-        let Some((line, word)) = words.peek() else {
-            return Err(GridError {
-                line: words.line,
-                message: "the file ends before any value".into(),
-            });
-        };
-        if word.parse::<f64>().is_ok() {
-            break;
-        }
-        words.next();
-        let key = word.to_ascii_lowercase();
-        let Some((_, value)) = words.next() else {
-            return Err(GridError {
-                line,
-                message: format!("{word} has no value"),
-            });
-        };
-        let value: f64 = value
-            .parse()
-            .ok()
-            .filter(|v: &f64| v.is_finite())
-            .ok_or_else(|| GridError {
-                line,
-                message: format!("{word} should be a number, not {value:?}"),
-            })?;
-        let slot = match key.as_str() {
-            "dx" => &mut dx_dy[0],
-            "dy" => &mut dx_dy[1],
-            _ => match KEYS.iter().position(|k| *k == key) {
-                Some(k) => &mut header[k],
-                None => {
-                    return Err(GridError {
-                        line,
-                        message: format!(
-                            "{word} is not a key of an ESRI ASCII grid (ncols, nrows, xllcorner, yllcorner, cellsize, NODATA_value)"
-                        ),
-                    });
-                }
-            },
-        };
-        if slot.replace(value).is_some() {
-            return Err(GridError {
-                line,
-                message: format!("{word} is given twice"),
-            });
-        }
-    }
-    let line = words.line;
-    let missing = |what: &str| GridError {
-        line,
-        message: format!("the header has no {what}"),
-    };
-    let count = |v: f64, what: &str| -> Result<usize, GridError> {
-        if v >= 1.0 && v.fract() == 0.0 && v <= 1e9 {
-            Ok(v as usize)
-        } else {
-            Err(GridError {
-                line,
-                message: format!("{what} must be a whole number of at least 1, not {v}"),
-            })
-        }
-    };
-    let ncols = count(header[0].ok_or_else(|| missing("ncols"))?, "ncols")?;
-    let nrows = count(header[1].ok_or_else(|| missing("nrows"))?, "nrows")?;
-    let cell = match (header[6], dx_dy) {
-        (Some(c), [None, None]) => [c, c],
-        (None, [Some(dx), Some(dy)]) => [dx, dy],
-        _ => return Err(missing("cellsize (or dx and dy)")),
-    };
-    if !(cell[0] > 0.0 && cell[1] > 0.0) {
-        return Err(GridError {
-            line,
-            message: format!(
-                "the cell size must be positive, not {} x {}",
-                cell[0], cell[1]
-            ),
-        });
-    }
-    let corner = match (header[2], header[3], header[4], header[5]) {
-        (Some(x), Some(y), None, None) => [x, y],
-        (None, None, Some(x), Some(y)) => [x - cell[0] / 2.0, y - cell[1] / 2.0],
-        _ => {
-            return Err(missing(
-                "lower-left corner (xllcorner and yllcorner, or xllcenter and yllcenter)",
-            ));
-        }
-    };
-    let nodata = header[7];
+    let header = read_header(&mut words)?;
+    let Header {
+        ncols,
+        nrows,
+        corner,
+        cell,
+        nodata,
+    } = header;
     // Averaged by square blocks of `block` cells a side so that at most `max_cells` remain.
     let cells = ncols as f64 * nrows as f64;
     let max = max_cells.max(1) as f64;
@@ -267,6 +173,113 @@ pub fn read(text: &str, max_cells: usize) -> Result<ReadGrid, GridError> {
         },
         nodata_cells,
         block,
+    })
+}
+
+/// A grid's header, checked.
+struct Header {
+    ncols: usize,
+    nrows: usize,
+    corner: [f64; 2],
+    cell: [f64; 2],
+    nodata: Option<f64>,
+}
+
+/// The header: key-value pairs up to the first number, each key once.
+fn read_header(words: &mut Words<'_>) -> Result<Header, GridError> {
+    const KEYS: [&str; 10] = [
+        "ncols",
+        "nrows",
+        "xllcorner",
+        "yllcorner",
+        "xllcenter",
+        "yllcenter",
+        "cellsize",
+        "dx",
+        "dy",
+        "nodata_value",
+    ];
+    let mut values: [Option<f64>; 10] = [None; 10];
+    loop {
+        let Some((line, word)) = words.peek() else {
+            return Err(GridError {
+                line: words.line,
+                message: "the file ends before any value".into(),
+            });
+        };
+        if word.parse::<f64>().is_ok() {
+            break;
+        }
+        words.next();
+        let Some(k) = KEYS.iter().position(|k| k.eq_ignore_ascii_case(word)) else {
+            return Err(GridError {
+                line,
+                message: format!(
+                    "{word} is not a key of an ESRI ASCII grid (ncols, nrows, xllcorner, yllcorner, cellsize, NODATA_value)"
+                ),
+            });
+        };
+        let value = words
+            .next()
+            .and_then(|(_, v)| v.parse::<f64>().ok())
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| GridError {
+                line,
+                message: format!("{word} should be followed by a number"),
+            })?;
+        if values[k].replace(value).is_some() {
+            return Err(GridError {
+                line,
+                message: format!("{word} is given twice"),
+            });
+        }
+    }
+    let line = words.line;
+    let missing = |what: &str| GridError {
+        line,
+        message: format!("the header has no {what}"),
+    };
+    let count = |k: usize| -> Result<usize, GridError> {
+        let v = values[k].ok_or_else(|| missing(KEYS[k]))?;
+        if v >= 1.0 && v.fract() == 0.0 && v <= 1e9 {
+            Ok(v as usize)
+        } else {
+            Err(GridError {
+                line,
+                message: format!("{} must be a whole number of at least 1, not {v}", KEYS[k]),
+            })
+        }
+    };
+    let (ncols, nrows) = (count(0)?, count(1)?);
+    let cell = match (values[6], values[7], values[8]) {
+        (Some(c), None, None) => [c, c],
+        (None, Some(dx), Some(dy)) => [dx, dy],
+        _ => return Err(missing("cellsize (or dx and dy)")),
+    };
+    if !(cell[0] > 0.0 && cell[1] > 0.0) {
+        return Err(GridError {
+            line,
+            message: format!(
+                "the cell size must be positive, not {} x {}",
+                cell[0], cell[1]
+            ),
+        });
+    }
+    let corner = match (values[2], values[3], values[4], values[5]) {
+        (Some(x), Some(y), None, None) => [x, y],
+        (None, None, Some(x), Some(y)) => [x - cell[0] / 2.0, y - cell[1] / 2.0],
+        _ => {
+            return Err(missing(
+                "lower-left corner (xllcorner and yllcorner, or xllcenter and yllcenter)",
+            ));
+        }
+    };
+    Ok(Header {
+        ncols,
+        nrows,
+        corner,
+        cell,
+        nodata: values[9],
     })
 }
 
