@@ -421,18 +421,13 @@ impl Sketcher {
         if !matches!(operator, Operator::River { .. } | Operator::Area { .. }) {
             return None;
         }
-        let mut preview = scene.clone();
-        match operator {
-            Operator::River { path } if let Some((index, branch)) = self.branch_of(path, scene) => {
-                if let EventKind::River(r) = &mut preview.events[index].kind {
-                    r.paths.push(branch);
-                }
-            }
-            _ => {
-                let kind = self.event_kind(operator, scene)?;
-                preview.push(None, kind);
-            }
+        if let Operator::River { path } = operator
+            && let Some((preview, _)) = self.with_branch(path, scene)
+        {
+            return preview.validate().is_ok().then_some(preview);
         }
+        let mut preview = scene.clone();
+        preview.push(None, self.event_kind(operator, scene)?);
         preview.validate().is_ok().then_some(preview)
     }
 
@@ -440,17 +435,11 @@ impl Sketcher {
     pub fn operate(&mut self, operator: &Operator, scene: &mut Scene) -> Applied {
         let p = &self.params;
         if let Operator::River { path } = operator
-            && let Some((index, branch)) = self.branch_of(path, scene)
+            && let Some((candidate, uid)) = self.with_branch(path, scene)
+            && candidate.validate().is_ok()
         {
-            let mut candidate = scene.clone();
-            if let EventKind::River(r) = &mut candidate.events[index].kind {
-                r.paths.push(branch);
-            }
-            if candidate.validate().is_ok() {
-                let uid = candidate.events[index].uid;
-                *scene = candidate;
-                return Applied::Branched(uid);
-            }
+            *scene = candidate;
+            return Applied::Branched(uid);
         }
         let kind = match operator {
             Operator::Layer { .. }
@@ -641,6 +630,20 @@ impl Sketcher {
         } else {
             None
         }
+    }
+
+    /// The scene with `path` joined to the river it starts on as a branch, and that river's
+    /// uid (see [`Sketcher::branch_of`]).
+    fn with_branch(&self, path: &[StrokePoint], scene: &Scene) -> Option<(Scene, EventUid)> {
+        let (index, branch) = self.branch_of(path, scene)?;
+        let mut joined = scene.clone();
+        let event = &mut joined.events[index];
+        let EventKind::River(r) = &mut event.kind else {
+            return None;
+        };
+        r.paths.push(branch);
+        let uid = event.uid;
+        Some((joined, uid))
     }
 
     /// A river stroke that starts on an existing river's channel joins that river as a
