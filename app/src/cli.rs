@@ -764,12 +764,17 @@ fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let model = Model::new(scene).with_context(|| format!("{}", args.scene.display()))?;
     let svg = section_svg(&model, &section, &options).map_err(anyhow::Error::msg)?;
-    geosketch_core::file::write_atomic(&args.out, svg.as_bytes())
-        .with_context(|| format!("writing {}", args.out.display()))?;
+    write_export(&args.out, svg.as_bytes(), started)
+}
+
+/// Writes an export atomically and says how large it is and how long it took since `started`.
+fn write_export(out: &Path, bytes: &[u8], started: std::time::Instant) -> anyhow::Result<()> {
+    geosketch_core::file::write_atomic(out, bytes)
+        .with_context(|| format!("writing {}", out.display()))?;
     eprintln!(
         "wrote {} ({} kB) in {:.2} s",
-        args.out.display(),
-        svg.len().div_ceil(1024),
+        out.display(),
+        bytes.len().div_ceil(1024),
         started.elapsed().as_secs_f64()
     );
     Ok(())
@@ -805,15 +810,7 @@ fn export_grid(args: &ExportArgs, scene: Scene) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let model = Model::new(scene).with_context(|| format!("{}", args.scene.display()))?;
     let text = model_grid(&model, of).to_text();
-    geosketch_core::file::write_atomic(&args.out, text.as_bytes())
-        .with_context(|| format!("writing {}", args.out.display()))?;
-    eprintln!(
-        "wrote {} ({} kB) in {:.2} s",
-        args.out.display(),
-        text.len().div_ceil(1024),
-        started.elapsed().as_secs_f64()
-    );
-    Ok(())
+    write_export(&args.out, text.as_bytes(), started)
 }
 
 /// `export SCENE --out LAYERS.csv`: the layers `inspect` lists, one row each.
