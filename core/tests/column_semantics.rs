@@ -8,7 +8,7 @@
 )]
 
 use geosketch_core::EventUid;
-use geosketch_core::column::{Column, ColumnLayer, LayerId};
+use geosketch_core::column::{Column, ColumnLayer, LayerId, MIN_EFFECT_M};
 use proptest::prelude::*;
 // In a browser (web/test), the same tests run under wasm-bindgen-test in headless Chromium.
 #[cfg(target_arch = "wasm32")]
@@ -56,6 +56,10 @@ impl Reference {
     }
 
     fn apply(&mut self, r: f64, layer: Option<ColumnLayer>) {
+        // A value within 0.1 mm of zero does nothing (the feather edges of areas and rivers).
+        if r.abs() < MIN_EFFECT_M {
+            return;
+        }
         if r > 0.0 {
             if let Some(l) = layer {
                 self.deposit(r, l);
@@ -82,7 +86,13 @@ impl Reference {
 
 fn arb_step() -> impl Strategy<Value = (f64, Option<ColumnLayer>)> {
     (
-        prop_oneof![-50.0f64..50.0, Just(0.0)],
+        // Values near the threshold below which nothing happens are rare in the wide range,
+        // so they get a range of their own.
+        prop_oneof![
+            4 => -50.0f64..50.0,
+            1 => Just(0.0),
+            1 => -3.0 * MIN_EFFECT_M..3.0 * MIN_EFFECT_M,
+        ],
         prop::option::of((0u32..6, any::<bool>())),
     )
         .prop_map(|(r, layer)| {
@@ -111,8 +121,10 @@ proptest! {
             let removed = column.apply(*r, *layer);
             reference.apply(*r, *layer);
             // Erosion never takes more than asked for nor goes below the floor.
-            if *r < 0.0 {
+            if *r <= -MIN_EFFECT_M {
                 prop_assert!((removed - (-r).min(before)).abs() < 1e-9);
+            } else {
+                prop_assert_eq!(removed, 0.0);
             }
             let got: Vec<(f64, LayerId)> = column.intervals().map(|(_, t, l)| (t, l.id)).collect();
             let want = reference.tops();
