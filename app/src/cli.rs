@@ -1,5 +1,5 @@
-//! The command line: `inspect`, `convert`, `merge`, `sync`, `render`, `replay` and `export`
-//! (section figures, grids and layer tables).
+//! The command line: `inspect`, `convert`, `merge`, `sync`, `render`, `replay`, `export`
+//! (section figures, grids and layer tables) and `import-dem`.
 //!
 //! Every failure exits with status 1 and one message that names the file and the problem.
 
@@ -12,7 +12,6 @@ use anyhow::{Context as _, bail};
 use clap::{Parser, Subcommand};
 use geosketch_core::column::with_bottoms;
 use geosketch_core::file::{SceneFormat, load_mergeable, load_scene, save_mergeable};
-use geosketch_core::scene::LayerRole;
 use geosketch_core::{Model, Scene};
 use serde_json::{Value, json};
 
@@ -117,9 +116,36 @@ enum Command {
     /// Export a scene for other tools, by the extension of --out: .svg, a vertical section
     /// drawn as a figure (the layers filled with their colours and rock patterns,
     /// boundaries, faults, a legend and a scale bar); .asc, an ESRI ASCII grid of the top
-    /// surface or of one event's top or thickness, for GIS; .csv, the layers and their
-    /// volumes (what `inspect` lists), for spreadsheets.
+    /// surface or of one event's top or thickness, for GIS; .vtu, a VTK unstructured grid of
+    /// the model's cells (each interval of each column a hexahedron, with its layer, event and
+    /// material), for ParaView; .csv, the layers and their volumes (what `inspect` lists), for
+    /// spreadsheets.
     Export(ExportArgs),
+    /// Start a scene on a digital elevation model (an ESRI ASCII grid, .asc, or a single-band
+    /// GeoTIFF, .tif): the box spans the model, the ground up to its elevations is the first
+    /// event, and everything sketched later deposits on it and erodes it.
+    ImportDem(ImportDemArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct ImportDemArgs {
+    /// The elevation model (.asc or .tif); a large one is averaged down to 512 x 512 cells,
+    /// cells without data are filled from their neighbours.
+    dem: PathBuf,
+    /// The scene to write (.json, which names the elevation model beside it, or .gsk, which
+    /// holds it).
+    #[arg(long)]
+    out: PathBuf,
+    /// Columns along the model's longer side.
+    #[arg(long, default_value_t = 256)]
+    columns: u32,
+    /// What the ground is made of: a material of the palette or a new one of that name.
+    #[arg(long, default_value = "bedrock")]
+    material: String,
+    /// The elevation of the box's floor, metres (default: below the lowest elevation by half
+    /// the relief, 10 m at least).
+    #[arg(long, allow_negative_numbers = true)]
+    datum: Option<f64>,
 }
 
 #[derive(clap::Args, Debug)]
@@ -130,7 +156,7 @@ struct ExportArgs {
     /// name (default: the one the file opens on).
     #[arg(long, value_name = "NAME")]
     interpretation: Option<String>,
-    /// The file to write (.svg, .asc or .csv); written atomically.
+    /// The file to write (.svg, .asc, .vtu or .csv); written atomically.
     #[arg(long)]
     out: PathBuf,
     /// Of an .asc grid, what it holds: top (the height of the top surface above the box's
@@ -311,6 +337,7 @@ pub fn run(args: impl IntoIterator<Item = OsString>) -> ExitCode {
             out,
         }) => replay(&recording, scene.as_deref(), &out),
         Some(Command::Export(args)) => export(&args),
+        Some(Command::ImportDem(args)) => import_dem(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -396,7 +423,7 @@ fn layers_json(model: &Model) -> Value {
                 "event": layer.event,
                 "step": layer.step,
                 "kind": event.kind.name(),
-                "role": match layer.role { LayerRole::Deposit => "deposit", LayerRole::Fill => "fill" },
+                "role": layer.role.name(),
                 "material": scene.material(layer.material).name,
                 "color": layer.color.to_string(),
                 "volume_m3": volumes.get(&layer.id).copied().unwrap_or(0.0),
@@ -714,8 +741,14 @@ fn export(args: &ExportArgs) -> anyhow::Result<()> {
         Some("svg") => {}
         Some("asc") => return export_grid(args, scene),
         Some("csv") => return export_csv(args, scene),
+        Some("vtu") => {
+            let started = std::time::Instant::now();
+            let model = Model::new(scene).with_context(|| format!("{}", args.scene.display()))?;
+            let bytes = geosketch_core::interchange::vtk::model_vtu(&model);
+            return write_export(&args.out, &bytes, started);
+        }
         _ => bail!(
-            "--out must name an .svg (section figure), .asc (ESRI ASCII grid) or .csv (layers and volumes) file, not {}",
+            "--out must name an .svg (section figure), .asc (ESRI ASCII grid), .vtu (VTK cells) or .csv (layers and volumes) file, not {}",
             args.out.display()
         ),
     }
@@ -775,6 +808,53 @@ fn write_export(out: &Path, bytes: &[u8], started: std::time::Instant) -> anyhow
         "wrote {} ({} kB) in {:.2} s",
         out.display(),
         bytes.len().div_ceil(1024),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// `import-dem DEM --out SCENE`: a scene on an elevation model.
+fn import_dem(args: &ImportDemArgs) -> anyhow::Result<()> {
+    use geosketch_core::interchange::dem;
+    let started = std::time::Instant::now();
+    let name = args
+        .dem
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .with_context(|| format!("{} names no file", args.dem.display()))?;
+    let bytes =
+        std::fs::read(&args.dem).with_context(|| format!("reading {}", args.dem.display()))?;
+    let read = dem::read_dem(&name, &bytes).map_err(anyhow::Error::msg)?;
+    let report = read.report();
+    let scene = dem::terrain_scene(
+        &name,
+        read.elevations,
+        args.columns,
+        &args.material,
+        args.datum,
+    )
+    .map_err(anyhow::Error::msg)
+    .with_context(|| format!("making a scene of {}", args.dem.display()))?;
+    geosketch_core::file::save_scene(&args.out, &scene)?;
+    let g = &scene.grid;
+    let geosketch_core::EventKind::Terrain(t) = &scene.events[0].kind else {
+        bail!("the scene's first event is not its terrain");
+    };
+    let [lo, hi] = t.elevations.range().unwrap_or_default();
+    eprintln!(
+        "wrote {}: {:.0} x {:.0} m on {} x {} columns, elevations {lo:.1} to {hi:.1} m above a floor at {:.1} m, the box {:.0} m high{}, in {:.2} s",
+        args.out.display(),
+        g.size_m[0],
+        g.size_m[1],
+        g.columns[0],
+        g.columns[1],
+        t.datum_m,
+        g.size_m[2],
+        if report.is_empty() {
+            String::new()
+        } else {
+            format!("; {report}")
+        },
         started.elapsed().as_secs_f64()
     );
     Ok(())

@@ -1103,3 +1103,101 @@ fn web_serves_the_build_and_nothing_else() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("./web/build"));
 }
+
+/// An elevation model imported and its top surface exported is the model again (the columns
+/// are its cells: exactly, to the f32 the model keeps), where it lay; through a .gsk, which
+/// holds it, and through JSON, which names it beside the scene. A GeoTIFF reads as its ASCII
+/// grid does. Damaged models are refused with a sentence.
+#[test]
+fn an_imported_elevation_model_exports_as_itself() {
+    let dem = "assets/scenes/valley.asc";
+    let (header, rows) = read_asc(&std::fs::read_to_string(root().join(dem)).unwrap());
+    let dir = temp("dem");
+    std::fs::create_dir_all(&dir).unwrap();
+    let tif = dir.join("valley.tif");
+    let read = geosketch_core::interchange::dem::read_dem(
+        "valley.asc",
+        &std::fs::read(root().join(dem)).unwrap(),
+    )
+    .unwrap();
+    let bytes = geosketch_core::interchange::geotiff::write(&read.elevations).unwrap();
+    std::fs::write(&tif, bytes).unwrap();
+    for (input, scene) in [
+        (root().join(dem), dir.join("valley.gsk")),
+        (tif.clone(), dir.join("valley.json")),
+    ] {
+        let out = geosketch(&[
+            "import-dem",
+            input.to_str().unwrap(),
+            "--out",
+            scene.to_str().unwrap(),
+            "--columns",
+            "160",
+            "--datum",
+            "-100",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let said = String::from_utf8_lossy(&out.stderr);
+        assert!(said.contains("160 x 120 columns"), "{said}");
+        let top = dir.join("top.asc");
+        succeeds(&[
+            "export",
+            scene.to_str().unwrap(),
+            "--out",
+            top.to_str().unwrap(),
+        ]);
+        let (h, back) = read_asc(&std::fs::read_to_string(&top).unwrap());
+        for key in ["ncols", "nrows", "xllcorner", "yllcorner", "cellsize"] {
+            assert_eq!(h[key], header[key], "{key}");
+        }
+        let worst = rows
+            .iter()
+            .flatten()
+            .zip(back.iter().flatten())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-3, "{}: off by {worst} m", input.display());
+    }
+    // The JSON names its elevation model, written beside it.
+    assert!(dir.join("valley.tif").exists());
+    let text = std::fs::read_to_string(dir.join("valley.json")).unwrap();
+    assert!(text.contains("\"dem\": \"valley.tif\""), "{text}");
+    // Damaged models: a clear message, exit status 1.
+    let cut = dir.join("cut.asc");
+    let full = std::fs::read_to_string(root().join(dem)).unwrap();
+    std::fs::write(&cut, &full[..full.len() / 2]).unwrap();
+    let e = failure(&[
+        "import-dem",
+        cut.to_str().unwrap(),
+        "--out",
+        dir.join("x.json").to_str().unwrap(),
+    ]);
+    assert!(e.contains("the file ends after"), "{e}");
+    let nan = dir.join("nan.asc");
+    std::fs::write(
+        &nan,
+        "ncols 2\nnrows 1\nxllcorner 0\nyllcorner 0\ncellsize 10\n1 NaN\n",
+    )
+    .unwrap();
+    let e = failure(&[
+        "import-dem",
+        nan.to_str().unwrap(),
+        "--out",
+        dir.join("x.json").to_str().unwrap(),
+    ]);
+    assert!(e.contains("not a finite value"), "{e}");
+    let png = dir.join("photo.png");
+    std::fs::write(&png, b"\x89PNG\r\n\x1a\n").unwrap();
+    let e = failure(&[
+        "import-dem",
+        png.to_str().unwrap(),
+        "--out",
+        dir.join("x.json").to_str().unwrap(),
+    ]);
+    assert!(e.contains("neither an ESRI ASCII grid"), "{e}");
+    assert!(!dir.join("x.json").exists());
+}

@@ -1217,6 +1217,10 @@ fn gallery_of_the_example_scenes() {
     let mut differences = Vec::new();
     for path in std::fs::read_dir(root().join("assets/scenes")).unwrap() {
         let path = path.unwrap().path();
+        // The scenes; beside them, the files they name (an elevation model).
+        if path.extension().is_none_or(|x| x != "json") {
+            continue;
+        }
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         let scene = load_scene(&path).unwrap();
         let mut settings = RenderSettings::new(

@@ -2040,3 +2040,58 @@ fn the_map_inset_selects_by_tap_and_a_river_drawn_from_a_river_is_its_branch() {
     };
     assert_eq!(r.paths.len(), 1);
 }
+
+/// *Import terrain*: an elevation model becomes the ground of an empty scene, the box its
+/// extent, in one undo step; a damaged one keeps the dialog open with the reason; a scene
+/// saved as JSON writes the model beside it, and opens again as it was.
+#[test]
+fn an_elevation_model_imported_is_the_ground() {
+    let dir = temp_dir("terrain");
+    let assets = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes");
+    std::fs::write(dir.join("cut.asc"), "ncols 4\nnrows 4\nxllcorner 0\n").unwrap();
+    let mut h = harness(app(empty_scene(), true));
+    settle(&mut h);
+    let before = h.state().editor.scene().clone();
+    through_dialog(&mut h, "Import terrain", &dir, "cut.asc", "Import DEM");
+    match &h.state().dialog {
+        Some(Dialog::File(d)) => assert!(
+            d.error.as_deref().is_some_and(|e| e.contains("cut.asc")),
+            "{:?}",
+            d.error
+        ),
+        other => panic!("the dialog should stay open with the error: {other:?}"),
+    }
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+    through_dialog(
+        &mut h,
+        "Import terrain",
+        &assets,
+        "valley.asc",
+        "Import DEM",
+    );
+    assert!(h.state().dialog.is_none(), "{:?}", h.state().dialog);
+    let scene = h.state().editor.scene().clone();
+    assert_eq!(&scene.grid.size_m[..2], &[4800.0, 3600.0]);
+    assert!(matches!(scene.events[0].kind, EventKind::Terrain(_)));
+    let said = h.state().messages.last().map(|m| m.text.clone());
+    assert!(
+        said.as_deref()
+            .is_some_and(|t| t.contains("valley.asc is the ground")),
+        "{said:?}"
+    );
+    settle(&mut h);
+    h.snapshot_options("terrain", &tolerant());
+    h.state_mut()
+        .editor
+        .save_as(&dir.join("valley.json"))
+        .unwrap();
+    assert!(dir.join("valley.asc").exists());
+    assert_eq!(
+        geosketch_core::file::load_scene(&dir.join("valley.json")).unwrap(),
+        scene
+    );
+    h.state_mut().editor.undo();
+    assert_eq!(h.state().editor.scene(), &before);
+    let _ = std::fs::remove_dir_all(&dir);
+}

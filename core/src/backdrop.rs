@@ -53,11 +53,11 @@ impl ImageFormat {
 /// Checks a file name for an image beside the scene file: not empty, no folders, not hidden.
 pub fn check_name(name: &str) -> Result<(), String> {
     if name.trim().is_empty() {
-        return Err("the image needs a file name".into());
+        return Err("the file needs a name".into());
     }
     if name.contains(['/', '\\', ':', '\0']) || name.starts_with('.') {
         return Err(format!(
-            "the image {name:?} must be a plain file name beside the scene file (no folders)"
+            "the file {name:?} must be a plain file name beside the scene file (no folders)"
         ));
     }
     Ok(())
@@ -161,7 +161,7 @@ pub(crate) mod tests {
         type Spoil = fn(&mut Backdrop);
         let cases: [(Spoil, &str); 6] = [
             (|b| b.name = "../outcrop.png".into(), "plain file name"),
-            (|b| b.name = " ".into(), "needs a file name"),
+            (|b| b.name = " ".into(), "needs a name"),
             (
                 |b| b.bytes = b"GIF89a".to_vec().into(),
                 "neither JPEG nor PNG",

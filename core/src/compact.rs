@@ -93,7 +93,7 @@ pub fn point_lists(events: &mut [Event]) -> Vec<PointList<'_>> {
                         .map(|c| PointList::Curve(&mut c.curve)),
                 );
             }
-            EventKind::Layer(_) | EventKind::Sea(_) => {}
+            EventKind::Layer(_) | EventKind::Sea(_) | EventKind::Terrain(_) => {}
         }
     }
     out

@@ -46,6 +46,8 @@ pub enum EventKind {
     /// A fold (Paper A's deformation stroke): every column moves up by a displacement drawn
     /// on sections.
     Fold(Fold),
+    /// The ground of a digital elevation model: filled up to its elevation, cut down to it.
+    Terrain(Terrain),
 }
 
 impl EventKind {
@@ -61,6 +63,7 @@ impl EventKind {
             EventKind::Fault(_) => "fault",
             EventKind::Horizon(_) => "horizon",
             EventKind::Fold(_) => "fold",
+            EventKind::Terrain(_) => "terrain",
         }
     }
 
@@ -89,6 +92,7 @@ impl EventKind {
                 HorizonRule::Erode => "erosion surface",
             },
             EventKind::Fold(_) => "fold",
+            EventKind::Terrain(_) => "terrain",
         }
     }
 
@@ -119,6 +123,7 @@ impl EventKind {
                 SequenceTemplate::Area(p) => area(p),
             },
             EventKind::Horizon(h) => h.material.iter_mut().collect(),
+            EventKind::Terrain(t) => vec![&mut t.material],
             EventKind::Sea(_) | EventKind::Fault(_) | EventKind::Fold(_) => Vec::new(),
         }
     }
@@ -134,6 +139,7 @@ impl EventKind {
                 SequenceTemplate::Area(p) => p.layer(),
             },
             EventKind::Horizon(h) => h.layer(),
+            EventKind::Terrain(t) => Some((LayerRole::Deposit, t.material)),
             EventKind::Sea(_) | EventKind::Fault(_) | EventKind::Fold(_) => None,
         }
     }
@@ -313,6 +319,43 @@ impl Horizon {
                 self.material.map(|m| (LayerRole::Deposit, m))
             }
         }
+    }
+}
+
+/// The ground of a digital elevation model (Paper B's future work: real landscapes combined
+/// with what the user draws). Its surface is the model's elevations less the datum, sampled
+/// bilinearly at each column's centre, the model's lower-left corner at the box's south-west
+/// corner; each column is filled with the material up to it and cut down to it (a horizon's
+/// rule `both`). As the first event it is the ground every later event deposits on and erodes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Terrain {
+    /// The elevation model's file name, beside the scene file in scene JSON.
+    pub dem: String,
+    /// The elevations, gaps filled, in the model's own coordinates and metres (its corner
+    /// is where the model lies on the Earth, kept for exports).
+    pub elevations: std::sync::Arc<crate::interchange::Raster>,
+    /// The elevation of the box's floor, subtracted from every elevation.
+    pub datum_m: f64,
+    /// What the ground is made of.
+    pub material: MaterialId,
+}
+
+impl Terrain {
+    /// The height of the ground above the box's floor at map point `p`.
+    pub fn height_at(&self, p: [f64; 2]) -> f64 {
+        self.elevations.sample(p) - self.datum_m
+    }
+
+    /// Checks the elevations (a whole grid, every cell with data), the datum and the name.
+    pub fn check(&self) -> Result<(), String> {
+        self.elevations.check()?;
+        if !self.elevations.values.iter().all(|v| v.is_finite()) {
+            return Err("every elevation must be a finite number (fill the gaps first)".into());
+        }
+        if !self.datum_m.is_finite() {
+            return Err("the datum must be a finite number".into());
+        }
+        crate::backdrop::check_name(&self.dem)
     }
 }
 

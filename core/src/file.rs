@@ -7,7 +7,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::Error;
 use crate::gsk::{Section, scene_from_gsk_with, scene_to_gsk, scene_to_gsk_with};
-use crate::json::{scene_from_json_with_images, scene_to_json};
+use crate::interchange::dem::{dem_bytes, same_elevations};
+use crate::json::{scene_from_json_with_files, scene_to_json};
 use crate::merge::{Mergeable, ReplicaId};
 use crate::scene::Scene;
 
@@ -64,9 +65,9 @@ fn read_scene(path: &Path) -> Result<(Scene, Vec<Section>), Error> {
                 )
             })?;
             let dir = path.parent().unwrap_or(Path::new("."));
-            scene_from_json_with_images(text, &mut |name| {
+            scene_from_json_with_files(text, &mut |name| {
                 fs::read(dir.join(name))
-                    .map_err(|e| format!("the image {name:?} beside the scene cannot be read: {e}"))
+                    .map_err(|e| format!("the file {name:?} beside the scene cannot be read: {e}"))
             })
             .map(|scene| (scene, Vec::new()))
         }
@@ -128,9 +129,9 @@ pub fn mergeable_from_bytes(
                     Error::NotAScene(format!("the file is not UTF-8 text ({e})")),
                 )
             })?;
-            let scene = scene_from_json_with_images(text, &mut |image| {
+            let scene = scene_from_json_with_files(text, &mut |file| {
                 Err(format!(
-                    "the photo {image:?} beside the scene did not come with it; open the scene's .gsk, which holds its photos"
+                    "the file {file:?} beside the scene did not come with it; open the scene's .gsk, which holds its photos and terrain"
                 ))
             })
             .map_err(|e| in_file(name, e))?;
@@ -146,27 +147,54 @@ pub fn mergeable_from_bytes(
 /// Writes a scene file in the format its extension names, atomically: the old file stays
 /// intact until the new one is complete on disk.
 ///
-/// Scene JSON refers to its backdrops' images by name: each is written beside the file unless
-/// the same image is there already; a different file of that name is an error (nothing is
-/// overwritten).
+/// Scene JSON refers to its backdrops' images and its terrain's elevation model by name: each
+/// is written beside the file unless the same one is there already; a different file of that
+/// name is an error (nothing is overwritten). An elevation model is written as the terrain
+/// holds it (gaps filled, averaged down if it was large), in the format its name's extension
+/// gives.
 pub fn save_scene(path: &Path, scene: &Scene) -> Result<(), Error> {
     let bytes = match SceneFormat::of_path(path)? {
         SceneFormat::Json => {
             let dir = path.parent().unwrap_or(Path::new("."));
+            let taken = |file: &Path, at: String| {
+                in_file(
+                    file,
+                    Error::Invalid {
+                        at,
+                        problem: "another file of that name is there already; save the scene elsewhere or as .gsk".into(),
+                    },
+                )
+            };
             for b in &scene.backdrops {
                 let image = dir.join(&b.name);
                 match fs::read(&image) {
                     Ok(there) if there[..] == b.bytes[..] => {}
-                    Ok(_) => {
-                        return Err(in_file(
-                            &image,
-                            Error::Invalid {
-                                at: format!("backdrop {:?}", b.name),
-                                problem: "another image of that name is there already; save the scene elsewhere or as .gsk".into(),
-                            },
-                        ));
-                    }
+                    Ok(_) => return Err(taken(&image, format!("backdrop {:?}", b.name))),
                     Err(_) => write_atomic(&image, &b.bytes)?,
+                }
+            }
+            for t in scene.events.iter().filter_map(|e| match &e.kind {
+                crate::event::EventKind::Terrain(t) => Some(t),
+                _ => None,
+            }) {
+                let file = dir.join(&t.dem);
+                match fs::read(&file) {
+                    Ok(there) => match crate::interchange::dem::read_dem(&t.dem, &there) {
+                        Ok(d) if same_elevations(&d.elevations, &t.elevations) => {}
+                        _ => return Err(taken(&file, format!("terrain {:?}", t.dem))),
+                    },
+                    Err(_) => {
+                        let bytes = dem_bytes(&t.dem, &t.elevations).map_err(|problem| {
+                            in_file(
+                                &file,
+                                Error::Invalid {
+                                    at: format!("terrain {:?}", t.dem),
+                                    problem,
+                                },
+                            )
+                        })?;
+                        write_atomic(&file, &bytes)?;
+                    }
                 }
             }
             scene_to_json(scene).into_bytes()

@@ -28,7 +28,8 @@
 //! labels drawn on the model, only when there are any) and `guid` (the events' pattern
 //! guides, only when there are any), and `stry` (the stories told with key-frames, only when
 //! there are any; version 10; version 9 wrote them, with fewer parts to a key-frame, in
-//! `stor`, which this build still reads). A file with `PNTS` has read version 8 (older builds
+//! `stor`, which this build still reads). A file with a terrain (its elevations inside `SCEN`)
+//! has read version 11; one with `PNTS` read version 8 (older builds
 //! cannot rebuild its strokes); one with horizons written without it read version 3; one with
 //! faults or a `PHYS` section read version 2, so that older readers refuse it clearly; any
 //! other file stays readable by version-1 readers. `back` is optional: a reader that does not
@@ -46,7 +47,7 @@ use crate::scene::Scene;
 pub const SIGNATURE: [u8; 8] = [0x89, b'G', b'S', b'K', 0x0D, 0x0A, 0x1A, 0x0A];
 
 /// The newest container version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 10;
+pub const FORMAT_VERSION: u16 = 11;
 
 const HEADER_LEN: usize = 20;
 const TAG_SCENE: [u8; 4] = *b"SCEN";
@@ -183,8 +184,12 @@ fn encode(scene: &Scene, extra: &[([u8; 4], &[u8])], compact: bool) -> Result<Ve
             crate::event::EventKind::Horizon(_) | crate::event::EventKind::Fold(_)
         )
     });
-    // The oldest version that reads the file right: readers before 3 do not know horizons.
-    let read_version: u16 = if points.is_some() {
+    let terrain = has(|k| matches!(k, crate::event::EventKind::Terrain(_)));
+    // The oldest version that reads the file right: readers before 11 do not know terrains,
+    // before 3 horizons.
+    let read_version: u16 = if terrain {
+        11
+    } else if points.is_some() {
         8
     } else if horizons {
         3

@@ -912,6 +912,15 @@ impl Prepared {
                 }],
                 Err(_) => Vec::new(),
             },
+            EventKind::Terrain(t) => vec![Imprint {
+                layer: layer(0, Some(t.material)),
+                rect: EVERYWHERE,
+                tiles: TileSet::all(grid),
+                shape: Shape::Surface(SurfaceShape {
+                    surface: Arc::new(SectionSurface::Terrain(Arc::new(t.clone()))),
+                    rule: crate::event::HorizonRule::Both,
+                }),
+            }],
             EventKind::Sea(_) | EventKind::Fault(_) => Vec::new(),
         };
         Prepared {

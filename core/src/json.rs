@@ -12,7 +12,7 @@ use crate::compaction::{Compaction, CompactionMode};
 use crate::error::Error;
 use crate::event::{
     Area, AreaParams, Event, EventKind, EventUid, Fault, Fold, Horizon, HorizonRule, Layer, River,
-    RiverParams, Sea, Sequence, SequenceTemplate,
+    RiverParams, Sea, Sequence, SequenceTemplate, Terrain,
 };
 use crate::grid::Grid;
 use crate::guide::PatternGuide;
@@ -232,6 +232,14 @@ enum EventFile {
         name: Option<String>,
         sections: Vec<SectionCurveFile>,
     },
+    Terrain {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        name: Option<String>,
+        dem: String,
+        material: String,
+        #[serde(default)]
+        datum: f64,
+    },
 }
 
 /// A curve drawn on a section: `{"from": [x, y], "to": [x, y], "curve": [[s, z], ...]}`.
@@ -280,21 +288,22 @@ fn json_error(e: &serde_json::Error) -> Error {
     }
 }
 
-/// Reads scene JSON and validates the scene. A scene with backdrops needs their images: read
-/// it with [`scene_from_json_with_images`] (or from its file, [`crate::file::load_scene`]).
+/// Reads scene JSON and validates the scene. A scene with backdrops or a terrain needs the
+/// files they name (images, elevation models): read it with [`scene_from_json_with_files`]
+/// (or from its file, [`crate::file::load_scene`]).
 pub fn scene_from_json(text: &str) -> Result<Scene, Error> {
-    scene_from_json_with_images(text, &mut |name| {
+    scene_from_json_with_files(text, &mut |name| {
         Err(format!(
-            "the image {name:?} is read from the scene file's folder: open the scene from its file"
+            "the file {name:?} is read from the scene file's folder: open the scene from its file"
         ))
     })
 }
 
-/// Reads scene JSON, each backdrop's image by its file name through `image`, and validates
-/// the scene.
-pub fn scene_from_json_with_images(
+/// Reads scene JSON, each file it names (a backdrop's image, a terrain's elevation model)
+/// through `beside`, and validates the scene.
+pub fn scene_from_json_with_files(
     text: &str,
-    image: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
+    beside: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
 ) -> Result<Scene, Error> {
     let probe: VersionProbe = serde_json::from_str(text).map_err(|e| json_error(&e))?;
     match probe.geosketch {
@@ -319,7 +328,7 @@ pub fn scene_from_json_with_images(
         },
     }
     let file: SceneFile = serde_json::from_str(text).map_err(|e| json_error(&e))?;
-    let scene = file.into_scene(image)?;
+    let scene = file.into_scene(beside)?;
     scene.validate()?;
     Ok(scene)
 }
@@ -338,7 +347,7 @@ pub fn scene_to_json(scene: &Scene) -> String {
 impl SceneFile {
     fn into_scene(
         self,
-        image: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
+        beside: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
     ) -> Result<Scene, Error> {
         let annotations = self
             .annotations
@@ -351,7 +360,7 @@ impl SceneFile {
             let at = || format!("backdrops[{i}] ({:?})", b.image);
             crate::backdrop::check_name(&b.image)
                 .map_err(|problem| Error::Invalid { at: at(), problem })?;
-            let bytes = image(&b.image).map_err(|problem| Error::Invalid { at: at(), problem })?;
+            let bytes = beside(&b.image).map_err(|problem| Error::Invalid { at: at(), problem })?;
             backdrops.push(crate::backdrop::Backdrop {
                 section: b.section,
                 name: b.image,
@@ -409,10 +418,12 @@ impl SceneFile {
         let mut events = Vec::with_capacity(self.events.len());
         for (i, e) in self.events.into_iter().enumerate() {
             let kind_name = e.kind_name();
-            let (name, kind) = e.into_kind(&lookup).map_err(|problem| Error::Invalid {
-                at: format!("events[{i}] ({kind_name})"),
-                problem,
-            })?;
+            let (name, kind) = e
+                .into_kind(&lookup, beside)
+                .map_err(|problem| Error::Invalid {
+                    at: format!("events[{i}] ({kind_name})"),
+                    problem,
+                })?;
             events.push(Event {
                 uid: EventUid(i as u32),
                 name,
@@ -485,6 +496,12 @@ impl SceneFile {
             .map(|e| {
                 let n = e.name.clone();
                 match &e.kind {
+                    EventKind::Terrain(t) => EventFile::Terrain {
+                        name: n,
+                        dem: t.dem.clone(),
+                        material: name(t.material),
+                        datum: t.datum_m,
+                    },
                     EventKind::Layer(l) => EventFile::Layer {
                         name: n,
                         thickness: l.thickness_m,
@@ -650,10 +667,16 @@ impl EventFile {
             EventFile::Fault { .. } => "fault",
             EventFile::Horizon { .. } => "horizon",
             EventFile::Fold { .. } => "fold",
+            EventFile::Terrain { .. } => "terrain",
         }
     }
 
-    fn into_kind(self, m: &MaterialLookup<'_>) -> Result<(Option<String>, EventKind), String> {
+    /// The event; `beside` reads a file beside the scene (a terrain's elevation model).
+    fn into_kind(
+        self,
+        m: &MaterialLookup<'_>,
+        beside: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
+    ) -> Result<(Option<String>, EventKind), String> {
         Ok(match self {
             EventFile::Layer {
                 name,
@@ -792,6 +815,25 @@ impl EventFile {
                     sections: section_curves(sections),
                 }),
             ),
+            EventFile::Terrain {
+                name,
+                dem,
+                material,
+                datum,
+            } => {
+                crate::backdrop::check_name(&dem)?;
+                let bytes = beside(&dem)?;
+                let read = crate::interchange::dem::read_dem(&dem, &bytes)?;
+                (
+                    name,
+                    EventKind::Terrain(Terrain {
+                        dem,
+                        elevations: read.elevations.into(),
+                        datum_m: datum,
+                        material: m.get("material", &material)?,
+                    }),
+                )
+            }
         })
     }
 }

@@ -55,6 +55,16 @@ pub enum LayerRole {
     Fill,
 }
 
+impl LayerRole {
+    /// `deposit` or `fill`, as `inspect` and the exports write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            LayerRole::Deposit => "deposit",
+            LayerRole::Fill => "fill",
+        }
+    }
+}
+
 /// One layer the scene makes: an event's deposit or fill, per step of a sequence.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LayerInfo {
@@ -345,6 +355,10 @@ impl Scene {
             EventKind::Fault(f) => self.check_fault(f),
             EventKind::Horizon(h) => self.check_horizon(h),
             EventKind::Fold(f) => crate::section::SectionSurface::new(&f.sections).map(|_| ()),
+            EventKind::Terrain(t) => {
+                t.check()?;
+                self.check_material("material", t.material)
+            }
         }
     }
 

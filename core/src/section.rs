@@ -18,6 +18,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
+use crate::event::Terrain;
 use crate::geometry::point_segment_sq;
 
 /// Sections closer to parallel than this (the sine of the angle between them) are parallel.
@@ -147,6 +150,9 @@ pub enum SectionSurface {
     },
     /// Sections at angles, blended by inverse squared distance.
     Blended(Vec<SectionCurve>),
+    /// A terrain's ground: not drawn on sections but sampled from an elevation model, and
+    /// evaluated as a horizon's surface is.
+    Terrain(Arc<Terrain>),
 }
 
 impl SectionSurface {
@@ -189,6 +195,7 @@ impl SectionSurface {
     pub fn height_at(&self, p: [f64; 2]) -> f64 {
         match self {
             SectionSurface::Single(c) => c.extruded_at(p),
+            SectionSurface::Terrain(t) => t.height_at(p),
             SectionSurface::Parallel { reference, sorted } => {
                 let n = reference.coordinates(p).1;
                 let k = sorted.partition_point(|(o, _)| *o < n);

@@ -5,16 +5,43 @@
 //! works for any grid. Points reach a little outside the box, as real strokes do.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use geosketch_core::compaction::{Compaction, CompactionMode};
 use geosketch_core::event::{
     Area, AreaParams, EventKind, Fault, Fold, Horizon, HorizonRule, Layer, River, RiverParams, Sea,
-    Sequence, SequenceTemplate,
+    Sequence, SequenceTemplate, Terrain,
 };
+use geosketch_core::interchange::Raster;
 use geosketch_core::section::{Section, SectionCurve, SectionSurface};
 use geosketch_core::stroke::{Stroke, StrokePoint};
 use geosketch_core::{Grid, Lithology, Material, MaterialId, Rgb, Scene};
 use proptest::prelude::*;
+
+/// The files a scene's JSON names beside it, made from the scene: each terrain's elevation
+/// model, as a save writes it.
+pub fn files_beside(scene: &Scene) -> impl FnMut(&str) -> Result<Vec<u8>, String> + '_ {
+    move |name| {
+        scene
+            .events
+            .iter()
+            .find_map(|e| match &e.kind {
+                EventKind::Terrain(t) if t.dem == name => Some(
+                    geosketch_core::interchange::dem::dem_bytes(name, &t.elevations),
+                ),
+                _ => None,
+            })
+            .unwrap_or_else(|| Err(format!("no file {name:?} beside the scene")))
+    }
+}
+
+/// Whether the scene has a terrain (whose elevation model scene JSON names beside it).
+pub fn has_terrain(scene: &Scene) -> bool {
+    scene
+        .events
+        .iter()
+        .any(|e| matches!(e.kind, EventKind::Terrain(_)))
+}
 
 /// The repository's root folder.
 pub fn repo_root() -> PathBuf {
@@ -111,6 +138,24 @@ pub enum EventSpec {
     /// A fold: displacement curves on sections (their `z` a fraction of the box height, from
     /// -0.3 to 0.3).
     Fold(Vec<UnitSection>),
+    /// A terrain: its columns, its elevations as fractions of the box height (row by row from
+    /// the north), how much of the box's width and depth it spans, its datum (a fraction of
+    /// the box height) and material.
+    Terrain(usize, Vec<f64>, f64, f64, u32),
+}
+
+/// A random terrain of up to 6 x 6 cells, spanning half the box to more than all of it.
+pub fn arb_terrain() -> impl Strategy<Value = EventSpec> {
+    (
+        1usize..=6,
+        prop::collection::vec(0.0f64..0.6, 1..=36),
+        0.5f64..1.5,
+        -0.1f64..0.2,
+        0u32..4,
+    )
+        .prop_map(|(ncols, values, span, datum, m)| {
+            EventSpec::Terrain(ncols, values, span, datum, m)
+        })
 }
 
 /// A section in unit coordinates: its ends and its curve's `(s, z)` points as fractions.
@@ -191,9 +236,15 @@ pub fn arb_event_with_faults() -> impl Strategy<Value = EventSpec> {
     prop_oneof![4 => arb_event(), 1 => arb_fault()]
 }
 
-/// A random event, faults, horizons and folds drawn on sections included.
+/// A random event, faults, horizons and folds drawn on sections and terrains included.
 pub fn arb_event_with_sections() -> impl Strategy<Value = EventSpec> {
-    prop_oneof![4 => arb_event(), 1 => arb_fault(), 1 => arb_horizon(), 1 => arb_fold()]
+    prop_oneof![
+        4 => arb_event(),
+        1 => arb_fault(),
+        1 => arb_horizon(),
+        1 => arb_fold(),
+        1 => arb_terrain()
+    ]
 }
 
 /// A random event.
@@ -403,6 +454,37 @@ impl EventSpec {
                     taper: *taper,
                 })
             }
+            EventSpec::Terrain(ncols, values, span, datum, m) => {
+                let ncols = (*ncols).min(values.len());
+                let nrows = values.len() / ncols;
+                let elevations = Raster {
+                    ncols,
+                    nrows,
+                    corner: [431_000.0, 5_120_000.0],
+                    cell: [
+                        grid.size_m[0] * span / ncols as f64,
+                        grid.size_m[1] * span / nrows as f64,
+                    ],
+                    // To the millimetre, as an ESRI ASCII grid keeps them exactly.
+                    values: values[..ncols * nrows]
+                        .iter()
+                        .map(|v| (v * lz * 1000.0).round() / 1000.0)
+                        .collect(),
+                };
+                // Named by what it holds, so that two terrains of one scene share a name
+                // only when they share their elevations (as they must in scene JSON).
+                let fnv = format!("{elevations:?}")
+                    .bytes()
+                    .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+                        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+                    });
+                EventKind::Terrain(Terrain {
+                    dem: format!("terrain-{fnv:016x}.asc"),
+                    elevations: Arc::new(elevations),
+                    datum_m: datum * lz,
+                    material: MaterialId(*m),
+                })
+            }
             EventSpec::Fold(sections) => EventKind::Fold(Fold {
                 sections: section_curves(grid, sections)?,
             }),
@@ -562,6 +644,7 @@ pub fn apply_edit(scene: &mut Scene, edit: &Edit) {
             EventKind::Fault(fault) => {
                 fault.slip_m = [fault.slip_m[0] * f, fault.slip_m[1] * f];
             }
+            EventKind::Terrain(t) => t.datum_m += 10.0 * (f - 1.0),
             EventKind::Horizon(geosketch_core::event::Horizon { sections, .. })
             | EventKind::Fold(Fold { sections }) => {
                 for c in sections {

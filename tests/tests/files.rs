@@ -11,9 +11,9 @@ use std::path::Path;
 
 use geosketch_core::file::{SceneFormat, mergeable_from_bytes, mergeable_to_bytes, save_mergeable};
 use geosketch_core::gsk::{scene_from_gsk, scene_to_gsk};
-use geosketch_core::json::{scene_from_json, scene_to_json};
+use geosketch_core::json::{scene_from_json, scene_from_json_with_files, scene_to_json};
 use geosketch_core::merge::{Mergeable, ReplicaId};
-use geosketch_tests::{arb_scene_with_sections, stored_as};
+use geosketch_tests::{arb_scene_with_sections, files_beside, has_terrain, stored_as};
 use proptest::prelude::*;
 
 proptest! {
@@ -22,7 +22,7 @@ proptest! {
     #[test]
     fn json_round_trip(scene in arb_scene_with_sections()) {
         let text = scene_to_json(&scene);
-        prop_assert_eq!(scene_from_json(&text).unwrap(), scene);
+        prop_assert_eq!(scene_from_json_with_files(&text, &mut files_beside(&scene)).unwrap(), scene);
     }
 
     #[test]
@@ -95,7 +95,8 @@ proptest! {
 
     /// A file made as bytes (a browser's download) is the file a save writes, and opens again
     /// (a browser's upload) as the copy it was: a .gsk with its registers, JSON with its scene,
-    /// or, for JSON that names photos it does not hold, a sentence that says to open the .gsk.
+    /// or, for JSON that names photos or an elevation model it does not hold, a sentence that
+    /// says to open the .gsk.
     #[test]
     fn file_bytes_open_as_the_copy_they_were(scene in arb_scene_with_sections()) {
         let copy = Mergeable::from_scene(&scene, ReplicaId::of_content(&scene), ReplicaId(7));
@@ -114,11 +115,11 @@ proptest! {
         let json = mergeable_to_bytes(&copy, SceneFormat::Json).unwrap();
         match mergeable_from_bytes(Path::new("a.json"), &json, ReplicaId(8)) {
             Ok(back) => {
-                prop_assert!(scene.backdrops.is_empty());
+                prop_assert!(scene.backdrops.is_empty() && !has_terrain(&scene));
                 prop_assert_eq!(back.scene(), copy.scene());
             }
             Err(e) => {
-                prop_assert!(!scene.backdrops.is_empty(), "{}", e);
+                prop_assert!(!scene.backdrops.is_empty() || has_terrain(&scene), "{}", e);
                 prop_assert!(e.to_string().contains(".gsk"), "{}", e);
             }
         }

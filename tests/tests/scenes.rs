@@ -9,10 +9,10 @@
 
 use geosketch_core::file::load_scene;
 use geosketch_core::gsk::{scene_from_gsk, scene_to_gsk};
-use geosketch_core::json::{scene_from_json, scene_to_json};
+use geosketch_core::json::{scene_from_json_with_files, scene_to_json};
 use geosketch_core::scene::LayerRole;
 use geosketch_core::{Interval, Model, Scene};
-use geosketch_tests::{example_scenes, repo_root};
+use geosketch_tests::{example_scenes, files_beside, repo_root};
 
 fn load(name: &str) -> Model {
     let path = repo_root()
@@ -65,7 +65,10 @@ fn every_example_loads_evaluates_and_round_trips() {
             "{}",
             path.display()
         );
-        assert_eq!(scene_from_json(&scene_to_json(&scene)).unwrap(), scene);
+        assert_eq!(
+            scene_from_json_with_files(&scene_to_json(&scene), &mut files_beside(&scene)).unwrap(),
+            scene
+        );
         let back = scene_from_gsk(&scene_to_gsk(&scene).unwrap())
             .unwrap()
             .scene;
@@ -73,6 +76,40 @@ fn every_example_loads_evaluates_and_round_trips() {
             panic!("{}: {e}", path.display());
         }
     }
+}
+
+/// A real-looking landscape (a synthetic elevation model of a valley opening to the sea):
+/// the ground is the model's, the river cuts its valley floor and fills the cut, and the delta
+/// lies under the sea at the valley's mouth.
+#[test]
+fn valley_on_an_elevation_model() {
+    let m = load("valley");
+    let scene = m.scene();
+    let geosketch_core::EventKind::Terrain(t) = &scene.events[0].kind else {
+        panic!("the first event is the terrain");
+    };
+    let text = std::fs::read(repo_root().join("assets/scenes/valley.asc")).unwrap();
+    let dem = geosketch_core::interchange::dem::read_dem("valley.asc", &text).unwrap();
+    assert!(geosketch_core::interchange::dem::same_elevations(
+        &dem.elevations,
+        &t.elevations
+    ));
+    // On a hill, far from the river and the sea: the model's elevation less the datum.
+    let (x, y) = (3900.0, 900.0);
+    let top = f64::from(column(&m, x, y).last().unwrap().top);
+    let (i, j) = m.grid().column_containing(x, y).unwrap();
+    let centre = m.grid().column_center(i, j);
+    assert!((top - t.height_at(centre)).abs() < 1e-3, "{top}");
+    assert_eq!(materials_up(&m, x, y), ["bedrock"]);
+    // The river's path in the upper valley: a channel cut and filled with sand.
+    assert_eq!(
+        materials_up(&m, 3208.8, 3300.0),
+        ["bedrock", "channel sand"]
+    );
+    // The delta at the valley's mouth, under the sea.
+    assert_eq!(materials_up(&m, 1050.0, 200.0), ["bedrock", "delta sand"]);
+    let delta_top = f64::from(column(&m, 1050.0, 200.0).last().unwrap().top);
+    assert!(delta_top < scene.sea_level_m().unwrap(), "{delta_top}");
 }
 
 #[test]

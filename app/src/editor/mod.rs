@@ -168,6 +168,9 @@ pub struct Editor {
     pub remote_drawings: Vec<EventKind>,
     /// The camera.
     pub camera: Camera,
+    /// The box the camera was framed for: a change to another (a terrain imported into an
+    /// empty scene, and its undo) frames the new one.
+    framed_box: [f64; 3],
     /// Cuts, exploded, staircase, time.
     pub view: ViewOptions,
     /// The section view, when open: strokes are drawn on the section, the camera waits.
@@ -262,11 +265,13 @@ impl Editor {
     pub fn new(doc: Document) -> Editor {
         let viewport_pt = [1000.0, 700.0];
         let camera = camera_for(doc.scene(), viewport_pt);
+        let framed_box = doc.scene().grid.size_m;
         Editor {
             doc,
             pen_timing: None,
             sketcher: Sketcher::new(),
             camera,
+            framed_box,
             view: ViewOptions::default(),
             section: None,
             section_line: false,
@@ -553,6 +558,44 @@ impl Editor {
         self.place_photo(&view, crate::backdrop::import_bytes(name, bytes)?)
     }
 
+    /// Makes a digital elevation model (an ESRI ASCII grid or a GeoTIFF) the ground: the
+    /// scene's first event, everything drawn later deposits on it and erodes it. An empty
+    /// scene takes the model's extent for its box; a scene with events keeps its box, the
+    /// model's lower-left corner at its south-west corner. One undo step.
+    pub fn import_terrain(&mut self, path: &std::path::Path) -> anyhow::Result<()> {
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .ok_or_else(|| anyhow::anyhow!("{} names no file", path.display()))?;
+        let bytes = std::fs::read(path)
+            .map_err(|e| anyhow::anyhow!("{} cannot be read: {e}", path.display()))?;
+        self.import_terrain_bytes(&name, &bytes)
+    }
+
+    /// Imports the bytes of an elevation model named `name` (a browser's upload), as
+    /// [`Editor::import_terrain`] does.
+    pub fn import_terrain_bytes(&mut self, name: &str, bytes: &[u8]) -> anyhow::Result<()> {
+        use geosketch_core::interchange::dem;
+        let read = dem::read_dem(name, bytes).map_err(anyhow::Error::msg)?;
+        let report = read.report();
+        let mut scene = self.doc.scene().clone();
+        if scene.events.is_empty() {
+            let [nx, ny] = scene.grid.columns;
+            scene.grid = dem::terrain_grid(&read.elevations, nx.max(ny), None)
+                .map_err(anyhow::Error::msg)?;
+        }
+        let scene = dem::with_terrain(&scene, name, read.elevations, "bedrock", None)
+            .map_err(anyhow::Error::msg)?;
+        if self.change("terrain", scene) {
+            self.info(if report.is_empty() {
+                format!("{name} is the ground; draw on it.")
+            } else {
+                format!("{name} is the ground ({report}); draw on it.")
+            });
+        }
+        Ok(())
+    }
+
     /// The open section, which a photo stands behind.
     fn photo_section(&self) -> anyhow::Result<crate::section::SectionView> {
         self.section
@@ -714,6 +757,11 @@ impl Editor {
     }
 
     fn after_change(&mut self) {
+        let size = self.doc.scene().grid.size_m;
+        if size != self.framed_box {
+            self.framed_box = size;
+            self.set_preset(Preset::Oblique);
+        }
         self.prepare_section_tools();
         // The selection and the time slider follow the scene.
         if let Some(uid) = self.sketcher.selected
@@ -1185,6 +1233,7 @@ impl Editor {
         if !same_box {
             self.set_preset(Preset::Oblique);
         }
+        self.framed_box = self.doc.scene().grid.size_m;
     }
 
     /// Saves to the document's file; `Ok(false)` when it has none yet.

@@ -44,6 +44,8 @@ pub enum FilePurpose {
     Photo,
     /// Merge another copy of the scene into the open one.
     Merge,
+    /// Import a digital elevation model as the ground.
+    Terrain,
 }
 
 /// The in-app file dialog: a folder listing and a name.
@@ -103,6 +105,7 @@ impl FileDialog {
             FilePurpose::Film => &["gif", "png", "apng"],
             FilePurpose::ExportSvg => &["svg"],
             FilePurpose::Photo => &["jpg", "jpeg", "png"],
+            FilePurpose::Terrain => &["asc", "tif", "tiff"],
             _ => &["gsk", "json"],
         };
         let mut entries = Vec::new();

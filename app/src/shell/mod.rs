@@ -43,6 +43,8 @@ pub enum BrowserFiles {
     Open,
     /// Pick a photo (or take one) and put it behind the open section.
     Photo,
+    /// Pick a digital elevation model and make it the ground.
+    Terrain,
     /// Save the scene in this format (to its file, to one the browser asks for, or as a
     /// download).
     Save(SceneFormat),
@@ -729,7 +731,9 @@ impl App {
             .and_then(|p| p.file_stem())
             .map_or("sketch".to_string(), |s| s.to_string_lossy().into_owned());
         let name = match purpose {
-            FilePurpose::Open | FilePurpose::Photo | FilePurpose::Merge => String::new(),
+            FilePurpose::Open | FilePurpose::Photo | FilePurpose::Merge | FilePurpose::Terrain => {
+                String::new()
+            }
             FilePurpose::SaveAs => format!("{stem}.gsk"),
             FilePurpose::Export => format!("{stem}.png"),
             FilePurpose::Film => format!("{stem}.gif"),
@@ -776,6 +780,7 @@ impl App {
             FilePurpose::Merge => self.merge_file(&path),
             FilePurpose::SaveAs => self.save_as(&path),
             FilePurpose::Photo => self.editor.import_photo(&path),
+            FilePurpose::Terrain => self.editor.import_terrain(&path),
             FilePurpose::ExportSvg => self.editor.export_svg(&path, dialog.face).map(|()| {
                 self.info(format!("Exported {}", path.display()));
             }),

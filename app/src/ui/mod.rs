@@ -222,6 +222,12 @@ fn file_buttons_ui(ui: &mut Ui, app: &mut App) {
     {
         app.file_dialog(FilePurpose::Merge);
     }
+    if big_button_ui(ui, "Import terrain", false)
+        .on_hover_text(TERRAIN_HOVER)
+        .clicked()
+    {
+        app.file_dialog(FilePurpose::Terrain);
+    }
     share_button_ui(ui, app);
     if big_button_ui(ui, "Save", false).clicked() {
         app.save();
@@ -272,6 +278,9 @@ fn share_button_ui(ui: &mut Ui, app: &mut App) {
     }
 }
 
+/// What *Import terrain* does, in its hover text.
+const TERRAIN_HOVER: &str = "Start from real ground: a digital elevation model (ESRI ASCII grid or GeoTIFF) becomes the first event, and everything drawn later deposits on it and erodes it";
+
 /// The buttons that open and save files in the browser: its file picker, its downloads.
 fn browser_file_buttons_ui(ui: &mut Ui, app: &mut App) {
     use crate::shell::BrowserFiles;
@@ -281,6 +290,12 @@ fn browser_file_buttons_ui(ui: &mut Ui, app: &mut App) {
         .clicked()
     {
         app.browser_files = Some(BrowserFiles::Open);
+    }
+    if big_button_ui(ui, "Import terrain", false)
+        .on_hover_text(TERRAIN_HOVER)
+        .clicked()
+    {
+        app.browser_files = Some(BrowserFiles::Terrain);
     }
     if big_button_ui(ui, "Save .gsk", false)
         .on_hover_text(
@@ -375,7 +390,10 @@ fn top_bar_ui(ui: &mut Ui, app: &mut App) {
         } else {
             ""
         };
-        ui.label(RichText::new(format!("{name}{mark}")).strong());
+        // Cut short with an ellipsis where the window is narrow (the full name on hover).
+        let title = format!("{name}{mark}");
+        ui.add(egui::Label::new(RichText::new(&title).strong()).truncate())
+            .on_hover_text(title);
         if let Some(done) = app.frames.export_progress() {
             ui.separator();
             ui.add(
@@ -684,6 +702,7 @@ fn file_dialog_ui(
         FilePurpose::ExportSvg => "Export a section as SVG",
         FilePurpose::Photo => "Import a photo of the outcrop (JPEG or PNG)",
         FilePurpose::Merge => "Merge another copy of this scene into it",
+        FilePurpose::Terrain => "Import terrain: a digital elevation model (.asc or .tif)",
     });
     if crate::shell::FILES {
         folder_ui(ui, d);
@@ -775,6 +794,7 @@ fn file_dialog_ui(
             FilePurpose::ExportSvg => "Export figure",
             FilePurpose::Photo => "Import photo",
             FilePurpose::Merge => "Merge file",
+            FilePurpose::Terrain => "Import DEM",
         };
         if big_button_ui(ui, verb, false).clicked() && !d.name.trim().is_empty() {
             *done = Some(());

@@ -401,6 +401,7 @@ fn selected_parameters_ui(ui: &mut Ui, app: &mut App, event: &Event) {
         }
         EventKind::Fault(f) => fault_parameters_ui(ui, &scene, f),
         EventKind::Fold(_) => None,
+        EventKind::Terrain(t) => terrain_parameters_ui(ui, &scene, t),
         EventKind::Horizon(h) => {
             ui.label(format!("rule: {}", h.rule.name()));
             match h.rule {
@@ -424,7 +425,44 @@ fn selected_parameters_ui(ui: &mut Ui, app: &mut App, event: &Event) {
         let label = format!("{label} of {what}");
         app.editor.edit_event(event.uid, &label, |k| *k = kind);
     }
-    ui.label(RichText::new("Draw over part of its curve to redraw that part.").weak());
+    let drawn = !matches!(
+        event.kind,
+        EventKind::Layer(_) | EventKind::Sea(_) | EventKind::Terrain(_)
+    );
+    if drawn {
+        ui.label(RichText::new("Draw over part of its curve to redraw that part.").weak());
+    }
+}
+
+/// A terrain's floor elevation (the datum) and material; returns what changed, if anything.
+fn terrain_parameters_ui(
+    ui: &mut Ui,
+    scene: &Scene,
+    t: &mut geosketch_core::event::Terrain,
+) -> Option<&'static str> {
+    let mut label = None;
+    let [lo, hi] = t.elevations.range().unwrap_or([0.0, 0.0]);
+    ui.label(format!(
+        "{}: {} x {} cells of {:.0} m, elevations {lo:.0} to {hi:.0} m",
+        t.dem, t.elevations.ncols, t.elevations.nrows, t.elevations.cell[0]
+    ));
+    let relief = (hi - lo).max(1.0);
+    if metres_ui(
+        ui,
+        "Floor elevation",
+        &mut t.datum_m,
+        lo - 2.0 * relief..=lo,
+    )
+    .changed()
+    {
+        label = Some("floor elevation");
+    }
+    let mut m = Some(t.material);
+    if material_combo_ui(ui, "Material", scene, &mut m, "first") {
+        t.material = m.unwrap_or(MaterialId(0));
+        label = Some("material");
+    }
+    label
 }
 
 /// A constant layer's thickness and material; returns what changed, if anything.

@@ -26,6 +26,8 @@ pub(super) enum Purpose {
     Scene,
     /// A photo of the outcrop to put behind the open section.
     Photo,
+    /// A digital elevation model to make the ground.
+    Terrain,
 }
 
 /// A file picked on the device and read.
@@ -188,6 +190,7 @@ pub(super) fn pick(
         Purpose::Scene => ".gsk,.json",
         // A tablet offers its camera too.
         Purpose::Photo => ".jpg,.jpeg,.png,image/jpeg,image/png",
+        Purpose::Terrain => ".asc,.tif,.tiff",
     });
     // In the page (hidden) while it waits: some browsers open no picker for an input outside.
     input.style().set_property("display", "none")?;
@@ -252,10 +255,14 @@ pub(super) fn take(app: &mut App, files: &Shared) {
                 }
                 Err(e) => app.error(format!("{name} could not be opened: {e:#}")),
             },
-            Purpose::Photo => {
-                let imported = bytes
-                    .map_err(anyhow::Error::msg)
-                    .and_then(|b| app.editor.import_photo_bytes(&name, &b));
+            Purpose::Photo | Purpose::Terrain => {
+                let imported = bytes.map_err(anyhow::Error::msg).and_then(|b| {
+                    if purpose == Purpose::Photo {
+                        app.editor.import_photo_bytes(&name, &b)
+                    } else {
+                        app.editor.import_terrain_bytes(&name, &b)
+                    }
+                });
                 if let Err(e) = imported {
                     app.error(format!("{name} could not be imported: {e:#}"));
                 }

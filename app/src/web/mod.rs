@@ -93,6 +93,7 @@ impl eframe::App for WebApp {
         let purpose = match self.app.browser_files.take() {
             Some(BrowserFiles::Open) => Some(files::Purpose::Scene),
             Some(BrowserFiles::Photo) => Some(files::Purpose::Photo),
+            Some(BrowserFiles::Terrain) => Some(files::Purpose::Terrain),
             Some(BrowserFiles::Save(format)) => {
                 files::save(&mut self.app, &self.files, format, wake.clone());
                 None

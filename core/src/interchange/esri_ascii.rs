@@ -9,21 +9,8 @@
 
 use std::fmt::Write as _;
 
-/// A grid of values over the map, cells `dx` by `dy` metres from the lower-left corner
-/// `(x0, y0)`. `values` runs row by row from the north, `NaN` where there is no data.
-#[derive(Clone, Debug, PartialEq)]
-pub struct AsciiGrid {
-    /// Columns, west to east.
-    pub ncols: usize,
-    /// Rows, north to south.
-    pub nrows: usize,
-    /// The lower-left corner of the grid (not of a cell's centre), map metres.
-    pub corner: [f64; 2],
-    /// The cell size along x and y, metres.
-    pub cell: [f64; 2],
-    /// The values, `ncols * nrows` of them, the first row the northernmost; `NaN` for none.
-    pub values: Vec<f64>,
-}
+use super::Raster;
+use super::raster::Downsampler;
 
 /// What is wrong with a grid file, and where.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -39,7 +26,7 @@ pub struct GridError {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReadGrid {
     /// The grid (averaged down when the file's was larger than asked for).
-    pub grid: AsciiGrid,
+    pub grid: Raster,
     /// Cells of the file that held the nodata value.
     pub nodata_cells: usize,
     /// Cells of the file averaged into each cell of `grid` along each side (1: as read).
@@ -49,12 +36,7 @@ pub struct ReadGrid {
 /// The value written for cells with no data.
 pub const NODATA: f64 = -9999.0;
 
-impl AsciiGrid {
-    /// The value at column `i` from the west and row `r` from the north.
-    pub fn at(&self, i: usize, r: usize) -> f64 {
-        self.values[r * self.ncols + i]
-    }
-
+impl Raster {
     /// The grid as ESRI ASCII text: `cellsize` when the cells are square, else `dx`/`dy`;
     /// values with up to 6 decimals (micrometres), nodata as [`NODATA`].
     pub fn to_text(&self) -> String {
@@ -103,20 +85,7 @@ pub fn read(text: &str, max_cells: usize) -> Result<ReadGrid, GridError> {
         cell,
         nodata,
     } = header;
-    // Averaged by square blocks of `block` cells a side so that at most `max_cells` remain.
-    let cells = ncols as f64 * nrows as f64;
-    let max = max_cells.max(1) as f64;
-    let mut block = (cells / max).sqrt().ceil().max(1.0) as usize;
-    while block > 1 && cells / ((block - 1) * (block - 1)) as f64 <= max {
-        block -= 1;
-    }
-    while cells / (block * block) as f64 > max {
-        block += 1;
-    }
-    let (out_cols, out_rows) = (ncols.div_ceil(block), nrows.div_ceil(block));
-    let mut sum = vec![0.0f64; out_cols * out_rows];
-    let mut hits = vec![0u32; out_cols * out_rows];
-    let mut nodata_cells = 0;
+    let mut out = Downsampler::new(ncols, nrows, max_cells);
     for r in 0..nrows {
         for i in 0..ncols {
             let Some((line, word)) = words.next() else {
@@ -136,7 +105,7 @@ pub fn read(text: &str, max_cells: usize) -> Result<ReadGrid, GridError> {
                 message: format!("{word:?} is not a number"),
             })?;
             if nodata == Some(v) {
-                nodata_cells += 1;
+                out.add(i, r, None);
                 continue;
             }
             if !v.is_finite() {
@@ -147,9 +116,7 @@ pub fn read(text: &str, max_cells: usize) -> Result<ReadGrid, GridError> {
                     ),
                 });
             }
-            let k = (r / block) * out_cols + i / block;
-            sum[k] += v;
-            hits[k] += 1;
+            out.add(i, r, Some(v));
         }
     }
     if let Some((line, word)) = words.next() {
@@ -158,21 +125,10 @@ pub fn read(text: &str, max_cells: usize) -> Result<ReadGrid, GridError> {
             message: format!("{word:?} after the last of the {} values", ncols * nrows),
         });
     }
-    let values = sum
-        .iter()
-        .zip(&hits)
-        .map(|(&s, &n)| if n == 0 { f64::NAN } else { s / f64::from(n) })
-        .collect();
     Ok(ReadGrid {
-        grid: AsciiGrid {
-            ncols: out_cols,
-            nrows: out_rows,
-            corner,
-            cell: [cell[0] * block as f64, cell[1] * block as f64],
-            values,
-        },
-        nodata_cells,
-        block,
+        nodata_cells: out.nodata_cells,
+        block: out.block,
+        grid: out.finish(corner, cell),
     })
 }
 
@@ -333,8 +289,8 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    fn sample() -> AsciiGrid {
-        AsciiGrid {
+    fn sample() -> Raster {
+        Raster {
             ncols: 3,
             nrows: 2,
             corner: [100.0, 200.0],
@@ -357,7 +313,7 @@ mod tests {
             assert!(a == b || (a.is_nan() && b.is_nan()), "{a} {b}");
         }
         // Cells that are not square are written as dx and dy.
-        let wide = AsciiGrid {
+        let wide = Raster {
             cell: [10.0, 5.0],
             ..sample()
         };

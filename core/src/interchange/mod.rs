@@ -1,12 +1,32 @@
 //! Interchange with the tools geoscientists already use: grids of the evaluated model for
-//! GIS ([`esri_ascii`]).
+//! GIS ([`esri_ascii`]), the model's cells for ParaView ([`vtk`]), digital elevation models
+//! in ([`esri_ascii`], [`geotiff`], [`dem`]).
 
+pub mod dem;
 pub mod esri_ascii;
+pub mod geotiff;
+mod raster;
+pub mod vtk;
+
+pub use raster::Raster;
 
 use crate::EventUid;
 use crate::Model;
 use crate::column::with_bottoms;
-use esri_ascii::AsciiGrid;
+
+/// Where exports put the box: the lower-left corner of its map extent and the elevation of
+/// its floor. On a terrain (the scene's first) where its elevation model lies and its datum,
+/// so that exports overlay the model; otherwise the origin and 0.
+fn placement(scene: &crate::Scene) -> ([f64; 2], f64) {
+    scene
+        .events
+        .iter()
+        .find_map(|e| match &e.kind {
+            crate::EventKind::Terrain(t) => Some((t.elevations.corner, t.datum_m)),
+            _ => None,
+        })
+        .unwrap_or(([0.0, 0.0], 0.0))
+}
 
 /// Which grid of the model to take.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -20,10 +40,18 @@ pub enum GridOf {
     Thickness(EventUid),
 }
 
-/// A grid of the model, one cell per column, over the box's map extent (lower-left corner at
-/// the origin), metres.
-pub fn model_grid(model: &Model, of: GridOf) -> AsciiGrid {
+/// A grid of the model, one cell per column, over the box's map extent, metres. On a terrain
+/// (the scene's first), the grid lies where its elevation model lies on the Earth and holds
+/// elevations (heights plus the datum), so that it overlays the model in a GIS; otherwise its
+/// lower-left corner is the origin and it holds heights above the box's floor. Thicknesses
+/// are thicknesses either way.
+pub fn model_grid(model: &Model, of: GridOf) -> Raster {
     let grid = model.grid();
+    let (corner, datum) = placement(model.scene());
+    let offset = match of {
+        GridOf::Top | GridOf::LayerTop(_) => datum,
+        GridOf::Thickness(_) => 0.0,
+    };
     let [nx, ny] = grid.columns;
     let mut values = Vec::with_capacity(nx as usize * ny as usize);
     // Rows from the north.
@@ -42,13 +70,13 @@ pub fn model_grid(model: &Model, of: GridOf) -> AsciiGrid {
                     .map(|(bottom, iv)| f64::from(iv.top - bottom))
                     .sum(),
             };
-            values.push(v);
+            values.push(v + offset);
         }
     }
-    AsciiGrid {
+    Raster {
         ncols: nx as usize,
         nrows: ny as usize,
-        corner: [0.0, 0.0],
+        corner,
         cell: grid.cell_size_m(),
         values,
     }
@@ -90,6 +118,49 @@ mod tests {
             }),
         );
         Model::new(s).unwrap()
+    }
+
+    /// An elevation model made a terrain and exported as the top surface is the model again,
+    /// where it was, within the sampling error: exactly at cell centres when the columns are
+    /// the model's cells, and within the bilinear error at four columns a cell.
+    #[test]
+    fn a_terrain_exported_is_its_elevation_model_again() {
+        let dem = Raster::from_fn([16, 10], [431_000.0, 5_120_000.0], [30.0, 30.0], |i, r| {
+            640.0 + 3.0 * i as f64 + 25.0 * (0.6 * r as f64).sin()
+        });
+        for per_cell in [1u32, 4] {
+            let columns = 16 * per_cell;
+            let scene = dem::terrain_scene("v.asc", dem.clone(), columns, "bedrock", None).unwrap();
+            let m = Model::new(scene).unwrap();
+            let top = model_grid(&m, GridOf::Top);
+            assert_eq!(top.corner, dem.corner);
+            assert_eq!(top.extent_m(), dem.extent_m());
+            let worst = (0..top.nrows)
+                .flat_map(|r| (0..top.ncols).map(move |i| (i, r)))
+                .map(|(i, r)| {
+                    let x = (i as f64 + 0.5) * top.cell[0];
+                    let y = top.extent_m()[1] - (r as f64 + 0.5) * top.cell[1];
+                    let want = if per_cell == 1 {
+                        dem.at(i, r)
+                    } else {
+                        dem.sample([x, y])
+                    };
+                    (top.at(i, r) - want).abs()
+                })
+                .fold(0.0, f64::max);
+            // The model keeps heights in f32: a millimetre at these heights.
+            assert!(worst < 1e-3, "{per_cell} columns a cell: off by {worst} m");
+            // And against the cells the columns fall in, the model is within its relief
+            // over a cell (the sampling error).
+            let cell_error = (0..top.nrows)
+                .flat_map(|r| (0..top.ncols).map(move |i| (i, r)))
+                .map(|(i, r)| {
+                    let (ci, cr) = (i / per_cell as usize, r / per_cell as usize);
+                    (top.at(i, r) - dem.at(ci, cr)).abs()
+                })
+                .fold(0.0, f64::max);
+            assert!(cell_error < 16.0, "{cell_error}");
+        }
     }
 
     #[test]

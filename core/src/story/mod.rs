@@ -81,7 +81,8 @@ pub fn grown(kind: &EventKind, f: f64, sea_before_m: Option<f64>) -> Option<Even
                 p[1] *= f;
             }
         }
-        EventKind::Horizon(_) => {}
+        // A surface appears whole.
+        EventKind::Horizon(_) | EventKind::Terrain(_) => {}
     }
     Some(k)
 }
