@@ -23,13 +23,18 @@ use harness::{median, median_after, medians_interleaved, ms};
 static GLOBAL: harness::Counting = harness::Counting;
 
 fn main() {
-    // `cargo bench` passes `--bench`; `-- compaction` or `-- fault` runs only those figures.
+    // `cargo bench` passes `--bench`; `-- compaction`, `-- fault` or `-- export` runs only
+    // those figures.
     println!(
         "geosketch-core evaluation benchmark ({} threads)",
         rayon::current_num_threads()
     );
     if std::env::args().skip(1).any(|a| a == "fault") {
         fault_figures(&scene(512, 50, 1));
+        return;
+    }
+    if std::env::args().skip(1).any(|a| a == "export") {
+        export_figures(&scene(512, 50, 1));
         return;
     }
     if std::env::args().skip(1).any(|a| a == "compaction") {
@@ -448,4 +453,37 @@ fn fault_figures(base: &Scene) -> Vec<(&'static str, std::time::Duration, std::t
         fault_figures.push((name, slip, full_fault));
     }
     fault_figures
+}
+
+/// Exports of the 512 x 512, 50-event scene: the time to make each file's bytes from the
+/// evaluated model and its size, beside the full evaluation that makes the model.
+fn export_figures(base: &Scene) {
+    use geosketch_core::interchange::{GridOf, model_grid, vtk::model_vtu};
+    let evaluation = median(5, || drop(black_box(Model::new(base.clone()).unwrap())));
+    let model = Model::new(base.clone()).unwrap();
+    println!(
+        "full evaluation 512x512, 50 events (the baseline): {:.2} ms",
+        ms(evaluation)
+    );
+    let mut size = 0;
+    let grid = median(5, || {
+        size = black_box(model_grid(&model, GridOf::Top).to_text()).len();
+    });
+    println!(
+        "export the top surface as an ESRI ASCII grid: {:.2} ms, {:.1} MB",
+        ms(grid),
+        size as f64 / 1e6
+    );
+    let vtu = median(5, || size = black_box(model_vtu(&model)).len());
+    let cells: usize = (0..512)
+        .flat_map(|j| (0..512).map(move |i| (i, j)))
+        .map(|(i, j)| model.column(i, j).len())
+        .sum();
+    println!(
+        "export the model's {cells} cells as VTK (.vtu): {:.2} ms, {:.1} MB",
+        ms(vtu),
+        size as f64 / 1e6
+    );
+    println!("export_asc_ms: {:.2}", ms(grid));
+    println!("export_vtu_ms: {:.2}", ms(vtu));
 }

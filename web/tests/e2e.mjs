@@ -33,6 +33,8 @@ const PNG_EXPORT = [510, 471];
 // "Export film" in the top bar, and its dialog's width, height, frames a second, seconds for
 // each event and "Export film".
 const EXPORT_FILM = [575, 28];
+// "Import terrain", at the end of the browser's file buttons.
+const IMPORT_TERRAIN = [752, 28];
 const FILM_WIDTH = [466, 320];
 const FILM_HEIGHT = [591, 320];
 const FILM_FPS = [524, 457];
@@ -645,6 +647,16 @@ try {
   console.log(`e2e: with the server stopped the app started from its offline copy, ` +
     `with ${offline} events`);
   if (offline !== latest) fail(`offline, the sketch has ${offline} events, not ${latest}`);
+  // A digital elevation model from the device's files becomes the ground: a new first event
+  // under everything sketched (last, as it changes the box and so the view).
+  const beforeTerrain = await page.evaluate(() => window.geosketch.events);
+  await choose(page, choosers, IMPORT_TERRAIN, `${root}assets/scenes/valley.asc`, "Import terrain");
+  await page.waitForFunction((n) => window.geosketch.events === n + 1, beforeTerrain, {
+    timeout: WAIT_MS, polling: 200,
+  }).catch(() => fail("the elevation model did not become the ground"));
+  await settled(page);
+  await page.screenshot({ path: `${shots}/10-terrain.png` });
+  console.log(`e2e: valley.asc picked on the device is the ground under the ${beforeTerrain} events`);
   const last = await page.evaluate(() => [window.geosketch.evaluateMs, window.geosketch.drawMs]);
   console.log(`e2e: the settled view's last frame: evaluated in ${Number(last[0]).toFixed(0)} ms, ` +
     `drawn and read back in ${Number(last[1]).toFixed(0)} ms`);

@@ -291,12 +291,6 @@ fn browser_file_buttons_ui(ui: &mut Ui, app: &mut App) {
     {
         app.browser_files = Some(BrowserFiles::Open);
     }
-    if big_button_ui(ui, "Import terrain", false)
-        .on_hover_text(TERRAIN_HOVER)
-        .clicked()
-    {
-        app.browser_files = Some(BrowserFiles::Terrain);
-    }
     if big_button_ui(ui, "Save .gsk", false)
         .on_hover_text(
             "Save the scene with its history and photos (opens on every device): to its file \
@@ -326,6 +320,12 @@ fn browser_file_buttons_ui(ui: &mut Ui, app: &mut App) {
     }
     film_button_ui(ui, app);
     share_button_ui(ui, app);
+    if big_button_ui(ui, "Import terrain", false)
+        .on_hover_text(TERRAIN_HOVER)
+        .clicked()
+    {
+        app.browser_files = Some(BrowserFiles::Terrain);
+    }
 }
 
 fn top_bar_ui(ui: &mut Ui, app: &mut App) {

@@ -185,12 +185,16 @@ pub fn terrain_grid(
     let [lx, ly] = elevations.extent_m();
     let cell = lx.max(ly) / f64::from(columns);
     let cols = |l: f64| ((l / cell).round() as u32).clamp(1, MAX_COLUMNS);
-    // The height rounded up to the metre.
-    let lz = ((hi - datum) * 4.0 / 3.0).ceil();
     Ok(Grid {
         columns: [cols(lx), cols(ly)],
-        size_m: [lx, ly, lz],
+        size_m: [lx, ly, box_height_m(hi, datum)],
     })
+}
+
+/// The height of a box for ground up to `hi` above a floor at `datum`: a third more, room to
+/// deposit on the hills, rounded up to the metre.
+fn box_height_m(hi: f64, datum: f64) -> f64 {
+    ((hi - datum) * 4.0 / 3.0).ceil()
 }
 
 /// A new scene on an elevation model, in the box [`terrain_grid`] gives: the terrain of
@@ -207,9 +211,10 @@ pub fn terrain_scene(
     with_terrain(&scene, dem, elevations, material, datum_m)
 }
 
-/// `scene` with an elevation model's terrain as its first event (the box kept; the model's
-/// lower-left corner at the box's south-west corner), the datum `None` for
-/// [`default_datum_m`].
+/// `scene` with an elevation model's terrain as its first event (the box's map extent kept;
+/// the model's lower-left corner at its south-west corner), the datum `None` for
+/// [`default_datum_m`]. A box too low for the ground is raised as [`terrain_grid`] would
+/// make it.
 pub fn with_terrain(
     scene: &Scene,
     dem: &str,
@@ -220,6 +225,12 @@ pub fn with_terrain(
     crate::backdrop::check_name(dem)?;
     let datum = datum_m.unwrap_or_else(|| default_datum_m(&elevations));
     let mut out = scene.clone();
+    if let Some([_, hi]) = elevations.range() {
+        let lz = box_height_m(hi, datum);
+        if lz.is_finite() && lz > out.grid.size_m[2] {
+            out.grid.size_m[2] = lz;
+        }
+    }
     let m = terrain_material(&mut out, material)?;
     out.insert(0, Some(dem.to_string()), terrain(dem, elevations, datum, m));
     out.validate().map_err(|e| e.to_string())?;
@@ -323,6 +334,9 @@ mod tests {
         let again = with_terrain(&scene, "hill.asc", hill(), "bedrock", Some(700.0)).unwrap();
         assert_eq!(again.materials.len(), scene.materials.len());
         assert_eq!(again.events.len(), 2);
+        // The box is raised to hold the ground, its map extent kept.
+        assert!(again.grid.size_m[2] >= hi - 700.0);
+        assert_eq!(again.grid.columns, scene.grid.columns);
         let sand = with_terrain(&Scene::blank(), "h.asc", hill(), "sandstone", None).unwrap();
         assert_eq!(sand.materials.len(), Scene::blank().materials.len());
         // Bad requests say what is wrong.

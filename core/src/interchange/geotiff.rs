@@ -157,6 +157,12 @@ fn placement(d: &mut Decoder<Cursor<&[u8]>>, height: u32) -> Result<Option<Place
             "the GeoTIFF's pixel size {cell:?} must be positive (north up)"
         ));
     }
+    // With `RasterPixelIsPoint` the tie point is the first pixel's centre, not its corner.
+    let half = if pixel_is_point(d)? { 0.5 } else { 0.0 };
+    let upper_left = [
+        upper_left[0] - half * cell[0],
+        upper_left[1] + half * cell[1],
+    ];
     Ok(Some(Placement {
         corner: [upper_left[0], upper_left[1] - f64::from(height) * cell[1]],
         cell,
@@ -200,6 +206,22 @@ pub fn write(elevations: &Raster) -> Result<Vec<u8>, String> {
     Ok(bytes)
 }
 
+/// Whether the GeoKey directory says `GTRasterTypeGeoKey` (1025) is `RasterPixelIsPoint` (2).
+/// Its entries follow a four-number header, each `[key, location, count, value]`, the value in
+/// place where the location is 0.
+fn pixel_is_point(d: &mut Decoder<Cursor<&[u8]>>) -> Result<bool, String> {
+    let keys = match d.find_tag(Tag::GeoKeyDirectoryTag) {
+        Ok(Some(v)) => v.into_u16_vec().map_err(|e| describe(&e))?,
+        Ok(None) => return Ok(false),
+        Err(e) => return Err(describe(&e)),
+    };
+    Ok(keys
+        .get(4..)
+        .unwrap_or_default()
+        .chunks_exact(4)
+        .any(|k| k[0] == 1025 && k[1] == 0 && k[3] == 2))
+}
+
 fn describe(e: &TiffError) -> String {
     format!("not a readable TIFF: {e}")
 }
@@ -210,6 +232,16 @@ mod tests {
 
     /// A small GeoTIFF of `w` x `h` float pixels, `value(x, y)` (rows from the north).
     pub(crate) fn geotiff(w: u32, h: u32, value: impl Fn(u32, u32) -> f32) -> Vec<u8> {
+        geotiff_with(w, h, value, None)
+    }
+
+    /// Like [`geotiff`], with a GeoKey directory.
+    fn geotiff_with(
+        w: u32,
+        h: u32,
+        value: impl Fn(u32, u32) -> f32,
+        keys: Option<&[u16]>,
+    ) -> Vec<u8> {
         let mut bytes = Vec::new();
         let mut enc = TiffEncoder::new(Cursor::new(&mut bytes)).unwrap();
         let mut image = enc.new_image::<colortype::Gray32Float>(w, h).unwrap();
@@ -226,6 +258,12 @@ mod tests {
             )
             .unwrap();
         image.encoder().write_tag(Tag::GdalNodata, "-9999").unwrap();
+        if let Some(keys) = keys {
+            image
+                .encoder()
+                .write_tag(Tag::GeoKeyDirectoryTag, keys)
+                .unwrap();
+        }
         let data: Vec<f32> = (0..h)
             .flat_map(|y| (0..w).map(move |x| (x, y)))
             .map(|(x, y)| value(x, y))
@@ -254,6 +292,22 @@ mod tests {
         assert_eq!(g.corner, [500_000.0, 4_200_000.0 - 5.0 * 30.0]);
         assert_eq!(g.at(3, 4), 34.0);
         assert!(g.at(2, 1).is_nan());
+    }
+
+    /// A tie point on the first pixel's centre (`RasterPixelIsPoint`) puts the corner half a
+    /// pixel further out; `RasterPixelIsArea` (1) leaves it.
+    #[test]
+    fn a_point_raster_is_placed_by_its_pixel_centres() {
+        for (raster_type, shift) in [(1u16, 0.0), (2, 15.0)] {
+            let keys = [1, 1, 0, 2, 1024, 0, 1, 1, 1025, 0, 1, raster_type];
+            let bytes = geotiff_with(4, 3, |x, _| x as f32, Some(&keys));
+            let (read, _) = read(&bytes, 100).unwrap();
+            assert_eq!(
+                read.grid.corner,
+                [500_000.0 - shift, 4_200_000.0 - 90.0 + shift],
+                "raster type {raster_type}"
+            );
+        }
     }
 
     #[test]

@@ -65,6 +65,20 @@ pub fn model_vtu(model: &Model) -> Vec<u8> {
     let cells = layer.len();
     let offsets: Vec<i64> = (1..=cells as i64).map(|k| 8 * k).collect();
     let types = vec![VTK_HEXAHEDRON; cells];
+    // Smaller types where they hold every value: 32-bit indices below 2^31 points and cells
+    // (a model of more would not be opened anyway), 32-bit coordinates where they keep a
+    // centimetre (within 100 km of the origin; a terrain's projected coordinates are not).
+    let wide_indices = 8 * cells as u64 > i32::MAX as u64;
+    let wide_points = points.iter().any(|v| v.abs() > 1e5);
+    let indices = |v: &[i64]| -> Vec<u8> {
+        if wide_indices {
+            v.iter().flat_map(|x| x.to_le_bytes()).collect()
+        } else {
+            v.iter().flat_map(|&x| (x as i32).to_le_bytes()).collect()
+        }
+    };
+    let index_type = if wide_indices { "Int64" } else { "Int32" };
+    let point_type = if wide_points { "Float64" } else { "Float32" };
 
     // The appended arrays, each a UInt64 byte count and its bytes, in the order declared.
     let mut data: Vec<u8> = Vec::new();
@@ -74,9 +88,16 @@ pub fn model_vtu(model: &Model) -> Vec<u8> {
         data.extend((bytes.len() as u64).to_le_bytes());
         data.extend(bytes);
     };
-    append(points.iter().flat_map(|v| v.to_le_bytes()).collect());
-    append(connectivity.iter().flat_map(|v| v.to_le_bytes()).collect());
-    append(offsets.iter().flat_map(|v| v.to_le_bytes()).collect());
+    append(if wide_points {
+        points.iter().flat_map(|v| v.to_le_bytes()).collect()
+    } else {
+        points
+            .iter()
+            .flat_map(|&v| (v as f32).to_le_bytes())
+            .collect()
+    });
+    append(indices(&connectivity));
+    append(indices(&offsets));
     append(types);
     append(layer.iter().flat_map(|v| v.to_le_bytes()).collect());
     append(event.iter().flat_map(|v| v.to_le_bytes()).collect());
@@ -128,10 +149,10 @@ pub fn model_vtu(model: &Model) -> Vec<u8> {
         )
     };
     xml.push_str("<Points>\n");
-    xml.push_str(&array("Float64", "Points", 3, 0));
+    xml.push_str(&array(point_type, "Points", 3, 0));
     xml.push_str("</Points>\n<Cells>\n");
-    xml.push_str(&array("Int64", "connectivity", 1, 1));
-    xml.push_str(&array("Int64", "offsets", 1, 2));
+    xml.push_str(&array(index_type, "connectivity", 1, 1));
+    xml.push_str(&array(index_type, "offsets", 1, 2));
     xml.push_str(&array("UInt8", "types", 1, 3));
     xml.push_str("</Cells>\n<CellData Scalars=\"layer\">\n");
     xml.push_str(&array("Int32", "layer", 1, 4));
@@ -178,31 +199,52 @@ mod tests {
         let piece = doc.descendants().find(|n| n.has_tag_name("Piece")).unwrap();
         let count = |a: &str| piece.attribute(a).unwrap().parse::<usize>().unwrap();
         let (n_points, n_cells) = (count("NumberOfPoints"), count("NumberOfCells"));
-        let raw = |name: &str| -> &[u8] {
+        // An array's declared type and its bytes.
+        let raw = |name: &str| -> (&str, &[u8]) {
             let node = doc
                 .descendants()
                 .find(|n| n.has_tag_name("DataArray") && n.attribute("Name") == Some(name))
                 .unwrap();
             let offset: usize = node.attribute("offset").unwrap().parse().unwrap();
             let len = u64::from_le_bytes(data[offset..offset + 8].try_into().unwrap()) as usize;
-            &data[offset + 8..offset + 8 + len]
+            (
+                node.attribute("type").unwrap(),
+                &data[offset + 8..offset + 8 + len],
+            )
         };
-        let f64s = |b: &[u8]| -> Vec<f64> {
-            b.chunks(8)
-                .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-                .collect()
+        let f64s = |(ty, b): (&str, &[u8])| -> Vec<f64> {
+            match ty {
+                "Float64" => b
+                    .chunks(8)
+                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+                    .collect(),
+                "Float32" => b
+                    .chunks(4)
+                    .map(|c| f64::from(f32::from_le_bytes(c.try_into().unwrap())))
+                    .collect(),
+                other => panic!("points of type {other}"),
+            }
         };
-        let i64s = |b: &[u8]| -> Vec<i64> {
-            b.chunks(8)
-                .map(|c| i64::from_le_bytes(c.try_into().unwrap()))
-                .collect()
+        let i64s = |(ty, b): (&str, &[u8])| -> Vec<i64> {
+            match ty {
+                "Int64" => b
+                    .chunks(8)
+                    .map(|c| i64::from_le_bytes(c.try_into().unwrap()))
+                    .collect(),
+                "Int32" => b
+                    .chunks(4)
+                    .map(|c| i64::from(i32::from_le_bytes(c.try_into().unwrap())))
+                    .collect(),
+                other => panic!("indices of type {other}"),
+            }
         };
         let v = Vtu {
             points: f64s(raw("Points")),
             connectivity: i64s(raw("connectivity")),
             offsets: i64s(raw("offsets")),
-            types: raw("types").to_vec(),
+            types: raw("types").1.to_vec(),
             layer: raw("layer")
+                .1
                 .chunks(4)
                 .map(|c| i32::from_le_bytes(c.try_into().unwrap()))
                 .collect(),
@@ -249,8 +291,31 @@ mod tests {
                 },
             }),
         );
-        let model = Model::new(scene).unwrap();
-        let v = read_vtu(&model_vtu(&model));
+        // On a terrain too: projected coordinates, written as 64-bit floats.
+        let hill = super::super::Raster::from_fn(
+            [6, 5],
+            [431_000.0, 5_120_000.0],
+            [100.0, 90.0],
+            |i, r| 300.0 + 10.0 * i as f64 - 4.0 * r as f64,
+        );
+        let on_terrain =
+            super::super::dem::with_terrain(&scene, "hill.asc", hill, "bedrock", Some(250.0))
+                .unwrap();
+        for scene in [scene, on_terrain] {
+            volumes_match(&Model::new(scene).unwrap());
+        }
+    }
+
+    fn volumes_match(model: &Model) {
+        let bytes = model_vtu(model);
+        let text = String::from_utf8_lossy(&bytes[..2000.min(bytes.len())]).into_owned();
+        let terrain = model
+            .scene()
+            .events
+            .iter()
+            .any(|e| matches!(e.kind, crate::EventKind::Terrain(_)));
+        assert_eq!(text.contains("type=\"Float64\" Name=\"Points\""), terrain);
+        let v = read_vtu(&bytes);
         let layers = model.scene().layers();
         let mut volumes: BTreeMap<crate::LayerId, f64> = BTreeMap::new();
         let point = |k: i64| {
