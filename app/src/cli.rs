@@ -118,8 +118,10 @@ enum Command {
     /// boundaries, faults, a legend and a scale bar); .asc, an ESRI ASCII grid of the top
     /// surface or of one event's top or thickness, for GIS; .vtu, a VTK unstructured grid of
     /// the model's cells (each interval of each column a hexahedron, with its layer, event and
-    /// material), for ParaView; .csv, the layers and their volumes (what `inspect` lists), for
-    /// spreadsheets.
+    /// material), for ParaView; .glb (glTF 2.0, for Blender and web viewers) or .obj (with its
+    /// .mtl beside it), each layer a closed solid in its colour, optionally cut open and
+    /// exploded; .ts, each layer's top as a GOCAD TSurf, for structural modellers; .csv, the
+    /// layers and their volumes (what `inspect` lists), for spreadsheets.
     Export(ExportArgs),
     /// Start a scene on a digital elevation model (an ESRI ASCII grid, .asc, or a single-band
     /// GeoTIFF, .tif): the box spans the model, the ground up to its elevations is the first
@@ -156,9 +158,20 @@ struct ExportArgs {
     /// name (default: the one the file opens on).
     #[arg(long, value_name = "NAME")]
     interpretation: Option<String>,
-    /// The file to write (.svg, .asc, .vtu or .csv); written atomically.
+    /// The file to write (.svg, .asc, .vtu, .glb, .obj, .ts or .csv); written atomically.
     #[arg(long)]
     out: PathBuf,
+    /// Of a .glb or .obj model, the block east of this x removed (metres from the box's west
+    /// side; with --cut-y, the block south-east of both).
+    #[arg(long, value_name = "M")]
+    cut_x: Option<f64>,
+    /// Of a .glb or .obj model, the block south of this y removed (metres from its south side).
+    #[arg(long, value_name = "M")]
+    cut_y: Option<f64>,
+    /// Of a .glb or .obj model, the exploded view: each layer raised this many metres above
+    /// the one below it.
+    #[arg(long, value_name = "M", default_value_t = 0.0)]
+    exploded: f64,
     /// Of an .asc grid, what it holds: top (the height of the top surface above the box's
     /// floor), top:EVENT (the top of what an event laid down, no data where there is none) or
     /// thickness:EVENT; EVENT is the event's index in the list (0 the oldest) or its name.
@@ -176,7 +189,7 @@ struct ExportArgs {
     /// The section's width in the drawing, pixels.
     #[arg(long, default_value_t = 1000.0)]
     width: f64,
-    /// Flat colours, without rock patterns.
+    /// Flat colours, without rock patterns (of an .svg figure or a .glb model).
     #[arg(long)]
     no_patterns: bool,
     /// Leave the legend out.
@@ -747,8 +760,9 @@ fn export(args: &ExportArgs) -> anyhow::Result<()> {
             let bytes = geosketch_core::interchange::vtk::model_vtu(&model);
             return write_export(&args.out, &bytes, started);
         }
+        Some(format @ ("glb" | "obj" | "ts")) => return export_mesh(args, scene, format),
         _ => bail!(
-            "--out must name an .svg (section figure), .asc (ESRI ASCII grid), .vtu (VTK cells) or .csv (layers and volumes) file, not {}",
+            "--out must name an .svg (section figure), .asc (ESRI ASCII grid), .vtu (VTK cells), .glb or .obj (3D model), .ts (GOCAD horizons) or .csv (layers and volumes) file, not {}",
             args.out.display()
         ),
     }
@@ -798,6 +812,42 @@ fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let model = Model::new(scene).with_context(|| format!("{}", args.scene.display()))?;
     let svg = section_svg(&model, &section, &options).map_err(anyhow::Error::msg)?;
     write_export(&args.out, svg.as_bytes(), started)
+}
+
+/// `export SCENE --out MODEL.glb|.obj|.ts`: the layers as meshes.
+fn export_mesh(args: &ExportArgs, scene: Scene, format: &str) -> anyhow::Result<()> {
+    use geosketch_core::interchange::mesh::{MeshOptions, model_mesh};
+    use geosketch_core::interchange::{gltf, obj, tsurf};
+    let started = std::time::Instant::now();
+    let model = Model::new(scene).with_context(|| format!("{}", args.scene.display()))?;
+    let options = MeshOptions {
+        cut_x: args.cut_x,
+        cut_y: args.cut_y,
+        exploded_gap_m: args.exploded,
+        ..MeshOptions::default()
+    };
+    let mesh = model_mesh(&model, &options).map_err(anyhow::Error::msg)?;
+    if mesh.layers.is_empty() {
+        bail!("{} shows no layer to export", args.scene.display());
+    }
+    match format {
+        "glb" => write_export(
+            &args.out,
+            &gltf::model_glb(&mesh, !args.no_patterns),
+            started,
+        ),
+        "ts" => write_export(&args.out, tsurf::model_tsurf(&mesh).as_bytes(), started),
+        _ => {
+            let mtl_path = args.out.with_extension("mtl");
+            let mtl_name = mtl_path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let (text, mtl) = obj::model_obj(&mesh, &mtl_name);
+            write_export(&mtl_path, mtl.as_bytes(), started)?;
+            write_export(&args.out, text.as_bytes(), started)
+        }
+    }
 }
 
 /// Writes an export atomically and says how large it is and how long it took since `started`.

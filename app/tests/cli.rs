@@ -810,6 +810,63 @@ fn export_writes_grids_and_the_layer_table() {
     }
 }
 
+/// The model as meshes for 3D tools: glTF with one mesh per layer inspect lists, OBJ with its
+/// materials beside it, TSurf horizons where the terrain lies, and bad cuts refused.
+#[test]
+fn export_writes_models_for_3d_tools() {
+    let scene = "assets/scenes/valley.json";
+    let layers = json_of(&geosketch(&["inspect", scene]))["layers"]
+        .as_array()
+        .unwrap()
+        .len();
+    let glb = temp("valley.glb");
+    succeeds(&[
+        "export",
+        scene,
+        "--out",
+        glb.to_str().unwrap(),
+        "--cut-x",
+        "2400",
+        "--exploded",
+        "30",
+    ]);
+    let bytes = std::fs::read(&glb).unwrap();
+    assert_eq!(&bytes[..4], b"glTF");
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let doc: Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    assert_eq!(doc["meshes"].as_array().unwrap().len(), layers);
+    assert!(
+        doc["images"].as_array().is_some_and(|i| !i.is_empty()),
+        "patterns as textures"
+    );
+    let obj = temp("valley.obj");
+    succeeds(&["export", scene, "--out", obj.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&obj).unwrap();
+    assert!(text.contains("mtllib valley.mtl") && obj.with_extension("mtl").exists());
+    assert_eq!(text.lines().filter(|l| l.starts_with("o ")).count(), layers);
+    // The horizons lie where the elevation model does: map metres and elevations.
+    let ts = temp("valley.ts");
+    succeeds(&["export", scene, "--out", ts.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&ts).unwrap();
+    let first = text.lines().find(|l| l.starts_with("VRTX")).unwrap();
+    let xyz: Vec<f64> = first
+        .split_whitespace()
+        .skip(2)
+        .map(|w| w.parse().unwrap())
+        .collect();
+    assert!((431_000.0..=435_800.0).contains(&xyz[0]), "{first}");
+    assert!((5_120_000.0..=5_123_600.0).contains(&xyz[1]), "{first}");
+    let message = failure(&[
+        "export",
+        scene,
+        "--out",
+        glb.to_str().unwrap(),
+        "--cut-x",
+        "NaN",
+    ]);
+    assert!(message.contains("not a number"), "{message}");
+}
+
 fn succeeds(args: &[&str]) -> String {
     let out = geosketch(args);
     assert!(

@@ -560,6 +560,36 @@ fn save_as_open_and_export_through_the_dialogs() {
         Some(Dialog::File(d)) => assert!(d.error.as_deref().is_some_and(|e| e.contains(".svg"))),
         other => panic!("the dialog should stay open with the error: {other:?}"),
     }
+    h.get_by_label("Cancel").click();
+    h.run_steps(2);
+    // The model for other 3D tools, cut as the view shows it: a glTF binary whose positions
+    // (x east from the middle of the box) stop at the cut, and an OBJ with its materials.
+    let lx = scene.grid.size_m[0];
+    h.state_mut().editor.view.cut_x = Some(0.25 * lx);
+    h.get_by_label("View").click();
+    h.run_steps(2);
+    through_dialog(&mut h, "Export model", &dir, "model.glb", "Save model");
+    assert!(h.state().dialog.is_none(), "{:?}", h.state().dialog);
+    let glb = std::fs::read(dir.join("model.glb")).unwrap();
+    assert_eq!(&glb[..4], b"glTF");
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    let east = doc["accessors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|a| a["max"][0].as_f64().filter(|_| a["type"] == "VEC3"))
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!((east - (0.25 * lx - 0.5 * lx)).abs() < 1e-3, "{east}");
+    through_dialog(&mut h, "Export model", &dir, "model.obj", "Save model");
+    let obj = std::fs::read_to_string(dir.join("model.obj")).unwrap();
+    assert!(obj.contains("mtllib model.mtl") && dir.join("model.mtl").exists());
+    // A name of another kind stays in the dialog with the reason.
+    through_dialog(&mut h, "Export model", &dir, "model.stl", "Save model");
+    match &h.state().dialog {
+        Some(Dialog::File(d)) => assert!(d.error.as_deref().is_some_and(|e| e.contains(".glb"))),
+        other => panic!("the dialog should stay open with the error: {other:?}"),
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -484,6 +484,42 @@ fn export_figures(base: &Scene) {
         ms(vtu),
         size as f64 / 1e6
     );
+    use geosketch_core::interchange::mesh::{MeshOptions, model_mesh};
+    use geosketch_core::interchange::{gltf, obj, tsurf};
+    let mut triangles = 0;
+    let meshing = median(5, || {
+        let mesh = black_box(model_mesh(&model, &MeshOptions::default()).unwrap());
+        triangles = mesh.layers.iter().map(|l| l.triangles.len()).sum::<usize>();
+    });
+    let mesh = model_mesh(&model, &MeshOptions::default()).unwrap();
+    let full_resolution: usize = mesh.layers.iter().map(|_| 4 * 513 * 513 + 8 * 513).sum();
+    println!(
+        "the meshes of {} layers: {:.2} ms, {triangles} triangles ({:.0} % of the {full_resolution} a closed solid per layer at full resolution would have)",
+        mesh.layers.len(),
+        ms(meshing),
+        100.0 * triangles as f64 / full_resolution as f64
+    );
+    let glb = median(5, || size = black_box(gltf::model_glb(&mesh, true)).len());
+    println!(
+        "and as glTF (.glb) with the patterns as textures: {:.2} ms, {:.1} MB",
+        ms(glb),
+        size as f64 / 1e6
+    );
+    let obj_text = median(3, || {
+        size = black_box(obj::model_obj(&mesh, "m.mtl")).0.len()
+    });
+    println!(
+        "as OBJ: {:.2} ms, {:.1} MB",
+        ms(obj_text),
+        size as f64 / 1e6
+    );
+    let ts = median(3, || size = black_box(tsurf::model_tsurf(&mesh)).len());
+    println!(
+        "the layers' tops as GOCAD TSurf (.ts): {:.2} ms, {:.1} MB",
+        ms(ts),
+        size as f64 / 1e6
+    );
     println!("export_asc_ms: {:.2}", ms(grid));
     println!("export_vtu_ms: {:.2}", ms(vtu));
+    println!("export_mesh_ms: {:.2}", ms(meshing));
 }

@@ -67,6 +67,7 @@ pub mod pattern;
 mod plan;
 pub mod scene;
 pub mod section;
+mod stacking;
 pub mod story;
 pub mod stroke;
 pub mod svg;

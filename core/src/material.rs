@@ -30,6 +30,19 @@ impl Rgb {
             mix(self.0[2], other.0[2]),
         ])
     }
+
+    /// The colour in linear light, 0 to 1 per channel (sRGB's transfer function undone).
+    pub fn linear(self) -> [f32; 3] {
+        self.0.map(|v| {
+            let s = f64::from(v) / 255.0;
+            let l = if s <= 0.04045 {
+                s / 12.92
+            } else {
+                ((s + 0.055) / 1.055).powf(2.4)
+            };
+            l as f32
+        })
+    }
 }
 
 impl fmt::Display for Rgb {

@@ -9,6 +9,9 @@
 
 use std::f64::consts::PI;
 
+/// How dark a pattern's ink is over a layer's colour, where a mark covers it fully.
+pub const INK: f64 = 0.55;
+
 /// One mark of a tile, in pattern pixels.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Mark {
@@ -50,6 +53,47 @@ pub struct Tile {
     pub line_width: f64,
     /// The marks, drawn in order.
     pub marks: Vec<Mark>,
+}
+
+impl Tile {
+    /// The ink at tile point `p` (pattern pixels), 0 to 1: each mark's edge antialiased over
+    /// `pixel` pattern pixels (the size of the sample, 1 where a pattern pixel is an image's),
+    /// as `patterns.wgsl`'s `ink` does. The tile repeats, so each mark is measured from its
+    /// nearest copy.
+    pub fn ink(&self, p: [f64; 2], pixel: f64) -> f64 {
+        self.marks
+            .iter()
+            .map(|m| mark_ink(m, p, self.line_width, self.size, pixel.max(1e-3)))
+            .fold(0.0, f64::max)
+    }
+}
+
+fn mark_ink(mark: &Mark, p: [f64; 2], line: f64, size: [f64; 2], pixel: f64) -> f64 {
+    let ink = |d: f64, width: f64| ((0.5 * width + 0.5 * pixel - d) / pixel).clamp(0.0, 1.0);
+    let near = |c: [f64; 2]| {
+        let dx = (p[0] - c[0] + 0.5 * size[0]).rem_euclid(size[0]) - 0.5 * size[0];
+        let dy = (p[1] - c[1] + 0.5 * size[1]).rem_euclid(size[1]) - 0.5 * size[1];
+        [dx, dy]
+    };
+    match mark {
+        Mark::Dot { centre, radius } => {
+            let [dx, dy] = near(*centre);
+            ink(dx.hypot(dy), 2.0 * radius)
+        }
+        Mark::Ring { centre, radius } => {
+            let [dx, dy] = near(*centre);
+            ink((dx.hypot(dy) - radius).abs(), line)
+        }
+        Mark::Square { centre, half } => {
+            let [dx, dy] = near(*centre);
+            ink((dx.abs().max(dy.abs()) - half).abs(), line)
+        }
+        Mark::Line(points) => points
+            .windows(2)
+            .map(|s| ink(crate::geometry::segment_distance(p, s[0], s[1]), line))
+            .fold(0.0, f64::max),
+        Mark::Wash(share) => *share,
+    }
 }
 
 /// The tile of pattern `code` at `scale` times its nominal size, or `None` for 0 or an
@@ -228,6 +272,29 @@ fn granite(s: f64) -> ([f64; 2], Vec<Mark>) {
 mod tests {
     use super::*;
     use crate::material::PATTERNS;
+
+    #[test]
+    fn a_dot_inks_its_centre_and_not_far_from_it() {
+        let tile = Tile {
+            code: 0,
+            size: [9.0, 14.0],
+            line_width: 1.0,
+            marks: vec![Mark::Dot {
+                centre: [4.5, 3.5],
+                radius: 0.9,
+            }],
+        };
+        assert_eq!(tile.ink([4.5, 3.5], 1.0), 1.0);
+        assert_eq!(tile.ink([8.0, 3.5], 1.0), 0.0);
+        // A copy of the tile away: the same dot.
+        assert_eq!(tile.ink([4.5 + 9.0, 3.5], 1.0), 1.0);
+        // Finer samples have a sharper edge: half inked at the dot's rim, whatever the size.
+        for pixel in [1.0, 0.25] {
+            assert!((tile.ink([4.5 + 0.9, 3.5], pixel) - 0.5).abs() < 1e-9);
+        }
+        assert_eq!(tile.ink([4.5 + 0.9 + 0.2, 3.5], 0.25), 0.0);
+        assert!(tile.ink([4.5 + 0.9 + 0.2, 3.5], 1.0) > 0.0);
+    }
 
     /// Every point a mark reaches, with the reach of its ink around it.
     fn extent(mark: &Mark, line: f64) -> Vec<([f64; 2], f64)> {

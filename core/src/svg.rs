@@ -17,9 +17,10 @@ use crate::fault::FaultSurface;
 use crate::guide::PatternGuide;
 use crate::legend;
 use crate::material::{MaterialId, Rgb};
-use crate::pattern::{self, Mark};
+use crate::pattern::{self, INK, Mark};
 use crate::scene::LayerInfo;
 use crate::section::Section;
+use crate::stacking::{Place, Ranks};
 use crate::{LayerId, Model};
 
 /// How the drawing looks.
@@ -79,19 +80,8 @@ const ROW: f64 = 26.0;
 const SWATCH: [f64; 2] = [40.0, 20.0];
 /// The least distance either side over which a turned pattern's base is smoothed, pixels.
 const SMOOTH_PX: f64 = 8.0;
-/// The ink of patterns over the colour, as in the renderer.
-const INK: f64 = 0.55;
 const LINE: &str = "#2b2b2b";
 const FONT: &str = "font-family=\"DejaVu Sans, Helvetica, Arial, sans-serif\"";
-
-/// One layer's place in a column: how many times the column's stacking order started again
-/// below it (a reverse fault repeats the layers of its hanging wall over those of its foot
-/// wall), and its stacking rank. A column's places increase from bottom to top.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-struct Place {
-    pass: u32,
-    rank: u32,
-}
 
 /// One sampled column: its layers as (place, bottom, top), bottom to top, how much
 /// compaction thinned each (its thickness over the thickness sketched), and its top.
@@ -621,7 +611,7 @@ pub struct LayerPath {
 /// The layers `model` shows along `section` (water included, the sea left out).
 pub fn section_layers(model: &Model, section: &Section) -> SectionLayers {
     let scene = model.scene();
-    let rank = ranks(scene, &scene.layers());
+    let rank = Ranks::new(scene, &scene.layers());
     // The same scene without compaction: the thicknesses as sketched.
     let sketched = scene
         .compaction
@@ -652,7 +642,7 @@ pub fn section_layers(model: &Model, section: &Section) -> SectionLayers {
                     .map_or(1.0, |(_, q)| q)
             };
             paths.push(LayerPath {
-                layer: rank.1[place.rank as usize],
+                layer: rank.layer[place.rank as usize],
                 first: run[0],
                 spans: run
                     .iter()
@@ -964,31 +954,8 @@ impl Frame {
     }
 }
 
-/// Stacking ranks: the sediments in time order, then the water (deposits sink beneath water,
-/// so every column stacks in this order); and the layer of each rank.
-fn ranks(scene: &crate::Scene, layers: &[LayerInfo]) -> (HashMap<LayerId, u32>, Vec<LayerId>) {
-    let water = |l: &&LayerInfo| scene.material(l.material).is_water();
-    let order: Vec<LayerId> = layers
-        .iter()
-        .filter(|l| !water(l))
-        .chain(layers.iter().filter(water))
-        .map(|l| l.id)
-        .collect();
-    let map = order
-        .iter()
-        .enumerate()
-        .map(|(k, id)| (*id, k as u32))
-        .collect();
-    (map, order)
-}
-
 /// The model's columns along the section, one sample per grid cell, and one at each end.
-fn sample(
-    model: &Model,
-    sketched: Option<&Model>,
-    section: &Section,
-    rank: &(HashMap<LayerId, u32>, Vec<LayerId>),
-) -> Vec<Sample> {
+fn sample(model: &Model, sketched: Option<&Model>, section: &Section, rank: &Ranks) -> Vec<Sample> {
     let grid = &model.scene().grid;
     let [lx, ly, _] = grid.size_m;
     let [dx, dy] = grid.cell_size_m();
@@ -1014,32 +981,27 @@ fn sample(
             });
             let mut layers: Vec<(Place, f64, f64)> = Vec::with_capacity(column.len());
             let mut squeeze = Vec::with_capacity(column.len());
-            let mut bottom = 0.0;
-            let mut plain_bottom = 0.0;
-            let mut pass = 0;
-            for (k, iv) in column.iter().enumerate() {
-                let top = f64::from(iv.top);
+            for (k, place, bottom, top) in rank.places(column) {
+                let (bottom, top) = (f64::from(bottom), f64::from(top));
+                layers.push((place, bottom, top));
+                let plain_bottom = match (plain, k) {
+                    (Some(c), k) if k > 0 => f64::from(c[k - 1].top),
+                    (Some(_), _) => 0.0,
+                    (None, _) => bottom,
+                };
                 let plain_top = plain.map_or(top, |c| f64::from(c[k].top));
-                if let Some(&r) = rank.0.get(&iv.layer()) {
-                    if layers.last().is_some_and(|l| l.0.rank >= r) {
-                        pass += 1;
-                    }
-                    layers.push((Place { pass, rank: r }, bottom, top));
-                    let sketched = plain_top - plain_bottom;
-                    squeeze.push(if sketched > 1e-6 {
-                        ((top - bottom) / sketched).max(0.01)
-                    } else {
-                        1.0
-                    });
-                }
-                bottom = top;
-                plain_bottom = plain_top;
+                let sketched = plain_top - plain_bottom;
+                squeeze.push(if sketched > 1e-6 {
+                    ((top - bottom) / sketched).max(0.01)
+                } else {
+                    1.0
+                });
             }
             Sample {
                 s,
                 layers,
                 squeeze,
-                top: bottom,
+                top: column.last().map_or(0.0, |iv| f64::from(iv.top)),
             }
         })
         .collect()

@@ -544,6 +544,95 @@ impl Editor {
         section_svg(model, &view.section, &options).map_err(anyhow::Error::msg)
     }
 
+    /// The committed model as meshes: as the view shows it (its cuts, exploded gap, hidden
+    /// layers and time slider) or whole.
+    pub fn model_mesh(
+        &mut self,
+        as_shown: bool,
+    ) -> anyhow::Result<geosketch_core::interchange::mesh::ModelMesh> {
+        use anyhow::Context as _;
+        use geosketch_core::interchange::mesh::{MeshOptions, model_mesh};
+        let view = &self.view;
+        let options = if as_shown {
+            MeshOptions {
+                cut_x: view.cut_x,
+                cut_y: view.cut_y,
+                exploded_gap_m: view.exploded_gap_m,
+                hidden_events: self.doc.layer_view().hidden.clone(),
+                visible_events: view.time.filter(|_| view.time_mode == TimeMode::Final),
+            }
+        } else {
+            MeshOptions::default()
+        };
+        // The time slider's state of the model is a model of its own.
+        let earlier = match view.time {
+            Some(t) if as_shown && view.time_mode == TimeMode::State => Some(
+                Model::new(self.doc.scene().truncated(t))
+                    .context("the scene cannot be evaluated")?,
+            ),
+            _ => None,
+        };
+        let model = match &earlier {
+            Some(m) => m,
+            None => committed_model(&mut self.picking, &self.doc)
+                .context("the scene cannot be evaluated")?,
+        };
+        let mesh = model_mesh(model, &options).map_err(anyhow::Error::msg)?;
+        if mesh.layers.is_empty() {
+            anyhow::bail!("nothing is shown to export");
+        }
+        Ok(mesh)
+    }
+
+    /// Writes the model to `path`, by its extension: a mesh (.glb, .obj with its .mtl beside
+    /// it, or .ts, each layer's top) or the model's cells (.vtu, always whole). Returns the
+    /// files written.
+    pub fn export_model(
+        &mut self,
+        path: &std::path::Path,
+        as_shown: bool,
+    ) -> anyhow::Result<Vec<std::path::PathBuf>> {
+        use anyhow::Context as _;
+        use geosketch_core::interchange::{gltf, obj, tsurf, vtk};
+        let extension = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let files: Vec<(std::path::PathBuf, Vec<u8>)> = match extension.as_deref() {
+            Some("glb") => {
+                let mesh = self.model_mesh(as_shown)?;
+                vec![(path.into(), gltf::model_glb(&mesh, self.view.patterns))]
+            }
+            Some("ts") => vec![(
+                path.into(),
+                tsurf::model_tsurf(&self.model_mesh(as_shown)?).into_bytes(),
+            )],
+            Some("obj") => {
+                let mtl = path.with_extension("mtl");
+                let name = mtl.file_name().map(|n| n.to_string_lossy().into_owned());
+                let (text, materials) =
+                    obj::model_obj(&self.model_mesh(as_shown)?, &name.unwrap_or_default());
+                vec![
+                    (mtl, materials.into_bytes()),
+                    (path.into(), text.into_bytes()),
+                ]
+            }
+            Some("vtu") => {
+                let model = committed_model(&mut self.picking, &self.doc)
+                    .context("the scene cannot be evaluated")?;
+                vec![(path.into(), vtk::model_vtu(model))]
+            }
+            _ => anyhow::bail!(
+                "a model is .glb (glTF, for Blender and web viewers), .obj, .ts (GOCAD horizons) or .vtu (VTK cells): give the name one of those extensions"
+            ),
+        };
+        for (p, bytes) in &files {
+            geosketch_core::file::write_atomic(p, bytes)
+                .with_context(|| format!("writing {}", p.display()))?;
+        }
+        Ok(files.into_iter().map(|f| f.0).collect())
+    }
+
     /// Imports a photo behind the open section, as wide as the section at the photo's aspect
     /// (one undo step). A damaged or unsupported image is an error and changes nothing.
     pub fn import_photo(&mut self, path: &std::path::Path) -> anyhow::Result<()> {

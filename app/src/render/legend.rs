@@ -5,9 +5,7 @@
 
 use geosketch_core::Scene;
 use geosketch_core::legend::Entry;
-use geosketch_core::pattern::{self, Mark};
-
-use geosketch_core::geometry::segment_distance;
+use geosketch_core::pattern;
 
 use super::Frame;
 use super::canvas::{Canvas, TextPainter};
@@ -45,8 +43,6 @@ pub fn panel_width(height_px: u32) -> u32 {
     (300.0 * scale(height_px)).round() as u32
 }
 
-/// The inks of the renderer's patterns (`PATTERN_INK`) and lines.
-const INK: f32 = 0.55;
 const TEXT: [u8; 3] = [0x22, 0x22, 0x22];
 const WEAK: [u8; 3] = [0x70, 0x70, 0x70];
 const PANEL: [u8; 3] = [0xff, 0xff, 0xff];
@@ -146,49 +142,14 @@ fn ink_pattern(canvas: &mut Canvas, r: [f32; 4], (code, scale): (u16, f64)) {
         return;
     };
     let [w, h] = tile.size;
-    let lw = tile.line_width;
     for (x, y) in Canvas::pixels(r) {
         // The pixel's centre in the tile.
         let u = (f64::from(x as i32) + 0.5 - f64::from(r[0])).rem_euclid(w);
         let v = (f64::from(y as i32) + 0.5 - f64::from(r[1])).rem_euclid(h);
-        let ink = tile
-            .marks
-            .iter()
-            .map(|m| mark_ink(m, [u, v], lw, [w, h]))
-            .fold(0.0, f64::max);
+        let ink = tile.ink([u, v], 1.0);
         if ink > 0.0 {
-            canvas.blend(x, y, [0, 0, 0], INK * ink as f32);
+            canvas.blend(x, y, [0, 0, 0], (pattern::INK * ink) as f32);
         }
-    }
-}
-
-/// The ink of a mark at tile point `p`: a pixel-wide antialiased edge, as `patterns.wgsl`'s
-/// `ink`. The tile repeats, so the mark is measured from its nearest copy.
-fn mark_ink(mark: &Mark, p: [f64; 2], line: f64, size: [f64; 2]) -> f64 {
-    let ink = |d: f64, width: f64| (0.5 * width + 0.5 - d).clamp(0.0, 1.0);
-    let near = |c: [f64; 2]| {
-        let dx = (p[0] - c[0] + 0.5 * size[0]).rem_euclid(size[0]) - 0.5 * size[0];
-        let dy = (p[1] - c[1] + 0.5 * size[1]).rem_euclid(size[1]) - 0.5 * size[1];
-        [dx, dy]
-    };
-    match mark {
-        Mark::Dot { centre, radius } => {
-            let [dx, dy] = near(*centre);
-            ink(dx.hypot(dy), 2.0 * radius)
-        }
-        Mark::Ring { centre, radius } => {
-            let [dx, dy] = near(*centre);
-            ink((dx.hypot(dy) - radius).abs(), line)
-        }
-        Mark::Square { centre, half } => {
-            let [dx, dy] = near(*centre);
-            ink((dx.abs().max(dy.abs()) - half).abs(), line)
-        }
-        Mark::Line(points) => points
-            .windows(2)
-            .map(|s| ink(segment_distance(p, s[0], s[1]), line))
-            .fold(0.0, f64::max),
-        Mark::Wash(share) => *share,
     }
 }
 
@@ -273,17 +234,5 @@ mod tests {
             dark > 30,
             "the material's name is written: {dark} dark pixels"
         );
-    }
-
-    #[test]
-    fn a_dot_inks_its_centre_and_not_far_from_it() {
-        let dot = Mark::Dot {
-            centre: [4.5, 3.5],
-            radius: 0.9,
-        };
-        assert_eq!(mark_ink(&dot, [4.5, 3.5], 1.0, [9.0, 14.0]), 1.0);
-        assert_eq!(mark_ink(&dot, [8.0, 3.5], 1.0, [9.0, 14.0]), 0.0);
-        // A copy of the tile away: the same dot.
-        assert_eq!(mark_ink(&dot, [4.5 + 9.0, 3.5], 1.0, [9.0, 14.0]), 1.0);
     }
 }

@@ -21,7 +21,7 @@ use geosketch_core::gpu::GpuColumns;
 use geosketch_core::{Rgb, Scene};
 use wgpu::util::DeviceExt as _;
 
-use self::style::{StyleOptions, Styles, linear, styles};
+use self::style::{StyleOptions, Styles, styles};
 use crate::camera::{Camera, Preset, frame_position};
 use crate::section::SectionView;
 
@@ -54,7 +54,7 @@ pub fn shaded(color: Rgb, normal: [f64; 3]) -> [u8; 3] {
 pub fn shaded_by(color: Rgb, normal: [f64; 3], light: [f64; 3]) -> [u8; 3] {
     let n = glam::DVec3::from(normal).normalize();
     let k = AMBIENT + DIFFUSE * n.dot(glam::DVec3::from(light).normalize()).max(0.0);
-    linear(color).map(|c| {
+    color.linear().map(|c| {
         let l = (f64::from(c) * k).clamp(0.0, 1.0);
         let s = if l <= 0.003_130_8 {
             l * 12.92
@@ -490,7 +490,7 @@ fn view_uniform(
     let aspect = f64::from(settings.width) / f64::from(settings.height);
     let [lx, ly, lz] = grid.size_m;
     let [dx, dy] = grid.cell_size_m();
-    let bg = linear(settings.background);
+    let bg = settings.background.linear();
     let flag = |on: bool| f32::from(u8::from(on));
     let pattern_unit_m = pattern_unit_m(settings, &settings.camera, grid.size_m);
     // The pixel footprint is in metres across the view, as the exaggerated world is seen.

@@ -57,19 +57,6 @@ pub struct Styles {
     pub guides: Vec<f32>,
 }
 
-/// sRGB (0-255) to linear light.
-pub fn linear(c: Rgb) -> [f32; 3] {
-    c.0.map(|v| {
-        let s = f64::from(v) / 255.0;
-        let l = if s <= 0.04045 {
-            s / 12.92
-        } else {
-            ((s + 0.055) / 1.055).powf(2.4)
-        };
-        l as f32
-    })
-}
-
 /// Builds the style table of `scene` for a view.
 pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
     let layers = scene.layers();
@@ -131,7 +118,7 @@ pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
             }
             None => 0,
         };
-        let [r, g, b] = linear(layer.color);
+        let [r, g, b] = layer.color.linear();
         let uid = scene.events[layer.event].uid;
         let opacity = options
             .opacity
@@ -174,7 +161,7 @@ pub fn styles(scene: &Scene, options: &StyleOptions) -> Styles {
         });
     let sea_level_m = sea_events.next_back();
     let water = scene.materials.iter().find(|m| m.is_water());
-    let [r, g, b] = linear(water.map_or(SEA_COLOR, |m| m.color));
+    let [r, g, b] = water.map_or(SEA_COLOR, |m| m.color).linear();
     styles.push(LayerStyle {
         color: [r, g, b, water.map_or(SEA_OPACITY, |m| m.opacity) as f32],
         slot: layers.len() as u32,
@@ -263,7 +250,7 @@ mod tests {
         assert_eq!(s.styles[1].flags & STYLE_WATER, STYLE_WATER);
         assert_eq!(s.sea_level_m, Some(9.0));
         assert_eq!(s.uid_first, vec![0, 1, 2, NO_LAYER]);
-        assert_eq!(linear(Rgb([255, 255, 255])), [1.0, 1.0, 1.0]);
+        assert_eq!(Rgb([255, 255, 255]).linear(), [1.0, 1.0, 1.0]);
     }
 
     #[test]

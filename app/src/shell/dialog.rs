@@ -46,6 +46,8 @@ pub enum FilePurpose {
     Merge,
     /// Import a digital elevation model as the ground.
     Terrain,
+    /// Export the model as meshes or cells, for other 3D tools.
+    ExportModel,
 }
 
 /// The in-app file dialog: a folder listing and a name.
@@ -71,6 +73,9 @@ pub struct FileDialog {
     pub film_story: Option<usize>,
     /// The side face an SVG export draws when no section is open.
     pub face: geosketch_core::geometry::Face,
+    /// A model export shows what the view shows (cuts, exploded gap, hidden layers), not
+    /// the whole model.
+    pub as_shown: bool,
     /// What went wrong last, if anything.
     pub error: Option<String>,
     /// After a save: quit or start anew.
@@ -91,6 +96,7 @@ impl FileDialog {
             per_event_s: 1.0,
             film_story: None,
             face: geosketch_core::geometry::Face::South,
+            as_shown: true,
             error: None,
             then: None,
         };
@@ -106,6 +112,7 @@ impl FileDialog {
             FilePurpose::ExportSvg => &["svg"],
             FilePurpose::Photo => &["jpg", "jpeg", "png"],
             FilePurpose::Terrain => &["asc", "tif", "tiff"],
+            FilePurpose::ExportModel => &["glb", "obj", "ts", "vtu"],
             _ => &["gsk", "json"],
         };
         let mut entries = Vec::new();

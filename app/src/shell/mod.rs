@@ -50,6 +50,8 @@ pub enum BrowserFiles {
     Save(SceneFormat),
     /// Download the open section, or the south face, as an SVG figure.
     Figure,
+    /// Download the model, as the view shows it, as a glTF binary.
+    Model,
 }
 
 /// Seconds between autosaves while changes keep coming (a slider being dragged).
@@ -738,6 +740,7 @@ impl App {
             FilePurpose::Export => format!("{stem}.png"),
             FilePurpose::Film => format!("{stem}.gif"),
             FilePurpose::ExportSvg => format!("{stem}-section.svg"),
+            FilePurpose::ExportModel => format!("{stem}.glb"),
         };
         let mut dialog = FileDialog::new(purpose, dir, name);
         // An image as wide as a screen; a film smaller, to stay quick to make and to send.
@@ -785,6 +788,15 @@ impl App {
                 self.info(format!("Exported {}", path.display()));
             }),
             FilePurpose::Film => self.export_film(&dialog),
+            FilePurpose::ExportModel => {
+                self.editor
+                    .export_model(&path, dialog.as_shown)
+                    .map(|written| {
+                        let names: Vec<String> =
+                            written.iter().map(|p| p.display().to_string()).collect();
+                        self.info(format!("Exported {}", names.join(" and ")));
+                    })
+            }
             FilePurpose::Export => {
                 if path
                     .extension()

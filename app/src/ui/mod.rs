@@ -703,6 +703,7 @@ fn file_dialog_ui(
         FilePurpose::Photo => "Import a photo of the outcrop (JPEG or PNG)",
         FilePurpose::Merge => "Merge another copy of this scene into it",
         FilePurpose::Terrain => "Import terrain: a digital elevation model (.asc or .tif)",
+        FilePurpose::ExportModel => "Export the model for other 3D tools",
     });
     if crate::shell::FILES {
         folder_ui(ui, d);
@@ -782,6 +783,19 @@ fn file_dialog_ui(
     if d.purpose == FilePurpose::ExportSvg {
         svg_choice_ui(ui, d, section_open);
     }
+    if d.purpose == FilePurpose::ExportModel {
+        ui.checkbox(
+            &mut d.as_shown,
+            "As the view shows it: cuts, exploded gap, hidden layers",
+        );
+        ui.label(
+            RichText::new(
+                "Ends in .glb (glTF: Blender, web viewers), .obj (older tools), .ts (each layer's \
+                 top as a GOCAD surface) or .vtu (the model's cells, for ParaView; always whole).",
+            )
+            .weak(),
+        );
+    }
     if let Some(e) = &d.error {
         ui.label(RichText::new(e).color(egui::Color32::from_rgb(0xa0, 0x10, 0x10)));
     }
@@ -795,6 +809,7 @@ fn file_dialog_ui(
             FilePurpose::Photo => "Import photo",
             FilePurpose::Merge => "Merge file",
             FilePurpose::Terrain => "Import DEM",
+            FilePurpose::ExportModel => "Save model",
         };
         if big_button_ui(ui, verb, false).clicked() && !d.name.trim().is_empty() {
             *done = Some(());

@@ -1109,6 +1109,22 @@ pub fn view_panel_ui(ui: &mut Ui, app: &mut App) {
     presentation_panel_ui(ui, app);
 }
 
+/// *Export model*: the model as meshes for other 3D tools, cut and exploded as shown.
+fn export_model_button_ui(ui: &mut Ui, app: &mut App) {
+    let hover = if crate::shell::FILES {
+        "The model for Blender, web viewers, ParaView or GOCAD: each layer a closed solid in its colour, cut and exploded as the view shows it"
+    } else {
+        "Download the model as glTF (.glb) for Blender and web viewers: each layer a closed solid in its colour, cut and exploded as the view shows it"
+    };
+    if ui.button("Export model").on_hover_text(hover).clicked() {
+        if crate::shell::FILES {
+            app.file_dialog(crate::shell::FilePurpose::ExportModel);
+        } else {
+            app.browser_files = Some(crate::shell::BrowserFiles::Model);
+        }
+    }
+}
+
 /// How the block looks: exploded, staircase, vertical exaggeration, patterns, height colours.
 fn look_panel_ui(ui: &mut Ui, app: &mut App) {
     let lz = app.editor.scene().grid.size_m[2];
@@ -1123,7 +1139,11 @@ fn look_panel_ui(ui: &mut Ui, app: &mut App) {
         .suffix(" m")
         .max_decimals(0),
     );
-    ui.checkbox(&mut app.editor.view.staircase, "Staircase");
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut app.editor.view.staircase, "Staircase");
+        ui.add_space(24.0);
+        export_model_button_ui(ui, app);
+    });
     ui.checkbox(&mut app.editor.view.map_inset, "Map of the strokes")
         .on_hover_text("The model from above with what was drawn on it; tap a stroke to select it");
     ui.add(

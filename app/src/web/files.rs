@@ -330,6 +330,24 @@ pub(super) fn download_figure(app: &mut App) {
     }
 }
 
+/// Offers the model, as the view shows it, as a glTF binary download.
+pub(super) fn download_model(app: &mut App) {
+    let name = format!("{}.glb", stem(app));
+    let result = app
+        .editor
+        .model_mesh(true)
+        .map_err(|e| format!("{e:#}"))
+        .and_then(|mesh| {
+            let bytes =
+                geosketch_core::interchange::gltf::model_glb(&mesh, app.editor.view.patterns);
+            offer(&name, &bytes, "model/gltf-binary").map_err(|e| format!("{e:?}"))
+        });
+    match result {
+        Ok(()) => app.info(format!("Saved {name} to the browser's downloads.")),
+        Err(e) => app.error(format!("{name} could not be made: {e}")),
+    }
+}
+
 /// Saves the scene in `format`: to the file it was opened from or last saved to when that is
 /// known and of that format, else to a file the browser's save picker asks for, else (no File
 /// System Access API) as a download. `wake` asks for the frame that says how it went.

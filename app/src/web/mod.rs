@@ -102,6 +102,10 @@ impl eframe::App for WebApp {
                 files::download_figure(&mut self.app);
                 None
             }
+            Some(BrowserFiles::Model) => {
+                files::download_model(&mut self.app);
+                None
+            }
             None => None,
         };
         if let Some(purpose) = purpose {

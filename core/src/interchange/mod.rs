@@ -1,11 +1,17 @@
 //! Interchange with the tools geoscientists already use: grids of the evaluated model for
-//! GIS ([`esri_ascii`]), the model's cells for ParaView ([`vtk`]), digital elevation models
-//! in ([`esri_ascii`], [`geotiff`], [`dem`]).
+//! GIS ([`esri_ascii`]), the model's cells for ParaView ([`vtk`]), its layers as closed
+//! meshes ([`mesh`]) for Blender and web viewers ([`gltf`]), older tools ([`obj`]) and
+//! structural modellers ([`tsurf`]), and digital elevation models in ([`esri_ascii`],
+//! [`geotiff`], [`dem`]).
 
 pub mod dem;
 pub mod esri_ascii;
 pub mod geotiff;
+pub mod gltf;
+pub mod mesh;
+pub mod obj;
 mod raster;
+pub mod tsurf;
 pub mod vtk;
 
 pub use raster::Raster;
