@@ -495,3 +495,43 @@ fn interpretations_travel_and_stay_apart() {
     assert_eq!(on_laptop.scene().backdrops, on_host.scene().backdrops);
     assert_eq!(on_laptop.scene().backdrops.len(), 1);
 }
+
+/// A scene on an elevation model syncs like any other: the ground (its elevations inside the
+/// file) and what is drawn on it reach both copies, which end identical.
+#[test]
+fn a_terrain_and_the_edits_on_it_travel() {
+    let d = dir("terrain");
+    let (host, laptop) = (d.join("host.gsk"), d.join("laptop.gsk"));
+    ok(&[
+        "import-dem",
+        "assets/scenes/valley.asc",
+        "--out",
+        s(&host),
+        "--columns",
+        "64",
+    ]);
+    std::fs::copy(&host, &laptop).unwrap();
+    replay("layer/layer-000", &laptop);
+    assert_eq!(events(&laptop), 2);
+    let (server, url) = serve(&host, &[]);
+    let out = join_once(&url, &laptop, TOKEN);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    wait_for_agreement(&[&host, &laptop], 2, &[&server]);
+    let scene = geosketch_core::file::load_scene(&host).unwrap();
+    let geosketch_core::EventKind::Terrain(t) = &scene.events[0].kind else {
+        panic!(
+            "the ground is not the first event: {:?}",
+            scene.events[0].kind
+        );
+    };
+    let dem = geosketch_core::interchange::dem::read_dem(
+        "valley.asc",
+        &std::fs::read(root().join("assets/scenes/valley.asc")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(*t.elevations, dem.elevations);
+}

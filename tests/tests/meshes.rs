@@ -1,5 +1,6 @@
 //! The model's meshes (glTF, OBJ, TSurf): closed solids on the evaluated surfaces, simplified
-//! only where flat, and files that readers written here from the formats' descriptions accept.
+//! only where flat, and files that readers written here from the formats' descriptions accept;
+//! with the grid and cell exports of every example scene.
 
 #![allow(
     clippy::unwrap_used,
@@ -252,6 +253,14 @@ fn check_glb(bytes: &[u8]) -> Result<(Value, Vec<Vec<f64>>), String> {
         }
     }
     let accessors = doc["accessors"].as_array().ok_or("no accessors")?;
+    // Vertex attributes sharing a view need its byteStride; these views have none.
+    let mut used = std::collections::HashSet::new();
+    if !accessors
+        .iter()
+        .all(|a| used.insert(a["bufferView"].to_string()))
+    {
+        return Err("two accessors share a buffer view without a byteStride".into());
+    }
     let mut data: Vec<Vec<f64>> = Vec::new();
     for a in accessors {
         let view = &views[n(&a["bufferView"])?];
@@ -451,5 +460,86 @@ fn every_example_exports_as_meshes_other_tools_read() {
             surfaces
         );
         assert!(surfaces >= 1 && surfaces <= mesh.layers.len(), "{name}");
+
+        check_grid(&model, &name.to_string());
+        check_vtu(&model, &name.to_string());
+    }
+}
+
+/// The top surface as an ESRI ASCII grid, read as the format describes it: the header's keys,
+/// then a row of numbers for each row of columns, north first.
+fn check_grid(model: &Model, name: &str) {
+    use geosketch_core::interchange::{GridOf, model_grid};
+    let text = model_grid(model, GridOf::Top).to_text();
+    let mut lines = text.lines().peekable();
+    let mut header = HashMap::new();
+    // Keys (`cellsize`, or `dx` and `dy` where the columns are not square), then the rows.
+    while let Some(line) = lines.next_if(|l| l.starts_with(|c: char| c.is_ascii_alphabetic())) {
+        let mut words = line.split_whitespace();
+        let key = words.next().unwrap().to_ascii_lowercase();
+        header.insert(key, words.next().unwrap().parse::<f64>().unwrap());
+    }
+    assert!(header.len() == 6 || header.len() == 7, "{name}: {header:?}");
+    let [nx, ny] = model.grid().columns;
+    assert_eq!(header["ncols"], f64::from(nx), "{name}");
+    assert_eq!(header["nrows"], f64::from(ny), "{name}");
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split_whitespace().map(|w| w.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), ny as usize, "{name}");
+    assert!(rows.iter().all(|r| r.len() == nx as usize), "{name}");
+}
+
+/// The model's cells as `.vtu`, read with an XML parser up to the appended data: as many
+/// cells as the columns have intervals, eight corners each, and every array as long as its
+/// declaration says.
+fn check_vtu(model: &Model, name: &str) {
+    let bytes = geosketch_core::interchange::vtk::model_vtu(model);
+    let marker = b"<AppendedData encoding=\"raw\">\n_";
+    let at = bytes
+        .windows(marker.len())
+        .position(|w| w == marker)
+        .unwrap();
+    let data = &bytes[at + marker.len()..];
+    let xml = format!(
+        "{}</VTKFile>",
+        String::from_utf8(bytes[..at].to_vec()).unwrap()
+    );
+    let doc = roxmltree::Document::parse(&xml).unwrap();
+    let piece = doc.descendants().find(|n| n.has_tag_name("Piece")).unwrap();
+    let count = |a: &str| piece.attribute(a).unwrap().parse::<usize>().unwrap();
+    let (points, cells) = (count("NumberOfPoints"), count("NumberOfCells"));
+    let [nx, ny] = model.grid().columns;
+    let intervals: usize = (0..ny)
+        .flat_map(|j| (0..nx).map(move |i| (i, j)))
+        .map(|(i, j)| model.column(i, j).len())
+        .sum();
+    assert_eq!(cells, intervals, "{name}");
+    for array in doc.descendants().filter(|n| n.has_tag_name("DataArray")) {
+        let offset: usize = array.attribute("offset").unwrap().parse().unwrap();
+        let size = match array.attribute("type").unwrap() {
+            "Float64" | "Int64" => 8,
+            "Float32" | "Int32" => 4,
+            "UInt8" => 1,
+            t => panic!("{name}: type {t}"),
+        };
+        let components: usize = array
+            .attribute("NumberOfComponents")
+            .unwrap()
+            .parse()
+            .unwrap();
+        let values = match array.attribute("Name").unwrap() {
+            "Points" => points,
+            "connectivity" => 8 * cells,
+            _ => cells,
+        };
+        let length = u64::from_le_bytes(data[offset..offset + 8].try_into().unwrap()) as usize;
+        assert_eq!(
+            length,
+            size * components * values,
+            "{name}: {:?}",
+            array.attribute("Name")
+        );
+        assert!(offset + 8 + length <= data.len(), "{name}");
     }
 }

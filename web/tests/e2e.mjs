@@ -35,6 +35,8 @@ const PNG_EXPORT = [510, 471];
 const EXPORT_FILM = [575, 28];
 // "Import terrain", at the end of the browser's file buttons.
 const IMPORT_TERRAIN = [752, 28];
+// The View panel's *Export model* (beside *Staircase*), once the View tab is open.
+const EXPORT_MODEL = [1049, 622];
 const FILM_WIDTH = [466, 320];
 const FILM_HEIGHT = [591, 320];
 const FILM_FPS = [524, 457];
@@ -657,6 +659,25 @@ try {
   await settled(page);
   await page.screenshot({ path: `${shots}/10-terrain.png` });
   console.log(`e2e: valley.asc picked on the device is the ground under the ${beforeTerrain} events`);
+  // The model for other 3D tools, downloaded as a glTF binary: its header, and a mesh for
+  // each layer in its JSON.
+  await page.mouse.click(TAB_VIEW[0], TAB_VIEW[1]);
+  await settled(page);
+  await page.screenshot({ path: `${shots}/11-view-panel.png` });
+  const [model] = await Promise.all([
+    page.waitForEvent("download", { timeout: WAIT_MS }),
+    page.mouse.click(EXPORT_MODEL[0], EXPORT_MODEL[1]),
+  ]).catch(() => fail("Export model offered no download"));
+  const modelFile = `${shots}/${model.suggestedFilename()}`;
+  await model.saveAs(modelFile);
+  const glb = readFileSync(modelFile);
+  if (glb.toString("latin1", 0, 4) !== "glTF" || glb.readUInt32LE(8) !== glb.length) {
+    fail("the downloaded model is not a glTF binary");
+  }
+  const gltfJson = JSON.parse(glb.toString("utf8", 20, 20 + glb.readUInt32LE(12)));
+  console.log(`e2e: exported ${model.suggestedFilename()}: ${glb.length} bytes, ` +
+    `${gltfJson.meshes.length} meshes, ${(gltfJson.images || []).length} pattern textures`);
+  if (gltfJson.meshes.length < beforeTerrain + 1) fail("the model lacks layers");
   const last = await page.evaluate(() => [window.geosketch.evaluateMs, window.geosketch.drawMs]);
   console.log(`e2e: the settled view's last frame: evaluated in ${Number(last[0]).toFixed(0)} ms, ` +
     `drawn and read back in ${Number(last[1]).toFixed(0)} ms`);

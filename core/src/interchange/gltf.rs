@@ -28,7 +28,7 @@ const LINEAR: u32 = 9729;
 const LINEAR_MIPMAP_LINEAR: u32 = 9987;
 const REPEAT: u32 = 10497;
 
-/// Texels for each pattern pixel in a pattern's texture.
+/// Texels for each pattern pixel in a pattern's texture, at least (see [`texture`]).
 const TEXELS_PER_PX: f64 = 4.0;
 
 /// The binary chunk being written, and the views into it.
@@ -286,9 +286,12 @@ fn written(layer: &LayerMesh, [lx, ly]: [f64; 2], tile_m: Option<[f64; 2]>) -> W
 
 /// A pattern's tile over a layer's colour as PNG bytes (sRGB, as glTF's colour textures are).
 fn texture(tile: &pattern::Tile, color: crate::material::Rgb) -> Option<Vec<u8>> {
+    // Sides of a power of two, which every viewer can repeat and mipmap; the tile is stretched
+    // to fit (the coordinates count tiles, not texels).
     let size = tile
         .size
-        .map(|s| (s * TEXELS_PER_PX).round().max(1.0) as u32);
+        .map(|s| ((s * TEXELS_PER_PX).round().max(4.0) as u32).next_power_of_two());
+    let pixel = (tile.size[0] / f64::from(size[0])).min(tile.size[1] / f64::from(size[1]));
     let mut rgba = Vec::with_capacity((size[0] * size[1] * 4) as usize);
     for y in 0..size[1] {
         for x in 0..size[0] {
@@ -296,7 +299,7 @@ fn texture(tile: &pattern::Tile, color: crate::material::Rgb) -> Option<Vec<u8>>
                 (f64::from(x) + 0.5) / f64::from(size[0]) * tile.size[0],
                 (f64::from(y) + 0.5) / f64::from(size[1]) * tile.size[1],
             ];
-            let keep = 1.0 - pattern::INK * tile.ink(p, 1.0 / TEXELS_PER_PX);
+            let keep = 1.0 - pattern::INK * tile.ink(p, pixel);
             rgba.extend(color.0.map(|c| (f64::from(c) * keep).round() as u8));
             rgba.push(255);
         }
