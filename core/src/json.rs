@@ -33,6 +33,10 @@ struct SceneFile {
     compaction: Option<CompactionFile>,
     #[serde(default)]
     materials: Vec<MaterialFile>,
+    /// The ground of an elevation model, as a shorthand for a terrain first among the events
+    /// (indices into `events` elsewhere count it first).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    terrain: Option<TerrainFile>,
     #[serde(default)]
     events: Vec<EventFile>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -43,6 +47,18 @@ struct SceneFile {
     guides: Vec<GuideFile>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     stories: Vec<crate::story::json::StoryFile>,
+}
+
+/// `"terrain": {"dem": "area.asc", "material": "bedrock", "datum": 0}` beside the events.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TerrainFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    name: Option<String>,
+    dem: String,
+    material: String,
+    #[serde(default)]
+    datum: f64,
 }
 
 /// A pattern guide: the event by its index in `events`, the section's ends, one curve (the
@@ -346,7 +362,7 @@ pub fn scene_to_json(scene: &Scene) -> String {
 
 impl SceneFile {
     fn into_scene(
-        self,
+        mut self,
         beside: &mut dyn FnMut(&str) -> Result<Vec<u8>, String>,
     ) -> Result<Scene, Error> {
         let annotations = self
@@ -415,6 +431,27 @@ impl SceneFile {
             })
             .collect::<Result<Vec<_>, Error>>()?;
         let lookup = MaterialLookup(&materials);
+        if let Some(t) = self.terrain {
+            if self
+                .events
+                .iter()
+                .any(|e| matches!(e, EventFile::Terrain { .. }))
+            {
+                return Err(Error::Invalid {
+                    at: "terrain".into(),
+                    problem: "the events have a terrain too: give the ground once".into(),
+                });
+            }
+            self.events.insert(
+                0,
+                EventFile::Terrain {
+                    name: t.name,
+                    dem: t.dem,
+                    material: t.material,
+                    datum: t.datum,
+                },
+            );
+        }
         let mut events = Vec::with_capacity(self.events.len());
         for (i, e) in self.events.into_iter().enumerate() {
             let kind_name = e.kind_name();
@@ -566,6 +603,7 @@ impl SceneFile {
             .collect();
         SceneFile {
             geosketch: JSON_VERSION,
+            terrain: None,
             grid: GridFile {
                 columns: scene.grid.columns,
                 size: scene.grid.size_m,
@@ -995,6 +1033,39 @@ fn pretty(compact: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `"terrain"` beside the events is the terrain first among them; given both ways, an
+    /// error.
+    #[test]
+    fn a_terrain_may_stand_beside_the_events() {
+        let dem =
+            crate::interchange::Raster::from_fn([4, 3], [0.0, 0.0], [250.0, 250.0], |i, r| {
+                100.0 + 10.0 * i as f64 + r as f64
+            });
+        let mut beside = |name: &str| crate::interchange::dem::dem_bytes(name, &dem);
+        let head = r##"{"geosketch": 1, "grid": {"columns": [8, 6], "size": [1000.0, 750.0, 300.0]},
+            "materials": [{"name": "bedrock", "color": "#8e8684", "opacity": 1.0, "lithology": "crystalline"},
+                          {"name": "sand", "color": "#e6c35c", "opacity": 1.0, "lithology": "sandstone"}],"##;
+        let terrain = r#"{"dem": "g.asc", "material": "bedrock", "datum": 50}"#;
+        let layer = r#"{"kind": "layer", "thickness": 5.0, "material": "sand"}"#;
+        let beside_events = format!("{head} \"terrain\": {terrain}, \"events\": [{layer}]}}");
+        let among = format!(
+            "{head} \"events\": [{}, {layer}]}}",
+            terrain.replacen('{', r#"{"kind": "terrain", "#, 1)
+        );
+        let a = scene_from_json_with_files(&beside_events, &mut beside).unwrap();
+        let b = scene_from_json_with_files(&among, &mut beside).unwrap();
+        assert_eq!(a, b);
+        assert!(matches!(a.events[0].kind, EventKind::Terrain(_)));
+        // Written back, it is among the events.
+        assert!(!scene_to_json(&a).contains("\"terrain\": {"));
+        let both = format!(
+            "{head} \"terrain\": {terrain}, \"events\": [{}]}}",
+            terrain.replacen('{', r#"{"kind": "terrain", "#, 1)
+        );
+        let e = scene_from_json_with_files(&both, &mut beside).unwrap_err();
+        assert!(e.to_string().contains("give the ground once"), "{e}");
+    }
 
     const EXAMPLE: &str = r##"{"geosketch": 1,
  "grid": {"columns": [64, 64], "size": [1000.0, 1000.0, 300.0]},
