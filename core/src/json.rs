@@ -49,7 +49,8 @@ struct SceneFile {
     stories: Vec<crate::story::json::StoryFile>,
 }
 
-/// `"terrain": {"dem": "area.asc", "material": "bedrock", "datum": 0}` beside the events.
+/// A terrain, `{"dem": "area.asc", "material": "bedrock", "datum": 0}`: among the events (with
+/// `"kind": "terrain"`) or beside them.
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TerrainFile {
@@ -248,14 +249,7 @@ enum EventFile {
         name: Option<String>,
         sections: Vec<SectionCurveFile>,
     },
-    Terrain {
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        name: Option<String>,
-        dem: String,
-        material: String,
-        #[serde(default)]
-        datum: f64,
-    },
+    Terrain(TerrainFile),
 }
 
 /// A curve drawn on a section: `{"from": [x, y], "to": [x, y], "curve": [[s, z], ...]}`.
@@ -435,22 +429,14 @@ impl SceneFile {
             if self
                 .events
                 .iter()
-                .any(|e| matches!(e, EventFile::Terrain { .. }))
+                .any(|e| matches!(e, EventFile::Terrain(_)))
             {
                 return Err(Error::Invalid {
                     at: "terrain".into(),
                     problem: "the events have a terrain too: give the ground once".into(),
                 });
             }
-            self.events.insert(
-                0,
-                EventFile::Terrain {
-                    name: t.name,
-                    dem: t.dem,
-                    material: t.material,
-                    datum: t.datum,
-                },
-            );
+            self.events.insert(0, EventFile::Terrain(t));
         }
         let mut events = Vec::with_capacity(self.events.len());
         for (i, e) in self.events.into_iter().enumerate() {
@@ -533,12 +519,12 @@ impl SceneFile {
             .map(|e| {
                 let n = e.name.clone();
                 match &e.kind {
-                    EventKind::Terrain(t) => EventFile::Terrain {
+                    EventKind::Terrain(t) => EventFile::Terrain(TerrainFile {
                         name: n,
                         dem: t.dem.clone(),
                         material: name(t.material),
                         datum: t.datum_m,
-                    },
+                    }),
                     EventKind::Layer(l) => EventFile::Layer {
                         name: n,
                         thickness: l.thickness_m,
@@ -705,7 +691,7 @@ impl EventFile {
             EventFile::Fault { .. } => "fault",
             EventFile::Horizon { .. } => "horizon",
             EventFile::Fold { .. } => "fold",
-            EventFile::Terrain { .. } => "terrain",
+            EventFile::Terrain(_) => "terrain",
         }
     }
 
@@ -853,12 +839,12 @@ impl EventFile {
                     sections: section_curves(sections),
                 }),
             ),
-            EventFile::Terrain {
+            EventFile::Terrain(TerrainFile {
                 name,
                 dem,
                 material,
                 datum,
-            } => {
+            }) => {
                 crate::backdrop::check_name(&dem)?;
                 let bytes = beside(&dem)?;
                 let read = crate::interchange::dem::read_dem(&dem, &bytes)?;
