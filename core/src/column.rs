@@ -164,7 +164,7 @@ fn compacted(t0: f64, athy: Option<Athy>, depth: f64, strength: f64) -> f64 {
     match athy {
         None => t0,
         Some(a) => {
-            let t = a.thickness(a.solid(t0), depth);
+            let t = a.compacted_thickness(t0, depth);
             (t0 + strength * (t - t0)).max(0.01 * t0)
         }
     }

@@ -157,6 +157,67 @@ impl Athy {
         }
         t.max(solid)
     }
+
+    /// The thickness `t0` metres of this sediment, deposited at the surface, has with its top
+    /// at depth `z_top`: [`Athy::thickness`] of [`Athy::solid`], solved with fewer
+    /// exponentials (what compaction does for every slab of every column).
+    ///
+    /// In units of `1 / c`, with `x0 = c t0`, the solid is `s = x0 - phi0 (1 - e^-x0)` and
+    /// the thickness `x` solves `x - a (1 - e^-x) = s` with `a = phi0 e^(-c z)`. The series of
+    /// that equation to second order gives `x` to a relative error of about `x^2`; Halley's
+    /// steps then triple the digits each (the equation is increasing and convex). Where `x` is small (slabs are thin against `1 / c`,
+    /// a kilometre or more) `1 - e^-x` is its Taylor series, which needs no exponential; the
+    /// one left is `e^(-c z)`. A test holds this within 1e-12 of the Newton solve, relative.
+    pub fn compacted_thickness(&self, t0: f64, z_top: f64) -> f64 {
+        let (phi0, c) = (self.phi0, self.c_per_m);
+        let x0 = c * t0;
+        let s = x0 - phi0 * one_minus_exp(x0);
+        if s <= 0.0 {
+            return 0.0;
+        }
+        let a = phi0 * (-c * z_top.max(0.0)).exp();
+        let b = 1.0 - a;
+        let u = s / b;
+        // The root lies between `s` and `u` (the equation is below zero at one, above at
+        // the other); the series' guess, good for thin slabs, is kept within them.
+        let mut x = (u - 0.5 * a * u * u / b).clamp(s, u);
+        for _ in 0..8 {
+            let g = one_minus_exp(x);
+            let h = x - a * g - s;
+            let h1 = 1.0 - a * (1.0 - g);
+            let h2 = a * (1.0 - g);
+            let step = 2.0 * h * h1 / (2.0 * h1 * h1 - h * h2);
+            x -= step;
+            // The error left is about the cube of the step's (in units of 1 / c, where the
+            // equation's derivatives are below 7): below 1e-14 of `x` after a step of 1e-5.
+            if step.abs() <= 1e-5 * x {
+                break;
+            }
+        }
+        (x / c).max(s / c)
+    }
+}
+
+/// `1 - e^-x` for `x >= 0`: its Taylor series to the 9th power below 1/16 (the first term
+/// left out is under 1e-17 of the sum there), else from `exp_m1`.
+fn one_minus_exp(x: f64) -> f64 {
+    /// `(-1)^(k+1) / k!` for `k = 9` down to 1.
+    const TERMS: [f64; 9] = [
+        1.0 / 362_880.0,
+        -1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        -1.0 / 720.0,
+        1.0 / 120.0,
+        -1.0 / 24.0,
+        1.0 / 6.0,
+        -1.0 / 2.0,
+        1.0,
+    ];
+    if x < 0.0625 {
+        TERMS.iter().fold(0.0, |sum, &c| sum * x + c) * x
+    } else {
+        -(-x).exp_m1()
+    }
 }
 
 #[cfg(test)]
@@ -183,6 +244,48 @@ mod tests {
             let t = shale.thickness(shale.solid(100.0), z);
             assert!(t <= last + 1e-9);
             last = t;
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 2000, ..Default::default() })]
+
+        /// The solve compaction uses is the Newton solve of the thickness of the solid, to
+        /// 1e-12 relative, from millimetres to kilometres, at the surface and kilometres
+        /// down, for any law of the tables' range and beyond. The Newton solve itself is no
+        /// closer than a few `f64::EPSILON / c` (`1 - e^(-c t)` of a thin slab loses digits);
+        /// at the surface, where the thickness is the one deposited, the fast solve is
+        /// exact to 1e-14.
+        #[test]
+        fn the_compacted_thickness_is_the_newton_solve(
+            phi0 in 0.05..0.85f64,
+            c_per_km in 0.05..1.5f64,
+            log_t0 in -3.0..3.7f64,
+            z in proptest::prop_oneof![0.0..10.0f64, 0.0..12000.0f64],
+        ) {
+            let law = Athy { phi0, c_per_m: c_per_km / 1000.0 };
+            let t0 = 10f64.powf(log_t0);
+            let newton = law.thickness(law.solid(t0), z);
+            let fast = law.compacted_thickness(t0, z);
+            let rounding = 8.0 * f64::EPSILON / law.c_per_m;
+            proptest::prop_assert!(
+                (fast - newton).abs() <= 1e-12 * newton + rounding,
+                "{t0} m at {z} m: {fast} against {newton}"
+            );
+            let at_surface = law.compacted_thickness(t0, 0.0);
+            proptest::prop_assert!((at_surface - t0).abs() <= 1e-14 * t0, "{t0}: {at_surface}");
+        }
+    }
+
+    #[test]
+    fn the_series_is_the_exponential() {
+        for k in 0..=400 {
+            let x = f64::from(k) / 400.0 * 0.2;
+            let exact = -(-x).exp_m1();
+            assert!(
+                (one_minus_exp(x) - exact).abs() <= 4.0 * f64::EPSILON * exact,
+                "{x}"
+            );
         }
     }
 
