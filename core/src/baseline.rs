@@ -48,15 +48,15 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
             for j in 0..ny {
                 for i in 0..nx {
                     let column = &mut columns[(j * nx + i) as usize];
-                    crate::fault::displace_column(
+                    let (dest, src, f_p, f_q) = crate::fault::displace_inputs(
                         &grid,
                         &fault.surface,
                         &fault.field,
                         i,
                         j,
                         |a, b| stored[(b * nx + a) as usize].as_slice(),
-                        column,
                     );
+                    crate::fault::displace(dest, src, f_p, f_q, column);
                 }
             }
             continue;

@@ -289,17 +289,23 @@ impl FaultField {
     }
 
     pub(crate) fn new(surface: &FaultSurface, grid: &Grid) -> FaultField {
+        use rayon::prelude::*;
         let [nx, ny] = grid.columns;
         let count = nx as usize * ny as usize;
-        let mut elevation = Vec::with_capacity(count);
-        let mut taper = Vec::with_capacity(count);
-        for j in 0..ny {
-            for i in 0..nx {
-                let (d, s) = surface.coordinates(grid.column_center(i, j));
-                elevation.push(surface.profile_at(d) as f32);
-                taper.push(surface.taper_at(s) as f32);
-            }
-        }
+        let mut elevation = vec![0.0; count];
+        let mut taper = vec![0.0; count];
+        // Row by row, in parallel.
+        elevation
+            .par_chunks_mut(nx as usize)
+            .zip(taper.par_chunks_mut(nx as usize))
+            .zip(0..ny)
+            .for_each(|((elevation, taper), j)| {
+                for (i, (e, t)) in (0..nx).zip(elevation.iter_mut().zip(taper)) {
+                    let (d, s) = surface.coordinates(grid.column_center(i, j));
+                    *e = surface.profile_at(d) as f32;
+                    *t = surface.taper_at(s) as f32;
+                }
+            });
         FaultField { elevation, taper }
     }
 }
@@ -331,110 +337,69 @@ pub(crate) fn source(
     ([qi, qj], f_p, f_q)
 }
 
-/// Where [`displace`] builds a column: a [`Column`], or straight into stored intervals.
-pub(crate) trait Stack {
-    /// Starts afresh.
-    fn clear(&mut self);
-    /// Puts `layer` on top up to `top`, as [`Column::push_top`] does.
-    fn push_top(&mut self, top: f64, layer: ColumnLayer);
-}
-
-impl Stack for Column {
-    fn clear(&mut self) {
-        Column::clear(self);
-    }
-
-    fn push_top(&mut self, top: f64, layer: ColumnLayer) {
-        Column::push_top(self, top, layer);
-    }
-}
-
 /// A column built straight into its stored intervals: what building a [`Column`] with
 /// [`Column::push_top`] and writing it with [`Column::write_to`] gives, bit for bit, without
 /// the column in between (a stage that only displaces, the fault last before the next).
-pub(crate) struct IntervalStack<'a> {
+struct StoredStack<'a> {
     out: &'a mut Vec<Interval>,
-    /// The slab being built: its top and layer; its top is the column's.
-    open: Option<(f64, ColumnLayer)>,
+    /// The slab being built (its top is the column's, `open_top`): its layer as stored, or
+    /// `None` before the first.
+    open: Option<(u32, u16, u16)>,
+    open_top: f64,
     /// The last stored top.
     written: f32,
 }
 
-impl<'a> IntervalStack<'a> {
-    /// Appends a column to `out`.
-    pub(crate) fn new(out: &'a mut Vec<Interval>) -> Self {
-        IntervalStack {
-            out,
-            open: None,
-            written: 0.0,
+impl StoredStack<'_> {
+    /// Puts the layer of `iv` on top up to `top`, as [`Column::push_top`] does.
+    #[inline]
+    fn push_top(&mut self, top: f64, iv: &Interval) {
+        if top.is_nan() || top <= self.open_top {
+            return;
         }
+        let layer = (iv.event, iv.step, iv.flags & FLAG_WATER);
+        if self.open != Some(layer) {
+            self.flush();
+            self.open = Some(layer);
+        }
+        self.open_top = top;
     }
 
     /// Stores the slab being built, as [`Column::write_to`] would.
+    #[inline]
     fn flush(&mut self) {
-        if let Some((top, layer)) = self.open.take() {
-            let top = top as f32;
+        if let Some((event, step, flags)) = self.open {
+            let top = self.open_top as f32;
             if top > self.written {
                 self.out.push(Interval {
                     top,
-                    event: layer.id.event.0,
-                    step: layer.id.step,
-                    flags: if layer.water { FLAG_WATER } else { 0 },
+                    event,
+                    step,
+                    flags,
                 });
                 self.written = top;
             }
         }
     }
-
-    /// The column is done.
-    pub(crate) fn finish(mut self) {
-        self.flush();
-    }
 }
 
-impl Stack for IntervalStack<'_> {
-    fn clear(&mut self) {
-        self.open = None;
-    }
-
-    fn push_top(&mut self, top: f64, layer: ColumnLayer) {
-        let current = self.open.map_or(0.0, |(t, _)| t);
-        if top.is_nan() || top <= current {
-            return;
-        }
-        match &mut self.open {
-            Some((t, l)) if *l == layer => *t = top,
-            _ => {
-                self.flush();
-                self.open = Some((top, layer));
-            }
-        }
-    }
-}
-
-/// Builds the faulted column `(i, j)` from the columns before the fault (`stored`).
-pub(crate) fn displace_column<'a>(
+/// Where the faulted column `(i, j)` is built from: the columns before the fault
+/// (`stored`) at it and at its source, and the surface at both.
+pub(crate) fn displace_inputs<'a>(
     grid: &Grid,
     surface: &FaultSurface,
     field: &FaultField,
     i: u32,
     j: u32,
     stored: impl Fn(u32, u32) -> &'a [Interval],
-    out: &mut impl Stack,
-) {
+) -> (&'a [Interval], &'a [Interval], f64, f64) {
     let ([qi, qj], f_p, f_q) = source(grid, surface, field, i, j);
-    displace(stored(i, j), stored(qi, qj), f_p, f_q, out);
+    (stored(i, j), stored(qi, qj), f_p, f_q)
 }
 
 /// Builds the faulted column at a destination from the pre-fault `dest` column there and
 /// the pre-fault `src` column at the source, with the surface at `f_p` and `f_q`.
-pub(crate) fn displace(
-    dest: &[Interval],
-    src: &[Interval],
-    f_p: f64,
-    f_q: f64,
-    out: &mut impl Stack,
-) {
+pub(crate) fn displace(dest: &[Interval], src: &[Interval], f_p: f64, f_q: f64, out: &mut Column) {
     out.clear();
     let layer = |iv: &Interval| ColumnLayer {
         id: iv.layer(),
@@ -462,6 +427,86 @@ pub(crate) fn displace(
             out.push_top(f64::from(iv.top) + dz, layer(iv));
         }
     }
+}
+
+/// [`displace`] written straight in stored form, appended to `out`: what [`displace`] and
+/// [`Column::write_to`] give, bit for bit, for stored columns `dest` and `src` (tops
+/// increasing from above zero). The foot wall below the surface is copied as it is stored
+/// when no two of its intervals in a row are of one layer, as they almost never are.
+pub(crate) fn displace_stored(
+    dest: &[Interval],
+    src: &[Interval],
+    f_p: f64,
+    f_q: f64,
+    out: &mut Vec<Interval>,
+) {
+    debug_assert!(is_stored(dest) && is_stored(src));
+    let dest_top = dest.last().map_or(0.0, |iv| f64::from(iv.top));
+    let f_p = f_p.min(dest_top);
+    // The foot wall: the destination's intervals wholly below the surface, then the one the
+    // surface cuts, up to it.
+    // Scanned from the floor, not halved: the columns stream from memory in this order.
+    let below = dest
+        .iter()
+        .position(|iv| f64::from(iv.top) >= f_p)
+        .unwrap_or(dest.len());
+    let same = |a: &Interval, b: &Interval| {
+        (a.event, a.step, a.flags & FLAG_WATER) == (b.event, b.step, b.flags & FLAG_WATER)
+    };
+    let mut stack = if below > 1 && !dest[..below].windows(2).any(|w| same(&w[0], &w[1])) {
+        // Stored as they are, but the last: it stays open, as the column's top slab.
+        let layer = |iv: &Interval| (iv.event, iv.step, iv.flags & FLAG_WATER);
+        out.extend(dest[..below - 1].iter().map(|iv| Interval {
+            flags: iv.flags & FLAG_WATER,
+            ..*iv
+        }));
+        let open = &dest[below - 1];
+        StoredStack {
+            out,
+            open: Some(layer(open)),
+            open_top: f64::from(open.top),
+            written: dest[below - 2].top,
+        }
+    } else {
+        let mut stack = StoredStack {
+            out,
+            open: None,
+            open_top: 0.0,
+            written: 0.0,
+        };
+        for iv in &dest[..below] {
+            stack.push_top(f64::from(iv.top), iv);
+        }
+        stack
+    };
+    if let Some(cut) = dest.get(below) {
+        stack.push_top(f_p, cut);
+    }
+    // The hanging wall: the source above the surface, moved along it.
+    let dz = f_p - f_q;
+    if let Some(lowest) = src.first()
+        && f_q < 0.0
+    {
+        stack.push_top(dz, lowest);
+    }
+    let above = src
+        .iter()
+        .position(|iv| f64::from(iv.top) > f_q)
+        .unwrap_or(src.len());
+    for iv in &src[above..] {
+        stack.push_top(f64::from(iv.top) + dz, iv);
+    }
+    stack.flush();
+}
+
+/// Tops increasing from above zero, as stored columns have them.
+fn is_stored(column: &[Interval]) -> bool {
+    let mut below = 0.0;
+    column.iter().all(|iv| {
+        let ok = iv.top > below;
+        below = iv.top;
+        ok
+    })
 }
 
 #[cfg(test)]
@@ -492,34 +537,70 @@ mod tests {
     }
 
     proptest::proptest! {
-        #![proptest_config(proptest::prelude::ProptestConfig { cases: 64, ..Default::default() })]
+        #![proptest_config(proptest::prelude::ProptestConfig { cases: 256, ..Default::default() })]
 
-        /// Built straight into stored intervals, a column is what building it and writing
-        /// it gives: slabs merged, nothing below the top, tops a float apart or less kept
-        /// once.
+        /// Displaced straight into stored intervals, a column is what displacing it into a
+        /// column and writing that gives: slabs of one layer merged, nothing below the top,
+        /// tops a float apart or less kept once, the surface exactly at a top or a float
+        /// beside it.
         #[test]
-        fn a_column_stacked_into_intervals_is_the_column_written(
-            pushes in proptest::collection::vec((0u32..40, 0u32..3, proptest::bool::ANY), 0..30),
+        fn a_column_displaced_into_intervals_is_the_column_written(
+            dest in stored_column(),
+            src in stored_column(),
+            f_p in surface(),
+            f_q in surface(),
+            before in stored_column(),
         ) {
-            let layer = |k: u32, water: bool| ColumnLayer {
-                id: LayerId { event: EventUid(k), step: 0 },
-                water,
+            let pick = |column: &[Interval], (k, at): (usize, f64)| match column.get(k) {
+                Some(iv) if at.is_nan() => f64::from(iv.top),
+                Some(iv) => f64::from(iv.top) + at * 1e-7,
+                None => at,
             };
-            // Tops on a coarse ladder with steps far below a float's resolution mixed in.
-            let top = |k: u32| 100.0 + f64::from(k / 4) * 3.0 + f64::from(k % 4) * 1e-7;
+            let (f_p, f_q) = (pick(&dest, f_p), pick(&src, f_q));
             let mut column = Column::new();
-            let mut written = Vec::new();
-            let mut direct = Vec::new();
-            let mut stack = IntervalStack::new(&mut direct);
-            Stack::clear(&mut stack);
-            for &(t, k, water) in &pushes {
-                column.push_top(top(t), layer(k, water));
-                stack.push_top(top(t), layer(k, water));
-            }
-            stack.finish();
+            displace(&dest, &src, f_p, f_q, &mut column);
+            let mut written = before.clone();
             column.write_to(&mut written);
+            // Appended after what `out` holds already, as a tile's columns are.
+            let mut direct = before;
+            displace_stored(&dest, &src, f_p, f_q, &mut direct);
             proptest::prop_assert_eq!(direct, written);
         }
+    }
+
+    /// A stored column: tops increasing from above zero, on a coarse ladder with steps far
+    /// below a float's resolution mixed in, of few layers (so that neighbours share one).
+    fn stored_column() -> impl proptest::strategy::Strategy<Value = Vec<Interval>> {
+        use proptest::prelude::*;
+        proptest::collection::vec((0u32..4, 0u32..3, proptest::bool::ANY), 0..24).prop_map(
+            |steps| {
+                let mut top = 0.0f64;
+                let mut out: Vec<Interval> = Vec::new();
+                for (rise, event, water) in steps {
+                    top += [3.0, 1e-7, 0.5, 12.0][rise as usize];
+                    let stored = top as f32;
+                    if out.last().is_none_or(|iv| stored > iv.top) {
+                        out.push(Interval {
+                            top: stored,
+                            event,
+                            step: 0,
+                            flags: if water { FLAG_WATER } else { 0 },
+                        });
+                    }
+                }
+                out
+            },
+        )
+    }
+
+    /// A surface: at a column's `k`-th top (NaN), or 1e-7 times the other number above it,
+    /// or that number itself where the column has no `k`-th top.
+    fn surface() -> impl proptest::strategy::Strategy<Value = (usize, f64)> {
+        use proptest::prelude::*;
+        (
+            0usize..30,
+            prop_oneof![Just(f64::NAN), -3.0..3.0f64, -60.0..200.0f64],
+        )
     }
 
     fn read(c: &Column) -> Vec<(f64, u32)> {

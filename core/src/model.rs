@@ -17,18 +17,40 @@ use crate::imprint::{
 use crate::plan::{Plan, Stage};
 use crate::scene::Scene;
 
-/// The evaluated columns of one tile, row-major, in compressed form.
+/// The evaluated columns of one tile, row-major, in compressed form. Shared, not copied,
+/// where a stage leaves a tile as the stage before it left it (a fault that cuts none of its
+/// columns and moves nothing onto them).
 #[derive(Clone, Debug, Default, PartialEq)]
-pub(crate) struct TileData {
+pub(crate) struct TileData(Arc<Buffers>);
+
+#[derive(Debug, Default)]
+struct Buffers {
     /// `offsets[c]..offsets[c + 1]` are the intervals of column `c` of the tile.
     offsets: Vec<u32>,
     intervals: Vec<Interval>,
+    /// Worked out when first asked, for the tiles of a stage a fault displaces.
+    facts: std::sync::OnceLock<Facts>,
 }
 
-impl TileData {
+/// What a fault asks of the stage before it, tile by tile.
+#[derive(Clone, Copy, Debug)]
+struct Facts {
+    /// The highest column top; 0 when every column is empty.
+    highest: f32,
+    /// Whether a column has two intervals in a row of one layer: displacing it merges them.
+    repeats: bool,
+}
+
+impl PartialEq for Buffers {
+    fn eq(&self, other: &Buffers) -> bool {
+        self.offsets == other.offsets && self.intervals == other.intervals
+    }
+}
+
+impl Buffers {
     /// Empty storage for a tile of `columns` columns and `intervals` intervals, from the spare
     /// buffers where one is large enough.
-    fn with_capacity(columns: usize, intervals: usize) -> TileData {
+    fn with_capacity(columns: usize, intervals: usize) -> Buffers {
         let mut spare = SPARE.lock().unwrap_or_else(|e| e.into_inner());
         // The smallest spare buffer that holds the intervals.
         let fit = spare
@@ -38,46 +60,86 @@ impl TileData {
             .filter(|(_, (o, i))| o.capacity() > columns && i.capacity() >= intervals)
             .min_by_key(|(_, (_, i))| i.capacity())
             .map(|(k, _)| k);
-        match fit {
+        let (offsets, intervals) = match fit {
             Some(k) => {
                 let (mut offsets, mut buffer) = spare.buffers.swap_remove(k);
                 spare.bytes -= buffer_bytes(&offsets, &buffer);
                 offsets.clear();
                 buffer.clear();
-                TileData {
-                    offsets,
-                    intervals: buffer,
-                }
+                (offsets, buffer)
             }
-            None => TileData {
-                offsets: Vec::with_capacity(columns + 1),
-                intervals: Vec::with_capacity(intervals),
-            },
+            None => (
+                Vec::with_capacity(columns + 1),
+                Vec::with_capacity(intervals),
+            ),
+        };
+        Buffers {
+            offsets,
+            intervals,
+            facts: std::sync::OnceLock::new(),
         }
-    }
-
-    /// The columns in storage form.
-    fn of(columns: &[Column]) -> TileData {
-        let mut data =
-            TileData::with_capacity(columns.len(), columns.iter().map(Column::len).sum());
-        data.offsets.push(0);
-        for c in columns {
-            c.write_to(&mut data.intervals);
-            data.offsets.push(data.intervals.len() as u32);
-        }
-        data
     }
 
     fn column(&self, local: usize) -> &[Interval] {
         &self.intervals[self.offsets[local] as usize..self.offsets[local + 1] as usize]
     }
 
-    fn heap_bytes(&self) -> usize {
-        buffer_bytes(&self.offsets, &self.intervals)
+    fn facts(&self) -> Facts {
+        *self.facts.get_or_init(|| {
+            let columns = (0..self.offsets.len().saturating_sub(1)).map(|c| self.column(c));
+            let mut facts = Facts {
+                highest: 0.0,
+                repeats: false,
+            };
+            for c in columns {
+                if let Some(top) = c.last() {
+                    facts.highest = facts.highest.max(top.top);
+                }
+                facts.repeats |= c
+                    .windows(2)
+                    .any(|w| w[0].layer() == w[1].layer() && w[0].is_water() == w[1].is_water());
+            }
+            facts
+        })
     }
 }
 
-impl Drop for TileData {
+impl TileData {
+    /// The columns in storage form.
+    fn of(columns: &[Column]) -> TileData {
+        let mut data = Buffers::with_capacity(columns.len(), columns.iter().map(Column::len).sum());
+        data.offsets.push(0);
+        for c in columns {
+            c.write_to(&mut data.intervals);
+            data.offsets.push(data.intervals.len() as u32);
+        }
+        TileData(Arc::new(data))
+    }
+
+    fn column(&self, local: usize) -> &[Interval] {
+        self.0.column(local)
+    }
+
+    fn columns(&self) -> usize {
+        self.0.offsets.len().saturating_sub(1)
+    }
+
+    fn heap_bytes(&self) -> usize {
+        buffer_bytes(&self.0.offsets, &self.0.intervals)
+    }
+
+    /// The highest column top; 0 when every column is empty.
+    fn highest_top(&self) -> f32 {
+        self.0.facts().highest
+    }
+
+    /// Whether a column has two intervals in a row of one layer.
+    fn repeats(&self) -> bool {
+        self.0.facts().repeats
+    }
+}
+
+impl Drop for Buffers {
     fn drop(&mut self) {
         let (offsets, intervals) = (
             std::mem::take(&mut self.offsets),
@@ -144,14 +206,30 @@ pub struct UpdateStats {
 pub struct Model {
     plan: Plan,
     tiles: Vec<TileData>,
-    /// Per fault (in time order, by uid), every tile's columns just before the fault: what its
-    /// hanging wall is taken from.
-    stages: Vec<(EventUid, Vec<TileData>)>,
+    /// Per fault (in time order), every tile's columns just before the fault: what its hanging
+    /// wall is taken from.
+    stages: Vec<StoredStage>,
     last: UpdateStats,
     last_dirty: TileSet,
     /// Whether to keep the [`Tail`] (see [`Model::keep_tail`]).
     keeps_tail: bool,
     tail: Option<Tail>,
+}
+
+/// The columns of every tile just before a fault.
+#[derive(Clone, Debug)]
+struct StoredStage {
+    uid: EventUid,
+    tiles: Vec<TileData>,
+}
+
+impl StoredStage {
+    fn new(uid: EventUid, count: usize) -> StoredStage {
+        StoredStage {
+            uid,
+            tiles: vec![TileData::default(); count],
+        }
+    }
 }
 
 /// Every column just before the scene's last event, in full precision (for the tiles
@@ -336,13 +414,10 @@ impl Model {
         // One stored stage of columns per fault; when the faults change, all are made anew.
         let uids = self.plan.fault_uids();
         let same_faults = self.stages.len() == uids.len()
-            && self.stages.iter().zip(&uids).all(|((u, _), v)| u == v);
+            && self.stages.iter().zip(&uids).all(|(s, v)| s.uid == *v);
         if !same_faults {
             let count = grid.tile_count();
-            self.stages = uids
-                .iter()
-                .map(|&u| (u, vec![TileData::default(); count]))
-                .collect();
+            self.stages = uids.iter().map(|&u| StoredStage::new(u, count)).collect();
             dirty = TileSet::all(&grid);
         }
         let mut tail = self.take_tail(moved_faults);
@@ -352,11 +427,22 @@ impl Model {
             let before = match (stage.after_fault, stage.before()) {
                 (Some(k), Some(s)) => {
                     let fault = self.plan.fault(k);
-                    let pre = self.stages[s].1.as_slice();
+                    let stored = &self.stages[s];
+                    let pre = stored.tiles.as_slice();
                     if let Some(f) = fault {
-                        let highest = || Ok::<_, std::convert::Infallible>(highest_top(pre));
-                        let Ok(()) =
-                            Stage::grow_dirty(&grid, f, uids[s], &mut dirty, moved_faults, highest);
+                        let highest = || {
+                            Ok::<_, std::convert::Infallible>(
+                                pre.iter().map(TileData::highest_top).fold(0.0, f32::max),
+                            )
+                        };
+                        let Ok(()) = Stage::grow_dirty(
+                            &grid,
+                            f,
+                            stored.uid,
+                            &mut dirty,
+                            moved_faults,
+                            highest,
+                        );
                     }
                     fault.map(|f| (f, pre))
                 }
@@ -396,7 +482,7 @@ impl Model {
             let target = if stage.last {
                 &mut self.tiles
             } else {
-                &mut self.stages[stage.index].1
+                &mut self.stages[stage.index].tiles
             };
             for (tile, data, captured) in results {
                 target[tile.0 as usize] = data;
@@ -450,7 +536,7 @@ impl Model {
         let area = self.plan.scene.grid.cell_area_m2();
         let mut sums: BTreeMap<LayerId, f64> = BTreeMap::new();
         for tile in &self.tiles {
-            for c in 0..tile.offsets.len().saturating_sub(1) {
+            for c in 0..tile.columns() {
                 for (bottom, iv) in with_bottoms(tile.column(c)) {
                     *sums.entry(iv.layer()).or_default() += f64::from(iv.top - bottom);
                 }
@@ -476,12 +562,15 @@ impl Model {
     }
 
     fn heap_bytes_of_columns(&self) -> usize {
-        let stages: usize = self
-            .stages
+        // A tile a fault leaves alone shares the buffers of the stage before: counted once.
+        let mut counted: std::collections::HashSet<*const Buffers> = Default::default();
+        self.stages
             .iter()
-            .flat_map(|(_, s)| s.iter().map(TileData::heap_bytes))
-            .sum();
-        self.tiles.iter().map(TileData::heap_bytes).sum::<usize>() + stages
+            .flat_map(|s| &s.tiles)
+            .chain(&self.tiles)
+            .filter(|t| counted.insert(Arc::as_ptr(&t.0)))
+            .map(TileData::heap_bytes)
+            .sum()
     }
 
     /// The relative value event `index` (step `step`) imprints at a map point, computed from
@@ -522,44 +611,62 @@ fn displaced(
     let mut k = 0;
     for j in cols.j0..cols.j1 {
         for i in cols.i0..cols.i1 {
-            crate::fault::displace_column(
-                grid,
-                &fault.surface,
-                &fault.field,
-                i,
-                j,
-                |a, b| stored(grid, pre, a, b),
-                &mut columns[k],
-            );
+            let (dest, src, f_p, f_q) = displace_inputs(grid, fault, pre, i, j);
+            crate::fault::displace(dest, src, f_p, f_q, &mut columns[k]);
             k += 1;
         }
     }
 }
 
 /// The tile's columns from the stage before a fault, displaced by it, written straight in
-/// their stored form: what [`displaced`] and [`TileData::of`] give, bit for bit.
+/// their stored form: what [`displaced`] and [`TileData::of`] give, bit for bit. A tile the
+/// fault leaves as it was keeps the stage's buffers.
 fn displaced_data(grid: &Grid, fault: &PreparedFault, pre: &[TileData], tile: TileId) -> TileData {
+    let here = &pre[tile.0 as usize];
+    if left_alone(grid, fault, pre, tile) {
+        return here.clone();
+    }
     let cols = grid.tile_columns(tile);
-    let before = pre[tile.0 as usize].intervals.len();
-    let mut data = TileData::with_capacity(cols.count(), before + before / 4);
+    let before = here.0.intervals.len();
+    let mut data = Buffers::with_capacity(cols.count(), before + before / 4);
     data.offsets.push(0);
     for j in cols.j0..cols.j1 {
         for i in cols.i0..cols.i1 {
-            let mut stack = crate::fault::IntervalStack::new(&mut data.intervals);
-            crate::fault::displace_column(
-                grid,
-                &fault.surface,
-                &fault.field,
-                i,
-                j,
-                |a, b| stored(grid, pre, a, b),
-                &mut stack,
-            );
-            stack.finish();
+            let (dest, src, f_p, f_q) = displace_inputs(grid, fault, pre, i, j);
+            crate::fault::displace_stored(dest, src, f_p, f_q, &mut data.intervals);
             data.offsets.push(data.intervals.len() as u32);
         }
     }
-    data
+    TileData(Arc::new(data))
+}
+
+/// True when the fault leaves every column of the tile as it was: its surface at or above
+/// the column's top, and above the top of the column its hanging wall would come from, and
+/// no column with two intervals in a row of one layer (displacing merges them). Only each
+/// column's top is read.
+fn left_alone(grid: &Grid, fault: &PreparedFault, pre: &[TileData], tile: TileId) -> bool {
+    let top = |c: &[Interval]| c.last().map_or(0.0, |iv| f64::from(iv.top));
+    let cols = grid.tile_columns(tile);
+    let all_above = (cols.j0..cols.j1).all(|j| {
+        (cols.i0..cols.i1).all(|i| {
+            let (dest, src, f_p, f_q) = displace_inputs(grid, fault, pre, i, j);
+            f_p >= top(dest) && (src.is_empty() || f_q >= top(src))
+        })
+    });
+    all_above && !pre[tile.0 as usize].repeats()
+}
+
+/// What the faulted column `(i, j)` is built from (see [`crate::fault::displace_inputs`]).
+fn displace_inputs<'a>(
+    grid: &Grid,
+    fault: &PreparedFault,
+    pre: &'a [TileData],
+    i: u32,
+    j: u32,
+) -> (&'a [Interval], &'a [Interval], f64, f64) {
+    crate::fault::displace_inputs(grid, &fault.surface, &fault.field, i, j, |a, b| {
+        stored(grid, pre, a, b)
+    })
 }
 
 /// Where the tail of a tile's evaluation is: the columns just before the stage's event
@@ -681,16 +788,4 @@ fn evaluate_tile(
         }
     }
     (TileData::of(columns), captured)
-}
-
-/// The highest column top of a stage.
-fn highest_top(pre: &[TileData]) -> f32 {
-    pre.iter()
-        .flat_map(|t| {
-            t.offsets
-                .windows(2)
-                .filter(|w| w[1] > w[0])
-                .map(|w| t.intervals[w[1] as usize - 1].top)
-        })
-        .fold(0.0f32, f32::max)
 }
