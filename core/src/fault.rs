@@ -328,8 +328,10 @@ pub(crate) fn source(
     let share = f64::from(field.taper[idx]);
     let p = grid.column_center(i, j);
     let q = [p[0] - vx * share, p[1] - vy * share];
-    let qi = ((q[0] / dx).floor().max(0.0) as u32).min(nx - 1);
-    let qj = ((q[1] / dy).floor().max(0.0) as u32).min(ny - 1);
+    // Flooring, then clamping at 0, is truncating what is clamped at 0 (without a call to
+    // `floor`).
+    let qi = ((q[0] / dx).max(0.0) as u32).min(nx - 1);
+    let qj = ((q[1] / dy).max(0.0) as u32).min(ny - 1);
     let f_p = f64::from(field.elevation[idx]);
     let f_q = field
         .elevation_at(grid, q)

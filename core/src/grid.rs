@@ -118,7 +118,10 @@ impl Grid {
     /// Bilinear at grid coordinates `u`, `v` (column indices, fractional) within the grid.
     fn bilinear_uv(&self, values: &[f32], u: f64, v: f64) -> f64 {
         let [nx, ny] = self.columns;
-        let (i0, j0) = (u.floor() as u32, v.floor() as u32);
+        // Both are at least 0, where truncating is flooring (and needs no call to `floor`,
+        // which is not an instruction of baseline x86-64).
+        debug_assert!(u >= 0.0 && v >= 0.0);
+        let (i0, j0) = (u as u32, v as u32);
         let (i1, j1) = ((i0 + 1).min(nx - 1), (j0 + 1).min(ny - 1));
         let (fu, fv) = (u - f64::from(i0), v - f64::from(j0));
         let e = |i: u32, j: u32| f64::from(values[(j * nx + i) as usize]);

@@ -789,3 +789,54 @@ fn evaluate_tile(
     }
     (TileData::of(columns), captured)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::event::{EventKind, Fault, Layer};
+    use crate::stroke::Stroke;
+    use crate::{Grid, MaterialId};
+
+    /// Tiles the fault leaves alone keep the stage's buffers: all but the row of tiles its
+    /// surface crosses (and where its hanging wall lies, south of it) here.
+    #[test]
+    fn tiles_beneath_the_fault_surface_are_shared() {
+        let grid = Grid {
+            columns: [128, 128],
+            size_m: [1000.0, 1000.0, 400.0],
+        };
+        let mut scene = Scene::new(grid, crate::material::palette_of(&["sandstone", "shale"]));
+        for k in 0..6 {
+            scene.push(
+                None,
+                EventKind::Layer(Layer {
+                    thickness_m: 20.0,
+                    material: MaterialId(k % 2),
+                }),
+            );
+        }
+        let k = 60f64.to_radians().tan();
+        scene.push(
+            None,
+            EventKind::Fault(Fault {
+                trace: Stroke::from_xy(&[[0.0, 170.0], [1000.0, 170.0]]),
+                profile: vec![[-2000.0, 60.0 + 2000.0 * k], [2000.0, 60.0 - 2000.0 * k]],
+                slip_m: [0.0, -30.0],
+                taper: false,
+            }),
+        );
+        let model = Model::new(scene).unwrap();
+        let shared: Vec<bool> = model
+            .tiles
+            .iter()
+            .zip(&model.stages[0].tiles)
+            .map(|(a, b)| Arc::ptr_eq(&a.0, &b.0))
+            .collect();
+        // Tiles are 250 m a side: the trace runs through the southern row, and 80 m north of
+        // it the surface is 140 m above the 120 m of layers.
+        assert_eq!(
+            shared,
+            [[false; 4], [true; 4], [true; 4], [true; 4]].concat()
+        );
+    }
+}

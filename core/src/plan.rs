@@ -316,12 +316,12 @@ pub(crate) fn hanging_tiles(
     old_slip: [f64; 2],
     highest: f32,
 ) -> TileSet {
-    let mut out = TileSet::empty(grid);
     let [nx, ny] = grid.columns;
     let [dx, dy] = grid.cell_size_m();
     let span = Rect::new(grid.column_center(0, 0), grid.column_center(nx - 1, ny - 1));
     let new = fault.surface.slip();
-    for k in 0..grid.tile_count() {
+    // Tile by tile, in parallel.
+    let moved = (0..grid.tile_count()).into_par_iter().filter(|&k| {
         let tile = TileId(k as u32);
         let r = grid.tile_rect(tile);
         let shifted = |v: [f64; 2]| {
@@ -376,9 +376,11 @@ pub(crate) fn hanging_tiles(
                 }
             }
         }
-        if lowest <= f64::from(highest) + margin {
-            out.insert(tile);
-        }
+        lowest <= f64::from(highest) + margin
+    });
+    let mut out = TileSet::empty(grid);
+    for k in moved.collect::<Vec<_>>() {
+        out.insert(TileId(k as u32));
     }
     out
 }

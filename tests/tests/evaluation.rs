@@ -226,3 +226,48 @@ fn moving_a_local_river_touches_few_tiles() {
     assert!(stats.evaluated_tiles <= 12, "{stats:?}");
     assert!(first_difference(&model, &Model::new(scene).unwrap()).is_none());
 }
+
+/// A fault that dips across the box cuts the columns its surface passes through and moves
+/// its hanging wall, and leaves the foot wall's side beneath its surface as it was (those
+/// tiles keep the stage's columns: `model.rs`'s tests count them). Full evaluation, slip
+/// updates and the literal evaluator agree bit for bit.
+#[test]
+fn a_fault_cuts_what_its_surface_passes_through() {
+    use geosketch_core::event::{EventKind, Fault, Layer};
+    use geosketch_core::stroke::Stroke;
+    let grid = geosketch_core::Grid {
+        columns: [128, 128],
+        size_m: [1000.0, 1000.0, 400.0],
+    };
+    let mut plain = Scene::new(grid, geosketch_tests::materials());
+    for k in 0..6 {
+        plain.push(
+            None,
+            EventKind::Layer(Layer {
+                thickness_m: 20.0,
+                material: geosketch_core::MaterialId([0, 1, 3][k % 3]),
+            }),
+        );
+    }
+    let faulted = |slip: f64| {
+        let k = 60f64.to_radians().tan();
+        let mut s = plain.clone();
+        s.push(
+            None,
+            EventKind::Fault(Fault {
+                trace: Stroke::from_xy(&[[0.0, 200.0], [1000.0, 220.0]]),
+                profile: vec![[-2000.0, 60.0 + 2000.0 * k], [2000.0, 60.0 - 2000.0 * k]],
+                slip_m: [0.0, slip],
+                taper: false,
+            }),
+        );
+        s
+    };
+    equals_baseline(&faulted(-30.0)).unwrap();
+    let mut model = Model::new(faulted(-30.0)).unwrap();
+    for slip in [-35.0, -20.0, -30.0] {
+        model.update(faulted(slip)).unwrap();
+        let full = Model::new(faulted(slip)).unwrap();
+        assert!(first_difference(&model, &full).is_none(), "slip {slip}");
+    }
+}
