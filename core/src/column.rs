@@ -185,6 +185,10 @@ pub(crate) struct SlabMemo {
     slabs: Vec<(u64, u64, LayerId, f64)>,
     /// Scratch for [`Column::compact`].
     thickness: Vec<f64>,
+    /// The last column [`Column::compact`] was given, as it was given, and its tops after:
+    /// a column the same to the bit takes them whole.
+    column: Vec<Slab>,
+    compacted: Vec<f64>,
 }
 
 /// One column's walk down a [`SlabMemo`].
@@ -198,6 +202,8 @@ impl SlabMemo {
     /// Forgets everything.
     pub(crate) fn clear(&mut self) {
         self.slabs.clear();
+        self.column.clear();
+        self.compacted.clear();
     }
 
     fn walk(&mut self) -> MemoWalk<'_> {
@@ -452,9 +458,31 @@ impl Column {
         setting: &Compaction,
         memo: &mut SlabMemo,
     ) {
+        // A column like the last one, to the bit, compacts as it did: the same arithmetic on
+        // the same numbers (columns of a layer cake are all alike).
+        let same = |a: &Slab, b: &Slab| {
+            a.top.to_bits() == b.top.to_bits()
+                && a.burial.to_bits() == b.burial.to_bits()
+                && a.layer == b.layer
+        };
+        let n = self.slabs.len();
+        if memo.column.len() == n
+            && n > 0
+            && memo
+                .column
+                .iter()
+                .rev()
+                .zip(self.slabs.iter().rev())
+                .all(|(a, b)| same(a, b))
+        {
+            for (s, &top) in self.slabs.iter_mut().zip(&memo.compacted) {
+                s.top = top;
+            }
+            return;
+        }
+        memo.column.clone_from(&self.slabs);
         // One pass does for the irreversible mode what recording the burial first and then
         // compacting would: each slab's depth is the deeper of its record and now.
-        let n = self.slabs.len();
         let mut thickness = std::mem::take(&mut memo.thickness);
         thickness.clear();
         thickness.resize(n, 0.0);
@@ -485,6 +513,8 @@ impl Column {
             s.top = top;
         }
         memo.thickness = thickness;
+        memo.compacted.clear();
+        memo.compacted.extend(self.slabs.iter().map(|s| s.top));
     }
 
     /// Writes the column in storage form, bottom to top, dropping intervals whose thickness
