@@ -374,6 +374,27 @@ fn compaction_figures(base: &Scene) -> (f64, f64) {
                 black_box(Model::new(compacted.clone()).unwrap());
             },
         );
+        // Dragging the strength: 1.0 and 1.2 in turn, each an update of the model.
+        let mut stronger = compacted.clone();
+        if let Some(c) = stronger.compaction.as_mut() {
+            c.strength = 1.2;
+        }
+        let mut model = Model::new(compacted.clone()).unwrap();
+        let mut flip = false;
+        let strength_change = median(9, || {
+            flip = !flip;
+            model
+                .update(if flip {
+                    stronger.clone()
+                } else {
+                    compacted.clone()
+                })
+                .unwrap();
+        });
+        println!(
+            "strength of {name} moved 1.0 <-> 1.2: {:.2} ms an update",
+            ms(strength_change)
+        );
         let per_column_ns =
             (with.as_secs_f64() - without.as_secs_f64()).max(0.0) / columns * 1e9 * threads;
         println!(

@@ -135,6 +135,11 @@ impl Plan {
         let mut dirty = compared.dirty;
         dirty.union_with(&self.deleted_reach(&scene));
         dirty.union_with(&self.reordered_reach(&compared.prepared, &compared.survivors));
+        // A change of how the scene compacts (its setting, or a layer's law while it is on)
+        // changes every column, but none of the events as prepared.
+        if self.compaction_changed(&scene) {
+            dirty = TileSet::all(&scene.grid);
+        }
         self.compaction = compaction_plan(&scene);
         self.scene = scene;
         self.prepared = compared.prepared;
@@ -145,16 +150,26 @@ impl Plan {
         })
     }
 
-    /// True when an edit changes what every column depends on: the grid, which materials are
-    /// water (the prepared events carry water flags), or how layers compact while compaction
-    /// is on. Then everything is prepared and evaluated anew.
+    /// True when an edit changes what every prepared event depends on: the grid, or which
+    /// materials are water (the prepared events carry water flags). Then everything is
+    /// prepared and evaluated anew.
     fn must_rebuild(&self, scene: &Scene) -> bool {
         let pairs = || self.scene.materials.iter().zip(&scene.materials);
         let water_changed = pairs().any(|(a, b)| a.is_water() != b.is_water());
-        let compaction_changed = scene.compaction != self.scene.compaction
+        scene.grid != self.scene.grid || water_changed
+    }
+
+    /// True when an edit changes how the columns compact: the setting, or how a layer
+    /// compacts while it is on.
+    fn compaction_changed(&self, scene: &Scene) -> bool {
+        scene.compaction != self.scene.compaction
             || (scene.compaction.is_some()
-                && pairs().any(|(a, b)| a.compaction() != b.compaction()));
-        scene.grid != self.scene.grid || water_changed || compaction_changed
+                && self
+                    .scene
+                    .materials
+                    .iter()
+                    .zip(&scene.materials)
+                    .any(|(a, b)| a.compaction() != b.compaction()))
     }
 
     /// The new scene's events prepared (reusing what did not change), the reach of those

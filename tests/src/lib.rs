@@ -545,6 +545,8 @@ pub enum Edit {
     Scale(usize, f64),
     /// Turn a material into water or water into sandstone.
     ToggleWater(usize),
+    /// Set how the scene compacts (strength, elastic), or turn compaction off.
+    Compact(Option<(f64, bool)>),
 }
 
 /// A random edit that may insert faults too.
@@ -578,6 +580,7 @@ pub fn arb_edit() -> impl Strategy<Value = Edit> {
             .prop_map(|(i, v, dx, dy)| Edit::Nudge(i, v, dx, dy)),
         (any::<usize>(), 0.5f64..2.0).prop_map(|(i, f)| Edit::Scale(i, f)),
         any::<usize>().prop_map(Edit::ToggleWater),
+        prop::option::of((0.5f64..3.0, any::<bool>())).prop_map(Edit::Compact),
     ]
 }
 
@@ -654,6 +657,16 @@ pub fn apply_edit(scene: &mut Scene, edit: &Edit) {
                 }
             }
         },
+        Edit::Compact(setting) => {
+            scene.compaction = setting.map(|(strength, elastic)| Compaction {
+                strength,
+                mode: if elastic {
+                    CompactionMode::Elastic
+                } else {
+                    CompactionMode::Irreversible
+                },
+            });
+        }
         Edit::ToggleWater(m) => {
             let len = scene.materials.len();
             let mat = &mut scene.materials[m % len];
