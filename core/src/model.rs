@@ -28,17 +28,11 @@ struct Buffers {
     /// `offsets[c]..offsets[c + 1]` are the intervals of column `c` of the tile.
     offsets: Vec<u32>,
     intervals: Vec<Interval>,
-    /// Worked out when first asked, for the tiles of a stage a fault displaces.
-    facts: std::sync::OnceLock<Facts>,
-}
-
-/// What a fault asks of the stage before it, tile by tile.
-#[derive(Clone, Copy, Debug)]
-struct Facts {
-    /// The highest column top; 0 when every column is empty.
-    highest: f32,
-    /// Whether a column has two intervals in a row of one layer: displacing it merges them.
-    repeats: bool,
+    /// What a fault asks of the stage before it, worked out when first asked: the highest
+    /// column top (0 when every column is empty), and whether a column has two intervals in
+    /// a row of one layer (displacing it merges them).
+    highest: std::sync::OnceLock<f32>,
+    repeats: std::sync::OnceLock<bool>,
 }
 
 impl PartialEq for Buffers {
@@ -76,7 +70,8 @@ impl Buffers {
         Buffers {
             offsets,
             intervals,
-            facts: std::sync::OnceLock::new(),
+            highest: std::sync::OnceLock::new(),
+            repeats: std::sync::OnceLock::new(),
         }
     }
 
@@ -84,23 +79,8 @@ impl Buffers {
         &self.intervals[self.offsets[local] as usize..self.offsets[local + 1] as usize]
     }
 
-    fn facts(&self) -> Facts {
-        *self.facts.get_or_init(|| {
-            let columns = (0..self.offsets.len().saturating_sub(1)).map(|c| self.column(c));
-            let mut facts = Facts {
-                highest: 0.0,
-                repeats: false,
-            };
-            for c in columns {
-                if let Some(top) = c.last() {
-                    facts.highest = facts.highest.max(top.top);
-                }
-                facts.repeats |= c
-                    .windows(2)
-                    .any(|w| w[0].layer() == w[1].layer() && w[0].is_water() == w[1].is_water());
-            }
-            facts
-        })
+    fn columns(&self) -> impl Iterator<Item = &[Interval]> {
+        (0..self.offsets.len().saturating_sub(1)).map(|c| self.column(c))
     }
 }
 
@@ -120,7 +100,7 @@ impl TileData {
         self.0.column(local)
     }
 
-    fn columns(&self) -> usize {
+    fn column_count(&self) -> usize {
         self.0.offsets.len().saturating_sub(1)
     }
 
@@ -128,14 +108,24 @@ impl TileData {
         buffer_bytes(&self.0.offsets, &self.0.intervals)
     }
 
-    /// The highest column top; 0 when every column is empty.
+    /// The highest column top; 0 when every column is empty (each column's top is read).
     fn highest_top(&self) -> f32 {
-        self.0.facts().highest
+        *self.0.highest.get_or_init(|| {
+            self.0
+                .columns()
+                .filter_map(|c| c.last())
+                .fold(0.0, |h, iv| h.max(iv.top))
+        })
     }
 
-    /// Whether a column has two intervals in a row of one layer.
+    /// Whether a column has two intervals in a row of one layer (every interval is read).
     fn repeats(&self) -> bool {
-        self.0.facts().repeats
+        *self.0.repeats.get_or_init(|| {
+            self.0.columns().any(|c| {
+                c.windows(2)
+                    .any(|w| w[0].layer() == w[1].layer() && w[0].is_water() == w[1].is_water())
+            })
+        })
     }
 }
 
@@ -432,7 +422,9 @@ impl Model {
                     if let Some(f) = fault {
                         let highest = || {
                             Ok::<_, std::convert::Infallible>(
-                                pre.iter().map(TileData::highest_top).fold(0.0, f32::max),
+                                pre.par_iter()
+                                    .map(TileData::highest_top)
+                                    .reduce(|| 0.0, f32::max),
                             )
                         };
                         let Ok(()) = Stage::grow_dirty(
@@ -536,7 +528,7 @@ impl Model {
         let area = self.plan.scene.grid.cell_area_m2();
         let mut sums: BTreeMap<LayerId, f64> = BTreeMap::new();
         for tile in &self.tiles {
-            for c in 0..tile.columns() {
+            for c in 0..tile.column_count() {
                 for (bottom, iv) in with_bottoms(tile.column(c)) {
                     *sums.entry(iv.layer()).or_default() += f64::from(iv.top - bottom);
                 }

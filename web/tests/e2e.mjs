@@ -238,6 +238,16 @@ async function typeNumber(page, at, value) {
   await page.waitForTimeout(500);
 }
 
+// Presses a button that opens a dialog once the view has settled, and gives the page time to
+// draw the dialog: what is typed before a busy page shows it goes nowhere (a width typed 500 ms
+// after the press was once lost so). The page notes no dialog, so this waits rather than asks.
+async function openDialog(page, at) {
+  await settled(page);
+  await page.mouse.click(at[0], at[1]);
+  await page.waitForTimeout(1500);
+  await settled(page);
+}
+
 async function framesAfter(page, count) {
   await page.waitForFunction((n) => window.geosketch.framesShown > n, count, {
     timeout: WAIT_MS,
@@ -438,8 +448,7 @@ try {
 
   // The view as a PNG, drawn tile by tile between the browser's frames and downloaded, at
   // the size asked for in the export dialog (small: the software GPU is slow).
-  await page.mouse.click(EXPORT_PNG[0], EXPORT_PNG[1]);
-  await page.waitForTimeout(500);
+  await openDialog(page, EXPORT_PNG);
   await typeNumber(page, PNG_WIDTH, 480);
   await typeNumber(page, PNG_HEIGHT, 340);
   await page.screenshot({ path: `${shots}/9-export-dialog.png` });
@@ -461,9 +470,7 @@ try {
   // an animated GIF of the size asked for, with a frame for each event at 2 frames a second
   // and half a second an event, one for the whole, and the whole held 2 s.
   const eventsNow = await page.evaluate(() => window.geosketch.events);
-  await settled(page);
-  await page.mouse.click(EXPORT_FILM[0], EXPORT_FILM[1]);
-  await page.waitForTimeout(1500);
+  await openDialog(page, EXPORT_FILM);
   await typeNumber(page, FILM_WIDTH, 320);
   await typeNumber(page, FILM_HEIGHT, 200);
   await typeNumber(page, FILM_FPS, 2);
