@@ -349,6 +349,7 @@ fn pen_to_screen(gpu: &Gpu) {
                 scene: editor.shown_scene(),
                 settings: frames.render_settings(editor, 0.5),
                 id,
+                preview: false,
             };
             match draw(gpu, &renderer, engines, &job, true) {
                 Reply::Frame(drawn) => (drawn.stages, drawn.frame.width, drawn.frame.height),

@@ -102,7 +102,8 @@ pub struct Frames {
     beside: Option<Beside>,
     adapter: Option<String>,
     next_id: u64,
-    last_request: Option<(Arc<Scene>, RenderSettings)>,
+    /// The latest request's scene, settings and whether it was a preview.
+    last_request: Option<(Arc<Scene>, RenderSettings, bool)>,
     shown: Option<Shown>,
     exporting: usize,
     /// The tiles the export in progress has drawn, and its tiles in all.
@@ -521,16 +522,16 @@ impl Frames {
                 scene: Arc::clone(&b.scene),
                 settings: settings.clone(),
                 id: b.requested,
+                preview: false,
             });
             b.last_request = Some((Arc::clone(&b.scene), settings.clone()));
         }
         let scene = editor.shown_scene();
         let pen = editor.take_pen_timing();
-        if self
-            .last_request
-            .as_ref()
-            .is_some_and(|(s, r)| (Arc::ptr_eq(s, &scene) || **s == *scene) && *r == settings)
-        {
+        let preview = editor.previewing();
+        if self.last_request.as_ref().is_some_and(|(s, r, p)| {
+            (Arc::ptr_eq(s, &scene) || **s == *scene) && *r == settings && *p == preview
+        }) {
             // Samples that change nothing on screen: none waits for a frame.
             return;
         }
@@ -547,9 +548,10 @@ impl Frames {
             scene: Arc::clone(&scene),
             settings: settings.clone(),
             id: self.next_id,
+            preview,
         });
         editor.frame_requested(self.next_id);
-        self.last_request = Some((scene, settings));
+        self.last_request = Some((scene, settings, preview));
     }
 
     /// True when the frame on screen answers the latest request.
@@ -723,6 +725,7 @@ impl Frames {
                 scene,
                 settings,
                 id: 0,
+                preview: false,
             },
             path,
             legend,

@@ -35,6 +35,10 @@ pub struct FrameRequest {
     pub settings: RenderSettings,
     /// The caller's number for this request.
     pub id: u64,
+    /// A drag is changing the scene (a slider, a pad): while it does, the scene may be
+    /// evaluated and drawn on a coarser grid ([`geosketch_core::Grid::for_preview`]); a
+    /// request without it is evaluated on the scene's own grid.
+    pub preview: bool,
 }
 
 /// What came back.
@@ -274,6 +278,8 @@ fn finished(
 pub struct Engines {
     scene: Option<Engine>,
     sketched: Option<Engine>,
+    /// The engines of a drag's preview, on the coarser grid, while one is under way.
+    preview: Option<Box<Engines>>,
     choice: EngineChoice,
     /// Wait for the GPU after evaluating, so that the evaluation can be timed alone.
     timed: bool,
@@ -293,6 +299,7 @@ impl Engines {
         Engines {
             scene: None,
             sketched: None,
+            preview: None,
             choice,
             timed: false,
             evaluated_in: std::time::Duration::ZERO,
@@ -307,6 +314,18 @@ impl Engines {
         job: &FrameRequest,
         tile: u32,
     ) -> anyhow::Result<crate::render::Drawing> {
+        if let Some(coarse) = self.previewed(job) {
+            let engines = self
+                .preview
+                .get_or_insert_with(|| Box::new(Engines::on(self.choice)));
+            engines.timed = self.timed;
+            let drawing = engines.prepare(gpu, renderer, &coarse, tile);
+            self.evaluated_in = engines.evaluated_in;
+            return drawing;
+        }
+        // The drag is over: the scene's own grid from here on, updated once from where it
+        // was when the drag began.
+        self.preview = None;
         let sketched =
             crate::engine::sketched_scene(&job.scene).filter(|_| job.settings.style.patterns);
         if sketched.is_none() {
@@ -338,6 +357,24 @@ impl Engines {
             }
             None => renderer.prepare_in_tiles(e.scene(), e.columns(), &job.settings, tile),
         }
+    }
+
+    /// `job` on the coarser grid, when it asks for a preview of a scene the engine does not
+    /// hold already (a drag held still, or an orbit during one, draws what is evaluated).
+    fn previewed(&self, job: &FrameRequest) -> Option<FrameRequest> {
+        let held = self.scene.as_ref()?;
+        let grid = job.scene.grid.for_preview()?;
+        if !job.preview || held.scene() == &*job.scene || held.scene().grid != job.scene.grid {
+            return None;
+        }
+        Some(FrameRequest {
+            scene: Arc::new(Scene {
+                grid,
+                ..(*job.scene).clone()
+            }),
+            preview: false,
+            ..job.clone()
+        })
     }
 
     /// The engine in use (`gpu` or `cpu`), once one is made.
@@ -709,5 +746,97 @@ pub mod inline {
         pub fn wait(&self, _timeout: std::time::Duration) -> Option<Reply> {
             self.poll()
         }
+    }
+}
+
+#[cfg(all(test, not(target_arch = "wasm32")))]
+mod tests {
+    use super::*;
+    use crate::camera::{Camera, Preset};
+    use crate::render::RenderSettings;
+    use geosketch_core::event::{Fault, Layer};
+    use geosketch_core::stroke::Stroke;
+    use geosketch_core::{EventKind, Grid, MaterialId, Model};
+
+    /// Three layers and a fault across them, on a grid with more columns than a preview
+    /// evaluates.
+    fn faulted(slip_y: f64) -> Scene {
+        let mut s = Scene::new(
+            Grid {
+                columns: [288, 288],
+                size_m: [576.0, 576.0, 100.0],
+            },
+            geosketch_core::material::palette_of(&["sandstone", "shale", "limestone"]),
+        );
+        for k in 0..3 {
+            s.push(
+                None,
+                EventKind::Layer(Layer {
+                    thickness_m: 10.0,
+                    material: MaterialId(k),
+                }),
+            );
+        }
+        s.push(
+            None,
+            EventKind::Fault(Fault {
+                trace: Stroke::from_xy(&[[0.0, 288.0], [576.0, 288.0]]),
+                profile: vec![[-300.0, -20.0], [300.0, 60.0]],
+                slip_m: [0.0, slip_y],
+                taper: false,
+            }),
+        );
+        s
+    }
+
+    fn model_of(engines: &Engines) -> &Model {
+        match engines.scene.as_ref() {
+            Some(Engine::Cpu { model, .. }) => model,
+            _ => panic!("no CPU engine"),
+        }
+    }
+
+    /// A drag draws on the coarser grid and leaves the full grid as it was; the frame after
+    /// it evaluates the full grid once, to what a full evaluation gives.
+    #[test]
+    fn a_drag_is_previewed_on_fewer_columns_and_evaluated_in_full_when_let_go() {
+        let gpu = Gpu::headless().unwrap_or_else(|e| panic!("GPU tests need an adapter: {e}"));
+        let renderer = Renderer::new(&gpu.device, &gpu.queue).unwrap();
+        let mut settings =
+            RenderSettings::new(48, 32, Camera::preset(Preset::Oblique, [576.0; 3], 1.5));
+        settings.supersample = 1;
+        let mut engines = Engines::on(EngineChoice::Cpu);
+        let mut id = 0;
+        let mut frame = |engines: &mut Engines, scene: &Scene, preview: bool| {
+            id += 1;
+            let job = FrameRequest {
+                scene: Arc::new(scene.clone()),
+                settings: settings.clone(),
+                id,
+                preview,
+            };
+            match draw(&gpu, &renderer, engines, &job, false) {
+                Reply::Frame(drawn) => assert_eq!(drawn.frame.width, 48),
+                other => panic!("no frame: {other:?}"),
+            }
+        };
+        let (before, during, after) = (faulted(-20.0), faulted(-25.0), faulted(-30.0));
+        frame(&mut engines, &before, false);
+        // A preview of what is evaluated already evaluates nothing anew.
+        frame(&mut engines, &before, true);
+        assert!(engines.preview.is_none());
+        for scene in [&during, &after] {
+            frame(&mut engines, scene, true);
+            assert_eq!(model_of(&engines).scene(), &before);
+            let preview = engines.preview.as_deref().map(model_of);
+            assert_eq!(preview.map(|m| m.scene().grid), before.grid.for_preview());
+            assert_eq!(preview.map(|m| &m.scene().events), Some(&scene.events));
+        }
+        frame(&mut engines, &after, false);
+        assert!(engines.preview.is_none());
+        let model = model_of(&engines);
+        let full = Model::new(after.clone()).unwrap();
+        assert_eq!(model.scene(), &after);
+        assert!((0..288).all(|j| (0..288).all(|i| model.column(i, j) == full.column(i, j))));
     }
 }

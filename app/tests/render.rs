@@ -1121,6 +1121,7 @@ fn a_large_export_reports_each_tile_and_writes_the_whole_image() {
             scene,
             settings,
             id: 1,
+            preview: false,
         },
         path: path.clone(),
         legend: None,

@@ -849,6 +849,16 @@ fn button(pos: Pos2, pressed: bool) -> Event {
 
 /// A mouse drag from `a` to `b`, a frame for each of its steps.
 fn mouse_drag_slowly(h: &mut Harness<'static, App>, a: Pos2, b: Pos2) {
+    mouse_drag_watched(h, a, b, |_| {});
+}
+
+/// [`mouse_drag_slowly`], `watch` looking at the app after each move.
+fn mouse_drag_watched(
+    h: &mut Harness<'static, App>,
+    a: Pos2,
+    b: Pos2,
+    mut watch: impl FnMut(&Harness<'static, App>),
+) {
     h.event(Event::PointerMoved(a));
     h.step();
     h.event(button(a, true));
@@ -856,6 +866,7 @@ fn mouse_drag_slowly(h: &mut Harness<'static, App>, a: Pos2, b: Pos2) {
     for k in 1..=12 {
         h.event(Event::PointerMoved(a + (b - a) * (k as f32 / 12.0)));
         h.step();
+        watch(h);
     }
     h.event(button(b, false));
     h.step();
@@ -987,7 +998,13 @@ fn the_fault_tool_makes_a_fault_from_a_profile_and_a_trace_and_its_slip_plays() 
     let along = egui::vec2((b.x - a.x) as f32, -(b.y - a.y) as f32).normalized();
     let pad = h.get_by_label("Slip in map view").rect().center();
     let undo_steps = h.state().editor.doc().undo_depth();
-    mouse_drag_slowly(&mut h, pad, pad + along * 30.0);
+    // While the pad is dragged its frames may be previews; let go, they are not.
+    let mut previewing = Vec::new();
+    mouse_drag_watched(&mut h, pad, pad + along * 30.0, |h| {
+        previewing.push(h.state().editor.previewing());
+    });
+    assert!(previewing.iter().any(|&p| p), "{previewing:?}");
+    assert!(!h.state().editor.previewing());
     let scene = h.state().editor.scene();
     let Some(EventKind::Fault(fault)) = scene.events.last().map(|e| &e.kind) else {
         panic!();

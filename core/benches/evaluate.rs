@@ -391,9 +391,27 @@ fn compaction_figures(base: &Scene) -> (f64, f64) {
                 })
                 .unwrap();
         });
+        // The same drag previewed on fewer columns.
+        let (weaker, stronger) = (preview_of(&compacted), preview_of(&stronger));
+        let mut preview = Model::new(weaker.clone()).unwrap();
+        let preview_change = median(9, || {
+            flip = !flip;
+            black_box(
+                preview
+                    .update(if flip {
+                        stronger.clone()
+                    } else {
+                        weaker.clone()
+                    })
+                    .unwrap(),
+            );
+        });
         println!(
-            "strength of {name} moved 1.0 <-> 1.2: {:.2} ms an update",
-            ms(strength_change)
+            "strength of {name} moved 1.0 <-> 1.2: {:.2} ms an update; previewed on {}x{} columns while dragged, {:.2} ms",
+            ms(strength_change),
+            weaker.grid.columns[0],
+            weaker.grid.columns[1],
+            ms(preview_change)
         );
         let per_column_ns =
             (with.as_secs_f64() - without.as_secs_f64()).max(0.0) / columns * 1e9 * threads;
@@ -407,6 +425,14 @@ fn compaction_figures(base: &Scene) -> (f64, f64) {
         out.push(per_column_ns);
     }
     (out[0], out[1])
+}
+
+/// The scene on the grid a drag previews on (see `Grid::for_preview`).
+fn preview_of(scene: &Scene) -> Scene {
+    Scene {
+        grid: scene.grid.for_preview().unwrap(),
+        ..scene.clone()
+    }
 }
 
 /// Faults: see the comments inside. Returns (name, slip update, full evaluation) per place.
@@ -470,6 +496,30 @@ fn fault_figures(base: &Scene) -> Vec<(&'static str, std::time::Duration, std::t
             ms(slip),
             base.grid.tile_count(),
             ms(full_fault)
+        );
+        // A drag previews on a grid with half the columns along each side, and the full grid
+        // is evaluated once when it stops (the update above): the preview's slip updates,
+        // and what starting it costs (the coarse scene evaluated whole).
+        let (ca, cb) = (preview_of(&a), preview_of(&b));
+        let start = median(9, || {
+            black_box(Model::new(ca.clone()).unwrap());
+        });
+        let mut preview = Model::new(ca.clone()).unwrap();
+        let preview_slip = median(21, || {
+            flip = !flip;
+            black_box(
+                preview
+                    .update(if flip { cb.clone() } else { ca.clone() })
+                    .unwrap(),
+            );
+        });
+        println!(
+            "  dragging it, previewed on {}x{} columns: {:.2} ms a 5 m step ({:.1}x faster than the full grid's update), {:.2} ms to start",
+            ca.grid.columns[0],
+            ca.grid.columns[1],
+            ms(preview_slip),
+            ms(slip) / ms(preview_slip),
+            ms(start)
         );
         fault_figures.push((name, slip, full_fault));
     }

@@ -8,6 +8,9 @@ use crate::geometry::Rect;
 /// north edges when the grid is not a multiple of it).
 pub const TILE_SIZE: u32 = 32;
 
+/// The most columns a drag's preview evaluates ([`Grid::for_preview`]): 256 x 256.
+pub const PREVIEW_COLUMNS: usize = 256 * 256;
+
 /// The most columns a grid may have along one side.
 pub const MAX_COLUMNS: u32 = 2048;
 
@@ -87,6 +90,27 @@ impl Grid {
     pub fn cell_area_m2(&self) -> f64 {
         let [dx, dy] = self.cell_size_m();
         dx * dy
+    }
+
+    /// The same box with `factor` times fewer columns along each side (rounded up, at least
+    /// one): what a drag previews on before the full grid is evaluated again.
+    pub fn coarser(&self, factor: u32) -> Grid {
+        let factor = factor.max(1);
+        Grid {
+            columns: self.columns.map(|n| n.div_ceil(factor).max(1)),
+            size_m: self.size_m,
+        }
+    }
+
+    /// The grid a drag previews on (a slider or a pad moved, the model shown as it moves):
+    /// the same box, halved along each side until it has at most [`PREVIEW_COLUMNS`] columns;
+    /// `None` when it has that few already. The full grid is evaluated once the drag stops.
+    pub fn for_preview(&self) -> Option<Grid> {
+        let mut factor = 1;
+        while self.coarser(factor).column_count() > PREVIEW_COLUMNS {
+            factor *= 2;
+        }
+        (factor > 1).then(|| self.coarser(factor))
     }
 
     /// Number of columns.
@@ -327,6 +351,27 @@ mod tests {
             }
         }
         assert!(seen.iter().all(|&n| n == 1));
+    }
+
+    #[test]
+    fn a_coarser_grid_spans_the_same_box() {
+        let g = grid();
+        let c = g.coarser(2);
+        assert_eq!(c.columns, [35, 20]);
+        assert_eq!(c.size_m, g.size_m);
+        assert_eq!(c.cell_size_m(), [20.0, 20.0]);
+        // Rounded up, never empty; a factor of 0 or 1 changes nothing.
+        assert_eq!(g.coarser(3).columns, [24, 14]);
+        assert_eq!(g.coarser(100).columns, [1, 1]);
+        assert_eq!(g.coarser(0), g);
+        assert_eq!(g.coarser(1), g);
+        // Previews: halved until small enough, and none for a grid small already.
+        let big = Grid {
+            columns: [1000, 600],
+            size_m: [1000.0, 600.0, 100.0],
+        };
+        assert_eq!(big.for_preview().map(|p| p.columns), Some([250, 150]));
+        assert_eq!(g.for_preview(), None);
     }
 
     #[test]

@@ -190,6 +190,8 @@ pub struct Editor {
     picking: Option<Picking>,
     gesture_camera: Camera,
     interacting_until: f64,
+    /// Until when a drag's frames may be previewed ([`Editor::previewing`]).
+    previewing_until: f64,
     player: Option<Player>,
     /// The annotation tool, when it is on (strokes draw on the model instead of making events).
     annotating: Option<annotate::Annotating>,
@@ -285,6 +287,7 @@ impl Editor {
             picking: None,
             gesture_camera: camera,
             interacting_until: f64::NEG_INFINITY,
+            previewing_until: f64::NEG_INFINITY,
             player: None,
             annotating: None,
             selected_annotation: None,
@@ -814,12 +817,26 @@ impl Editor {
     /// being dragged makes one undo step).
     pub fn change_merged(&mut self, label: &str, scene: Scene) -> bool {
         let result = self.doc.change_merged(label, scene);
-        self.changed(result)
+        let changed = self.changed(result);
+        if changed {
+            // A drag goes on: drawn fast (and previewed on fewer columns) until it stops.
+            self.interacting_until = self.now + INTERACTIVE_S;
+            self.previewing_until = self.interacting_until;
+        }
+        changed
     }
 
     /// Ends the merging of changes (a slider was let go).
     pub fn end_merge(&mut self) {
         self.doc.end_merge();
+        self.previewing_until = f64::NEG_INFINITY;
+    }
+
+    /// True while a drag changes the scene (a slider or a pad moved in the last moments, not
+    /// let go): its frames may be evaluated on a coarser grid, and the first frame after it
+    /// is evaluated on the scene's own (see [`crate::worker::FrameRequest::preview`]).
+    pub fn previewing(&self) -> bool {
+        self.now < self.previewing_until
     }
 
     /// Changes how the layers are shown (visibility, opacity): the one door to the layer

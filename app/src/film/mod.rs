@@ -544,6 +544,7 @@ impl Film<'_> {
             scene: Arc::new(self.scene.clone()),
             settings: settings.clone(),
             id: 0,
+            preview: false,
         };
         let mut drawing = engines.prepare(gpu, &renderer, &whole, crate::render::TILE_PX)?;
         renderer.frame_model(&mut drawing)?;
@@ -587,6 +588,7 @@ fn shot(
         scene: Arc::new(scene),
         settings: shot,
         id: k as u64 + 1,
+        preview: false,
     };
     (job, caption)
 }
