@@ -150,10 +150,12 @@ fn main() {
         ms(full)
     );
 
-    // Faults on the GPU: 512 x 512 columns, 50 constant layers and a fault after them, its
-    // slip moved by 5 m per update (the slip slider) against evaluating from scratch; and the
-    // cost of compaction, the same layers evaluated with and without it.
-    let cake = |slip_y: f64, fault: bool, compaction: bool| {
+    // Faults on the GPU: 512 x 512 columns, 50 constant layers and a fault after them or in
+    // their middle, its slip moved by 5 m per update (the slip slider) against evaluating
+    // from scratch and against the layers without the fault; the same drag previewed on the
+    // coarser grid (`Grid::for_preview`); and the cost of compaction, the same layers
+    // evaluated with and without it.
+    let cake = |slip_y: f64, fault_at: Option<usize>, compaction: bool| {
         let mut s = Scene::new(
             Grid {
                 columns: [512, 512],
@@ -162,29 +164,29 @@ fn main() {
             // Sandstone, shale and conglomerate, as in `cargo bench -p geosketch-core`.
             geosketch_core::material::palette_of(&["sandstone", "shale", "conglomerate"]),
         );
-        for k in 0..50 {
-            s.push(
-                None,
-                EventKind::Layer(Layer {
-                    thickness_m: 4.0,
-                    material: MaterialId(k % 3),
-                }),
-            );
-        }
-        if fault {
-            let dip = 60f64.to_radians().tan();
-            s.push(
-                None,
-                EventKind::Fault(Fault {
-                    trace: Stroke::from_xy(&[[0.0, 500.0], [1000.0, 520.0]]),
-                    profile: vec![
-                        [-2000.0, 150.0 + 2000.0 * dip],
-                        [2000.0, 150.0 - 2000.0 * dip],
-                    ],
-                    slip_m: [0.0, slip_y],
-                    taper: false,
-                }),
-            );
+        let dip = 60f64.to_radians().tan();
+        let fault = EventKind::Fault(Fault {
+            trace: Stroke::from_xy(&[[0.0, 500.0], [1000.0, 520.0]]),
+            profile: vec![
+                [-2000.0, 150.0 + 2000.0 * dip],
+                [2000.0, 150.0 - 2000.0 * dip],
+            ],
+            slip_m: [0.0, slip_y],
+            taper: false,
+        });
+        for k in 0..=50 {
+            if fault_at == Some(k) {
+                s.push(None, fault.clone());
+            }
+            if k < 50 {
+                s.push(
+                    None,
+                    EventKind::Layer(Layer {
+                        thickness_m: 4.0,
+                        material: MaterialId(k as u32 % 3),
+                    }),
+                );
+            }
         }
         s.compaction = compaction.then_some(Compaction {
             strength: 1.0,
@@ -192,42 +194,58 @@ fn main() {
         });
         s
     };
-    let (a, b) = (cake(-40.0, true, false), cake(-45.0, true, false));
-    let full_fault = median(5, || {
-        let e = GpuEngine::new(&gpu.device, &gpu.queue, a.clone()).unwrap();
-        e.wait().unwrap();
-    });
-    let mut engine = GpuEngine::new(&gpu.device, &gpu.queue, a.clone()).unwrap();
-    let mut flip = false;
-    let mut fault_tiles = 0;
-    let slip = median(7, || {
-        flip = !flip;
-        fault_tiles = engine
-            .update(if flip { b.clone() } else { a.clone() })
-            .unwrap()
-            .evaluated_tiles;
-        engine.wait().unwrap();
-    });
-    println!(
-        "GPU engine: move the slip of a fault after 50 layers by 5 m {:.1} ms ({fault_tiles} of {} tiles) against a full evaluation {:.1} ms",
-        ms(slip),
-        a.grid.tile_count(),
-        ms(full_fault)
-    );
     let evaluate = |s: &Scene| {
         median(5, || {
             let e = GpuEngine::new(&gpu.device, &gpu.queue, s.clone()).unwrap();
             e.wait().unwrap();
         })
     };
-    let without = evaluate(&cake(0.0, false, false));
-    let with = evaluate(&cake(0.0, false, true));
+    // Updates between two scenes in turn, and the tiles each evaluated.
+    let updates = |a: &Scene, b: &Scene| {
+        let mut engine = GpuEngine::new(&gpu.device, &gpu.queue, a.clone()).unwrap();
+        let mut flip = false;
+        let mut tiles = 0;
+        let time = median(7, || {
+            flip = !flip;
+            tiles = engine
+                .update(if flip { b.clone() } else { a.clone() })
+                .unwrap()
+                .evaluated_tiles;
+            engine.wait().unwrap();
+        });
+        (time, tiles)
+    };
+    let without = evaluate(&cake(0.0, None, false));
+    let mut fault_figures = Vec::new();
+    for (place, at) in [("after", 50), ("in the middle of", 25)] {
+        let (a, b) = (cake(-40.0, Some(at), false), cake(-45.0, Some(at), false));
+        let full_fault = evaluate(&a);
+        let (slip, fault_tiles) = updates(&a, &b);
+        let coarse = |s: &Scene| Scene {
+            grid: s.grid.for_preview().unwrap(),
+            ..s.clone()
+        };
+        let (preview, _) = updates(&coarse(&a), &coarse(&b));
+        println!(
+            "GPU engine: move the slip of a fault {place} 50 layers by 5 m {:.1} ms ({fault_tiles} of {} tiles), previewed while dragged {:.1} ms, against a full evaluation {:.1} ms ({:.2}x the {:.1} ms without the fault)",
+            ms(slip),
+            a.grid.tile_count(),
+            ms(preview),
+            ms(full_fault),
+            full_fault.as_secs_f64() / without.as_secs_f64(),
+            ms(without)
+        );
+        fault_figures.push((full_fault, slip));
+    }
+    let (full_fault, slip) = fault_figures[0];
+    let with = evaluate(&cake(0.0, None, true));
     let per_column_ns =
         (with.as_secs_f64() - without.as_secs_f64()).max(0.0) / (512.0 * 512.0) * 1e9;
     println!(
-        "GPU engine: 50 layers with compaction {:.1} ms against {:.1} ms without ({per_column_ns:.1} ns per column)",
+        "GPU engine: 50 layers with compaction {:.1} ms against {:.1} ms without ({:.2}x, {per_column_ns:.1} ns per column)",
         ms(with),
-        ms(without)
+        ms(without),
+        with.as_secs_f64() / without.as_secs_f64()
     );
 
     println!("frame_ms: {:.1}", ms(fast));

@@ -46,6 +46,12 @@ impl Interval {
         self.flags & FLAG_WATER != 0
     }
 
+    /// Its layer and whether it is water, as one key: two intervals in a row with the same
+    /// key are one slab to a column built from them (a fault's displacement merges them).
+    pub(crate) fn layer_key(&self) -> (u32, u16, u16) {
+        (self.event, self.step, self.flags & FLAG_WATER)
+    }
+
     /// The same interval with its bits, for exact comparisons (`top` compared by bits).
     pub fn bits(&self) -> (u32, u32, u16, u16) {
         (self.top.to_bits(), self.event, self.step, self.flags)

@@ -359,7 +359,7 @@ impl StoredStack<'_> {
         if top.is_nan() || top <= self.open_top {
             return;
         }
-        let layer = (iv.event, iv.step, iv.flags & FLAG_WATER);
+        let layer = iv.layer_key();
         if self.open != Some(layer) {
             self.flush();
             self.open = Some(layer);
@@ -452,12 +452,12 @@ pub(crate) fn displace_stored(
         .iter()
         .position(|iv| f64::from(iv.top) >= f_p)
         .unwrap_or(dest.len());
-    let same = |a: &Interval, b: &Interval| {
-        (a.event, a.step, a.flags & FLAG_WATER) == (b.event, b.step, b.flags & FLAG_WATER)
-    };
-    let mut stack = if below > 1 && !dest[..below].windows(2).any(|w| same(&w[0], &w[1])) {
+    let mut stack = if below > 1
+        && !dest[..below]
+            .windows(2)
+            .any(|w| w[0].layer_key() == w[1].layer_key())
+    {
         // Stored as they are, but the last: it stays open, as the column's top slab.
-        let layer = |iv: &Interval| (iv.event, iv.step, iv.flags & FLAG_WATER);
         out.extend(dest[..below - 1].iter().map(|iv| Interval {
             flags: iv.flags & FLAG_WATER,
             ..*iv
@@ -465,7 +465,7 @@ pub(crate) fn displace_stored(
         let open = &dest[below - 1];
         StoredStack {
             out,
-            open: Some(layer(open)),
+            open: Some(open.layer_key()),
             open_top: f64::from(open.top),
             written: dest[below - 2].top,
         }

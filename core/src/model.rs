@@ -121,10 +121,9 @@ impl TileData {
     /// Whether a column has two intervals in a row of one layer (every interval is read).
     fn repeats(&self) -> bool {
         *self.0.repeats.get_or_init(|| {
-            self.0.columns().any(|c| {
-                c.windows(2)
-                    .any(|w| w[0].layer() == w[1].layer() && w[0].is_water() == w[1].is_water())
-            })
+            self.0
+                .columns()
+                .any(|c| c.windows(2).any(|w| w[0].layer_key() == w[1].layer_key()))
         })
     }
 }
@@ -830,5 +829,47 @@ mod tests {
             shared,
             [[false; 4], [true; 4], [true; 4], [true; 4]].concat()
         );
+    }
+
+    /// A surface a few decimetres beneath the top everywhere still moves what lies above it:
+    /// no tile is left alone, and every column is the literal evaluator's.
+    #[test]
+    fn a_surface_just_beneath_the_top_moves_what_lies_above_it() {
+        let grid = Grid {
+            columns: [64, 64],
+            size_m: [640.0, 640.0, 100.0],
+        };
+        let mut scene = Scene::new(grid, crate::material::palette_of(&["sandstone", "shale"]));
+        for k in 0..3 {
+            scene.push(
+                None,
+                EventKind::Layer(Layer {
+                    thickness_m: 10.0,
+                    material: MaterialId(k % 2),
+                }),
+            );
+        }
+        // Between 29.14 and 29.86 m over the box, under a top at 30 m; a slip of 100 m along
+        // its dip lifts or lowers the hanging wall by about 0.11 m.
+        scene.push(
+            None,
+            EventKind::Fault(Fault {
+                trace: Stroke::from_xy(&[[0.0, 320.0], [640.0, 320.0]]),
+                profile: vec![[-400.0, 29.05], [400.0, 29.95]],
+                slip_m: [0.0, 100.0],
+                taper: false,
+            }),
+        );
+        let model = Model::new(scene.clone()).unwrap();
+        let literal = crate::baseline::evaluate(&scene).unwrap();
+        let mut moved = 0;
+        for j in 0..64 {
+            for i in 0..64 {
+                let column = model.column(i, j);
+                assert_eq!(column, literal[(j * 64 + i) as usize], "column ({i}, {j})");
+                moved += usize::from(column.last().is_some_and(|iv| (iv.top - 30.0).abs() > 0.05));
+            }
+        }
+        assert!(moved > 64 * 32, "{moved} columns moved");
     }
 }
