@@ -164,12 +164,14 @@ impl Athy {
     ///
     /// In units of `1 / c`, with `x0 = c t0`, the solid is `s = x0 - phi0 (1 - e^-x0)` and
     /// the thickness `x` solves `x - a (1 - e^-x) = s` with `a = phi0 e^(-c z)`. The series of
-    /// that equation to second order gives `x` to a relative error of about `x^2`; Halley's
+    /// that equation to third order gives `x` to a relative error of about `x^3`; Halley's
     /// steps then triple the digits each (the equation is increasing and convex). Where `x` is small (slabs are thin against `1 / c`,
     /// a kilometre or more) `1 - e^-x` is its Taylor series, which needs no exponential; the
     /// one left is `e^(-c z)`. A test holds this within 1e-12 of the Newton solve, relative.
     pub fn compacted_thickness(&self, t0: f64, z_top: f64) -> f64 {
         let (phi0, c) = (self.phi0, self.c_per_m);
+        // Worked out aside while the chain of the solve waits for its exponential.
+        let per_c = 1.0 / c;
         let x0 = c * t0;
         let s = x0 - phi0 * one_minus_exp(x0);
         if s <= 0.0 {
@@ -179,8 +181,10 @@ impl Athy {
         let b = 1.0 - a;
         let u = s / b;
         // The root lies between `s` and `u` (the equation is below zero at one, above at
-        // the other); the series' guess, good for thin slabs, is kept within them.
-        let mut x = (u - 0.5 * a * u * u / b).clamp(s, u);
+        // the other); the series' guess, good for thin slabs, is kept within them. To third
+        // order, `x = u - a/(2b) u^2 + (a^2/(2b^2) + a/(6b)) u^3`.
+        let r = a / b;
+        let mut x = (u * (1.0 + u * (-0.5 * r + u * (0.5 * r * r + r / 6.0)))).clamp(s, u);
         for _ in 0..8 {
             let g = one_minus_exp(x);
             let h = x - a * g - s;
@@ -194,27 +198,33 @@ impl Athy {
                 break;
             }
         }
-        (x / c).max(s / c)
+        x.max(s) * per_c
     }
 }
 
 /// `1 - e^-x` for `x >= 0`: its Taylor series to the 9th power below 1/16 (the first term
-/// left out is under 1e-17 of the sum there), else from `exp_m1`.
+/// left out is under 1e-17 of the sum there), else from `exp_m1`. The series is summed in
+/// pairs of terms and powers of `x^2` (Estrin's scheme), not term by term (Horner's): a
+/// chain of four multiply-adds where Horner's has nine, each waiting for the one before.
 fn one_minus_exp(x: f64) -> f64 {
-    /// `(-1)^(k+1) / k!` for `k = 9` down to 1.
-    const TERMS: [f64; 9] = [
-        1.0 / 362_880.0,
-        -1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        -1.0 / 720.0,
-        1.0 / 120.0,
-        -1.0 / 24.0,
-        1.0 / 6.0,
-        -1.0 / 2.0,
+    /// `(-1)^k / (k + 1)!` for `k = 0` to 8: `1 - e^-x = x (T0 + T1 x + ... + T8 x^8)`.
+    const T: [f64; 9] = [
         1.0,
+        -1.0 / 2.0,
+        1.0 / 6.0,
+        -1.0 / 24.0,
+        1.0 / 120.0,
+        -1.0 / 720.0,
+        1.0 / 5_040.0,
+        -1.0 / 40_320.0,
+        1.0 / 362_880.0,
     ];
     if x < 0.0625 {
-        TERMS.iter().fold(0.0, |sum, &c| sum * x + c) * x
+        let x2 = x * x;
+        let x4 = x2 * x2;
+        let low = (T[0] + T[1] * x) + (T[2] + T[3] * x) * x2;
+        let high = (T[4] + T[5] * x) + (T[6] + T[7] * x) * x2 + T[8] * x4;
+        (low + high * x4) * x
     } else {
         -(-x).exp_m1()
     }
