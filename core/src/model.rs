@@ -742,6 +742,9 @@ fn evaluate_tile(
     };
     let width = cols.width() as usize;
     let mut captured = None;
+    // Without a tail every event is in the one run: each block is compacted as soon as its
+    // events are applied, while its columns are still in the nearest cache.
+    let compact_blocks = compaction.filter(|_| tail.is_none() && !active.is_empty());
     for (pass, run) in [&active[..cut], &active[cut..]].into_iter().enumerate() {
         if pass == 1 && tail.is_some_and(|t| t.capture) {
             captured = Some(FullColumns::capture(columns));
@@ -770,9 +773,18 @@ fn evaluate_tile(
                     }
                 }
             }
+            if let Some((setting, layers)) = compact_blocks {
+                let athy = |id: LayerId| layers.get(&id).copied();
+                for j in b.j0..b.j1 {
+                    let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
+                    for c in &mut columns[first..first + bw] {
+                        c.compact(&athy, setting, &mut w.compact_memo);
+                    }
+                }
+            }
         }
     }
-    if let Some((setting, layers)) = compaction {
+    if let (Some((setting, layers)), None) = (compaction, compact_blocks) {
         let athy = |id: LayerId| layers.get(&id).copied();
         for c in columns.iter_mut() {
             c.compact(&athy, setting, &mut w.compact_memo);
