@@ -319,9 +319,11 @@ impl Engines {
                 .preview
                 .get_or_insert_with(|| Box::new(Engines::on(self.choice)));
             engines.timed = self.timed;
-            let drawing = engines.prepare(gpu, renderer, &coarse, tile);
-            self.evaluated_in = engines.evaluated_in;
-            return drawing;
+            // A preview that cannot be made gives way to the scene's own grid.
+            if let Ok(drawing) = engines.prepare(gpu, renderer, &coarse, tile) {
+                self.evaluated_in = engines.evaluated_in;
+                return Ok(drawing);
+            }
         }
         // The drag is over: the scene's own grid from here on, updated once from where it
         // was when the drag began.
