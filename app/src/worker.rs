@@ -361,12 +361,16 @@ impl Engines {
         }
     }
 
-    /// `job` on the coarser grid, when it asks for a preview of a scene the engine does not
-    /// hold already (a drag held still, or an orbit during one, draws what is evaluated).
+    /// `job` on the coarser grid, when it asks for a preview of a scene whose columns the
+    /// engine of the full grid does not hold already (what evaluates like its scene, a
+    /// colour or a photo changed, is drawn from the full grid).
     fn previewed(&self, job: &FrameRequest) -> Option<FrameRequest> {
         let held = self.scene.as_ref()?;
         let grid = job.scene.grid.for_preview()?;
-        if !job.preview || held.scene() == &*job.scene || held.scene().grid != job.scene.grid {
+        if !job.preview
+            || held.scene().grid != job.scene.grid
+            || held.scene().evaluates_like(&job.scene)
+        {
             return None;
         }
         Some(FrameRequest {
@@ -840,5 +844,11 @@ mod tests {
         let full = Model::new(after.clone()).unwrap();
         assert_eq!(model.scene(), &after);
         assert!((0..288).all(|j| (0..288).all(|i| model.column(i, j) == full.column(i, j))));
+        // A drag that changes only how the columns are drawn draws the full grid.
+        let mut recoloured = after.clone();
+        recoloured.materials[0].color = geosketch_core::material::Rgb([20, 40, 60]);
+        frame(&mut engines, &recoloured, true);
+        assert!(engines.preview.is_none());
+        assert_eq!(model_of(&engines).scene(), &recoloured);
     }
 }

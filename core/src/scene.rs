@@ -219,6 +219,21 @@ impl Scene {
         out
     }
 
+    /// True when `other` evaluates to the same columns: the same grid, events and compaction,
+    /// and materials that are water and compact alike. The rest (colours, names, photos,
+    /// annotations, guides, stories) is only drawn.
+    pub fn evaluates_like(&self, other: &Scene) -> bool {
+        self.grid == other.grid
+            && self.compaction == other.compaction
+            && self.materials.len() == other.materials.len()
+            && self
+                .materials
+                .iter()
+                .zip(&other.materials)
+                .all(|(a, b)| a.is_water() == b.is_water() && a.compaction() == b.compaction())
+            && self.events == other.events
+    }
+
     /// Checks everything a scene must satisfy before it is evaluated; the error names the
     /// part of the scene and what is wrong with it.
     pub fn validate(&self) -> Result<(), Error> {
@@ -621,6 +636,42 @@ mod tests {
 
     fn problem(s: &Scene) -> String {
         s.validate().unwrap_err().to_string()
+    }
+
+    #[test]
+    fn what_is_only_drawn_evaluates_alike() {
+        let mut a = scene();
+        a.push(
+            None,
+            EventKind::Layer(Layer {
+                thickness_m: 10.0,
+                material: MaterialId(0),
+            }),
+        );
+        let alike = |f: &dyn Fn(&mut Scene)| {
+            let mut b = a.clone();
+            f(&mut b);
+            a.evaluates_like(&b)
+        };
+        assert!(alike(&|_| {}));
+        assert!(alike(&|s| s.materials[0].color = Rgb([10, 20, 30])));
+        assert!(alike(&|s| s.materials[0].pattern = Some(3)));
+        assert!(alike(&|s| s.stories.push(Story::default())));
+        // What changes the columns.
+        assert!(!alike(&|s| s.materials[0].lithology = Lithology::Shale));
+        assert!(!alike(&|s| s.materials[0].athy = Some([0.3, 0.2])));
+        assert!(!alike(&|s| {
+            if let EventKind::Layer(l) = &mut s.events[0].kind {
+                l.thickness_m = 11.0;
+            }
+        }));
+        assert!(!alike(&|s| {
+            s.compaction = Some(Compaction {
+                strength: 1.0,
+                mode: crate::compaction::CompactionMode::Irreversible,
+            })
+        }));
+        assert!(!alike(&|s| s.grid = s.grid.coarser(2)));
     }
 
     #[test]

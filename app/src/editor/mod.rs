@@ -816,12 +816,16 @@ impl Editor {
     /// Like [`Editor::change`], merged with the previous change of the same label (a slider
     /// being dragged makes one undo step).
     pub fn change_merged(&mut self, label: &str, scene: Scene) -> bool {
+        let evaluated = !self.doc.scene().evaluates_like(&scene);
         let result = self.doc.change_merged(label, scene);
         let changed = self.changed(result);
         if changed {
-            // A drag goes on: drawn fast (and previewed on fewer columns) until it stops.
+            // A drag goes on: drawn fast until it stops, and previewed on fewer columns
+            // where it changes what is evaluated (a photo or a story dragged does not).
             self.interacting_until = self.now + INTERACTIVE_S;
-            self.previewing_until = self.interacting_until;
+            if evaluated {
+                self.previewing_until = self.interacting_until;
+            }
         }
         changed
     }
