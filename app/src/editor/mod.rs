@@ -185,6 +185,9 @@ pub struct Editor {
     pub viewport_pt: [f64; 2],
     /// The time, seconds (from the UI's clock).
     pub now: f64,
+    /// Whether a pointer (mouse, pen, finger) is held down this frame: merged changes made
+    /// meanwhile are a drag (a slider, a pad), not a click or a typed value.
+    pub pointer_down: bool,
     notes: Vec<Note>,
     ink: Option<Ink>,
     picking: Option<Picking>,
@@ -282,6 +285,7 @@ impl Editor {
             remote_drawings: Vec::new(),
             viewport_pt,
             now: 0.0,
+            pointer_down: false,
             notes: Vec::new(),
             ink: None,
             picking: None,
@@ -819,7 +823,7 @@ impl Editor {
         let evaluated = !self.doc.scene().evaluates_like(&scene);
         let result = self.doc.change_merged(label, scene);
         let changed = self.changed(result);
-        if changed {
+        if changed && self.pointer_down {
             // A drag goes on: drawn fast until it stops, and previewed on fewer columns
             // where it changes what is evaluated (a photo or a story dragged does not).
             self.interacting_until = self.now + INTERACTIVE_S;

@@ -61,6 +61,7 @@ pub fn app_ui(ui: &mut Ui, app: &mut App) {
     let ctx = ui.ctx().clone();
     let now = ctx.input(|i| i.time);
     app.editor.now = now;
+    app.editor.pointer_down = ctx.input(|i| i.pointer.any_down());
     if (ctx.zoom_factor() - app.ui_scale).abs() > 1e-3 {
         ctx.set_zoom_factor(app.ui_scale);
     }
