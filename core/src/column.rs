@@ -84,29 +84,86 @@ pub struct ColumnLayer {
     pub water: bool,
 }
 
+/// A slab's layer in one word, laid out as an [`Interval`]'s fields after its top: the event
+/// in the low 32 bits, then the step, then the flags ([`FLAG_WATER`]). Comparing two is one
+/// comparison, and a slab is 16 bytes: the columns of a tile being evaluated stream through
+/// the caches, and their size is what evaluation waits for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Key(u64);
+
+impl Key {
+    #[inline]
+    fn of(layer: ColumnLayer) -> Key {
+        let flags = if layer.water { FLAG_WATER } else { 0 };
+        Key(u64::from(layer.id.event.0) | u64::from(layer.id.step) << 32 | u64::from(flags) << 48)
+    }
+
+    #[inline]
+    fn water(self) -> bool {
+        (self.0 >> 48) as u16 & FLAG_WATER != 0
+    }
+
+    #[inline]
+    fn id(self) -> LayerId {
+        LayerId {
+            event: EventUid(self.0 as u32),
+            step: (self.0 >> 32) as u16,
+        }
+    }
+
+    #[inline]
+    fn layer(self) -> ColumnLayer {
+        ColumnLayer {
+            id: self.id(),
+            water: self.water(),
+        }
+    }
+
+    /// The interval of this layer up to `top`.
+    #[inline]
+    fn interval(self, top: f32) -> Interval {
+        Interval {
+            top,
+            event: self.0 as u32,
+            step: (self.0 >> 32) as u16,
+            flags: (self.0 >> 48) as u16,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Slab {
     top: f64,
-    layer: ColumnLayer,
-    /// The deepest the slab's top has lain below the sediment surface (compacted metres),
-    /// recorded before erosions when compaction is irreversible.
-    burial: f64,
+    key: Key,
 }
 
+const _: () = assert!(size_of::<Slab>() == 16);
+
 impl Slab {
+    #[inline]
     fn new(top: f64, layer: ColumnLayer) -> Slab {
         Slab {
             top,
-            layer,
-            burial: 0.0,
+            key: Key::of(layer),
         }
     }
 }
 
 /// A column being evaluated, in `f64`. Every interval has positive thickness.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default)]
 pub struct Column {
     slabs: Vec<Slab>,
+    /// Per slab from the floor, the deepest its top has lain below the sediment surface
+    /// (compacted metres), recorded before erosions when compaction is irreversible. Slabs
+    /// past its end have never been buried (0): without compaction it stays empty.
+    burial: Vec<f64>,
+}
+
+impl PartialEq for Column {
+    fn eq(&self, other: &Column) -> bool {
+        self.slabs == other.slabs
+            && (0..self.slabs.len()).all(|k| self.burial_of(k) == other.burial_of(k))
+    }
 }
 
 /// A tile's columns kept in full precision (their burial is not kept: the model keeps these
@@ -117,7 +174,7 @@ pub struct Column {
 pub(crate) struct FullColumns {
     offsets: Vec<u32>,
     tops: Vec<f64>,
-    layers: Vec<ColumnLayer>,
+    layers: Vec<Key>,
 }
 
 impl FullColumns {
@@ -131,12 +188,9 @@ impl FullColumns {
         };
         out.offsets.push(0);
         for c in columns {
-            debug_assert!(
-                c.slabs.iter().all(|s| s.burial == 0.0),
-                "burial is not kept"
-            );
+            debug_assert!(c.burial.iter().all(|&b| b == 0.0), "burial is not kept");
             out.tops.extend(c.slabs.iter().map(|s| s.top));
-            out.layers.extend(c.slabs.iter().map(|s| s.layer));
+            out.layers.extend(c.slabs.iter().map(|s| s.key));
             out.offsets.push(out.tops.len() as u32);
         }
         out
@@ -146,12 +200,12 @@ impl FullColumns {
     pub(crate) fn restore(&self, columns: &mut [Column]) {
         for (k, c) in columns.iter_mut().enumerate() {
             let range = self.offsets[k] as usize..self.offsets[k + 1] as usize;
-            c.slabs.clear();
+            c.clear();
             c.slabs.extend(
                 self.tops[range.clone()]
                     .iter()
                     .zip(&self.layers[range])
-                    .map(|(&top, &layer)| Slab::new(top, layer)),
+                    .map(|(&top, &key)| Slab { top, key }),
             );
         }
     }
@@ -160,7 +214,7 @@ impl FullColumns {
     pub(crate) fn heap_bytes(&self) -> usize {
         self.offsets.capacity() * size_of::<u32>()
             + self.tops.capacity() * size_of::<f64>()
-            + self.layers.capacity() * size_of::<ColumnLayer>()
+            + self.layers.capacity() * size_of::<Key>()
     }
 }
 
@@ -194,6 +248,7 @@ pub(crate) struct SlabMemo {
     /// The last column [`Column::compact`] was given, as it was given, and its tops after:
     /// a column the same to the bit takes them whole.
     column: Vec<Slab>,
+    burial: Vec<f64>,
     compacted: Vec<f64>,
 }
 
@@ -209,6 +264,7 @@ impl SlabMemo {
     pub(crate) fn clear(&mut self) {
         self.slabs.clear();
         self.column.clear();
+        self.burial.clear();
         self.compacted.clear();
     }
 
@@ -257,6 +313,13 @@ impl Column {
     /// Removes every interval, keeping the allocation.
     pub fn clear(&mut self) {
         self.slabs.clear();
+        self.burial.clear();
+    }
+
+    /// The recorded burial of slab `k`.
+    #[inline]
+    fn burial_of(&self, k: usize) -> f64 {
+        self.burial.get(k).copied().unwrap_or(0.0)
     }
 
     /// Height of the top of the column (0 when empty).
@@ -268,7 +331,7 @@ impl Column {
     pub fn sediment_top(&self) -> f64 {
         self.slabs
             .iter()
-            .rposition(|s| !s.layer.water)
+            .rposition(|s| !s.key.water())
             .map_or(0.0, |k| self.slabs[k].top)
     }
 
@@ -288,7 +351,7 @@ impl Column {
         self.slabs.iter().map(move |s| {
             let b = bottom;
             bottom = s.top;
-            (b, s.top, s.layer)
+            (b, s.top, s.key.layer())
         })
     }
 
@@ -335,7 +398,7 @@ impl Column {
         // The common case: nothing to sink beneath.
         match self.slabs.last() {
             None => self.slabs.push(Slab::new(thickness, layer)),
-            Some(last) if layer.water || !last.layer.water => {
+            Some(last) if layer.water || !last.key.water() => {
                 let top = last.top + thickness;
                 self.slabs.push(Slab::new(top, layer));
             }
@@ -348,7 +411,7 @@ impl Column {
     fn sink(&mut self, thickness: f64, layer: ColumnLayer) {
         let mut k = self.slabs.len();
         if !layer.water {
-            while k > 0 && self.slabs[k - 1].layer.water {
+            while k > 0 && self.slabs[k - 1].key.water() {
                 k -= 1;
             }
         }
@@ -359,6 +422,8 @@ impl Column {
             return;
         }
         self.slabs.insert(k, Slab::new(top, layer));
+        // The deposit and the water above it have never been buried.
+        self.burial.truncate(k);
         // The water above keeps its surface: each water interval now starts at the deposit's
         // top at the lowest, and those the deposit displaced entirely are gone.
         let mut kept = k + 1;
@@ -397,6 +462,7 @@ impl Column {
                 break;
             }
         }
+        self.burial.truncate(self.slabs.len());
         debug_assert!(self.is_valid());
         top - target
     }
@@ -413,6 +479,7 @@ impl Column {
         }
         let gone = self.slabs.iter().take_while(|s| s.top <= 0.0).count();
         self.slabs.drain(..gone);
+        self.burial.drain(..gone.min(self.burial.len()));
         debug_assert!(self.is_valid());
     }
 
@@ -423,7 +490,7 @@ impl Column {
             return;
         }
         match self.slabs.last_mut() {
-            Some(last) if last.layer == layer => last.top = top,
+            Some(last) if last.key == Key::of(layer) => last.top = top,
             _ => self.slabs.push(Slab::new(top, layer)),
         }
     }
@@ -439,14 +506,16 @@ impl Column {
     ) {
         let mut z = 0.0;
         let mut walk = memo.walk();
+        self.burial.resize(self.slabs.len(), 0.0);
         for k in (0..self.slabs.len()).rev() {
             let bottom = if k == 0 { 0.0 } else { self.slabs[k - 1].top };
-            let s = &mut self.slabs[k];
-            if s.layer.water {
+            let s = &self.slabs[k];
+            if s.key.water() {
                 continue;
             }
-            s.burial = s.burial.max(z);
-            let (t0, id, burial) = (s.top - bottom, s.layer.id, s.burial);
+            let burial = self.burial[k].max(z);
+            self.burial[k] = burial;
+            let (t0, id) = (s.top - bottom, s.key.id());
             z += walk.next(t0, burial, id, || {
                 compacted(t0, athy(id), burial, setting.strength)
             });
@@ -466,20 +535,22 @@ impl Column {
     ) {
         // A column like the last one, to the bit, compacts as it did: the same arithmetic on
         // the same numbers (columns of a layer cake are all alike).
-        let same = |a: &Slab, b: &Slab| {
-            a.top.to_bits() == b.top.to_bits()
-                && a.burial.to_bits() == b.burial.to_bits()
-                && a.layer == b.layer
-        };
+        let same = |a: &Slab, b: &Slab| a.top.to_bits() == b.top.to_bits() && a.key == b.key;
         let n = self.slabs.len();
         if memo.column.len() == n
             && n > 0
+            && memo.burial.len() == self.burial.len()
             && memo
                 .column
                 .iter()
                 .rev()
                 .zip(self.slabs.iter().rev())
                 .all(|(a, b)| same(a, b))
+            && memo
+                .burial
+                .iter()
+                .zip(&self.burial)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
         {
             for (s, &top) in self.slabs.iter_mut().zip(&memo.compacted) {
                 s.top = top;
@@ -487,6 +558,7 @@ impl Column {
             return;
         }
         memo.column.clone_from(&self.slabs);
+        memo.burial.clone_from(&self.burial);
         // One pass does for the irreversible mode what recording the burial first and then
         // compacting would: each slab's depth is the deeper of its record and now.
         let mut thickness = std::mem::take(&mut memo.thickness);
@@ -498,16 +570,17 @@ impl Column {
             let bottom = if k == 0 { 0.0 } else { self.slabs[k - 1].top };
             let s = self.slabs[k];
             let t0 = s.top - bottom;
-            if s.layer.water {
+            if s.key.water() {
                 thickness[k] = t0;
                 continue;
             }
             let depth = match setting.mode {
                 CompactionMode::Elastic => z,
-                CompactionMode::Irreversible => s.burial.max(z),
+                CompactionMode::Irreversible => self.burial_of(k).max(z),
             };
-            let t = walk.next(t0, depth, s.layer.id, || {
-                compacted(t0, athy(s.layer.id), depth, setting.strength)
+            let id = s.key.id();
+            let t = walk.next(t0, depth, id, || {
+                compacted(t0, athy(id), depth, setting.strength)
             });
             thickness[k] = t;
             z += t;
@@ -530,12 +603,7 @@ impl Column {
         for s in &self.slabs {
             let top = s.top as f32;
             if top > previous {
-                out.push(Interval {
-                    top,
-                    event: s.layer.id.event.0,
-                    step: s.layer.id.step,
-                    flags: if s.layer.water { FLAG_WATER } else { 0 },
-                });
+                out.push(s.key.interval(top));
                 previous = top;
             }
         }
@@ -543,11 +611,12 @@ impl Column {
 
     fn is_valid(&self) -> bool {
         let mut bottom = 0.0;
-        self.slabs.iter().all(|s| {
-            let ok = s.top > bottom && s.top.is_finite();
-            bottom = s.top;
-            ok
-        })
+        self.burial.len() <= self.slabs.len()
+            && self.slabs.iter().all(|s| {
+                let ok = s.top > bottom && s.top.is_finite();
+                bottom = s.top;
+                ok
+            })
     }
 }
 
@@ -587,9 +656,7 @@ mod tests {
             for k in 0..4 {
                 c.deposit(if k == 3 { top_t } else { 50.0 }, layer(k, false));
             }
-            for s in &mut c.slabs[..3] {
-                s.burial = buried;
-            }
+            c.burial = vec![buried; 3];
             c
         };
         let solved = |mut c: Column| {
@@ -610,6 +677,73 @@ mod tests {
             assert_eq!(tops(&c), solved(column(buried, top_t)), "{buried} {top_t}");
         }
         assert_ne!(solved(column(0.0, 50.0)), solved(column(400.0, 50.0)));
+    }
+
+    /// Each slab keeps its own recorded burial through whatever moves the slabs about: a
+    /// deposit sinking beneath water, water it displaces, an erosion, a shift that drops the
+    /// lowest slab below the floor, and deposits after the record.
+    #[test]
+    fn burial_stays_with_its_slab() {
+        let law = Athy {
+            phi0: 0.5,
+            c_per_m: 0.001,
+        };
+        let setting = Compaction {
+            strength: 1.0,
+            mode: CompactionMode::Irreversible,
+        };
+        let athy = |id: LayerId| (id.event.0 != 9).then_some(law);
+        let burials = |c: &Column| -> Vec<(u32, f64)> {
+            (0..c.len())
+                .map(|k| (c.slabs[k].key.id().event.0, c.burial_of(k)))
+                .collect()
+        };
+        let mut c = Column::new();
+        for (k, t) in [(0, 100.0), (1, 50.0), (2, 20.0)] {
+            c.deposit(t, layer(k, false));
+        }
+        c.deposit(30.0, layer(9, true));
+        c.deposit(5.0, layer(8, true));
+        c.record_burial(&athy, &setting, &mut SlabMemo::default());
+        let recorded = burials(&c);
+        assert_eq!(recorded[3..], [(9, 0.0), (8, 0.0)], "water is never buried");
+        assert!(recorded[0].1 > recorded[1].1 && recorded[1].1 > recorded[2].1);
+        assert_eq!(recorded[2].1, 0.0, "the top sediment lies at the surface");
+        // A deposit thicker than the water sinks beneath it and displaces it entirely.
+        c.deposit(40.0, layer(4, false));
+        assert_eq!(
+            burials(&c),
+            [recorded[0], recorded[1], recorded[2], (4, 0.0)]
+        );
+        // One thinner sinks beneath the water and leaves it on top.
+        c.deposit(20.0, layer(9, true));
+        c.deposit(10.0, layer(3, false));
+        assert_eq!(
+            burials(&c),
+            [
+                recorded[0],
+                recorded[1],
+                recorded[2],
+                (4, 0.0),
+                (3, 0.0),
+                (9, 0.0)
+            ]
+        );
+        // Erosion into slab 2, then a shift that drops slab 0 below the floor.
+        c.erode(65.0);
+        assert_eq!(burials(&c), [recorded[0], recorded[1], recorded[2]]);
+        c.shift(-120.0);
+        assert_eq!(burials(&c), [recorded[1], recorded[2]]);
+        c.deposit(5.0, layer(5, false));
+        assert_eq!(burials(&c), [recorded[1], recorded[2], (5, 0.0)]);
+        // Equal columns compare equal whether or not a burial of zero is written down.
+        let mut a = Column::new();
+        a.deposit(1.0, layer(0, false));
+        let mut b = a.clone();
+        b.burial.push(0.0);
+        assert_eq!(a, b);
+        b.burial[0] = 1.0;
+        assert_ne!(a, b);
     }
 
     #[test]
