@@ -599,14 +599,33 @@ impl Column {
     /// Writes the column in storage form, bottom to top, dropping intervals whose thickness
     /// rounds to zero in `f32`.
     pub fn write_to(&self, out: &mut Vec<Interval>) {
+        self.write::<false>(out);
+    }
+
+    /// [`Column::write_to`], telling whether two intervals in a row of those written are of
+    /// one layer (where a slab between them rounded away, or a fault put them together).
+    pub(crate) fn write_noting_repeats(&self, out: &mut Vec<Interval>) -> bool {
+        self.write::<true>(out)
+    }
+
+    #[inline]
+    fn write<const NOTE: bool>(&self, out: &mut Vec<Interval>) -> bool {
         let mut previous = 0.0f32;
+        // No layer has this key: its flags are all set.
+        let mut below = Key(u64::MAX);
+        let mut repeats = false;
         for s in &self.slabs {
             let top = s.top as f32;
             if top > previous {
                 out.push(s.key.interval(top));
                 previous = top;
+                if NOTE {
+                    repeats |= below == s.key;
+                    below = s.key;
+                }
             }
         }
+        repeats
     }
 
     fn is_valid(&self) -> bool {

@@ -20,6 +20,8 @@ struct TraceSegment {
     b: [f64; 2],
     length: f64,
     start: f64,
+    /// The unit vector from `a` to `b`.
+    unit: [f64; 2],
 }
 
 /// A fault's surface and slip, ready to evaluate anywhere on the map.
@@ -92,6 +94,7 @@ impl FaultSurface {
                     b,
                     length,
                     start,
+                    unit: [(b[0] - a[0]) / length, (b[1] - a[1]) / length],
                 });
                 start += length;
             }
@@ -137,10 +140,7 @@ impl FaultSurface {
         let n = self.segments.len();
         let mut best = (f64::INFINITY, 0.0, 0.0);
         for (k, seg) in self.segments.iter().enumerate() {
-            let u = [
-                (seg.b[0] - seg.a[0]) / seg.length,
-                (seg.b[1] - seg.a[1]) / seg.length,
-            ];
+            let u = seg.unit;
             let rel = [p[0] - seg.a[0], p[1] - seg.a[1]];
             let mut t = dot(rel, u);
             let lo = if k == 0 { f64::NEG_INFINITY } else { 0.0 };

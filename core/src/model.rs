@@ -28,11 +28,19 @@ struct Buffers {
     /// `offsets[c]..offsets[c + 1]` are the intervals of column `c` of the tile.
     offsets: Vec<u32>,
     intervals: Vec<Interval>,
-    /// What a fault asks of the stage before it, worked out when first asked: the highest
-    /// column top (0 when every column is empty), and whether a column has two intervals in
-    /// a row of one layer (displacing it merges them).
+    /// What a fault asks of the stage before it: the highest column top (0 when every
+    /// column is empty), and whether a column has two intervals in a row of one layer
+    /// (displacing it merges them). Noted as the columns are written where a fault will ask
+    /// of every tile, else worked out when first asked.
     highest: std::sync::OnceLock<f32>,
     repeats: std::sync::OnceLock<bool>,
+}
+
+/// [`Buffers::highest`] and [`Buffers::repeats`] as they are being noted.
+#[derive(Clone, Copy, Debug, Default)]
+struct Noted {
+    highest: f32,
+    repeats: bool,
 }
 
 impl PartialEq for Buffers {
@@ -75,23 +83,51 @@ impl Buffers {
         }
     }
 
-    fn column(&self, local: usize) -> &[Interval] {
-        &self.intervals[self.offsets[local] as usize..self.offsets[local + 1] as usize]
+    /// Ends column after column, noting it in `noted`: its intervals are those written
+    /// since the last, with two in a row of one layer if `repeats`.
+    #[inline]
+    fn end_column(&mut self, noted: &mut Noted, repeats: bool) {
+        let start = *self.offsets.last().unwrap_or(&0) as usize;
+        if let Some(top) = self.intervals[start..].last() {
+            noted.highest = noted.highest.max(top.top);
+        }
+        noted.repeats |= repeats;
+        self.offsets.push(self.intervals.len() as u32);
+    }
+
+    /// Keeps what was noted.
+    fn set_noted(&mut self, noted: Noted) {
+        self.highest = noted.highest.into();
+        self.repeats = noted.repeats.into();
     }
 
     fn columns(&self) -> impl Iterator<Item = &[Interval]> {
         (0..self.offsets.len().saturating_sub(1)).map(|c| self.column(c))
     }
+
+    fn column(&self, local: usize) -> &[Interval] {
+        &self.intervals[self.offsets[local] as usize..self.offsets[local + 1] as usize]
+    }
 }
 
 impl TileData {
-    /// The columns in storage form.
-    fn of(columns: &[Column]) -> TileData {
+    /// The columns in storage form; with what a fault asks of them noted when `note` (the
+    /// columns of a stage before a fault).
+    fn of(columns: &[Column], note: bool) -> TileData {
         let mut data = Buffers::with_capacity(columns.len(), columns.iter().map(Column::len).sum());
         data.offsets.push(0);
-        for c in columns {
-            c.write_to(&mut data.intervals);
-            data.offsets.push(data.intervals.len() as u32);
+        if note {
+            let mut noted = Noted::default();
+            for c in columns {
+                let repeats = c.write_noting_repeats(&mut data.intervals);
+                data.end_column(&mut noted, repeats);
+            }
+            data.set_noted(noted);
+        } else {
+            for c in columns {
+                c.write_to(&mut data.intervals);
+                data.offsets.push(data.intervals.len() as u32);
+            }
         }
         TileData(Arc::new(data))
     }
@@ -108,7 +144,8 @@ impl TileData {
         buffer_bytes(&self.0.offsets, &self.0.intervals)
     }
 
-    /// The highest column top; 0 when every column is empty (each column's top is read).
+    /// The highest column top; 0 when every column is empty (each column's top is read,
+    /// once, where it was not noted).
     fn highest_top(&self) -> f32 {
         *self.0.highest.get_or_init(|| {
             self.0
@@ -118,7 +155,8 @@ impl TileData {
         })
     }
 
-    /// Whether a column has two intervals in a row of one layer (every interval is read).
+    /// Whether a column has two intervals in a row of one layer (every interval is read,
+    /// once, where it was not noted).
     fn repeats(&self) -> bool {
         *self.0.repeats.get_or_init(|| {
             self.0
@@ -359,7 +397,7 @@ impl Model {
                     }
                     let columns = &mut w.columns[..n];
                     full.restore(columns);
-                    TileData::of(columns)
+                    TileData::of(columns, false)
                 });
                 Some((tile, data))
             })
@@ -412,7 +450,14 @@ impl Model {
         let mut tail = self.take_tail(moved_faults);
         let compaction = self.plan.compaction.as_ref();
         let last_event = self.plan.prepared.len().saturating_sub(1);
-        for stage in self.plan.stages() {
+        let stages = self.plan.stages();
+        for stage in &stages {
+            // A fault that only displaces (no event after it in its stage) asks every tile
+            // of the stage before it whether it leaves it alone: that is noted as its
+            // columns are written.
+            let note = stages
+                .get(stage.index + 1)
+                .is_some_and(|next| next.events.is_empty());
             let before = match (stage.after_fault, stage.before()) {
                 (Some(k), Some(s)) => {
                     let fault = self.plan.fault(k);
@@ -464,6 +509,7 @@ impl Model {
                             start,
                             stage.last.then_some(compaction).flatten(),
                             at,
+                            note,
                             w,
                         )
                     });
@@ -612,7 +658,13 @@ fn displaced(
 /// The tile's columns from the stage before a fault, displaced by it, written straight in
 /// their stored form: what [`displaced`] and [`TileData::of`] give, bit for bit. A tile the
 /// fault leaves as it was keeps the stage's buffers.
-fn displaced_data(grid: &Grid, fault: &PreparedFault, pre: &[TileData], tile: TileId) -> TileData {
+fn displaced_data(
+    grid: &Grid,
+    fault: &PreparedFault,
+    pre: &[TileData],
+    tile: TileId,
+    note: bool,
+) -> TileData {
     let here = &pre[tile.0 as usize];
     if left_alone(grid, fault, pre, tile) {
         return here.clone();
@@ -621,12 +673,21 @@ fn displaced_data(grid: &Grid, fault: &PreparedFault, pre: &[TileData], tile: Ti
     let before = here.0.intervals.len();
     let mut data = Buffers::with_capacity(cols.count(), before + before / 4);
     data.offsets.push(0);
+    let mut noted = Noted::default();
     for j in cols.j0..cols.j1 {
         for i in cols.i0..cols.i1 {
             let (dest, src, f_p, f_q) = displace_inputs(grid, fault, pre, i, j);
+            let start = data.intervals.len();
             crate::fault::displace_stored(dest, src, f_p, f_q, &mut data.intervals);
-            data.offsets.push(data.intervals.len() as u32);
+            let repeats = note
+                && data.intervals[start..]
+                    .windows(2)
+                    .any(|w| w[0].layer_key() == w[1].layer_key());
+            data.end_column(&mut noted, repeats);
         }
+    }
+    if note {
+        data.set_noted(noted);
     }
     TileData(Arc::new(data))
 }
@@ -674,13 +735,15 @@ struct TailAt<'a> {
 /// relative values over the tile (Paper B's relative layer, restricted to the tile), then
 /// applied to each column; compacted at the end when asked. With a [`TailAt`], the columns
 /// before one event are captured, or the evaluation resumes from them; each column sees the
-/// same operations in the same order either way, so the result is the same.
+/// same operations in the same order either way, so the result is the same. With `note`, the
+/// tile is of a stage before a fault, and what the fault asks of it is noted as it is written.
 fn evaluate_tile(
     grid: &Grid,
     prepared: &[Arc<Prepared>],
     start: Start<'_>,
     compaction: Option<&(Compaction, LayerLaws)>,
     tail: Option<TailAt<'_>>,
+    note: bool,
     w: &mut Scratch,
 ) -> (TileData, Option<FullColumns>) {
     let tile = start.tile;
@@ -723,7 +786,7 @@ fn evaluate_tile(
     if let (None, None, true, None, Some((fault, pre))) =
         (tail, compaction, active.is_empty(), resume, start.before)
     {
-        return (displaced_data(grid, fault, pre, tile), None);
+        return (displaced_data(grid, fault, pre, tile, note), None);
     }
     match (resume, start.before) {
         (Some(full), _) => full.restore(columns),
@@ -790,7 +853,7 @@ fn evaluate_tile(
             c.compact(&athy, setting, &mut w.compact_memo);
         }
     }
-    (TileData::of(columns), captured)
+    (TileData::of(columns, note), captured)
 }
 
 #[cfg(test)]
@@ -799,6 +862,39 @@ mod tests {
     use crate::event::{EventKind, Fault, Layer};
     use crate::stroke::Stroke;
     use crate::{Grid, MaterialId};
+
+    /// What is noted while a stage's columns are written is what reading them gives: the
+    /// highest top, and two intervals in a row of one layer where a slab between them is too
+    /// thin for `f32`, or none.
+    #[test]
+    fn what_is_noted_is_what_is_read() {
+        use crate::column::ColumnLayer;
+        let layer = |event: u32| ColumnLayer {
+            id: LayerId {
+                event: EventUid(event),
+                step: 0,
+            },
+            water: false,
+        };
+        let column = |deposits: &[(f64, u32)]| {
+            let mut c = Column::new();
+            for &(t, event) in deposits {
+                c.deposit(t, layer(event));
+            }
+            c
+        };
+        let distinct = [column(&[(3.0, 1), (2.0, 2)]), column(&[(7.5, 2)]), Column::new()];
+        let rounded = [column(&[(1000.0, 1), (1e-9, 2), (4.0, 1)]), column(&[(1.0, 3)])];
+        for columns in [&distinct[..], &rounded[..], &[Column::new()][..]] {
+            let (noted, read) = (TileData::of(columns, true), TileData::of(columns, false));
+            assert_eq!(noted, read);
+            assert_eq!(noted.0.repeats.get(), Some(&read.repeats()));
+            assert_eq!(noted.0.highest.get(), Some(&read.highest_top()));
+        }
+        assert!(!TileData::of(&distinct, true).repeats());
+        assert_eq!(TileData::of(&distinct, true).highest_top(), 7.5);
+        assert!(TileData::of(&rounded, true).repeats());
+    }
 
     /// Tiles the fault leaves alone keep the stage's buffers: all but the row of tiles its
     /// surface crosses (and where its hanging wall lies, south of it) here.
