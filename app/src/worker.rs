@@ -278,7 +278,9 @@ fn finished(
 pub struct Engines {
     scene: Option<Engine>,
     sketched: Option<Engine>,
-    /// The engines of a drag's preview, on the coarser grid, while one is under way.
+    /// The engines of a drag's preview, on the coarser grid. Kept once the drag is over, so
+    /// that the next drag starts from where this one ended (an update of what changed since,
+    /// not a whole evaluation), at a quarter of the full grid's memory.
     preview: Option<Box<Engines>>,
     choice: EngineChoice,
     /// Wait for the GPU after evaluating, so that the evaluation can be timed alone.
@@ -326,8 +328,16 @@ impl Engines {
             }
         }
         // The drag is over: the scene's own grid from here on, updated once from where it
-        // was when the drag began.
-        self.preview = None;
+        // was when the drag began. The preview of another grid (a scene since closed) goes.
+        let coarse = job.scene.grid.for_preview();
+        if self
+            .preview
+            .as_ref()
+            .and_then(|p| p.scene.as_ref())
+            .is_some_and(|e| Some(e.scene().grid) != coarse)
+        {
+            self.preview = None;
+        }
         let sketched =
             crate::engine::sketched_scene(&job.scene).filter(|_| job.settings.style.patterns);
         if sketched.is_none() {
@@ -803,7 +813,8 @@ mod tests {
     }
 
     /// A drag draws on the coarser grid and leaves the full grid as it was; the frame after
-    /// it evaluates the full grid once, to what a full evaluation gives.
+    /// it evaluates the full grid once, to what a full evaluation gives; the next drag
+    /// updates the preview from where the last one left it.
     #[test]
     fn a_drag_is_previewed_on_fewer_columns_and_evaluated_in_full_when_let_go() {
         let gpu = Gpu::headless().unwrap_or_else(|e| panic!("GPU tests need an adapter: {e}"));
@@ -839,7 +850,6 @@ mod tests {
             assert_eq!(preview.map(|m| &m.scene().events), Some(&scene.events));
         }
         frame(&mut engines, &after, false);
-        assert!(engines.preview.is_none());
         let model = model_of(&engines);
         let full = Model::new(after.clone()).unwrap();
         assert_eq!(model.scene(), &after);
@@ -848,7 +858,21 @@ mod tests {
         let mut recoloured = after.clone();
         recoloured.materials[0].color = geosketch_core::material::Rgb([20, 40, 60]);
         frame(&mut engines, &recoloured, true);
-        assert!(engines.preview.is_none());
         assert_eq!(model_of(&engines).scene(), &recoloured);
+        let kept = engines.preview.as_deref().map(model_of);
+        assert_eq!(kept.map(|m| &m.scene().events), Some(&after.events));
+        // The next drag starts from where the last one ended: the preview is updated where
+        // the slip moves it, to what evaluating the coarser scene whole gives.
+        let next = faulted(-35.0);
+        frame(&mut engines, &next, true);
+        let preview = engines.preview.as_deref().map(model_of).unwrap();
+        let stats = preview.last_update();
+        assert!(stats.evaluated_tiles < stats.total_tiles, "{stats:?}");
+        let coarse = Model::new(Scene {
+            grid: next.grid.for_preview().unwrap(),
+            ..next.clone()
+        })
+        .unwrap();
+        assert!((0..144).all(|j| (0..144).all(|i| preview.column(i, j) == coarse.column(i, j))));
     }
 }

@@ -883,8 +883,15 @@ mod tests {
             }
             c
         };
-        let distinct = [column(&[(3.0, 1), (2.0, 2)]), column(&[(7.5, 2)]), Column::new()];
-        let rounded = [column(&[(1000.0, 1), (1e-9, 2), (4.0, 1)]), column(&[(1.0, 3)])];
+        let distinct = [
+            column(&[(3.0, 1), (2.0, 2)]),
+            column(&[(7.5, 2)]),
+            Column::new(),
+        ];
+        let rounded = [
+            column(&[(1000.0, 1), (1e-9, 2), (4.0, 1)]),
+            column(&[(1.0, 3)]),
+        ];
         for columns in [&distinct[..], &rounded[..], &[Column::new()][..]] {
             let (noted, read) = (TileData::of(columns, true), TileData::of(columns, false));
             assert_eq!(noted, read);
