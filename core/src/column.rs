@@ -98,6 +98,12 @@ impl Key {
         Key(u64::from(layer.id.event.0) | u64::from(layer.id.step) << 32 | u64::from(flags) << 48)
     }
 
+    /// The layer of a stored interval (of its flags, only whether it is water).
+    #[inline]
+    fn of_interval(iv: &Interval) -> Key {
+        Key(u64::from(iv.event) | u64::from(iv.step) << 32 | u64::from(iv.flags & FLAG_WATER) << 48)
+    }
+
     #[inline]
     fn water(self) -> bool {
         (self.0 >> 48) as u16 & FLAG_WATER != 0
@@ -481,6 +487,25 @@ impl Column {
         self.slabs.drain(..gone);
         self.burial.drain(..gone.min(self.burial.len()));
         debug_assert!(self.is_valid());
+    }
+
+    /// Builds the column from its stored form, as putting each interval on top in turn with
+    /// [`Column::push_top`] does (intervals in a row of one layer become one slab): what a
+    /// fault that leaves the column alone makes of it.
+    pub(crate) fn restore_stored(&mut self, intervals: &[Interval]) {
+        self.clear();
+        debug_assert!(intervals.first().is_none_or(|iv| iv.top > 0.0));
+        debug_assert!(intervals.windows(2).all(|w| w[0].top < w[1].top));
+        for iv in intervals {
+            let slab = Slab {
+                top: f64::from(iv.top),
+                key: Key::of_interval(iv),
+            };
+            match self.slabs.last_mut() {
+                Some(last) if last.key == slab.key => last.top = slab.top,
+                _ => self.slabs.push(slab),
+            }
+        }
     }
 
     /// Puts `layer` on top up to height `top` (fault displacement): nothing when `top` is not

@@ -280,6 +280,8 @@ impl FaultSurface {
 pub(crate) struct FaultField {
     pub(crate) elevation: Vec<f32>,
     pub(crate) taper: Vec<f32>,
+    /// Per tile, the lowest `elevation` of its columns (minus infinity where one is NaN).
+    tile_lowest: Vec<f32>,
 }
 
 impl FaultField {
@@ -306,7 +308,90 @@ impl FaultField {
                     *t = surface.taper_at(s) as f32;
                 }
             });
-        FaultField { elevation, taper }
+        let tile_lowest = (0..grid.tile_count() as u32)
+            .map(|t| {
+                let c = grid.tile_columns(crate::grid::TileId(t));
+                (c.j0..c.j1)
+                    .flat_map(|j| &elevation[(j * nx + c.i0) as usize..(j * nx + c.i1) as usize])
+                    .fold(f32::INFINITY, |low, &e| {
+                        if e.is_nan() {
+                            f32::NEG_INFINITY
+                        } else {
+                            low.min(e)
+                        }
+                    })
+            })
+            .collect();
+        FaultField {
+            elevation,
+            taper,
+            tile_lowest,
+        }
+    }
+
+    /// True when the surface surely lies at or above the top of every column the tile's
+    /// columns are built from, told from what the tiles hold at most (`highest`, the highest
+    /// column top of a tile before the fault): then [`source`] gives a surface at or above
+    /// the top of each column of the tile and of its source, and the fault leaves the tile's
+    /// columns as they are. `false` says nothing: the columns are to be asked one by one.
+    ///
+    /// The sources of the tile's columns lie between them and them moved back by the whole
+    /// slip, and the surface there is interpolated between column centres next to them: no
+    /// lower than the lowest of the tiles that hold those, within a rounding left as a
+    /// margin. Sources that may lie beyond the outermost centres, where the surface is
+    /// computed instead, are not bounded: then `false`.
+    pub(crate) fn surely_above(
+        &self,
+        grid: &Grid,
+        surface: &FaultSurface,
+        tile: crate::grid::TileId,
+        highest: impl Fn(crate::grid::TileId) -> f32,
+    ) -> bool {
+        let cols = grid.tile_columns(tile);
+        let lo = grid.column_center(cols.i0, cols.j0);
+        let hi = grid.column_center(cols.i1 - 1, cols.j1 - 1);
+        // Along each axis, the tiles holding the columns the sources and their interpolation
+        // read, where every source lies within the centres.
+        let axis = |k: usize| {
+            let (d, v, n) = (grid.cell_size_m()[k], surface.slip()[k], grid.columns[k]);
+            // In column units, as `bilinear` has them. On the side the slip takes the
+            // sources from, widened far past what rounding them can move them by; on the
+            // other, no source lies beyond its own column (rounding keeps the order).
+            let reach = 1e-6;
+            let a = if v > 0.0 {
+                (lo[k] - v) / d - 0.5 - reach
+            } else {
+                lo[k] / d - 0.5
+            };
+            let b = if v < 0.0 {
+                (hi[k] - v) / d - 0.5 + reach
+            } else {
+                hi[k] / d - 0.5
+            };
+            let inside = a >= 0.0 && b <= f64::from(n - 1);
+            // Truncating is flooring: both are at least 0.
+            inside.then(|| {
+                let last = (b as u32 + 1).min(n - 1);
+                (
+                    (a as u32) / crate::grid::TILE_SIZE,
+                    last / crate::grid::TILE_SIZE,
+                )
+            })
+        };
+        let (Some((ti0, ti1)), Some((tj0, tj1))) = (axis(0), axis(1)) else {
+            return false;
+        };
+        let tx = grid.tiles()[0];
+        let mut lowest = f64::INFINITY;
+        let mut top = 0.0f64;
+        for tj in tj0..=tj1 {
+            for ti in ti0..=ti1 {
+                let t = crate::grid::TileId(tj * tx + ti);
+                lowest = lowest.min(f64::from(self.tile_lowest[t.0 as usize]));
+                top = top.max(f64::from(highest(t)));
+            }
+        }
+        lowest - 1e-9 * (1.0 + lowest.abs()) >= top
     }
 }
 

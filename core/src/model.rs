@@ -644,6 +644,12 @@ fn displaced(
     tile: TileId,
     columns: &mut [Column],
 ) {
+    if surely_above(grid, fault, pre, tile) {
+        for (c, stored) in columns.iter_mut().zip(pre[tile.0 as usize].0.columns()) {
+            c.restore_stored(stored);
+        }
+        return;
+    }
     let cols = grid.tile_columns(tile);
     let mut k = 0;
     for j in cols.j0..cols.j1 {
@@ -697,15 +703,33 @@ fn displaced_data(
 /// no column with two intervals in a row of one layer (displacing merges them). Only each
 /// column's top is read.
 fn left_alone(grid: &Grid, fault: &PreparedFault, pre: &[TileData], tile: TileId) -> bool {
+    if pre[tile.0 as usize].repeats() {
+        return false;
+    }
+    surely_above(grid, fault, pre, tile) || each_above(grid, fault, pre, tile)
+}
+
+/// True when the fault's surface lies at or above the top of each column of the tile and of
+/// the column its hanging wall would come from (each column's top is read).
+fn each_above(grid: &Grid, fault: &PreparedFault, pre: &[TileData], tile: TileId) -> bool {
     let top = |c: &[Interval]| c.last().map_or(0.0, |iv| f64::from(iv.top));
     let cols = grid.tile_columns(tile);
-    let all_above = (cols.j0..cols.j1).all(|j| {
+    (cols.j0..cols.j1).all(|j| {
         (cols.i0..cols.i1).all(|i| {
             let (dest, src, f_p, f_q) = displace_inputs(grid, fault, pre, i, j);
             f_p >= top(dest) && (src.is_empty() || f_q >= top(src))
         })
+    })
+}
+
+/// [`each_above`] told from the tiles' highest tops alone, where it surely holds (see
+/// [`crate::fault::FaultField::surely_above`]); `false` says nothing.
+fn surely_above(grid: &Grid, fault: &PreparedFault, pre: &[TileData], tile: TileId) -> bool {
+    let sure = fault.field.surely_above(grid, &fault.surface, tile, |t| {
+        pre[t.0 as usize].highest_top()
     });
-    all_above && !pre[tile.0 as usize].repeats()
+    debug_assert!(!sure || each_above(grid, fault, pre, tile));
+    sure
 }
 
 /// What the faulted column `(i, j)` is built from (see [`crate::fault::displace_inputs`]).
@@ -943,6 +967,17 @@ mod tests {
         assert_eq!(
             shared,
             [[false; 4], [true; 4], [true; 4], [true; 4]].concat()
+        );
+        // Told from the tiles' highest tops alone where every source lies inside the grid:
+        // not along the northern edge, whose hanging wall would come from beyond it.
+        let fault = model.plan.fault(6).unwrap();
+        let pre = &model.stages[0].tiles;
+        let sure: Vec<bool> = (0..16)
+            .map(|t| surely_above(&grid, fault, pre, TileId(t)))
+            .collect();
+        assert_eq!(
+            sure,
+            [[false; 4], [true; 4], [true; 4], [false; 4]].concat()
         );
     }
 
