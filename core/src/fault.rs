@@ -11,7 +11,8 @@
 
 use crate::column::{Column, ColumnLayer, FLAG_WATER, Interval};
 use crate::event::Fault;
-use crate::grid::Grid;
+use crate::grid::{Grid, TILE_SIZE};
+use std::ops::Range;
 
 /// A segment of the trace with where it starts along the trace.
 #[derive(Clone, Debug, PartialEq)]
@@ -329,6 +330,20 @@ impl FaultField {
         }
     }
 
+    /// The lowest surface of the tiles that hold the columns `i` x `j` (minus infinity where
+    /// a value is NaN; infinity for no columns): no higher than the surface at any of them.
+    pub(crate) fn lowest_over(&self, grid: &Grid, i: Range<u32>, j: Range<u32>) -> f32 {
+        if i.is_empty() || j.is_empty() {
+            return f32::INFINITY;
+        }
+        let tx = grid.tiles()[0];
+        let tiles = |r: Range<u32>| r.start / TILE_SIZE..=(r.end - 1) / TILE_SIZE;
+        tiles(j)
+            .flat_map(|tj| tiles(i.clone()).map(move |ti| tj * tx + ti))
+            .map(|t| self.tile_lowest[t as usize])
+            .fold(f32::INFINITY, f32::min)
+    }
+
     /// True when the surface surely lies at or above the top of every column the tile's
     /// columns are built from, told from what the tiles hold at most (`highest`, the highest
     /// column top of a tile before the fault): then [`source`] gives a surface at or above
@@ -372,10 +387,7 @@ impl FaultField {
             // Truncating is flooring: both are at least 0.
             inside.then(|| {
                 let last = (b as u32 + 1).min(n - 1);
-                (
-                    (a as u32) / crate::grid::TILE_SIZE,
-                    last / crate::grid::TILE_SIZE,
-                )
+                ((a as u32) / TILE_SIZE, last / TILE_SIZE)
             })
         };
         let (Some((ti0, ti1)), Some((tj0, tj1))) = (axis(0), axis(1)) else {

@@ -979,6 +979,25 @@ mod tests {
             sure,
             [[false; 4], [true; 4], [true; 4], [false; 4]].concat()
         );
+        // The lowest over whole tiles is no higher than the surface at any column they hold,
+        // and over the southern row (the trace's), the lowest there.
+        let field = &fault.field;
+        let exact = |i: std::ops::Range<u32>, j: std::ops::Range<u32>| {
+            j.flat_map(|j| {
+                i.clone()
+                    .map(move |i| field.elevation[(j * 128 + i) as usize])
+            })
+            .fold(f32::INFINITY, f32::min)
+        };
+        for (i, j) in [(0..128, 0..128), (40..41, 70..90), (3..60, 100..128)] {
+            let low = field.lowest_over(&grid, i.clone(), j.clone());
+            assert!(low <= exact(i.clone(), j.clone()), "{i:?} {j:?}");
+        }
+        assert_eq!(
+            field.lowest_over(&grid, 0..128, 0..32),
+            exact(0..128, 0..32)
+        );
+        assert_eq!(field.lowest_over(&grid, 5..5, 0..10), f32::INFINITY);
     }
 
     /// A surface a few decimetres beneath the top everywhere still moves what lies above it:

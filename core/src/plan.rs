@@ -349,27 +349,41 @@ pub(crate) fn hanging_tiles(
             .union(&shifted(new))
             .union(&shifted(old_slip))
             .grown(dx.max(dy));
-        // The surface at every column centre in the footprint.
         let range = |lo: f64, hi: f64, d: f64, n: u32| {
             let a = ((lo / d - 0.5).ceil().max(0.0) as u32).min(n);
             let b = (((hi / d - 0.5).floor() + 1.0).max(0.0) as u32).min(n);
             a..b
         };
-        let mut lowest = f64::INFINITY;
-        for j in range(footprint.min[1], footprint.max[1], dy, ny) {
-            for i in range(footprint.min[0], footprint.max[0], dx, nx) {
-                lowest = lowest.min(f64::from(fault.field.elevation[(j * nx + i) as usize]));
-            }
-        }
+        let (ii, jj) = (
+            range(footprint.min[0], footprint.max[0], dx, nx),
+            range(footprint.min[1], footprint.max[1], dy, ny),
+        );
         // Beyond the column centres the hanging wall's source is taken from the surface
-        // itself: sample it there, a cell apart, with the steepest slope as margin.
-        let mut margin = 0.01;
+        // itself: it is sampled there, a cell apart, with the steepest slope as margin.
         let outside = footprint.min[0] < span.min[0]
             || footprint.min[1] < span.min[1]
             || footprint.max[0] > span.max[0]
             || footprint.max[1] > span.max[1];
+        let mut margin = 0.01;
         if outside {
             margin += fault.surface.max_slope() * dx.hypot(dy);
+        }
+        let limit = f64::from(highest) + margin;
+        // Where the surface's lowest over the tiles under the footprint lies above the limit,
+        // so does the surface at every centre in it.
+        if !outside && f64::from(fault.field.lowest_over(grid, ii.clone(), jj.clone())) > limit {
+            return false;
+        }
+        // The surface at every column centre in the footprint, until one lies at the limit
+        // or below.
+        for j in jj {
+            for i in ii.clone() {
+                if f64::from(fault.field.elevation[(j * nx + i) as usize]) <= limit {
+                    return true;
+                }
+            }
+        }
+        if outside {
             let steps = |lo: f64, hi: f64, d: f64| ((hi - lo) / d).ceil().max(1.0) as u32;
             let (sx, sy) = (
                 steps(footprint.min[0], footprint.max[0], dx),
@@ -385,13 +399,13 @@ pub(crate) fn hanging_tiles(
                     ];
                     let within = (span.min[0]..=span.max[0]).contains(&p[0])
                         && (span.min[1]..=span.max[1]).contains(&p[1]);
-                    if !within {
-                        lowest = lowest.min(fault.surface.elevation(p));
+                    if !within && fault.surface.elevation(p) <= limit {
+                        return true;
                     }
                 }
             }
         }
-        lowest <= f64::from(highest) + margin
+        false
     });
     let mut out = TileSet::empty(grid);
     for k in moved.collect::<Vec<_>>() {
