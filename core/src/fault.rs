@@ -333,14 +333,8 @@ impl FaultField {
     /// The lowest surface of the tiles that hold the columns `i` x `j` (minus infinity where
     /// a value is NaN; infinity for no columns): no higher than the surface at any of them.
     pub(crate) fn lowest_over(&self, grid: &Grid, i: Range<u32>, j: Range<u32>) -> f32 {
-        if i.is_empty() || j.is_empty() {
-            return f32::INFINITY;
-        }
-        let tx = grid.tiles()[0];
-        let tiles = |r: Range<u32>| r.start / TILE_SIZE..=(r.end - 1) / TILE_SIZE;
-        tiles(j)
-            .flat_map(|tj| tiles(i.clone()).map(move |ti| tj * tx + ti))
-            .map(|t| self.tile_lowest[t as usize])
+        tiles_over(grid, i, j)
+            .map(|t| self.tile_lowest[t.0 as usize])
             .fold(f32::INFINITY, f32::min)
     }
 
@@ -385,26 +379,29 @@ impl FaultField {
             };
             let inside = a >= 0.0 && b <= f64::from(n - 1);
             // Truncating is flooring: both are at least 0.
-            inside.then(|| {
-                let last = (b as u32 + 1).min(n - 1);
-                ((a as u32) / TILE_SIZE, last / TILE_SIZE)
-            })
+            inside.then(|| a as u32..(b as u32 + 2).min(n))
         };
-        let (Some((ti0, ti1)), Some((tj0, tj1))) = (axis(0), axis(1)) else {
+        let (Some(i), Some(j)) = (axis(0), axis(1)) else {
             return false;
         };
-        let tx = grid.tiles()[0];
-        let mut lowest = f64::INFINITY;
-        let mut top = 0.0f64;
-        for tj in tj0..=tj1 {
-            for ti in ti0..=ti1 {
-                let t = crate::grid::TileId(tj * tx + ti);
-                lowest = lowest.min(f64::from(self.tile_lowest[t.0 as usize]));
-                top = top.max(f64::from(highest(t)));
-            }
-        }
+        let lowest = f64::from(self.lowest_over(grid, i.clone(), j.clone()));
+        let top = tiles_over(grid, i, j).fold(0.0f64, |h, t| h.max(f64::from(highest(t))));
         lowest - 1e-9 * (1.0 + lowest.abs()) >= top
     }
+}
+
+/// The tiles that hold the columns `i` x `j`.
+fn tiles_over(
+    grid: &Grid,
+    i: Range<u32>,
+    j: Range<u32>,
+) -> impl Iterator<Item = crate::grid::TileId> {
+    let tx = grid.tiles()[0];
+    let tiles = |r: Range<u32>| {
+        let last = r.end.saturating_sub(1) / TILE_SIZE;
+        (r.start / TILE_SIZE..=last).filter(move |_| !r.is_empty())
+    };
+    tiles(j).flat_map(move |tj| tiles(i.clone()).map(move |ti| crate::grid::TileId(tj * tx + ti)))
 }
 
 /// Where the faulted column `(i, j)` takes its hanging wall from: the column nearest to
