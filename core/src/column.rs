@@ -496,16 +496,19 @@ impl Column {
         self.clear();
         debug_assert!(intervals.first().is_none_or(|iv| iv.top > 0.0));
         debug_assert!(intervals.windows(2).all(|w| w[0].top < w[1].top));
-        for iv in intervals {
-            let slab = Slab {
-                top: f64::from(iv.top),
-                key: Key::of_interval(iv),
-            };
-            match self.slabs.last_mut() {
-                Some(last) if last.key == slab.key => last.top = slab.top,
-                _ => self.slabs.push(slab),
+        // Converted whole, then intervals in a row of one layer merged into the last of
+        // them: a pass of comparisons where there are none, as there almost never are.
+        self.slabs.extend(intervals.iter().map(|iv| Slab {
+            top: f64::from(iv.top),
+            key: Key::of_interval(iv),
+        }));
+        self.slabs.dedup_by(|later, kept| {
+            let same = later.key == kept.key;
+            if same {
+                kept.top = later.top;
             }
-        }
+            same
+        });
     }
 
     /// Puts `layer` on top up to height `top` (fault displacement): nothing when `top` is not

@@ -171,7 +171,12 @@ impl FaultSurface {
             0 => 0.0,
             1 => p[0][1],
             n => {
-                let k = p.partition_point(|q| q[0] < d).clamp(1, n - 1);
+                // A plane has one piece: the search would find it.
+                let k = if n == 2 {
+                    1
+                } else {
+                    p.partition_point(|q| q[0] < d).clamp(1, n - 1)
+                };
                 let (a, b) = (p[k - 1], p[k]);
                 a[1] + (b[1] - a[1]) * (d - a[0]) / (b[0] - a[0])
             }
