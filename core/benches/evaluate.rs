@@ -9,6 +9,7 @@
 )]
 
 use std::hint::black_box;
+use std::time::Duration;
 
 use geosketch_core::event::{EventKind, Fold, Horizon, HorizonRule, Layer, River, RiverParams};
 use geosketch_core::section::{Section, SectionCurve};
@@ -278,8 +279,12 @@ fn main() {
     println!("boundary_preview_ms: {:.2}", ms(boundary));
     println!("boundary_preview_tail_ms: {:.2}", ms(boundary_tail));
     println!("peak_mem_mb: {:.1}", peak as f64 / 1e6);
-    for (name, slip, full_fault) in fault_figures {
+    for (name, slip, full_fault, without) in fault_figures {
         println!("fault_{name}_full_ms: {:.2}", ms(full_fault));
+        println!(
+            "fault_{name}_full_ratio: {:.2}",
+            full_fault.as_secs_f64() / without.as_secs_f64()
+        );
         println!("fault_{name}_slip_update_ms: {:.2}", ms(slip));
         println!(
             "fault_{name}_slip_ratio: {:.1}",
@@ -297,7 +302,7 @@ fn main() {
 /// Story playback on the 512 x 512, 50-event scene, each frame made and then updated in the
 /// incremental core (the story's frame made, then `Model::update`), against evaluating each
 /// frame whole, same frames. Returns per story the time a frame takes each way.
-fn story_playback(base: &Scene) -> Vec<(&'static str, std::time::Duration, std::time::Duration)> {
+fn story_playback(base: &Scene) -> Vec<(&'static str, Duration, Duration)> {
     let stories = playback_stories(base);
     let mut out = Vec::new();
     for (name, scene, story) in &stories {
@@ -435,8 +440,9 @@ fn preview_of(scene: &Scene) -> Scene {
     }
 }
 
-/// Faults: see the comments inside. Returns (name, slip update, full evaluation) per place.
-fn fault_figures(base: &Scene) -> Vec<(&'static str, std::time::Duration, std::time::Duration)> {
+/// Faults: see the comments inside. Returns (name, slip update, full evaluation, the same
+/// layers without the fault) per place.
+fn fault_figures(base: &Scene) -> Vec<(&'static str, Duration, Duration, Duration)> {
     // Faults: 50 constant layers and one fault, its slip moved by 5 m per update (the slip
     // slider), against evaluating the faulted scene from scratch. Once with the fault after
     // all the layers, once with it in the middle of them (the layers after it are evaluated
@@ -468,16 +474,20 @@ fn fault_figures(base: &Scene) -> Vec<(&'static str, std::time::Duration, std::t
         events: plain.events[..50].to_vec(),
         ..plain
     };
-    let without = median(9, || {
-        black_box(Model::new(plain.clone()).unwrap());
-    });
-    println!("50 constant layers without a fault: {:.2} ms", ms(without));
     for (name, at) in [("last", 50), ("middle", 25)] {
         let a = cake(50, at, -40.0);
         let b = cake(50, at, -45.0);
-        let full_fault = median(9, || {
-            black_box(Model::new(a.clone()).unwrap());
-        });
+        // Each run of the faulted scene right after one of the same layers without the
+        // fault, so that both see the machine alike.
+        let (without, full_fault) = medians_interleaved(
+            9,
+            || {
+                black_box(Model::new(plain.clone()).unwrap());
+            },
+            || {
+                black_box(Model::new(a.clone()).unwrap());
+            },
+        );
         let mut model = Model::new(a.clone()).unwrap();
         let mut flip = false;
         let mut tiles = 0;
@@ -492,10 +502,16 @@ fn fault_figures(base: &Scene) -> Vec<(&'static str, std::time::Duration, std::t
         let again = Model::new(if flip { b.clone() } else { a.clone() }).unwrap();
         let agree = (0..512).all(|j| (0..512).all(|i| model.column(i, j) == again.column(i, j)));
         println!(
-            "move the slip of a fault {name} among 50 layers by 5 m: {:.2} ms ({tiles} of {} tiles, from the fault on) against {:.2} ms full; identical: {agree}",
+            "a fault {name} among 50 constant layers: {:.2} ms full, against {:.2} ms without it ({:.2}x)",
+            ms(full_fault),
+            ms(without),
+            full_fault.as_secs_f64() / without.as_secs_f64()
+        );
+        println!(
+            "  its slip moved by 5 m: {:.2} ms ({tiles} of {} tiles, from the fault on), {:.1}x faster than full; identical: {agree}",
             ms(slip),
             base.grid.tile_count(),
-            ms(full_fault)
+            full_fault.as_secs_f64() / slip.as_secs_f64()
         );
         // A drag previews on a grid with half the columns along each side, and the full grid
         // is evaluated once when it stops (the update above): the preview's slip updates,
@@ -514,14 +530,15 @@ fn fault_figures(base: &Scene) -> Vec<(&'static str, std::time::Duration, std::t
             );
         });
         println!(
-            "  dragging it, previewed on {}x{} columns: {:.2} ms a 5 m step ({:.1}x faster than the full grid's update), {:.2} ms to start",
+            "  dragging it, previewed on {}x{} columns: {:.2} ms a 5 m step ({:.1}x faster than the full grid's update, {:.1}x than a full evaluation), {:.2} ms to start",
             ca.grid.columns[0],
             ca.grid.columns[1],
             ms(preview_slip),
             ms(slip) / ms(preview_slip),
+            ms(full_fault) / ms(preview_slip),
             ms(start)
         );
-        fault_figures.push((name, slip, full_fault));
+        fault_figures.push((name, slip, full_fault, without));
     }
     fault_figures
 }
