@@ -8,10 +8,10 @@
 //! not re-inflate it; in the elastic mode for its current burial, which decompacts rock under
 //! a canyon (Paper C, Figure C.9).
 //!
-//! The deepest burial is recorded during evaluation, before each erosion, in sketched metres;
-//! it is converted to compacted metres with the compaction ratio of what lies above the
-//! interval now (exact while nothing was eroded). A fault's hanging wall starts its record
-//! afresh at the fault.
+//! The deepest burial is recorded during evaluation, before each erosion: the depth of each
+//! slab's top below the sediment surface then, in compacted metres (the slabs above it
+//! compacted for their own deepest burials, as the final pass does). A fault's hanging wall
+//! starts its record afresh at the fault.
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
