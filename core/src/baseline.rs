@@ -5,7 +5,7 @@
 //! It exists as the baseline the benchmarks compare [`crate::Model`] with, and as a second,
 //! independent route to the same columns that tests hold the tiled evaluation to.
 
-use crate::column::{Column, Interval, SlabMemo};
+use crate::column::{Burials, Column, Interval, SlabMemo};
 use crate::compaction::CompactionMode;
 use crate::error::Error;
 use crate::geometry::point_segment_sq;
@@ -158,7 +158,7 @@ pub fn evaluate(scene: &Scene) -> Result<Vec<Vec<Interval>>, Error> {
     }
     if let Some(setting) = &compaction {
         for c in &mut columns {
-            c.compact(&athy, setting, &mut SlabMemo::default());
+            c.compact(&athy, setting, Burials::Recorded, &mut SlabMemo::default());
         }
     }
     Ok(columns

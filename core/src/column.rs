@@ -236,6 +236,26 @@ fn compacted(t0: f64, athy: Option<Athy>, depth: f64, strength: f64) -> f64 {
     }
 }
 
+/// What a column's `burial` holds, in the irreversible mode of compaction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Burials {
+    /// Each slab's deepest burial, recorded before each erosion ([`Column::record_burial`]).
+    Recorded,
+    /// A bound above it, cheap to keep: the deepest burial in sketched metres
+    /// ([`Column::bound_burial`]). A slab is never thicker than it was deposited, so its
+    /// recorded burial would be no deeper. Where every bound lies above the depth the slab
+    /// has at the end, no record would have made a slab deeper than it is then, and the
+    /// column compacts as with them, bit for bit; elsewhere the records are needed.
+    Bounded,
+}
+
+/// True when a slab with its burial bounded by `bound` (sketched metres) and its top at
+/// `depth` (compacted metres) now compacts for `depth`, whatever its record would have been:
+/// the record is at most the bound, within the rounding of the sums (a margin far above it).
+fn bound_holds(bound: f64, depth: f64) -> bool {
+    bound == 0.0 || bound * (1.0 + 1e-9) + 1e-9 <= depth
+}
+
 /// What compacting the last column worked out, slab by slab from its top: a column that
 /// begins like it, the same layers of the same thicknesses at the same depths down to some
 /// slab, takes those slabs' thicknesses instead of solving for them again. Neighbouring
@@ -256,6 +276,9 @@ pub(crate) struct SlabMemo {
     column: Vec<Slab>,
     burial: Vec<f64>,
     compacted: Vec<f64>,
+    /// Whether the burials that column held bounded were below its depths (see
+    /// [`Column::compact`]).
+    held: bool,
 }
 
 /// One column's walk down a [`SlabMemo`].
@@ -523,6 +546,13 @@ impl Column {
         }
     }
 
+    /// Bounds, for irreversible compaction, how deep each slab's top lies now below the
+    /// sediment surface by its depth in sketched metres, if deeper than before (called before
+    /// erosions instead of [`Column::record_burial`]; see [`Burials::Bounded`]).
+    pub(crate) fn bound_burial(&mut self) {
+        self.deepen_burials(|t0, _, _| t0);
+    }
+
     /// Records, for irreversible compaction, how deep each slab's top lies now below the
     /// sediment surface, in compacted metres, if deeper than before (called before erosions
     /// and at the end). `memo` holds what the column before worked out (see [`SlabMemo`]).
@@ -532,8 +562,20 @@ impl Column {
         setting: &Compaction,
         memo: &mut SlabMemo,
     ) {
-        let mut z = 0.0;
         let mut walk = memo.walk();
+        self.deepen_burials(|t0, burial, id| {
+            walk.next(t0, burial, id, || {
+                compacted(t0, athy(id), burial, setting.strength)
+            })
+        });
+        walk.end();
+    }
+
+    /// Top down, each sediment slab's burial becomes the deeper of it and the depth of the
+    /// slab's top now, the sum of what `thickness` gives the slabs above for their thickness
+    /// as sketched, burial and layer.
+    fn deepen_burials(&mut self, mut thickness: impl FnMut(f64, f64, LayerId) -> f64) {
+        let mut z = 0.0;
         self.burial.resize(self.slabs.len(), 0.0);
         for k in (0..self.slabs.len()).rev() {
             let bottom = if k == 0 { 0.0 } else { self.slabs[k - 1].top };
@@ -543,24 +585,26 @@ impl Column {
             }
             let burial = self.burial[k].max(z);
             self.burial[k] = burial;
-            let (t0, id) = (s.top - bottom, s.key.id());
-            z += walk.next(t0, burial, id, || {
-                compacted(t0, athy(id), burial, setting.strength)
-            });
+            z += thickness(s.top - bottom, burial, s.key.id());
         }
-        walk.end();
     }
 
     /// Compacts the column (see [`crate::compaction`]): top down, each slab takes the
     /// thickness its solid thickness has at its burial (the deepest recorded in the
     /// irreversible mode, the current one in the elastic mode); the column is rebuilt from the
     /// floor. `memo` holds what the column before worked out (see [`SlabMemo`]).
+    ///
+    /// With the burials [`Burials::Bounded`], each slab compacts for its depth now, and the
+    /// answer is whether every bound lay above that depth: only then is the column what it
+    /// would be with the burials recorded (otherwise it is to be evaluated again, recording
+    /// them). Recorded burials always give `true`.
     pub(crate) fn compact(
         &mut self,
         athy: &dyn Fn(LayerId) -> Option<Athy>,
         setting: &Compaction,
+        burials: Burials,
         memo: &mut SlabMemo,
-    ) {
+    ) -> bool {
         // A column like the last one, to the bit, compacts as it did: the same arithmetic on
         // the same numbers (columns of a layer cake are all alike).
         let same = |a: &Slab, b: &Slab| a.top.to_bits() == b.top.to_bits() && a.key == b.key;
@@ -583,10 +627,11 @@ impl Column {
             for (s, &top) in self.slabs.iter_mut().zip(&memo.compacted) {
                 s.top = top;
             }
-            return;
+            return memo.held;
         }
         memo.column.clone_from(&self.slabs);
         memo.burial.clone_from(&self.burial);
+        let mut held = true;
         // One pass does for the irreversible mode what recording the burial first and then
         // compacting would: each slab's depth is the deeper of its record and now.
         let mut thickness = std::mem::take(&mut memo.thickness);
@@ -602,9 +647,13 @@ impl Column {
                 thickness[k] = t0;
                 continue;
             }
-            let depth = match setting.mode {
-                CompactionMode::Elastic => z,
-                CompactionMode::Irreversible => self.burial_of(k).max(z),
+            let depth = match (setting.mode, burials) {
+                (CompactionMode::Elastic, _) => z,
+                (CompactionMode::Irreversible, Burials::Recorded) => self.burial_of(k).max(z),
+                (CompactionMode::Irreversible, Burials::Bounded) => {
+                    held &= bound_holds(self.burial_of(k), z);
+                    z
+                }
             };
             let id = s.key.id();
             let t = walk.next(t0, depth, id, || {
@@ -622,6 +671,8 @@ impl Column {
         memo.thickness = thickness;
         memo.compacted.clear();
         memo.compacted.extend(self.slabs.iter().map(|s| s.top));
+        memo.held = held;
+        held
     }
 
     /// Writes the column in storage form, bottom to top, dropping intervals whose thickness
@@ -707,7 +758,7 @@ mod tests {
             c
         };
         let solved = |mut c: Column| {
-            c.compact(&athy, &setting, &mut SlabMemo::default());
+            c.compact(&athy, &setting, Burials::Recorded, &mut SlabMemo::default());
             tops(&c)
         };
         let mut memo = SlabMemo::default();
@@ -720,7 +771,7 @@ mod tests {
         ];
         for (buried, top_t) in cases {
             let mut c = column(buried, top_t);
-            c.compact(&athy, &setting, &mut memo);
+            c.compact(&athy, &setting, Burials::Recorded, &mut memo);
             assert_eq!(tops(&c), solved(column(buried, top_t)), "{buried} {top_t}");
         }
         assert_ne!(solved(column(0.0, 50.0)), solved(column(400.0, 50.0)));

@@ -11,7 +11,8 @@
 //! The deepest burial is recorded during evaluation, before each erosion: the depth of each
 //! slab's top below the sediment surface then, in compacted metres (the slabs above it
 //! compacted for their own deepest burials, as the final pass does). A fault's hanging wall
-//! starts its record afresh at the fault.
+//! starts its record afresh at the fault. The tiled evaluation first keeps only a bound of it
+//! and records it where the bound does not settle the result (`column::Burials`).
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};

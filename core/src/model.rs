@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use crate::column::{Column, FullColumns, Interval, LayerId, SlabMemo, with_bottoms};
+use crate::column::{Burials, Column, FullColumns, Interval, LayerId, SlabMemo, with_bottoms};
 use crate::compaction::{Compaction, CompactionMode, LayerLaws};
 use crate::error::Error;
 use crate::event::EventUid;
@@ -745,6 +745,42 @@ fn displace_inputs<'a>(
     })
 }
 
+/// Compacts the columns in `ranges` (see [`Column::compact`]): whether they are as with the
+/// burials recorded. Out of the loop that applies the events, which it would crowd.
+#[inline(never)]
+fn compact_columns(
+    columns: &mut [Column],
+    ranges: impl Iterator<Item = std::ops::Range<usize>>,
+    (setting, layers): &(Compaction, LayerLaws),
+    burials: Burials,
+    memo: &mut SlabMemo,
+) -> bool {
+    let athy = |id: LayerId| layers.get(&id).copied();
+    let mut held = true;
+    for range in ranges {
+        for c in &mut columns[range] {
+            held &= c.compact(&athy, setting, burials, memo);
+        }
+    }
+    held
+}
+
+/// Before an erosion, in the irreversible mode of compaction: the column's burials bounded or
+/// recorded. Out of the loop that applies the events, which it would crowd.
+#[inline(never)]
+fn deepen_burials(
+    c: &mut Column,
+    athy: &dyn Fn(LayerId) -> Option<crate::compaction::Athy>,
+    setting: &Compaction,
+    burials: Burials,
+    memo: &mut SlabMemo,
+) {
+    match burials {
+        Burials::Bounded => c.bound_burial(),
+        Burials::Recorded => c.record_burial(athy, setting, memo),
+    }
+}
+
 /// Where the tail of a tile's evaluation is: the columns just before the stage's event
 /// `split` are captured (`capture`), or the evaluation starts from such captured columns and
 /// applies only the events from `split` on (`from`).
@@ -778,9 +814,6 @@ fn evaluate_tile(
         w.columns.resize_with(n, Column::new);
     }
     w.values.resize(n, 0.0);
-    // What the memos hold is only good for this scene's laws and setting.
-    w.burial_memo.clear();
-    w.compact_memo.clear();
     let columns = &mut w.columns[..n];
     // Irreversible compaction records each column's burial before every erosion.
     let track = compaction.filter(|(c, _)| c.mode == CompactionMode::Irreversible);
@@ -812,15 +845,6 @@ fn evaluate_tile(
     {
         return (displaced_data(grid, fault, pre, tile, note), None);
     }
-    match (resume, start.before) {
-        (Some(full), _) => full.restore(columns),
-        (None, Some((fault, pre))) => displaced(grid, fault, pre, tile, columns),
-        (None, None) => {
-            for c in columns.iter_mut() {
-                c.clear();
-            }
-        }
-    }
     // Two passes when the columns before the tail are captured: every column sees its
     // imprints in time order all the same.
     let cut = match tail {
@@ -828,55 +852,80 @@ fn evaluate_tile(
         _ => active.len(),
     };
     let width = cols.width() as usize;
-    let mut captured = None;
     // Without a tail every event is in the one run: each block is compacted as soon as its
     // events are applied, while its columns are still in the nearest cache.
     let compact_blocks = compaction.filter(|_| tail.is_none() && !active.is_empty());
-    for (pass, run) in [&active[..cut], &active[cut..]].into_iter().enumerate() {
-        if pass == 1 && tail.is_some_and(|t| t.capture) {
-            captured = Some(FullColumns::capture(columns));
-        }
-        if run.is_empty() {
-            continue;
-        }
-        for (b, rect) in blocks(grid, cols) {
-            let bw = b.width() as usize;
-            let values = &mut w.values[..b.count()];
-            w.block.set_block(grid, b);
-            for (_, imprint, t) in run {
-                if !imprint.block_values(cols, b, &rect, t, &w.tables, &mut w.block, values) {
-                    continue;
-                }
-                for j in b.j0..b.j1 {
-                    let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
-                    let row = &mut columns[first..first + bw];
-                    let row_values = &values[(j - b.j0) as usize * bw..][..bw];
-                    for (c, &v) in row.iter_mut().zip(row_values) {
-                        imprint.apply_to(v, c, |c| {
-                            if let Some((setting, _)) = track {
-                                c.record_burial(&athy, setting, &mut w.burial_memo);
-                            }
-                        });
-                    }
-                }
-            }
-            if let Some((setting, layers)) = compact_blocks {
-                let athy = |id: LayerId| layers.get(&id).copied();
-                for j in b.j0..b.j1 {
-                    let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
-                    for c in &mut columns[first..first + bw] {
-                        c.compact(&athy, setting, &mut w.compact_memo);
-                    }
+    // Burials are first only bounded (see `Burials::Bounded`), which costs no solve; a tile
+    // where a bound does not lie above a slab's depth at the end is evaluated again,
+    // recording them. (Never with a tail, which does not go with compaction.)
+    let mut burials = if tail.is_none() {
+        Burials::Bounded
+    } else {
+        Burials::Recorded
+    };
+    let captured = 'attempt: loop {
+        // What the memos hold is only good for this scene's laws and setting, and burials.
+        w.burial_memo.clear();
+        w.compact_memo.clear();
+        match (resume, start.before) {
+            (Some(full), _) => full.restore(columns),
+            (None, Some((fault, pre))) => displaced(grid, fault, pre, tile, columns),
+            (None, None) => {
+                for c in columns.iter_mut() {
+                    c.clear();
                 }
             }
         }
-    }
-    if let (Some((setting, layers)), None) = (compaction, compact_blocks) {
-        let athy = |id: LayerId| layers.get(&id).copied();
-        for c in columns.iter_mut() {
-            c.compact(&athy, setting, &mut w.compact_memo);
+        let mut captured = None;
+        for (pass, run) in [&active[..cut], &active[cut..]].into_iter().enumerate() {
+            if pass == 1 && tail.is_some_and(|t| t.capture) {
+                captured = Some(FullColumns::capture(columns));
+            }
+            if run.is_empty() {
+                continue;
+            }
+            for (b, rect) in blocks(grid, cols) {
+                let bw = b.width() as usize;
+                let values = &mut w.values[..b.count()];
+                w.block.set_block(grid, b);
+                for (_, imprint, t) in run {
+                    if !imprint.block_values(cols, b, &rect, t, &w.tables, &mut w.block, values) {
+                        continue;
+                    }
+                    for j in b.j0..b.j1 {
+                        let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
+                        let row = &mut columns[first..first + bw];
+                        let row_values = &values[(j - b.j0) as usize * bw..][..bw];
+                        for (c, &v) in row.iter_mut().zip(row_values) {
+                            imprint.apply_to(v, c, |c| {
+                                if let Some((setting, _)) = track {
+                                    deepen_burials(c, &athy, setting, burials, &mut w.burial_memo);
+                                }
+                            });
+                        }
+                    }
+                }
+                if let Some(compaction) = compact_blocks {
+                    let rows = (b.j0..b.j1).map(|j| {
+                        let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
+                        first..first + bw
+                    });
+                    if !compact_columns(columns, rows, compaction, burials, &mut w.compact_memo) {
+                        burials = Burials::Recorded;
+                        continue 'attempt;
+                    }
+                }
+            }
         }
-    }
+        if let (Some(compaction), None) = (compaction, compact_blocks) {
+            let all = std::iter::once(0..columns.len());
+            if !compact_columns(columns, all, compaction, burials, &mut w.compact_memo) {
+                burials = Burials::Recorded;
+                continue 'attempt;
+            }
+        }
+        break captured;
+    };
     (TileData::of(columns, note), captured)
 }
 

@@ -186,6 +186,42 @@ proptest! {
     }
 }
 
+/// Burials are first only bounded, from the thicknesses as sketched, and recorded where the
+/// bound does not settle them. With the erosion last, the record decides how thick the
+/// shale is (it differs from compacting for the burial now), and the tiles are evaluated
+/// again recording it; with sand laid again above what was eroded, the shale lies deeper
+/// than its bound and compacts for its burial now. Both are the literal evaluation's.
+#[test]
+fn bounded_or_recorded_burials_give_the_literal_evaluation() {
+    use geosketch_core::compaction::CompactionMode;
+    use geosketch_core::event::{EventKind, Layer};
+    use geosketch_core::{Grid, MaterialId};
+    let grid = Grid {
+        columns: [32, 32],
+        size_m: [1000.0, 1000.0, 2000.0],
+    };
+    let scene = |mode, again: bool| {
+        let mut scene = geosketch_tests::buried_then_eroded(grid, true, mode);
+        if again {
+            scene.push(
+                None,
+                EventKind::Layer(Layer {
+                    thickness_m: 1500.0,
+                    material: MaterialId(0),
+                }),
+            );
+        }
+        scene
+    };
+    let column = |scene: Scene| bits(Model::new(scene).unwrap().column(5, 7));
+    for again in [false, true] {
+        let irreversible = scene(CompactionMode::Irreversible, again);
+        equals_baseline(&irreversible).unwrap();
+        let elastic = column(scene(CompactionMode::Elastic, again));
+        assert_eq!(column(irreversible) == elastic, again, "again: {again}");
+    }
+}
+
 /// A local edit re-evaluates only the tiles near it.
 #[test]
 fn moving_a_local_river_touches_few_tiles() {
