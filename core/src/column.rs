@@ -241,17 +241,19 @@ fn compacted(t0: f64, athy: Option<Athy>, depth: f64, strength: f64) -> f64 {
 pub(crate) enum Burials {
     /// Each slab's deepest burial, recorded before each erosion ([`Column::record_burial`]).
     Recorded,
-    /// A bound above it, cheap to keep: the deepest burial in sketched metres
+    /// A bound on it, cheap to keep: the deepest burial in sketched metres
     /// ([`Column::bound_burial`]). A slab is never thicker than it was deposited, so its
-    /// recorded burial would be no deeper. Where every bound lies above the depth the slab
-    /// has at the end, no record would have made a slab deeper than it is then, and the
-    /// column compacts as with them, bit for bit; elsewhere the records are needed.
+    /// recorded burial would be no deeper than the bound. Where every slab's bound is no
+    /// deeper than the slab lies at the end, no record would have made it compact for more
+    /// than its depth then, and the column compacts as with the records, bit for bit;
+    /// elsewhere the records are needed.
     Bounded,
 }
 
 /// True when a slab with its burial bounded by `bound` (sketched metres) and its top at
 /// `depth` (compacted metres) now compacts for `depth`, whatever its record would have been:
-/// the record is at most the bound, within the rounding of the sums (a margin far above it).
+/// the record is at most the bound, and the bound, with a margin far wider than the rounding
+/// of the sums, is no deeper than `depth`.
 fn bound_holds(bound: f64, depth: f64) -> bool {
     bound == 0.0 || bound * (1.0 + 1e-9) + 1e-9 <= depth
 }
@@ -276,8 +278,8 @@ pub(crate) struct SlabMemo {
     column: Vec<Slab>,
     burial: Vec<f64>,
     compacted: Vec<f64>,
-    /// Whether the burials that column held bounded were below its depths (see
-    /// [`Column::compact`]).
+    /// Whether that column's bounded burials were all no deeper than its slabs at the end
+    /// (what [`Column::compact`] answered for it).
     held: bool,
 }
 
@@ -595,7 +597,7 @@ impl Column {
     /// floor. `memo` holds what the column before worked out (see [`SlabMemo`]).
     ///
     /// With the burials [`Burials::Bounded`], each slab compacts for its depth now, and the
-    /// answer is whether every bound lay above that depth: only then is the column what it
+    /// answer is whether every bound was no deeper than that depth: only then is the column what it
     /// would be with the burials recorded (otherwise it is to be evaluated again, recording
     /// them). Recorded burials always give `true`.
     pub(crate) fn compact(

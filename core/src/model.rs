@@ -856,7 +856,7 @@ fn evaluate_tile(
     // events are applied, while its columns are still in the nearest cache.
     let compact_blocks = compaction.filter(|_| tail.is_none() && !active.is_empty());
     // Burials are first only bounded (see `Burials::Bounded`), which costs no solve; a tile
-    // where a bound does not lie above a slab's depth at the end is evaluated again,
+    // where a bound is deeper than its slab lies at the end is evaluated again,
     // recording them. (Never with a tail, which does not go with compaction.)
     let mut burials = if tail.is_none() {
         Burials::Bounded
