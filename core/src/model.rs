@@ -10,7 +10,8 @@ use crate::column::{Burials, Column, FullColumns, Interval, LayerId, SlabMemo, w
 use crate::compaction::{Compaction, CompactionMode, LayerLaws};
 use crate::error::Error;
 use crate::event::EventUid;
-use crate::grid::{Grid, TileId, TileSet};
+use crate::geometry::Rect;
+use crate::grid::{Grid, TileColumns, TileId, TileSet};
 use crate::imprint::{
     BlockScratch, Imprint, Prepared, PreparedFault, TileImprint, TileTables, blocks,
 };
@@ -636,27 +637,29 @@ fn stored<'a>(grid: &Grid, data: &'a [TileData], i: u32, j: u32) -> &'a [Interva
     data[tile.0 as usize].column(local)
 }
 
-/// Fills the tile's columns from the stage before a fault, displaced by it.
+/// Fills the columns of `part` of the tile (all of it, or a block) from the stage before a
+/// fault, displaced by it; `columns` are the tile's, row by row.
 fn displaced(
     grid: &Grid,
     fault: &PreparedFault,
     pre: &[TileData],
     tile: TileId,
+    part: TileColumns,
     columns: &mut [Column],
 ) {
-    if surely_above(grid, fault, pre, tile) {
-        for (c, stored) in columns.iter_mut().zip(pre[tile.0 as usize].0.columns()) {
-            c.restore_stored(stored);
-        }
-        return;
-    }
     let cols = grid.tile_columns(tile);
-    let mut k = 0;
-    for j in cols.j0..cols.j1 {
-        for i in cols.i0..cols.i1 {
-            let (dest, src, f_p, f_q) = displace_inputs(grid, fault, pre, i, j);
-            crate::fault::displace(dest, src, f_p, f_q, &mut columns[k]);
-            k += 1;
+    let width = cols.width() as usize;
+    let here = &pre[tile.0 as usize];
+    let sure = surely_above(grid, fault, pre, tile);
+    for j in part.j0..part.j1 {
+        let first = (j - cols.j0) as usize * width + (part.i0 - cols.i0) as usize;
+        for (k, i) in (first..).zip(part.i0..part.i1) {
+            if sure {
+                columns[k].restore_stored(here.column(k));
+            } else {
+                let (dest, src, f_p, f_q) = displace_inputs(grid, fault, pre, i, j);
+                crate::fault::displace(dest, src, f_p, f_q, &mut columns[k]);
+            }
         }
     }
 }
@@ -810,14 +813,9 @@ fn evaluate_tile(
     let cols = grid.tile_columns(tile);
     let tile_rect = grid.tile_rect(tile);
     let n = cols.count();
-    if w.columns.len() < n {
-        w.columns.resize_with(n, Column::new);
-    }
     w.values.resize(n, 0.0);
-    let columns = &mut w.columns[..n];
     // Irreversible compaction records each column's burial before every erosion.
     let track = compaction.filter(|(c, _)| c.mode == CompactionMode::Irreversible);
-    let athy = |id: LayerId| track.and_then(|(_, layers)| layers.get(&id).copied());
     let resume = tail.and_then(|t| t.from);
     let first_event = if resume.is_some() {
         tail.map_or(0, |t| t.split)
@@ -845,88 +843,175 @@ fn evaluate_tile(
     {
         return (displaced_data(grid, fault, pre, tile, note), None);
     }
+    // Out of the scratch while the rest of it is used beside them.
+    let mut all_columns = std::mem::take(&mut w.columns);
+    if all_columns.len() < n {
+        all_columns.resize_with(n, Column::new);
+    }
+    let columns = &mut all_columns[..n];
     // Two passes when the columns before the tail are captured: every column sees its
     // imprints in time order all the same.
     let cut = match tail {
         Some(t) if t.capture => active.partition_point(|(k, _, _)| *k < t.split),
         _ => active.len(),
     };
-    let width = cols.width() as usize;
     // Without a tail every event is in the one run: each block is compacted as soon as its
     // events are applied, while its columns are still in the nearest cache.
     let compact_blocks = compaction.filter(|_| tail.is_none() && !active.is_empty());
-    // Burials are first only bounded (see `Burials::Bounded`), which costs no solve; a tile
-    // where a bound is deeper than its slab lies at the end is evaluated again,
-    // recording them. (Never with a tail, which does not go with compaction.)
-    let mut burials = if tail.is_none() {
+    // Burials are first only bounded (see `Burials::Bounded`), which costs no solve; a block
+    // where a bound is deeper than its slab lies at the end is evaluated again, recording
+    // them. (Never with a tail, which does not go with compaction.)
+    let burials = if tail.is_none() {
         Burials::Bounded
     } else {
         Burials::Recorded
     };
-    let captured = 'attempt: loop {
-        // What the memos hold is only good for this scene's laws and setting, and burials.
-        w.burial_memo.clear();
-        w.compact_memo.clear();
-        match (resume, start.before) {
-            (Some(full), _) => full.restore(columns),
-            (None, Some((fault, pre))) => displaced(grid, fault, pre, tile, columns),
-            (None, None) => {
-                for c in columns.iter_mut() {
-                    c.clear();
-                }
+    // What the memos hold is only good for this scene's laws and setting.
+    w.burial_memo.clear();
+    w.compact_memo.clear();
+    match (resume, start.before) {
+        (Some(full), _) => full.restore(columns),
+        (None, Some((fault, pre))) => displaced(grid, fault, pre, tile, cols, columns),
+        (None, None) => {
+            for c in columns.iter_mut() {
+                c.clear();
             }
         }
-        let mut captured = None;
-        for (pass, run) in [&active[..cut], &active[cut..]].into_iter().enumerate() {
-            if pass == 1 && tail.is_some_and(|t| t.capture) {
-                captured = Some(FullColumns::capture(columns));
+    }
+    let mut captured = None;
+    for (pass, run) in [&active[..cut], &active[cut..]].into_iter().enumerate() {
+        if pass == 1 && tail.is_some_and(|t| t.capture) {
+            captured = Some(FullColumns::capture(columns));
+        }
+        if run.is_empty() {
+            continue;
+        }
+        for (b, rect) in blocks(grid, cols) {
+            let block = Block {
+                grid,
+                cols,
+                b,
+                rect: &rect,
+                run,
+                track,
+            };
+            block.apply(columns, w, burials);
+            if let Some(compaction) = compact_blocks
+                && !compact_columns(
+                    columns,
+                    block.rows(),
+                    compaction,
+                    burials,
+                    &mut w.compact_memo,
+                )
+            {
+                block.again(start, columns, w, compaction);
             }
-            if run.is_empty() {
+        }
+    }
+    if let (Some(compaction), None) = (compaction, compact_blocks) {
+        // With a tail the burials are recorded; with no event on the tile, there is no
+        // erosion and nothing to record.
+        let all = std::iter::once(0..columns.len());
+        let held = compact_columns(
+            columns,
+            all,
+            compaction,
+            Burials::Recorded,
+            &mut w.compact_memo,
+        );
+        debug_assert!(held);
+    }
+    let data = TileData::of(columns, note);
+    w.columns = all_columns;
+    (data, captured)
+}
+
+/// A block of a tile's columns, and the events to apply to it (see [`evaluate_tile`]).
+struct Block<'a> {
+    grid: &'a Grid,
+    /// The tile's columns.
+    cols: TileColumns,
+    b: TileColumns,
+    /// The rectangle spanned by the block's column centres.
+    rect: &'a Rect,
+    run: &'a [(usize, &'a Imprint, TileImprint)],
+    /// The compaction setting and laws in its irreversible mode.
+    track: Option<&'a (Compaction, LayerLaws)>,
+}
+
+impl Block<'_> {
+    /// The ranges of the tile's columns (row by row) that are the block's rows.
+    fn rows(&self) -> impl Iterator<Item = std::ops::Range<usize>> + use<> {
+        let (cols, b) = (self.cols, self.b);
+        let (width, bw) = (cols.width() as usize, b.width() as usize);
+        (b.j0..b.j1).map(move |j| {
+            let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
+            first..first + bw
+        })
+    }
+
+    /// Applies the events to the block's columns, in time order; in the irreversible mode of
+    /// compaction the burials are bounded or recorded before each erosion.
+    #[inline(always)]
+    fn apply(&self, columns: &mut [Column], w: &mut Scratch, burials: Burials) {
+        let (cols, b, track) = (self.cols, self.b, self.track);
+        let athy = |id: LayerId| track.and_then(|(_, layers)| layers.get(&id).copied());
+        let bw = b.width() as usize;
+        let values = &mut w.values[..b.count()];
+        w.block.set_block(self.grid, b);
+        for (_, imprint, t) in self.run {
+            if !imprint.block_values(cols, b, self.rect, t, &w.tables, &mut w.block, values) {
                 continue;
             }
-            for (b, rect) in blocks(grid, cols) {
-                let bw = b.width() as usize;
-                let values = &mut w.values[..b.count()];
-                w.block.set_block(grid, b);
-                for (_, imprint, t) in run {
-                    if !imprint.block_values(cols, b, &rect, t, &w.tables, &mut w.block, values) {
-                        continue;
-                    }
-                    for j in b.j0..b.j1 {
-                        let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
-                        let row = &mut columns[first..first + bw];
-                        let row_values = &values[(j - b.j0) as usize * bw..][..bw];
-                        for (c, &v) in row.iter_mut().zip(row_values) {
-                            imprint.apply_to(v, c, |c| {
-                                if let Some((setting, _)) = track {
-                                    deepen_burials(c, &athy, setting, burials, &mut w.burial_memo);
-                                }
-                            });
+            for (row, row_values) in self.rows().zip(values.chunks_exact(bw)) {
+                for (c, &v) in columns[row].iter_mut().zip(row_values) {
+                    imprint.apply_to(v, c, |c| {
+                        if let Some((setting, _)) = track {
+                            deepen_burials(c, &athy, setting, burials, &mut w.burial_memo);
                         }
-                    }
-                }
-                if let Some(compaction) = compact_blocks {
-                    let rows = (b.j0..b.j1).map(|j| {
-                        let first = (j - cols.j0) as usize * width + (b.i0 - cols.i0) as usize;
-                        first..first + bw
                     });
-                    if !compact_columns(columns, rows, compaction, burials, &mut w.compact_memo) {
-                        burials = Burials::Recorded;
-                        continue 'attempt;
+                }
+            }
+        }
+    }
+
+    /// Where bounded burials did not settle the block's compaction: the block is evaluated
+    /// again from the start (not from a tail: empty, or displaced from the stage before a
+    /// fault), recording them. What the memos hold is only good for one way of keeping
+    /// burials, before and after.
+    #[inline(never)]
+    fn again(
+        &self,
+        start: Start<'_>,
+        columns: &mut [Column],
+        w: &mut Scratch,
+        compaction: &(Compaction, LayerLaws),
+    ) {
+        w.burial_memo.clear();
+        w.compact_memo.clear();
+        match start.before {
+            Some((fault, pre)) => displaced(self.grid, fault, pre, start.tile, self.b, columns),
+            None => {
+                for row in self.rows() {
+                    for c in &mut columns[row] {
+                        c.clear();
                     }
                 }
             }
         }
-        if let (Some(compaction), None) = (compaction, compact_blocks) {
-            let all = std::iter::once(0..columns.len());
-            if !compact_columns(columns, all, compaction, burials, &mut w.compact_memo) {
-                burials = Burials::Recorded;
-                continue 'attempt;
-            }
-        }
-        break captured;
-    };
-    (TileData::of(columns, note), captured)
+        self.apply(columns, w, Burials::Recorded);
+        let held = compact_columns(
+            columns,
+            self.rows(),
+            compaction,
+            Burials::Recorded,
+            &mut w.compact_memo,
+        );
+        debug_assert!(held, "recorded burials always settle compaction");
+        w.burial_memo.clear();
+        w.compact_memo.clear();
+    }
 }
 
 #[cfg(test)]

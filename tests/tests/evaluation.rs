@@ -222,6 +222,65 @@ fn bounded_or_recorded_burials_give_the_literal_evaluation() {
     }
 }
 
+/// Burials are recorded only in the blocks where their bounds do not settle the result: an
+/// erosion over part of the one tile, after a fault that cuts it, needs the records where it
+/// eroded (there the irreversible mode differs from the elastic one) and not elsewhere (there
+/// the two agree); both parts, and the block that holds the erosion's edge, are the literal
+/// evaluation's.
+#[test]
+fn burials_are_recorded_only_where_needed() {
+    use geosketch_core::Grid;
+    use geosketch_core::compaction::CompactionMode;
+    use geosketch_core::event::{Area, AreaParams, EventKind, Fault};
+    use geosketch_core::stroke::Stroke;
+    let grid = Grid {
+        columns: [32, 32],
+        size_m: [1000.0, 1000.0, 2000.0],
+    };
+    let scene = |mode| {
+        let mut scene = geosketch_tests::buried_then_eroded(grid, false, mode);
+        let k = 60f64.to_radians().tan();
+        scene.push(
+            None,
+            EventKind::Fault(Fault {
+                trace: Stroke::from_xy(&[[250.0, -100.0], [200.0, 1100.0]]),
+                profile: vec![[-2000.0, 900.0 + 2000.0 * k], [2000.0, 900.0 - 2000.0 * k]],
+                slip_m: [-40.0, 15.0],
+                taper: false,
+            }),
+        );
+        // Erodes the columns west of x = 400 m: those of the first blocks of each row and
+        // part of the blocks beside them.
+        scene.push(
+            None,
+            EventKind::Area(Area {
+                contour: Stroke::from_xy(&[
+                    [-50_000.0, -50_000.0],
+                    [400.0, -50_000.0],
+                    [400.0, 50_000.0],
+                    [-50_000.0, 50_000.0],
+                ]),
+                params: AreaParams {
+                    height_m: -5000.0,
+                    material: None,
+                    fill: None,
+                },
+            }),
+        );
+        scene
+    };
+    let irreversible = scene(CompactionMode::Irreversible);
+    equals_baseline(&irreversible).unwrap();
+    let (a, b) = (
+        Model::new(irreversible).unwrap(),
+        Model::new(scene(CompactionMode::Elastic)).unwrap(),
+    );
+    for (i, eroded) in [(3, true), (10, true), (28, false)] {
+        let same = bits(a.column(i, 20)) == bits(b.column(i, 20));
+        assert_eq!(same, !eroded, "column ({i}, 20)");
+    }
+}
+
 /// A local edit re-evaluates only the tiles near it.
 #[test]
 fn moving_a_local_river_touches_few_tiles() {
