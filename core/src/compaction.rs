@@ -164,11 +164,16 @@ impl Athy {
     /// exponentials (what compaction does for every slab of every column).
     ///
     /// In units of `1 / c`, with `x0 = c t0`, the solid is `s = x0 - phi0 (1 - e^-x0)` and
-    /// the thickness `x` solves `x - a (1 - e^-x) = s` with `a = phi0 e^(-c z)`. The series of
-    /// that equation to third order gives `x` to a relative error of about `x^3`; Halley's
-    /// steps then triple the digits each (the equation is increasing and convex). Where `x` is small (slabs are thin against `1 / c`,
-    /// a kilometre or more) `1 - e^-x` is its Taylor series, which needs no exponential; the
-    /// one left is `e^(-c z)`. A test holds this within 1e-12 of the Newton solve, relative.
+    /// the thickness `x` solves `x - a (1 - e^-x) = s` with `a = phi0 e^(-c z)`, or, with
+    /// `b = 1 - a`, `u = s / b` and `r = a / b`, `u = x + r (e^-x - 1 + x)`. Where `u (1 + r)`
+    /// is at most 1/50, as it is for a slab of tens of metres, `x` is that equation's series
+    /// in `u` to the 9th power (its reversion; see [`SERIES_REACH`]). Elsewhere the series to the third power starts Halley's steps, which triple the
+    /// digits each (the equation is increasing and convex). Where `x0` is small, `1 - e^-x0` is
+    /// its Taylor series, which needs no exponential; the one left is `e^(-c z)`. A solve waits
+    /// for the slab above it (its depth is theirs added up), so what a column costs is the
+    /// length of that chain: the series needs one division and no step. A test holds this
+    /// within 1e-12 of the Newton solve, relative.
+    #[inline]
     pub fn compacted_thickness(&self, t0: f64, z_top: f64) -> f64 {
         let (phi0, c) = (self.phi0, self.c_per_m);
         // Worked out aside while the chain of the solve waits for its exponential.
@@ -180,11 +185,14 @@ impl Athy {
         }
         let a = phi0 * (-c * z_top.max(0.0)).exp();
         let b = 1.0 - a;
-        let u = s / b;
+        let per_b = 1.0 / b;
+        let u = s * per_b;
+        let r = a * per_b;
+        if u * (1.0 + r) <= SERIES_REACH {
+            return reverted_series(u, r).max(s) * per_c;
+        }
         // The root lies between `s` and `u` (the equation is below zero at one, above at
-        // the other); the series' guess, good for thin slabs, is kept within them. To third
-        // order, `x = u - a/(2b) u^2 + (a^2/(2b^2) + a/(6b)) u^3`.
-        let r = a / b;
+        // the other); the series' guess is kept within them.
         let mut x = (u * (1.0 + u * (-0.5 * r + u * (0.5 * r * r + r / 6.0)))).clamp(s, u);
         for _ in 0..8 {
             let g = one_minus_exp(x);
@@ -201,6 +209,47 @@ impl Athy {
         }
         x.max(s) * per_c
     }
+}
+
+/// How far [`reverted_series`] is used: `u (1 + r)` up to this. The first term it leaves out,
+/// `c10 u^10`, is below `9.5 (u (1 + r))^9` of `x` for any `r` (`c10 (r) / (1 + r)^9` grows
+/// towards 2431/256), so below 5e-15 of it here; for the tables' laws (`r` at most 2.33,
+/// chalk at the surface) below 6e-16.
+const SERIES_REACH: f64 = 0.02;
+
+/// The root `x` of `u = x + r (e^-x - 1 + x)` as the series `x = u + c2 u^2 + ... + c9 u^9`,
+/// the equation reverted (Lagrange's inversion), each `c_n` a polynomial in `r`. Summed by
+/// Estrin's scheme, in `r` for the coefficients and in `u` for the series: what the chain of a
+/// column's solves waits for is a few multiply-adds deep.
+fn reverted_series(u: f64, r: f64) -> f64 {
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r6 = r4 * r2;
+    let c2 = -0.5 * r;
+    let c3 = r * (1.0 / 6.0 + 0.5 * r);
+    let c4 = -r * ((1.0 / 24.0 + 5.0 / 12.0 * r) + 5.0 / 8.0 * r2);
+    let c5 = r * ((1.0 / 120.0 + 5.0 / 24.0 * r) + (7.0 / 8.0 + 7.0 / 8.0 * r) * r2);
+    let c6 = -r
+        * ((1.0 / 720.0 + 7.0 / 90.0 * r) + (49.0 / 72.0 + 7.0 / 4.0 * r) * r2 + 21.0 / 16.0 * r4);
+    let c7 = r
+        * ((1.0 / 5040.0 + 17.0 / 720.0 * r)
+            + (137.0 / 360.0 + 15.0 / 8.0 * r) * r2
+            + (55.0 / 16.0 + 33.0 / 16.0 * r) * r4);
+    let c8 = -r
+        * ((1.0 / 40320.0 + 41.0 / 6720.0 * r)
+            + (65.0 / 384.0 + 407.0 / 288.0 * r) * r2
+            + (605.0 / 128.0 + 429.0 / 64.0 * r) * r4
+            + 429.0 / 128.0 * r6);
+    let c9 = r
+        * ((1.0 / 362_880.0 + 167.0 / 120_960.0 * r)
+            + (1529.0 / 24_192.0 + 8657.0 / 10_368.0 * r) * r2
+            + (15_587.0 / 3456.0 + 13_013.0 / 1152.0 * r) * r4
+            + (5005.0 / 384.0 + 715.0 / 128.0 * r) * r6);
+    let u2 = u * u;
+    let u4 = u2 * u2;
+    let low = (1.0 + c2 * u) + (c3 + c4 * u) * u2;
+    let high = (c5 + c6 * u) + (c7 + c8 * u) * u2;
+    u * (low + (high + c9 * u4) * u4)
 }
 
 /// `1 - e^-x` for `x >= 0`: its Taylor series to the 9th power below 1/16 (the first term
@@ -286,6 +335,50 @@ mod tests {
             let at_surface = law.compacted_thickness(t0, 0.0);
             proptest::prop_assert!((at_surface - t0).abs() <= 1e-14 * t0, "{t0}: {at_surface}");
         }
+    }
+
+    /// On both sides of where the reverted series gives way to Halley's steps, and far
+    /// from it, the solve is the Newton solve: every law of the tables and the extremes of
+    /// their range, at the surface and kilometres down, for slabs from a millimetre to
+    /// kilometres in small steps.
+    #[test]
+    fn the_series_and_the_steps_agree_where_they_meet() {
+        let mut laws: Vec<Athy> = [Lithology::Sandstone, Lithology::Shale, Lithology::Chalk]
+            .into_iter()
+            .map(athy)
+            .collect();
+        for phi0 in [0.05, 0.85] {
+            for c_per_km in [0.05, 1.5] {
+                laws.push(Athy {
+                    phi0,
+                    c_per_m: c_per_km / 1000.0,
+                });
+            }
+        }
+        let mut by_series = 0;
+        for law in &laws {
+            for z in [0.0, 30.0, 800.0, 6000.0] {
+                for k in 0..=600 {
+                    let t0 = 10f64.powf(-3.0 + f64::from(k) / 100.0);
+                    let newton = law.thickness(law.solid(t0), z);
+                    let fast = law.compacted_thickness(t0, z);
+                    let rounding = 8.0 * f64::EPSILON / law.c_per_m;
+                    assert!(
+                        (fast - newton).abs() <= 1e-12 * newton + rounding,
+                        "{law:?}, {t0} m at {z} m: {fast} against {newton}"
+                    );
+                    let a = law.phi0 * (-law.c_per_m * z).exp();
+                    let s = law.c_per_m * law.solid(t0);
+                    by_series += usize::from(s / ((1.0 - a) * (1.0 - a)) <= SERIES_REACH);
+                }
+            }
+        }
+        // Both ways are taken, each for many of them.
+        let all = laws.len() * 4 * 601;
+        assert!(
+            by_series > all / 10 && by_series < all * 9 / 10,
+            "{by_series} of {all}"
+        );
     }
 
     #[test]
