@@ -167,23 +167,29 @@ impl Athy {
     /// the thickness `x` solves `x - a (1 - e^-x) = s` with `a = phi0 e^(-c z)`, or, with
     /// `b = 1 - a`, `u = s / b` and `r = a / b`, `u = x + r (e^-x - 1 + x)`. Where `u (1 + r)`
     /// is at most 1/50, as it is for a slab of tens of metres, `x` is that equation's series
-    /// in `u` to the 9th power (its reversion; see [`SERIES_REACH`]). Elsewhere the series to the third power starts Halley's steps, which triple the
-    /// digits each (the equation is increasing and convex). Where `x0` is small, `1 - e^-x0` is
-    /// its Taylor series, which needs no exponential; the one left is `e^(-c z)`. A solve waits
-    /// for the slab above it (its depth is theirs added up), so what a column costs is the
-    /// length of that chain: the series needs one division and no step. A test holds this
-    /// within 1e-12 of the Newton solve, relative.
+    /// in `u` to the 9th power (its reversion; see [`SERIES_REACH`]). Elsewhere the series to
+    /// the third power starts Halley's steps, which triple the digits each (the equation is
+    /// increasing and convex). Where `x0` and `c z` are small, `1 - e^-x0` and `e^(-c z)` are
+    /// Taylor series, which need no exponential. A solve waits for the slab above it (its
+    /// depth is theirs added up), so what a column costs is the length of that chain: the
+    /// series needs one division and no step. Tests hold this within 1e-12 of the Newton
+    /// solve, relative.
     #[inline]
     pub fn compacted_thickness(&self, t0: f64, z_top: f64) -> f64 {
         let (phi0, c) = (self.phi0, self.c_per_m);
-        // Worked out aside while the chain of the solve waits for its exponential.
+        // Worked out aside while the chain of the solve waits for the depth.
         let per_c = 1.0 / c;
         let x0 = c * t0;
         let s = x0 - phi0 * one_minus_exp(x0);
         if s <= 0.0 {
             return 0.0;
         }
-        let a = phi0 * (-c * z_top.max(0.0)).exp();
+        let y = c * z_top.max(0.0);
+        let a = if y < 0.0625 {
+            phi0 - phi0 * one_minus_exp(y)
+        } else {
+            phi0 * (-y).exp()
+        };
         let b = 1.0 - a;
         let per_b = 1.0 / b;
         let u = s * per_b;
