@@ -228,6 +228,17 @@ const SERIES_REACH: f64 = 0.02;
 /// Estrin's scheme, in `r` for the coefficients and in `u` for the series: what the chain of a
 /// column's solves waits for is a few multiply-adds deep.
 fn reverted_series(u: f64, r: f64) -> f64 {
+    let [_, c2, c3, c4, c5, c6, c7, c8, c9] = reversion(r);
+    let u2 = u * u;
+    let u4 = u2 * u2;
+    let low = (1.0 + c2 * u) + (c3 + c4 * u) * u2;
+    let high = (c5 + c6 * u) + (c7 + c8 * u) * u2;
+    u * (low + (high + c9 * u4) * u4)
+}
+
+/// The coefficients `c1` (1) to `c9` of [`reverted_series`] for `r`.
+#[inline(always)]
+fn reversion(r: f64) -> [f64; 9] {
     let r2 = r * r;
     let r4 = r2 * r2;
     let r6 = r4 * r2;
@@ -251,11 +262,7 @@ fn reverted_series(u: f64, r: f64) -> f64 {
             + (1529.0 / 24_192.0 + 8657.0 / 10_368.0 * r) * r2
             + (15_587.0 / 3456.0 + 13_013.0 / 1152.0 * r) * r4
             + (5005.0 / 384.0 + 715.0 / 128.0 * r) * r6);
-    let u2 = u * u;
-    let u4 = u2 * u2;
-    let low = (1.0 + c2 * u) + (c3 + c4 * u) * u2;
-    let high = (c5 + c6 * u) + (c7 + c8 * u) * u2;
-    u * (low + (high + c9 * u4) * u4)
+    [1.0, c2, c3, c4, c5, c6, c7, c8, c9]
 }
 
 /// `1 - e^-x` for `x >= 0`: its Taylor series to the 9th power below 1/16 (the first term
@@ -340,6 +347,52 @@ mod tests {
             );
             let at_surface = law.compacted_thickness(t0, 0.0);
             proptest::prop_assert!((at_surface - t0).abs() <= 1e-14 * t0, "{t0}: {at_surface}");
+        }
+    }
+
+    /// The reverted series is the equation's inverse to its last power: put into
+    /// `x + r (e^-x - 1 + x)` as a power series in `u`, it gives `u` and nothing else up to
+    /// `u^9`, for small, table-like and large `r`.
+    #[test]
+    fn the_reversion_inverts_the_equation() {
+        /// `p q` to the 9th power, both and the product as their coefficients of `u^0` to
+        /// `u^9`.
+        fn times(p: &[f64; 10], q: &[f64; 10]) -> [f64; 10] {
+            let mut out = [0.0; 10];
+            for (i, a) in p.iter().enumerate() {
+                for (j, b) in q.iter().enumerate().take(10 - i) {
+                    out[i + j] += a * b;
+                }
+            }
+            out
+        }
+        for r in [0.01, 0.3, 1.0, 2.33, 5.7, 40.0] {
+            let c = reversion(r);
+            // `x (u)`, coefficients of `u^0` to `u^9`.
+            let mut x = [0.0; 10];
+            x[1..].copy_from_slice(&c);
+            // `e^-x - 1 + x` is the sum of `(-x)^k / k!` for `k` from 2.
+            let mut power = times(&x, &x);
+            let mut factorial = 2.0;
+            let mut composed = x;
+            for k in 2..=9 {
+                let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+                for (out, p) in composed.iter_mut().zip(&power) {
+                    *out += r * sign * p / factorial;
+                }
+                power = times(&power, &x);
+                factorial *= f64::from(k + 1);
+            }
+            // Each coefficient is made of terms as large as `(1 + r)^n`: it cancels to
+            // rounding against that.
+            for (n, &coefficient) in composed.iter().enumerate() {
+                let expected = if n == 1 { 1.0 } else { 0.0 };
+                let scale = (1.0 + r).powi(n as i32);
+                assert!(
+                    (coefficient - expected).abs() <= 1e-13 * scale,
+                    "r {r}: u^{n} has {coefficient}"
+                );
+            }
         }
     }
 
