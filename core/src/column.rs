@@ -597,9 +597,9 @@ impl Column {
     /// floor. `memo` holds what the column before worked out (see [`SlabMemo`]).
     ///
     /// With the burials [`Burials::Bounded`], each slab compacts for its depth now, and the
-    /// answer is whether every bound was no deeper than that depth: only then is the column what it
-    /// would be with the burials recorded (otherwise it is to be evaluated again, recording
-    /// them). Recorded burials always give `true`.
+    /// answer is whether every bound was no deeper than that depth: only then is the column
+    /// what it would be with the burials recorded (otherwise it is to be evaluated again,
+    /// recording them). Recorded burials always give `true`.
     pub(crate) fn compact(
         &mut self,
         athy: &dyn Fn(LayerId) -> Option<Athy>,

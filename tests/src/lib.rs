@@ -698,28 +698,32 @@ pub fn buried_then_eroded(grid: Grid, erode: bool, mode: CompactionMode) -> Scen
         );
     }
     if erode {
-        scene.push(
-            None,
-            EventKind::Area(Area {
-                contour: Stroke::from_xy(&[
-                    [-50_000.0, -50_000.0],
-                    [50_000.0, -50_000.0],
-                    [50_000.0, 50_000.0],
-                    [-50_000.0, 50_000.0],
-                ]),
-                params: AreaParams {
-                    height_m: -700.0,
-                    material: None,
-                    fill: None,
-                },
-            }),
-        );
+        scene.push(None, basin_west_of(50_000.0, 700.0));
     }
     scene.compaction = Some(Compaction {
         strength: 1.0,
         mode,
     });
     scene
+}
+
+/// A basin reaching from far west, south and north of the box (50 km) to `x_m` in the east,
+/// eroding `depth_m` at its innermost point: nearly uniform across the box's width where `x_m`
+/// is far beyond it.
+pub fn basin_west_of(x_m: f64, depth_m: f64) -> EventKind {
+    EventKind::Area(Area {
+        contour: Stroke::from_xy(&[
+            [-50_000.0, -50_000.0],
+            [x_m, -50_000.0],
+            [x_m, 50_000.0],
+            [-50_000.0, 50_000.0],
+        ]),
+        params: AreaParams {
+            height_m: -depth_m,
+            material: None,
+            fill: None,
+        },
+    })
 }
 
 /// The GPU for tests: the adapter wgpu picks (Mesa's llvmpipe where there is no GPU). Without

@@ -231,7 +231,7 @@ fn bounded_or_recorded_burials_give_the_literal_evaluation() {
 fn burials_are_recorded_only_where_needed() {
     use geosketch_core::Grid;
     use geosketch_core::compaction::CompactionMode;
-    use geosketch_core::event::{Area, AreaParams, EventKind, Fault};
+    use geosketch_core::event::{EventKind, Fault};
     use geosketch_core::stroke::Stroke;
     let grid = Grid {
         columns: [32, 32],
@@ -251,22 +251,7 @@ fn burials_are_recorded_only_where_needed() {
         );
         // Erodes the columns west of x = 400 m: those of the first blocks of each row and
         // part of the blocks beside them.
-        scene.push(
-            None,
-            EventKind::Area(Area {
-                contour: Stroke::from_xy(&[
-                    [-50_000.0, -50_000.0],
-                    [400.0, -50_000.0],
-                    [400.0, 50_000.0],
-                    [-50_000.0, 50_000.0],
-                ]),
-                params: AreaParams {
-                    height_m: -5000.0,
-                    material: None,
-                    fill: None,
-                },
-            }),
-        );
+        scene.push(None, geosketch_tests::basin_west_of(400.0, 5000.0));
         scene
     };
     let irreversible = scene(CompactionMode::Irreversible);
